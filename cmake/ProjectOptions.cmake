@@ -1,0 +1,14 @@
+# Compiler warnings and sanitizers live on interface targets that the
+# project's own targets link, never in global flags.
+add_library(fibreflow_warnings INTERFACE)
+target_compile_options(fibreflow_warnings INTERFACE
+  -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion
+  -Wnon-virtual-dtor -Wold-style-cast -Woverloaded-virtual -Wnull-dereference
+  $<$<BOOL:${FIBREFLOW_WARNINGS_AS_ERRORS}>:-Werror>)
+
+add_library(fibreflow_sanitizers INTERFACE)
+if(FIBREFLOW_SANITIZERS)
+  target_compile_options(fibreflow_sanitizers INTERFACE
+    -fsanitize=${FIBREFLOW_SANITIZERS} -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  target_link_options(fibreflow_sanitizers INTERFACE -fsanitize=${FIBREFLOW_SANITIZERS})
+endif()
