@@ -1,0 +1,62 @@
+// Failure kinds and the exit status each maps to (docs/cli.md).
+//
+// Three mechanisms, three kinds of failure:
+//   - bad user input       -> InputError (names the key, file and line)
+//   - numerical failure    -> NumericalFailure (carries time and state)
+//   - broken internal contract -> assert() in debug builds
+#pragma once
+
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace fibreflow {
+
+enum class ExitStatus : int {
+  success = 0,
+  usage = 1,              // command line not understood (CLI11)
+  input_error = 2,        // case file or other user input rejected
+  numerical_failure = 3,  // run started but the integration failed
+  output_error = 4,       // output folder or file could not be written
+  internal_error = 70,
+};
+
+/// Base of every error the tool reports to its user.
+class Error : public std::runtime_error {
+ public:
+  Error(const std::string& message, ExitStatus status)
+      : std::runtime_error(message), status_(status) {}
+  ExitStatus status() const noexcept { return status_; }
+
+ private:
+  ExitStatus status_;
+};
+
+/// A case file, flow file or command-line value that cannot be used.
+class InputError : public Error {
+ public:
+  explicit InputError(const std::string& message) : Error(message, ExitStatus::input_error) {}
+};
+
+/// An output folder or file that cannot be created or written.
+class OutputError : public Error {
+ public:
+  explicit OutputError(const std::string& message) : Error(message, ExitStatus::output_error) {}
+};
+
+/// The integration could not continue: step size underflow, non-finite
+/// state, singular resistance matrix, step budget exhausted.
+class NumericalFailure : public Error {
+ public:
+  NumericalFailure(const std::string& reason, double time, std::vector<double> state);
+  double time() const noexcept { return time_; }
+  const std::vector<double>& state() const noexcept { return state_; }
+  const std::string& reason() const noexcept { return reason_; }
+
+ private:
+  std::string reason_;
+  double time_;
+  std::vector<double> state_;
+};
+
+}  // namespace fibreflow

@@ -1,0 +1,80 @@
+// The fibre's inertialess equations of motion as a first-order system
+//   qdot = M(q)^{-1} (F(q, t) - G q + Q_c(q, t))      (model.md section 5)
+// ready for any integrator. Holds the scratch storage of one evaluation,
+// so each thread of a parallel run owns its own FibreDynamics.
+#pragma once
+
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
+#include <memory>
+#include <vector>
+
+#include "fibreflow/fibre_model.hpp"
+#include "fibreflow/flow.hpp"
+#include "fibreflow/integrator.hpp"
+
+namespace fibreflow {
+
+/// A source of generalized forces Q (n) beyond fluid and elasticity:
+/// contact point forces Q_c = sum_c J(s_c)^T P_c, body forces, ...
+class GeneralizedForceSource {
+ public:
+  virtual ~GeneralizedForceSource() = default;
+  /// Adds this source's generalized force at (q, t) to Q.
+  virtual void add_to(const FibreModel& model, const Eigen::VectorXd& q, double t,
+                      Eigen::VectorXd& Q) const = 0;
+};
+
+class FibreDynamics {
+ public:
+  FibreDynamics(std::shared_ptr<const FibreModel> model, FlowPtr flow);
+
+  const FibreModel& model() const { return *model_; }
+  const FlowField& flow() const { return *flow_; }
+  void add_force_source(std::shared_ptr<const GeneralizedForceSource> source);
+
+  /// qdot at (q, t). Throws NumericalFailure for a singular resistance
+  /// matrix or a non-finite result.
+  void velocity(const Eigen::VectorXd& q, double t, Eigen::VectorXd& qdot);
+
+  /// Generalized force on the right-hand side, F - G q + Q_c, from the last
+  /// call of velocity() (for power-balance diagnostics).
+  const Eigen::VectorXd& last_generalized_force() const { return rhs_; }
+  const Eigen::VectorXd& last_fluid_force() const { return fluid_force_; }
+  const Eigen::MatrixXd& last_resistance_matrix() const { return resistance_matrix_; }
+
+  long evaluations() const { return evaluations_; }
+
+ private:
+  std::shared_ptr<const FibreModel> model_;
+  FlowPtr flow_;
+  std::vector<std::shared_ptr<const GeneralizedForceSource>> force_sources_;
+  AssemblyWorkspace workspace_;
+  Eigen::MatrixXd resistance_matrix_;
+  Eigen::VectorXd fluid_force_;
+  Eigen::VectorXd rhs_;
+  Eigen::LLT<Eigen::MatrixXd> cholesky_;
+  long evaluations_ = 0;
+};
+
+/// FibreDynamics as an OdeSystem in scaled variables y = q / scale with
+/// scale = (L, L, 1, L, ..., L): positions and amplitudes in fibre lengths,
+/// the angle in radians, so one pair of tolerances fits every component.
+class FibreOdeSystem final : public OdeSystem {
+ public:
+  explicit FibreOdeSystem(FibreDynamics& dynamics);
+  int size() const override { return static_cast<int>(scale_.size()); }
+  void rhs(const double* y, double t, double* dydt) override;
+  bool is_autonomous() const override { return dynamics_.flow().is_steady(); }
+  std::vector<double> physical_state(const double* y) const override;
+
+  std::vector<double> to_scaled(const Eigen::VectorXd& q) const;
+  Eigen::VectorXd to_physical(const std::vector<double>& y) const;
+
+ private:
+  FibreDynamics& dynamics_;
+  Eigen::VectorXd scale_;
+  Eigen::VectorXd q_, qdot_;
+};
+
+}  // namespace fibreflow

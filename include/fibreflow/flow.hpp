@@ -1,0 +1,43 @@
+// The undisturbed fluid velocity field seen by a fibre (docs/flows.md).
+//
+// A flow knows nothing of fibres: it answers "what is U and grad U at this
+// point and time". Analytic, computed and imported fields all implement it.
+#pragma once
+
+#include <Eigen/Core>
+#include <memory>
+#include <string>
+
+namespace fibreflow {
+
+using Vec2 = Eigen::Vector2d;
+using Mat2 = Eigen::Matrix2d;
+
+/// Velocity U (m/s) and its gradient G_ij = dU_i/dx_j (1/s) at a point.
+struct FlowSample {
+  Vec2 velocity = Vec2::Zero();
+  Mat2 gradient = Mat2::Zero();
+};
+
+class FlowField {
+ public:
+  virtual ~FlowField() = default;
+
+  /// U(x, t) in m/s.
+  virtual Vec2 velocity(const Vec2& x, double t) const = 0;
+  /// U and grad U at (x, t).
+  virtual FlowSample sample(const Vec2& x, double t) const = 0;
+
+  /// U at many points: columns of `points` (2 x N) to columns of `out`.
+  /// Fields that can do better than a loop (gridded lookups) override it.
+  virtual void velocities(const Eigen::Matrix2Xd& points, double t, Eigen::Matrix2Xd& out) const;
+
+  /// True when U does not depend on t (lets integrators skip dU/dt).
+  virtual bool is_steady() const { return true; }
+  /// Short human-readable description for logs and summaries.
+  virtual std::string describe() const = 0;
+};
+
+using FlowPtr = std::shared_ptr<const FlowField>;
+
+}  // namespace fibreflow

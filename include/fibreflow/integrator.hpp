@@ -1,0 +1,74 @@
+// Time integration of y' = f(y, t) with adaptive steps (docs/numerics.md).
+//
+// The system, the stepper and the observers are separate pieces: changing
+// the method is one setting and never touches the physics. Steppers come
+// from Boost.Odeint:
+//   cash-karp54  Cash-Karp Runge-Kutta 5(4), the thesis's method; steps are
+//                shortened to land on output times.
+//   dopri5       Dormand-Prince 5(4) with dense output.
+//   rosenbrock4  Kaps-Rentrop 4(3) Rosenbrock method, L-stable, for the stiff
+//                modal equations; dense output; finite-difference Jacobian.
+#pragma once
+
+#include <string>
+#include <vector>
+
+namespace fibreflow {
+
+enum class IntegrationMethod { cash_karp54, dopri5, rosenbrock4 };
+
+std::string to_string(IntegrationMethod method);
+/// Throws std::invalid_argument for an unknown name.
+IntegrationMethod integration_method_from_string(const std::string& name);
+
+/// A first-order system y' = f(y, t) of fixed size.
+class OdeSystem {
+ public:
+  virtual ~OdeSystem() = default;
+  virtual int size() const = 0;
+  virtual void rhs(const double* y, double t, double* dydt) = 0;
+  /// True when f does not depend on t explicitly.
+  virtual bool is_autonomous() const { return false; }
+  /// y expressed in the user's variables, for failure reports.
+  virtual std::vector<double> physical_state(const double* y) const {
+    return {y, y + size()};
+  }
+};
+
+struct IntegratorSettings {
+  IntegrationMethod method = IntegrationMethod::rosenbrock4;
+  double relative_tolerance = 1e-6;
+  double absolute_tolerance = 1e-9;
+  double initial_step = 0.0;  // s; 0 chooses one from the tolerances
+  double max_step = 0.0;      // s; 0 leaves the step unlimited
+  long max_steps = 1'000'000;
+};
+
+struct IntegrationStats {
+  long accepted_steps = 0;
+  long rejected_steps = 0;
+  long rhs_evaluations = 0;       // including those spent on Jacobians
+  long jacobian_evaluations = 0;  // finite-difference Jacobians (rosenbrock4)
+  double last_step_size = 0.0;
+};
+
+/// Receives the state at each requested output time and after each step.
+class IntegrationObserver {
+ public:
+  virtual ~IntegrationObserver() = default;
+  virtual void at_output(double t, const std::vector<double>& y, double step_size) = 0;
+  /// Called after every accepted step, e.g. to show progress.
+  virtual void after_step(double /*t*/, double /*step_size*/) {}
+};
+
+/// Integrates from t0 through every time in `output_times` (sorted,
+/// >= t0; the last is the end time), calling the observer at each one.
+/// `y` holds the initial state and, on return, the state at the end time.
+/// Throws NumericalFailure (step size underflow, non-finite state, step
+/// budget exhausted, failure inside the system) with the time and state,
+/// std::invalid_argument for settings or times that make no sense.
+IntegrationStats integrate(OdeSystem& system, std::vector<double>& y, double t0,
+                           const std::vector<double>& output_times,
+                           const IntegratorSettings& settings, IntegrationObserver& observer);
+
+}  // namespace fibreflow

@@ -1,0 +1,21 @@
+add_library(fibreflow_core
+  errors.cpp
+  quadrature.cpp
+  rest_shape.cpp
+  analytic_flows.cpp
+  fibre_model.cpp
+  fibre_dynamics.cpp
+  integrator.cpp
+)
+add_library(fibreflow::core ALIAS fibreflow_core)
+target_include_directories(fibreflow_core PUBLIC ${PROJECT_SOURCE_DIR}/include)
+target_link_libraries(fibreflow_core
+  PUBLIC Eigen3::Eigen fmt::fmt
+  PRIVATE Boost::headers fibreflow_warnings fibreflow_sanitizers)
+target_compile_features(fibreflow_core PUBLIC cxx_std_20)
+
+# Boost 1.74's uBLAS (used by Odeint's rosenbrock4) calls
+# std::allocator::construct, which C++20 removed. The integrator's
+# translation unit is therefore compiled as C++17; its header is C++17-clean
+# and no C++20 type crosses that boundary.
+set_source_files_properties(integrator.cpp PROPERTIES COMPILE_OPTIONS "-std=c++17")
