@@ -6,12 +6,19 @@ add_library(fibreflow_core
   fibre_model.cpp
   fibre_dynamics.cpp
   integrator.cpp
+  case_file.cpp
+  output.cpp
+  simulation.cpp
 )
 add_library(fibreflow::core ALIAS fibreflow_core)
-target_include_directories(fibreflow_core PUBLIC ${PROJECT_SOURCE_DIR}/include)
+configure_file(${PROJECT_SOURCE_DIR}/include/fibreflow/version.hpp.in
+               ${PROJECT_BINARY_DIR}/generated/fibreflow/version.hpp @ONLY)
+target_include_directories(fibreflow_core PUBLIC ${PROJECT_SOURCE_DIR}/include
+                           ${PROJECT_BINARY_DIR}/generated)
 target_link_libraries(fibreflow_core
   PUBLIC Eigen3::Eigen fmt::fmt
-  PRIVATE Boost::headers fibreflow_warnings fibreflow_sanitizers)
+  PUBLIC nlohmann_json::nlohmann_json
+  PRIVATE Boost::headers tomlplusplus::tomlplusplus fibreflow_warnings fibreflow_sanitizers)
 target_compile_features(fibreflow_core PUBLIC cxx_std_20)
 
 # Boost 1.74's uBLAS (used by Odeint's rosenbrock4) calls

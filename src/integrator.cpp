@@ -179,7 +179,7 @@ class Run {
       fail(fmt::format("more than {} steps (max_steps)", settings_.max_steps), t, y_);
     if (proposed < min_step_)
       fail(fmt::format("step size underflow (dt = {:.3g} s)", proposed), t, y_);
-    observer_.after_step(t, taken);
+    observer_.after_step(t, y_, taken);
   }
 
   auto explicit_system() {

@@ -58,7 +58,7 @@ class IntegrationObserver {
   virtual ~IntegrationObserver() = default;
   virtual void at_output(double t, const std::vector<double>& y, double step_size) = 0;
   /// Called after every accepted step, e.g. to show progress.
-  virtual void after_step(double /*t*/, double /*step_size*/) {}
+  virtual void after_step(double /*t*/, const std::vector<double>& /*y*/, double /*step_size*/) {}
 };
 
 /// Integrates from t0 through every time in `output_times` (sorted,

@@ -1,0 +1,553 @@
+#include "fibreflow/case_file.hpp"
+
+#include <fmt/format.h>
+
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <numbers>
+#include <optional>
+#include <set>
+#include <sstream>
+#include <toml++/toml.h>
+
+#include "fibreflow/analytic_flows.hpp"
+#include "fibreflow/errors.hpp"
+
+namespace fibreflow {
+namespace {
+
+constexpr double pi = std::numbers::pi;
+constexpr double degree = pi / 180.0;
+
+std::string type_name(const toml::node& node) {
+  switch (node.type()) {
+    case toml::node_type::table: return "table";
+    case toml::node_type::array: return "array";
+    case toml::node_type::string: return "string";
+    case toml::node_type::integer: return "integer";
+    case toml::node_type::floating_point: return "float";
+    case toml::node_type::boolean: return "boolean";
+    case toml::node_type::date: return "date";
+    case toml::node_type::time: return "time";
+    case toml::node_type::date_time: return "date-time";
+    default: return "nothing";
+  }
+}
+
+/// Reads one TOML table, remembering which keys were used so that any key
+/// left over is reported as unknown, and echoing each value it returns.
+class TableReader {
+ public:
+  TableReader(const toml::table& table, std::string name, const std::string& file,
+              nlohmann::ordered_json& echo)
+      : table_(table), name_(std::move(name)), file_(file), echo_(echo) {}
+
+  const std::string& name() const { return name_; }
+  bool has(const std::string& key) const { return table_.contains(key); }
+
+  [[noreturn]] void fail(const std::string& key, const std::string& message) const {
+    const toml::node* node = table_.get(key);
+    const auto line = node ? node->source().begin.line : table_.source().begin.line;
+    const std::string where = line > 0 ? fmt::format("{}:{}", file_, line) : file_;
+    throw InputError(fmt::format("{}: [{}] {}: {}", where, name_, key, message));
+  }
+  [[noreturn]] void fail_table(const std::string& message) const {
+    const auto line = table_.source().begin.line;
+    const std::string where = line > 0 ? fmt::format("{}:{}", file_, line) : file_;
+    throw InputError(fmt::format("{}: [{}] {}", where, name_, message));
+  }
+
+  const toml::node& require(const std::string& key, const std::string& what) {
+    const toml::node* node = table_.get(key);
+    if (!node) fail_table(fmt::format("missing required key '{}' ({})", key, what));
+    used_.insert(key);
+    return *node;
+  }
+  const toml::node* find(const std::string& key) {
+    const toml::node* node = table_.get(key);
+    if (node) used_.insert(key);
+    return node;
+  }
+
+  double number(const std::string& key, const std::string& what) {
+    return record(key, as_number(key, require(key, what)));
+  }
+  double number_or(const std::string& key, double fallback) {
+    const toml::node* node = find(key);
+    return record(key, node ? as_number(key, *node) : fallback);
+  }
+  std::optional<double> maybe_number(const std::string& key) {
+    const toml::node* node = find(key);
+    if (!node) return std::nullopt;
+    return record(key, as_number(key, *node));
+  }
+  double positive(const std::string& key, const std::string& what) {
+    const double value = number(key, what);
+    if (!(value > 0.0)) fail(key, fmt::format("must be positive, got {:g}", value));
+    return value;
+  }
+  double positive_or(const std::string& key, double fallback) {
+    const double value = number_or(key, fallback);
+    if (!(value > 0.0)) fail(key, fmt::format("must be positive, got {:g}", value));
+    return value;
+  }
+  long integer_or(const std::string& key, long fallback) {
+    const toml::node* node = find(key);
+    if (!node) {
+      echo_[key] = fallback;
+      return fallback;
+    }
+    if (!node->is_integer())
+      fail(key, fmt::format("expected an integer, got a {}", type_name(*node)));
+    const long value = static_cast<long>(node->as_integer()->get());
+    echo_[key] = value;
+    return value;
+  }
+  bool boolean_or(const std::string& key, bool fallback) {
+    const toml::node* node = find(key);
+    bool value = fallback;
+    if (node) {
+      if (!node->is_boolean())
+        fail(key, fmt::format("expected true or false, got a {}", type_name(*node)));
+      value = node->as_boolean()->get();
+    }
+    echo_[key] = value;
+    return value;
+  }
+  std::string choice(const std::string& key, const std::vector<std::string>& allowed,
+                     std::optional<std::string> fallback) {
+    const toml::node* node = fallback ? find(key) : &require(key, "one of " + join(allowed));
+    std::string value;
+    if (!node) {
+      value = *fallback;
+    } else {
+      if (!node->is_string())
+        fail(key, fmt::format("expected a string, got a {}", type_name(*node)));
+      value = node->as_string()->get();
+      if (std::find(allowed.begin(), allowed.end(), value) == allowed.end())
+        fail(key, fmt::format("unknown value '{}' (expected one of {})", value, join(allowed)));
+    }
+    echo_[key] = value;
+    return value;
+  }
+  std::string string_or(const std::string& key, const std::string& fallback) {
+    const toml::node* node = find(key);
+    std::string value = fallback;
+    if (node) {
+      if (!node->is_string())
+        fail(key, fmt::format("expected a string, got a {}", type_name(*node)));
+      value = node->as_string()->get();
+    }
+    echo_[key] = value;
+    return value;
+  }
+  std::vector<double> numbers(const std::string& key, const toml::node& node) {
+    const toml::array* array = node.as_array();
+    if (!array) fail(key, fmt::format("expected an array of numbers, got a {}", type_name(node)));
+    std::vector<double> values;
+    for (const toml::node& element : *array) {
+      if (!element.is_number())
+        fail(key, fmt::format("expected an array of numbers, found a {}", type_name(element)));
+      const double value = element.value<double>().value();
+      if (!std::isfinite(value)) fail(key, "array holds a non-finite number");
+      values.push_back(value);
+    }
+    echo_[key] = values;
+    return values;
+  }
+  std::optional<std::vector<double>> maybe_numbers(const std::string& key) {
+    const toml::node* node = find(key);
+    if (!node) return std::nullopt;
+    return numbers(key, *node);
+  }
+  Vec2 vector2(const std::string& key, const std::string& what) {
+    return to_vec2(key, numbers(key, require(key, what)));
+  }
+  Vec2 vector2_or(const std::string& key, Vec2 fallback) {
+    const toml::node* node = find(key);
+    if (!node) {
+      echo_[key] = {fallback.x(), fallback.y()};
+      return fallback;
+    }
+    return to_vec2(key, numbers(key, *node));
+  }
+
+  /// A sub-table; `required` makes its absence an error.
+  std::optional<TableReader> table(const std::string& key, bool required,
+                                   nlohmann::ordered_json& echo) {
+    const toml::node* node = required ? &require(key, "a table") : find(key);
+    if (!node) return std::nullopt;
+    const toml::table* sub = node->as_table();
+    if (!sub) fail(key, fmt::format("expected a table [{}], got a {}", key, type_name(*node)));
+    return TableReader(*sub, key, file_, echo);
+  }
+
+  /// Every key present but never read is an error: most often a typo.
+  void finish() const {
+    for (const auto& [key, node] : table_) {
+      const std::string k(key.str());
+      if (!used_.count(k)) fail(k, "unknown key (see docs/case-file.md)");
+    }
+  }
+
+  /// Marks a key as understood without reading it here.
+  void accept(const std::string& key) { used_.insert(key); }
+  void echo(const std::string& key, const nlohmann::ordered_json& value) { echo_[key] = value; }
+
+ private:
+  double as_number(const std::string& key, const toml::node& node) const {
+    if (!node.is_number())
+      fail(key, fmt::format("expected a number, got a {}", type_name(node)));
+    const double value = node.value<double>().value();
+    if (!std::isfinite(value)) fail(key, "must be a finite number");
+    return value;
+  }
+  double record(const std::string& key, double value) {
+    echo_[key] = value;
+    return value;
+  }
+  Vec2 to_vec2(const std::string& key, const std::vector<double>& values) const {
+    if (values.size() != 2)
+      fail(key, fmt::format("expected 2 numbers [x, y], got {}", values.size()));
+    return {values[0], values[1]};
+  }
+  static std::string join(const std::vector<std::string>& items) {
+    std::string out;
+    for (std::size_t i = 0; i < items.size(); ++i) out += (i ? ", " : "") + items[i];
+    return out;
+  }
+
+  const toml::table& table_;
+  std::string name_;
+  const std::string& file_;
+  nlohmann::ordered_json& echo_;
+  std::set<std::string> used_;
+};
+
+FibreSpec read_fibre(TableReader& in) {
+  FibreSpec fibre;
+  fibre.length = in.positive("length", "fibre length L in m");
+  fibre.diameter = in.positive("diameter", "fibre diameter d in m");
+  fibre.bending_stiffness = in.positive("bending_stiffness", "EI in N m^2");
+  const bool by_radius = in.has("radius_of_curvature");
+  const bool by_angle = in.has("arc_angle_deg");
+  if (by_radius && by_angle)
+    in.fail("arc_angle_deg", "give either radius_of_curvature or arc_angle_deg, not both");
+  if (by_radius) {
+    const double radius = in.positive("radius_of_curvature", "radius of curvature r in m");
+    fibre.curvature = 1.0 / radius;
+    if (fibre.length / radius > pi * (1.0 + 1e-12))
+      in.fail("radius_of_curvature",
+              fmt::format("arc angle L/r = {:g} deg exceeds 180 deg (need r >= L/pi = {:g} m)",
+                          fibre.length / radius / degree, fibre.length / pi));
+  } else if (by_angle) {
+    const double angle = in.number("arc_angle_deg", "arc angle alpha0 in degrees");
+    if (!(angle >= 0.0 && angle <= 180.0))
+      in.fail("arc_angle_deg", fmt::format("must lie in [0, 180] degrees, got {:g}", angle));
+    fibre.curvature = angle * degree / fibre.length;
+  }
+  in.echo("curvature", fibre.curvature);
+  const long modes = in.integer_or("modes", 3);
+  if (modes < 0) in.fail("modes", fmt::format("must be >= 0, got {}", modes));
+  if (modes > 64) in.fail("modes", fmt::format("at most 64 modes are supported, got {}", modes));
+  fibre.modes = static_cast<int>(modes);
+  const QuadratureSpec fallback = FibreModel::default_quadrature(fibre.modes);
+  const long panels = in.integer_or("quadrature_panels", fallback.panels);
+  if (panels < 1 || panels > 64)
+    in.fail("quadrature_panels", fmt::format("must lie in [1, 64], got {}", panels));
+  const long points = in.integer_or("quadrature_points", fallback.points);
+  if (points < fibre.modes + 3 || points > 4096)
+    in.fail("quadrature_points",
+            fmt::format("must lie in [m + 3, 4096] = [{}, 4096], got {}", fibre.modes + 3, points));
+  if (points % panels != 0)
+    in.fail("quadrature_points",
+            fmt::format("must be a multiple of quadrature_panels = {}, got {}", panels, points));
+  fibre.quadrature = {static_cast<int>(points), static_cast<int>(panels)};
+  in.finish();
+  return fibre;
+}
+
+FluidSpec read_fluid(TableReader& in, const FibreSpec& fibre) {
+  FluidSpec fluid;
+  fluid.viscosity = in.positive_or("viscosity", 1.0e-3);
+  fluid.resistance = in.choice("resistance", {"cox", "local-sbt", "given"}, "cox");
+  if (fluid.resistance == "given") {
+    fluid.coefficients.normal = in.positive("normal_resistance", "k_n in N s/m^2");
+    fluid.coefficients.tangential = in.positive("tangential_resistance", "k_t in N s/m^2");
+  } else {
+    for (const char* key : {"normal_resistance", "tangential_resistance"})
+      if (in.has(key)) in.fail(key, "only used with resistance = \"given\"");
+    if (!(2.0 * fibre.length / fibre.diameter > std::exp(0.5)))
+      in.fail("resistance", "slender-body coefficients need ln(2L/d) > 1/2 (L/d > 0.83)");
+    fluid.coefficients = fluid.resistance == "cox"
+                             ? cox_coefficients(fluid.viscosity, fibre.length, fibre.diameter)
+                             : local_sbt_coefficients(fluid.viscosity, fibre.length,
+                                                      fibre.diameter);
+  }
+  in.echo("normal_resistance", fluid.coefficients.normal);
+  in.echo("tangential_resistance", fluid.coefficients.tangential);
+  in.finish();
+  return fluid;
+}
+
+FlowSpec read_flow(TableReader& in, const FibreSpec& fibre, const FluidSpec& fluid) {
+  FlowSpec flow;
+  flow.type = in.choice("type", {"uniform", "simple-shear", "planar-extension", "poiseuille",
+                                 "validation"},
+                        std::nullopt);
+  if (flow.type == "uniform") {
+    flow.velocity = in.vector2("velocity", "[Ux, Uy] in m/s");
+  } else if (flow.type == "simple-shear") {
+    flow.shear_rate = in.number("shear_rate", "G in 1/s");
+    flow.centre_height = in.number_or("reference_height", 0.0);
+  } else if (flow.type == "planar-extension") {
+    flow.strain_rate = in.number("strain_rate", "E in 1/s");
+    flow.stagnation_point = in.vector2_or("stagnation_point", Vec2::Zero());
+  } else if (flow.type == "poiseuille") {
+    flow.centreline_velocity = in.number("centreline_velocity", "Umax in m/s");
+    flow.half_height = in.positive("half_height", "h in m");
+    flow.centre_height = in.number_or("centre_height", 0.0);
+  } else {  // validation
+    flow.centre_height = in.number_or("centre_height", 0.0);
+    flow.reference_length = in.positive_or("reference_length", fibre.length);
+    const bool by_velocity = in.has("peak_velocity");
+    const bool by_load = in.has("peak_normal_load");
+    if (by_velocity == by_load)
+      in.fail_table("give exactly one of peak_velocity (U* in m/s) or peak_normal_load "
+                    "(F_max = k_n U* in N/m)");
+    if (by_velocity) {
+      flow.peak_velocity = in.number("peak_velocity", "U* in m/s");
+    } else {
+      flow.peak_velocity = in.number("peak_normal_load", "F_max in N/m") / fluid.coefficients.normal;
+      in.echo("peak_velocity", flow.peak_velocity);
+    }
+  }
+  flow.rotation = in.number_or("rotation_deg", 0.0) * degree;
+  flow.translation = in.vector2_or("translation", Vec2::Zero());
+  in.finish();
+  return flow;
+}
+
+InitialSpec read_initial(TableReader* in, const FibreSpec& fibre) {
+  InitialSpec initial;
+  initial.modal_amplitudes.assign(fibre.modes, 0.0);
+  if (!in) return initial;
+  const bool centre_form = in->has("centre_of_curvature") || in->has("theta_deg");
+  const bool midpoint_form = in->has("midpoint") || in->has("orientation_deg");
+  if (centre_form && midpoint_form)
+    in->fail_table("give either midpoint/orientation_deg or centre_of_curvature/theta_deg, "
+                   "not both");
+  if (centre_form) {
+    if (fibre.curvature == 0.0)
+      in->fail(in->has("centre_of_curvature") ? "centre_of_curvature" : "theta_deg",
+               "a straight fibre has no centre of curvature: use midpoint and orientation_deg");
+    const Vec2 centre = in->vector2("centre_of_curvature", "[X0, Y0] in m");
+    const double theta = in->number("theta_deg", "theta in degrees") * degree;
+    initial.placement = placement_from_centre_of_curvature(CircularArc(fibre.length,
+                                                                       fibre.curvature),
+                                                           centre, theta);
+  } else {
+    const Vec2 midpoint = in->vector2_or("midpoint", Vec2::Zero());
+    initial.placement << midpoint.x(), midpoint.y(), in->number_or("orientation_deg", 0.0) * degree;
+  }
+  if (auto amplitudes = in->maybe_numbers("modal_amplitudes")) {
+    if (static_cast<int>(amplitudes->size()) != fibre.modes)
+      in->fail("modal_amplitudes", fmt::format("expected {} amplitudes (one per mode), got {}",
+                                               fibre.modes, amplitudes->size()));
+    initial.modal_amplitudes = *amplitudes;
+  }
+  in->echo("placement", {initial.placement(0), initial.placement(1), initial.placement(2)});
+  in->finish();
+  return initial;
+}
+
+void read_integrator(TableReader& in, CaseDescription& c) {
+  c.integrator.method = integration_method_from_string(
+      in.choice("method", {"rosenbrock4", "cash-karp54", "dopri5"}, "rosenbrock4"));
+  c.start_time = in.number_or("start_time", 0.0);
+  c.end_time = in.number("end_time", "end of the run in s");
+  if (!(c.end_time > c.start_time))
+    in.fail("end_time", fmt::format("must be after start_time = {:g} s, got {:g} s",
+                                    c.start_time, c.end_time));
+  c.integrator.relative_tolerance = in.positive_or("relative_tolerance", 1e-6);
+  c.integrator.absolute_tolerance = in.positive_or("absolute_tolerance", 1e-9);
+  c.integrator.initial_step = in.number_or("initial_step", 0.0);
+  if (c.integrator.initial_step < 0.0) in.fail("initial_step", "must be >= 0 (0: automatic)");
+  c.integrator.max_step = in.number_or("max_step", 0.0);
+  if (c.integrator.max_step < 0.0) in.fail("max_step", "must be >= 0 (0: unlimited)");
+  const long max_steps = in.integer_or("max_steps", 1'000'000);
+  if (max_steps < 1) in.fail("max_steps", "must be at least 1");
+  c.integrator.max_steps = max_steps;
+  in.finish();
+}
+
+std::vector<double> time_grid(TableReader& in, const std::string& list_key,
+                              const std::string& interval_key, double start, double end,
+                              int default_intervals) {
+  if (in.has(list_key) && in.has(interval_key))
+    in.fail(interval_key, fmt::format("give either {} or {}, not both", list_key, interval_key));
+  std::vector<double> times;
+  if (auto listed = in.maybe_numbers(list_key)) {
+    times = *listed;
+    if (times.empty()) in.fail(list_key, "must not be empty");
+    if (!std::is_sorted(times.begin(), times.end()))
+      in.fail(list_key, "times must be in increasing order");
+    if (times.front() < start || times.back() > end)
+      in.fail(list_key, fmt::format("times must lie within [start_time, end_time] = [{:g}, {:g}] s",
+                                    start, end));
+    times.erase(std::unique(times.begin(), times.end()), times.end());
+    return times;
+  }
+  double interval = (end - start) / default_intervals;
+  if (auto given = in.maybe_number(interval_key)) {
+    interval = *given;
+    if (!(interval > 0.0)) in.fail(interval_key, fmt::format("must be positive, got {:g}", interval));
+    if ((end - start) / interval > 1e7)
+      in.fail(interval_key, "would write more than 10^7 rows");
+  }
+  const long count = std::lround(std::floor((end - start) / interval * (1.0 + 1e-12)));
+  for (long k = 0; k <= count; ++k) times.push_back(start + static_cast<double>(k) * interval);
+  if (end - times.back() > 1e-12 * (end - start)) {
+    times.push_back(end);
+  } else {
+    times.back() = end;
+  }
+  return times;
+}
+
+void read_output(TableReader* in, CaseDescription& c) {
+  static const toml::table empty;
+  nlohmann::ordered_json scratch;
+  TableReader fallback(empty, "output", c.source.string(), scratch);
+  TableReader& reader = in ? *in : fallback;
+  c.output.times = time_grid(reader, "times", "interval", c.start_time, c.end_time, 200);
+  c.output.shape_times =
+      time_grid(reader, "shape_times", "shape_interval", c.start_time, c.end_time, 10);
+  const long points = reader.integer_or("shape_points", 65);
+  if (points < 2 || points > 100000)
+    reader.fail("shape_points", fmt::format("must lie in [2, 100000], got {}", points));
+  c.output.shape_points = static_cast<int>(points);
+  c.output.every_step = reader.boolean_or("every_step", false);
+  reader.finish();
+}
+
+}  // namespace
+
+CaseDescription read_case_text(const std::string& text, const std::string& source_name) {
+  toml::table root;
+  try {
+    root = toml::parse(text, source_name);
+  } catch (const toml::parse_error& error) {
+    const auto& where = error.source().begin;
+    throw InputError(fmt::format("{}:{}:{}: TOML syntax error: {}", source_name, where.line,
+                                 where.column, error.description()));
+  }
+  CaseDescription c;
+  c.source = source_name;
+  nlohmann::ordered_json& echo = c.echo;
+  TableReader top(root, "top level", source_name, echo);
+
+  nlohmann::ordered_json case_echo;
+  if (auto table = top.table("case", false, case_echo)) {
+    c.name = table->string_or("name", std::filesystem::path(source_name).stem().string());
+    table->string_or("description", "");
+    table->finish();
+  } else {
+    c.name = std::filesystem::path(source_name).stem().string();
+  }
+  echo["case"] = case_echo;
+  echo["case"]["name"] = c.name;
+
+  // Each table echoes into its own object, attached once read: references
+  // into `echo` would not survive its growth.
+  nlohmann::ordered_json fibre_echo;
+  auto fibre_in = top.table("fibre", true, fibre_echo);
+  c.fibre = read_fibre(*fibre_in);
+  echo["fibre"] = fibre_echo;
+  nlohmann::ordered_json fluid_echo;
+  auto fluid_in = top.table("fluid", false, fluid_echo);
+  if (fluid_in) {
+    c.fluid = read_fluid(*fluid_in, c.fibre);
+  } else {
+    static const toml::table empty;
+    TableReader defaults(empty, "fluid", source_name, fluid_echo);
+    c.fluid = read_fluid(defaults, c.fibre);
+  }
+  echo["fluid"] = fluid_echo;
+  nlohmann::ordered_json flow_echo;
+  auto flow_in = top.table("flow", true, flow_echo);
+  c.flow = read_flow(*flow_in, c.fibre, c.fluid);
+  echo["flow"] = flow_echo;
+  nlohmann::ordered_json initial_echo;
+  auto initial_in = top.table("initial", false, initial_echo);
+  c.initial = read_initial(initial_in ? &*initial_in : nullptr, c.fibre);
+  if (!initial_in) {
+    initial_echo["placement"] = {0.0, 0.0, 0.0};
+    initial_echo["modal_amplitudes"] = c.initial.modal_amplitudes;
+  }
+  echo["initial"] = initial_echo;
+  nlohmann::ordered_json integrator_echo;
+  auto integrator_in = top.table("integrator", true, integrator_echo);
+  read_integrator(*integrator_in, c);
+  echo["integrator"] = integrator_echo;
+  nlohmann::ordered_json output_echo;
+  auto output_in = top.table("output", false, output_echo);
+  read_output(output_in ? &*output_in : nullptr, c);
+  output_echo["time_rows"] = c.output.times.size();
+  output_echo["shape_count"] = c.output.shape_times.size();
+  echo["output"] = output_echo;
+  top.finish();
+  return c;
+}
+
+CaseDescription read_case_file(const std::filesystem::path& path) {
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec))
+    throw InputError(fmt::format("{}: case file not found", path.string()));
+  if (std::filesystem::is_directory(path, ec))
+    throw InputError(fmt::format("{}: is a folder, not a case file", path.string()));
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(fmt::format("{}: cannot open the case file for reading", path.string()));
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (in.bad()) throw InputError(fmt::format("{}: read error", path.string()));
+  return read_case_text(text.str(), path.string());
+}
+
+std::shared_ptr<FibreModel> make_fibre_model(const CaseDescription& c) {
+  FibreProperties properties{CircularArc(c.fibre.length, c.fibre.curvature), c.fibre.diameter,
+                             c.fibre.bending_stiffness, c.fibre.modes};
+  return std::make_shared<FibreModel>(properties, c.fluid.coefficients, c.fibre.quadrature);
+}
+
+FlowPtr make_flow(const FlowSpec& spec) {
+  FlowPtr flow;
+  if (spec.type == "uniform") {
+    flow = std::make_shared<UniformFlow>(spec.velocity);
+  } else if (spec.type == "simple-shear") {
+    flow = std::make_shared<SimpleShearFlow>(spec.shear_rate, spec.centre_height);
+  } else if (spec.type == "planar-extension") {
+    flow = std::make_shared<PlanarExtensionFlow>(spec.strain_rate, spec.stagnation_point);
+  } else if (spec.type == "poiseuille") {
+    flow = std::make_shared<PoiseuilleChannelFlow>(spec.centreline_velocity, spec.half_height,
+                                                   spec.centre_height);
+  } else if (spec.type == "validation") {
+    flow = std::make_shared<ValidationFlow>(spec.peak_velocity, spec.centre_height,
+                                            spec.reference_length);
+  } else {
+    throw std::invalid_argument("make_flow: unknown flow type " + spec.type);
+  }
+  if (spec.rotation != 0.0 || spec.translation != Vec2::Zero())
+    flow = std::make_shared<TransformedFlow>(flow, spec.rotation, spec.translation);
+  return flow;
+}
+
+Eigen::VectorXd initial_state(const CaseDescription& c) {
+  Eigen::VectorXd q(3 + c.fibre.modes);
+  q.head<3>() = c.initial.placement;
+  for (int i = 0; i < c.fibre.modes; ++i) q(3 + i) = c.initial.modal_amplitudes[i];
+  return q;
+}
+
+}  // namespace fibreflow

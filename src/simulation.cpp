@@ -1,0 +1,173 @@
+#include "fibreflow/simulation.hpp"
+
+#include <fmt/format.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <fstream>
+
+#include "fibreflow/errors.hpp"
+#include "fibreflow/fibre_dynamics.hpp"
+#include "fibreflow/output.hpp"
+#include "fibreflow/version.hpp"
+
+namespace fibreflow {
+namespace fs = std::filesystem;
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+/// Sends the state at each output time to the writers that asked for it.
+class OutputObserver final : public IntegrationObserver {
+ public:
+  OutputObserver(const CaseDescription& c, const FibreOdeSystem& system, TimeSeriesWriter& series,
+                 ShapeWriter& shapes, const RunOptions& options)
+      : case_(c), system_(system), series_(series), shapes_(shapes), options_(options),
+        last_progress_(Clock::now()) {}
+
+  void at_output(double t, const std::vector<double>& y, double step_size) override {
+    const Eigen::VectorXd q = system_.to_physical(y);
+    if (next_row_ < case_.output.times.size() && case_.output.times[next_row_] == t) {
+      series_.write(t, q, step_size);
+      ++next_row_;
+    }
+    if (next_shape_ < case_.output.shape_times.size() && case_.output.shape_times[next_shape_] == t) {
+      shapes_.write(t, q);
+      ++next_shape_;
+    }
+    last_time_ = t;
+    last_state_ = q;
+  }
+
+  void after_step(double t, const std::vector<double>& y, double step_size) override {
+    if (case_.output.every_step && t < case_.end_time) series_.write(t, system_.to_physical(y), step_size);
+    if (options_.progress) {
+      const auto now = Clock::now();
+      if (std::chrono::duration<double>(now - last_progress_).count() >= options_.progress_interval) {
+        last_progress_ = now;
+        options_.progress(t, (t - case_.start_time) / (case_.end_time - case_.start_time));
+      }
+    }
+  }
+
+  double last_time() const { return last_time_; }
+  const Eigen::VectorXd& last_state() const { return last_state_; }
+
+ private:
+  const CaseDescription& case_;
+  const FibreOdeSystem& system_;
+  TimeSeriesWriter& series_;
+  ShapeWriter& shapes_;
+  const RunOptions& options_;
+  std::size_t next_row_ = 0;
+  std::size_t next_shape_ = 0;
+  double last_time_ = 0.0;
+  Eigen::VectorXd last_state_;
+  Clock::time_point last_progress_;
+};
+
+std::vector<double> merged_times(const OutputSpec& output) {
+  std::vector<double> times;
+  std::merge(output.times.begin(), output.times.end(), output.shape_times.begin(),
+             output.shape_times.end(), std::back_inserter(times));
+  times.erase(std::unique(times.begin(), times.end()), times.end());
+  return times;
+}
+
+nlohmann::ordered_json state_json(const FibreModel& model, double t, const Eigen::VectorXd& q) {
+  nlohmann::ordered_json state;
+  state["time_s"] = t;
+  state["q"] = std::vector<double>(q.data(), q.data() + q.size());
+  state["midpoint_deflection_m"] = model.midpoint_deflection(q);
+  const Vec2 centroid = model.centroid(q);
+  state["centroid_m"] = {centroid.x(), centroid.y()};
+  state["elastic_energy_J"] = model.elastic_energy(q);
+  return state;
+}
+
+nlohmann::ordered_json stats_json(const IntegrationStats& stats, double wall_time) {
+  nlohmann::ordered_json json;
+  json["accepted_steps"] = stats.accepted_steps;
+  json["rejected_steps"] = stats.rejected_steps;
+  json["rhs_evaluations"] = stats.rhs_evaluations;
+  json["jacobian_evaluations"] = stats.jacobian_evaluations;
+  json["wall_time_s"] = wall_time;
+  return json;
+}
+
+}  // namespace
+
+void prepare_output_folder(const fs::path& folder, bool overwrite) {
+  std::error_code ec;
+  if (fs::exists(folder, ec)) {
+    if (!fs::is_directory(folder, ec))
+      throw OutputError(fmt::format("{}: exists and is not a folder", folder.string()));
+    if (!overwrite && !fs::is_empty(folder, ec))
+      throw OutputError(fmt::format(
+          "{}: output folder exists and is not empty (use --force to overwrite)", folder.string()));
+  } else {
+    fs::create_directories(folder, ec);
+    if (ec)
+      throw OutputError(
+          fmt::format("{}: cannot create output folder: {}", folder.string(), ec.message()));
+  }
+  if (::access(folder.c_str(), W_OK | X_OK) != 0)
+    throw OutputError(fmt::format("{}: output folder is not writable", folder.string()));
+}
+
+RunReport run_case(const CaseDescription& c, const fs::path& folder, const RunOptions& options) {
+  prepare_output_folder(folder, options.overwrite);
+  const auto started = Clock::now();
+
+  auto model = make_fibre_model(c);
+  FibreDynamics dynamics(model, make_flow(c.flow));
+  FibreOdeSystem system(dynamics);
+
+  nlohmann::ordered_json summary;
+  summary["tool"] = "fibreflow";
+  summary["version"] = std::string(version);
+  summary["status"] = "running";
+  summary["flow"] = dynamics.flow().describe();
+  summary["inputs"] = c.echo;
+  summary["integrator"] = {{"method", to_string(c.integrator.method)},
+                           {"relative_tolerance", c.integrator.relative_tolerance},
+                           {"absolute_tolerance", c.integrator.absolute_tolerance}};
+  summary["files"] = {"time_series.csv", "shapes.csv", "shapes.pvd", "shapes/"};
+  const fs::path summary_path = folder / "summary.json";
+  write_json_atomically(summary_path, summary);
+
+  TimeSeriesWriter series(folder / "time_series.csv", *model);
+  ShapeWriter shapes(folder, *model, c.output.shape_points);
+  OutputObserver observer(c, system, series, shapes, options);
+
+  RunReport report;
+  report.output_folder = folder;
+  std::vector<double> y = system.to_scaled(initial_state(c));
+  const std::vector<double> times = merged_times(c.output);
+  auto finish = [&](const std::string& status) {
+    report.status = status;
+    report.wall_time = std::chrono::duration<double>(Clock::now() - started).count();
+    summary["status"] = status;
+    summary["statistics"] = stats_json(report.stats, report.wall_time);
+    summary["time_series_rows"] = series.rows();
+    summary["shapes_written"] = shapes.shapes();
+    if (observer.last_state().size() > 0)
+      summary["last_output"] = state_json(*model, observer.last_time(), observer.last_state());
+    write_json_atomically(summary_path, summary);
+  };
+  try {
+    report.stats = integrate(system, y, c.start_time, times, c.integrator, observer);
+  } catch (const NumericalFailure& failure) {
+    series.flush();
+    summary["failure"] = {{"reason", failure.reason()},
+                          {"time_s", failure.time()},
+                          {"state", failure.state()}};
+    report.failure = failure.what();
+    finish("failed");
+    throw;
+  }
+  finish("completed");
+  return report;
+}
+
+}  // namespace fibreflow
