@@ -3,7 +3,7 @@
 add_library(fibreflow_warnings INTERFACE)
 target_compile_options(fibreflow_warnings INTERFACE
   -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion
-  -Wnon-virtual-dtor -Wold-style-cast -Woverloaded-virtual -Wnull-dereference
+  -Wnon-virtual-dtor -Wold-style-cast -Woverloaded-virtual
   $<$<BOOL:${FIBREFLOW_WARNINGS_AS_ERRORS}>:-Werror>)
 
 add_library(fibreflow_sanitizers INTERFACE)

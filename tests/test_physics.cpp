@@ -1,0 +1,349 @@
+// Physics checks of the fibre model (model.md section 7): analytic limits,
+// equivalences, balance laws and invariances, each with its tolerance.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+#include <Eigen/Eigenvalues>
+#include <random>
+
+#include "fibreflow/quadrature.hpp"
+#include "test_support.hpp"
+
+namespace fibreflow {
+namespace {
+
+using testing::make_model;
+using testing::simulate;
+using testing::uniform_times;
+using testing::validation_length;
+using testing::validation_peak_load;
+
+constexpr double pi = std::numbers::pi;
+
+IntegratorSettings tight(IntegrationMethod method = IntegrationMethod::rosenbrock4) {
+  IntegratorSettings settings;
+  settings.method = method;
+  settings.relative_tolerance = 1e-12;
+  settings.absolute_tolerance = 1e-14;
+  return settings;
+}
+
+double cot(double angle) { return std::cos(angle) / std::sin(angle); }
+
+// ---- rigid rotation in simple shear (model.md 7.3) -----------------------
+
+class RigidShear : public ::testing::TestWithParam<IntegrationMethod> {};
+
+TEST_P(RigidShear, FollowsCotPhiPlusGt) {
+  // Local resistive-force theory gives dphi/dt = -G sin^2 phi for any k_n,
+  // k_t, so cot phi(t) = cot phi(0) + G t exactly. Tolerance 1e-8 relative:
+  // the integrator runs at 1e-12, and cot phi grows only to ~50.
+  const double shear_rate = 100.0;
+  for (const ResistanceCoefficients coefficients :
+       {cox_coefficients(1e-3, validation_length, 3e-5), ResistanceCoefficients{5e-3, 1e-3}}) {
+    FibreProperties properties{CircularArc::straight(validation_length), 3e-5, 1e-11, 0};
+    auto model = std::make_shared<FibreModel>(properties, coefficients,
+                                              FibreModel::default_quadrature(0));
+    auto flow = std::make_shared<SimpleShearFlow>(shear_rate, 0.0);
+    Eigen::VectorXd q0(3);
+    q0 << 1e-3, 2e-3, 80.0 * pi / 180.0;
+    const auto trajectory = simulate(model, flow, q0, uniform_times(0.0, 0.5, 50), tight(GetParam()));
+    for (std::size_t k = 0; k < trajectory.times.size(); ++k) {
+      const double expected = cot(q0(2)) + shear_rate * trajectory.times[k];
+      EXPECT_NEAR(cot(trajectory.states[k](2)) / expected, 1.0, 1e-8) << "t = " << trajectory.times[k];
+    }
+    // The midpoint is carried with the flow: X' = G Y, Y' = 0.
+    EXPECT_NEAR(trajectory.states.back()(1), q0(1), 1e-12);
+    EXPECT_NEAR(trajectory.states.back()(0), q0(0) + shear_rate * q0(1) * 0.5, 1e-9);
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Methods, RigidShear,
+                         ::testing::Values(IntegrationMethod::cash_karp54,
+                                           IntegrationMethod::dopri5,
+                                           IntegrationMethod::rosenbrock4),
+                         [](const auto& test_info) {
+                           std::string name = to_string(test_info.param);
+                           name.erase(std::remove(name.begin(), name.end(), '-'), name.end());
+                           return name;
+                         });
+
+TEST(FlexibleShear, StraightFibreDoesNotBendInSimpleShear) {
+  // In linear shear the normal load left after rigid rotation is linear in s
+  // with zero mean and moment: nothing loads the modes (model.md 7.3).
+  auto model = make_model(validation_length, 0.0, 4);
+  auto flow = std::make_shared<SimpleShearFlow>(100.0, 0.0);
+  Eigen::VectorXd q0 = Eigen::VectorXd::Zero(model->dof());
+  q0(2) = 1.0;
+  const auto trajectory = simulate(model, flow, q0, uniform_times(0.0, 0.1, 10), tight());
+  for (const auto& q : trajectory.states)
+    EXPECT_LT(q.tail(4).cwiseAbs().maxCoeff(), 1e-13 * validation_length);  // rounding
+}
+
+// ---- exact straight limit --------------------------------------------------
+
+TEST(StraightLimit, ZeroCurvatureMatchesTinyCurvature) {
+  // kappa = 1e-6 /m on L = 3 mm moves points by kappa s^2 / 2 < 1.2e-12 m,
+  // a relative change ~4e-10: the two runs must agree to 1e-9 relative,
+  // which they can only if kappa = 0 is handled without cancellation.
+  const double peak_velocity = validation_peak_load / make_model(validation_length, 0, 3)->resistance().normal;
+  auto flow = std::make_shared<ValidationFlow>(peak_velocity, 0.0, validation_length);
+  const auto times = uniform_times(0.0, 3e-3, 30);
+  std::vector<testing::Trajectory> runs;
+  for (double curvature : {0.0, 1e-6}) {
+    auto model = make_model(validation_length, curvature, 3);
+    Eigen::VectorXd q0 = Eigen::VectorXd::Zero(model->dof());
+    q0(2) = pi / 2;
+    runs.push_back(simulate(model, flow, q0, times, tight()));
+  }
+  auto straight = make_model(validation_length, 0.0, 3);
+  auto curved = make_model(validation_length, 1e-6, 3);
+  for (std::size_t k = 1; k < times.size(); ++k) {
+    const double u0 = straight->midpoint_deflection(runs[0].states[k]);
+    const double u1 = curved->midpoint_deflection(runs[1].states[k]);
+    EXPECT_NEAR(u1 / u0, 1.0, 1e-9) << "t = " << times[k];
+    for (double s : {-1.5e-3, -0.5e-3, 0.0, 0.7e-3, 1.5e-3}) {
+      const Vec2 difference = straight->point(runs[0].states[k], s) - curved->point(runs[1].states[k], s);
+      EXPECT_LT(difference.norm(), 1e-9 * validation_length);
+    }
+  }
+}
+
+TEST(StraightLimit, RestShapeIsExactAtZeroCurvature) {
+  const CircularArc straight = CircularArc::straight(2.0);
+  EXPECT_EQ(straight.position(0.7), Eigen::Vector2d(0.7, 0.0));
+  EXPECT_EQ(straight.tangent(0.7), Eigen::Vector2d(1.0, 0.0));
+  EXPECT_EQ(straight.normal(0.7), Eigen::Vector2d(0.0, -1.0));
+  // Small curvature: the rest shape's y uses 2 sin^2(a/2)/kappa, accurate to
+  // rounding (relative 1e-15) where 1 - cos would lose all digits.
+  const CircularArc tiny(2.0, 1e-9);
+  EXPECT_NEAR(tiny.position(1.0).y() / (0.5e-9), 1.0, 1e-12);
+}
+
+// ---- curved fibres converge to the straight result (thesis 7.1.3) ----------
+
+TEST(CurvedConvergence, ThesisArcsApproachTheStraightFibre) {
+  // Arcs of the thesis, set up as it did: centre of curvature at (-r, 0),
+  // theta = -alpha0/2, so the arc is vertical through the origin. Compared
+  // with the straight fibre of the same length L = r alpha0 (the thesis's
+  // r alpha0 are 3 mm only to 0.05 %, and the deflection goes as L^4): the
+  // relative difference must fall as r grows, and at r = 22 m (alpha0 =
+  // 1.4e-4 rad) be below 1e-4.
+  struct Arc {
+    double radius;
+    double angle_deg;
+  };
+  const std::vector<Arc> arcs = {{85.9e-3, 2.0}, {343.8e-3, 0.5}, {22.0, 0.0078125}};
+  double previous = 1.0;
+  for (const Arc& arc : arcs) {
+    const double alpha0 = arc.angle_deg * pi / 180.0;
+    const double length = arc.radius * alpha0;
+    double deflection[2];
+    for (int curved = 0; curved < 2; ++curved) {
+      auto model = make_model(length, curved ? 1.0 / arc.radius : 0.0, 3);
+      const double peak_velocity = validation_peak_load / model->resistance().normal;
+      auto flow = std::make_shared<ValidationFlow>(peak_velocity, 0.0, length);
+      Eigen::VectorXd q0 = Eigen::VectorXd::Zero(model->dof());
+      if (curved) {
+        q0.head<3>() = placement_from_centre_of_curvature(model->properties().rest_shape,
+                                                          Vec2(-arc.radius, 0.0), -alpha0 / 2);
+      } else {
+        q0(2) = pi / 2;
+      }
+      const auto trajectory = simulate(model, flow, q0, uniform_times(0.0, 0.02, 1), tight());
+      deflection[curved] = model->midpoint_deflection(trajectory.states.back());
+    }
+    const double difference = std::abs(deflection[1] / deflection[0] - 1.0);
+    EXPECT_LT(difference, previous) << "r = " << arc.radius;
+    previous = difference;
+  }
+  EXPECT_LT(previous, 1e-4);
+}
+
+// ---- the two coordinate forms (model.md 7.4) -------------------------------
+
+TEST(CoordinateForms, CentreAndMidpointFormsGiveTheSamePoints) {
+  // The thesis's R = R0 + (r + u)(cos(alpha + theta), sin(alpha + theta)),
+  // alpha = kappa (s + L/2), written out independently, against the model's
+  // midpoint form: equal to rounding (1e-12 of L) for any curvature.
+  std::mt19937 random(7);
+  std::uniform_real_distribution<double> uniform(-1.0, 1.0);
+  const double length = 3e-3;
+  for (double alpha0 : {1e-4, 0.1, 0.5236, 2.0, pi}) {
+    auto model = make_model(length, alpha0 / length, 4);
+    const double kappa = alpha0 / length;
+    const Vec2 centre(uniform(random) * 1e-3, uniform(random) * 1e-3);
+    const double theta = uniform(random) * pi;
+    Eigen::VectorXd q(model->dof());
+    q.head<3>() = placement_from_centre_of_curvature(model->properties().rest_shape, centre, theta);
+    for (int i = 0; i < 4; ++i) q(3 + i) = uniform(random) * 1e-4;
+    for (double s : {-1.5e-3, -0.9e-3, 0.0, 0.2e-3, 1.5e-3}) {
+      const double alpha = kappa * (s + 0.5 * length);
+      const double u = model->deflection(q, s);
+      const Vec2 thesis = centre + (1.0 / kappa + u) * Vec2(std::cos(alpha + theta),
+                                                              std::sin(alpha + theta));
+      EXPECT_LT((thesis - model->point(q, s)).norm(), 1e-12 * length + 1e-15 / kappa)
+          << "alpha0 = " << alpha0 << ", s = " << s;
+    }
+  }
+}
+
+// ---- kinematics and assembly against finite differences --------------------
+
+TEST(Assembly, ResistanceMatrixAndForceMatchFiniteDifferenceJacobians) {
+  // M_ij = int k_n (J_i.n)(J_j.n) + k_t (J_i.t)(J_j.t) and F_i with J_j =
+  // dR/dq_j taken by central differences of point(): an independent check
+  // of the closed-form J. Central differences with h = 1e-7 L are accurate
+  // to ~1e-9 relative; 1e-7 leaves room.
+  auto model = make_model(3e-3, 0.4 / 3e-3, 3);
+  auto flow = std::make_shared<PlanarExtensionFlow>(50.0, Vec2(1e-4, -2e-4));
+  Eigen::VectorXd q(model->dof());
+  q << 2e-4, -1e-4, 0.3, 1e-4, -5e-5, 2e-5;
+  AssemblyWorkspace workspace;
+  Eigen::MatrixXd M;
+  Eigen::VectorXd F;
+  model->assemble(q, 0.0, *flow, workspace, M, F);
+
+  const QuadratureRule rule = composite_gauss_legendre(32, 2, -1.5e-3, 1.5e-3);
+  const auto [kn, kt] = model->resistance();
+  Eigen::MatrixXd M_ref = Eigen::MatrixXd::Zero(model->dof(), model->dof());
+  Eigen::VectorXd F_ref = Eigen::VectorXd::Zero(model->dof());
+  for (Eigen::Index k = 0; k < rule.nodes.size(); ++k) {
+    const double s = rule.nodes(k);
+    const Vec2 n = model->normal(q, s);
+    const Vec2 t(-n.y(), n.x());  // tangent: normal rotated by +90 deg
+    Eigen::VectorXd a(model->dof()), b(model->dof());
+    for (int j = 0; j < model->dof(); ++j) {
+      Eigen::VectorXd dq = Eigen::VectorXd::Zero(model->dof());
+      dq(j) = (j == 2) ? 1e-7 : 1e-7 * 3e-3;
+      const Vec2 J = (model->point(q + dq, s) - model->point(q - dq, s)) / (2.0 * dq(j));
+      a(j) = J.dot(n);
+      b(j) = J.dot(t);
+    }
+    const Vec2 U = flow->velocity(model->point(q, s), 0.0);
+    M_ref += rule.weights(k) * (kn * a * a.transpose() + kt * b * b.transpose());
+    F_ref += rule.weights(k) * (kn * a * U.dot(n) + kt * b * U.dot(t));
+  }
+  EXPECT_LT((M - M_ref).norm() / M_ref.norm(), 1e-7);
+  EXPECT_LT((F - F_ref).norm() / F_ref.norm(), 1e-7);
+  EXPECT_LT((M - M.transpose()).norm(), 1e-14 * M.norm());
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(M);
+  EXPECT_GT(eigen.eigenvalues().minCoeff(), 0.0);
+}
+
+TEST(Assembly, PointForceDoesTheVirtualWorkOfItsGeneralizedForce) {
+  // Q = J(s)^T P must satisfy Q.dq = P.dR(s) for any small dq.
+  auto model = make_model(3e-3, 0.5 / 3e-3, 3);
+  Eigen::VectorXd q(model->dof());
+  q << 1e-4, 2e-4, -0.7, 5e-5, 1e-5, -2e-5;
+  const Vec2 P(0.3, -1.1);
+  const double s = 0.6e-3;
+  const Eigen::VectorXd Q = model->generalized_point_force(q, s, P);
+  for (int j = 0; j < model->dof(); ++j) {
+    Eigen::VectorXd dq = Eigen::VectorXd::Zero(model->dof());
+    dq(j) = (j == 2) ? 1e-7 : 3e-10;
+    const double work = P.dot(model->point(q + dq, s) - model->point(q - dq, s)) / 2.0;
+    EXPECT_NEAR(Q(j) * dq(j), work, 1e-9 * std::abs(work) + 1e-22) << "j = " << j;
+  }
+}
+
+// ---- power balance (model.md 7.5) ------------------------------------------
+
+double simpson(const std::vector<double>& values, double h) {
+  double sum = values.front() + values.back();
+  for (std::size_t k = 1; k + 1 < values.size(); ++k) sum += (k % 2 ? 4.0 : 2.0) * values[k];
+  return sum * h / 3.0;
+}
+
+// Relative mismatch between V(T) - V(0) and Simpson's rule for the integral
+// of qdot.(F - M qdot) on `intervals` equal steps.
+double power_balance_mismatch(int intervals) {
+  // A curved fibre (30 deg arc) rotating and bending in planar extension.
+  auto model = make_model(3e-3, (30.0 * pi / 180.0) / 3e-3, 3);
+  auto flow = std::make_shared<PlanarExtensionFlow>(200.0, Vec2::Zero());
+  Eigen::VectorXd q0 = Eigen::VectorXd::Zero(model->dof());
+  q0 << 1e-4, 2e-4, 0.3, 0.0, 0.0, 0.0;
+  const double end = 5e-3;
+  const auto trajectory = simulate(model, flow, q0, uniform_times(0.0, end, intervals), tight());
+  FibreDynamics dynamics(model, flow);
+  std::vector<double> power;
+  for (std::size_t k = 0; k < trajectory.times.size(); ++k) {
+    Eigen::VectorXd qdot;
+    dynamics.velocity(trajectory.states[k], trajectory.times[k], qdot);
+    const double input = qdot.dot(dynamics.last_fluid_force());
+    const double dissipation = qdot.dot(dynamics.last_resistance_matrix() * qdot);
+    power.push_back(input - dissipation);
+  }
+  const double change = model->elastic_energy(trajectory.states.back()) -
+                        model->elastic_energy(trajectory.states.front());
+  EXPECT_GT(change, 0.0);
+  return std::abs(simpson(power, end / intervals) / change - 1.0);
+}
+
+TEST(PowerBalance, ElasticEnergyChangeEqualsFluidPowerMinusDissipation) {
+  // dV/dt = qdot.(F - M qdot) along the trajectory. Integrated by Simpson's
+  // rule, the mismatch must be the rule's own error: falling like h^4
+  // (a factor near 16 per halving; > 8 asserted) and below 2e-6 at
+  // h = 1.25e-7 s, where the fast modal transient is resolved.
+  const double coarse = power_balance_mismatch(20000);
+  const double fine = power_balance_mismatch(40000);
+  EXPECT_LT(fine, 2e-6);
+  EXPECT_GT(coarse / fine, 8.0);
+}
+
+TEST(PowerBalance, ElasticEnergyOnlyDecreasesInQuiescentFluid) {
+  // U = 0: dV/dt = -qdot.M qdot <= 0. A bent curved fibre relaxes; the
+  // energy at 400 output times never rises (beyond rounding, 1e-14 of V0)
+  // and after 40 ms (many relaxation times of mode 1) is below 1e-6 V0.
+  auto model = make_model(3e-3, (60.0 * pi / 180.0) / 3e-3, 5);
+  auto flow = std::make_shared<UniformFlow>(Vec2::Zero());
+  Eigen::VectorXd q0 = Eigen::VectorXd::Zero(model->dof());
+  q0.tail(5) << 1e-4, -5e-5, 3e-5, 2e-5, -1e-5;
+  const auto trajectory = simulate(model, flow, q0, uniform_times(0.0, 0.04, 400), tight());
+  const double initial = model->elastic_energy(q0);
+  double previous = initial;
+  for (const auto& q : trajectory.states) {
+    const double energy = model->elastic_energy(q);
+    EXPECT_LE(energy, previous + 1e-14 * initial);
+    previous = energy;
+  }
+  EXPECT_LT(previous, 1e-6 * initial);
+}
+
+// ---- frame invariance (model.md 7.6) ---------------------------------------
+
+TEST(FrameInvariance, RotatedAndTranslatedCaseGivesRotatedAndTranslatedAnswer) {
+  // Rotating the flow and the fibre by beta and translating by c must rotate
+  // and translate the trajectory: X' = Q X + c, phi' = phi + beta, eta' = eta.
+  // The runs take different steps (different state magnitudes), so they
+  // agree to the integrator's accuracy at 1e-12: 1e-8 of L.
+  auto model = make_model(3e-3, 0.6 / 3e-3, 3);
+  FlowPtr flow = std::make_shared<PoiseuilleChannelFlow>(0.5, 4e-3, 1e-3);
+  const double beta = 0.7;
+  const Vec2 c(2e-3, -5e-3);
+  FlowPtr moved = std::make_shared<TransformedFlow>(flow, beta, c);
+  Eigen::VectorXd q0(model->dof());
+  q0 << 1e-3, 1.5e-3, 0.4, 2e-5, 0.0, -1e-5;
+  const Eigen::Matrix2d Q = (Eigen::Matrix2d() << std::cos(beta), -std::sin(beta), std::sin(beta),
+                             std::cos(beta)).finished();
+  Eigen::VectorXd q0_moved = q0;
+  q0_moved.head<2>() = Q * q0.head<2>() + c;
+  q0_moved(2) += beta;
+  const auto times = uniform_times(0.0, 5e-3, 10);
+  const auto original = simulate(model, flow, q0, times, tight());
+  const auto transformed = simulate(model, moved, q0_moved, times, tight());
+  for (std::size_t k = 0; k < times.size(); ++k) {
+    const Eigen::VectorXd& a = original.states[k];
+    const Eigen::VectorXd& b = transformed.states[k];
+    EXPECT_LT((Q * a.head<2>() + c - b.head<2>()).norm(), 1e-8 * 3e-3);
+    EXPECT_NEAR(a(2) + beta, b(2), 1e-8);
+    EXPECT_LT((a.tail(3) - b.tail(3)).norm(), 1e-8 * 3e-3);
+  }
+  // And the fibre did move and bend, so the check is not vacuous.
+  EXPECT_GT((original.states.back().head<2>() - q0.head<2>()).norm(), 1e-4);
+  EXPECT_GT(original.states.back().tail(3).norm(), 1e-7);
+}
+
+}  // namespace
+}  // namespace fibreflow
