@@ -4,6 +4,8 @@ include(GoogleTest)
 add_executable(fibreflow_unit_tests
   test_static_deflection.cpp
   test_physics.cpp
+  test_flows.cpp
+  test_numerics.cpp
 )
 target_link_libraries(fibreflow_unit_tests PRIVATE fibreflow::core GTest::gtest_main
                       fibreflow_warnings fibreflow_sanitizers)

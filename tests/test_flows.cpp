@@ -1,0 +1,120 @@
+// Each analytic flow on its own: formula, gradient, incompressibility.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <memory>
+#include <numbers>
+#include <vector>
+
+#include "fibreflow/analytic_flows.hpp"
+
+namespace fibreflow {
+namespace {
+
+// Central-difference gradient; exact for the linear flows, O(h^2) else.
+Mat2 numerical_gradient(const FlowField& flow, const Vec2& x, double h) {
+  Mat2 gradient;
+  for (int j = 0; j < 2; ++j) {
+    Vec2 dx = Vec2::Zero();
+    dx(j) = h;
+    gradient.col(j) = (flow.velocity(x + dx, 0.0) - flow.velocity(x - dx, 0.0)) / (2.0 * h);
+  }
+  return gradient;
+}
+
+const std::vector<Vec2> probe_points = {{0.0, 0.0}, {1e-3, -2e-3}, {-3e-3, 1.5e-3}, {2e-3, 0.7e-3}};
+
+void expect_consistent(const FlowField& flow, const std::vector<Vec2>& points_to_probe = probe_points) {
+  for (const Vec2& x : points_to_probe) {
+    const FlowSample sample = flow.sample(x, 0.0);
+    EXPECT_EQ(sample.velocity, flow.velocity(x, 0.0)) << flow.describe();
+    // Gradient against differences with h = 1e-7 m: rounding ~1e-9 of the
+    // gradient's size; 1e-6 allows for the quadratic Poiseuille profile.
+    const Mat2 numeric = numerical_gradient(flow, x, 1e-7);
+    EXPECT_LT((sample.gradient - numeric).norm(), 1e-6 * (1.0 + sample.gradient.norm()))
+        << flow.describe() << " at " << x.transpose();
+    // Every flow here is incompressible: trace of grad U = 0.
+    EXPECT_NEAR(sample.gradient.trace(), 0.0, 1e-12 * (1.0 + sample.gradient.norm()));
+  }
+  Eigen::Matrix2Xd points(2, probe_points.size());
+  for (std::size_t k = 0; k < probe_points.size(); ++k) points.col(k) = probe_points[k];
+  Eigen::Matrix2Xd batch;
+  flow.velocities(points, 0.0, batch);
+  for (std::size_t k = 0; k < probe_points.size(); ++k)
+    EXPECT_EQ(Vec2(batch.col(k)), flow.velocity(probe_points[k], 0.0));
+}
+
+TEST(Flows, Uniform) {
+  const UniformFlow flow({0.3, -0.2});
+  EXPECT_EQ(flow.velocity({5.0, -7.0}, 3.0), Vec2(0.3, -0.2));
+  expect_consistent(flow);
+}
+
+TEST(Flows, SimpleShear) {
+  const SimpleShearFlow flow(50.0, 1e-3);
+  EXPECT_DOUBLE_EQ(flow.velocity({2.0, 3e-3}, 0.0).x(), 50.0 * 2e-3);
+  EXPECT_EQ(flow.velocity({2.0, 3e-3}, 0.0).y(), 0.0);
+  EXPECT_EQ(flow.velocity({-1.0, 1e-3}, 0.0), Vec2::Zero());
+  expect_consistent(flow);
+}
+
+TEST(Flows, PlanarExtension) {
+  const PlanarExtensionFlow flow(20.0, {1e-3, -1e-3});
+  EXPECT_EQ(flow.velocity({1e-3, -1e-3}, 0.0), Vec2::Zero());
+  EXPECT_DOUBLE_EQ(flow.velocity({2e-3, 0.0}, 0.0).x(), 20.0 * 1e-3);
+  EXPECT_DOUBLE_EQ(flow.velocity({2e-3, 0.0}, 0.0).y(), -20.0 * 1e-3);
+  expect_consistent(flow);
+}
+
+TEST(Flows, PoiseuilleChannel) {
+  const PoiseuilleChannelFlow flow(0.8, 4e-3, 1e-3);
+  EXPECT_DOUBLE_EQ(flow.velocity({0.0, 1e-3}, 0.0).x(), 0.8);       // centreline
+  EXPECT_NEAR(flow.velocity({0.0, 5e-3}, 0.0).x(), 0.0, 1e-15);      // upper wall
+  EXPECT_NEAR(flow.velocity({0.0, -3e-3}, 0.0).x(), 0.0, 1e-15);     // lower wall
+  EXPECT_DOUBLE_EQ(flow.velocity({0.0, 3e-3}, 0.0).x(), 0.8 * 0.75);  // half way
+  EXPECT_EQ(flow.velocity({0.0, 9e-3}, 0.0), Vec2::Zero());          // outside: at rest
+  // Mean velocity of the parabola is 2/3 of the centreline value.
+  double mean = 0.0;
+  const int n = 20000;
+  for (int k = 0; k < n; ++k)
+    mean += flow.velocity({0.0, -3e-3 + 8e-3 * (k + 0.5) / n}, 0.0).x() / n;
+  EXPECT_NEAR(mean / 0.8, 2.0 / 3.0, 1e-8);
+  expect_consistent(flow);
+}
+
+TEST(Flows, ValidationFlow) {
+  const ValidationFlow flow(4.0, 0.0, 3e-3);
+  EXPECT_DOUBLE_EQ(flow.velocity({0.0, 0.0}, 0.0).x(), -4.0);
+  EXPECT_DOUBLE_EQ(flow.velocity({0.0, 1.5e-3}, 0.0).x(), 4.0);
+  EXPECT_DOUBLE_EQ(flow.velocity({0.0, -1.5e-3}, 0.0).x(), 4.0);
+  EXPECT_NEAR(flow.velocity({0.0, 0.75e-3}, 0.0).x(), 0.0, 1e-15);
+  // Zero mean and zero first moment over the fibre |y| <= L/2.
+  double mean = 0.0, moment = 0.0;
+  const int n = 20000;
+  for (int k = 0; k < n; ++k) {
+    const double y = -1.5e-3 + 3e-3 * (k + 0.5) / n;
+    mean += flow.velocity({0.0, y}, 0.0).x() / n;
+    moment += y * flow.velocity({0.0, y}, 0.0).x() / n;
+  }
+  EXPECT_NEAR(mean, 0.0, 1e-12);
+  EXPECT_NEAR(moment, 0.0, 1e-15);
+  // Away from the kink at y = yc, where the gradient jumps.
+  expect_consistent(flow, {{0.0, 1e-3}, {1e-3, -2e-3}, {-3e-3, 1.5e-3}});
+}
+
+TEST(Flows, TransformedFlowIsTheRotatedAndTranslatedField) {
+  // Shear U = (G y, 0) turned by +90 deg about the origin and moved to c:
+  // U'(x) = (0, -G (x - c_x)). The point c + (-0.3, 0.5) comes from the
+  // original point (0.5, 0.3), where U = (3, 0), turned to (0, 3).
+  auto shear = std::make_shared<SimpleShearFlow>(10.0, 0.0);
+  const TransformedFlow turned(shear, std::numbers::pi / 2, {1.0, 2.0});
+  const Vec2 u = turned.velocity({1.0 - 0.3, 2.0 + 0.5}, 0.0);
+  EXPECT_NEAR(u.x(), 0.0, 1e-12);
+  EXPECT_NEAR(u.y(), 10.0 * 0.3, 1e-12);
+  expect_consistent(turned);
+  const TransformedFlow identity(shear, 0.0, Vec2::Zero());
+  for (const Vec2& x : probe_points) EXPECT_EQ(identity.velocity(x, 0.0), shear->velocity(x, 0.0));
+}
+
+}  // namespace
+}  // namespace fibreflow

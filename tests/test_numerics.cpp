@@ -1,0 +1,177 @@
+// Quadrature and time integration on problems with known answers.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+
+#include "fibreflow/errors.hpp"
+#include "fibreflow/integrator.hpp"
+#include "fibreflow/quadrature.hpp"
+
+namespace fibreflow {
+namespace {
+
+TEST(Quadrature, GaussLegendreIsExactToDegreeTwoNMinusOne) {
+  for (int n : {1, 2, 3, 5, 8, 16, 33}) {
+    const QuadratureRule rule = gauss_legendre(n, -0.5, 2.0);
+    for (int degree = 0; degree <= 2 * n - 1; ++degree) {
+      double sum = 0.0;
+      for (int k = 0; k < n; ++k) sum += rule.weights(k) * std::pow(rule.nodes(k), degree);
+      const double exact = (std::pow(2.0, degree + 1) - std::pow(-0.5, degree + 1)) / (degree + 1);
+      EXPECT_NEAR(sum, exact, 1e-13 * std::max(1.0, std::abs(exact))) << "n=" << n << " deg=" << degree;
+    }
+    for (int k = 1; k < n; ++k) EXPECT_LT(rule.nodes(k - 1), rule.nodes(k));
+  }
+}
+
+TEST(Quadrature, CompositeRuleIntegratesAKinkAtAPanelBoundaryExactly) {
+  // |x| on [-1, 1]: one panel converges only algebraically, two panels
+  // split at the kink integrate it exactly.
+  const QuadratureRule split = composite_gauss_legendre(4, 2, -1.0, 1.0);
+  const QuadratureRule whole = gauss_legendre(8, -1.0, 1.0);
+  EXPECT_NEAR(split.weights.dot(split.nodes.cwiseAbs()), 1.0, 1e-15);
+  EXPECT_GT(std::abs(whole.weights.dot(whole.nodes.cwiseAbs()) - 1.0), 1e-3);
+  EXPECT_THROW(gauss_legendre(0, 0.0, 1.0), std::invalid_argument);
+  EXPECT_THROW(composite_gauss_legendre(4, 2, 1.0, 1.0), std::invalid_argument);
+}
+
+/// y' = lambda y (stiff for large |lambda|) and the harmonic oscillator.
+class LinearSystem final : public OdeSystem {
+ public:
+  explicit LinearSystem(double decay) : decay_(decay) {}
+  int size() const override { return 3; }
+  void rhs(const double* y, double, double* dydt) override {
+    dydt[0] = -decay_ * y[0];
+    dydt[1] = y[2];
+    dydt[2] = -y[1];
+  }
+  bool is_autonomous() const override { return true; }
+
+ private:
+  double decay_;
+};
+
+class Collector final : public IntegrationObserver {
+ public:
+  void at_output(double t, const std::vector<double>& y, double) override {
+    times.push_back(t);
+    states.push_back(y);
+  }
+  std::vector<double> times;
+  std::vector<std::vector<double>> states;
+};
+
+double max_error(const Collector& c, double decay) {
+  double error = 0.0;
+  for (std::size_t k = 0; k < c.times.size(); ++k) {
+    const double t = c.times[k];
+    error = std::max({error, std::abs(c.states[k][0] - std::exp(-decay * t)),
+                      std::abs(c.states[k][1] - std::sin(t)),
+                      std::abs(c.states[k][2] - std::cos(t))});
+  }
+  return error;
+}
+
+class Methods : public ::testing::TestWithParam<IntegrationMethod> {};
+
+TEST_P(Methods, MeetTheirToleranceAndLandOnOutputTimes) {
+  std::vector<double> outputs;
+  for (int k = 0; k <= 40; ++k) outputs.push_back(0.25 * k);
+  double previous_error = 1.0;
+  for (double tolerance : {1e-5, 1e-7, 1e-9}) {
+    LinearSystem system(2.0);
+    std::vector<double> y = {1.0, 0.0, 1.0};
+    IntegratorSettings settings;
+    settings.method = GetParam();
+    settings.relative_tolerance = tolerance;
+    settings.absolute_tolerance = tolerance;
+    Collector collector;
+    const IntegrationStats stats = integrate(system, y, 0.0, outputs, settings, collector);
+    ASSERT_EQ(collector.times, outputs);  // exactly the requested times
+    const double error = max_error(collector, 2.0);
+    // Global error of a 10-unit run stays within 100x the local tolerance
+    // and falls as the tolerance is tightened.
+    EXPECT_LT(error, 100.0 * tolerance) << to_string(GetParam()) << " tol " << tolerance;
+    EXPECT_LT(error, previous_error);
+    previous_error = error;
+    EXPECT_GT(stats.accepted_steps, 0);
+    EXPECT_EQ(y, collector.states.back());
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(All, Methods,
+                         ::testing::Values(IntegrationMethod::cash_karp54,
+                                           IntegrationMethod::dopri5,
+                                           IntegrationMethod::rosenbrock4),
+                         [](const auto& test_info) {
+                           std::string name = to_string(test_info.param);
+                           name.erase(std::remove(name.begin(), name.end(), '-'), name.end());
+                           return name;
+                         });
+
+TEST(Integrator, RosenbrockTakesFarFewerStepsOnAStiffProblem) {
+  // lambda = 1e5 over t = 10: explicit methods are held to |lambda h| < ~3.
+  std::vector<double> outputs = {0.0, 10.0};
+  long steps[2];
+  int index = 0;
+  for (auto method : {IntegrationMethod::cash_karp54, IntegrationMethod::rosenbrock4}) {
+    LinearSystem system(1e5);
+    std::vector<double> y = {1.0, 0.0, 1.0};
+    IntegratorSettings settings;
+    settings.method = method;
+    Collector collector;
+    steps[index++] = integrate(system, y, 0.0, outputs, settings, collector).accepted_steps;
+  }
+  EXPECT_GT(steps[0], 50 * steps[1]);
+}
+
+class BlowUp final : public OdeSystem {
+ public:
+  int size() const override { return 1; }
+  void rhs(const double* y, double, double* dydt) override { dydt[0] = y[0] * y[0]; }
+};
+
+TEST(Integrator, FiniteTimeBlowUpIsANumericalFailureWithTimeAndState) {
+  // y' = y^2, y(0) = 1 blows up at t = 1.
+  for (auto method : {IntegrationMethod::cash_karp54, IntegrationMethod::dopri5,
+                      IntegrationMethod::rosenbrock4}) {
+    BlowUp system;
+    std::vector<double> y = {1.0};
+    Collector collector;
+    try {
+      integrate(system, y, 0.0, {0.0, 0.5, 2.0}, {method, 1e-8, 1e-8, 0.0, 0.0, 100000}, collector);
+      FAIL() << "no failure reported by " << to_string(method);
+    } catch (const NumericalFailure& failure) {
+      EXPECT_NEAR(failure.time(), 1.0, 1e-2) << to_string(method) << ": " << failure.what();
+      EXPECT_EQ(failure.state().size(), 1u);
+      EXPECT_EQ(collector.times.size(), 2u);  // 0 and 0.5 were delivered
+    }
+  }
+}
+
+TEST(Integrator, StepBudgetIsEnforced) {
+  LinearSystem system(1.0);
+  std::vector<double> y = {1.0, 0.0, 1.0};
+  Collector collector;
+  IntegratorSettings settings;
+  settings.method = IntegrationMethod::cash_karp54;
+  settings.max_steps = 5;
+  settings.relative_tolerance = settings.absolute_tolerance = 1e-12;
+  EXPECT_THROW(integrate(system, y, 0.0, {0.0, 100.0}, settings, collector), NumericalFailure);
+}
+
+TEST(Integrator, RejectsMeaninglessSettings) {
+  LinearSystem system(1.0);
+  std::vector<double> y = {1.0, 0.0, 1.0};
+  Collector collector;
+  IntegratorSettings settings;
+  EXPECT_THROW(integrate(system, y, 0.0, {}, settings, collector), std::invalid_argument);
+  EXPECT_THROW(integrate(system, y, 1.0, {0.5, 2.0}, settings, collector), std::invalid_argument);
+  EXPECT_THROW(integrate(system, y, 0.0, {2.0, 1.0}, settings, collector), std::invalid_argument);
+  settings.relative_tolerance = 0.0;
+  EXPECT_THROW(integrate(system, y, 0.0, {1.0}, settings, collector), std::invalid_argument);
+  EXPECT_THROW(integration_method_from_string("euler"), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace fibreflow
