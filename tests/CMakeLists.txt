@@ -6,6 +6,7 @@ add_executable(fibreflow_unit_tests
   test_physics.cpp
   test_flows.cpp
   test_numerics.cpp
+  test_case_file.cpp
 )
 target_link_libraries(fibreflow_unit_tests PRIVATE fibreflow::core GTest::gtest_main
                       fibreflow_warnings fibreflow_sanitizers)

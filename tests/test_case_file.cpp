@@ -1,0 +1,179 @@
+// Case-file reading: every bad-input class gives one clear message naming
+// the key and the file line (issue: bad input), and good input round-trips.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+#include <string>
+
+#include "fibreflow/case_file.hpp"
+#include "fibreflow/errors.hpp"
+
+namespace fibreflow {
+namespace {
+
+const std::string valid_case = R"([fibre]
+length = 3.0e-3
+diameter = 3.0e-5
+bending_stiffness = 1.0e-11
+arc_angle_deg = 30.0
+modes = 3
+
+[flow]
+type = "simple-shear"
+shear_rate = 100.0
+
+[initial]
+midpoint = [0.0, 1.0e-3]
+orientation_deg = 90.0
+
+[integrator]
+end_time = 0.01
+)";
+
+std::string replace(std::string text, const std::string& from, const std::string& to) {
+  const auto at = text.find(from);
+  if (at == std::string::npos) throw std::logic_error("test text lacks: " + from);
+  return text.replace(at, from.size(), to);
+}
+
+// The message of the InputError that reading `text` raises.
+std::string error_of(const std::string& text) {
+  try {
+    read_case_text(text, "case.toml");
+  } catch (const InputError& error) {
+    EXPECT_EQ(error.status(), ExitStatus::input_error);
+    return error.what();
+  }
+  ADD_FAILURE() << "no InputError for:\n" << text;
+  return {};
+}
+
+TEST(CaseFile, ValidCaseIsReadWithDefaults) {
+  const CaseDescription c = read_case_text(valid_case, "case.toml");
+  EXPECT_DOUBLE_EQ(c.fibre.length, 3e-3);
+  EXPECT_NEAR(c.fibre.curvature, (30.0 * std::numbers::pi / 180.0) / 3e-3, 1e-12);
+  EXPECT_EQ(c.fibre.modes, 3);
+  EXPECT_EQ(c.fibre.quadrature.points, 32);
+  EXPECT_EQ(c.fluid.resistance, "cox");
+  EXPECT_DOUBLE_EQ(c.fluid.viscosity, 1e-3);
+  EXPECT_EQ(c.integrator.method, IntegrationMethod::rosenbrock4);
+  EXPECT_DOUBLE_EQ(c.initial.placement(2), std::numbers::pi / 2);
+  EXPECT_EQ(c.output.times.size(), 201u);  // default: 200 intervals
+  EXPECT_DOUBLE_EQ(c.output.times.back(), 0.01);
+  EXPECT_EQ(c.output.shape_times.size(), 11u);
+  EXPECT_EQ(c.echo["fibre"]["modes"], 3);
+  EXPECT_EQ(c.name, "case");
+}
+
+TEST(CaseFile, CentreOfCurvatureFormGivesTheMidpointFormPlacement) {
+  // Thesis set-up of 7.1.2: centre at (-r, 0), theta = -alpha0/2 puts the
+  // arc's midpoint at the origin with its tangent along +y.
+  const std::string text = replace(
+      replace(valid_case, "midpoint = [0.0, 1.0e-3]",
+              "centre_of_curvature = [-5.729577951308232e-3, 0.0]"),  // r = L / (pi/6)
+      "orientation_deg = 90.0", "theta_deg = -15.0");
+  const CaseDescription c = read_case_text(text, "case.toml");
+  EXPECT_NEAR(c.initial.placement(0), 0.0, 1e-9);
+  EXPECT_NEAR(c.initial.placement(1), 0.0, 1e-12);
+  EXPECT_NEAR(c.initial.placement(2), std::numbers::pi / 2, 1e-12);
+}
+
+struct BadInput {
+  std::string label;
+  std::string from;
+  std::string to;
+  std::string expected;  // substring of the message
+};
+
+class BadInputs : public ::testing::TestWithParam<BadInput> {};
+
+TEST_P(BadInputs, NameTheKeyAndLine) {
+  const BadInput& bad = GetParam();
+  const std::string message = error_of(replace(valid_case, bad.from, bad.to));
+  EXPECT_NE(message.find(bad.expected), std::string::npos)
+      << "message: " << message << "\nexpected to contain: " << bad.expected;
+  EXPECT_EQ(message.rfind("case.toml:", 0), 0u) << message;  // file:line first
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Classes, BadInputs,
+    ::testing::Values(
+        BadInput{"missing_key", "length = 3.0e-3\n", "",
+                 "case.toml:1: [fibre] missing required key 'length'"},
+        BadInput{"missing_table", "[integrator]\nend_time = 0.01\n", "",
+                 "missing required key 'integrator'"},
+        BadInput{"unknown_key", "modes = 3", "modes = 3\nbendng_stiffness = 2.0",
+                 "case.toml:7: [fibre] bendng_stiffness: unknown key"},
+        BadInput{"unknown_table", "[integrator]", "[integrater]\nx=1\n[integrator]",
+                 "[top level] integrater: unknown key"},
+        BadInput{"wrong_type_string", "length = 3.0e-3", "length = \"3 mm\"",
+                 "case.toml:2: [fibre] length: expected a number, got a string"},
+        BadInput{"wrong_type_float_for_integer", "modes = 3", "modes = 3.5",
+                 "case.toml:6: [fibre] modes: expected an integer, got a float"},
+        BadInput{"wrong_type_array", "midpoint = [0.0, 1.0e-3]", "midpoint = [0.0]",
+                 "[initial] midpoint: expected 2 numbers"},
+        BadInput{"length_not_positive", "length = 3.0e-3", "length = -3.0e-3",
+                 "case.toml:2: [fibre] length: must be positive, got -0.003"},
+        BadInput{"diameter_zero", "diameter = 3.0e-5", "diameter = 0.0",
+                 "[fibre] diameter: must be positive"},
+        BadInput{"stiffness_negative", "bending_stiffness = 1.0e-11", "bending_stiffness = -1.0",
+                 "[fibre] bending_stiffness: must be positive"},
+        BadInput{"viscosity_zero", "[flow]", "[fluid]\nviscosity = 0.0\n[flow]",
+                 "[fluid] viscosity: must be positive"},
+        BadInput{"arc_angle_too_large", "arc_angle_deg = 30.0", "arc_angle_deg = 190.0",
+                 "case.toml:5: [fibre] arc_angle_deg: must lie in [0, 180] degrees, got 190"},
+        BadInput{"arc_angle_negative", "arc_angle_deg = 30.0", "arc_angle_deg = -1.0",
+                 "[fibre] arc_angle_deg: must lie in [0, 180]"},
+        BadInput{"radius_too_small", "arc_angle_deg = 30.0", "radius_of_curvature = 0.5e-3",
+                 "[fibre] radius_of_curvature: arc angle L/r"},
+        BadInput{"modes_negative", "modes = 3", "modes = -1",
+                 "case.toml:6: [fibre] modes: must be >= 0, got -1"},
+        BadInput{"tolerance_zero", "end_time = 0.01", "end_time = 0.01\nrelative_tolerance = 0.0",
+                 "[integrator] relative_tolerance: must be positive"},
+        BadInput{"abs_tolerance_negative", "end_time = 0.01",
+                 "end_time = 0.01\nabsolute_tolerance = -1e-9",
+                 "[integrator] absolute_tolerance: must be positive"},
+        BadInput{"end_before_start", "end_time = 0.01", "end_time = -1.0",
+                 "[integrator] end_time: must be after start_time"},
+        BadInput{"unknown_method", "end_time = 0.01", "end_time = 0.01\nmethod = \"euler\"",
+                 "[integrator] method: unknown value 'euler'"},
+        BadInput{"unknown_flow", "type = \"simple-shear\"", "type = \"vortex\"",
+                 "case.toml:9: [flow] type: unknown value 'vortex'"},
+        BadInput{"both_curvature_keys", "arc_angle_deg = 30.0",
+                 "arc_angle_deg = 30.0\nradius_of_curvature = 1.0",
+                 "give either radius_of_curvature or arc_angle_deg"},
+        BadInput{"nan_value", "shear_rate = 100.0", "shear_rate = nan",
+                 "[flow] shear_rate: must be a finite number"},
+        BadInput{"syntax_error", "modes = 3", "modes = = 3",
+                 "case.toml:6:"},
+        BadInput{"output_times_outside", "end_time = 0.01",
+                 "end_time = 0.01\n[output]\ntimes = [0.0, 0.5]",
+                 "[output] times: times must lie within"},
+        BadInput{"too_few_quadrature_points", "modes = 3", "modes = 3\nquadrature_points = 4",
+                 "[fibre] quadrature_points: must lie in [m + 3, 4096]"},
+        BadInput{"modal_amplitudes_count", "orientation_deg = 90.0",
+                 "orientation_deg = 90.0\nmodal_amplitudes = [1e-5]",
+                 "[initial] modal_amplitudes: expected 3 amplitudes"}),
+    [](const auto& test_info) { return test_info.param.label; });
+
+TEST(CaseFile, CentreOfCurvatureNeedsACurvedFibre) {
+  std::string text = replace(valid_case, "arc_angle_deg = 30.0\n", "");
+  text = replace(text, "midpoint = [0.0, 1.0e-3]", "centre_of_curvature = [0.0, 0.0]");
+  text = replace(text, "orientation_deg = 90.0", "theta_deg = 0.0");
+  EXPECT_NE(error_of(text).find("a straight fibre has no centre of curvature"), std::string::npos);
+}
+
+TEST(CaseFile, UnreadableFileIsAnInputError) {
+  try {
+    read_case_file("no/such/case.toml");
+    FAIL();
+  } catch (const InputError& error) {
+    EXPECT_NE(std::string(error.what()).find("no/such/case.toml: case file not found"),
+              std::string::npos);
+  }
+  EXPECT_THROW(read_case_file("."), InputError);
+}
+
+}  // namespace
+}  // namespace fibreflow
