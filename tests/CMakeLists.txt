@@ -7,7 +7,42 @@ add_executable(fibreflow_unit_tests
   test_flows.cpp
   test_numerics.cpp
   test_case_file.cpp
+  test_output.cpp
 )
 target_link_libraries(fibreflow_unit_tests PRIVATE fibreflow::core GTest::gtest_main
                       fibreflow_warnings fibreflow_sanitizers)
 gtest_discover_tests(fibreflow_unit_tests DISCOVERY_TIMEOUT 60)
+
+# ---- command line: exit statuses and messages (docs/cli.md) ----------------
+set(expect ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect.sh)
+set(data ${CMAKE_CURRENT_SOURCE_DIR}/data)
+set(examples ${PROJECT_SOURCE_DIR}/examples)
+set(work ${CMAKE_CURRENT_BINARY_DIR}/cli-work)
+function(cli_test name status pattern)
+  add_test(NAME cli.${name}
+           COMMAND ${expect} ${status} ${pattern} ${work}/${name} -- $<TARGET_FILE:fibreflow> ${ARGN})
+endfunction()
+
+cli_test(version 0 "^fibreflow ${PROJECT_VERSION}$" --version)
+cli_test(help 0 "run.*Run a case file" --help)
+cli_test(no_command 1 "subcommand" )
+cli_test(missing_file 2 "no_such.toml: case file not found" run no_such.toml)
+cli_test(unknown_key 2 "unknown_key.toml:5: \\[fibre\\] modez: unknown key" run ${data}/unknown_key.toml)
+cli_test(malformed 2 "malformed.toml:3:[0-9]+: TOML syntax error" run ${data}/malformed.toml)
+cli_test(non_physical 2 "negative_stiffness.toml:4: \\[fibre\\] bending_stiffness: must be positive"
+         run ${data}/negative_stiffness.toml)
+cli_test(numerical_failure 3 "numerical failure at t = .* more than 50 steps"
+         run ${data}/step_budget.toml -q)
+cli_test(check_prints_resolved_case 0 "\"normal_resistance\"" check ${examples}/shear_rigid_straight.toml)
+cli_test(run_example 0 "completed 'shear_rigid_straight' with cash-karp54"
+         run ${examples}/shear_rigid_straight.toml -o out)
+
+# Refuses an existing, non-empty output folder; --force overwrites it.
+add_test(NAME cli.refuses_existing_output
+         COMMAND ${expect} 4 "taken: output folder exists and is not empty" ${work}/refuses
+                 --setup "mkdir taken && touch taken/precious" --
+                 $<TARGET_FILE:fibreflow> run ${examples}/shear_rigid_straight.toml -o taken)
+add_test(NAME cli.force_overwrites_output
+         COMMAND ${expect} 0 "completed" ${work}/force
+                 --setup "mkdir taken && touch taken/precious" --
+                 $<TARGET_FILE:fibreflow> run ${examples}/shear_rigid_straight.toml -o taken --force)

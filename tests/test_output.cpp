@@ -1,0 +1,146 @@
+// Outputs of a run: files, columns with units, VTK series, summary, and
+// what a failed run leaves behind.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+
+#include "fibreflow/case_file.hpp"
+#include "fibreflow/errors.hpp"
+#include "fibreflow/simulation.hpp"
+
+namespace fibreflow {
+namespace {
+namespace fs = std::filesystem;
+
+const std::string small_case = R"([case]
+name = "output-test"
+[fibre]
+length = 3.0e-3
+diameter = 3.0e-5
+bending_stiffness = 1.0e-11
+arc_angle_deg = 30.0
+modes = 2
+[flow]
+type = "planar-extension"
+strain_rate = 100.0
+[initial]
+orientation_deg = 30.0
+[integrator]
+end_time = 0.002
+[output]
+interval = 0.0005
+shape_times = [0.0, 0.001, 0.002]
+shape_points = 5
+)";
+
+std::string read_text(const fs::path& path) {
+  std::ifstream in(path);
+  std::stringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+std::vector<std::string> lines_of(const fs::path& path) {
+  std::vector<std::string> lines;
+  std::ifstream in(path);
+  for (std::string line; std::getline(in, line);) lines.push_back(line);
+  return lines;
+}
+
+class OutputTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    folder_ = fs::temp_directory_path() /
+              ("fibreflow-test-" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+    fs::remove_all(folder_);
+  }
+  void TearDown() override { fs::remove_all(folder_); }
+  fs::path folder_;
+};
+
+TEST_F(OutputTest, RunWritesSeriesShapesVtkAndSummary) {
+  const CaseDescription c = read_case_text(small_case, "small.toml");
+  const RunReport report = run_case(c, folder_, {});
+  EXPECT_EQ(report.status, "completed");
+
+  const auto series = lines_of(folder_ / "time_series.csv");
+  ASSERT_EQ(series.size(), 1u + 5u);  // header + t = 0, 0.5, 1, 1.5, 2 ms
+  EXPECT_EQ(series[0],
+            "time_s,X_m,Y_m,phi_rad,eta_1_m,eta_2_m,midpoint_deflection_m,centroid_x_m,"
+            "centroid_y_m,orientation_rad,elastic_energy_J,step_size_s");
+  EXPECT_EQ(series[5].substr(0, 6), "0.002,");
+  for (const auto& row : series)
+    EXPECT_EQ(std::count(row.begin(), row.end(), ','), 11) << row;
+
+  const auto shapes = lines_of(folder_ / "shapes.csv");
+  EXPECT_EQ(shapes.size(), 1u + 3u * 5u);
+  EXPECT_EQ(shapes[0], "time_s,point,s_m,x_m,y_m,deflection_m");
+
+  const std::string pvd = read_text(folder_ / "shapes.pvd");
+  EXPECT_NE(pvd.find(R"(<DataSet timestep="0.001" part="0" file="shapes/shape_00001.vtp"/>)"),
+            std::string::npos);
+  const std::string vtp = read_text(folder_ / "shapes" / "shape_00002.vtp");
+  EXPECT_NE(vtp.find(R"(<Piece NumberOfPoints="5" NumberOfLines="1">)"), std::string::npos);
+  EXPECT_NE(vtp.find("</VTKFile>"), std::string::npos);
+
+  const auto summary = nlohmann::json::parse(read_text(folder_ / "summary.json"));
+  EXPECT_EQ(summary["status"], "completed");
+  EXPECT_EQ(summary["inputs"]["fibre"]["modes"], 2);
+  EXPECT_EQ(summary["integrator"]["method"], "rosenbrock4");
+  EXPECT_GT(summary["statistics"]["rhs_evaluations"].get<long>(), 0);
+  EXPECT_GT(summary["statistics"]["accepted_steps"].get<long>(), 0);
+  EXPECT_TRUE(summary["statistics"].contains("wall_time_s"));
+  EXPECT_DOUBLE_EQ(summary["last_output"]["time_s"].get<double>(), 0.002);
+  EXPECT_FALSE(fs::exists(folder_ / "summary.json.tmp"));
+}
+
+TEST_F(OutputTest, ExistingOutputFolderIsRefusedUnlessOverwriting) {
+  const CaseDescription c = read_case_text(small_case, "small.toml");
+  run_case(c, folder_, {});
+  try {
+    run_case(c, folder_, {});
+    FAIL() << "second run into the same folder was not refused";
+  } catch (const OutputError& error) {
+    EXPECT_NE(std::string(error.what()).find("exists and is not empty"), std::string::npos);
+    EXPECT_EQ(error.status(), ExitStatus::output_error);
+  }
+  RunOptions overwrite;
+  overwrite.overwrite = true;
+  EXPECT_EQ(run_case(c, folder_, overwrite).status, "completed");
+}
+
+TEST_F(OutputTest, NumericalFailureKeepsOutputAndSaysSoInTheSummary) {
+  // A stiff case on the explicit method with a step budget it cannot meet.
+  std::string text = small_case;
+  text.replace(text.find("end_time = 0.002"), 16,
+               "end_time = 0.002\nmethod = \"cash-karp54\"\nmax_steps = 40\n"
+               "relative_tolerance = 1e-10\nabsolute_tolerance = 1e-12");
+  text.replace(text.find("modes = 2"), 9, "modes = 8");
+  text.replace(text.find("interval = 0.0005"), 17, "interval = 0.00001");
+  const CaseDescription c = read_case_text(text, "failing.toml");
+  try {
+    run_case(c, folder_, {});
+    FAIL() << "the step budget was not enforced";
+  } catch (const NumericalFailure& failure) {
+    EXPECT_GT(failure.time(), 0.0);
+    EXPECT_LT(failure.time(), 0.002);
+    EXPECT_EQ(failure.state().size(), 11u);
+  }
+  const auto summary = nlohmann::json::parse(read_text(folder_ / "summary.json"));
+  EXPECT_EQ(summary["status"], "failed");
+  EXPECT_NE(summary["failure"]["reason"].get<std::string>().find("max_steps"), std::string::npos);
+  EXPECT_GT(summary["failure"]["time_s"].get<double>(), 0.0);
+  const auto series = lines_of(folder_ / "time_series.csv");
+  EXPECT_GT(series.size(), 1u);     // rows written before the failure are kept
+  EXPECT_LT(series.size(), 201u);   // and the run did not pretend to finish
+  EXPECT_EQ(summary["time_series_rows"].get<std::size_t>(), series.size() - 1);
+  const std::string raw = read_text(folder_ / "time_series.csv");
+  EXPECT_EQ(raw.back(), '\n');      // whole rows only
+}
+
+}  // namespace
+}  // namespace fibreflow
