@@ -98,8 +98,7 @@ FibreModel::FibreModel(FibreProperties properties, ResistanceCoefficients resist
   }
   normal_weights_ = resistance_.normal * weights_;
   tangential_weights_ = resistance_.tangential * weights_;
-  weighted_basis_ = basis_ * normal_weights_.asDiagonal();
-  modal_block_ = weighted_basis_ * basis_.transpose();
+  modal_block_ = basis_ * normal_weights_.asDiagonal() * basis_.transpose();
 }
 
 Eigen::VectorXd FibreModel::mode_shapes(double s) const {
@@ -179,8 +178,6 @@ void FibreModel::assemble(const Eigen::VectorXd& q, double t, const FlowField& f
   ws.points.resize(2, N);
   ws.normal_rows.resize(3, N);
   ws.tangential_rows.resize(3, N);
-  ws.normal_load.resize(N);
-  ws.tangential_load.resize(N);
 
   Eigen::VectorXd& u = ws.deflections;
   if (m > 0) {
@@ -203,27 +200,38 @@ void FibreModel::assemble(const Eigen::VectorXd& q, double t, const FlowField& f
     ws.tangential_rows(2, k) = perp_dot(p, tau);
   }
   flow.velocities(ws.points, t, ws.velocities);
+
+  // One pass over the nodes accumulates the rigid 3 x 3 block, the rigid x
+  // modal coupling (3 x m) and both parts of F, with no temporaries.
+  Eigen::Matrix3d rigid = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d rigid_force = Eigen::Vector3d::Zero();
+  ws.coupling.setZero(3, m);
+  ws.modal_force.setZero(m);
   for (int k = 0; k < N; ++k) {
-    const double Un = ws.velocities(0, k) * ws.normal_rows(0, k) +
-                      ws.velocities(1, k) * ws.normal_rows(1, k);
-    const double Ut = ws.velocities(0, k) * ws.tangential_rows(0, k) +
-                      ws.velocities(1, k) * ws.tangential_rows(1, k);
-    ws.normal_load(k) = normal_weights_(k) * Un;
-    ws.tangential_load(k) = tangential_weights_(k) * Ut;
+    const Eigen::Vector3d a = ws.normal_rows.col(k);
+    const Eigen::Vector3d b = ws.tangential_rows.col(k);
+    const Vec2 U = ws.velocities.col(k);
+    const double normal_load = normal_weights_(k) * (U.x() * a(0) + U.y() * a(1));
+    const double tangential_load = tangential_weights_(k) * (U.x() * b(0) + U.y() * b(1));
+    const Eigen::Vector3d wa = normal_weights_(k) * a;
+    rigid.noalias() += wa * a.transpose() + (tangential_weights_(k) * b) * b.transpose();
+    rigid_force += normal_load * a + tangential_load * b;
+    for (int i = 0; i < m; ++i) {
+      const double shape = basis_(i, k);
+      ws.coupling.col(i) += shape * wa;
+      ws.modal_force(i) += shape * normal_load;
+    }
   }
 
   M.resize(n, n);
   F.resize(n);
-  M.topLeftCorner<3, 3>().noalias() =
-      ws.normal_rows * normal_weights_.asDiagonal() * ws.normal_rows.transpose() +
-      ws.tangential_rows * tangential_weights_.asDiagonal() * ws.tangential_rows.transpose();
-  F.head<3>().noalias() =
-      ws.normal_rows * ws.normal_load + ws.tangential_rows * ws.tangential_load;
+  M.topLeftCorner<3, 3>() = rigid;
+  F.head<3>() = rigid_force;
   if (m > 0) {
-    M.topRightCorner(3, m).noalias() = ws.normal_rows * weighted_basis_.transpose();
-    M.bottomLeftCorner(m, 3) = M.topRightCorner(3, m).transpose();
+    M.topRightCorner(3, m) = ws.coupling;
+    M.bottomLeftCorner(m, 3) = ws.coupling.transpose();
     M.bottomRightCorner(m, m) = modal_block_;
-    F.tail(m).noalias() = basis_ * ws.normal_load;
+    F.tail(m) = ws.modal_force;
   }
 }
 

@@ -50,8 +50,8 @@ struct AssemblyWorkspace {
   Eigen::Matrix2Xd velocities;  // U(R(s_k), t), 2 x N
   Eigen::Matrix3Xd normal_rows;      // J_j(s_k).n for the rigid coordinates, 3 x N
   Eigen::Matrix3Xd tangential_rows;  // J_j(s_k).t for the rigid coordinates, 3 x N
-  Eigen::VectorXd normal_load;       // w_k k_n U_n(s_k), N
-  Eigen::VectorXd tangential_load;   // w_k k_t U_t(s_k), N
+  Eigen::Matrix3Xd coupling;         // rigid x modal block of M, 3 x m
+  Eigen::VectorXd modal_force;       // modal part of F, m
   Eigen::VectorXd deflections;       // u(s_k), N
 };
 
@@ -125,7 +125,6 @@ class FibreModel {
   Eigen::Matrix2Xd rest_tangents_;   // tau(s_k)
   Eigen::Matrix2Xd rest_normals_;    // nu(s_k)
   Eigen::MatrixXd basis_;            // sin(i pi (s_k + L/2)/L), m x N
-  Eigen::MatrixXd weighted_basis_;   // k_n w_k sin(...), m x N
   Eigen::MatrixXd modal_block_;      // k_n int sin_i sin_j ds, m x m (constant)
 };
 

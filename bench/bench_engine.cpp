@@ -1,0 +1,97 @@
+// Engine benchmarks (docs/performance.md): one validation trajectory
+// (m = 3, 3 ms of fibre time) per integrator, and one right-hand-side
+// evaluation for several m and quadrature sizes.
+#include <benchmark/benchmark.h>
+
+#include <memory>
+#include <numbers>
+#include <vector>
+
+#include "fibreflow/analytic_flows.hpp"
+#include "fibreflow/fibre_dynamics.hpp"
+#include "fibreflow/fibre_model.hpp"
+#include "fibreflow/integrator.hpp"
+
+namespace {
+
+using namespace fibreflow;
+
+std::shared_ptr<FibreModel> validation_model(int modes, int points) {
+  FibreProperties properties{CircularArc(3e-3, (2.0 * std::numbers::pi / 180.0) / 3e-3), 3e-5,
+                             1e-11, modes};
+  return std::make_shared<FibreModel>(properties, cox_coefficients(1e-3, 3e-3, 3e-5),
+                                      QuadratureSpec{points, 2});
+}
+
+FlowPtr validation_flow(const FibreModel& model) {
+  return std::make_shared<ValidationFlow>(9.6e-3 / model.resistance().normal, 0.0, 3e-3);
+}
+
+class Discard final : public IntegrationObserver {
+ public:
+  void at_output(double, const std::vector<double>& y, double) override {
+    benchmark::DoNotOptimize(y.data());
+  }
+};
+
+// The thesis's validation case of 7.1.3 (r = 85.9 mm, 2 deg, m = 3) from
+// rest to 3 ms, 11 outputs, tolerances 1e-6 relative / 1e-9 absolute (on
+// the state scaled by L).
+void BM_ValidationTrajectory(benchmark::State& state) {
+  const auto method = static_cast<IntegrationMethod>(state.range(0));
+  auto model = validation_model(3, 32);
+  auto flow = validation_flow(*model);
+  std::vector<double> outputs;
+  for (int k = 0; k <= 10; ++k) outputs.push_back(3e-4 * k);
+  IntegratorSettings settings;
+  settings.method = method;
+  IntegrationStats stats;
+  for (auto _ : state) {
+    FibreDynamics dynamics(model, flow);
+    FibreOdeSystem system(dynamics);
+    Eigen::VectorXd q0 = Eigen::VectorXd::Zero(model->dof());
+    q0.head<3>() = placement_from_centre_of_curvature(model->properties().rest_shape,
+                                                      Vec2(-85.9e-3, 0.0), -std::numbers::pi / 180.0);
+    std::vector<double> y = system.to_scaled(q0);
+    Discard discard;
+    stats = integrate(system, y, 0.0, outputs, settings, discard);
+    benchmark::DoNotOptimize(y.data());
+  }
+  state.SetLabel(to_string(method));
+  state.counters["steps"] = static_cast<double>(stats.accepted_steps);
+  state.counters["rhs"] = static_cast<double>(stats.rhs_evaluations);
+}
+BENCHMARK(BM_ValidationTrajectory)
+    ->Arg(static_cast<int>(IntegrationMethod::cash_karp54))
+    ->Arg(static_cast<int>(IntegrationMethod::dopri5))
+    ->Arg(static_cast<int>(IntegrationMethod::rosenbrock4))
+    ->Unit(benchmark::kMicrosecond);
+
+// One qdot = M^{-1}(F - G q): assembly at N points plus the n x n solve.
+void BM_RightHandSide(benchmark::State& state) {
+  const int modes = static_cast<int>(state.range(0));
+  const int points = static_cast<int>(state.range(1));
+  auto model = validation_model(modes, points);
+  FibreDynamics dynamics(model, validation_flow(*model));
+  Eigen::VectorXd q = Eigen::VectorXd::Zero(model->dof());
+  q(2) = std::numbers::pi / 2;
+  for (int i = 0; i < modes; ++i) q(3 + i) = 1e-5 / (i + 1);
+  Eigen::VectorXd qdot(model->dof());
+  for (auto _ : state) {
+    dynamics.velocity(q, 0.0, qdot);
+    benchmark::DoNotOptimize(qdot.data());
+  }
+}
+BENCHMARK(BM_RightHandSide)
+    ->Args({3, 32})
+    ->Args({1, 32})
+    ->Args({8, 48})
+    ->Args({16, 80})
+    ->Args({3, 16})
+    ->Args({3, 64})
+    ->Args({3, 128})
+    ->Unit(benchmark::kNanosecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();
