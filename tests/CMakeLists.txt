@@ -46,3 +46,7 @@ add_test(NAME cli.force_overwrites_output
          COMMAND ${expect} 0 "completed" ${work}/force
                  --setup "mkdir taken && touch taken/precious" --
                  $<TARGET_FILE:fibreflow> run ${examples}/shear_rigid_straight.toml -o taken --force)
+
+# The convergence tables of docs/convergence.md, regenerated and checked.
+add_test(NAME convergence_tables
+         COMMAND $<TARGET_FILE:convergence_tables> ${CMAKE_CURRENT_BINARY_DIR}/convergence.md)

@@ -1,0 +1,175 @@
+// Writes the convergence tables of docs/convergence.md: static deflection
+// against the number of modes, the quadrature rule and the integrator
+// tolerance. Exits non-zero if a table does not converge as it should, so
+// CTest runs it as a check.
+//
+//   convergence_tables [OUTPUT.md]
+#include <fmt/format.h>
+#include <fmt/os.h>
+
+#include <cmath>
+#include <cstdio>
+#include <numbers>
+#include <string>
+#include <vector>
+
+#include "fibreflow/analytic_flows.hpp"
+#include "fibreflow/fibre_dynamics.hpp"
+#include "fibreflow/fibre_model.hpp"
+#include "fibreflow/integrator.hpp"
+
+namespace {
+
+using namespace fibreflow;
+constexpr double pi = std::numbers::pi;
+constexpr double length = 3e-3, stiffness = 1e-11, diameter = 3e-5, peak_load = 9.6e-3;
+const double beam_theory = 7.0 * peak_load * std::pow(length, 4) / (1920.0 * stiffness);
+
+class Last final : public IntegrationObserver {
+ public:
+  void at_output(double, const std::vector<double>& y, double) override { state = y; }
+  std::vector<double> state;
+};
+
+struct Result {
+  double deflection;
+  IntegrationStats stats;
+};
+
+// Midpoint deflection of the validation case (straight, L = 3 mm) at `end`.
+Result deflection(int modes, QuadratureSpec quadrature, double end, IntegratorSettings settings) {
+  FibreProperties properties{CircularArc::straight(length), diameter, stiffness, modes};
+  auto model = std::make_shared<FibreModel>(properties, cox_coefficients(1e-3, length, diameter),
+                                            quadrature);
+  FibreDynamics dynamics(model, std::make_shared<ValidationFlow>(
+                                    peak_load / model->resistance().normal, 0.0, length));
+  FibreOdeSystem system(dynamics);
+  Eigen::VectorXd q0 = Eigen::VectorXd::Zero(model->dof());
+  q0(2) = pi / 2;
+  std::vector<double> y = system.to_scaled(q0);
+  Last last;
+  const IntegrationStats stats = integrate(system, y, 0.0, {end}, settings, last);
+  return {-model->midpoint_deflection(system.to_physical(last.state)), stats};
+}
+
+IntegratorSettings tight() {
+  IntegratorSettings settings;
+  settings.relative_tolerance = 1e-12;
+  settings.absolute_tolerance = 1e-14;
+  return settings;
+}
+
+int failures = 0;
+void require(bool condition, const std::string& what) {
+  if (!condition) {
+    std::fprintf(stderr, "convergence_tables: NOT CONVERGED: %s\n", what.c_str());
+    ++failures;
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string text;
+  auto out = std::back_inserter(text);
+  fmt::format_to(out,
+                 "# Convergence tables\n\n"
+                 "Written by `tools/convergence_tables` (built with the project; run it as\n"
+                 "`build/release/tools/convergence_tables docs/convergence.md`). Case: the static\n"
+                 "deflection of model.md 7.1 (straight fibre, L = 3 mm, EI = 1e-11 N m^2,\n"
+                 "k_n U* = 9.6e-3 N/m, Cox coefficients, d = 30 um), relaxed for 20 ms.\n"
+                 "Exact beam-theory deflection 7 F L^4/(1920 EI) = {:.6f} mm.\n\n",
+                 beam_theory * 1e3);
+
+  // 1. Modes.
+  fmt::format_to(out,
+                 "## Number of modes m\n\n"
+                 "Quadrature: the default rule for each m. Only odd modes are loaded, so even m\n"
+                 "repeat the odd m below them. The loaded coefficients fall like i^-5 with\n"
+                 "alternating sign, so the error interleaves two sequences (m = 1, 5, 9, ... and\n"
+                 "m = 3, 7, 11, ...); the observed order p is taken between m - 4 and m and\n"
+                 "reaches 4 and more once the series is in its asymptotic range (m >= 9).\n\n"
+                 "| m | deflection (mm) | relative error | observed order p (m - 4 to m) |\n"
+                 "| --- | --- | --- | --- |\n");
+  std::vector<double> errors(17, 0.0);
+  for (int m = 1; m <= 16; ++m) {
+    const Result r = deflection(m, FibreModel::default_quadrature(m), 0.02, tight());
+    errors[m] = std::abs(r.deflection / beam_theory - 1.0);
+    std::string order;
+    if (m % 2 == 1 && m > 4) {
+      order = fmt::format("{:.2f}", std::log(errors[m - 4] / errors[m]) /
+                                        std::log(static_cast<double>(m) / (m - 4)));
+      require(errors[m] < errors[m - 4], fmt::format("modes: error at m = {} not below m = {}",
+                                                     m, m - 4));
+    }
+    fmt::format_to(out, "| {} | {:.9f} | {:.3e} | {} |\n", m, r.deflection * 1e3, errors[m],
+                   order);
+  }
+  const double previous_error = errors[15];
+  require(previous_error < 1e-5, "modes: m = 15 error not below 1e-5");
+
+  // 2. Quadrature.
+  fmt::format_to(out,
+                 "\n## Quadrature points (m = 3)\n\n"
+                 "Error against the same m = 3 model with 2 x 256 points. The load |Y| has a kink\n"
+                 "at the midpoint: one panel converges only algebraically; two panels split there\n"
+                 "integrate it to rounding once the sines are resolved (the default is 2 panels,\n"
+                 "max(32, 4m + 16) points).\n\n"
+                 "| points | 1 panel: relative error | 2 panels: relative error |\n"
+                 "| --- | --- | --- |\n");
+  const double reference = deflection(3, {512, 2}, 0.02, tight()).deflection;
+  double last_two_panel = 0.0;
+  for (int points : {8, 12, 16, 24, 32, 48, 64, 128}) {
+    const double one = std::abs(deflection(3, {points, 1}, 0.02, tight()).deflection / reference - 1);
+    const double two = std::abs(deflection(3, {points, 2}, 0.02, tight()).deflection / reference - 1);
+    fmt::format_to(out, "| {} | {:.3e} | {:.3e} |\n", points, one, two);
+    if (points == 32) {
+      require(two < 1e-9, "quadrature: default 2 x 16 points not converged to 1e-9");
+      require(one > 100 * two, "quadrature: the midpoint panel split shows no gain");
+    }
+    last_two_panel = two;
+  }
+  require(last_two_panel < 1e-9, "quadrature: 128 points not converged");
+
+  // 3. Tolerance: the transient at t = 0.1 ms, where the deflection is
+  // about half its final value, against each method at 1e-13.
+  fmt::format_to(out,
+                 "\n## Integrator tolerance (m = 3, deflection at t = 0.1 ms, in the transient)\n\n"
+                 "Relative and absolute tolerance set equal (the state is scaled by L). Error\n"
+                 "against rosenbrock4 at 1e-13. Steps and right-hand-side evaluations show the\n"
+                 "cost; the stiff method needs far fewer of both.\n\n"
+                 "| method | tolerance | relative error | steps | rhs evaluations |\n"
+                 "| --- | --- | --- | --- | --- |\n");
+  IntegratorSettings best = tight();
+  best.relative_tolerance = best.absolute_tolerance = 1e-13;
+  const double transient = deflection(3, FibreModel::default_quadrature(3), 1e-4, best).deflection;
+  for (auto method : {IntegrationMethod::cash_karp54, IntegrationMethod::dopri5,
+                      IntegrationMethod::rosenbrock4}) {
+    double previous = 1.0;
+    for (double tolerance : {1e-4, 1e-6, 1e-8, 1e-10}) {
+      IntegratorSettings settings;
+      settings.method = method;
+      settings.relative_tolerance = settings.absolute_tolerance = tolerance;
+      const Result r = deflection(3, FibreModel::default_quadrature(3), 1e-4, settings);
+      const double error = std::abs(r.deflection / transient - 1.0);
+      fmt::format_to(out, "| {} | {:.0e} | {:.3e} | {} | {} |\n", to_string(method), tolerance,
+                     error, r.stats.accepted_steps, r.stats.rhs_evaluations);
+      require(error < 100 * tolerance,
+              fmt::format("tolerance: {} at {:g} misses by {:.3g}", to_string(method), tolerance, error));
+      require(error < previous || error < 1e-11,
+              fmt::format("tolerance: {} error did not fall at {:g}", to_string(method), tolerance));
+      previous = error;
+    }
+  }
+
+  if (argc > 1) {
+    std::FILE* file = std::fopen(argv[1], "w");
+    if (!file || std::fputs(text.c_str(), file) < 0 || std::fclose(file) != 0) {
+      std::fprintf(stderr, "convergence_tables: cannot write %s\n", argv[1]);
+      return 4;
+    }
+  } else {
+    std::fputs(text.c_str(), stdout);
+  }
+  return failures == 0 ? 0 : 1;
+}
