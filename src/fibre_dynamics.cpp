@@ -7,7 +7,7 @@
 namespace fibreflow {
 
 FibreDynamics::FibreDynamics(std::shared_ptr<const FibreModel> model, FlowPtr flow)
-    : model_(std::move(model)), flow_(std::move(flow)), cholesky_(model_ ? model_->dof() : 0) {
+    : model_(std::move(model)), flow_(std::move(flow)) {
   if (!model_ || !flow_) throw std::invalid_argument("FibreDynamics needs a model and a flow");
   resistance_matrix_.resize(model_->dof(), model_->dof());
   fluid_force_.resize(model_->dof());
@@ -27,11 +27,25 @@ void FibreDynamics::velocity(const Eigen::VectorXd& q, double t, Eigen::VectorXd
   if (m > 0) rhs_.tail(m) -= stiffness.cwiseProduct(q.tail(m));
   for (const auto& source : force_sources_) source->add_to(*model_, q, t, rhs_);
 
-  cholesky_.compute(resistance_matrix_);
-  if (cholesky_.info() != Eigen::Success)
+  Eigen::Matrix3d schur = resistance_matrix_.topLeftCorner<3, 3>();
+  Eigen::Vector3d rigid_rhs = rhs_.head<3>();
+  if (m > 0) {
+    const auto coupling = resistance_matrix_.topRightCorner(3, m);
+    coupling_times_inverse_.noalias() = coupling * model_->modal_block_inverse();
+    schur.noalias() -= coupling_times_inverse_ * coupling.transpose();
+    rigid_rhs.noalias() -= coupling_times_inverse_ * rhs_.tail(m);
+  }
+  const Eigen::LLT<Eigen::Matrix3d> cholesky(schur);
+  if (cholesky.info() != Eigen::Success)
     throw NumericalFailure("resistance matrix is not positive definite (singular)", t,
                            std::vector<double>(q.data(), q.data() + q.size()));
-  qdot = cholesky_.solve(rhs_);
+  qdot.resize(model_->dof());
+  qdot.head<3>() = cholesky.solve(rigid_rhs);
+  if (m > 0) {
+    modal_rhs_ = rhs_.tail(m);
+    modal_rhs_.noalias() -= resistance_matrix_.topRightCorner(3, m).transpose() * qdot.head<3>();
+    qdot.tail(m).noalias() = model_->modal_block_inverse() * modal_rhs_;
+  }
   if (!qdot.allFinite())
     throw NumericalFailure("non-finite velocity (check the flow field at the fibre)", t,
                            std::vector<double>(q.data(), q.data() + q.size()));

@@ -99,6 +99,12 @@ FibreModel::FibreModel(FibreProperties properties, ResistanceCoefficients resist
   normal_weights_ = resistance_.normal * weights_;
   tangential_weights_ = resistance_.tangential * weights_;
   modal_block_ = basis_ * normal_weights_.asDiagonal() * basis_.transpose();
+  if (m > 0) {
+    const Eigen::LLT<Eigen::MatrixXd> modal_cholesky(modal_block_);
+    if (modal_cholesky.info() != Eigen::Success)
+      throw std::invalid_argument("too few quadrature points to resolve the modes");
+    modal_block_inverse_ = modal_cholesky.solve(Eigen::MatrixXd::Identity(m, m));
+  }
 }
 
 Eigen::VectorXd FibreModel::mode_shapes(double s) const {
@@ -179,49 +185,79 @@ void FibreModel::assemble(const Eigen::VectorXd& q, double t, const FlowField& f
   ws.normal_rows.resize(3, N);
   ws.tangential_rows.resize(3, N);
 
-  Eigen::VectorXd& u = ws.deflections;
-  if (m > 0) {
-    u.noalias() = basis_.transpose() * q.tail(m);
-  } else {
-    u.setZero(N);
-  }
-
+  // Raw pointers into the tables keep the loop free of Eigen's index
+  // bookkeeping; all arrays are column-major with 2 or 3 rows.
+  const double* amplitudes = q.data() + 3;
+  const double* rest_position = rest_positions_.data();
+  const double* rest_tangent = rest_tangents_.data();
+  const double* rest_normal = rest_normals_.data();
+  const double* shapes = basis_.data();
+  double* point = ws.points.data();
+  double* a = ws.normal_rows.data();
+  double* b = ws.tangential_rows.data();
+  const double X = q(0);
+  const double Y = q(1);
   for (int k = 0; k < N; ++k) {
-    const Vec2 nu = rest_normals_.col(k);
-    const Vec2 tau = rest_tangents_.col(k);
-    const Vec2 p = rest_positions_.col(k) + u(k) * nu;
-    ws.points(0, k) = q(0) + c * p.x() - s * p.y();
-    ws.points(1, k) = q(1) + s * p.x() + c * p.y();
-    ws.normal_rows(0, k) = c * nu.x() - s * nu.y();
-    ws.normal_rows(1, k) = s * nu.x() + c * nu.y();
-    ws.normal_rows(2, k) = perp_dot(p, nu);
-    ws.tangential_rows(0, k) = c * tau.x() - s * tau.y();
-    ws.tangential_rows(1, k) = s * tau.x() + c * tau.y();
-    ws.tangential_rows(2, k) = perp_dot(p, tau);
+    double u = 0.0;
+    for (int i = 0; i < m; ++i) u += shapes[m * k + i] * amplitudes[i];
+    const double nu_x = rest_normal[2 * k], nu_y = rest_normal[2 * k + 1];
+    const double tau_x = rest_tangent[2 * k], tau_y = rest_tangent[2 * k + 1];
+    const double p_x = rest_position[2 * k] + u * nu_x;
+    const double p_y = rest_position[2 * k + 1] + u * nu_y;
+    point[2 * k] = X + c * p_x - s * p_y;
+    point[2 * k + 1] = Y + s * p_x + c * p_y;
+    a[3 * k] = c * nu_x - s * nu_y;
+    a[3 * k + 1] = s * nu_x + c * nu_y;
+    a[3 * k + 2] = -p_y * nu_x + p_x * nu_y;  // perp(p).nu
+    b[3 * k] = c * tau_x - s * tau_y;
+    b[3 * k + 1] = s * tau_x + c * tau_y;
+    b[3 * k + 2] = -p_y * tau_x + p_x * tau_y;  // perp(p).tau
   }
   flow.velocities(ws.points, t, ws.velocities);
 
-  // One pass over the nodes accumulates the rigid 3 x 3 block, the rigid x
-  // modal coupling (3 x m) and both parts of F, with no temporaries.
-  Eigen::Matrix3d rigid = Eigen::Matrix3d::Zero();
-  Eigen::Vector3d rigid_force = Eigen::Vector3d::Zero();
+  // One pass over the nodes accumulates the rigid 3 x 3 block (upper
+  // triangle), the rigid x modal coupling (3 x m) and both parts of F, in
+  // scalars: no temporaries, nothing the compiler cannot keep in registers.
+  double r00 = 0, r01 = 0, r02 = 0, r11 = 0, r12 = 0, r22 = 0;
+  double f0 = 0, f1 = 0, f2 = 0;
   ws.coupling.setZero(3, m);
   ws.modal_force.setZero(m);
+  double* coupling = ws.coupling.data();
+  double* modal_force = ws.modal_force.data();
+  const double* velocity = ws.velocities.data();
+  const double* normal_weight = normal_weights_.data();
+  const double* tangential_weight = tangential_weights_.data();
   for (int k = 0; k < N; ++k) {
-    const Eigen::Vector3d a = ws.normal_rows.col(k);
-    const Eigen::Vector3d b = ws.tangential_rows.col(k);
-    const Vec2 U = ws.velocities.col(k);
-    const double normal_load = normal_weights_(k) * (U.x() * a(0) + U.y() * a(1));
-    const double tangential_load = tangential_weights_(k) * (U.x() * b(0) + U.y() * b(1));
-    const Eigen::Vector3d wa = normal_weights_(k) * a;
-    rigid.noalias() += wa * a.transpose() + (tangential_weights_(k) * b) * b.transpose();
-    rigid_force += normal_load * a + tangential_load * b;
+    const double* ak = a + 3 * k;
+    const double* bk = b + 3 * k;
+    const double Ux = velocity[2 * k];
+    const double Uy = velocity[2 * k + 1];
+    const double wn = normal_weight[k];
+    const double wt = tangential_weight[k];
+    const double normal_load = wn * (Ux * ak[0] + Uy * ak[1]);
+    const double tangential_load = wt * (Ux * bk[0] + Uy * bk[1]);
+    const double wa0 = wn * ak[0], wa1 = wn * ak[1], wa2 = wn * ak[2];
+    const double wb0 = wt * bk[0], wb1 = wt * bk[1], wb2 = wt * bk[2];
+    r00 += wa0 * ak[0] + wb0 * bk[0];
+    r01 += wa0 * ak[1] + wb0 * bk[1];
+    r02 += wa0 * ak[2] + wb0 * bk[2];
+    r11 += wa1 * ak[1] + wb1 * bk[1];
+    r12 += wa1 * ak[2] + wb1 * bk[2];
+    r22 += wa2 * ak[2] + wb2 * bk[2];
+    f0 += normal_load * ak[0] + tangential_load * bk[0];
+    f1 += normal_load * ak[1] + tangential_load * bk[1];
+    f2 += normal_load * ak[2] + tangential_load * bk[2];
+    const double* shape = shapes + m * k;
     for (int i = 0; i < m; ++i) {
-      const double shape = basis_(i, k);
-      ws.coupling.col(i) += shape * wa;
-      ws.modal_force(i) += shape * normal_load;
+      coupling[3 * i] += shape[i] * wa0;
+      coupling[3 * i + 1] += shape[i] * wa1;
+      coupling[3 * i + 2] += shape[i] * wa2;
+      modal_force[i] += shape[i] * normal_load;
     }
   }
+  Eigen::Matrix3d rigid;
+  rigid << r00, r01, r02, r01, r11, r12, r02, r12, r22;
+  const Eigen::Vector3d rigid_force(f0, f1, f2);
 
   M.resize(n, n);
   F.resize(n);

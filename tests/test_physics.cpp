@@ -128,8 +128,9 @@ TEST(CurvedConvergence, ThesisArcsApproachTheStraightFibre) {
   // theta = -alpha0/2, so the arc is vertical through the origin. Compared
   // with the straight fibre of the same length L = r alpha0 (the thesis's
   // r alpha0 are 3 mm only to 0.05 %, and the deflection goes as L^4): the
-  // relative difference must fall as r grows, and at r = 22 m (alpha0 =
-  // 1.4e-4 rad) be below 1e-4.
+  // relative difference must fall as r grows (measured 2.0e-4, 2.7e-5,
+  // 3.1e-7: roughly like alpha0) and at r = 22 m (alpha0 = 1.4e-4 rad) be
+  // below 1e-6.
   struct Arc {
     double radius;
     double angle_deg;
@@ -158,7 +159,7 @@ TEST(CurvedConvergence, ThesisArcsApproachTheStraightFibre) {
     EXPECT_LT(difference, previous) << "r = " << arc.radius;
     previous = difference;
   }
-  EXPECT_LT(previous, 1e-4);
+  EXPECT_LT(previous, 1e-6);
 }
 
 // ---- the two coordinate forms (model.md 7.4) -------------------------------

@@ -101,8 +101,8 @@ def main(argv):
             tail = d[int(0.9 * (len(d) - 1))]
             change = abs(d[-1] - tail) / abs(d[-1]) if d[-1] != 0 else 0.0
             beam = beam_deflection(length) * 1e3
-            lines.append(f"| {stem} | {length * 1e3:.4f} | {modes} | {d[-1]:.5f} | {change:.1e} | "
-                         f"{beam:.5f} | {d[-1] / beam:.5f} | {one_mode_deflection(length) * 1e3:.5f} |")
+            lines.append(f"| {stem} | {length * 1e3:.4f} | {modes} | {d[-1] + 0.0:.5f} | {change:.1e} | "
+                         f"{beam:.5f} | {d[-1] / beam + 0.0:.5f} | {one_mode_deflection(length) * 1e3:.5f} |")
         table = "\n".join(lines) + "\n"
         path = os.path.join(output_dir, "deflection_table.md")
         with open(path, "w") as handle:

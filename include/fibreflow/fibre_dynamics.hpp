@@ -35,6 +35,11 @@ class FibreDynamics {
 
   /// qdot at (q, t). Throws NumericalFailure for a singular resistance
   /// matrix or a non-finite result.
+  ///
+  /// M = [R C; C^T D] with the modal block D constant (docs/model-notes.md),
+  /// so the solve eliminates the modes with the precomputed D^{-1} and
+  /// factors only the 3 x 3 Schur complement S = R - C D^{-1} C^T, which is
+  /// symmetric positive definite whenever M is.
   void velocity(const Eigen::VectorXd& q, double t, Eigen::VectorXd& qdot);
 
   /// Generalized force on the right-hand side, F - G q + Q_c, from the last
@@ -53,7 +58,8 @@ class FibreDynamics {
   Eigen::MatrixXd resistance_matrix_;
   Eigen::VectorXd fluid_force_;
   Eigen::VectorXd rhs_;
-  Eigen::LLT<Eigen::MatrixXd> cholesky_;
+  Eigen::Matrix3Xd coupling_times_inverse_;  // C D^{-1}, 3 x m
+  Eigen::VectorXd modal_rhs_;                // b_m - C^T qdot_rigid, m
   long evaluations_ = 0;
 };
 

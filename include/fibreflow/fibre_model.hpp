@@ -52,7 +52,6 @@ struct AssemblyWorkspace {
   Eigen::Matrix3Xd tangential_rows;  // J_j(s_k).t for the rigid coordinates, 3 x N
   Eigen::Matrix3Xd coupling;         // rigid x modal block of M, 3 x m
   Eigen::VectorXd modal_force;       // modal part of F, m
-  Eigen::VectorXd deflections;       // u(s_k), N
 };
 
 /// Composite Gauss-Legendre rule along the fibre (docs/numerics.md).
@@ -108,6 +107,9 @@ class FibreModel {
   void assemble(const Eigen::VectorXd& q, double t, const FlowField& flow,
                 AssemblyWorkspace& workspace, Eigen::MatrixXd& resistance_matrix,
                 Eigen::VectorXd& fluid_force) const;
+  /// Inverse of the constant modal block k_n int sin_i sin_j ds (m x m,
+  /// symmetric positive definite), factored once at construction.
+  const Eigen::MatrixXd& modal_block_inverse() const { return modal_block_inverse_; }
   /// Elastic generalized force G q (n): zero for the rigid coordinates.
   Eigen::VectorXd elastic_force(const Eigen::VectorXd& q) const;
 
@@ -126,6 +128,7 @@ class FibreModel {
   Eigen::Matrix2Xd rest_normals_;    // nu(s_k)
   Eigen::MatrixXd basis_;            // sin(i pi (s_k + L/2)/L), m x N
   Eigen::MatrixXd modal_block_;      // k_n int sin_i sin_j ds, m x m (constant)
+  Eigen::MatrixXd modal_block_inverse_;
 };
 
 }  // namespace fibreflow
