@@ -50,8 +50,8 @@ void BM_ValidationTrajectory(benchmark::State& state) {
     FibreDynamics dynamics(model, flow);
     FibreOdeSystem system(dynamics);
     Eigen::VectorXd q0 = Eigen::VectorXd::Zero(model->dof());
-    q0.head<3>() = placement_from_centre_of_curvature(model->properties().rest_shape,
-                                                      Vec2(-85.9e-3, 0.0), -std::numbers::pi / 180.0);
+    q0.head<3>() = placement_from_centre_of_curvature(
+        model->properties().rest_shape, Vec2(-85.9e-3, 0.0), -std::numbers::pi / 180.0);
     std::vector<double> y = system.to_scaled(q0);
     Discard discard;
     stats = integrate(system, y, 0.0, outputs, settings, discard);

@@ -25,8 +25,7 @@ FlowSample SimpleShearFlow::sample(const Vec2& x, double t) const {
   return s;
 }
 std::string SimpleShearFlow::describe() const {
-  return fmt::format("simple shear U = ({:g} 1/s (y - {:g} m), 0)", shear_rate_,
-                     reference_height_);
+  return fmt::format("simple shear U = ({:g} 1/s (y - {:g} m), 0)", shear_rate_, reference_height_);
 }
 
 FlowSample PlanarExtensionFlow::sample(const Vec2& x, double t) const {
@@ -77,8 +76,8 @@ FlowSample ValidationFlow::sample(const Vec2& x, double t) const {
   return s;
 }
 std::string ValidationFlow::describe() const {
-  return fmt::format("validation flow U = ({:g} m/s (4|y - {:g} m|/{:g} m - 1), 0)",
-                     peak_velocity_, centre_height_, reference_length_);
+  return fmt::format("validation flow U = ({:g} m/s (4|y - {:g} m|/{:g} m - 1), 0)", peak_velocity_,
+                     centre_height_, reference_length_);
 }
 
 TransformedFlow::TransformedFlow(FlowPtr original, double rotation, Vec2 translation)

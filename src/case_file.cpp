@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <toml++/toml.h>
 #include <cmath>
 #include <fstream>
 #include <map>
@@ -9,7 +10,6 @@
 #include <optional>
 #include <set>
 #include <sstream>
-#include <toml++/toml.h>
 
 #include "fibreflow/analytic_flows.hpp"
 #include "fibreflow/errors.hpp"
@@ -22,16 +22,26 @@ constexpr double degree = pi / 180.0;
 
 std::string type_name(const toml::node& node) {
   switch (node.type()) {
-    case toml::node_type::table: return "table";
-    case toml::node_type::array: return "array";
-    case toml::node_type::string: return "string";
-    case toml::node_type::integer: return "integer";
-    case toml::node_type::floating_point: return "float";
-    case toml::node_type::boolean: return "boolean";
-    case toml::node_type::date: return "date";
-    case toml::node_type::time: return "time";
-    case toml::node_type::date_time: return "date-time";
-    default: return "nothing";
+    case toml::node_type::table:
+      return "table";
+    case toml::node_type::array:
+      return "array";
+    case toml::node_type::string:
+      return "string";
+    case toml::node_type::integer:
+      return "integer";
+    case toml::node_type::floating_point:
+      return "float";
+    case toml::node_type::boolean:
+      return "boolean";
+    case toml::node_type::date:
+      return "date";
+    case toml::node_type::time:
+      return "time";
+    case toml::node_type::date_time:
+      return "date-time";
+    default:
+      return "nothing";
   }
 }
 
@@ -197,8 +207,7 @@ class TableReader {
 
  private:
   double as_number(const std::string& key, const toml::node& node) const {
-    if (!node.is_number())
-      fail(key, fmt::format("expected a number, got a {}", type_name(node)));
+    if (!node.is_number()) fail(key, fmt::format("expected a number, got a {}", type_name(node)));
     const double value = node.value<double>().value();
     if (!std::isfinite(value)) fail(key, "must be a finite number");
     return value;
@@ -280,10 +289,10 @@ FluidSpec read_fluid(TableReader& in, const FibreSpec& fibre) {
       if (in.has(key)) in.fail(key, "only used with resistance = \"given\"");
     if (!(2.0 * fibre.length / fibre.diameter > std::exp(0.5)))
       in.fail("resistance", "slender-body coefficients need ln(2L/d) > 1/2 (L/d > 0.83)");
-    fluid.coefficients = fluid.resistance == "cox"
-                             ? cox_coefficients(fluid.viscosity, fibre.length, fibre.diameter)
-                             : local_sbt_coefficients(fluid.viscosity, fibre.length,
-                                                      fibre.diameter);
+    fluid.coefficients =
+        fluid.resistance == "cox"
+            ? cox_coefficients(fluid.viscosity, fibre.length, fibre.diameter)
+            : local_sbt_coefficients(fluid.viscosity, fibre.length, fibre.diameter);
   }
   in.echo("normal_resistance", fluid.coefficients.normal);
   in.echo("tangential_resistance", fluid.coefficients.tangential);
@@ -293,9 +302,9 @@ FluidSpec read_fluid(TableReader& in, const FibreSpec& fibre) {
 
 FlowSpec read_flow(TableReader& in, const FibreSpec& fibre, const FluidSpec& fluid) {
   FlowSpec flow;
-  flow.type = in.choice("type", {"uniform", "simple-shear", "planar-extension", "poiseuille",
-                                 "validation"},
-                        std::nullopt);
+  flow.type =
+      in.choice("type", {"uniform", "simple-shear", "planar-extension", "poiseuille", "validation"},
+                std::nullopt);
   if (flow.type == "uniform") {
     flow.velocity = in.vector2("velocity", "[Ux, Uy] in m/s");
   } else if (flow.type == "simple-shear") {
@@ -314,12 +323,14 @@ FlowSpec read_flow(TableReader& in, const FibreSpec& fibre, const FluidSpec& flu
     const bool by_velocity = in.has("peak_velocity");
     const bool by_load = in.has("peak_normal_load");
     if (by_velocity == by_load)
-      in.fail_table("give exactly one of peak_velocity (U* in m/s) or peak_normal_load "
-                    "(F_max = k_n U* in N/m)");
+      in.fail_table(
+          "give exactly one of peak_velocity (U* in m/s) or peak_normal_load "
+          "(F_max = k_n U* in N/m)");
     if (by_velocity) {
       flow.peak_velocity = in.number("peak_velocity", "U* in m/s");
     } else {
-      flow.peak_velocity = in.number("peak_normal_load", "F_max in N/m") / fluid.coefficients.normal;
+      flow.peak_velocity =
+          in.number("peak_normal_load", "F_max in N/m") / fluid.coefficients.normal;
       in.echo("peak_velocity", flow.peak_velocity);
     }
   }
@@ -336,17 +347,17 @@ InitialSpec read_initial(TableReader* in, const FibreSpec& fibre) {
   const bool centre_form = in->has("centre_of_curvature") || in->has("theta_deg");
   const bool midpoint_form = in->has("midpoint") || in->has("orientation_deg");
   if (centre_form && midpoint_form)
-    in->fail_table("give either midpoint/orientation_deg or centre_of_curvature/theta_deg, "
-                   "not both");
+    in->fail_table(
+        "give either midpoint/orientation_deg or centre_of_curvature/theta_deg, "
+        "not both");
   if (centre_form) {
     if (fibre.curvature == 0.0)
       in->fail(in->has("centre_of_curvature") ? "centre_of_curvature" : "theta_deg",
                "a straight fibre has no centre of curvature: use midpoint and orientation_deg");
     const Vec2 centre = in->vector2("centre_of_curvature", "[X0, Y0] in m");
     const double theta = in->number("theta_deg", "theta in degrees") * degree;
-    initial.placement = placement_from_centre_of_curvature(CircularArc(fibre.length,
-                                                                       fibre.curvature),
-                                                           centre, theta);
+    initial.placement = placement_from_centre_of_curvature(
+        CircularArc(fibre.length, fibre.curvature), centre, theta);
   } else {
     const Vec2 midpoint = in->vector2_or("midpoint", Vec2::Zero());
     initial.placement << midpoint.x(), midpoint.y(), in->number_or("orientation_deg", 0.0) * degree;
@@ -368,8 +379,8 @@ void read_integrator(TableReader& in, CaseDescription& c) {
   c.start_time = in.number_or("start_time", 0.0);
   c.end_time = in.number("end_time", "end of the run in s");
   if (!(c.end_time > c.start_time))
-    in.fail("end_time", fmt::format("must be after start_time = {:g} s, got {:g} s",
-                                    c.start_time, c.end_time));
+    in.fail("end_time",
+            fmt::format("must be after start_time = {:g} s, got {:g} s", c.start_time, c.end_time));
   c.integrator.relative_tolerance = in.positive_or("relative_tolerance", 1e-6);
   c.integrator.absolute_tolerance = in.positive_or("absolute_tolerance", 1e-9);
   c.integrator.initial_step = in.number_or("initial_step", 0.0);
@@ -402,9 +413,9 @@ std::vector<double> time_grid(TableReader& in, const std::string& list_key,
   double interval = (end - start) / default_intervals;
   if (auto given = in.maybe_number(interval_key)) {
     interval = *given;
-    if (!(interval > 0.0)) in.fail(interval_key, fmt::format("must be positive, got {:g}", interval));
-    if ((end - start) / interval > 1e7)
-      in.fail(interval_key, "would write more than 10^7 rows");
+    if (!(interval > 0.0))
+      in.fail(interval_key, fmt::format("must be positive, got {:g}", interval));
+    if ((end - start) / interval > 1e7) in.fail(interval_key, "would write more than 10^7 rows");
   }
   const long count = std::lround(std::floor((end - start) / interval * (1.0 + 1e-12)));
   for (long k = 0; k <= count; ++k) times.push_back(start + static_cast<double>(k) * interval);
@@ -508,7 +519,8 @@ CaseDescription read_case_file(const std::filesystem::path& path) {
   if (std::filesystem::is_directory(path, ec))
     throw InputError(fmt::format("{}: is a folder, not a case file", path.string()));
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(fmt::format("{}: cannot open the case file for reading", path.string()));
+  if (!in)
+    throw InputError(fmt::format("{}: cannot open the case file for reading", path.string()));
   std::ostringstream text;
   text << in.rdbuf();
   if (in.bad()) throw InputError(fmt::format("{}: read error", path.string()));

@@ -18,7 +18,9 @@ Eigen::Matrix2d rotation(double angle) {
 }
 
 // perp(a).b with perp(a) = (-a_y, a_x).
-double perp_dot(const Vec2& a, const Vec2& b) { return -a.y() * b.x() + a.x() * b.y(); }
+double perp_dot(const Vec2& a, const Vec2& b) {
+  return -a.y() * b.x() + a.x() * b.y();
+}
 
 void require_slender_log(double length, double diameter) {
   if (!(diameter > 0.0) || !(length > 0.0))
@@ -81,7 +83,7 @@ FibreModel::FibreModel(FibreProperties properties, ResistanceCoefficients resist
   }
 
   const QuadratureRule rule = composite_gauss_legendre(quadrature.points / quadrature.panels,
-                                                      quadrature.panels, -0.5 * L, 0.5 * L);
+                                                       quadrature.panels, -0.5 * L, 0.5 * L);
   nodes_ = rule.nodes;
   weights_ = rule.weights;
   const int N = quadrature.points;

@@ -16,9 +16,12 @@ namespace ublas = boost::numeric::ublas;
 
 std::string to_string(IntegrationMethod method) {
   switch (method) {
-    case IntegrationMethod::cash_karp54: return "cash-karp54";
-    case IntegrationMethod::dopri5: return "dopri5";
-    case IntegrationMethod::rosenbrock4: return "rosenbrock4";
+    case IntegrationMethod::cash_karp54:
+      return "cash-karp54";
+    case IntegrationMethod::dopri5:
+      return "dopri5";
+    case IntegrationMethod::rosenbrock4:
+      return "rosenbrock4";
   }
   return "unknown";
 }
@@ -27,9 +30,8 @@ IntegrationMethod integration_method_from_string(const std::string& name) {
   if (name == "cash-karp54") return IntegrationMethod::cash_karp54;
   if (name == "dopri5") return IntegrationMethod::dopri5;
   if (name == "rosenbrock4") return IntegrationMethod::rosenbrock4;
-  throw std::invalid_argument(
-      fmt::format("unknown integration method '{}' (expected cash-karp54, dopri5 or rosenbrock4)",
-                  name));
+  throw std::invalid_argument(fmt::format(
+      "unknown integration method '{}' (expected cash-karp54, dopri5 or rosenbrock4)", name));
 }
 
 namespace {
@@ -58,8 +60,8 @@ class CountingSystem {
   // the state is scaled to O(1) (fibre lengths), so 1 is its natural size.
   void jacobian(const UState& y, UMatrix& J, double t, UState& dfdt) {
     ++stats.jacobian_evaluations;
-    const bool cached = have_last_ && t == last_t_ && std::equal(last_y_.begin(), last_y_.end(),
-                                                                 &y[0]);
+    const bool cached =
+        have_last_ && t == last_t_ && std::equal(last_y_.begin(), last_y_.end(), &y[0]);
     State f0(n_);
     if (cached) {
       f0 = last_f_;
@@ -103,7 +105,12 @@ class Run {
  public:
   Run(OdeSystem& system, State& y, double t0, const std::vector<double>& outputs,
       const IntegratorSettings& settings, IntegrationObserver& observer)
-      : system_(system), counting_(system), y_(y), t0_(t0), outputs_(outputs), settings_(settings),
+      : system_(system),
+        counting_(system),
+        y_(y),
+        t0_(t0),
+        outputs_(outputs),
+        settings_(settings),
         observer_(observer) {
     if (static_cast<int>(y.size()) != system.size())
       throw std::invalid_argument("integrate: state size does not match the system");
@@ -128,9 +135,15 @@ class Run {
     const double dt0 = initial_step();
     try {
       switch (settings_.method) {
-        case IntegrationMethod::cash_karp54: run_cash_karp(next, dt0); break;
-        case IntegrationMethod::dopri5: run_dopri5(next, dt0); break;
-        case IntegrationMethod::rosenbrock4: run_rosenbrock(next, dt0); break;
+        case IntegrationMethod::cash_karp54:
+          run_cash_karp(next, dt0);
+          break;
+        case IntegrationMethod::dopri5:
+          run_dopri5(next, dt0);
+          break;
+        case IntegrationMethod::rosenbrock4:
+          run_rosenbrock(next, dt0);
+          break;
       }
     } catch (const NumericalFailure&) {
       throw;
@@ -150,7 +163,8 @@ class Run {
     counting_.rhs(y_.data(), t0_, f.data());
     double d0 = 0.0, d1 = 0.0;
     for (int i = 0; i < n; ++i) {
-      const double scale = settings_.absolute_tolerance + settings_.relative_tolerance * std::abs(y_[i]);
+      const double scale =
+          settings_.absolute_tolerance + settings_.relative_tolerance * std::abs(y_[i]);
       d0 += (y_[i] / scale) * (y_[i] / scale);
       d1 += (f[i] / scale) * (f[i] / scale);
     }
@@ -183,18 +197,18 @@ class Run {
   }
 
   auto explicit_system() {
-    return [this](const State& x, State& dxdt, double t) { counting_.rhs(x.data(), t, dxdt.data()); };
+    return
+        [this](const State& x, State& dxdt, double t) { counting_.rhs(x.data(), t, dxdt.data()); };
   }
 
   // Cash-Karp: controlled steps, shortened to land on each output time.
   void run_cash_karp(std::size_t next, double dt) {
-    auto stepper = settings_.max_step > 0.0
-                       ? odeint::make_controlled(settings_.absolute_tolerance,
-                                                 settings_.relative_tolerance, settings_.max_step,
-                                                 odeint::runge_kutta_cash_karp54<State>())
-                       : odeint::make_controlled(settings_.absolute_tolerance,
-                                                 settings_.relative_tolerance,
-                                                 odeint::runge_kutta_cash_karp54<State>());
+    auto stepper =
+        settings_.max_step > 0.0
+            ? odeint::make_controlled(settings_.absolute_tolerance, settings_.relative_tolerance,
+                                      settings_.max_step, odeint::runge_kutta_cash_karp54<State>())
+            : odeint::make_controlled(settings_.absolute_tolerance, settings_.relative_tolerance,
+                                      odeint::runge_kutta_cash_karp54<State>());
     auto sys = explicit_system();
     double t = t0_;
     failure_time_ = t;
@@ -213,8 +227,7 @@ class Run {
         } else {
           ++counting_.stats.rejected_steps;
           dt = h;
-          if (dt < min_step_)
-            fail(fmt::format("step size underflow (dt = {:.3g} s)", dt), t, y_);
+          if (dt < min_step_) fail(fmt::format("step size underflow (dt = {:.3g} s)", dt), t, y_);
           if (counting_.stats.rejected_steps > settings_.max_steps)
             fail("too many rejected steps", t, y_);
         }
@@ -247,9 +260,9 @@ class Run {
 
   void run_dopri5(std::size_t next, double dt) {
     const double max_dt = settings_.max_step > 0.0 ? settings_.max_step : 0.0;
-    auto stepper = odeint::make_dense_output(settings_.absolute_tolerance,
-                                             settings_.relative_tolerance, max_dt,
-                                             odeint::runge_kutta_dopri5<State>());
+    auto stepper =
+        odeint::make_dense_output(settings_.absolute_tolerance, settings_.relative_tolerance,
+                                  max_dt, odeint::runge_kutta_dopri5<State>());
     const long evaluations_before = counting_.stats.rhs_evaluations;
     dense_loop(stepper, explicit_system(), next, dt);
     // Each dopri5 attempt costs 6 new evaluations (FSAL) plus 1 to start.
@@ -259,9 +272,9 @@ class Run {
 
   void run_rosenbrock(std::size_t next, double dt) {
     const double max_dt = settings_.max_step > 0.0 ? settings_.max_step : 0.0;
-    auto stepper = odeint::make_dense_output(settings_.absolute_tolerance,
-                                             settings_.relative_tolerance, max_dt,
-                                             odeint::rosenbrock4<double>());
+    auto stepper =
+        odeint::make_dense_output(settings_.absolute_tolerance, settings_.relative_tolerance,
+                                  max_dt, odeint::rosenbrock4<double>());
     auto deriv = [this](const UState& x, UState& dxdt, double t) {
       counting_.rhs(&x[0], t, &dxdt[0]);
     };

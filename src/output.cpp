@@ -11,13 +11,15 @@
 namespace fibreflow {
 namespace fs = std::filesystem;
 
-std::string format_number(double value) { return fmt::format("{}", value); }
+std::string format_number(double value) {
+  return fmt::format("{}", value);
+}
 
 LineFile::LineFile(const fs::path& path) : path_(path) {
   file_ = std::fopen(path.c_str(), "wb");
   if (!file_)
-    throw OutputError(fmt::format("{}: cannot open for writing: {}", path.string(),
-                                  std::strerror(errno)));
+    throw OutputError(
+        fmt::format("{}: cannot open for writing: {}", path.string(), std::strerror(errno)));
 }
 
 LineFile::~LineFile() {
@@ -41,8 +43,9 @@ TimeSeriesWriter::TimeSeriesWriter(const fs::path& path, const FibreModel& model
     : model_(model), file_(path) {
   std::string header = "time_s,X_m,Y_m,phi_rad";
   for (int i = 1; i <= model.modes(); ++i) header += fmt::format(",eta_{}_m", i);
-  header += ",midpoint_deflection_m,centroid_x_m,centroid_y_m,orientation_rad,elastic_energy_J,"
-            "step_size_s";
+  header +=
+      ",midpoint_deflection_m,centroid_x_m,centroid_y_m,orientation_rad,elastic_energy_J,"
+      "step_size_s";
   file_.write_line(header);
   file_.flush();
 }
@@ -66,8 +69,8 @@ ShapeWriter::ShapeWriter(const fs::path& folder, const FibreModel& model, int po
   std::error_code ec;
   fs::create_directories(folder_ / "shapes", ec);
   if (ec)
-    throw OutputError(fmt::format("{}: cannot create folder: {}", (folder_ / "shapes").string(),
-                                  ec.message()));
+    throw OutputError(
+        fmt::format("{}: cannot create folder: {}", (folder_ / "shapes").string(), ec.message()));
   table_.write_line("time_s,point,s_m,x_m,y_m,deflection_m");
   table_.flush();
   write_collection();
@@ -105,9 +108,8 @@ void ShapeWriter::write(double t, const Eigen::VectorXd& q) {
                    u_values + "</DataArray>");
     vtp.write_line("      </PointData>");
     vtp.write_line("      <Points>");
-    vtp.write_line(
-        R"(        <DataArray type="Float64" NumberOfComponents="3" format="ascii">)" + xyz +
-        "</DataArray>");
+    vtp.write_line(R"(        <DataArray type="Float64" NumberOfComponents="3" format="ascii">)" +
+                   xyz + "</DataArray>");
     vtp.write_line("      </Points>");
     vtp.write_line("      <Lines>");
     std::string connectivity;
@@ -143,7 +145,8 @@ void ShapeWriter::write_collection() const {
   }
   std::error_code ec;
   fs::rename(temporary, final_path, ec);
-  if (ec) throw OutputError(fmt::format("{}: cannot replace: {}", final_path.string(), ec.message()));
+  if (ec)
+    throw OutputError(fmt::format("{}: cannot replace: {}", final_path.string(), ec.message()));
 }
 
 void write_json_atomically(const fs::path& path, const nlohmann::ordered_json& json) {

@@ -6,8 +6,7 @@
 
 namespace fibreflow {
 
-CircularArc::CircularArc(double length, double curvature)
-    : length_(length), curvature_(curvature) {
+CircularArc::CircularArc(double length, double curvature) : length_(length), curvature_(curvature) {
   if (!(length > 0.0) || !std::isfinite(length))
     throw std::invalid_argument("arc length must be positive and finite");
   if (!(curvature >= 0.0) || !(curvature * length <= std::numbers::pi * (1.0 + 1e-12)))

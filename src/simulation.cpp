@@ -22,7 +22,11 @@ class OutputObserver final : public IntegrationObserver {
  public:
   OutputObserver(const CaseDescription& c, const FibreOdeSystem& system, TimeSeriesWriter& series,
                  ShapeWriter& shapes, const RunOptions& options)
-      : case_(c), system_(system), series_(series), shapes_(shapes), options_(options),
+      : case_(c),
+        system_(system),
+        series_(series),
+        shapes_(shapes),
+        options_(options),
         last_progress_(Clock::now()) {}
 
   void at_output(double t, const std::vector<double>& y, double step_size) override {
@@ -31,7 +35,8 @@ class OutputObserver final : public IntegrationObserver {
       series_.write(t, q, step_size);
       ++next_row_;
     }
-    if (next_shape_ < case_.output.shape_times.size() && case_.output.shape_times[next_shape_] == t) {
+    if (next_shape_ < case_.output.shape_times.size() &&
+        case_.output.shape_times[next_shape_] == t) {
       shapes_.write(t, q);
       ++next_shape_;
     }
@@ -40,10 +45,12 @@ class OutputObserver final : public IntegrationObserver {
   }
 
   void after_step(double t, const std::vector<double>& y, double step_size) override {
-    if (case_.output.every_step && t < case_.end_time) series_.write(t, system_.to_physical(y), step_size);
+    if (case_.output.every_step && t < case_.end_time)
+      series_.write(t, system_.to_physical(y), step_size);
     if (options_.progress) {
       const auto now = Clock::now();
-      if (std::chrono::duration<double>(now - last_progress_).count() >= options_.progress_interval) {
+      if (std::chrono::duration<double>(now - last_progress_).count() >=
+          options_.progress_interval) {
         last_progress_ = now;
         options_.progress(t, (t - case_.start_time) / (case_.end_time - case_.start_time));
       }
@@ -159,9 +166,8 @@ RunReport run_case(const CaseDescription& c, const fs::path& folder, const RunOp
     report.stats = integrate(system, y, c.start_time, times, c.integrator, observer);
   } catch (const NumericalFailure& failure) {
     series.flush();
-    summary["failure"] = {{"reason", failure.reason()},
-                          {"time_s", failure.time()},
-                          {"state", failure.state()}};
+    summary["failure"] = {
+        {"reason", failure.reason()}, {"time_s", failure.time()}, {"state", failure.state()}};
     report.failure = failure.what();
     finish("failed");
     throw;

@@ -69,10 +69,10 @@ TEST(CaseFile, ValidCaseIsReadWithDefaults) {
 TEST(CaseFile, CentreOfCurvatureFormGivesTheMidpointFormPlacement) {
   // Thesis set-up of 7.1.2: centre at (-r, 0), theta = -alpha0/2 puts the
   // arc's midpoint at the origin with its tangent along +y.
-  const std::string text = replace(
-      replace(valid_case, "midpoint = [0.0, 1.0e-3]",
-              "centre_of_curvature = [-5.729577951308232e-3, 0.0]"),  // r = L / (pi/6)
-      "orientation_deg = 90.0", "theta_deg = -15.0");
+  const std::string text =
+      replace(replace(valid_case, "midpoint = [0.0, 1.0e-3]",
+                      "centre_of_curvature = [-5.729577951308232e-3, 0.0]"),  // r = L / (pi/6)
+              "orientation_deg = 90.0", "theta_deg = -15.0");
   const CaseDescription c = read_case_text(text, "case.toml");
   EXPECT_NEAR(c.initial.placement(0), 0.0, 1e-9);
   EXPECT_NEAR(c.initial.placement(1), 0.0, 1e-12);
@@ -145,8 +145,7 @@ INSTANTIATE_TEST_SUITE_P(
                  "give either radius_of_curvature or arc_angle_deg"},
         BadInput{"nan_value", "shear_rate = 100.0", "shear_rate = nan",
                  "[flow] shear_rate: must be a finite number"},
-        BadInput{"syntax_error", "modes = 3", "modes = = 3",
-                 "case.toml:6:"},
+        BadInput{"syntax_error", "modes = 3", "modes = = 3", "case.toml:6:"},
         BadInput{"output_times_outside", "end_time = 0.01",
                  "end_time = 0.01\n[output]\ntimes = [0.0, 0.5]",
                  "[output] times: times must lie within"},

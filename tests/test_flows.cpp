@@ -24,7 +24,8 @@ Mat2 numerical_gradient(const FlowField& flow, const Vec2& x, double h) {
 
 const std::vector<Vec2> probe_points = {{0.0, 0.0}, {1e-3, -2e-3}, {-3e-3, 1.5e-3}, {2e-3, 0.7e-3}};
 
-void expect_consistent(const FlowField& flow, const std::vector<Vec2>& points_to_probe = probe_points) {
+void expect_consistent(const FlowField& flow,
+                       const std::vector<Vec2>& points_to_probe = probe_points) {
   for (const Vec2& x : points_to_probe) {
     const FlowSample sample = flow.sample(x, 0.0);
     EXPECT_EQ(sample.velocity, flow.velocity(x, 0.0)) << flow.describe();
@@ -68,11 +69,11 @@ TEST(Flows, PlanarExtension) {
 
 TEST(Flows, PoiseuilleChannel) {
   const PoiseuilleChannelFlow flow(0.8, 4e-3, 1e-3);
-  EXPECT_DOUBLE_EQ(flow.velocity({0.0, 1e-3}, 0.0).x(), 0.8);       // centreline
-  EXPECT_NEAR(flow.velocity({0.0, 5e-3}, 0.0).x(), 0.0, 1e-15);      // upper wall
-  EXPECT_NEAR(flow.velocity({0.0, -3e-3}, 0.0).x(), 0.0, 1e-15);     // lower wall
+  EXPECT_DOUBLE_EQ(flow.velocity({0.0, 1e-3}, 0.0).x(), 0.8);         // centreline
+  EXPECT_NEAR(flow.velocity({0.0, 5e-3}, 0.0).x(), 0.0, 1e-15);       // upper wall
+  EXPECT_NEAR(flow.velocity({0.0, -3e-3}, 0.0).x(), 0.0, 1e-15);      // lower wall
   EXPECT_DOUBLE_EQ(flow.velocity({0.0, 3e-3}, 0.0).x(), 0.8 * 0.75);  // half way
-  EXPECT_EQ(flow.velocity({0.0, 9e-3}, 0.0), Vec2::Zero());          // outside: at rest
+  EXPECT_EQ(flow.velocity({0.0, 9e-3}, 0.0), Vec2::Zero());           // outside: at rest
   // Mean velocity of the parabola is 2/3 of the centreline value.
   double mean = 0.0;
   const int n = 20000;

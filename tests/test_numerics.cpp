@@ -18,7 +18,8 @@ TEST(Quadrature, GaussLegendreIsExactToDegreeTwoNMinusOne) {
       double sum = 0.0;
       for (int k = 0; k < n; ++k) sum += rule.weights(k) * std::pow(rule.nodes(k), degree);
       const double exact = (std::pow(2.0, degree + 1) - std::pow(-0.5, degree + 1)) / (degree + 1);
-      EXPECT_NEAR(sum, exact, 1e-13 * std::max(1.0, std::abs(exact))) << "n=" << n << " deg=" << degree;
+      EXPECT_NEAR(sum, exact, 1e-13 * std::max(1.0, std::abs(exact)))
+          << "n=" << n << " deg=" << degree;
     }
     for (int k = 1; k < n; ++k) EXPECT_LT(rule.nodes(k - 1), rule.nodes(k));
   }
@@ -65,9 +66,9 @@ double max_error(const Collector& c, double decay) {
   double error = 0.0;
   for (std::size_t k = 0; k < c.times.size(); ++k) {
     const double t = c.times[k];
-    error = std::max({error, std::abs(c.states[k][0] - std::exp(-decay * t)),
-                      std::abs(c.states[k][1] - std::sin(t)),
-                      std::abs(c.states[k][2] - std::cos(t))});
+    error =
+        std::max({error, std::abs(c.states[k][0] - std::exp(-decay * t)),
+                  std::abs(c.states[k][1] - std::sin(t)), std::abs(c.states[k][2] - std::cos(t))});
   }
   return error;
 }

@@ -55,7 +55,8 @@ class OutputTest : public ::testing::Test {
  protected:
   void SetUp() override {
     folder_ = fs::temp_directory_path() /
-              ("fibreflow-test-" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+              ("fibreflow-test-" +
+               std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
     fs::remove_all(folder_);
   }
   void TearDown() override { fs::remove_all(folder_); }
@@ -73,8 +74,7 @@ TEST_F(OutputTest, RunWritesSeriesShapesVtkAndSummary) {
             "time_s,X_m,Y_m,phi_rad,eta_1_m,eta_2_m,midpoint_deflection_m,centroid_x_m,"
             "centroid_y_m,orientation_rad,elastic_energy_J,step_size_s");
   EXPECT_EQ(series[5].substr(0, 6), "0.002,");
-  for (const auto& row : series)
-    EXPECT_EQ(std::count(row.begin(), row.end(), ','), 11) << row;
+  for (const auto& row : series) EXPECT_EQ(std::count(row.begin(), row.end(), ','), 11) << row;
 
   const auto shapes = lines_of(folder_ / "shapes.csv");
   EXPECT_EQ(shapes.size(), 1u + 3u * 5u);
@@ -135,11 +135,11 @@ TEST_F(OutputTest, NumericalFailureKeepsOutputAndSaysSoInTheSummary) {
   EXPECT_NE(summary["failure"]["reason"].get<std::string>().find("max_steps"), std::string::npos);
   EXPECT_GT(summary["failure"]["time_s"].get<double>(), 0.0);
   const auto series = lines_of(folder_ / "time_series.csv");
-  EXPECT_GT(series.size(), 1u);     // rows written before the failure are kept
-  EXPECT_LT(series.size(), 201u);   // and the run did not pretend to finish
+  EXPECT_GT(series.size(), 1u);    // rows written before the failure are kept
+  EXPECT_LT(series.size(), 201u);  // and the run did not pretend to finish
   EXPECT_EQ(summary["time_series_rows"].get<std::size_t>(), series.size() - 1);
   const std::string raw = read_text(folder_ / "time_series.csv");
-  EXPECT_EQ(raw.back(), '\n');      // whole rows only
+  EXPECT_EQ(raw.back(), '\n');  // whole rows only
 }
 
 }  // namespace

@@ -2,9 +2,9 @@
 // equivalences, balance laws and invariances, each with its tolerance.
 #include <gtest/gtest.h>
 
+#include <Eigen/Eigenvalues>
 #include <cmath>
 #include <numbers>
-#include <Eigen/Eigenvalues>
 #include <random>
 
 #include "fibreflow/quadrature.hpp"
@@ -29,7 +29,9 @@ IntegratorSettings tight(IntegrationMethod method = IntegrationMethod::rosenbroc
   return settings;
 }
 
-double cot(double angle) { return std::cos(angle) / std::sin(angle); }
+double cot(double angle) {
+  return std::cos(angle) / std::sin(angle);
+}
 
 // ---- rigid rotation in simple shear (model.md 7.3) -----------------------
 
@@ -43,15 +45,17 @@ TEST_P(RigidShear, FollowsCotPhiPlusGt) {
   for (const ResistanceCoefficients coefficients :
        {cox_coefficients(1e-3, validation_length, 3e-5), ResistanceCoefficients{5e-3, 1e-3}}) {
     FibreProperties properties{CircularArc::straight(validation_length), 3e-5, 1e-11, 0};
-    auto model = std::make_shared<FibreModel>(properties, coefficients,
-                                              FibreModel::default_quadrature(0));
+    auto model =
+        std::make_shared<FibreModel>(properties, coefficients, FibreModel::default_quadrature(0));
     auto flow = std::make_shared<SimpleShearFlow>(shear_rate, 0.0);
     Eigen::VectorXd q0(3);
     q0 << 1e-3, 2e-3, 80.0 * pi / 180.0;
-    const auto trajectory = simulate(model, flow, q0, uniform_times(0.0, 0.5, 50), tight(GetParam()));
+    const auto trajectory =
+        simulate(model, flow, q0, uniform_times(0.0, 0.5, 50), tight(GetParam()));
     for (std::size_t k = 0; k < trajectory.times.size(); ++k) {
       const double expected = cot(q0(2)) + shear_rate * trajectory.times[k];
-      EXPECT_NEAR(cot(trajectory.states[k](2)) / expected, 1.0, 1e-8) << "t = " << trajectory.times[k];
+      EXPECT_NEAR(cot(trajectory.states[k](2)) / expected, 1.0, 1e-8)
+          << "t = " << trajectory.times[k];
     }
     // The midpoint is carried with the flow: X' = G Y, Y' = 0.
     EXPECT_NEAR(trajectory.states.back()(1), q0(1), 1e-12);
@@ -87,7 +91,8 @@ TEST(StraightLimit, ZeroCurvatureMatchesTinyCurvature) {
   // kappa = 1e-6 /m on L = 3 mm moves points by kappa s^2 / 2 < 1.2e-12 m,
   // a relative change ~4e-10: the two runs must agree to 1e-9 relative,
   // which they can only if kappa = 0 is handled without cancellation.
-  const double peak_velocity = validation_peak_load / make_model(validation_length, 0, 3)->resistance().normal;
+  const double peak_velocity =
+      validation_peak_load / make_model(validation_length, 0, 3)->resistance().normal;
   auto flow = std::make_shared<ValidationFlow>(peak_velocity, 0.0, validation_length);
   const auto times = uniform_times(0.0, 3e-3, 30);
   std::vector<testing::Trajectory> runs;
@@ -104,7 +109,8 @@ TEST(StraightLimit, ZeroCurvatureMatchesTinyCurvature) {
     const double u1 = curved->midpoint_deflection(runs[1].states[k]);
     EXPECT_NEAR(u1 / u0, 1.0, 1e-9) << "t = " << times[k];
     for (double s : {-1.5e-3, -0.5e-3, 0.0, 0.7e-3, 1.5e-3}) {
-      const Vec2 difference = straight->point(runs[0].states[k], s) - curved->point(runs[1].states[k], s);
+      const Vec2 difference =
+          straight->point(runs[0].states[k], s) - curved->point(runs[1].states[k], s);
       EXPECT_LT(difference.norm(), 1e-9 * validation_length);
     }
   }
@@ -182,8 +188,8 @@ TEST(CoordinateForms, CentreAndMidpointFormsGiveTheSamePoints) {
     for (double s : {-1.5e-3, -0.9e-3, 0.0, 0.2e-3, 1.5e-3}) {
       const double alpha = kappa * (s + 0.5 * length);
       const double u = model->deflection(q, s);
-      const Vec2 thesis = centre + (1.0 / kappa + u) * Vec2(std::cos(alpha + theta),
-                                                              std::sin(alpha + theta));
+      const Vec2 thesis =
+          centre + (1.0 / kappa + u) * Vec2(std::cos(alpha + theta), std::sin(alpha + theta));
       EXPECT_LT((thesis - model->point(q, s)).norm(), 1e-12 * length + 1e-15 / kappa)
           << "alpha0 = " << alpha0 << ", s = " << s;
     }
@@ -326,8 +332,9 @@ TEST(FrameInvariance, RotatedAndTranslatedCaseGivesRotatedAndTranslatedAnswer) {
   FlowPtr moved = std::make_shared<TransformedFlow>(flow, beta, c);
   Eigen::VectorXd q0(model->dof());
   q0 << 1e-3, 1.5e-3, 0.4, 2e-5, 0.0, -1e-5;
-  const Eigen::Matrix2d Q = (Eigen::Matrix2d() << std::cos(beta), -std::sin(beta), std::sin(beta),
-                             std::cos(beta)).finished();
+  const Eigen::Matrix2d Q =
+      (Eigen::Matrix2d() << std::cos(beta), -std::sin(beta), std::sin(beta), std::cos(beta))
+          .finished();
   Eigen::VectorXd q0_moved = q0;
   q0_moved.head<2>() = Q * q0.head<2>() + c;
   q0_moved(2) += beta;

@@ -41,8 +41,8 @@ Result deflection(int modes, QuadratureSpec quadrature, double end, IntegratorSe
   FibreProperties properties{CircularArc::straight(length), diameter, stiffness, modes};
   auto model = std::make_shared<FibreModel>(properties, cox_coefficients(1e-3, length, diameter),
                                             quadrature);
-  FibreDynamics dynamics(model, std::make_shared<ValidationFlow>(
-                                    peak_load / model->resistance().normal, 0.0, length));
+  FibreDynamics dynamics(
+      model, std::make_shared<ValidationFlow>(peak_load / model->resistance().normal, 0.0, length));
   FibreOdeSystem system(dynamics);
   Eigen::VectorXd q0 = Eigen::VectorXd::Zero(model->dof());
   q0(2) = pi / 2;
@@ -99,11 +99,10 @@ int main(int argc, char** argv) {
     if (m % 2 == 1 && m > 4) {
       order = fmt::format("{:.2f}", std::log(errors[m - 4] / errors[m]) /
                                         std::log(static_cast<double>(m) / (m - 4)));
-      require(errors[m] < errors[m - 4], fmt::format("modes: error at m = {} not below m = {}",
-                                                     m, m - 4));
+      require(errors[m] < errors[m - 4],
+              fmt::format("modes: error at m = {} not below m = {}", m, m - 4));
     }
-    fmt::format_to(out, "| {} | {:.9f} | {:.3e} | {} |\n", m, r.deflection * 1e3, errors[m],
-                   order);
+    fmt::format_to(out, "| {} | {:.9f} | {:.3e} | {} |\n", m, r.deflection * 1e3, errors[m], order);
   }
   const double previous_error = errors[15];
   require(previous_error < 1e-5, "modes: m = 15 error not below 1e-5");
@@ -120,8 +119,10 @@ int main(int argc, char** argv) {
   const double reference = deflection(3, {512, 2}, 0.02, tight()).deflection;
   double last_two_panel = 0.0;
   for (int points : {8, 12, 16, 24, 32, 48, 64, 128}) {
-    const double one = std::abs(deflection(3, {points, 1}, 0.02, tight()).deflection / reference - 1);
-    const double two = std::abs(deflection(3, {points, 2}, 0.02, tight()).deflection / reference - 1);
+    const double one =
+        std::abs(deflection(3, {points, 1}, 0.02, tight()).deflection / reference - 1);
+    const double two =
+        std::abs(deflection(3, {points, 2}, 0.02, tight()).deflection / reference - 1);
     fmt::format_to(out, "| {} | {:.3e} | {:.3e} |\n", points, one, two);
     if (points == 32) {
       require(two < 1e-9, "quadrature: default 2 x 16 points not converged to 1e-9");
@@ -154,10 +155,11 @@ int main(int argc, char** argv) {
       const double error = std::abs(r.deflection / transient - 1.0);
       fmt::format_to(out, "| {} | {:.0e} | {:.3e} | {} | {} |\n", to_string(method), tolerance,
                      error, r.stats.accepted_steps, r.stats.rhs_evaluations);
-      require(error < 100 * tolerance,
-              fmt::format("tolerance: {} at {:g} misses by {:.3g}", to_string(method), tolerance, error));
-      require(error < previous || error < 1e-11,
-              fmt::format("tolerance: {} error did not fall at {:g}", to_string(method), tolerance));
+      require(error < 100 * tolerance, fmt::format("tolerance: {} at {:g} misses by {:.3g}",
+                                                   to_string(method), tolerance, error));
+      require(
+          error < previous || error < 1e-11,
+          fmt::format("tolerance: {} error did not fall at {:g}", to_string(method), tolerance));
       previous = error;
     }
   }

@@ -1,7 +1,7 @@
 // fibreflow: command-line front end (docs/cli.md). Thin by design: parse the
 // command line, call the library, map errors to exit statuses.
-#include <CLI/CLI.hpp>
 #include <fmt/format.h>
+#include <CLI/CLI.hpp>
 
 #include <cstdio>
 #include <exception>
@@ -36,11 +36,12 @@ int run_command(const std::string& case_path, std::string output, bool force, bo
   }
   const fibreflow::RunReport report = fibreflow::run_case(description, output, options);
   if (!quiet)
-    fmt::print("fibreflow: {} '{}' with {}: {} steps ({} rejected), {} right-hand sides, "
-               "{:.3g} s; output in {}\n",
-               report.status, description.name, fibreflow::to_string(description.integrator.method),
-               report.stats.accepted_steps, report.stats.rejected_steps,
-               report.stats.rhs_evaluations, report.wall_time, output);
+    fmt::print(
+        "fibreflow: {} '{}' with {}: {} steps ({} rejected), {} right-hand sides, "
+        "{:.3g} s; output in {}\n",
+        report.status, description.name, fibreflow::to_string(description.integrator.method),
+        report.stats.accepted_steps, report.stats.rejected_steps, report.stats.rhs_evaluations,
+        report.wall_time, output);
   return 0;
 }
 

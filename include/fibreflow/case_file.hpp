@@ -27,8 +27,8 @@ struct FibreSpec {
 };
 
 struct FluidSpec {
-  double viscosity = 1.0e-3;       // Pa s
-  std::string resistance = "cox";  // cox | local-sbt | given
+  double viscosity = 1.0e-3;            // Pa s
+  std::string resistance = "cox";       // cox | local-sbt | given
   ResistanceCoefficients coefficients;  // resolved k_n, k_t (N s/m^2)
 };
 

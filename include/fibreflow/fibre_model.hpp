@@ -46,8 +46,8 @@ Eigen::Vector3d placement_from_centre_of_curvature(const CircularArc& shape, con
 
 /// Scratch storage for one assembly; one per thread of evaluation.
 struct AssemblyWorkspace {
-  Eigen::Matrix2Xd points;      // R(s_k), 2 x N
-  Eigen::Matrix2Xd velocities;  // U(R(s_k), t), 2 x N
+  Eigen::Matrix2Xd points;           // R(s_k), 2 x N
+  Eigen::Matrix2Xd velocities;       // U(R(s_k), t), 2 x N
   Eigen::Matrix3Xd normal_rows;      // J_j(s_k).n for the rigid coordinates, 3 x N
   Eigen::Matrix3Xd tangential_rows;  // J_j(s_k).t for the rigid coordinates, 3 x N
   Eigen::Matrix3Xd coupling;         // rigid x modal block of M, 3 x m
@@ -123,11 +123,11 @@ class FibreModel {
   Eigen::VectorXd weights_;
   Eigen::VectorXd normal_weights_;      // k_n w_k
   Eigen::VectorXd tangential_weights_;  // k_t w_k
-  Eigen::Matrix2Xd rest_positions_;  // rho(s_k)
-  Eigen::Matrix2Xd rest_tangents_;   // tau(s_k)
-  Eigen::Matrix2Xd rest_normals_;    // nu(s_k)
-  Eigen::MatrixXd basis_;            // sin(i pi (s_k + L/2)/L), m x N
-  Eigen::MatrixXd modal_block_;      // k_n int sin_i sin_j ds, m x m (constant)
+  Eigen::Matrix2Xd rest_positions_;     // rho(s_k)
+  Eigen::Matrix2Xd rest_tangents_;      // tau(s_k)
+  Eigen::Matrix2Xd rest_normals_;       // nu(s_k)
+  Eigen::MatrixXd basis_;               // sin(i pi (s_k + L/2)/L), m x N
+  Eigen::MatrixXd modal_block_;         // k_n int sin_i sin_j ds, m x m (constant)
   Eigen::MatrixXd modal_block_inverse_;
 };
 

@@ -30,9 +30,7 @@ class OdeSystem {
   /// True when f does not depend on t explicitly.
   virtual bool is_autonomous() const { return false; }
   /// y expressed in the user's variables, for failure reports.
-  virtual std::vector<double> physical_state(const double* y) const {
-    return {y, y + size()};
-  }
+  virtual std::vector<double> physical_state(const double* y) const { return {y, y + size()}; }
 };
 
 struct IntegratorSettings {
