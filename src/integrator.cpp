@@ -145,8 +145,14 @@ class Run {
           run_rosenbrock(next, dt0);
           break;
       }
-    } catch (const NumericalFailure&) {
-      throw;
+    } catch (const NumericalFailure& failure) {
+      if (failure_is_final_) throw;
+      // Raised by the system inside a trial step: report it at the last
+      // point of the solution reached, which is a valid state, and say
+      // where the trial was.
+      fail(fmt::format("{} (in a trial step, evaluating at t = {:.9g} s)", failure.reason(),
+                       failure.time()),
+           failure_time_, y_);
     } catch (const odeint::odeint_error& error) {
       fail(fmt::format("step size control failed ({})", error.what()), failure_time_, y_);
     }
@@ -174,12 +180,13 @@ class Run {
     return std::max(h, 10.0 * min_step_);
   }
 
-  void check_finite(double t, const State& y) const {
+  void check_finite(double t, const State& y) {
     for (double v : y)
       if (!std::isfinite(v)) fail("non-finite state", t, y);
   }
 
-  [[noreturn]] void fail(const std::string& reason, double t, const State& y) const {
+  [[noreturn]] void fail(const std::string& reason, double t, const State& y) {
+    failure_is_final_ = true;
     throw NumericalFailure(reason, t, system_.physical_state(y.data()));
   }
 
@@ -319,6 +326,7 @@ class Run {
   double span_ = 0.0;
   double min_step_ = 0.0;
   double failure_time_ = 0.0;
+  bool failure_is_final_ = false;
 };
 
 }  // namespace

@@ -33,6 +33,8 @@ cli_test(non_physical 2 "negative_stiffness.toml:4: \\[fibre\\] bending_stiffnes
          run ${data}/negative_stiffness.toml)
 cli_test(numerical_failure 3 "numerical failure at t = .* more than 50 steps"
          run ${data}/step_budget.toml -q)
+cli_test(unwritable_output 4 "cannot create output folder"
+         run ${examples}/shear_rigid_straight.toml -o /proc/fibreflow-cannot-write-here)
 cli_test(check_prints_resolved_case 0 "\"normal_resistance\"" check ${examples}/shear_rigid_straight.toml)
 cli_test(run_example 0 "completed 'shear_rigid_straight' with cash-karp54"
          run ${examples}/shear_rigid_straight.toml -o out)

@@ -7,6 +7,7 @@
 #include <numbers>
 #include <random>
 
+#include "fibreflow/errors.hpp"
 #include "fibreflow/quadrature.hpp"
 #include "test_support.hpp"
 
@@ -351,6 +352,46 @@ TEST(FrameInvariance, RotatedAndTranslatedCaseGivesRotatedAndTranslatedAnswer) {
   // And the fibre did move and bend, so the check is not vacuous.
   EXPECT_GT((original.states.back().head<2>() - q0.head<2>()).norm(), 1e-4);
   EXPECT_GT(original.states.back().tail(3).norm(), 1e-7);
+}
+
+}  // namespace
+}  // namespace fibreflow
+
+namespace fibreflow {
+namespace {
+
+/// A flow that turns non-finite beyond x = 1 mm (a broken imported field).
+class BrokenFlow final : public FlowField {
+ public:
+  Vec2 velocity(const Vec2& x, double) const override {
+    return x.x() > 1e-3 ? Vec2(std::nan(""), 0.0) : Vec2(0.5, 0.0);
+  }
+  FlowSample sample(const Vec2& x, double t) const override { return {velocity(x, t), {}}; }
+  std::string describe() const override { return "broken"; }
+};
+
+TEST(Failures, NonFiniteFlowIsANumericalFailureWithTimeAndState) {
+  // The fibre is carried at 0.5 m/s toward x = 1 mm, where the flow breaks.
+  auto model = testing::make_model(3e-3, 0.0, 2);
+  Eigen::VectorXd q0 = Eigen::VectorXd::Zero(model->dof());
+  q0(0) = -1e-3;  // leading end at x = 0.5 mm, reaches 1 mm at t = 1 ms
+  for (auto method : {IntegrationMethod::cash_karp54, IntegrationMethod::rosenbrock4}) {
+    IntegratorSettings settings;
+    settings.method = method;
+    try {
+      testing::simulate(model, std::make_shared<BrokenFlow>(), q0,
+                        testing::uniform_times(0.0, 4e-3, 4), settings);
+      FAIL() << "no failure";
+    } catch (const NumericalFailure& failure) {
+      // Reported at the last solution point reached, before the break: the
+      // outermost quadrature node lies within 0.3 % of L/2 of the end, so
+      // the break is met within 5 us after the end reaches x = 1 mm.
+      EXPECT_NE(std::string(failure.what()).find("non-finite"), std::string::npos);
+      EXPECT_LT(failure.time(), 1.005e-3);
+      ASSERT_EQ(failure.state().size(), 5u);
+      EXPECT_NEAR(failure.state()[0], -1e-3 + 0.5 * failure.time(), 1e-12);
+    }
+  }
 }
 
 }  // namespace
