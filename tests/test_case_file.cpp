@@ -8,6 +8,7 @@
 
 #include "fibreflow/case_file.hpp"
 #include "fibreflow/errors.hpp"
+#include "fibreflow/fibre_dynamics.hpp"
 
 namespace fibreflow {
 namespace {
@@ -172,6 +173,56 @@ TEST(CaseFile, UnreadableFileIsAnInputError) {
               std::string::npos);
   }
   EXPECT_THROW(read_case_file("."), InputError);
+}
+
+}  // namespace
+}  // namespace fibreflow
+
+namespace fibreflow {
+namespace {
+
+class LastStates final : public IntegrationObserver {
+ public:
+  void at_output(double, const std::vector<double>& y, double) override { states.push_back(y); }
+  std::vector<std::vector<double>> states;
+};
+
+std::vector<std::vector<double>> run_positions(const CaseDescription& c) {
+  auto model = make_fibre_model(c);
+  FibreDynamics dynamics(model, make_flow(c.flow));
+  FibreOdeSystem system(dynamics);
+  std::vector<double> y = system.to_scaled(initial_state(c));
+  LastStates states;
+  integrate(system, y, c.start_time, c.output.times, c.integrator, states);
+  std::vector<std::vector<double>> positions;
+  for (const auto& state : states.states) {
+    const Eigen::VectorXd q = system.to_physical(state);
+    std::vector<double> row;
+    for (double s : {-1.5e-3, 0.0, 1.5e-3}) {
+      const Vec2 r = model->point(q, s);
+      row.push_back(r.x());
+      row.push_back(r.y());
+    }
+    positions.push_back(row);
+  }
+  return positions;
+}
+
+TEST(CaseFile, CentreAndMidpointFormsOfOneCaseGiveTheSameTrajectory) {
+  // The same 30 deg arc placed by centre of curvature (-r, 0), theta = -15
+  // deg, and by midpoint (0, 0), orientation 90 deg, sheared for 10 ms: the
+  // fibre's points agree to 1e-12 m all along (the placements differ only
+  // by rounding in r cos(0)).
+  std::string centre = replace(replace(valid_case, "midpoint = [0.0, 1.0e-3]",
+                                       "centre_of_curvature = [-5.729577951308232e-3, 0.0]"),
+                               "orientation_deg = 90.0", "theta_deg = -15.0");
+  std::string midpoint = replace(valid_case, "midpoint = [0.0, 1.0e-3]", "midpoint = [0.0, 0.0]");
+  const auto a = run_positions(read_case_text(centre, "centre.toml"));
+  const auto b = run_positions(read_case_text(midpoint, "midpoint.toml"));
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t k = 0; k < a.size(); ++k)
+    for (std::size_t j = 0; j < a[k].size(); ++j) EXPECT_NEAR(a[k][j], b[k][j], 1e-12);
+  EXPECT_GT(std::abs(a.back()[0] - a.front()[0]), 1e-4);  // the fibre did move
 }
 
 }  // namespace
