@@ -9,6 +9,7 @@ add_library(fibreflow_core
   case_file.cpp
   output.cpp
   simulation.cpp
+  stokes_ns_solver.cpp
 )
 add_library(fibreflow::core ALIAS fibreflow_core)
 configure_file(${PROJECT_SOURCE_DIR}/include/fibreflow/version.hpp.in
