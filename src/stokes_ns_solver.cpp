@@ -92,15 +92,18 @@ class System {
   }
   void linear(int row, double c, const LinearForm& f) {
     residual_(row) += c * f.evaluate(x_);
-    for (const auto& [index, coefficient] : f.terms) triplets_.emplace_back(row, index, c * coefficient);
+    for (const auto& [index, coefficient] : f.terms)
+      triplets_.emplace_back(row, index, c * coefficient);
   }
   // c f g, linearised for Newton: d(fg) = g df + f dg.
   void product(int row, double c, const LinearForm& f, const LinearForm& g) {
     const double fv = f.evaluate(x_);
     const double gv = g.evaluate(x_);
     residual_(row) += c * fv * gv;
-    for (const auto& [index, coefficient] : f.terms) triplets_.emplace_back(row, index, c * gv * coefficient);
-    for (const auto& [index, coefficient] : g.terms) triplets_.emplace_back(row, index, c * fv * coefficient);
+    for (const auto& [index, coefficient] : f.terms)
+      triplets_.emplace_back(row, index, c * gv * coefficient);
+    for (const auto& [index, coefficient] : g.terms)
+      triplets_.emplace_back(row, index, c * fv * coefficient);
   }
   void constant(int row, double c) { residual_(row) += c; }
   Eigen::VectorXd& residual() { return residual_; }
@@ -118,9 +121,11 @@ class Discretisation {
     const int nx = grid().nx(), ny = grid().ny();
     if (nx < 1 || ny < 1) throw std::invalid_argument("flow solver: grid needs cells");
     for (int i = 0; i < nx; ++i)
-      if (!(grid().x[i + 1] > grid().x[i])) throw std::invalid_argument("flow solver: x edges not increasing");
+      if (!(grid().x[i + 1] > grid().x[i]))
+        throw std::invalid_argument("flow solver: x edges not increasing");
     for (int j = 0; j < ny; ++j)
-      if (!(grid().y[j + 1] > grid().y[j])) throw std::invalid_argument("flow solver: y edges not increasing");
+      if (!(grid().y[j + 1] > grid().y[j]))
+        throw std::invalid_argument("flow solver: y edges not increasing");
     if (static_cast<int>(problem.fluid.size()) != nx * ny)
       throw std::invalid_argument("flow solver: mask size does not match the grid");
     if (!problem.boundary) throw std::invalid_argument("flow solver: no boundary function");
@@ -171,7 +176,8 @@ class Discretisation {
     count_ = 0;
     for (int d = 0; d < 2; ++d)
       for (std::size_t k = 0; k < faces_[d].kind.size(); ++k)
-        if (faces_[d].kind[k] == unknown || faces_[d].kind[k] == outflow) faces_[d].index[k] = count_++;
+        if (faces_[d].kind[k] == unknown || faces_[d].kind[k] == outflow)
+          faces_[d].index[k] = count_++;
     pressure_index_.assign(nx * ny, -1);
     for (int j = 0; j < ny; ++j)
       for (int i = 0; i < nx; ++i)
@@ -184,7 +190,9 @@ class Discretisation {
   }
 
   // Local indexing for component d: (k along d, l across) <-> global (i, j).
-  static std::pair<int, int> global(int d, int k, int l) { return d == 0 ? std::pair{k, l} : std::pair{l, k}; }
+  static std::pair<int, int> global(int d, int k, int l) {
+    return d == 0 ? std::pair{k, l} : std::pair{l, k};
+  }
   const std::vector<double>& along(int d) const { return d == 0 ? grid().x : grid().y; }
   const std::vector<double>& across(int d) const { return d == 0 ? grid().y : grid().x; }
   bool fluid_local(int d, int k, int l) const {
@@ -310,8 +318,8 @@ class Discretisation {
       const bool inside = neighbour >= 0 && neighbour < n_across;
       const char neighbour_kind = inside ? kind_local(d, d, k, neighbour) : char{inactive};
       LinearForm normal_derivative;  // dU/dn at the side, n its outward normal
-      LinearForm side_velocity;  // U at the side
-      LinearForm normal_velocity;  // V (component o) at the side
+      LinearForm side_velocity;      // U at the side
+      LinearForm normal_velocity;    // V (component o) at the side
       bool have_convection = false;
       if (neighbour_kind != inactive) {
         const double distance = std::abs(cB(neighbour) - cB(l));
@@ -342,12 +350,13 @@ class Discretisation {
         LinearForm wall;
         wall.constant = bc.velocity(d);
         const int inward = l - side;
-        const bool has_inward = inward >= 0 && inward < n_across &&
-                                kind_local(d, d, k, inward) != inactive;
+        const bool has_inward =
+            inward >= 0 && inward < n_across && kind_local(d, d, k, inward) != inactive;
         if (has_inward) {
           const double d2 = d1 + std::abs(cB(l) - cB(inward));
           const LinearForm UI = form_local(d, d, k, inward);
-          // dU/d(inward distance) at the wall = [(UP - Uw) d2^2 - (UI - Uw) d1^2] / (d1 d2 (d2 - d1))
+          // dU/d(inward distance) at the wall = [(UP - Uw) d2^2 - (UI - Uw) d1^2] / (d1 d2 (d2 -
+          // d1))
           const double q = 1.0 / (d1 * d2 * (d2 - d1));
           LinearForm slope = UP.scaled(d2 * d2 * q);
           slope += UI.scaled(-d1 * d1 * q);
@@ -458,7 +467,8 @@ FlowSolution solve_steady_flow(const FlowProblem& problem, const SolverSettings&
       }
       lu.factorize(jacobian);
       if (lu.info() != Eigen::Success)
-        throw std::runtime_error("flow solver: singular linear system (check the boundary conditions)");
+        throw std::runtime_error(
+            "flow solver: singular linear system (check the boundary conditions)");
       x -= lu.solve(system.residual());
       ++solution.newton_steps;
       if (!x.allFinite()) throw std::runtime_error("flow solver: Newton iteration diverged");

@@ -8,6 +8,7 @@ add_executable(fibreflow_unit_tests
   test_numerics.cpp
   test_case_file.cpp
   test_output.cpp
+  test_flow_solver.cpp
 )
 target_link_libraries(fibreflow_unit_tests PRIVATE fibreflow::core GTest::gtest_main
                       fibreflow_warnings fibreflow_sanitizers)
