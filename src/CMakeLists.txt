@@ -10,6 +10,8 @@ add_library(fibreflow_core
   output.cpp
   simulation.cpp
   stokes_ns_solver.cpp
+  gridded_flow.cpp
+  slot_flow.cpp
 )
 add_library(fibreflow::core ALIAS fibreflow_core)
 configure_file(${PROJECT_SOURCE_DIR}/include/fibreflow/version.hpp.in

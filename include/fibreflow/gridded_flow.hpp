@@ -1,0 +1,69 @@
+// A velocity field sampled at the nodes of a rectilinear grid, with a mask
+// of solid nodes (docs/flows.md#gridded-fields). Computed flows (the slot
+// flow) and imported ones (CSV, VTK legacy) both become a GriddedFlowField.
+//
+// Velocity is interpolated bilinearly in the cell that holds the point, so
+// it is continuous everywhere; the gradient is taken at the nodes by finite
+// differences and interpolated the same way, so it is continuous too.
+// Solid nodes carry zero velocity (walls at rest); points outside the grid
+// see zero velocity and `contains` is false there.
+#pragma once
+
+#include <Eigen/Core>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "fibreflow/flow.hpp"
+
+namespace fibreflow {
+
+struct NodalField {
+  std::vector<double> x;  // node coordinates, strictly increasing (m)
+  std::vector<double> y;
+  Eigen::ArrayXXd u;  // x.size() x y.size() (m/s)
+  Eigen::ArrayXXd v;
+  Eigen::Array<char, Eigen::Dynamic, Eigen::Dynamic> solid;  // nonzero: solid node
+};
+
+class GriddedFlowField final : public FlowField {
+ public:
+  /// Throws InputError naming what is wrong: sizes, ordering, NaN, no fluid.
+  explicit GriddedFlowField(NodalField field, std::string description = "gridded flow");
+
+  Vec2 velocity(const Vec2& x, double t) const override;
+  FlowSample sample(const Vec2& x, double t) const override;
+  std::string describe() const override { return description_; }
+
+  bool contains(const Vec2& x) const;
+  /// True when every node of the cell holding x is fluid.
+  bool in_fluid(const Vec2& x) const;
+  const NodalField& field() const { return field_; }
+
+ private:
+  // Cell index and local coordinates of x; false outside the grid.
+  bool locate(const Vec2& x, int& i, int& j, double& s, double& t) const;
+  NodalField field_;
+  Eigen::ArrayXXd dudx_, dudy_, dvdx_, dvdy_;
+  std::string description_;
+};
+
+/// VTK legacy (ASCII): RECTILINEAR_GRID with POINT_DATA VECTORS velocity
+/// and SCALARS solid. Written with round-trip precision.
+void write_vtk_rectilinear(const std::filesystem::path& path, const NodalField& field,
+                           const std::string& title);
+
+/// Reads a VTK legacy ASCII file holding a 2-D RECTILINEAR_GRID or
+/// STRUCTURED_POINTS (Z dimension 1) with point data: a vector field (the
+/// first VECTORS, or one named `vector_name`) and optionally a SCALARS
+/// mask named `mask_name` (nonzero = solid). Throws InputError with the
+/// file and line for anything malformed, truncated or non-finite.
+NodalField read_vtk_legacy(const std::filesystem::path& path, const std::string& vector_name = "",
+                           const std::string& mask_name = "solid");
+
+/// Reads a CSV file with a header naming columns x, y, u, v and optionally
+/// solid (one row per node of a rectilinear grid, any order; units m and
+/// m/s). Throws InputError with the file and line on any problem.
+NodalField read_csv_field(const std::filesystem::path& path);
+
+}  // namespace fibreflow

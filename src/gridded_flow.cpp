@@ -1,0 +1,451 @@
+#include "fibreflow/gridded_flow.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+#include "fibreflow/errors.hpp"
+#include "fibreflow/output.hpp"
+
+namespace fibreflow {
+namespace {
+
+void check_axis(const std::vector<double>& axis, const char* name, const std::string& where) {
+  if (axis.size() < 2)
+    throw InputError(
+        fmt::format("{}: the grid needs at least 2 {} nodes, has {}", where, name, axis.size()));
+  for (std::size_t k = 0; k < axis.size(); ++k) {
+    if (!std::isfinite(axis[k]))
+      throw InputError(fmt::format("{}: {} coordinate {} is not finite", where, name, k));
+    if (k > 0 && !(axis[k] > axis[k - 1]))
+      throw InputError(
+          fmt::format("{}: {} coordinates must increase strictly (node {}: {} after {})", where,
+                      name, k, axis[k], axis[k - 1]));
+  }
+}
+
+// d/dx along the first index of a node array, central inside, one-sided at the ends.
+Eigen::ArrayXXd derivative(const Eigen::ArrayXXd& f, const std::vector<double>& axis,
+                           bool along_x) {
+  Eigen::ArrayXXd d(f.rows(), f.cols());
+  const int n = static_cast<int>(axis.size());
+  for (int a = 0; a < n; ++a) {
+    const int lo = std::max(a - 1, 0), hi = std::min(a + 1, n - 1);
+    const double h = axis[hi] - axis[lo];
+    if (along_x) {
+      d.row(a) = (f.row(hi) - f.row(lo)) / h;
+    } else {
+      d.col(a) = (f.col(hi) - f.col(lo)) / h;
+    }
+  }
+  return d;
+}
+
+}  // namespace
+
+GriddedFlowField::GriddedFlowField(NodalField field, std::string description)
+    : field_(std::move(field)), description_(std::move(description)) {
+  const std::string& where = description_;
+  check_axis(field_.x, "x", where);
+  check_axis(field_.y, "y", where);
+  const Eigen::Index nx = static_cast<Eigen::Index>(field_.x.size());
+  const Eigen::Index ny = static_cast<Eigen::Index>(field_.y.size());
+  if (field_.u.rows() != nx || field_.u.cols() != ny || field_.v.rows() != nx ||
+      field_.v.cols() != ny)
+    throw InputError(fmt::format("{}: velocity arrays are not {} x {}", where, nx, ny));
+  if (field_.solid.size() == 0)
+    field_.solid = Eigen::Array<char, Eigen::Dynamic, Eigen::Dynamic>::Zero(nx, ny);
+  if (field_.solid.rows() != nx || field_.solid.cols() != ny)
+    throw InputError(fmt::format("{}: solid mask is not {} x {}", where, nx, ny));
+  bool any_fluid = false;
+  for (Eigen::Index j = 0; j < ny; ++j)
+    for (Eigen::Index i = 0; i < nx; ++i) {
+      if (field_.solid(i, j)) {
+        field_.u(i, j) = field_.v(i, j) = 0.0;
+        continue;
+      }
+      any_fluid = true;
+      if (!std::isfinite(field_.u(i, j)) || !std::isfinite(field_.v(i, j)))
+        throw InputError(fmt::format("{}: velocity at node ({}, {}) = ({}, {}) m is not finite",
+                                     where, field_.x[i], field_.y[j], field_.u(i, j),
+                                     field_.v(i, j)));
+    }
+  if (!any_fluid) throw InputError(fmt::format("{}: every node is solid", where));
+  dudx_ = derivative(field_.u, field_.x, true);
+  dudy_ = derivative(field_.u, field_.y, false);
+  dvdx_ = derivative(field_.v, field_.x, true);
+  dvdy_ = derivative(field_.v, field_.y, false);
+}
+
+bool GriddedFlowField::locate(const Vec2& x, int& i, int& j, double& s, double& t) const {
+  const auto& X = field_.x;
+  const auto& Y = field_.y;
+  if (!(x.x() >= X.front() && x.x() <= X.back() && x.y() >= Y.front() && x.y() <= Y.back()))
+    return false;
+  i = static_cast<int>(std::upper_bound(X.begin(), X.end(), x.x()) - X.begin()) - 1;
+  j = static_cast<int>(std::upper_bound(Y.begin(), Y.end(), x.y()) - Y.begin()) - 1;
+  i = std::clamp(i, 0, static_cast<int>(X.size()) - 2);
+  j = std::clamp(j, 0, static_cast<int>(Y.size()) - 2);
+  s = (x.x() - X[i]) / (X[i + 1] - X[i]);
+  t = (x.y() - Y[j]) / (Y[j + 1] - Y[j]);
+  return true;
+}
+
+bool GriddedFlowField::contains(const Vec2& x) const {
+  int i, j;
+  double s, t;
+  return locate(x, i, j, s, t);
+}
+
+bool GriddedFlowField::in_fluid(const Vec2& x) const {
+  int i, j;
+  double s, t;
+  if (!locate(x, i, j, s, t)) return false;
+  return !field_.solid(i, j) && !field_.solid(i + 1, j) && !field_.solid(i, j + 1) &&
+         !field_.solid(i + 1, j + 1);
+}
+
+namespace {
+inline double bilinear(const Eigen::ArrayXXd& f, int i, int j, double s, double t) {
+  return (1 - s) * (1 - t) * f(i, j) + s * (1 - t) * f(i + 1, j) + (1 - s) * t * f(i, j + 1) +
+         s * t * f(i + 1, j + 1);
+}
+}  // namespace
+
+Vec2 GriddedFlowField::velocity(const Vec2& x, double) const {
+  int i, j;
+  double s, t;
+  if (!locate(x, i, j, s, t)) return Vec2::Zero();
+  return {bilinear(field_.u, i, j, s, t), bilinear(field_.v, i, j, s, t)};
+}
+
+FlowSample GriddedFlowField::sample(const Vec2& x, double) const {
+  FlowSample result;
+  int i, j;
+  double s, t;
+  if (!locate(x, i, j, s, t)) return result;
+  result.velocity = {bilinear(field_.u, i, j, s, t), bilinear(field_.v, i, j, s, t)};
+  result.gradient << bilinear(dudx_, i, j, s, t), bilinear(dudy_, i, j, s, t),
+      bilinear(dvdx_, i, j, s, t), bilinear(dvdy_, i, j, s, t);
+  return result;
+}
+
+// ---- VTK legacy --------------------------------------------------------------
+
+void write_vtk_rectilinear(const std::filesystem::path& path, const NodalField& f,
+                           const std::string& title) {
+  LineFile file(path);
+  file.write_line("# vtk DataFile Version 3.0");
+  file.write_line(title.empty() ? "fibreflow field" : title);
+  file.write_line("ASCII");
+  file.write_line("DATASET RECTILINEAR_GRID");
+  file.write_line(fmt::format("DIMENSIONS {} {} 1", f.x.size(), f.y.size()));
+  auto axis = [&](const char* name, const std::vector<double>& values) {
+    file.write_line(fmt::format("{} {} double", name, values.size()));
+    std::string line;
+    for (double v : values) line += format_number(v) + " ";
+    file.write_line(line);
+  };
+  axis("X_COORDINATES", f.x);
+  axis("Y_COORDINATES", f.y);
+  axis("Z_COORDINATES", {0.0});
+  file.write_line(fmt::format("POINT_DATA {}", f.x.size() * f.y.size()));
+  file.write_line("VECTORS velocity double");
+  for (std::size_t j = 0; j < f.y.size(); ++j)
+    for (std::size_t i = 0; i < f.x.size(); ++i)
+      file.write_line(fmt::format("{} {} 0", f.u(i, j), f.v(i, j)));
+  file.write_line("SCALARS solid int 1");
+  file.write_line("LOOKUP_TABLE default");
+  for (std::size_t j = 0; j < f.y.size(); ++j)
+    for (std::size_t i = 0; i < f.x.size(); ++i)
+      file.write_line(f.solid.size() ? (f.solid(i, j) ? "1" : "0") : "0");
+  file.flush();
+}
+
+namespace {
+
+/// Whitespace-separated tokens with the line each came from.
+class Tokens {
+ public:
+  explicit Tokens(const std::filesystem::path& path) : file_(path.string()) {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) throw InputError(fmt::format("{}: cannot open the flow file", file_));
+    std::string line;
+    int number = 0;
+    while (std::getline(in, line)) {
+      ++number;
+      lines_.push_back(line);
+      std::istringstream words(line);
+      std::string word;
+      while (words >> word) tokens_.push_back({word, number});
+    }
+  }
+  const std::string& file() const { return file_; }
+  const std::vector<std::string>& lines() const { return lines_; }
+  bool done() const { return next_ >= tokens_.size(); }
+  int line() const { return done() ? static_cast<int>(lines_.size()) : tokens_[next_].second; }
+  [[noreturn]] void fail(const std::string& message) const {
+    throw InputError(fmt::format("{}:{}: {}", file_, line(), message));
+  }
+  std::string word(const std::string& what) {
+    if (done()) fail(fmt::format("file ends early: expected {}", what));
+    return tokens_[next_++].first;
+  }
+  void expect(const std::string& keyword) {
+    const std::string w = word(keyword);
+    if (!iequal(w, keyword)) {
+      --next_;
+      fail(fmt::format("expected {}, found '{}'", keyword, w));
+    }
+  }
+  double number(const std::string& what) {
+    const std::string w = word(what);
+    char* end = nullptr;
+    const double value = std::strtod(w.c_str(), &end);
+    if (end == w.c_str() || *end != '\0') {
+      --next_;
+      fail(fmt::format("expected {} (a number), found '{}'", what, w));
+    }
+    if (!std::isfinite(value)) {
+      --next_;
+      fail(fmt::format("{} is not finite ('{}')", what, w));
+    }
+    return value;
+  }
+  long count(const std::string& what) {
+    const double value = number(what);
+    if (value < 0 || value != std::floor(value) || value > 1e8) {
+      --next_;
+      fail(fmt::format("{} must be a non-negative integer", what));
+    }
+    return static_cast<long>(value);
+  }
+  void skip_to_line_after(int line_number) {
+    while (!done() && tokens_[next_].second <= line_number) ++next_;
+  }
+  static bool iequal(const std::string& a, const std::string& b) {
+    return a.size() == b.size() && std::equal(a.begin(), a.end(), b.begin(), [](char p, char q) {
+             return std::toupper(p) == std::toupper(q);
+           });
+  }
+
+ private:
+  std::string file_;
+  std::vector<std::string> lines_;
+  std::vector<std::pair<std::string, int>> tokens_;
+  std::size_t next_ = 0;
+};
+
+}  // namespace
+
+NodalField read_vtk_legacy(const std::filesystem::path& path, const std::string& vector_name,
+                           const std::string& mask_name) {
+  Tokens in(path);
+  const auto& lines = in.lines();
+  if (lines.size() < 4 || lines[0].rfind("# vtk DataFile", 0) != 0)
+    throw InputError(fmt::format(
+        "{}:1: not a VTK legacy file (first line must start '# vtk DataFile')", path.string()));
+  // Line 2 is a free title; tokens start on line 3.
+  in.skip_to_line_after(2);
+  const std::string format = in.word("ASCII");
+  if (Tokens::iequal(format, "BINARY"))
+    throw InputError(
+        fmt::format("{}:3: binary VTK is not supported; save the file as ASCII", path.string()));
+  if (!Tokens::iequal(format, "ASCII")) in.fail("expected ASCII");
+  in.expect("DATASET");
+  const std::string dataset = in.word("a dataset type");
+  NodalField f;
+  long nx = 0, ny = 0;
+  if (Tokens::iequal(dataset, "RECTILINEAR_GRID") || Tokens::iequal(dataset, "STRUCTURED_POINTS")) {
+    const bool rectilinear = Tokens::iequal(dataset, "RECTILINEAR_GRID");
+    in.expect("DIMENSIONS");
+    nx = in.count("the x dimension");
+    ny = in.count("the y dimension");
+    const long nz = in.count("the z dimension");
+    if (nz != 1)
+      in.fail(fmt::format("only 2-D grids are supported (z dimension {} must be 1)", nz));
+    if (nx < 2 || ny < 2) in.fail("the grid needs at least 2 x 2 nodes");
+    if (rectilinear) {
+      auto axis = [&](const char* keyword, long n, std::vector<double>& out) {
+        in.expect(keyword);
+        if (in.count("the coordinate count") != n)
+          in.fail(fmt::format("{} count does not match DIMENSIONS", keyword));
+        in.word("the coordinate type");
+        for (long k = 0; k < n; ++k)
+          out.push_back(in.number(fmt::format("{} value {}", keyword, k)));
+      };
+      std::vector<double> z;
+      axis("X_COORDINATES", nx, f.x);
+      axis("Y_COORDINATES", ny, f.y);
+      axis("Z_COORDINATES", 1, z);
+    } else {
+      double origin[3] = {0, 0, 0}, spacing[3] = {1, 1, 1};
+      for (int item = 0; item < 2; ++item) {
+        const std::string key = in.word("ORIGIN or SPACING");
+        double* target = Tokens::iequal(key, "ORIGIN") ? origin
+                         : (Tokens::iequal(key, "SPACING") || Tokens::iequal(key, "ASPECT_RATIO"))
+                             ? spacing
+                             : nullptr;
+        if (!target) in.fail(fmt::format("expected ORIGIN or SPACING, found '{}'", key));
+        for (int c = 0; c < 3; ++c) target[c] = in.number(key);
+      }
+      if (!(spacing[0] > 0 && spacing[1] > 0)) in.fail("SPACING must be positive");
+      for (long k = 0; k < nx; ++k) f.x.push_back(origin[0] + spacing[0] * static_cast<double>(k));
+      for (long k = 0; k < ny; ++k) f.y.push_back(origin[1] + spacing[1] * static_cast<double>(k));
+    }
+  } else {
+    in.fail(fmt::format("dataset {} is not supported (use RECTILINEAR_GRID or STRUCTURED_POINTS)",
+                        dataset));
+  }
+  in.expect("POINT_DATA");
+  const long points = in.count("the point count");
+  if (points != nx * ny)
+    in.fail(fmt::format("POINT_DATA {} does not match the grid's {} nodes", points, nx * ny));
+  bool have_velocity = false;
+  f.u = Eigen::ArrayXXd::Zero(nx, ny);
+  f.v = Eigen::ArrayXXd::Zero(nx, ny);
+  f.solid = Eigen::Array<char, Eigen::Dynamic, Eigen::Dynamic>::Zero(nx, ny);
+  while (!in.done()) {
+    const std::string section = in.word("a data section");
+    if (Tokens::iequal(section, "VECTORS")) {
+      const std::string name = in.word("the vector name");
+      in.word("the vector type");
+      const bool wanted = !have_velocity && (vector_name.empty() || name == vector_name);
+      for (long j = 0; j < ny; ++j)
+        for (long i = 0; i < nx; ++i) {
+          const double u = in.number(fmt::format("{} x component at node {}", name, i + nx * j));
+          const double v = in.number(fmt::format("{} y component at node {}", name, i + nx * j));
+          in.number(fmt::format("{} z component at node {}", name, i + nx * j));
+          if (wanted) {
+            f.u(i, j) = u;
+            f.v(i, j) = v;
+          }
+        }
+      have_velocity = have_velocity || wanted;
+    } else if (Tokens::iequal(section, "SCALARS")) {
+      const std::string name = in.word("the scalar name");
+      in.word("the scalar type");
+      // Optional component count, then LOOKUP_TABLE.
+      std::string next = in.word("LOOKUP_TABLE");
+      long components = 1;
+      if (!Tokens::iequal(next, "LOOKUP_TABLE")) {
+        components = std::strtol(next.c_str(), nullptr, 10);
+        if (components < 1 || components > 4) in.fail("bad SCALARS component count");
+        in.expect("LOOKUP_TABLE");
+      }
+      in.word("the lookup table name");
+      for (long j = 0; j < ny; ++j)
+        for (long i = 0; i < nx; ++i)
+          for (long c = 0; c < components; ++c) {
+            const double value = in.number(fmt::format("{} at node {}", name, i + nx * j));
+            if (name == mask_name && c == 0) f.solid(i, j) = value != 0.0;
+          }
+    } else {
+      in.fail(fmt::format("data section '{}' is not supported (VECTORS and SCALARS are)", section));
+    }
+  }
+  if (!have_velocity)
+    throw InputError(fmt::format("{}: no VECTORS {}found", path.string(),
+                                 vector_name.empty() ? "" : "named '" + vector_name + "' "));
+  return f;
+}
+
+NodalField read_csv_field(const std::filesystem::path& path) {
+  const std::string file = path.string();
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(fmt::format("{}: cannot open the flow file", file));
+  std::string line;
+  if (!std::getline(in, line)) throw InputError(fmt::format("{}:1: empty file", file));
+  std::vector<std::string> header;
+  {
+    std::stringstream cells(line);
+    std::string cell;
+    while (std::getline(cells, cell, ',')) {
+      cell.erase(0, cell.find_first_not_of(" \t\r"));
+      cell.erase(cell.find_last_not_of(" \t\r") + 1);
+      header.push_back(cell);
+    }
+  }
+  auto column = [&](const std::string& name, bool required) {
+    const auto at = std::find(header.begin(), header.end(), name);
+    if (at == header.end()) {
+      if (required)
+        throw InputError(
+            fmt::format("{}:1: no column '{}' in the header (need x, y, u, v)", file, name));
+      return -1;
+    }
+    return static_cast<int>(at - header.begin());
+  };
+  const int cx = column("x", true), cy = column("y", true), cu = column("u", true),
+            cv = column("v", true);
+  const int cs = column("solid", false);
+  struct Row {
+    double x, y, u, v;
+    bool solid;
+  };
+  std::vector<Row> rows;
+  int number = 1;
+  while (std::getline(in, line)) {
+    ++number;
+    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+    std::vector<std::string> cells;
+    std::stringstream stream(line);
+    std::string cell;
+    while (std::getline(stream, cell, ',')) cells.push_back(cell);
+    if (cells.size() != header.size())
+      throw InputError(fmt::format("{}:{}: {} fields, the header has {}", file, number,
+                                   cells.size(), header.size()));
+    auto value = [&](int c) {
+      char* end = nullptr;
+      const double v = std::strtod(cells[c].c_str(), &end);
+      while (end && (*end == ' ' || *end == '\r' || *end == '\t')) ++end;
+      if (end == cells[c].c_str() || *end != '\0')
+        throw InputError(fmt::format("{}:{}: column '{}' is not a number: '{}'", file, number,
+                                     header[c], cells[c]));
+      if (!std::isfinite(v))
+        throw InputError(fmt::format("{}:{}: column '{}' is not finite", file, number, header[c]));
+      return v;
+    };
+    rows.push_back({value(cx), value(cy), value(cu), value(cv), cs >= 0 && value(cs) != 0.0});
+  }
+  if (rows.empty()) throw InputError(fmt::format("{}: no data rows", file));
+  std::vector<double> xs, ys;
+  for (const Row& r : rows) {
+    xs.push_back(r.x);
+    ys.push_back(r.y);
+  }
+  std::sort(xs.begin(), xs.end());
+  xs.erase(std::unique(xs.begin(), xs.end()), xs.end());
+  std::sort(ys.begin(), ys.end());
+  ys.erase(std::unique(ys.begin(), ys.end()), ys.end());
+  if (rows.size() != xs.size() * ys.size())
+    throw InputError(
+        fmt::format("{}: {} rows do not fill a rectilinear grid of {} x {} nodes (truncated or "
+                    "duplicated rows?)",
+                    file, rows.size(), xs.size(), ys.size()));
+  NodalField f;
+  f.x = xs;
+  f.y = ys;
+  f.u = Eigen::ArrayXXd::Zero(xs.size(), ys.size());
+  f.v = Eigen::ArrayXXd::Zero(xs.size(), ys.size());
+  f.solid = Eigen::Array<char, Eigen::Dynamic, Eigen::Dynamic>::Zero(xs.size(), ys.size());
+  Eigen::Array<char, Eigen::Dynamic, Eigen::Dynamic> seen =
+      Eigen::Array<char, Eigen::Dynamic, Eigen::Dynamic>::Zero(xs.size(), ys.size());
+  for (const Row& r : rows) {
+    const auto i = std::lower_bound(xs.begin(), xs.end(), r.x) - xs.begin();
+    const auto j = std::lower_bound(ys.begin(), ys.end(), r.y) - ys.begin();
+    if (seen(i, j))
+      throw InputError(fmt::format("{}: node ({}, {}) appears twice", file, r.x, r.y));
+    seen(i, j) = 1;
+    f.u(i, j) = r.u;
+    f.v(i, j) = r.v;
+    f.solid(i, j) = r.solid;
+  }
+  return f;
+}
+
+}  // namespace fibreflow

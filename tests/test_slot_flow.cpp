@@ -1,0 +1,250 @@
+// The screen-slot flow, gridded fields and flow-file import.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+
+#include "fibreflow/errors.hpp"
+#include "fibreflow/gridded_flow.hpp"
+#include "fibreflow/slot_flow.hpp"
+
+namespace fibreflow {
+namespace {
+namespace fs = std::filesystem;
+
+SlotChannelSpec coarse_spec() {
+  SlotChannelSpec spec;
+  spec.fine_spacing = 0.05e-3;
+  spec.coarse_spacing = 0.2e-3;
+  return spec;
+}
+
+TEST(SlotFlow, SplitBetweenSlotAndChannelIsTheRequestedOne) {
+  // The inflow and slot profiles are scaled so the discrete fluxes are
+  // exact; the discrete continuity equations then close the balance. The
+  // issue asks for 1e-6; rounding gives ~1e-15.
+  for (const double reynolds : {0.0, 50.0}) {
+    SlotChannelSpec spec = coarse_spec();
+    spec.reynolds = reynolds;
+    const SlotChannelFlow flow = solve_slot_channel(spec);
+    const double Uc = flow.inflow_flux / spec.channel_height;
+    const double Us = flow.slot_flux / spec.slot_width;
+    EXPECT_NEAR(Uc / spec.mean_velocity, 1.0, 1e-12);
+    EXPECT_NEAR(Us / Uc / 0.67, 1.0, 1e-6);
+    EXPECT_NEAR((flow.inflow_flux - flow.outflow_flux - flow.slot_flux) / flow.inflow_flux, 0.0,
+                1e-12);
+  }
+}
+
+TEST(SlotFlow, ExitLayerHeightOfPlugAndDevelopedInflow) {
+  // Plug inflow: H_EL = U_s W / U_c = 0.67 x 0.5 mm exactly. Developed
+  // (parabolic) inflow: 3 h^2 - 2 h^3 = U_s W / (U_c H) for h = H_EL / H;
+  // the cumulative flux is piecewise linear within cells, an O(dy^2)
+  // error: on the default grid (0.1 mm cells there) within 2e-3.
+  SlotChannelSpec spec = coarse_spec();
+  spec.inflow = "plug";
+  EXPECT_NEAR(solve_slot_channel(spec).exit_layer_height / 0.335e-3, 1.0, 1e-9);
+  spec = SlotChannelSpec{};
+  const double target = 0.67 * 0.5 / 2.0;
+  double h = 0.2;
+  for (int k = 0; k < 50; ++k) h -= (3 * h * h - 2 * h * h * h - target) / (6 * h - 6 * h * h);
+  EXPECT_NEAR(solve_slot_channel(spec).exit_layer_height / (h * 2e-3), 1.0, 2e-3);
+}
+
+TEST(SlotFlow, GridConvergesNearTheSlot) {
+  // Re = 50 on three grids, each halving every spacing: the velocity into
+  // the slot (centreline, 0.25 mm below the entrance) and the channel
+  // velocity 5 mm upstream (1.5 U_c in the limit) change less and less:
+  // by more than 1.5x less per halving, and by under 2 % at the finest step
+  // (measured: 0.0127, 0.0053 and 0.057, 0.016 m/s).
+  const Vec2 in_slot(0.0, -0.25e-3), upstream(-5e-3, 1e-3);
+  std::vector<double> slot_values, upstream_values;
+  for (const double fine : {0.05e-3, 0.025e-3, 0.0125e-3}) {
+    SlotChannelSpec spec;
+    spec.reynolds = 50.0;
+    spec.fine_spacing = fine;
+    spec.coarse_spacing = 8.0 * fine;
+    const GriddedFlowField field(solve_slot_channel(spec).field);
+    slot_values.push_back(field.velocity(in_slot, 0.0).y());
+    upstream_values.push_back(field.velocity(upstream, 0.0).x());
+  }
+  for (const auto* values : {&slot_values, &upstream_values}) {
+    const double first = std::abs((*values)[1] - (*values)[0]);
+    const double second = std::abs((*values)[2] - (*values)[1]);
+    EXPECT_GT(first, 1.5 * second);
+    EXPECT_LT(second, 0.02 * std::abs((*values)[2]));
+  }
+  EXPECT_NEAR(upstream_values[2], 1.5, 0.01);  // developed channel flow
+}
+
+TEST(SlotFlow, NoSlipOnTheWallsAndFlowIntoTheSlot) {
+  const GriddedFlowField field(solve_slot_channel(coarse_spec()).field);
+  EXPECT_EQ(field.velocity({-3e-3, 0.0}, 0.0), Vec2::Zero());        // lower wall
+  EXPECT_EQ(field.velocity({2e-3, 2e-3}, 0.0), Vec2::Zero());        // upper wall
+  EXPECT_EQ(field.velocity({0.25e-3, -0.5e-3}, 0.0), Vec2::Zero());  // slot's downstream wall
+  EXPECT_LT(field.velocity({0.0, -0.5e-3}, 0.0).y(), 0.0);           // into the slot
+  EXPECT_FALSE(field.in_fluid({1e-3, -0.5e-3}));                     // beside the slot: solid
+  EXPECT_TRUE(field.in_fluid({1e-3, 0.5e-3}));
+}
+
+TEST(SlotFlow, BadGeometryIsRefused) {
+  SlotChannelSpec spec;
+  spec.slot_width = -1.0;
+  EXPECT_THROW(solve_slot_channel(spec), InputError);
+  spec = SlotChannelSpec{};
+  spec.slot_velocity_ratio = 10.0;  // the slot would take more than the inflow
+  EXPECT_THROW(solve_slot_channel(spec), InputError);
+  spec = SlotChannelSpec{};
+  spec.inflow = "swirl";
+  EXPECT_THROW(solve_slot_channel(spec), InputError);
+}
+
+// ---- gridded fields --------------------------------------------------------
+
+NodalField linear_field() {
+  NodalField f;
+  f.x = {0.0, 0.1, 0.3, 0.7, 1.0};
+  f.y = {-1.0, 0.0, 0.5, 2.0};
+  f.u.resize(5, 4);
+  f.v.resize(5, 4);
+  for (int j = 0; j < 4; ++j)
+    for (int i = 0; i < 5; ++i) {
+      f.u(i, j) = 1.0 + 2.0 * f.x[i] - 3.0 * f.y[j];
+      f.v(i, j) = -0.5 + 4.0 * f.x[i] - 2.0 * f.y[j];
+    }
+  return f;
+}
+
+TEST(GriddedFlow, InterpolatesLinearFieldsExactly) {
+  // Bilinear interpolation reproduces a linear field; the finite-difference
+  // node gradients are exact for it too.
+  const GriddedFlowField field(linear_field());
+  for (const Vec2& x : {Vec2(0.05, -0.3), Vec2(0.5, 1.2), Vec2(0.99, 1.99), Vec2(0.3, 0.5)}) {
+    const FlowSample s = field.sample(x, 0.0);
+    EXPECT_NEAR(s.velocity.x(), 1.0 + 2.0 * x.x() - 3.0 * x.y(), 1e-14);
+    EXPECT_NEAR(s.velocity.y(), -0.5 + 4.0 * x.x() - 2.0 * x.y(), 1e-14);
+    EXPECT_NEAR(s.gradient(0, 0), 2.0, 1e-13);
+    EXPECT_NEAR(s.gradient(0, 1), -3.0, 1e-13);
+    EXPECT_NEAR(s.gradient(1, 0), 4.0, 1e-13);
+    EXPECT_NEAR(s.gradient(1, 1), -2.0, 1e-13);
+  }
+  EXPECT_FALSE(field.contains({1.5, 0.0}));
+  EXPECT_EQ(field.velocity({1.5, 0.0}, 0.0), Vec2::Zero());
+}
+
+TEST(GriddedFlow, RejectsBadFields) {
+  NodalField f = linear_field();
+  f.u(2, 2) = std::nan("");
+  EXPECT_THROW(GriddedFlowField{f}, InputError);
+  f = linear_field();
+  f.x[2] = f.x[1];
+  EXPECT_THROW(GriddedFlowField{f}, InputError);
+  f = linear_field();
+  f.solid = Eigen::Array<char, Eigen::Dynamic, Eigen::Dynamic>::Ones(5, 4);
+  EXPECT_THROW(GriddedFlowField{f}, InputError);
+}
+
+class FlowFiles : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    folder_ = fs::temp_directory_path() /
+              ("fibreflow-files-" +
+               std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+    fs::remove_all(folder_);
+    fs::create_directories(folder_);
+  }
+  void TearDown() override { fs::remove_all(folder_); }
+  fs::path write(const std::string& name, const std::string& text) {
+    std::ofstream(folder_ / name) << text;
+    return folder_ / name;
+  }
+  std::string error_of(const std::function<void()>& action) {
+    try {
+      action();
+    } catch (const InputError& error) {
+      return error.what();
+    }
+    ADD_FAILURE() << "no InputError";
+    return {};
+  }
+  fs::path folder_;
+};
+
+TEST_F(FlowFiles, VtkRectilinearRoundTripIsExact) {
+  NodalField f = linear_field();
+  f.solid = Eigen::Array<char, Eigen::Dynamic, Eigen::Dynamic>::Zero(5, 4);
+  f.solid(4, 3) = 1;
+  write_vtk_rectilinear(folder_ / "field.vtk", f, "round trip");
+  const NodalField g = read_vtk_legacy(folder_ / "field.vtk");
+  EXPECT_EQ(g.x, f.x);
+  EXPECT_EQ(g.y, f.y);
+  EXPECT_TRUE((g.u == f.u).all());
+  EXPECT_TRUE((g.v == f.v).all());
+  EXPECT_TRUE((g.solid == f.solid).all());
+}
+
+TEST_F(FlowFiles, VtkStructuredPointsAndCsvAreRead) {
+  const auto vtk =
+      write("points.vtk",
+            "# vtk DataFile Version 3.0\nfrom elsewhere\nASCII\nDATASET STRUCTURED_POINTS\n"
+            "DIMENSIONS 2 2 1\nORIGIN 0 0 0\nSPACING 0.5 0.25 1\nPOINT_DATA 4\n"
+            "VECTORS U float\n1 0 0\n2 0 0\n1 1 0\n2 1 0\n");
+  const NodalField f = read_vtk_legacy(vtk);
+  EXPECT_EQ(f.x, (std::vector<double>{0.0, 0.5}));
+  EXPECT_EQ(f.y, (std::vector<double>{0.0, 0.25}));
+  EXPECT_EQ(f.u(1, 0), 2.0);
+  EXPECT_EQ(f.v(0, 1), 1.0);
+  const auto csv =
+      write("field.csv", "x,y,u,v,solid\n0,0,1,0,0\n1,0,2,0,0\n0,1,1,1,0\n1,1,0,0,1\n");
+  const NodalField g = read_csv_field(csv);
+  EXPECT_EQ(g.u(1, 0), 2.0);
+  EXPECT_EQ(g.solid(1, 1), 1);
+}
+
+TEST_F(FlowFiles, MalformedTruncatedOrNonFiniteFilesNameTheProblem) {
+  const std::string head =
+      "# vtk DataFile Version 3.0\nt\nASCII\nDATASET STRUCTURED_POINTS\n"
+      "DIMENSIONS 2 2 1\nORIGIN 0 0 0\nSPACING 1 1 1\nPOINT_DATA 4\nVECTORS U float\n";
+  const auto truncated = write("truncated.vtk", head + "1 0 0\n2 0 0\n");
+  EXPECT_NE(error_of([&] { read_vtk_legacy(truncated); }).find("file ends early"),
+            std::string::npos);
+  const auto nan = write("nan.vtk", head + "1 0 0\nnan 0 0\n1 1 0\n2 1 0\n");
+  EXPECT_NE(error_of([&] { read_vtk_legacy(nan); }).find("nan.vtk:11:"), std::string::npos);
+  const auto binary =
+      write("binary.vtk", "# vtk DataFile Version 3.0\nt\nBINARY\nDATASET STRUCTURED_POINTS\n");
+  EXPECT_NE(error_of([&] { read_vtk_legacy(binary); }).find("binary VTK is not supported"),
+            std::string::npos);
+  const auto not_vtk = write("other.vtk", "hello\n1\n2\n3\n");
+  EXPECT_NE(error_of([&] { read_vtk_legacy(not_vtk); }).find("not a VTK legacy file"),
+            std::string::npos);
+  const auto word = write("word.vtk", head + "1 0 0\n2 zero 0\n1 1 0\n2 1 0\n");
+  EXPECT_NE(error_of([&] { read_vtk_legacy(word); }).find("word.vtk:11: expected"),
+            std::string::npos);
+  const auto short_csv = write("short.csv", "x,y,u,v\n0,0,1,0\n1,0,2,0\n0,1,1,1\n");
+  EXPECT_NE(error_of([&] { read_csv_field(short_csv); }).find("do not fill a rectilinear grid"),
+            std::string::npos);
+  const auto bad_csv = write("bad.csv", "x,y,u,v\n0,0,1,0\n1,0,inf,0\n");
+  EXPECT_NE(error_of([&] { read_csv_field(bad_csv); }).find("bad.csv:3: column 'u' is not finite"),
+            std::string::npos);
+  const auto no_column = write("nocol.csv", "x,y,u\n0,0,1\n");
+  EXPECT_NE(error_of([&] { read_csv_field(no_column); }).find("no column 'v'"), std::string::npos);
+}
+
+TEST_F(FlowFiles, SlotFlowIsCachedAndReused) {
+  const SlotChannelSpec spec = coarse_spec();
+  bool reused = true;
+  const GriddedFlowField first = cached_slot_channel_field(spec, folder_ / "slot.vtk", &reused);
+  EXPECT_FALSE(reused);
+  ASSERT_TRUE(fs::exists(folder_ / "slot.vtk"));
+  const GriddedFlowField second = cached_slot_channel_field(spec, folder_ / "slot.vtk", &reused);
+  EXPECT_TRUE(reused);
+  EXPECT_EQ(first.velocity({-1e-3, 0.3e-3}, 0.0), second.velocity({-1e-3, 0.3e-3}, 0.0));
+  SlotChannelSpec other = spec;
+  other.slot_velocity_ratio = 0.5;  // a different flow: not taken from the cache
+  cached_slot_channel_field(other, folder_ / "slot.vtk", &reused);
+  EXPECT_FALSE(reused);
+}
+
+}  // namespace
+}  // namespace fibreflow
