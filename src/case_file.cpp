@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "fibreflow/analytic_flows.hpp"
+#include "fibreflow/gridded_flow.hpp"
 #include "fibreflow/errors.hpp"
 
 namespace fibreflow {
@@ -300,7 +301,8 @@ FluidSpec read_fluid(TableReader& in, const FibreSpec& fibre) {
   return fluid;
 }
 
-FlowSpec read_flow(TableReader& in, const FibreSpec& fibre, const FluidSpec& fluid) {
+FlowSpec read_flow(TableReader& in, const FibreSpec& fibre, const FluidSpec& fluid,
+                   const std::filesystem::path& base, const std::string& stem) {
   FlowSpec flow;
   flow.type =
       in.choice("type", {"uniform", "simple-shear", "planar-extension", "poiseuille", "validation"},
@@ -317,6 +319,38 @@ FlowSpec read_flow(TableReader& in, const FibreSpec& fibre, const FluidSpec& flu
     flow.centreline_velocity = in.number("centreline_velocity", "Umax in m/s");
     flow.half_height = in.positive("half_height", "h in m");
     flow.centre_height = in.number_or("centre_height", 0.0);
+  } else if (flow.type == "slot-channel") {
+    SlotChannelSpec& slot = flow.slot;
+    slot.channel_height = in.positive_or("channel_height", slot.channel_height);
+    slot.slot_width = in.positive_or("slot_width", slot.slot_width);
+    slot.slot_depth = in.positive_or("slot_depth", slot.slot_depth);
+    slot.upstream_length = in.positive_or("upstream_length", slot.upstream_length);
+    slot.downstream_length = in.positive_or("downstream_length", slot.downstream_length);
+    slot.mean_velocity = in.positive_or("mean_velocity", slot.mean_velocity);
+    slot.slot_velocity_ratio = in.number_or("slot_velocity_ratio", slot.slot_velocity_ratio);
+    slot.reynolds = in.number_or("reynolds", slot.reynolds);
+    slot.inflow = in.choice("inflow", {"developed", "plug"}, slot.inflow);
+    slot.fine_spacing = in.positive_or("fine_spacing", slot.fine_spacing);
+    slot.coarse_spacing = in.positive_or("coarse_spacing", slot.coarse_spacing);
+    slot.grading = in.number_or("grading", slot.grading);
+    try {
+      validate(slot);
+    } catch (const InputError& error) {
+      in.fail_table(error.what());
+    }
+    const std::string cache = in.string_or("cache_file", stem + ".flow.vtk");
+    flow.cache_file = cache.empty() ? std::filesystem::path{} : base / cache;
+  } else if (flow.type == "gridded") {
+    const toml::node& node = in.require("file", "path of the flow field file");
+    if (!node.is_string()) in.fail("file", "expected a string (a path)");
+    flow.field_file = base / node.as_string()->get();
+    in.echo("file", flow.field_file.string());
+    const std::string extension = flow.field_file.extension().string();
+    flow.field_format = in.choice("format", {"vtk", "csv"}, extension == ".csv" ? "csv" : "vtk");
+    flow.vector_name = in.string_or("vector", "");
+    flow.mask_name = in.string_or("mask", "solid");
+    flow.length_unit = in.positive_or("length_unit", 1.0);
+    flow.velocity_unit = in.positive_or("velocity_unit", 1.0);
   } else {  // validation
     flow.centre_height = in.number_or("centre_height", 0.0);
     flow.reference_length = in.positive_or("reference_length", fibre.length);
@@ -488,7 +522,8 @@ CaseDescription read_case_text(const std::string& text, const std::string& sourc
   echo["fluid"] = fluid_echo;
   nlohmann::ordered_json flow_echo;
   auto flow_in = top.table("flow", true, flow_echo);
-  c.flow = read_flow(*flow_in, c.fibre, c.fluid);
+  const std::filesystem::path source_path(source_name);
+  c.flow = read_flow(*flow_in, c.fibre, c.fluid, source_path.parent_path(), source_path.stem().string());
   echo["flow"] = flow_echo;
   nlohmann::ordered_json initial_echo;
   auto initial_in = top.table("initial", false, initial_echo);
@@ -547,6 +582,17 @@ FlowPtr make_flow(const FlowSpec& spec) {
   } else if (spec.type == "validation") {
     flow = std::make_shared<ValidationFlow>(spec.peak_velocity, spec.centre_height,
                                             spec.reference_length);
+  } else if (spec.type == "slot-channel") {
+    flow = std::make_shared<GriddedFlowField>(cached_slot_channel_field(spec.slot, spec.cache_file));
+  } else if (spec.type == "gridded") {
+    NodalField field = spec.field_format == "csv"
+                           ? read_csv_field(spec.field_file)
+                           : read_vtk_legacy(spec.field_file, spec.vector_name, spec.mask_name);
+    for (double& x : field.x) x *= spec.length_unit;
+    for (double& y : field.y) y *= spec.length_unit;
+    field.u *= spec.velocity_unit;
+    field.v *= spec.velocity_unit;
+    flow = std::make_shared<GriddedFlowField>(std::move(field), "imported field " + spec.field_file.string());
   } else {
     throw std::invalid_argument("make_flow: unknown flow type " + spec.type);
   }

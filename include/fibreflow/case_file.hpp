@@ -14,6 +14,7 @@
 #include "fibreflow/fibre_model.hpp"
 #include "fibreflow/flow.hpp"
 #include "fibreflow/integrator.hpp"
+#include "fibreflow/slot_flow.hpp"
 
 namespace fibreflow {
 
@@ -33,7 +34,9 @@ struct FluidSpec {
 };
 
 struct FlowSpec {
-  std::string type;  // uniform | simple-shear | planar-extension | poiseuille | validation
+  // uniform | simple-shear | planar-extension | poiseuille | validation |
+  // slot-channel | gridded
+  std::string type;
   Vec2 velocity = Vec2::Zero();          // uniform (m/s)
   double shear_rate = 0.0;               // simple-shear (1/s)
   double strain_rate = 0.0;              // planar-extension (1/s)
@@ -43,6 +46,14 @@ struct FlowSpec {
   double centre_height = 0.0;            // poiseuille, validation, simple-shear y0 (m)
   double peak_velocity = 0.0;            // validation U* (m/s)
   double reference_length = 0.0;         // validation L_ref (m)
+  SlotChannelSpec slot;                  // slot-channel
+  std::filesystem::path cache_file;      // slot-channel: where the field is kept
+  std::filesystem::path field_file;      // gridded: the imported field
+  std::string field_format;              // gridded: "vtk" or "csv"
+  std::string vector_name;               // gridded, vtk: the VECTORS to use ("" first)
+  std::string mask_name = "solid";       // gridded: the solid-node mask's name
+  double length_unit = 1.0;              // gridded: metres per file length unit
+  double velocity_unit = 1.0;            // gridded: m/s per file velocity unit
   double rotation = 0.0;                 // frame rotation of the whole flow (rad)
   Vec2 translation = Vec2::Zero();       // frame translation of the whole flow (m)
 };
