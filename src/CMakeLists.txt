@@ -12,6 +12,8 @@ add_library(fibreflow_core
   stokes_ns_solver.cpp
   gridded_flow.cpp
   slot_flow.cpp
+  walls.cpp
+  contact.cpp
 )
 add_library(fibreflow::core ALIAS fibreflow_core)
 configure_file(${PROJECT_SOURCE_DIR}/include/fibreflow/version.hpp.in

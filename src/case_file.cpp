@@ -12,8 +12,8 @@
 #include <sstream>
 
 #include "fibreflow/analytic_flows.hpp"
-#include "fibreflow/gridded_flow.hpp"
 #include "fibreflow/errors.hpp"
+#include "fibreflow/gridded_flow.hpp"
 
 namespace fibreflow {
 namespace {
@@ -304,9 +304,10 @@ FluidSpec read_fluid(TableReader& in, const FibreSpec& fibre) {
 FlowSpec read_flow(TableReader& in, const FibreSpec& fibre, const FluidSpec& fluid,
                    const std::filesystem::path& base, const std::string& stem) {
   FlowSpec flow;
-  flow.type =
-      in.choice("type", {"uniform", "simple-shear", "planar-extension", "poiseuille", "validation"},
-                std::nullopt);
+  flow.type = in.choice("type",
+                        {"uniform", "simple-shear", "planar-extension", "poiseuille", "validation",
+                         "slot-channel", "gridded"},
+                        std::nullopt);
   if (flow.type == "uniform") {
     flow.velocity = in.vector2("velocity", "[Ux, Uy] in m/s");
   } else if (flow.type == "simple-shear") {
@@ -523,7 +524,8 @@ CaseDescription read_case_text(const std::string& text, const std::string& sourc
   nlohmann::ordered_json flow_echo;
   auto flow_in = top.table("flow", true, flow_echo);
   const std::filesystem::path source_path(source_name);
-  c.flow = read_flow(*flow_in, c.fibre, c.fluid, source_path.parent_path(), source_path.stem().string());
+  c.flow =
+      read_flow(*flow_in, c.fibre, c.fluid, source_path.parent_path(), source_path.stem().string());
   echo["flow"] = flow_echo;
   nlohmann::ordered_json initial_echo;
   auto initial_in = top.table("initial", false, initial_echo);
@@ -583,7 +585,8 @@ FlowPtr make_flow(const FlowSpec& spec) {
     flow = std::make_shared<ValidationFlow>(spec.peak_velocity, spec.centre_height,
                                             spec.reference_length);
   } else if (spec.type == "slot-channel") {
-    flow = std::make_shared<GriddedFlowField>(cached_slot_channel_field(spec.slot, spec.cache_file));
+    flow =
+        std::make_shared<GriddedFlowField>(cached_slot_channel_field(spec.slot, spec.cache_file));
   } else if (spec.type == "gridded") {
     NodalField field = spec.field_format == "csv"
                            ? read_csv_field(spec.field_file)
@@ -592,7 +595,8 @@ FlowPtr make_flow(const FlowSpec& spec) {
     for (double& y : field.y) y *= spec.length_unit;
     field.u *= spec.velocity_unit;
     field.v *= spec.velocity_unit;
-    flow = std::make_shared<GriddedFlowField>(std::move(field), "imported field " + spec.field_file.string());
+    flow = std::make_shared<GriddedFlowField>(std::move(field),
+                                              "imported field " + spec.field_file.string());
   } else {
     throw std::invalid_argument("make_flow: unknown flow type " + spec.type);
   }

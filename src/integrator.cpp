@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <boost/numeric/odeint.hpp>
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <stdexcept>
 
@@ -101,6 +102,20 @@ class CountingSystem {
   bool have_last_ = false;
 };
 
+/// A StepInterpolant over a callable state(t, y).
+class CallableInterpolant final : public StepInterpolant {
+ public:
+  CallableInterpolant(double t0, double t1, std::function<void(double, State&)> state)
+      : t0_(t0), t1_(t1), state_(std::move(state)) {}
+  double t_begin() const override { return t0_; }
+  double t_end() const override { return t1_; }
+  void state(double t, State& y) const override { state_(t, y); }
+
+ private:
+  double t0_, t1_;
+  std::function<void(double, State&)> state_;
+};
+
 class Run {
  public:
   Run(OdeSystem& system, State& y, double t0, const std::vector<double>& outputs,
@@ -156,7 +171,29 @@ class Run {
     } catch (const odeint::odeint_error& error) {
       fail(fmt::format("step size control failed ({})", error.what()), failure_time_, y_);
     }
+    if (!counting_.stats.stopped_by_event) counting_.stats.end_time = t_end_;
     return counting_.stats;
+  }
+
+  // Asks the observer for an event in the step [t0, t1]; when it finds one,
+  // delivers the outputs up to it, leaves its state in y and returns true.
+  bool event_in_step(double t0, double t1, const std::function<void(double, State&)>& state,
+                     std::size_t& next, double step_size) {
+    if (!observer_.locates_events()) return false;
+    const CallableInterpolant step(t0, std::min(t1, t_end_), state);
+    const double event = observer_.locate_event(step);
+    if (!(event >= 0.0)) return false;
+    State y_out(y_.size());
+    while (next < outputs_.size() && outputs_[next] < event) {
+      state(outputs_[next], y_out);
+      observer_.at_output(outputs_[next], y_out, step_size);
+      ++next;
+    }
+    state(event, y_);
+    counting_.stats.stopped_by_event = true;
+    counting_.stats.end_time = event;
+    next = outputs_.size();
+    return true;
   }
 
  private:
@@ -226,11 +263,33 @@ class Run {
         const bool clipped = dt >= remaining;
         double h = clipped ? remaining : dt;
         const double t_before = t;
+        const State y_before = y_;
         const auto result = stepper.try_step(sys, y_, t, h);
         if (result == odeint::success) {
           if (clipped) t = target;  // land exactly, not one rounding off
           dt = clipped ? std::max(h, dt) : h;
           accepted(t, t - t_before, dt);
+          if (observer_.locates_events()) {
+            // Cubic Hermite interpolation from both ends' states and slopes
+            // (two extra right-hand sides per step, only when locating).
+            const int n = counting_.size();
+            State f0(n), f1(n);
+            counting_.rhs(y_before.data(), t_before, f0.data());
+            counting_.rhs(y_.data(), t, f1.data());
+            const State y_after = y_;
+            const double t_after = t;
+            auto hermite = [=](double time, State& out) {
+              const double span = t_after - t_before;
+              const double u = (time - t_before) / span;
+              const double h00 = (1 + 2 * u) * (1 - u) * (1 - u), h10 = u * (1 - u) * (1 - u);
+              const double h01 = u * u * (3 - 2 * u), h11 = u * u * (u - 1);
+              out.resize(n);
+              for (int i = 0; i < n; ++i)
+                out[i] =
+                    h00 * y_before[i] + h10 * span * f0[i] + h01 * y_after[i] + h11 * span * f1[i];
+            };
+            if (event_in_step(t_before, t_after, hermite, next, dt)) return;
+          }
         } else {
           ++counting_.stats.rejected_steps;
           dt = h;
@@ -254,6 +313,11 @@ class Run {
       const double t_now = stepper.current_time();
       y_ = stepper.current_state();
       accepted(t_now, t_now - t_before, stepper.current_time_step());
+      auto dense = [&](double time, State& out) {
+        out.resize(y_.size());
+        stepper.calc_state(time, out);
+      };
+      if (event_in_step(t_before, t_now, dense, next, stepper.current_time_step())) return;
       while (next < outputs_.size() && outputs_[next] <= t_now) {
         stepper.calc_state(outputs_[next], y_out);
         check_finite(outputs_[next], y_out);
@@ -300,6 +364,16 @@ class Run {
       const double t_now = stepper.current_time();
       std::copy(stepper.current_state().begin(), stepper.current_state().end(), y_.begin());
       accepted(t_now, t_now - t_before, stepper.current_time_step());
+      auto dense = [&](double time, State& out) {
+        UState u(y_.size());
+        stepper.calc_state(time, u);
+        out.assign(u.begin(), u.end());
+      };
+      if (event_in_step(t_before, t_now, dense, next, stepper.current_time_step())) {
+        counting_.stats.rejected_steps =
+            std::max(0L, counting_.stats.jacobian_evaluations - counting_.stats.accepted_steps);
+        return;
+      }
       while (next < outputs_.size() && outputs_[next] <= t_now) {
         stepper.calc_state(outputs_[next], y_out);
         std::copy(y_out.begin(), y_out.end(), y_report.begin());

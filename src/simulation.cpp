@@ -6,8 +6,10 @@
 #include <chrono>
 #include <fstream>
 
+#include "fibreflow/contact.hpp"
 #include "fibreflow/errors.hpp"
 #include "fibreflow/fibre_dynamics.hpp"
+#include "fibreflow/gridded_flow.hpp"
 #include "fibreflow/output.hpp"
 #include "fibreflow/version.hpp"
 
@@ -21,13 +23,19 @@ using Clock = std::chrono::steady_clock;
 class OutputObserver final : public IntegrationObserver {
  public:
   OutputObserver(const CaseDescription& c, const FibreOdeSystem& system, TimeSeriesWriter& series,
-                 ShapeWriter& shapes, const RunOptions& options)
+                 ShapeWriter& shapes, const RunOptions& options, ContactMonitor* contact)
       : case_(c),
         system_(system),
         series_(series),
         shapes_(shapes),
         options_(options),
+        contact_(contact),
         last_progress_(Clock::now()) {}
+
+  bool locates_events() const override { return contact_ != nullptr; }
+  double locate_event(const StepInterpolant& step) override {
+    return contact_->locate(step, system_);
+  }
 
   void at_output(double t, const std::vector<double>& y, double step_size) override {
     const Eigen::VectorXd q = system_.to_physical(y);
@@ -66,6 +74,7 @@ class OutputObserver final : public IntegrationObserver {
   TimeSeriesWriter& series_;
   ShapeWriter& shapes_;
   const RunOptions& options_;
+  ContactMonitor* contact_;
   std::size_t next_row_ = 0;
   std::size_t next_shape_ = 0;
   double last_time_ = 0.0;
@@ -122,13 +131,61 @@ void prepare_output_folder(const fs::path& folder, bool overwrite) {
     throw OutputError(fmt::format("{}: output folder is not writable", folder.string()));
 }
 
-RunReport run_case(const CaseDescription& c, const fs::path& folder, const RunOptions& options) {
-  prepare_output_folder(folder, options.overwrite);
-  const auto started = Clock::now();
+std::unique_ptr<ContactMonitor> make_contact_monitor(const CaseDescription& c,
+                                                     std::shared_ptr<const FibreModel> model,
+                                                     const FlowField& flow,
+                                                     const Eigen::VectorXd& q0) {
+  if (c.flow.type != "slot-channel") return nullptr;
+  auto monitor = std::make_unique<ContactMonitor>(model, slot_channel_walls(c.flow.slot));
+  // The fibre must start in the fluid, clear of every wall.
+  const auto* gridded = dynamic_cast<const GriddedFlowField*>(&flow);
+  for (int k = 0; k <= 64; ++k) {
+    const double s = model->length() * (k / 64.0 - 0.5);
+    const Vec2 point = model->point(q0, s);
+    if (gridded && !gridded->in_fluid(point))
+      throw InputError(
+          fmt::format("{}: [initial] the fibre starts outside the fluid: its point at s = {:.6g} m "
+                      "lies at ({:.6g}, {:.6g}) m, inside a wall or beyond the channel",
+                      c.source.string(), s, point.x(), point.y()));
+  }
+  const Clearance clearance = monitor->clearance(q0);
+  if (!(clearance.value > 0.0))
+    throw InputError(fmt::format(
+        "{}: [initial] the fibre starts touching or inside the {}: clearance {:.3g} m at ({:.6g}, "
+        "{:.6g}) m",
+        c.source.string(),
+        clearance.at_outlet ? "outlet"
+                            : to_string(monitor->walls().segments[clearance.segment].role),
+        clearance.value, clearance.fibre_point.x(), clearance.fibre_point.y()));
+  return monitor;
+}
 
+nlohmann::ordered_json contact_json(const ContactMonitor& monitor, const IntegrationStats& stats) {
+  nlohmann::ordered_json json;
+  if (!monitor.event()) {
+    json["outcome"] = to_string(ContactOutcome::out_of_time);
+    json["time_s"] = stats.end_time;
+    return json;
+  }
+  const ContactEvent& e = *monitor.event();
+  json["outcome"] = to_string(e.outcome);
+  json["time_s"] = e.time;
+  json["wall"] = e.clearance.at_outlet ? "outlet" : to_string(e.role);
+  json["wall_point_m"] = {e.clearance.wall_point.x(), e.clearance.wall_point.y()};
+  json["fibre_point_m"] = {e.clearance.fibre_point.x(), e.clearance.fibre_point.y()};
+  json["clearance_m"] = e.clearance.value;
+  return json;
+}
+
+RunReport run_case(const CaseDescription& c, const fs::path& folder, const RunOptions& options) {
   auto model = make_fibre_model(c);
   FibreDynamics dynamics(model, make_flow(c.flow));
   FibreOdeSystem system(dynamics);
+  std::unique_ptr<ContactMonitor> contact =
+      make_contact_monitor(c, model, dynamics.flow(), initial_state(c));
+
+  prepare_output_folder(folder, options.overwrite);
+  const auto started = Clock::now();
 
   nlohmann::ordered_json summary;
   summary["tool"] = "fibreflow";
@@ -145,7 +202,7 @@ RunReport run_case(const CaseDescription& c, const fs::path& folder, const RunOp
 
   TimeSeriesWriter series(folder / "time_series.csv", *model);
   ShapeWriter shapes(folder, *model, c.output.shape_points);
-  OutputObserver observer(c, system, series, shapes, options);
+  OutputObserver observer(c, system, series, shapes, options, contact.get());
 
   RunReport report;
   report.output_folder = folder;
@@ -160,6 +217,10 @@ RunReport run_case(const CaseDescription& c, const fs::path& folder, const RunOp
     summary["shapes_written"] = shapes.shapes();
     if (observer.last_state().size() > 0)
       summary["last_output"] = state_json(*model, observer.last_time(), observer.last_state());
+    if (contact && status == "completed") {
+      summary["contact"] = contact_json(*contact, report.stats);
+      summary["end_state"] = state_json(*model, report.stats.end_time, system.to_physical(y));
+    }
     write_json_atomically(summary_path, summary);
   };
   try {
@@ -173,6 +234,9 @@ RunReport run_case(const CaseDescription& c, const fs::path& folder, const RunOp
     throw;
   }
   finish("completed");
+  if (contact)
+    report.contact_outcome =
+        to_string(contact->event() ? contact->event()->outcome : ContactOutcome::out_of_time);
   return report;
 }
 

@@ -43,11 +43,24 @@ struct IntegratorSettings {
 };
 
 struct IntegrationStats {
+  bool stopped_by_event = false;  // an observer ended the run early
+  double end_time = 0.0;          // time the run ended (the event time when stopped)
   long accepted_steps = 0;
   long rejected_steps = 0;
   long rhs_evaluations = 0;       // including those spent on Jacobians
   long jacobian_evaluations = 0;  // finite-difference Jacobians (rosenbrock4)
   double last_step_size = 0.0;
+};
+
+/// The solution over one accepted step, [t_begin, t_end], continuous in t:
+/// the method's dense output, or cubic Hermite interpolation for
+/// cash-karp54 (fourth-order accurate, from both ends' states and slopes).
+class StepInterpolant {
+ public:
+  virtual ~StepInterpolant() = default;
+  virtual double t_begin() const = 0;
+  virtual double t_end() const = 0;
+  virtual void state(double t, std::vector<double>& y) const = 0;
 };
 
 /// Receives the state at each requested output time and after each step.
@@ -57,6 +70,13 @@ class IntegrationObserver {
   virtual void at_output(double t, const std::vector<double>& y, double step_size) = 0;
   /// Called after every accepted step, e.g. to show progress.
   virtual void after_step(double /*t*/, const std::vector<double>& /*y*/, double /*step_size*/) {}
+  /// Event location. When true, locate_event is called after every
+  /// accepted step (before its outputs are delivered).
+  virtual bool locates_events() const { return false; }
+  /// A time in (t_begin, t_end] at which to end the run (its state taken
+  /// from the interpolant, outputs up to it delivered), or a negative value
+  /// to go on.
+  virtual double locate_event(const StepInterpolant& /*step*/) { return -1.0; }
 };
 
 /// Integrates from t0 through every time in `output_times` (sorted,

@@ -19,7 +19,8 @@ struct RunOptions {
 };
 
 struct RunReport {
-  std::string status;  // "completed" or "failed"
+  std::string status;           // "completed" or "failed"
+  std::string contact_outcome;  // slot flows: enters, passes, corner, ... ("" otherwise)
   IntegrationStats stats;
   double wall_time = 0.0;  // s
   std::optional<std::string> failure;

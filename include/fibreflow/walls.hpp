@@ -1,0 +1,55 @@
+// Walls as line segments (docs/slot.md): the geometry a fibre must stay
+// out of. The slot-channel geometry generates its own; each segment has a
+// role that names what touching it means for screening.
+#pragma once
+
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+#include "fibreflow/slot_flow.hpp"
+
+namespace fibreflow {
+
+enum class WallRole {
+  slot_downstream,     // the slot's downstream wall: a fibre touching it enters
+  slot_upstream,       // the slot's upstream wall
+  channel_downstream,  // the slotted wall beyond the slot: a fibre touching it passes
+  channel_upstream,    // the slotted wall before the slot
+  channel_upper,       // the opposite wall
+  other,
+};
+
+std::string to_string(WallRole role);
+
+struct WallSegment {
+  Eigen::Vector2d start;
+  Eigen::Vector2d end;
+  WallRole role = WallRole::other;
+};
+
+struct Walls {
+  std::vector<WallSegment> segments;
+  /// The slot's downstream corner (where slot_downstream meets
+  /// channel_downstream), if there is a slot.
+  bool has_corner = false;
+  Eigen::Vector2d corner = Eigen::Vector2d::Zero();
+  /// Downstream end of the domain: a fibre whose every point is beyond
+  /// it has left (infinite when there is none).
+  double outlet_x = std::numeric_limits<double>::infinity();
+};
+
+/// The channel-and-slot outline of model.md 8 (coordinates of slot_flow.hpp).
+Walls slot_channel_walls(const SlotChannelSpec& spec);
+
+/// Closest point of segment [a, b] to p, and its parameter in [0, 1].
+Eigen::Vector2d closest_point(const Eigen::Vector2d& a, const Eigen::Vector2d& b,
+                              const Eigen::Vector2d& p, double* parameter = nullptr);
+
+/// Smallest distance between segments [p0, p1] and [q0, q1], with the two
+/// closest points.
+double segment_distance(const Eigen::Vector2d& p0, const Eigen::Vector2d& p1,
+                        const Eigen::Vector2d& q0, const Eigen::Vector2d& q1,
+                        Eigen::Vector2d* on_p = nullptr, Eigen::Vector2d* on_q = nullptr);
+
+}  // namespace fibreflow
