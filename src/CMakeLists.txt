@@ -14,6 +14,7 @@ add_library(fibreflow_core
   slot_flow.cpp
   walls.cpp
   contact.cpp
+  screening.cpp
 )
 add_library(fibreflow::core ALIAS fibreflow_core)
 configure_file(${PROJECT_SOURCE_DIR}/include/fibreflow/version.hpp.in

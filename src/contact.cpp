@@ -1,5 +1,6 @@
 #include "fibreflow/contact.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 namespace fibreflow {
@@ -44,6 +45,7 @@ Clearance ContactMonitor::clearance(const Eigen::VectorXd& q) const {
   }
   for (std::size_t w = 0; w < walls_.segments.size(); ++w) {
     const WallSegment& wall = walls_.segments[w];
+    if (std::find(ignored_.begin(), ignored_.end(), wall.role) != ignored_.end()) continue;
     for (Eigen::Index k = 0; k + 1 < n; ++k) {
       Eigen::Vector2d on_fibre, on_wall;
       const double d =

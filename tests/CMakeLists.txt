@@ -10,6 +10,7 @@ add_executable(fibreflow_unit_tests
   test_output.cpp
   test_flow_solver.cpp
   test_slot_flow.cpp
+  test_contact.cpp
 )
 target_link_libraries(fibreflow_unit_tests PRIVATE fibreflow::core GTest::gtest_main
                       fibreflow_warnings fibreflow_sanitizers)

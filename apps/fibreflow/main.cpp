@@ -10,6 +10,8 @@
 
 #include "fibreflow/case_file.hpp"
 #include "fibreflow/errors.hpp"
+#include "fibreflow/output.hpp"
+#include "fibreflow/screening.hpp"
 #include "fibreflow/simulation.hpp"
 #include "fibreflow/version.hpp"
 
@@ -45,6 +47,43 @@ int run_command(const std::string& case_path, std::string output, bool force, bo
   return 0;
 }
 
+int hfcrit_command(const std::string& case_path, double low, double high, double tolerance,
+                   int scan_points, const std::string& output) {
+  const fibreflow::CaseDescription description = fibreflow::read_case_file(case_path);
+  fmt::print(
+      "fibreflow: H_fcrit of '{}': scan of {} heights in [{:g}, {:g}] m, then bisection to {:g} m "
+      "(first-contact rule)\n",
+      description.name, scan_points, low, high, tolerance);
+  fmt::print("{:>6} {:>14} {:>12} {:>14} {:>26}\n", "trial", "H_f (m)", "outcome", "time (s)",
+             "wall");
+  int number = 0;
+  const auto result = fibreflow::find_critical_height(
+      description, low, high, tolerance, scan_points, [&](const fibreflow::TrialResult& t) {
+        fmt::print("{:>6} {:>14.9f} {:>12} {:>14.6g} {:>26}\n", ++number, t.height,
+                   fibreflow::to_string(t.outcome), t.time, t.wall);
+        std::fflush(stdout);
+      });
+  fmt::print("fibreflow: H_fcrit = {:.6f} mm (enters at {:.9g} m, passes at {:.9g} m)\n",
+             result.critical_height * 1e3, result.critical_height, result.lowest_passing);
+  if (!output.empty()) {
+    fibreflow::prepare_output_folder(output, true);
+    nlohmann::ordered_json json;
+    json["case"] = description.name;
+    json["rule"] = "first-contact";
+    json["critical_height_m"] = result.critical_height;
+    json["lowest_passing_height_m"] = result.lowest_passing;
+    json["tolerance_m"] = tolerance;
+    for (const auto& t : result.trials)
+      json["trials"].push_back({{"height_m", t.height},
+                                {"outcome", fibreflow::to_string(t.outcome)},
+                                {"time_s", t.time},
+                                {"wall", t.wall},
+                                {"rhs_evaluations", t.rhs_evaluations}});
+    fibreflow::write_json_atomically(fs::path(output) / "hfcrit.json", json);
+  }
+  return 0;
+}
+
 int check_command(const std::string& case_path) {
   const fibreflow::CaseDescription description = fibreflow::read_case_file(case_path);
   fmt::print("{}\n", description.echo.dump(2));
@@ -68,6 +107,21 @@ int main(int argc, char** argv) {
   run->add_flag("-f,--force", force, "Write into an existing, non-empty output folder");
   run->add_flag("-q,--quiet", quiet, "No progress or closing report");
 
+  double low = 0.05e-3, high = 1.0e-3, tolerance = 1e-6;
+  int scan_points = 12;
+  std::string hfcrit_output;
+  CLI::App* hfcrit =
+      app.add_subcommand("hfcrit", "Critical starting height H_fcrit of a slot case");
+  hfcrit->add_option("case", case_path, "Case file (TOML) with a slot-channel flow")->required();
+  hfcrit->add_option("--low", low, "Lowest H_f tried, must enter (m)")->capture_default_str();
+  hfcrit->add_option("--high", high, "Highest H_f tried, must not enter (m)")
+      ->capture_default_str();
+  hfcrit->add_option("--tolerance", tolerance, "Bisection tolerance on H_f (m)")
+      ->capture_default_str();
+  hfcrit->add_option("--scan", scan_points, "Heights scanned before bisection")
+      ->capture_default_str();
+  hfcrit->add_option("-o,--output", hfcrit_output, "Folder for hfcrit.json (optional)");
+
   CLI::App* check = app.add_subcommand("check", "Validate a case file and print it resolved");
   check->add_option("case", case_path, "Case file (TOML)")->required();
 
@@ -81,6 +135,7 @@ int main(int argc, char** argv) {
   try {
     if (*run) return run_command(case_path, output, force, quiet);
     if (*check) return check_command(case_path);
+    if (*hfcrit) return hfcrit_command(case_path, low, high, tolerance, scan_points, hfcrit_output);
   } catch (const fibreflow::Error& error) {
     return report_error(error);
   } catch (const std::exception& error) {

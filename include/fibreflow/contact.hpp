@@ -40,6 +40,10 @@ class ContactMonitor {
   ContactMonitor(std::shared_ptr<const FibreModel> model, Walls walls, int polyline_points = 65,
                  double time_tolerance = 1e-9);
 
+  /// Walls of these roles are not watched (the thesis's first-contact rule
+  /// looks only at the downstream walls; docs/slot.md).
+  void ignore(std::vector<WallRole> roles) { ignored_ = std::move(roles); }
+
   Clearance clearance(const Eigen::VectorXd& q) const;
 
   /// Event location over one step of `system`'s scaled state: the first
@@ -58,6 +62,7 @@ class ContactMonitor {
   double radius_;
   double time_tolerance_;
   std::optional<ContactEvent> event_;
+  std::vector<WallRole> ignored_;
 };
 
 }  // namespace fibreflow

@@ -1,0 +1,48 @@
+// Screening answers (docs/slot.md#critical-height): does a fibre released
+// at height H_f enter the slot, and the largest H_f for which it does.
+#pragma once
+
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "fibreflow/case_file.hpp"
+#include "fibreflow/contact.hpp"
+
+namespace fibreflow {
+
+struct TrialResult {
+  double height = 0.0;  // H_f: initial midpoint height above the slotted wall (m)
+  ContactOutcome outcome = ContactOutcome::out_of_time;
+  double time = 0.0;  // contact (or end) time (s)
+  std::string wall;
+  long rhs_evaluations = 0;
+};
+
+/// Runs the case's fibre from its initial placement with the midpoint
+/// height replaced by `height`, until first contact or the end time; writes
+/// nothing. The flow is passed in so that many trials share one field.
+/// Throws InputError if the fibre would start outside the fluid or touching
+/// a wall, NumericalFailure if the run fails.
+TrialResult run_contact_trial(const CaseDescription& description, FlowPtr flow, double height);
+
+struct CriticalHeight {
+  double critical_height = 0.0;  // largest height found to enter (m)
+  double lowest_passing = 0.0;   // smallest height found not to enter (m)
+  std::vector<TrialResult> trials;
+};
+
+/// H_fcrit: the largest H_f in [low, high] from which the fibre enters.
+/// A scan of `scan_points` equally spaced heights brackets it (the largest
+/// that enters and the next above), bisection narrows the bracket to
+/// `tolerance` (m). "Enters" is the thesis's first-contact rule: of the
+/// deciding walls (the slot's downstream wall, the channel wall beyond it,
+/// and the corner between them) the first touched is the slot's downstream
+/// wall; a corner touch does not count; other walls are not watched.
+/// Throws InputError when no scanned height enters, or the highest does.
+CriticalHeight find_critical_height(const CaseDescription& description, double low, double high,
+                                    double tolerance, int scan_points = 12,
+                                    const std::function<void(const TrialResult&)>& on_trial = {});
+
+}  // namespace fibreflow

@@ -1,0 +1,179 @@
+// Wall geometry, contact location and classification, and the critical
+// starting height of the screen slot (thesis 7.2).
+#include <gtest/gtest.h>
+
+#include <fmt/format.h>
+
+#include <cmath>
+#include <numbers>
+
+#include "fibreflow/case_file.hpp"
+#include "fibreflow/contact.hpp"
+#include "fibreflow/errors.hpp"
+#include "fibreflow/screening.hpp"
+#include "test_support.hpp"
+
+namespace fibreflow {
+namespace {
+
+TEST(Walls, SegmentDistances) {
+  using V = Eigen::Vector2d;
+  EXPECT_DOUBLE_EQ(segment_distance(V(0, 0), V(1, 0), V(0, 1), V(1, 1)), 1.0);      // parallel
+  EXPECT_DOUBLE_EQ(segment_distance(V(0, 0), V(1, 1), V(0, 1), V(1, 0)), 0.0);      // crossing
+  EXPECT_DOUBLE_EQ(segment_distance(V(0, 0), V(1, 0), V(2, 0), V(3, 1)), 1.0);      // end to end
+  EXPECT_NEAR(segment_distance(V(0, 0), V(2, 0), V(1, 0.5), V(1, 3)), 0.5, 1e-15);  // end to side
+  V on_p, on_q;
+  segment_distance(V(0, 0), V(2, 0), V(1, 0.5), V(1, 3), &on_p, &on_q);
+  EXPECT_TRUE(on_p.isApprox(V(1, 0)));
+  EXPECT_TRUE(on_q.isApprox(V(1, 0.5)));
+}
+
+class Watch final : public IntegrationObserver {
+ public:
+  Watch(ContactMonitor& monitor, const FibreOdeSystem& system)
+      : monitor_(monitor), system_(system) {}
+  void at_output(double, const std::vector<double>&, double) override {}
+  bool locates_events() const override { return true; }
+  double locate_event(const StepInterpolant& step) override {
+    return monitor_.locate(step, system_);
+  }
+
+ private:
+  ContactMonitor& monitor_;
+  const FibreOdeSystem& system_;
+};
+
+struct CarryResult {
+  ContactEvent event;
+  bool found = false;
+  double end_time = 0.0;
+};
+
+// A rigid straight fibre (L = 3 mm, d = 30 um) carried by a uniform flow
+// toward the given walls.
+CarryResult carry(const Vec2& velocity, const Eigen::Vector3d& placement, Walls walls,
+                  IntegrationMethod method) {
+  auto model = testing::make_model(3e-3, 0.0, 0);
+  auto flow = std::make_shared<UniformFlow>(velocity);
+  FibreDynamics dynamics(model, flow);
+  FibreOdeSystem system(dynamics);
+  ContactMonitor monitor(model, std::move(walls));
+  std::vector<double> y = system.to_scaled(placement);
+  Watch watch(monitor, system);
+  IntegratorSettings settings;
+  settings.method = method;
+  const IntegrationStats stats = integrate(system, y, 0.0, {0.1}, settings, watch);
+  CarryResult run;
+  run.found = monitor.event().has_value();
+  if (run.found) run.event = *monitor.event();
+  run.end_time = stats.end_time;
+  return run;
+}
+
+class ContactMethods : public ::testing::TestWithParam<IntegrationMethod> {};
+
+TEST_P(ContactMethods, ContactTimeIsLocatedToTheTolerance) {
+  // Moving at 0.1 m/s, the leading end (radius included) reaches the wall
+  // x = 3 mm when X + L/2 + d/2 = 3 mm: t = 14.85 ms. The monitor bisects
+  // to 1e-9 s; the step's interpolant is exact for this linear motion.
+  Walls walls;
+  walls.segments = {{Vec2(3e-3, -1e-3), Vec2(3e-3, 1e-3), WallRole::slot_downstream}};
+  const CarryResult run = carry({0.1, 0.0}, Eigen::Vector3d(0.0, 0.0, 0.0), walls, GetParam());
+  ASSERT_TRUE(run.found);
+  EXPECT_NEAR(run.event.time, 14.85e-3, 2e-9);
+  EXPECT_EQ(run.event.outcome, ContactOutcome::enters);
+  EXPECT_NEAR(run.event.clearance.value, 0.0, 1e-9 * 0.1 + 1e-15);
+  EXPECT_DOUBLE_EQ(run.end_time, run.event.time);  // the run stops there
+}
+
+INSTANTIATE_TEST_SUITE_P(Methods, ContactMethods,
+                         ::testing::Values(IntegrationMethod::cash_karp54,
+                                           IntegrationMethod::dopri5,
+                                           IntegrationMethod::rosenbrock4),
+                         [](const auto& test_info) {
+                           std::string name = to_string(test_info.param);
+                           name.erase(std::remove(name.begin(), name.end(), '-'), name.end());
+                           return name;
+                         });
+
+TEST(Contact, OutcomesFollowTheWallTouched) {
+  Walls walls;
+  walls.segments = {{Vec2(0.0, -1e-3), Vec2(0.0, 0.0), WallRole::slot_downstream},
+                    {Vec2(0.0, 0.0), Vec2(10e-3, 0.0), WallRole::channel_downstream}};
+  walls.has_corner = true;
+  walls.corner = Vec2::Zero();
+  walls.outlet_x = 20e-3;
+  // Falling onto the channel wall beyond the slot: passes.
+  CarryResult run =
+      carry({0.0, -0.1}, Eigen::Vector3d(5e-3, 1e-3, 0.0), walls, IntegrationMethod::rosenbrock4);
+  ASSERT_TRUE(run.found);
+  EXPECT_EQ(run.event.outcome, ContactOutcome::passes);
+  EXPECT_NEAR(run.event.time, (1e-3 - 15e-6) / 0.1, 2e-9);
+  // Moving along below the corner into the slot's downstream wall: enters.
+  run = carry({0.1, 0.0}, Eigen::Vector3d(-3e-3, -0.5e-3, 0.0), walls,
+              IntegrationMethod::rosenbrock4);
+  EXPECT_EQ(run.event.outcome, ContactOutcome::enters);
+  // Tilted so that its upper end meets the corner point itself: corner.
+  const double angle = 0.3;
+  const double offset = 1.5e-3 * std::sin(angle);  // end 1.5 mm along the fibre
+  run = carry({0.1, 0.0}, Eigen::Vector3d(-5e-3, -offset + 0.0, angle), walls,
+              IntegrationMethod::rosenbrock4);
+  EXPECT_EQ(run.event.outcome, ContactOutcome::corner);
+  // Carried out through the outlet.
+  Walls open = walls;
+  open.segments.resize(1);
+  open.segments[0] = {Vec2(0.0, -1e-3), Vec2(0.0, -0.9e-3), WallRole::slot_downstream};
+  run = carry({0.5, 0.0}, Eigen::Vector3d(1e-3, 1e-3, 0.0), open, IntegrationMethod::rosenbrock4);
+  EXPECT_EQ(run.event.outcome, ContactOutcome::left_domain);
+  EXPECT_NEAR(run.event.time, (20e-3 - 1e-3 - 1.5e-3) / 0.5, 2e-9);
+  // Nothing in the way: out of time.
+  run = carry({0.0, 0.1}, Eigen::Vector3d(5e-3, 1e-3, 0.0), open, IntegrationMethod::rosenbrock4);
+  EXPECT_FALSE(run.found);
+}
+
+// ---- the thesis's screen-slot result (7.2) ---------------------------------
+
+std::string slot_case(double length, double stiffness, double radius) {
+  const std::string curvature = radius > 0 ? fmt::format("radius_of_curvature = {}\n", radius) : "";
+  return fmt::format("[fibre]\nlength = {}\ndiameter = 3.0e-5\nbending_stiffness = {}\n", length,
+                     stiffness) +
+         curvature +
+         "modes = 3\n[flow]\ntype = \"slot-channel\"\nfine_spacing = 0.025e-3\ncoarse_spacing = "
+         "0.2e-3\n"
+         "cache_file = \"\"\n[initial]\nmidpoint = [-10.25e-3, 0.8e-3]\norientation_deg = 180.0\n"
+         "[integrator]\nend_time = 0.1\n";
+}
+
+TEST(CriticalHeight, CurledFibresEnterFromHigherThanStraightOnes) {
+  // Thesis 7.2: with the same length and stiffness, the 30 deg arcs' H_fcrit
+  // lies 35-80 % above the straight fibres'. Our flow differs from the
+  // thesis's, so only the ordering is asserted, with a margin far above the
+  // 5 um bisection tolerance: curled above straight by more than 20 %.
+  struct Fibre {
+    const char* name;
+    double length, stiffness, radius;
+  };
+  for (const auto& [name, length, stiffness, radius] :
+       {Fibre{"nylon", 3.0e-3, 3.29e-10, 5.730e-3}, Fibre{"kraft", 3.6e-3, 4.4e-12, 6.875e-3}}) {
+    const CaseDescription straight =
+        read_case_text(slot_case(length, stiffness, 0.0), "straight.toml");
+    const CaseDescription curled =
+        read_case_text(slot_case(length, stiffness, radius), "curled.toml");
+    const double h_straight =
+        find_critical_height(straight, 0.05e-3, 1.0e-3, 5e-6, 12).critical_height;
+    const double h_curled = find_critical_height(curled, 0.3e-3, 1.0e-3, 5e-6, 12).critical_height;
+    EXPECT_GT(h_curled, 1.2 * h_straight)
+        << name << ": straight " << h_straight << " m, curled " << h_curled;
+  }
+}
+
+TEST(CriticalHeight, StartInsideAWallIsRefused) {
+  // The 30 deg kraft arc, ends down, sags 0.23 mm: from H_f = 0.1 mm its
+  // ends would start inside the slotted wall.
+  const CaseDescription c = read_case_text(slot_case(3.6e-3, 4.4e-12, 6.875e-3), "curled.toml");
+  EXPECT_THROW(run_contact_trial(c, make_flow(c.flow), 0.1e-3), InputError);
+  EXPECT_THROW(find_critical_height(c, 0.5e-3, 0.4e-3, 1e-6), InputError);  // low above high
+}
+
+}  // namespace
+}  // namespace fibreflow
