@@ -233,6 +233,12 @@ RunReport run_case(const CaseDescription& c, const fs::path& folder, const RunOp
     finish("failed");
     throw;
   }
+  if (report.stats.stopped_by_event) {
+    // The run ended at the contact: its state is the last row and shape.
+    const Eigen::VectorXd q_end = system.to_physical(y);
+    series.write(report.stats.end_time, q_end, report.stats.last_step_size);
+    shapes.write(report.stats.end_time, q_end);
+  }
   finish("completed");
   if (contact)
     report.contact_outcome =

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <exception>
 #include <filesystem>
+#include <optional>
 #include <string>
 
 #include "fibreflow/case_file.hpp"
@@ -25,8 +26,15 @@ int report_error(const fibreflow::Error& error) {
   return static_cast<int>(error.status());
 }
 
-int run_command(const std::string& case_path, std::string output, bool force, bool quiet) {
-  const fibreflow::CaseDescription description = fibreflow::read_case_file(case_path);
+int run_command(const std::string& case_path, std::string output, bool force, bool quiet,
+                const std::optional<double>& start_height) {
+  fibreflow::CaseDescription description = fibreflow::read_case_file(case_path);
+  if (start_height) {
+    // H_f studies: the same case released from another height.
+    description.initial.placement(1) = *start_height;
+    description.echo["initial"]["placement"][1] = *start_height;
+    description.echo["initial"]["start_height_override"] = *start_height;
+  }
   if (output.empty()) output = fs::path(case_path).stem().string() + ".out";
   fibreflow::RunOptions options;
   options.overwrite = force;
@@ -106,6 +114,9 @@ int main(int argc, char** argv) {
   run->add_option("-o,--output", output, "Output folder (default: <case name>.out)");
   run->add_flag("-f,--force", force, "Write into an existing, non-empty output folder");
   run->add_flag("-q,--quiet", quiet, "No progress or closing report");
+  std::optional<double> start_height;
+  run->add_option("--start-height", start_height,
+                  "Replace the initial midpoint height Y (m), for slot studies");
 
   double low = 0.05e-3, high = 1.0e-3, tolerance = 1e-6;
   int scan_points = 12;
@@ -133,7 +144,7 @@ int main(int argc, char** argv) {
   }
 
   try {
-    if (*run) return run_command(case_path, output, force, quiet);
+    if (*run) return run_command(case_path, output, force, quiet, start_height);
     if (*check) return check_command(case_path);
     if (*hfcrit) return hfcrit_command(case_path, low, high, tolerance, scan_points, hfcrit_output);
   } catch (const fibreflow::Error& error) {
