@@ -97,6 +97,23 @@ double ContactMonitor::locate(const StepInterpolant& step, const FibreOdeSystem&
     step.state(t, y);
     return clearance(system.to_physical(y));
   };
+  // Far from every wall the step cannot reach one: when the clearance at
+  // the step's end exceeds twice the largest displacement of a fibre point
+  // over the step, skip the scan (the motion within one accepted step is
+  // close to its chord).
+  {
+    std::vector<double> y_begin, y_end;
+    step.state(step.t_begin(), y_begin);
+    step.state(step.t_end(), y_end);
+    const Eigen::VectorXd q0 = system.to_physical(y_begin), q1 = system.to_physical(y_end);
+    double displacement = 0.0;
+    for (Eigen::Index k = 0; k < arc_lengths_.size(); k += 8)
+      displacement = std::max(displacement, (model_->point(q1, arc_lengths_(k)) - model_->point(q0, arc_lengths_(k))).norm());
+    displacement = std::max(displacement, (model_->point(q1, arc_lengths_(arc_lengths_.size() - 1)) -
+                                           model_->point(q0, arc_lengths_(arc_lengths_.size() - 1)))
+                                              .norm());
+    if (clearance(q1).value > 2.0 * displacement + radius_) return -1.0;
+  }
   // Scan the step in 8 pieces so a brief graze inside it is not missed.
   const int pieces = 8;
   double lo = step.t_begin();

@@ -1,0 +1,46 @@
+// Screen-slot benchmarks (docs/performance.md): the channel-and-slot flow
+// solve at the default resolution, and one H_fcrit search with the flow
+// already cached.
+#include <benchmark/benchmark.h>
+
+#include <filesystem>
+
+#include "fibreflow/case_file.hpp"
+#include "fibreflow/screening.hpp"
+#include "fibreflow/slot_flow.hpp"
+
+namespace {
+
+using namespace fibreflow;
+
+void BM_SlotFlowSolve(benchmark::State& state) {
+  SlotChannelSpec spec;
+  spec.reynolds = static_cast<double>(state.range(0));
+  long unknowns = 0;
+  for (auto _ : state) {
+    const SlotChannelFlow flow = solve_slot_channel(spec);
+    unknowns = flow.solution.unknowns;
+    benchmark::DoNotOptimize(flow.slot_flux);
+  }
+  state.counters["unknowns"] = static_cast<double>(unknowns);
+}
+BENCHMARK(BM_SlotFlowSolve)->Arg(0)->Arg(100)->Unit(benchmark::kMillisecond)->Iterations(3);
+
+// kraft, straight (examples/slot/kraft_straight.toml), first-contact rule,
+// 12-height scan and bisection to 1 um; the flow read from its cache file.
+void BM_CriticalHeightSearch(benchmark::State& state) {
+  const std::filesystem::path case_file =
+      std::filesystem::path(FIBREFLOW_SOURCE_DIR) / "examples" / "slot" / "kraft_straight.toml";
+  const CaseDescription c = read_case_file(case_file);
+  make_flow(c.flow);  // solve and cache once, outside the timing
+  std::size_t trials = 0;
+  for (auto _ : state) {
+    const CriticalHeight result = find_critical_height(c, 0.05e-3, 1.2e-3, 1e-6);
+    trials = result.trials.size();
+    benchmark::DoNotOptimize(result.critical_height);
+  }
+  state.counters["trials"] = static_cast<double>(trials);
+}
+BENCHMARK(BM_CriticalHeightSearch)->Unit(benchmark::kMillisecond)->Iterations(3);
+
+}  // namespace
