@@ -38,6 +38,16 @@ cli_test(numerical_failure 3 "numerical failure at t = .* more than 50 steps"
          run ${data}/step_budget.toml -q)
 cli_test(unwritable_output 4 "cannot create output folder"
          run ${examples}/shear_rigid_straight.toml -o /proc/fibreflow-cannot-write-here)
+# 'run' watches every wall: from 0.2 mm the straight kraft fibre first
+# grazes the slotted wall upstream of the slot (hfcrit watches only the
+# deciding walls, by the thesis's first-contact rule).
+cli_test(slot_run_reports_contact 0 "contact outcome: other-wall" run ${data}/slot_coarse.toml -o out)
+cli_test(slot_start_inside_wall 2 "the fibre starts touching or inside the channel-upstream-wall"
+         run ${data}/slot_inside_wall.toml)
+cli_test(hfcrit_finds_height 0 "H_fcrit = 0\\.2[0-9]+ mm" hfcrit ${data}/slot_coarse.toml --tolerance 5e-6)
+cli_test(hfcrit_bad_bracket 2 "enters the slot from none of the" hfcrit ${data}/slot_coarse.toml
+         --low 0.5e-3 --high 0.9e-3)
+cli_test(gridded_truncated 2 "truncated_field.vtk:11: file ends early" run ${data}/gridded_bad.toml)
 cli_test(check_prints_resolved_case 0 "\"normal_resistance\"" check ${examples}/shear_rigid_straight.toml)
 cli_test(run_example 0 "completed 'shear_rigid_straight' with cash-karp54"
          run ${examples}/shear_rigid_straight.toml -o out)

@@ -52,6 +52,9 @@ int run_command(const std::string& case_path, std::string output, bool force, bo
         report.status, description.name, fibreflow::to_string(description.integrator.method),
         report.stats.accepted_steps, report.stats.rejected_steps, report.stats.rhs_evaluations,
         report.wall_time, output);
+  if (!quiet && !report.contact_outcome.empty())
+    fmt::print("fibreflow: contact outcome: {} at t = {:.6g} s\n", report.contact_outcome,
+               report.stats.end_time);
   return 0;
 }
 
