@@ -539,6 +539,24 @@ CaseDescription read_case_text(const std::string& text, const std::string& sourc
   auto integrator_in = top.table("integrator", true, integrator_echo);
   read_integrator(*integrator_in, c);
   echo["integrator"] = integrator_echo;
+  nlohmann::ordered_json contact_echo;
+  auto contact_in = top.table("contact", false, contact_echo);
+  {
+    static const toml::table empty;
+    TableReader defaults(empty, "contact", source_name, contact_echo);
+    TableReader& in = contact_in ? *contact_in : defaults;
+    c.contact.rule = in.choice("rule", {"first-contact", "continued"}, "first-contact");
+    c.contact.entry_depth = in.positive_or("entry_depth", 0.5 * c.flow.slot.slot_depth);
+    c.contact.pass_distance = in.positive_or("pass_distance", c.fibre.length);
+    c.contact.approach_rate = in.positive_or("approach_rate", 2.0e4);
+    if (c.contact.entry_depth > c.flow.slot.slot_depth)
+      in.fail("entry_depth",
+              fmt::format("must not exceed the slot depth {:g} m", c.flow.slot.slot_depth));
+    if (contact_in && c.flow.type != "slot-channel")
+      in.fail_table("contact settings need a slot-channel flow");
+    in.finish();
+  }
+  echo["contact"] = contact_echo;
   nlohmann::ordered_json output_echo;
   auto output_in = top.table("output", false, output_echo);
   read_output(output_in ? &*output_in : nullptr, c);

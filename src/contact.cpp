@@ -108,36 +108,200 @@ double ContactMonitor::locate(const StepInterpolant& step, const FibreOdeSystem&
     const Eigen::VectorXd q0 = system.to_physical(y_begin), q1 = system.to_physical(y_end);
     double displacement = 0.0;
     for (Eigen::Index k = 0; k < arc_lengths_.size(); k += 8)
-      displacement = std::max(displacement, (model_->point(q1, arc_lengths_(k)) - model_->point(q0, arc_lengths_(k))).norm());
-    displacement = std::max(displacement, (model_->point(q1, arc_lengths_(arc_lengths_.size() - 1)) -
-                                           model_->point(q0, arc_lengths_(arc_lengths_.size() - 1)))
-                                              .norm());
+      displacement = std::max(
+          displacement,
+          (model_->point(q1, arc_lengths_(k)) - model_->point(q0, arc_lengths_(k))).norm());
+    displacement =
+        std::max(displacement, (model_->point(q1, arc_lengths_(arc_lengths_.size() - 1)) -
+                                model_->point(q0, arc_lengths_(arc_lengths_.size() - 1)))
+                                   .norm());
     if (clearance(q1).value > 2.0 * displacement + radius_) return -1.0;
   }
-  // Scan the step in 8 pieces so a brief graze inside it is not missed.
-  const int pieces = 8;
+  const double hit = first_zero(
+      step, [&](double t) { return clearance_at(t).value; }, time_tolerance_);
+  if (hit < 0.0) return -1.0;
+  event_ = classify(hit, clearance_at(hit));
+  return hit;
+}
+
+double first_zero(const StepInterpolant& step, const std::function<double(double)>& g,
+                  double tolerance, int pieces) {
+  // Scan so that a brief excursion inside the step is not missed.
   double lo = step.t_begin();
   double hi = -1.0;
   for (int k = 1; k <= pieces; ++k) {
     const double t = step.t_begin() + (step.t_end() - step.t_begin()) * k / pieces;
-    if (clearance_at(t).value <= 0.0) {
+    if (g(t) <= 0.0) {
       hi = t;
       break;
     }
     lo = t;
   }
   if (hi < 0.0) return -1.0;
-  // Bisection: clearance > 0 at lo, <= 0 at hi.
-  while (hi - lo > time_tolerance_) {
+  while (hi - lo > tolerance) {  // g > 0 at lo, <= 0 at hi
     const double mid = 0.5 * (lo + hi);
-    if (clearance_at(mid).value <= 0.0) {
+    if (g(mid) <= 0.0) {
       hi = mid;
     } else {
       lo = mid;
     }
   }
-  event_ = classify(hi, clearance_at(hi));
   return hi;
+}
+
+// ---- continued contact -------------------------------------------------------
+
+ContactConstraint::ContactConstraint(Walls walls, double radius, double band, double approach_rate,
+                                     int samples)
+    : walls_(std::move(walls)),
+      radius_(radius),
+      band_(band),
+      rate_(approach_rate),
+      samples_(samples) {}
+
+std::vector<ContactConstraint::Contact> ContactConstraint::contacts(
+    const FibreModel& model, const Eigen::VectorXd& q) const {
+  std::vector<Contact> found;
+  const double L = model.length();
+  std::vector<Eigen::Vector2d> points(samples_);
+  std::vector<double> s(samples_);
+  for (int k = 0; k < samples_; ++k) {
+    s[k] = L * (static_cast<double>(k) / (samples_ - 1) - 0.5);
+    points[k] = model.point(q, s[k]);
+  }
+  std::vector<double> gap(samples_);
+  std::vector<Eigen::Vector2d> closest(samples_);
+  for (const WallSegment& wall : walls_.segments) {
+    for (int k = 0; k < samples_; ++k) {
+      closest[k] = closest_point(wall.start, wall.end, points[k]);
+      gap[k] = (points[k] - closest[k]).norm() - radius_;
+    }
+    for (int k = 0; k < samples_; ++k) {
+      if (gap[k] >= band_) continue;
+      // Local minima of the clearance, and both ends: a fibre nearly flat
+      // on a wall has its minimum at one end but must not pivot the other
+      // end into the wall.
+      const bool end = k == 0 || k + 1 == samples_;
+      if (!end && ((gap[k - 1] < gap[k]) || (gap[k + 1] < gap[k]))) continue;
+      Eigen::Vector2d normal = points[k] - closest[k];
+      const double length = normal.norm();
+      if (length > 1e-15) {
+        normal /= length;
+      } else {
+        const Eigen::Vector2d along = (wall.end - wall.start).normalized();
+        normal = Eigen::Vector2d(-along.y(), along.x());
+      }
+      found.push_back({s[k], normal, gap[k]});
+    }
+  }
+  // Wall ends (corners): the fibre's closest point to each, between samples.
+  std::vector<Eigen::Vector2d> corners;
+  for (const WallSegment& wall : walls_.segments) {
+    corners.push_back(wall.start);
+    corners.push_back(wall.end);
+  }
+  for (const Eigen::Vector2d& corner : corners) {
+    double best = std::numeric_limits<double>::infinity(), best_s = 0.0;
+    Eigen::Vector2d best_point = corner;
+    for (int k = 0; k + 1 < samples_; ++k) {
+      double t = 0.0;
+      const Eigen::Vector2d p = closest_point(points[k], points[k + 1], corner, &t);
+      const double d = (p - corner).norm();
+      if (d < best) {
+        best = d;
+        best_s = s[k] + t * (s[k + 1] - s[k]);
+        best_point = p;
+      }
+    }
+    if (best - radius_ < band_ && best > 1e-15)
+      found.push_back({best_s, (best_point - corner) / best, best - radius_});
+  }
+  return found;
+}
+
+void ContactConstraint::apply(
+    const FibreModel& model, const Eigen::VectorXd& q,
+    const std::function<void(const Eigen::VectorXd&, Eigen::VectorXd&)>& solve,
+    Eigen::VectorXd& qdot) const {
+  const std::vector<Contact> active = contacts(model, q);
+  if (active.empty()) return;
+  const int nc = static_cast<int>(active.size());
+  std::vector<Eigen::VectorXd> g(nc), h(nc);
+  for (int c = 0; c < nc; ++c) {
+    g[c] = model.generalized_point_force(q, active[c].arc_length, active[c].normal);
+    solve(g[c], h[c]);  // h = M^{-1} g
+  }
+  Eigen::MatrixXd A(nc, nc);
+  Eigen::VectorXd b(nc);
+  for (int i = 0; i < nc; ++i) {
+    for (int j = 0; j < nc; ++j) A(i, j) = g[i].dot(h[j]);
+    b(i) = g[i].dot(qdot) + rate_ * active[i].gap;
+  }
+  // Projected Gauss-Seidel on w = A lambda + b >= 0, lambda >= 0, lambda.w = 0.
+  Eigen::VectorXd lambda = Eigen::VectorXd::Zero(nc);
+  for (int iteration = 0; iteration < 500; ++iteration) {
+    double change = 0.0;
+    for (int i = 0; i < nc; ++i) {
+      if (!(A(i, i) > 0.0)) continue;
+      const double w = A.row(i).dot(lambda) + b(i);
+      const double updated = std::max(0.0, lambda(i) - w / A(i, i));
+      change = std::max(change, std::abs(updated - lambda(i)) * A(i, i));
+      lambda(i) = updated;
+    }
+    if (change <= 1e-14 * (b.cwiseAbs().maxCoeff() + 1e-300)) break;
+  }
+  for (int c = 0; c < nc; ++c) qdot += lambda(c) * h[c];
+}
+
+ScreeningMonitor::ScreeningMonitor(std::shared_ptr<const FibreModel> model,
+                                   const SlotChannelSpec& slot, double entry_depth,
+                                   double pass_distance, double time_tolerance)
+    : model_(std::move(model)),
+      slot_(slot),
+      entry_depth_(entry_depth),
+      pass_distance_(pass_distance),
+      time_tolerance_(time_tolerance) {}
+
+Eigen::Vector3d ScreeningMonitor::margins(const Eigen::VectorXd& q) const {
+  double rearmost = std::numeric_limits<double>::infinity();
+  double leading = -std::numeric_limits<double>::infinity();
+  for (int k = 0; k <= 32; ++k) {
+    const Eigen::Vector2d p = model_->point(q, model_->length() * (k / 32.0 - 0.5));
+    rearmost = std::min(rearmost, p.x());
+    leading = std::max(leading, p.x());
+  }
+  const Eigen::Vector2d centroid = model_->centroid(q);
+  return {centroid.y() + entry_depth_, 0.5 * slot_.slot_width + pass_distance_ - rearmost,
+          slot_.downstream_length - leading};
+}
+
+double ScreeningMonitor::locate(const StepInterpolant& step, const FibreOdeSystem& system) {
+  // Locate each decision separately and keep the earliest.
+  std::vector<double> y;
+  double earliest = -1.0;
+  int decided = -1;
+  for (int which = 0; which < 3; ++which) {
+    const double t = first_zero(
+        step,
+        [&](double time) {
+          step.state(time, y);
+          return margins(system.to_physical(y))(which);
+        },
+        time_tolerance_);
+    if (t >= 0.0 && (earliest < 0.0 || t < earliest)) {
+      earliest = t;
+      decided = which;
+    }
+  }
+  if (earliest < 0.0) return -1.0;
+  ContactEvent event;
+  event.time = earliest;
+  event.outcome = decided == 0   ? ContactOutcome::enters
+                  : decided == 1 ? ContactOutcome::passes
+                                 : ContactOutcome::left_domain;
+  event.clearance.at_outlet = decided == 2;
+  event_ = event;
+  return earliest;
 }
 
 }  // namespace fibreflow

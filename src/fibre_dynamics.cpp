@@ -28,27 +28,40 @@ void FibreDynamics::velocity(const Eigen::VectorXd& q, double t, Eigen::VectorXd
   for (const auto& source : force_sources_) source->add_to(*model_, q, t, rhs_);
 
   Eigen::Matrix3d schur = resistance_matrix_.topLeftCorner<3, 3>();
-  Eigen::Vector3d rigid_rhs = rhs_.head<3>();
   if (m > 0) {
     const auto coupling = resistance_matrix_.topRightCorner(3, m);
     coupling_times_inverse_.noalias() = coupling * model_->modal_block_inverse();
     schur.noalias() -= coupling_times_inverse_ * coupling.transpose();
-    rigid_rhs.noalias() -= coupling_times_inverse_ * rhs_.tail(m);
   }
-  const Eigen::LLT<Eigen::Matrix3d> cholesky(schur);
-  if (cholesky.info() != Eigen::Success)
+  cholesky_.compute(schur);
+  if (cholesky_.info() != Eigen::Success)
     throw NumericalFailure("resistance matrix is not positive definite (singular)", t,
                            std::vector<double>(q.data(), q.data() + q.size()));
-  qdot.resize(model_->dof());
-  qdot.head<3>() = cholesky.solve(rigid_rhs);
-  if (m > 0) {
-    modal_rhs_ = rhs_.tail(m);
-    modal_rhs_.noalias() -= resistance_matrix_.topRightCorner(3, m).transpose() * qdot.head<3>();
-    qdot.tail(m).noalias() = model_->modal_block_inverse() * modal_rhs_;
+  solve(rhs_, qdot);
+  if (constraint_) {
+    constraint_->apply(
+        *model_, q, [this](const Eigen::VectorXd& b, Eigen::VectorXd& x) { solve(b, x); }, qdot);
   }
   if (!qdot.allFinite())
     throw NumericalFailure("non-finite velocity (check the flow field at the fibre)", t,
                            std::vector<double>(q.data(), q.data() + q.size()));
+}
+
+void FibreDynamics::solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) {
+  const int m = model_->modes();
+  Eigen::Vector3d rigid_rhs = b.head<3>();
+  if (m > 0) rigid_rhs.noalias() -= coupling_times_inverse_ * b.tail(m);
+  x.resize(model_->dof());
+  x.head<3>() = cholesky_.solve(rigid_rhs);
+  if (m > 0) {
+    modal_rhs_ = b.tail(m);
+    modal_rhs_.noalias() -= resistance_matrix_.topRightCorner(3, m).transpose() * x.head<3>();
+    x.tail(m).noalias() = model_->modal_block_inverse() * modal_rhs_;
+  }
+}
+
+void FibreDynamics::set_constraint(std::shared_ptr<const VelocityConstraint> constraint) {
+  constraint_ = std::move(constraint);
 }
 
 FibreOdeSystem::FibreOdeSystem(FibreDynamics& dynamics)

@@ -23,9 +23,25 @@ class ContactOnly final : public IntegrationObserver {
   const FibreOdeSystem& system_;
 };
 
+class Screening final : public IntegrationObserver {
+ public:
+  Screening(ScreeningMonitor& monitor, const FibreOdeSystem& system)
+      : monitor_(monitor), system_(system) {}
+  void at_output(double, const std::vector<double>&, double) override {}
+  bool locates_events() const override { return true; }
+  double locate_event(const StepInterpolant& step) override {
+    return monitor_.locate(step, system_);
+  }
+
+ private:
+  ScreeningMonitor& monitor_;
+  const FibreOdeSystem& system_;
+};
+
 }  // namespace
 
-TrialResult run_contact_trial(const CaseDescription& description, FlowPtr flow, double height) {
+TrialResult run_contact_trial(const CaseDescription& description, FlowPtr flow, double height,
+                              const std::string& rule) {
   if (description.flow.type != "slot-channel")
     throw InputError(
         fmt::format("{}: critical heights need a slot-channel flow", description.source.string()));
@@ -46,6 +62,25 @@ TrialResult run_contact_trial(const CaseDescription& description, FlowPtr flow, 
           start.at_outlet ? "outlet" : to_string(all_walls.walls().segments[start.segment].role),
           start.value));
   }
+  if (rule == "continued") {
+    dynamics.set_constraint(
+        std::make_shared<ContactConstraint>(slot_channel_walls(c.flow.slot), 0.5 * c.fibre.diameter,
+                                            0.5 * c.fibre.diameter, c.contact.approach_rate));
+    ScreeningMonitor screening(model, c.flow.slot, c.contact.entry_depth, c.contact.pass_distance);
+    std::vector<double> y = system.to_scaled(start_state);
+    Screening observer(screening, system);
+    const IntegrationStats stats =
+        integrate(system, y, c.start_time, {c.end_time}, c.integrator, observer);
+    TrialResult result;
+    result.height = height;
+    result.rhs_evaluations = stats.rhs_evaluations;
+    result.outcome = screening.event() ? screening.event()->outcome : ContactOutcome::out_of_time;
+    result.time = stats.end_time;
+    result.wall = screening.event() ? "(screen decided)" : "";
+    return result;
+  }
+  if (rule != "first-contact")
+    throw InputError("screening rule must be first-contact or continued, got " + rule);
   ContactMonitor monitor(model, slot_channel_walls(c.flow.slot));
   // The thesis's first-contact rule: only the walls that decide screening
   // are watched; the fibre may graze the others (it has no contact forces).
@@ -71,7 +106,8 @@ TrialResult run_contact_trial(const CaseDescription& description, FlowPtr flow, 
 
 CriticalHeight find_critical_height(const CaseDescription& c, double low, double high,
                                     double tolerance, int scan_points,
-                                    const std::function<void(const TrialResult&)>& on_trial) {
+                                    const std::function<void(const TrialResult&)>& on_trial,
+                                    const std::string& rule) {
   if (!(low < high))
     throw InputError(fmt::format("hfcrit: need low < high, got {:g} and {:g} m", low, high));
   if (!(tolerance > 0.0)) throw InputError("hfcrit: the tolerance must be positive");
@@ -79,7 +115,7 @@ CriticalHeight find_critical_height(const CaseDescription& c, double low, double
   const FlowPtr flow = make_flow(c.flow);
   CriticalHeight result;
   auto trial = [&](double height) {
-    TrialResult t = run_contact_trial(c, flow, height);
+    TrialResult t = run_contact_trial(c, flow, height, rule);
     result.trials.push_back(t);
     if (on_trial) on_trial(t);
     return t.outcome == ContactOutcome::enters;

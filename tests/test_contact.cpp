@@ -177,3 +177,48 @@ TEST(CriticalHeight, StartInsideAWallIsRefused) {
 
 }  // namespace
 }  // namespace fibreflow
+
+namespace fibreflow {
+namespace {
+
+class Positions final : public IntegrationObserver {
+ public:
+  explicit Positions(const FibreOdeSystem& system) : system_(system) {}
+  void at_output(double, const std::vector<double>& y, double) override {
+    states.push_back(system_.to_physical(y));
+  }
+  std::vector<Eigen::VectorXd> states;
+
+ private:
+  const FibreOdeSystem& system_;
+};
+
+TEST(ContinuedContact, FibreLandsOnAWallAndSlidesWithoutPenetrating) {
+  // A rigid straight fibre (d = 30 um) carried down and along by U = (0.1,
+  // -0.1) m/s onto the wall y = 0. The contact force stops the normal
+  // motion (its midpoint settles at y = d/2, to 1e-7 m: the approach is
+  // exponential at rate k = 2e4 1/s) and, being frictionless, leaves the
+  // sliding at the flow's 0.1 m/s; nowhere does it penetrate (clearance
+  // >= -1e-9 m at every output).
+  auto model = testing::make_model(3e-3, 0.0, 0);
+  Walls walls;
+  walls.segments = {{Vec2(-20e-3, 0.0), Vec2(20e-3, 0.0), WallRole::channel_downstream}};
+  FibreDynamics dynamics(model, std::make_shared<UniformFlow>(Vec2(0.1, -0.1)));
+  dynamics.set_constraint(std::make_shared<ContactConstraint>(walls, 15e-6, 15e-6, 2e4));
+  FibreOdeSystem system(dynamics);
+  std::vector<double> y = system.to_scaled(Eigen::Vector3d(0.0, 0.5e-3, 0.0));
+  Positions positions(system);
+  IntegratorSettings settings;
+  settings.method = IntegrationMethod::cash_karp54;
+  integrate(system, y, 0.0, testing::uniform_times(0.0, 0.02, 200), settings, positions);
+  const ContactMonitor monitor(model, walls);
+  for (const auto& q : positions.states) EXPECT_GT(monitor.clearance(q).value, -1e-9);
+  const Eigen::VectorXd& last = positions.states.back();
+  EXPECT_NEAR(last(1), 15e-6, 1e-7);
+  EXPECT_NEAR(last(2), 0.0, 1e-9);
+  const Eigen::VectorXd& before = positions.states[positions.states.size() - 11];
+  EXPECT_NEAR((last(0) - before(0)) / 1e-3, 0.1, 1e-6);  // sliding at the flow speed
+}
+
+}  // namespace
+}  // namespace fibreflow

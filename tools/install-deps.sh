@@ -6,7 +6,7 @@ packages=(
   build-essential cmake ninja-build git
   libeigen3-dev libboost-dev libfmt-dev libtomlplusplus-dev libcli11-dev nlohmann-json3-dev
   libgtest-dev libbenchmark-dev
-  python3 python3-matplotlib python3-numpy
+  python3 python3-matplotlib python3-numpy python3-scipy
 )
 missing=()
 for package in "${packages[@]}"; do

@@ -59,28 +59,31 @@ int run_command(const std::string& case_path, std::string output, bool force, bo
 }
 
 int hfcrit_command(const std::string& case_path, double low, double high, double tolerance,
-                   int scan_points, const std::string& output) {
+                   int scan_points, std::string rule, const std::string& output) {
   const fibreflow::CaseDescription description = fibreflow::read_case_file(case_path);
+  if (rule.empty()) rule = description.contact.rule;
   fmt::print(
       "fibreflow: H_fcrit of '{}': scan of {} heights in [{:g}, {:g}] m, then bisection to {:g} m "
-      "(first-contact rule)\n",
-      description.name, scan_points, low, high, tolerance);
+      "({} rule)\n",
+      description.name, scan_points, low, high, tolerance, rule);
   fmt::print("{:>6} {:>14} {:>12} {:>14} {:>26}\n", "trial", "H_f (m)", "outcome", "time (s)",
              "wall");
   int number = 0;
   const auto result = fibreflow::find_critical_height(
-      description, low, high, tolerance, scan_points, [&](const fibreflow::TrialResult& t) {
+      description, low, high, tolerance, scan_points,
+      [&](const fibreflow::TrialResult& t) {
         fmt::print("{:>6} {:>14.9f} {:>12} {:>14.6g} {:>26}\n", ++number, t.height,
                    fibreflow::to_string(t.outcome), t.time, t.wall);
         std::fflush(stdout);
-      });
+      },
+      rule);
   fmt::print("fibreflow: H_fcrit = {:.6f} mm (enters at {:.9g} m, passes at {:.9g} m)\n",
              result.critical_height * 1e3, result.critical_height, result.lowest_passing);
   if (!output.empty()) {
     fibreflow::prepare_output_folder(output, true);
     nlohmann::ordered_json json;
     json["case"] = description.name;
-    json["rule"] = "first-contact";
+    json["rule"] = rule;
     json["critical_height_m"] = result.critical_height;
     json["lowest_passing_height_m"] = result.lowest_passing;
     json["tolerance_m"] = tolerance;
@@ -134,6 +137,11 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   hfcrit->add_option("--scan", scan_points, "Heights scanned before bisection")
       ->capture_default_str();
+  std::string rule;
+  hfcrit
+      ->add_option("--rule", rule,
+                   "first-contact or continued (default: the case's [contact] rule)")
+      ->check(CLI::IsMember({"first-contact", "continued"}));
   hfcrit->add_option("-o,--output", hfcrit_output, "Folder for hfcrit.json (optional)");
 
   CLI::App* check = app.add_subcommand("check", "Validate a case file and print it resolved");
@@ -149,7 +157,8 @@ int main(int argc, char** argv) {
   try {
     if (*run) return run_command(case_path, output, force, quiet, start_height);
     if (*check) return check_command(case_path);
-    if (*hfcrit) return hfcrit_command(case_path, low, high, tolerance, scan_points, hfcrit_output);
+    if (*hfcrit)
+      return hfcrit_command(case_path, low, high, tolerance, scan_points, rule, hfcrit_output);
   } catch (const fibreflow::Error& error) {
     return report_error(error);
   } catch (const std::exception& error) {

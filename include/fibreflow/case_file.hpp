@@ -70,6 +70,14 @@ struct OutputSpec {
   bool every_step = false;          // also write a row after every accepted step
 };
 
+/// How a run over the slot ends (docs/slot.md#contact).
+struct ContactSpec {
+  std::string rule = "first-contact";  // or "continued"
+  double entry_depth = 0.0;      // continued: centroid this far below the slot entrance: enters (m)
+  double pass_distance = 0.0;    // continued: rearmost point this far beyond the slot: passes (m)
+  double approach_rate = 2.0e4;  // continued: k in g . qdot >= -k gap (1/s)
+};
+
 struct CaseDescription {
   std::filesystem::path source;
   std::string name;
@@ -81,6 +89,7 @@ struct CaseDescription {
   double start_time = 0.0;  // s
   double end_time = 0.0;    // s
   OutputSpec output;
+  ContactSpec contact;
   /// The case as read, defaults filled in, in SI units (for the summary).
   nlohmann::ordered_json echo;
 };

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <functional>
 #include <optional>
 #include <string>
 
@@ -63,6 +64,60 @@ class ContactMonitor {
   double time_tolerance_;
   std::optional<ContactEvent> event_;
   std::vector<WallRole> ignored_;
+};
+
+/// First time in the step where g(t) <= 0 (g > 0 at its start): the step
+/// scanned in `pieces`, then bisection to `tolerance`; -1 when none.
+double first_zero(const StepInterpolant& step, const std::function<double(double)>& g,
+                  double tolerance, int pieces = 8);
+
+/// Frictionless, non-penetrating wall contact (the continued-contact rule,
+/// model.md 5): point forces P_c = lambda_c n_c, n_c the wall's normal at
+/// contact c, with lambda_c >= 0 and g_c . qdot >= -k gap_c, complementary
+/// (a linear complementarity problem solved by projected Gauss-Seidel),
+/// g_c = J(s_c)^T n_c. The fibre may slide along a wall and pivot on a
+/// corner. Contacts are, for each wall, the local minima of the clearance
+/// along the fibre and the fibre's two ends, and the fibre's closest point
+/// to each wall end (corner), within `band` of touching.
+class ContactConstraint final : public VelocityConstraint {
+ public:
+  ContactConstraint(Walls walls, double radius, double band, double approach_rate,
+                    int samples = 65);
+  void apply(const FibreModel& model, const Eigen::VectorXd& q,
+             const std::function<void(const Eigen::VectorXd&, Eigen::VectorXd&)>& solve,
+             Eigen::VectorXd& qdot) const override;
+
+  struct Contact {
+    double arc_length;       // s_c on the fibre (m)
+    Eigen::Vector2d normal;  // from the wall toward the fibre
+    double gap;              // distance - radius (m)
+  };
+  std::vector<Contact> contacts(const FibreModel& model, const Eigen::VectorXd& q) const;
+
+ private:
+  Walls walls_;
+  double radius_, band_, rate_;
+  int samples_;
+};
+
+/// Ends a continued-contact run when the screen has decided: the fibre's
+/// centroid is `entry_depth` below the slot entrance (enters), its
+/// rearmost point `pass_distance` beyond the slot's downstream edge
+/// (passes), or its leading point at the outlet (left the domain).
+class ScreeningMonitor {
+ public:
+  ScreeningMonitor(std::shared_ptr<const FibreModel> model, const SlotChannelSpec& slot,
+                   double entry_depth, double pass_distance, double time_tolerance = 1e-9);
+  double locate(const StepInterpolant& step, const FibreOdeSystem& system);
+  const std::optional<ContactEvent>& event() const { return event_; }
+  /// The three margins (m), all positive while undecided.
+  Eigen::Vector3d margins(const Eigen::VectorXd& q) const;
+
+ private:
+  std::shared_ptr<const FibreModel> model_;
+  SlotChannelSpec slot_;
+  double entry_depth_, pass_distance_, time_tolerance_;
+  std::optional<ContactEvent> event_;
 };
 
 }  // namespace fibreflow

@@ -6,6 +6,7 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
+#include <functional>
 #include <memory>
 #include <vector>
 
@@ -25,6 +26,17 @@ class GeneralizedForceSource {
                       Eigen::VectorXd& Q) const = 0;
 };
 
+/// A unilateral constraint on the velocity (wall contact): given the
+/// unconstrained qdot and a solver of M x = b at the current state, it
+/// adds the constraint forces' response, qdot += M^{-1} sum_c g_c^T lambda_c.
+class VelocityConstraint {
+ public:
+  virtual ~VelocityConstraint() = default;
+  virtual void apply(const FibreModel& model, const Eigen::VectorXd& q,
+                     const std::function<void(const Eigen::VectorXd&, Eigen::VectorXd&)>& solve,
+                     Eigen::VectorXd& qdot) const = 0;
+};
+
 class FibreDynamics {
  public:
   FibreDynamics(std::shared_ptr<const FibreModel> model, FlowPtr flow);
@@ -32,6 +44,7 @@ class FibreDynamics {
   const FibreModel& model() const { return *model_; }
   const FlowField& flow() const { return *flow_; }
   void add_force_source(std::shared_ptr<const GeneralizedForceSource> source);
+  void set_constraint(std::shared_ptr<const VelocityConstraint> constraint);
 
   /// qdot at (q, t). Throws NumericalFailure for a singular resistance
   /// matrix or a non-finite result.
@@ -53,7 +66,12 @@ class FibreDynamics {
  private:
   std::shared_ptr<const FibreModel> model_;
   FlowPtr flow_;
+  /// x = M^{-1} b with the factorisation of the last velocity() call.
+  void solve(const Eigen::VectorXd& b, Eigen::VectorXd& x);
+
   std::vector<std::shared_ptr<const GeneralizedForceSource>> force_sources_;
+  std::shared_ptr<const VelocityConstraint> constraint_;
+  Eigen::LLT<Eigen::Matrix3d> cholesky_;
   AssemblyWorkspace workspace_;
   Eigen::MatrixXd resistance_matrix_;
   Eigen::VectorXd fluid_force_;

@@ -25,7 +25,11 @@ struct TrialResult {
 /// nothing. The flow is passed in so that many trials share one field.
 /// Throws InputError if the fibre would start outside the fluid or touching
 /// a wall, NumericalFailure if the run fails.
-TrialResult run_contact_trial(const CaseDescription& description, FlowPtr flow, double height);
+/// `rule` is "first-contact" (the thesis's: deciding walls watched, no
+/// contact forces) or "continued" (contact forces keep the fibre out of
+/// every wall until the screen decides, docs/slot.md).
+TrialResult run_contact_trial(const CaseDescription& description, FlowPtr flow, double height,
+                              const std::string& rule = "first-contact");
 
 struct CriticalHeight {
   double critical_height = 0.0;  // largest height found to enter (m)
@@ -43,6 +47,7 @@ struct CriticalHeight {
 /// Throws InputError when no scanned height enters, or the highest does.
 CriticalHeight find_critical_height(const CaseDescription& description, double low, double high,
                                     double tolerance, int scan_points = 12,
-                                    const std::function<void(const TrialResult&)>& on_trial = {});
+                                    const std::function<void(const TrialResult&)>& on_trial = {},
+                                    const std::string& rule = "first-contact");
 
 }  // namespace fibreflow
