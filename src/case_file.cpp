@@ -3,6 +3,8 @@
 #include <fmt/format.h>
 
 #include <toml++/toml.h>
+
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <map>
@@ -478,6 +480,44 @@ void read_output(TableReader* in, CaseDescription& c) {
   reader.finish();
 }
 
+WallsSpec read_walls(TableReader& in, const std::string& file) {
+  WallsSpec walls;
+  walls.outlet_x = in.number_or("outlet_x", std::numeric_limits<double>::infinity());
+  if (std::isinf(walls.outlet_x)) in.echo("outlet_x", nullptr);
+  const toml::node& node = in.require("segments", "an array of {start, end, role} tables");
+  const toml::array* array = node.as_array();
+  if (!array || array->empty())
+    in.fail("segments",
+            "expected a non-empty array of {start = [x, y], end = [x, y], role} tables");
+  nlohmann::ordered_json segments_echo = nlohmann::ordered_json::array();
+  for (std::size_t k = 0; k < array->size(); ++k) {
+    const toml::table* table = (*array)[k].as_table();
+    if (!table)
+      in.fail("segments", fmt::format("element {} is a {}, not a table {{start, end, role}}", k + 1,
+                                      type_name((*array)[k])));
+    nlohmann::ordered_json segment_echo;
+    TableReader segment(*table, fmt::format("walls.segments[{}]", k + 1), file, segment_echo);
+    WallSegment wall;
+    wall.start = segment.vector2("start", "[x, y] in m");
+    wall.end = segment.vector2("end", "[x, y] in m");
+    const std::string role =
+        segment.choice("role",
+                       {"slot-downstream", "slot-upstream", "channel-downstream",
+                        "channel-upstream", "channel-upper", "other"},
+                       "other");
+    wall.role = *wall_role_from_name(role);
+    if ((wall.end - wall.start).norm() == 0.0)
+      segment.fail_table("the wall has zero length (start and end coincide)");
+    segment.finish();
+    walls.segments.push_back(wall);
+    walls.lines.push_back(static_cast<int>(table->source().begin.line));
+    segments_echo.push_back(segment_echo);
+  }
+  in.echo("segments", segments_echo);
+  in.finish();
+  return walls;
+}
+
 }  // namespace
 
 CaseDescription read_case_text(const std::string& text, const std::string& source_name) {
@@ -539,6 +579,17 @@ CaseDescription read_case_text(const std::string& text, const std::string& sourc
   auto integrator_in = top.table("integrator", true, integrator_echo);
   read_integrator(*integrator_in, c);
   echo["integrator"] = integrator_echo;
+  nlohmann::ordered_json walls_echo;
+  if (auto walls_in = top.table("walls", false, walls_echo)) {
+    if (c.flow.type == "slot-channel")
+      walls_in->fail_table("the slot-channel flow makes its own walls: remove [walls]");
+    c.walls = read_walls(*walls_in, source_name);
+    echo["walls"] = walls_echo;
+  }
+  const bool has_screen =
+      c.flow.type == "slot-channel" ||
+      std::any_of(c.walls.segments.begin(), c.walls.segments.end(),
+                  [](const WallSegment& w) { return w.role == WallRole::slot_downstream; });
   nlohmann::ordered_json contact_echo;
   auto contact_in = top.table("contact", false, contact_echo);
   {
@@ -546,14 +597,20 @@ CaseDescription read_case_text(const std::string& text, const std::string& sourc
     TableReader defaults(empty, "contact", source_name, contact_echo);
     TableReader& in = contact_in ? *contact_in : defaults;
     c.contact.rule = in.choice("rule", {"first-contact", "continued"}, "first-contact");
-    c.contact.entry_depth = in.positive_or("entry_depth", 0.5 * c.flow.slot.slot_depth);
+    if (c.flow.type == "slot-channel") {
+      c.contact.entry_depth = in.positive_or("entry_depth", 0.5 * c.flow.slot.slot_depth);
+      if (c.contact.entry_depth > c.flow.slot.slot_depth)
+        in.fail("entry_depth",
+                fmt::format("must not exceed the slot depth {:g} m", c.flow.slot.slot_depth));
+    } else if (in.has("entry_depth")) {
+      c.contact.entry_depth = in.positive_or("entry_depth", 0.0);
+    }
     c.contact.pass_distance = in.positive_or("pass_distance", c.fibre.length);
     c.contact.approach_rate = in.positive_or("approach_rate", 2.0e4);
-    if (c.contact.entry_depth > c.flow.slot.slot_depth)
-      in.fail("entry_depth",
-              fmt::format("must not exceed the slot depth {:g} m", c.flow.slot.slot_depth));
-    if (contact_in && c.flow.type != "slot-channel")
-      in.fail_table("contact settings need a slot-channel flow");
+    if (contact_in && !has_screen)
+      in.fail_table(
+          "contact settings need a screen: a slot-channel flow, or [walls] with a "
+          "slot-downstream wall");
     in.finish();
   }
   echo["contact"] = contact_echo;
@@ -621,6 +678,20 @@ FlowPtr make_flow(const FlowSpec& spec) {
   if (spec.rotation != 0.0 || spec.translation != Vec2::Zero())
     flow = std::make_shared<TransformedFlow>(flow, spec.rotation, spec.translation);
   return flow;
+}
+
+Walls make_walls(const CaseDescription& c, const FlowField& flow) {
+  if (c.flow.type == "slot-channel") return slot_channel_walls(c.flow.slot);
+  if (c.walls.segments.empty()) return {};
+  Walls walls = walls_from_segments(c.walls.segments, c.walls.outlet_x);
+  const auto* gridded = dynamic_cast<const GriddedFlowField*>(&flow);
+  if (gridded) {
+    if (std::isinf(walls.outlet_x)) walls.outlet_x = gridded->field().x.back();
+    const std::string problem = walls_closure_problem(walls, gridded->field());
+    if (!problem.empty())
+      throw InputError(fmt::format("{}: [walls] {}", c.source.string(), problem));
+  }
+  return walls;
 }
 
 Eigen::VectorXd initial_state(const CaseDescription& c) {

@@ -1,6 +1,8 @@
 #include "fibreflow/contact.hpp"
 
+#include <Eigen/Cholesky>
 #include <algorithm>
+#include <bit>
 #include <cmath>
 
 namespace fibreflow {
@@ -19,6 +21,8 @@ std::string to_string(ContactOutcome outcome) {
       return "left-domain";
     case ContactOutcome::out_of_time:
       return "out-of-time";
+    case ContactOutcome::stalled:
+      return "stalled";
   }
   return "unknown";
 }
@@ -27,29 +31,24 @@ ContactMonitor::ContactMonitor(std::shared_ptr<const FibreModel> model, Walls wa
                                int polyline_points, double time_tolerance)
     : model_(std::move(model)),
       walls_(std::move(walls)),
+      samples_(*model_, polyline_points),
       radius_(0.5 * model_->properties().diameter),
-      time_tolerance_(time_tolerance) {
-  arc_lengths_ =
-      Eigen::VectorXd::LinSpaced(polyline_points, -0.5 * model_->length(), 0.5 * model_->length());
-}
+      time_tolerance_(time_tolerance) {}
 
 Clearance ContactMonitor::clearance(const Eigen::VectorXd& q) const {
   Clearance best;
   best.value = std::numeric_limits<double>::infinity();
-  const Eigen::Index n = arc_lengths_.size();
-  std::vector<Eigen::Vector2d> points(n);
-  double leading_x = -std::numeric_limits<double>::infinity();
-  for (Eigen::Index k = 0; k < n; ++k) {
-    points[k] = model_->point(q, arc_lengths_(k));
-    leading_x = std::max(leading_x, points[k].x());
-  }
+  const Eigen::Index n = samples_.size();
+  Eigen::Matrix2Xd points;
+  samples_.points(q, points);
+  const double leading_x = points.row(0).maxCoeff();
   for (std::size_t w = 0; w < walls_.segments.size(); ++w) {
     const WallSegment& wall = walls_.segments[w];
     if (std::find(ignored_.begin(), ignored_.end(), wall.role) != ignored_.end()) continue;
     for (Eigen::Index k = 0; k + 1 < n; ++k) {
       Eigen::Vector2d on_fibre, on_wall;
-      const double d =
-          segment_distance(points[k], points[k + 1], wall.start, wall.end, &on_fibre, &on_wall);
+      const double d = segment_distance(points.col(k), points.col(k + 1), wall.start, wall.end,
+                                        &on_fibre, &on_wall);
       if (d - radius_ < best.value) {
         best.value = d - radius_;
         best.segment = static_cast<int>(w);
@@ -106,15 +105,10 @@ double ContactMonitor::locate(const StepInterpolant& step, const FibreOdeSystem&
     step.state(step.t_begin(), y_begin);
     step.state(step.t_end(), y_end);
     const Eigen::VectorXd q0 = system.to_physical(y_begin), q1 = system.to_physical(y_end);
-    double displacement = 0.0;
-    for (Eigen::Index k = 0; k < arc_lengths_.size(); k += 8)
-      displacement = std::max(
-          displacement,
-          (model_->point(q1, arc_lengths_(k)) - model_->point(q0, arc_lengths_(k))).norm());
-    displacement =
-        std::max(displacement, (model_->point(q1, arc_lengths_(arc_lengths_.size() - 1)) -
-                                model_->point(q0, arc_lengths_(arc_lengths_.size() - 1)))
-                                   .norm());
+    Eigen::Matrix2Xd p0, p1;
+    samples_.points(q0, p0);
+    samples_.points(q1, p1);
+    const double displacement = (p1 - p0).colwise().norm().maxCoeff();
     if (clearance(q1).value > 2.0 * displacement + radius_) return -1.0;
   }
   const double hit = first_zero(
@@ -151,39 +145,59 @@ double first_zero(const StepInterpolant& step, const std::function<double(double
 
 // ---- continued contact -------------------------------------------------------
 
-ContactConstraint::ContactConstraint(Walls walls, double radius, double band, double approach_rate,
-                                     int samples)
+ContactConstraint::ContactConstraint(const FibreModel& model, Walls walls, double radius,
+                                     double band, double approach_rate, int samples)
     : walls_(std::move(walls)),
       radius_(radius),
       band_(band),
       rate_(approach_rate),
-      samples_(samples) {}
+      samples_(model, samples) {}
 
 std::vector<ContactConstraint::Contact> ContactConstraint::contacts(
     const FibreModel& model, const Eigen::VectorXd& q) const {
   std::vector<Contact> found;
-  const double L = model.length();
-  std::vector<Eigen::Vector2d> points(samples_);
-  std::vector<double> s(samples_);
-  for (int k = 0; k < samples_; ++k) {
-    s[k] = L * (static_cast<double>(k) / (samples_ - 1) - 0.5);
-    points[k] = model.point(q, s[k]);
-  }
-  std::vector<double> gap(samples_);
-  std::vector<Eigen::Vector2d> closest(samples_);
+  const Eigen::VectorXd& s = samples_.arc_lengths();
+  const int count = static_cast<int>(samples_.size());
+  Eigen::Matrix2Xd points;
+  samples_.points(q, points);
+  // No fibre point is farther than L/2 (along the fibre) from the middle
+  // sample: a wall or corner farther than that plus the band is skipped.
+  const Eigen::Vector2d middle = points.col(count / 2);
+  const double reach = 0.5 * model.length() + radius_ + band_;
+  std::vector<double> gap(count);
+  std::vector<Eigen::Vector2d> closest(count);
   for (const WallSegment& wall : walls_.segments) {
-    for (int k = 0; k < samples_; ++k) {
-      closest[k] = closest_point(wall.start, wall.end, points[k]);
-      gap[k] = (points[k] - closest[k]).norm() - radius_;
+    if ((closest_point(wall.start, wall.end, middle) - middle).norm() > reach) continue;
+    for (int k = 0; k < count; ++k) {
+      closest[k] = closest_point(wall.start, wall.end, points.col(k));
+      gap[k] = (points.col(k) - closest[k]).norm() - radius_;
     }
-    for (int k = 0; k < samples_; ++k) {
+    const double h = s[1] - s[0];
+    for (int k = 0; k < count; ++k) {
       if (gap[k] >= band_) continue;
       // Local minima of the clearance, and both ends: a fibre nearly flat
       // on a wall has its minimum at one end but must not pivot the other
       // end into the wall.
-      const bool end = k == 0 || k + 1 == samples_;
+      const bool end = k == 0 || k + 1 == count;
       if (!end && ((gap[k - 1] < gap[k]) || (gap[k + 1] < gap[k]))) continue;
-      Eigen::Vector2d normal = points[k] - closest[k];
+      // An interior minimum is refined by a parabola through the three
+      // samples, so that the contact point moves continuously along the
+      // fibre (a jump from sample to sample would make qdot jump).
+      double s_contact = s[k];
+      Eigen::Vector2d point = points.col(k);
+      if (!end) {
+        const double curvature = gap[k - 1] - 2.0 * gap[k] + gap[k + 1];
+        if (curvature > 0.0) {
+          const double shift = std::clamp(0.5 * h * (gap[k - 1] - gap[k + 1]) / curvature, -h, h);
+          s_contact = s[k] + shift;
+          point = model.point(q, s_contact);
+        }
+      }
+      double along_wall = 0.0;
+      const Eigen::Vector2d on_wall = closest_point(wall.start, wall.end, point, &along_wall);
+      // Touching a wall's end is a corner contact, found below.
+      if (along_wall <= 0.0 || along_wall >= 1.0) continue;
+      Eigen::Vector2d normal = point - on_wall;
       const double length = normal.norm();
       if (length > 1e-15) {
         normal /= length;
@@ -191,7 +205,7 @@ std::vector<ContactConstraint::Contact> ContactConstraint::contacts(
         const Eigen::Vector2d along = (wall.end - wall.start).normalized();
         normal = Eigen::Vector2d(-along.y(), along.x());
       }
-      found.push_back({s[k], normal, gap[k]});
+      found.push_back({s_contact, normal, length - radius_});
     }
   }
   // Wall ends (corners): the fibre's closest point to each, between samples.
@@ -201,11 +215,12 @@ std::vector<ContactConstraint::Contact> ContactConstraint::contacts(
     corners.push_back(wall.end);
   }
   for (const Eigen::Vector2d& corner : corners) {
+    if ((corner - middle).norm() > reach) continue;
     double best = std::numeric_limits<double>::infinity(), best_s = 0.0;
     Eigen::Vector2d best_point = corner;
-    for (int k = 0; k + 1 < samples_; ++k) {
+    for (int k = 0; k + 1 < count; ++k) {
       double t = 0.0;
-      const Eigen::Vector2d p = closest_point(points[k], points[k + 1], corner, &t);
+      const Eigen::Vector2d p = closest_point(points.col(k), points.col(k + 1), corner, &t);
       const double d = (p - corner).norm();
       if (d < best) {
         best = d;
@@ -237,9 +252,45 @@ void ContactConstraint::apply(
     for (int j = 0; j < nc; ++j) A(i, j) = g[i].dot(h[j]);
     b(i) = g[i].dot(qdot) + rate_ * active[i].gap;
   }
-  // Projected Gauss-Seidel on w = A lambda + b >= 0, lambda >= 0, lambda.w = 0.
+  // w = A lambda + b >= 0, lambda >= 0, lambda . w = 0. Few contacts: the
+  // exact solution, by trying active sets smallest first (a smooth,
+  // deterministic qdot; an iterative solver's residue would make the
+  // adaptive step chatter). Many: projected Gauss-Seidel.
   Eigen::VectorXd lambda = Eigen::VectorXd::Zero(nc);
-  for (int iteration = 0; iteration < 500; ++iteration) {
+  const double scale = b.cwiseAbs().maxCoeff() + 1e-300;
+  bool solved = (b.array() >= 0.0).all();
+  if (!solved && nc <= 10) {
+    std::vector<unsigned> sets(std::size_t{1} << nc);
+    for (unsigned set = 0; set < sets.size(); ++set) sets[set] = set;
+    std::stable_sort(sets.begin(), sets.end(),
+                     [](unsigned x, unsigned y) { return std::popcount(x) < std::popcount(y); });
+    for (unsigned set : sets) {
+      if (set == 0) continue;
+      std::vector<int> members;
+      for (int i = 0; i < nc; ++i)
+        if (set & (1u << i)) members.push_back(i);
+      const int na = static_cast<int>(members.size());
+      Eigen::MatrixXd As(na, na);
+      Eigen::VectorXd bs(na);
+      for (int i = 0; i < na; ++i) {
+        bs(i) = -b(members[i]);
+        for (int j = 0; j < na; ++j) As(i, j) = A(members[i], members[j]);
+      }
+      const Eigen::LDLT<Eigen::MatrixXd> factor(As);
+      if (factor.info() != Eigen::Success) continue;
+      const Eigen::VectorXd ls = factor.solve(bs);
+      if (!ls.allFinite() || (ls.array() < 0.0).any()) continue;
+      if ((As * ls - bs).cwiseAbs().maxCoeff() > 1e-10 * scale) continue;  // singular set
+      Eigen::VectorXd trial = Eigen::VectorXd::Zero(nc);
+      for (int i = 0; i < na; ++i) trial(members[i]) = ls(i);
+      if (((A * trial + b).array() >= -1e-12 * scale).all()) {
+        lambda = trial;
+        solved = true;
+        break;
+      }
+    }
+  }
+  for (int iteration = 0; !solved && iteration < 500; ++iteration) {
     double change = 0.0;
     for (int i = 0; i < nc; ++i) {
       if (!(A(i, i) > 0.0)) continue;
@@ -248,31 +299,29 @@ void ContactConstraint::apply(
       change = std::max(change, std::abs(updated - lambda(i)) * A(i, i));
       lambda(i) = updated;
     }
-    if (change <= 1e-14 * (b.cwiseAbs().maxCoeff() + 1e-300)) break;
+    if (change <= 1e-14 * scale) break;
   }
   for (int c = 0; c < nc; ++c) qdot += lambda(c) * h[c];
 }
 
 ScreeningMonitor::ScreeningMonitor(std::shared_ptr<const FibreModel> model,
-                                   const SlotChannelSpec& slot, double entry_depth,
+                                   const ScreenGeometry& screen, double entry_depth,
                                    double pass_distance, double time_tolerance)
     : model_(std::move(model)),
-      slot_(slot),
+      screen_(screen),
+      samples_(*model_, 33),
       entry_depth_(entry_depth),
       pass_distance_(pass_distance),
       time_tolerance_(time_tolerance) {}
 
 Eigen::Vector3d ScreeningMonitor::margins(const Eigen::VectorXd& q) const {
-  double rearmost = std::numeric_limits<double>::infinity();
-  double leading = -std::numeric_limits<double>::infinity();
-  for (int k = 0; k <= 32; ++k) {
-    const Eigen::Vector2d p = model_->point(q, model_->length() * (k / 32.0 - 0.5));
-    rearmost = std::min(rearmost, p.x());
-    leading = std::max(leading, p.x());
-  }
+  Eigen::Matrix2Xd points;
+  samples_.points(q, points);
+  const double rearmost = points.row(0).minCoeff();
+  const double leading = points.row(0).maxCoeff();
   const Eigen::Vector2d centroid = model_->centroid(q);
-  return {centroid.y() + entry_depth_, 0.5 * slot_.slot_width + pass_distance_ - rearmost,
-          slot_.downstream_length - leading};
+  return {centroid.y() - (screen_.entrance_y - entry_depth_),
+          screen_.downstream_edge_x + pass_distance_ - rearmost, screen_.outlet_x - leading};
 }
 
 double ScreeningMonitor::locate(const StepInterpolant& step, const FibreOdeSystem& system) {

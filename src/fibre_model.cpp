@@ -136,9 +136,13 @@ Vec2 FibreModel::normal(const Eigen::VectorXd& q, double s) const {
 }
 
 Vec2 FibreModel::centroid(const Eigen::VectorXd& q) const {
-  Vec2 sum = Vec2::Zero();
-  for (Eigen::Index k = 0; k < nodes_.size(); ++k) sum += weights_(k) * point(q, nodes_(k));
-  return sum / length();
+  // The quadrature tables hold rho, nu and the mode shapes at the nodes.
+  Vec2 body = rest_positions_ * weights_;
+  if (modes() > 0) {
+    const Eigen::VectorXd u = basis_.transpose() * q.tail(modes());
+    body += rest_normals_ * weights_.cwiseProduct(u);
+  }
+  return Vec2(q(0), q(1)) + rotation(q(2)) * body / length();
 }
 
 double FibreModel::chord_angle(const Eigen::VectorXd& q) const {
@@ -271,6 +275,34 @@ void FibreModel::assemble(const Eigen::VectorXd& q, double t, const FlowField& f
     M.bottomRightCorner(m, m) = modal_block_;
     F.tail(m) = ws.modal_force;
   }
+}
+
+FibreSamples::FibreSamples(const FibreModel& model, Eigen::VectorXd arc_lengths)
+    : arc_lengths_(std::move(arc_lengths)) {
+  const Eigen::Index count = arc_lengths_.size();
+  const CircularArc& arc = model.properties().rest_shape;
+  rest_positions_.resize(2, count);
+  rest_normals_.resize(2, count);
+  basis_.resize(model.modes(), count);
+  for (Eigen::Index k = 0; k < count; ++k) {
+    rest_positions_.col(k) = arc.position(arc_lengths_(k));
+    rest_normals_.col(k) = arc.normal(arc_lengths_(k));
+    if (model.modes() > 0) basis_.col(k) = model.mode_shapes(arc_lengths_(k));
+  }
+}
+
+FibreSamples::FibreSamples(const FibreModel& model, int count)
+    : FibreSamples(
+          model, Eigen::VectorXd::LinSpaced(count, -0.5 * model.length(), 0.5 * model.length())) {}
+
+void FibreSamples::points(const Eigen::VectorXd& q, Eigen::Matrix2Xd& out) const {
+  out = rest_positions_;
+  const Eigen::Index m = basis_.rows();
+  if (m > 0) {
+    const Eigen::RowVectorXd u = q.tail(m).transpose() * basis_;
+    out += rest_normals_ * u.asDiagonal();
+  }
+  out = (rotation(q(2)) * out).colwise() + Vec2(q(0), q(1));
 }
 
 }  // namespace fibreflow

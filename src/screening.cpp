@@ -4,102 +4,169 @@
 
 #include "fibreflow/errors.hpp"
 #include "fibreflow/fibre_dynamics.hpp"
+#include "fibreflow/gridded_flow.hpp"
 
 namespace fibreflow {
 namespace {
 
-class ContactOnly final : public IntegrationObserver {
+/// Only the event function: trials write nothing.
+class WatchOnly final : public IntegrationObserver {
  public:
-  ContactOnly(ContactMonitor& monitor, const FibreOdeSystem& system)
-      : monitor_(monitor), system_(system) {}
+  WatchOnly(ContactWatch& watch, const FibreOdeSystem& system) : watch_(watch), system_(system) {}
   void at_output(double, const std::vector<double>&, double) override {}
   bool locates_events() const override { return true; }
-  double locate_event(const StepInterpolant& step) override {
-    return monitor_.locate(step, system_);
-  }
+  double locate_event(const StepInterpolant& step) override { return watch_.locate(step, system_); }
 
  private:
-  ContactMonitor& monitor_;
+  ContactWatch& watch_;
   const FibreOdeSystem& system_;
 };
 
-class Screening final : public IntegrationObserver {
- public:
-  Screening(ScreeningMonitor& monitor, const FibreOdeSystem& system)
-      : monitor_(monitor), system_(system) {}
-  void at_output(double, const std::vector<double>&, double) override {}
-  bool locates_events() const override { return true; }
-  double locate_event(const StepInterpolant& step) override {
-    return monitor_.locate(step, system_);
-  }
-
- private:
-  ScreeningMonitor& monitor_;
-  const FibreOdeSystem& system_;
-};
+std::string wall_name(const Walls& walls, const Clearance& clearance) {
+  return clearance.at_outlet ? "outlet" : to_string(walls.segments[clearance.segment].role);
+}
 
 }  // namespace
 
+ContactWatch::ContactWatch(const CaseDescription& c, std::shared_ptr<const FibreModel> model,
+                           const FlowField& flow, const Eigen::VectorXd& q0,
+                           const std::string& rule, bool deciding_walls_only)
+    : rule_(rule), walls_(make_walls(c, flow)) {
+  if (rule != "first-contact" && rule != "continued")
+    throw InputError(
+        fmt::format("{}: the screening rule must be first-contact or continued, got '{}'",
+                    c.source.string(), rule));
+  // A gridded field's fibre must start in the fluid, walls or not.
+  if (const auto* gridded = dynamic_cast<const GriddedFlowField*>(&flow)) {
+    for (int k = 0; k <= 64; ++k) {
+      const double s = model->length() * (k / 64.0 - 0.5);
+      const Vec2 point = model->point(q0, s);
+      if (!gridded->in_fluid(point))
+        throw InputError(fmt::format(
+            "{}: [initial] the fibre starts outside the fluid: its point at s = {:.6g} m "
+            "lies at ({:.6g}, {:.6g}) m, inside a wall or beyond the flow field",
+            c.source.string(), s, point.x(), point.y()));
+    }
+  }
+  if (!active()) return;
+  {
+    const ContactMonitor all_walls(model, walls_);
+    const Clearance start = all_walls.clearance(q0);
+    if (!(start.value > 0.0))
+      throw InputError(fmt::format(
+          "{}: [initial] the fibre starts touching or inside the {}: clearance {:.3g} m at "
+          "({:.6g}, {:.6g}) m",
+          c.source.string(), wall_name(walls_, start), start.value, start.fibre_point.x(),
+          start.fibre_point.y()));
+  }
+  if (rule == "first-contact") {
+    first_contact_ = std::make_unique<ContactMonitor>(model, walls_);
+    // The thesis's first-contact rule: only the walls that decide screening
+    // are watched; the fibre may graze the others (it has no contact forces).
+    if (deciding_walls_only)
+      first_contact_->ignore(
+          {WallRole::channel_upstream, WallRole::slot_upstream, WallRole::channel_upper});
+    return;
+  }
+  const std::optional<ScreenGeometry> screen = screen_geometry(walls_);
+  if (!screen)
+    throw InputError(
+        fmt::format("{}: the continued-contact rule needs a screen: a slot-channel flow, or "
+                    "[walls] with a slot-downstream wall",
+                    c.source.string()));
+  const double entry_depth =
+      c.contact.entry_depth > 0.0 ? c.contact.entry_depth : 0.5 * screen->depth;
+  constraint_ = std::make_shared<ContactConstraint>(
+      *model, walls_, 0.5 * c.fibre.diameter, 0.5 * c.fibre.diameter, c.contact.approach_rate);
+  screening_ =
+      std::make_unique<ScreeningMonitor>(model, *screen, entry_depth, c.contact.pass_distance);
+}
+
+void ContactWatch::install(FibreDynamics& dynamics) const {
+  if (constraint_) dynamics.set_constraint(constraint_);
+}
+
+double ContactWatch::locate(const StepInterpolant& step, const FibreOdeSystem& system) {
+  if (first_contact_) return first_contact_->locate(step, system);
+  if (screening_) return screening_->locate(step, system);
+  return -1.0;
+}
+
+std::optional<ContactEvent> ContactWatch::event() const {
+  if (first_contact_) return first_contact_->event();
+  if (screening_) return screening_->event();
+  return std::nullopt;
+}
+
+nlohmann::ordered_json ContactWatch::to_json(double end_time) const {
+  nlohmann::ordered_json json;
+  json["rule"] = rule_;
+  const std::optional<ContactEvent> e = event();
+  if (!e) {
+    json["outcome"] = to_string(ContactOutcome::out_of_time);
+    json["time_s"] = end_time;
+    return json;
+  }
+  json["outcome"] = to_string(e->outcome);
+  json["time_s"] = e->time;
+  if (first_contact_) {
+    json["wall"] = wall_name(walls_, e->clearance);
+    json["wall_point_m"] = {e->clearance.wall_point.x(), e->clearance.wall_point.y()};
+    json["fibre_point_m"] = {e->clearance.fibre_point.x(), e->clearance.fibre_point.y()};
+    json["clearance_m"] = e->clearance.value;
+  }
+  return json;
+}
+
 TrialResult run_contact_trial(const CaseDescription& description, FlowPtr flow, double height,
                               const std::string& rule) {
-  if (description.flow.type != "slot-channel")
-    throw InputError(
-        fmt::format("{}: critical heights need a slot-channel flow", description.source.string()));
   CaseDescription c = description;
-  c.initial.placement(1) = height;
   auto model = make_fibre_model(c);
+  const std::optional<ScreenGeometry> screen = screen_geometry(make_walls(c, *flow));
+  if (!screen)
+    throw InputError(
+        fmt::format("{}: critical heights need a screen: a slot-channel flow, or [walls] with a "
+                    "slot-downstream wall",
+                    description.source.string()));
+  c.initial.placement(1) = screen->entrance_y + height;
   FibreDynamics dynamics(model, flow);
   FibreOdeSystem system(dynamics);
   const Eigen::VectorXd start_state = initial_state(c);
-  {
-    // The start must clear every wall, watched or not.
-    const ContactMonitor all_walls(model, slot_channel_walls(c.flow.slot));
-    const Clearance start = all_walls.clearance(start_state);
-    if (!(start.value > 0.0))
-      throw InputError(fmt::format(
-          "{}: at H_f = {:.6g} m the fibre starts touching or inside the {} (clearance {:.3g} m)",
-          c.source.string(), height,
-          start.at_outlet ? "outlet" : to_string(all_walls.walls().segments[start.segment].role),
-          start.value));
+  std::optional<ContactWatch> watch_or_none;
+  try {
+    watch_or_none.emplace(c, model, *flow, start_state, rule, /*deciding_walls_only=*/true);
+  } catch (const InputError& error) {
+    throw InputError(fmt::format("at H_f = {:.6g} m: {}", height, error.what()));
   }
-  if (rule == "continued") {
-    dynamics.set_constraint(
-        std::make_shared<ContactConstraint>(slot_channel_walls(c.flow.slot), 0.5 * c.fibre.diameter,
-                                            0.5 * c.fibre.diameter, c.contact.approach_rate));
-    ScreeningMonitor screening(model, c.flow.slot, c.contact.entry_depth, c.contact.pass_distance);
-    std::vector<double> y = system.to_scaled(start_state);
-    Screening observer(screening, system);
-    const IntegrationStats stats =
-        integrate(system, y, c.start_time, {c.end_time}, c.integrator, observer);
-    TrialResult result;
-    result.height = height;
-    result.rhs_evaluations = stats.rhs_evaluations;
-    result.outcome = screening.event() ? screening.event()->outcome : ContactOutcome::out_of_time;
-    result.time = stats.end_time;
-    result.wall = screening.event() ? "(screen decided)" : "";
-    return result;
-  }
-  if (rule != "first-contact")
-    throw InputError("screening rule must be first-contact or continued, got " + rule);
-  ContactMonitor monitor(model, slot_channel_walls(c.flow.slot));
-  // The thesis's first-contact rule: only the walls that decide screening
-  // are watched; the fibre may graze the others (it has no contact forces).
-  monitor.ignore({WallRole::channel_upstream, WallRole::slot_upstream, WallRole::channel_upper});
+  ContactWatch& watch = *watch_or_none;
+  watch.install(dynamics);
   std::vector<double> y = system.to_scaled(start_state);
-  ContactOnly observer(monitor, system);
-  const IntegrationStats stats =
-      integrate(system, y, c.start_time, {c.end_time}, c.integrator, observer);
+  WatchOnly observer(watch, system);
   TrialResult result;
   result.height = height;
-  result.rhs_evaluations = stats.rhs_evaluations;
-  if (monitor.event()) {
-    const ContactEvent& e = *monitor.event();
-    result.outcome = e.outcome;
-    result.time = e.time;
-    result.wall = e.clearance.at_outlet ? "outlet" : to_string(e.role);
+  IntegrationStats stats;
+  if (rule == "continued") {
+    // Contact switching at a corner can make the steps collapse: a trial
+    // that needs more than 100 000 steps is called stalled (not entered).
+    IntegratorSettings settings = c.integrator;
+    settings.max_steps = std::min<long>(settings.max_steps, 100000);
+    try {
+      stats = integrate(system, y, c.start_time, {c.end_time}, settings, observer);
+    } catch (const NumericalFailure& failure) {
+      result.outcome = ContactOutcome::stalled;
+      result.time = failure.time();
+      result.wall = "(steps collapsed)";
+      return result;
+    }
   } else {
-    result.outcome = ContactOutcome::out_of_time;
-    result.time = stats.end_time;
+    stats = integrate(system, y, c.start_time, {c.end_time}, c.integrator, observer);
+  }
+  result.rhs_evaluations = stats.rhs_evaluations;
+  result.time = stats.end_time;
+  if (const std::optional<ContactEvent> e = watch.event()) {
+    result.outcome = e->outcome;
+    result.time = e->time;
+    result.wall = rule == "continued" ? "(screen decided)" : wall_name(watch.walls(), e->clearance);
   }
   return result;
 }

@@ -6,11 +6,11 @@
 #include <chrono>
 #include <fstream>
 
-#include "fibreflow/contact.hpp"
 #include "fibreflow/errors.hpp"
 #include "fibreflow/fibre_dynamics.hpp"
 #include "fibreflow/gridded_flow.hpp"
 #include "fibreflow/output.hpp"
+#include "fibreflow/screening.hpp"
 #include "fibreflow/version.hpp"
 
 namespace fibreflow {
@@ -23,7 +23,7 @@ using Clock = std::chrono::steady_clock;
 class OutputObserver final : public IntegrationObserver {
  public:
   OutputObserver(const CaseDescription& c, const FibreOdeSystem& system, TimeSeriesWriter& series,
-                 ShapeWriter& shapes, const RunOptions& options, ContactMonitor* contact)
+                 ShapeWriter& shapes, const RunOptions& options, ContactWatch* contact)
       : case_(c),
         system_(system),
         series_(series),
@@ -74,7 +74,7 @@ class OutputObserver final : public IntegrationObserver {
   TimeSeriesWriter& series_;
   ShapeWriter& shapes_;
   const RunOptions& options_;
-  ContactMonitor* contact_;
+  ContactWatch* contact_;
   std::size_t next_row_ = 0;
   std::size_t next_shape_ = 0;
   double last_time_ = 0.0;
@@ -131,58 +131,14 @@ void prepare_output_folder(const fs::path& folder, bool overwrite) {
     throw OutputError(fmt::format("{}: output folder is not writable", folder.string()));
 }
 
-std::unique_ptr<ContactMonitor> make_contact_monitor(const CaseDescription& c,
-                                                     std::shared_ptr<const FibreModel> model,
-                                                     const FlowField& flow,
-                                                     const Eigen::VectorXd& q0) {
-  if (c.flow.type != "slot-channel") return nullptr;
-  auto monitor = std::make_unique<ContactMonitor>(model, slot_channel_walls(c.flow.slot));
-  // The fibre must start in the fluid, clear of every wall.
-  const auto* gridded = dynamic_cast<const GriddedFlowField*>(&flow);
-  for (int k = 0; k <= 64; ++k) {
-    const double s = model->length() * (k / 64.0 - 0.5);
-    const Vec2 point = model->point(q0, s);
-    if (gridded && !gridded->in_fluid(point))
-      throw InputError(
-          fmt::format("{}: [initial] the fibre starts outside the fluid: its point at s = {:.6g} m "
-                      "lies at ({:.6g}, {:.6g}) m, inside a wall or beyond the channel",
-                      c.source.string(), s, point.x(), point.y()));
-  }
-  const Clearance clearance = monitor->clearance(q0);
-  if (!(clearance.value > 0.0))
-    throw InputError(fmt::format(
-        "{}: [initial] the fibre starts touching or inside the {}: clearance {:.3g} m at ({:.6g}, "
-        "{:.6g}) m",
-        c.source.string(),
-        clearance.at_outlet ? "outlet"
-                            : to_string(monitor->walls().segments[clearance.segment].role),
-        clearance.value, clearance.fibre_point.x(), clearance.fibre_point.y()));
-  return monitor;
-}
-
-nlohmann::ordered_json contact_json(const ContactMonitor& monitor, const IntegrationStats& stats) {
-  nlohmann::ordered_json json;
-  if (!monitor.event()) {
-    json["outcome"] = to_string(ContactOutcome::out_of_time);
-    json["time_s"] = stats.end_time;
-    return json;
-  }
-  const ContactEvent& e = *monitor.event();
-  json["outcome"] = to_string(e.outcome);
-  json["time_s"] = e.time;
-  json["wall"] = e.clearance.at_outlet ? "outlet" : to_string(e.role);
-  json["wall_point_m"] = {e.clearance.wall_point.x(), e.clearance.wall_point.y()};
-  json["fibre_point_m"] = {e.clearance.fibre_point.x(), e.clearance.fibre_point.y()};
-  json["clearance_m"] = e.clearance.value;
-  return json;
-}
-
 RunReport run_case(const CaseDescription& c, const fs::path& folder, const RunOptions& options) {
   auto model = make_fibre_model(c);
   FibreDynamics dynamics(model, make_flow(c.flow));
   FibreOdeSystem system(dynamics);
-  std::unique_ptr<ContactMonitor> contact =
-      make_contact_monitor(c, model, dynamics.flow(), initial_state(c));
+  ContactWatch watch(c, model, dynamics.flow(), initial_state(c), c.contact.rule,
+                     /*deciding_walls_only=*/false);
+  watch.install(dynamics);
+  ContactWatch* contact = watch.active() ? &watch : nullptr;
 
   prepare_output_folder(folder, options.overwrite);
   const auto started = Clock::now();
@@ -202,7 +158,7 @@ RunReport run_case(const CaseDescription& c, const fs::path& folder, const RunOp
 
   TimeSeriesWriter series(folder / "time_series.csv", *model);
   ShapeWriter shapes(folder, *model, c.output.shape_points);
-  OutputObserver observer(c, system, series, shapes, options, contact.get());
+  OutputObserver observer(c, system, series, shapes, options, contact);
 
   RunReport report;
   report.output_folder = folder;
@@ -218,7 +174,7 @@ RunReport run_case(const CaseDescription& c, const fs::path& folder, const RunOp
     if (observer.last_state().size() > 0)
       summary["last_output"] = state_json(*model, observer.last_time(), observer.last_state());
     if (contact && status == "completed") {
-      summary["contact"] = contact_json(*contact, report.stats);
+      summary["contact"] = contact->to_json(report.stats.end_time);
       summary["end_state"] = state_json(*model, report.stats.end_time, system.to_physical(y));
     }
     write_json_atomically(summary_path, summary);

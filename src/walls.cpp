@@ -1,5 +1,7 @@
 #include "fibreflow/walls.hpp"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cmath>
 
@@ -39,6 +41,113 @@ Walls slot_channel_walls(const SlotChannelSpec& s) {
   walls.corner = V(w, 0.0);
   walls.outlet_x = down;
   return walls;
+}
+
+Walls walls_from_segments(std::vector<WallSegment> segments, double outlet_x) {
+  Walls walls;
+  walls.segments = std::move(segments);
+  walls.outlet_x = outlet_x;
+  double scale = 0.0;
+  for (const WallSegment& w : walls.segments) scale = std::max(scale, (w.end - w.start).norm());
+  const double tolerance = 1e-9 * scale;
+  for (const WallSegment& slot : walls.segments) {
+    if (slot.role != WallRole::slot_downstream) continue;
+    const Eigen::Vector2d top = slot.start.y() > slot.end.y() ? slot.start : slot.end;
+    for (const WallSegment& beyond : walls.segments) {
+      if (beyond.role != WallRole::channel_downstream) continue;
+      for (const Eigen::Vector2d& end : {beyond.start, beyond.end}) {
+        if ((end - top).norm() <= tolerance) {
+          walls.has_corner = true;
+          walls.corner = top;
+        }
+      }
+    }
+  }
+  return walls;
+}
+
+std::optional<WallRole> wall_role_from_name(const std::string& name) {
+  for (WallRole role :
+       {WallRole::slot_downstream, WallRole::slot_upstream, WallRole::channel_downstream,
+        WallRole::channel_upstream, WallRole::channel_upper}) {
+    std::string full = to_string(role);  // "slot-downstream-wall"
+    if (name == full.substr(0, full.size() - 5)) return role;
+  }
+  if (name == "other") return WallRole::other;
+  return std::nullopt;
+}
+
+std::optional<ScreenGeometry> screen_geometry(const Walls& walls) {
+  for (const WallSegment& w : walls.segments) {
+    if (w.role != WallRole::slot_downstream) continue;
+    const Eigen::Vector2d top = w.start.y() > w.end.y() ? w.start : w.end;
+    const Eigen::Vector2d bottom = w.start.y() > w.end.y() ? w.end : w.start;
+    ScreenGeometry g;
+    g.entrance_y = top.y();
+    g.downstream_edge_x = top.x();
+    g.depth = top.y() - bottom.y();
+    g.outlet_x = walls.outlet_x;
+    return g;
+  }
+  return std::nullopt;
+}
+
+std::string walls_closure_problem(const Walls& walls, const NodalField& field) {
+  const double x0 = field.x.front(), x1 = field.x.back();
+  const double y0 = field.y.front(), y1 = field.y.back();
+  double dx = 0.0, dy = 0.0;  // the largest spacings: a cell's diagonal bounds a gap
+  for (std::size_t i = 0; i + 1 < field.x.size(); ++i)
+    dx = std::max(dx, field.x[i + 1] - field.x[i]);
+  for (std::size_t j = 0; j + 1 < field.y.size(); ++j)
+    dy = std::max(dy, field.y[j + 1] - field.y[j]);
+  const double cell = std::hypot(dx, dy);
+  const double join = 1e-6 * std::max(x1 - x0, y1 - y0);
+  const auto& segments = walls.segments;
+  for (std::size_t a = 0; a < segments.size(); ++a) {
+    for (const Eigen::Vector2d& end : {segments[a].start, segments[a].end}) {
+      bool joined = std::abs(end.x() - x0) <= join || std::abs(end.x() - x1) <= join ||
+                    std::abs(end.y() - y0) <= join || std::abs(end.y() - y1) <= join;
+      for (std::size_t b = 0; b < segments.size() && !joined; ++b) {
+        if (b == a) continue;
+        joined = (closest_point(segments[b].start, segments[b].end, end) - end).norm() <= join;
+      }
+      if (!joined)
+        return fmt::format(
+            "the walls do not close the fluid region: wall {} ends at ({:.6g}, {:.6g}) m, "
+            "neither on another wall nor on the edge of the flow field",
+            a + 1, end.x(), end.y());
+    }
+  }
+  if (field.solid.size() == 0) return {};
+  const auto nx = static_cast<Eigen::Index>(field.x.size());
+  const auto ny = static_cast<Eigen::Index>(field.y.size());
+  auto nearest_wall = [&](const Eigen::Vector2d& p) {
+    double best = std::numeric_limits<double>::infinity();
+    for (const WallSegment& w : segments)
+      best = std::min(best, (closest_point(w.start, w.end, p) - p).norm());
+    return best;
+  };
+  for (Eigen::Index i = 0; i < nx; ++i) {
+    for (Eigen::Index j = 0; j < ny; ++j) {
+      if (field.solid(i, j)) continue;
+      const Eigen::Vector2d p(field.x[i], field.y[j]);
+      const Eigen::Index di[] = {1, -1, 0, 0}, dj[] = {0, 0, 1, -1};
+      for (int k = 0; k < 4; ++k) {
+        const Eigen::Index a = i + di[k], b = j + dj[k];
+        if (a < 0 || b < 0 || a >= nx || b >= ny || !field.solid(a, b)) continue;
+        const Eigen::Vector2d q(field.x[a], field.y[b]);
+        const Eigen::Vector2d middle = 0.5 * (p + q);
+        const double distance = nearest_wall(middle);
+        if (distance > cell)
+          return fmt::format(
+              "the walls do not close the fluid region: the solid boundary between the fluid "
+              "node ({:.6g}, {:.6g}) m and the solid node ({:.6g}, {:.6g}) m is {:.3g} m from "
+              "the nearest wall (more than a cell, {:.3g} m)",
+              p.x(), p.y(), q.x(), q.y(), distance, cell);
+      }
+    }
+  }
+  return {};
 }
 
 Eigen::Vector2d closest_point(const Eigen::Vector2d& a, const Eigen::Vector2d& b,

@@ -204,7 +204,7 @@ TEST(ContinuedContact, FibreLandsOnAWallAndSlidesWithoutPenetrating) {
   Walls walls;
   walls.segments = {{Vec2(-20e-3, 0.0), Vec2(20e-3, 0.0), WallRole::channel_downstream}};
   FibreDynamics dynamics(model, std::make_shared<UniformFlow>(Vec2(0.1, -0.1)));
-  dynamics.set_constraint(std::make_shared<ContactConstraint>(walls, 15e-6, 15e-6, 2e4));
+  dynamics.set_constraint(std::make_shared<ContactConstraint>(*model, walls, 15e-6, 15e-6, 2e4));
   FibreOdeSystem system(dynamics);
   std::vector<double> y = system.to_scaled(Eigen::Vector3d(0.0, 0.5e-3, 0.0));
   Positions positions(system);

@@ -15,6 +15,7 @@
 #include "fibreflow/flow.hpp"
 #include "fibreflow/integrator.hpp"
 #include "fibreflow/slot_flow.hpp"
+#include "fibreflow/walls.hpp"
 
 namespace fibreflow {
 
@@ -73,9 +74,18 @@ struct OutputSpec {
 /// How a run over the slot ends (docs/slot.md#contact).
 struct ContactSpec {
   std::string rule = "first-contact";  // or "continued"
-  double entry_depth = 0.0;      // continued: centroid this far below the slot entrance: enters (m)
-  double pass_distance = 0.0;    // continued: rearmost point this far beyond the slot: passes (m)
+  double entry_depth = 0.0;    // continued: centroid this far below the slot entrance: enters (m);
+                               // 0: half the slot's depth
+  double pass_distance = 0.0;  // continued: rearmost point this far beyond the slot: passes (m)
   double approach_rate = 2.0e4;  // continued: k in g . qdot >= -k gap (1/s)
+};
+
+/// Walls given in the case ([walls]): for imported or analytic flows; the
+/// slot-channel flow makes its own.
+struct WallsSpec {
+  std::vector<WallSegment> segments;
+  std::vector<int> lines;  // each segment's line in the case file
+  double outlet_x = std::numeric_limits<double>::infinity();  // m
 };
 
 struct CaseDescription {
@@ -90,6 +100,7 @@ struct CaseDescription {
   double end_time = 0.0;    // s
   OutputSpec output;
   ContactSpec contact;
+  WallsSpec walls;
   /// The case as read, defaults filled in, in SI units (for the summary).
   nlohmann::ordered_json echo;
 };
@@ -98,6 +109,11 @@ struct CaseDescription {
 CaseDescription read_case_file(const std::filesystem::path& path);
 /// Same from TOML text; `source_name` names it in messages.
 CaseDescription read_case_text(const std::string& text, const std::string& source_name);
+
+/// The case's walls: the slot-channel outline, or [walls] checked against
+/// the flow (a gridded field's walls must close its fluid region). Throws
+/// InputError naming the wall.
+Walls make_walls(const CaseDescription& description, const FlowField& flow);
 
 /// The model, flow and initial state a validated case describes.
 std::shared_ptr<FibreModel> make_fibre_model(const CaseDescription& description);

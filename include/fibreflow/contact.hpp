@@ -16,7 +16,10 @@
 
 namespace fibreflow {
 
-enum class ContactOutcome { enters, passes, corner, other_wall, left_domain, out_of_time };
+/// `stalled`: a continued-contact run whose steps collapsed (a fibre pinned
+/// on a corner, its contacts switching on and off) before the screen
+/// decided; a screen would call it stapled.
+enum class ContactOutcome { enters, passes, corner, other_wall, left_domain, out_of_time, stalled };
 std::string to_string(ContactOutcome outcome);
 
 struct Clearance {
@@ -59,7 +62,7 @@ class ContactMonitor {
  private:
   std::shared_ptr<const FibreModel> model_;
   Walls walls_;
-  Eigen::VectorXd arc_lengths_;
+  FibreSamples samples_;
   double radius_;
   double time_tolerance_;
   std::optional<ContactEvent> event_;
@@ -81,8 +84,8 @@ double first_zero(const StepInterpolant& step, const std::function<double(double
 /// to each wall end (corner), within `band` of touching.
 class ContactConstraint final : public VelocityConstraint {
  public:
-  ContactConstraint(Walls walls, double radius, double band, double approach_rate,
-                    int samples = 65);
+  ContactConstraint(const FibreModel& model, Walls walls, double radius, double band,
+                    double approach_rate, int samples = 65);
   void apply(const FibreModel& model, const Eigen::VectorXd& q,
              const std::function<void(const Eigen::VectorXd&, Eigen::VectorXd&)>& solve,
              Eigen::VectorXd& qdot) const override;
@@ -97,7 +100,7 @@ class ContactConstraint final : public VelocityConstraint {
  private:
   Walls walls_;
   double radius_, band_, rate_;
-  int samples_;
+  FibreSamples samples_;
 };
 
 /// Ends a continued-contact run when the screen has decided: the fibre's
@@ -106,7 +109,7 @@ class ContactConstraint final : public VelocityConstraint {
 /// (passes), or its leading point at the outlet (left the domain).
 class ScreeningMonitor {
  public:
-  ScreeningMonitor(std::shared_ptr<const FibreModel> model, const SlotChannelSpec& slot,
+  ScreeningMonitor(std::shared_ptr<const FibreModel> model, const ScreenGeometry& screen,
                    double entry_depth, double pass_distance, double time_tolerance = 1e-9);
   double locate(const StepInterpolant& step, const FibreOdeSystem& system);
   const std::optional<ContactEvent>& event() const { return event_; }
@@ -115,7 +118,8 @@ class ScreeningMonitor {
 
  private:
   std::shared_ptr<const FibreModel> model_;
-  SlotChannelSpec slot_;
+  ScreenGeometry screen_;
+  FibreSamples samples_;
   double entry_depth_, pass_distance_, time_tolerance_;
   std::optional<ContactEvent> event_;
 };

@@ -131,4 +131,25 @@ class FibreModel {
   Eigen::MatrixXd modal_block_inverse_;
 };
 
+/// The fibre at fixed arc lengths s_k, with the rest geometry and mode
+/// shapes there computed once: R(s_k) for a new q then costs one rotation
+/// and an m-term sum per point, no trigonometry (contact and screening
+/// evaluate many points per step).
+class FibreSamples {
+ public:
+  FibreSamples(const FibreModel& model, Eigen::VectorXd arc_lengths);
+  /// `count` points equally spaced from -L/2 to L/2.
+  FibreSamples(const FibreModel& model, int count);
+  const Eigen::VectorXd& arc_lengths() const { return arc_lengths_; }
+  Eigen::Index size() const { return arc_lengths_.size(); }
+  /// R(s_k), k = 0..size()-1, as the columns of `out` (m).
+  void points(const Eigen::VectorXd& q, Eigen::Matrix2Xd& out) const;
+
+ private:
+  Eigen::VectorXd arc_lengths_;
+  Eigen::Matrix2Xd rest_positions_;  // rho(s_k)
+  Eigen::Matrix2Xd rest_normals_;    // nu(s_k)
+  Eigen::MatrixXd basis_;            // sin(i pi (s_k + L/2)/L), m x K
+};
+
 }  // namespace fibreflow

@@ -4,13 +4,50 @@
 
 #include <functional>
 #include <memory>
+#include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "fibreflow/case_file.hpp"
 #include "fibreflow/contact.hpp"
+#include "fibreflow/fibre_dynamics.hpp"
 
 namespace fibreflow {
+
+/// The case's walls and what watches them in one run (docs/slot.md):
+/// under the first-contact rule a ContactMonitor ends the run at the first
+/// touch; under the continued rule contact forces keep the fibre out of
+/// the walls and a ScreeningMonitor ends it when the screen has decided.
+class ContactWatch {
+ public:
+  /// Checks the start: the fibre (radius included) must lie in the fluid,
+  /// clear of every wall; throws InputError naming the point and wall.
+  /// `deciding_walls_only` watches, under the first-contact rule, only the
+  /// walls that decide screening (the thesis's rule, used by hfcrit).
+  ContactWatch(const CaseDescription& description, std::shared_ptr<const FibreModel> model,
+               const FlowField& flow, const Eigen::VectorXd& q0, const std::string& rule,
+               bool deciding_walls_only);
+
+  /// False when the case has no walls (nothing to watch).
+  bool active() const { return !walls_.segments.empty(); }
+  const std::string& rule() const { return rule_; }
+  const Walls& walls() const { return walls_; }
+  /// Installs the contact forces (continued rule) in the dynamics.
+  void install(FibreDynamics& dynamics) const;
+  /// The integrator's event function: the first decision in the step, or -1.
+  double locate(const StepInterpolant& step, const FibreOdeSystem& system);
+  std::optional<ContactEvent> event() const;
+  /// The outcome for a summary: rule, outcome, time, wall and points.
+  nlohmann::ordered_json to_json(double end_time) const;
+
+ private:
+  std::string rule_;
+  Walls walls_;
+  std::unique_ptr<ContactMonitor> first_contact_;
+  std::unique_ptr<ScreeningMonitor> screening_;
+  std::shared_ptr<ContactConstraint> constraint_;
+};
 
 struct TrialResult {
   double height = 0.0;  // H_f: initial midpoint height above the slotted wall (m)

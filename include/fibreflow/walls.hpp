@@ -4,6 +4,8 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <limits>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -41,6 +43,32 @@ struct Walls {
 
 /// The channel-and-slot outline of model.md 8 (coordinates of slot_flow.hpp).
 Walls slot_channel_walls(const SlotChannelSpec& spec);
+
+/// Walls given as segments (a case's [walls]): the corner is found where a
+/// channel-downstream segment meets the top of the slot-downstream one.
+Walls walls_from_segments(std::vector<WallSegment> segments,
+                          double outlet_x = std::numeric_limits<double>::infinity());
+
+/// WallRole from its case-file name ("slot-downstream", ..., "other").
+std::optional<WallRole> wall_role_from_name(const std::string& name);
+
+/// Where a screen decides, read off the walls' roles: the slot entrance is
+/// the top end of the slot-downstream wall, its depth that wall's height.
+struct ScreenGeometry {
+  double entrance_y = 0.0;         // the slotted wall's level (m)
+  double downstream_edge_x = 0.0;  // the slot's downstream edge (m)
+  double depth = 0.0;              // the slot-downstream wall's height (m)
+  double outlet_x = std::numeric_limits<double>::infinity();  // end of the domain (m)
+};
+/// Empty when no wall has the slot-downstream role.
+std::optional<ScreenGeometry> screen_geometry(const Walls& walls);
+
+/// Checks that the walls close the fluid region of a gridded field: every
+/// wall end meets another wall's end or lies on the grid's edge, and every
+/// piece of the boundary between fluid and solid nodes lies within one
+/// cell of a wall (else a fibre could reach the solid unseen). Returns an
+/// empty string when they do, else what is wrong and where.
+std::string walls_closure_problem(const Walls& walls, const NodalField& field);
 
 /// Closest point of segment [a, b] to p, and its parameter in [0, 1].
 Eigen::Vector2d closest_point(const Eigen::Vector2d& a, const Eigen::Vector2d& b,
