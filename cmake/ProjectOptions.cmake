@@ -7,6 +7,17 @@ target_compile_options(fibreflow_warnings INTERFACE
   $<$<BOOL:${FIBREFLOW_WARNINGS_AS_ERRORS}>:-Werror>)
 
 add_library(fibreflow_sanitizers INTERFACE)
+if(FIBREFLOW_FUZZ)
+  # libFuzzer build (fuzz/README.md): everything that links fibreflow_sanitizers
+  # gets coverage instrumentation plus ASan/UBSan; the fuzz targets add
+  # -fsanitize=fuzzer themselves. -UNDEBUG keeps assert()/eigen_assert live
+  # in the optimised build so that broken internal contracts are findings.
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "FIBREFLOW_FUZZ needs clang (use the 'fuzz' preset)")
+  endif()
+  set(FIBREFLOW_SANITIZERS "fuzzer-no-link,address,undefined")
+  target_compile_options(fibreflow_sanitizers INTERFACE -UNDEBUG)
+endif()
 if(FIBREFLOW_SANITIZERS)
   target_compile_options(fibreflow_sanitizers INTERFACE
     -fsanitize=${FIBREFLOW_SANITIZERS} -fno-omit-frame-pointer -fno-sanitize-recover=all)

@@ -1,0 +1,55 @@
+// libFuzzer target: the case-file reader (fuzz/README.md).
+//
+// read_case_text must either return a validated CaseDescription or throw
+// fibreflow::InputError. Anything else -- another exception (it escapes and
+// aborts), a crash, a hang, a leak or a sanitizer report -- is a bug. The
+// reader never reads or solves a flow (slot-channel and gridded cases only
+// record paths), so no file I/O or flow solve happens here.
+#include <cstddef>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+
+#include "fibreflow/case_file.hpp"
+#include "fibreflow/errors.hpp"
+
+namespace {
+
+[[noreturn]] void broken(const char* what) {
+  std::fprintf(stderr, "fuzz_case_file: invariant broken: %s\n", what);
+  std::abort();
+}
+
+// Promises of a validated case that the rest of the program relies on.
+void check(const fibreflow::CaseDescription& c) {
+  if (!(c.end_time > c.start_time)) broken("end_time > start_time");
+  if (c.initial.modal_amplitudes.size() != static_cast<std::size_t>(c.fibre.modes))
+    broken("one modal amplitude per mode");
+  for (const auto* times : {&c.output.times, &c.output.shape_times}) {
+    if (times->empty()) broken("output times not empty");
+    for (std::size_t k = 1; k < times->size(); ++k)
+      if (!((*times)[k] > (*times)[k - 1])) broken("output times strictly increasing");
+    if (times->front() < c.start_time || times->back() > c.end_time)
+      broken("output times within [start_time, end_time]");
+  }
+  if (c.fibre.quadrature.points % c.fibre.quadrature.panels != 0)
+    broken("quadrature points a multiple of panels");
+  // The command line prints the echo with dump(2) and the run summary holds
+  // it: it must serialise (nlohmann throws type_error on invalid UTF-8).
+  const std::string dumped = c.echo.dump(2);
+  if (dumped.empty()) broken("echo serialises");
+}
+
+}  // namespace
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  const std::string text(reinterpret_cast<const char*>(data), size);
+  try {
+    const fibreflow::CaseDescription c = fibreflow::read_case_text(text, "fuzz/case.toml");
+    check(c);
+  } catch (const fibreflow::InputError&) {
+    // Rejected with a message: the expected outcome for bad input.
+  }
+  return 0;
+}
