@@ -48,6 +48,13 @@ std::string type_name(const toml::node& node) {
   }
 }
 
+/// A TOML number as a double: integers beyond 2^53 are rounded (toml++'s
+/// value<double>() refuses them).
+double numeric_value(const toml::node& node) {
+  if (const auto* integer = node.as_integer()) return static_cast<double>(integer->get());
+  return node.as_floating_point()->get();
+}
+
 /// Reads one TOML table, remembering which keys were used so that any key
 /// left over is reported as unknown, and echoing each value it returns.
 class TableReader {
@@ -162,7 +169,7 @@ class TableReader {
     for (const toml::node& element : *array) {
       if (!element.is_number())
         fail(key, fmt::format("expected an array of numbers, found a {}", type_name(element)));
-      const double value = element.value<double>().value();
+      const double value = numeric_value(element);
       if (!std::isfinite(value)) fail(key, "array holds a non-finite number");
       values.push_back(value);
     }
@@ -211,7 +218,7 @@ class TableReader {
  private:
   double as_number(const std::string& key, const toml::node& node) const {
     if (!node.is_number()) fail(key, fmt::format("expected a number, got a {}", type_name(node)));
-    const double value = node.value<double>().value();
+    const double value = numeric_value(node);
     if (!std::isfinite(value)) fail(key, "must be a finite number");
     return value;
   }
@@ -297,6 +304,11 @@ FluidSpec read_fluid(TableReader& in, const FibreSpec& fibre) {
             ? cox_coefficients(fluid.viscosity, fibre.length, fibre.diameter)
             : local_sbt_coefficients(fluid.viscosity, fibre.length, fibre.diameter);
   }
+  for (const double k : {fluid.coefficients.normal, fluid.coefficients.tangential})
+    if (!(std::isfinite(k) && k > 0.0))
+      in.fail_table(fmt::format(
+          "the resistance coefficients k_n = {:g}, k_t = {:g} N s/m^2 are not finite and positive",
+          fluid.coefficients.normal, fluid.coefficients.tangential));
   in.echo("normal_resistance", fluid.coefficients.normal);
   in.echo("tangential_resistance", fluid.coefficients.tangential);
   in.finish();
@@ -418,6 +430,9 @@ void read_integrator(TableReader& in, CaseDescription& c) {
   if (!(c.end_time > c.start_time))
     in.fail("end_time",
             fmt::format("must be after start_time = {:g} s, got {:g} s", c.start_time, c.end_time));
+  if (!std::isfinite(c.end_time - c.start_time))
+    in.fail("end_time", fmt::format("the run from {:g} s to {:g} s is too long to represent",
+                                    c.start_time, c.end_time));
   c.integrator.relative_tolerance = in.positive_or("relative_tolerance", 1e-6);
   c.integrator.absolute_tolerance = in.positive_or("absolute_tolerance", 1e-9);
   c.integrator.initial_step = in.number_or("initial_step", 0.0);
@@ -435,6 +450,9 @@ std::vector<double> time_grid(TableReader& in, const std::string& list_key,
                               int default_intervals) {
   if (in.has(list_key) && in.has(interval_key))
     in.fail(interval_key, fmt::format("give either {} or {}, not both", list_key, interval_key));
+  if (!std::isfinite(end - start))
+    in.fail_table(
+        fmt::format("the run from {:g} s to {:g} s is too long to represent", start, end));
   std::vector<double> times;
   if (auto listed = in.maybe_numbers(list_key)) {
     times = *listed;

@@ -187,6 +187,7 @@ class Tokens {
   const std::string& file() const { return file_; }
   const std::vector<std::string>& lines() const { return lines_; }
   bool done() const { return next_ >= tokens_.size(); }
+  std::size_t remaining() const { return tokens_.size() - std::min(next_, tokens_.size()); }
   int line() const { return done() ? static_cast<int>(lines_.size()) : tokens_[next_].second; }
   [[noreturn]] void fail(const std::string& message) const {
     throw InputError(fmt::format("{}:{}: {}", file_, line(), message));
@@ -269,6 +270,13 @@ NodalField read_vtk_legacy(const std::filesystem::path& path, const std::string&
     if (nz != 1)
       in.fail(fmt::format("only 2-D grids are supported (z dimension {} must be 1)", nz));
     if (nx < 2 || ny < 2) in.fail("the grid needs at least 2 x 2 nodes");
+    // Before allocating: the velocity alone needs 3 numbers per node.
+    if (3.0 * static_cast<double>(nx) * static_cast<double>(ny) >
+        static_cast<double>(in.remaining()))
+      in.fail(fmt::format(
+          "the file is too short for a {} x {} grid: its velocity needs {} numbers, {} words "
+          "remain (truncated?)",
+          nx, ny, 3 * nx * ny, in.remaining()));
     if (rectilinear) {
       auto axis = [&](const char* keyword, long n, std::vector<double>& out) {
         in.expect(keyword);

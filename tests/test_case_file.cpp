@@ -154,8 +154,41 @@ INSTANTIATE_TEST_SUITE_P(
                  "[fibre] quadrature_points: must lie in [m + 3, 4096]"},
         BadInput{"modal_amplitudes_count", "orientation_deg = 90.0",
                  "orientation_deg = 90.0\nmodal_amplitudes = [1e-5]",
-                 "[initial] modal_amplitudes: expected 3 amplitudes"}),
+                 "[initial] modal_amplitudes: expected 3 amplitudes"},
+        // Found by fuzz/fuzz_case_file (fuzz/regressions): integers beyond
+        // 2^53, a run too long for a double, an infinite resistance.
+        BadInput{"run_too_long", "end_time = 0.01", "start_time = -1e308\nend_time = 1e308",
+                 "[integrator] end_time: the run from -1e+308 s to 1e+308 s is too long"},
+        BadInput{"infinite_resistance", "[flow]", "[fluid]\nviscosity = 1e308\n[flow]",
+                 "[fluid] the resistance coefficients"},
+        BadInput{"walls_with_slot_flow", "type = \"simple-shear\"\nshear_rate = 100.0",
+                 "type = \"slot-channel\"\n[walls]\nsegments = []",
+                 "[walls] the slot-channel flow makes its own walls"},
+        BadInput{"walls_empty", "[initial]", "[walls]\nsegments = []\n[initial]",
+                 "[walls] segments: expected a non-empty array"},
+        BadInput{"wall_unknown_role", "[initial]",
+                 "[walls]\nsegments = [{start = [0, 0], end = [1, 0], role = \"floor\"}]\n"
+                 "[initial]",
+                 "[walls.segments[1]] role: unknown value 'floor'"},
+        BadInput{"wall_zero_length", "[initial]",
+                 "[walls]\nsegments = [{start = [0, 0], end = [0, 0]}]\n[initial]",
+                 "[walls.segments[1]] the wall has zero length"},
+        BadInput{"contact_without_screen", "[initial]",
+                 "[contact]\nrule = \"continued\"\n[initial]",
+                 "[contact] contact settings need a screen"}),
     [](const auto& test_info) { return test_info.param.label; });
+
+TEST(CaseFile, IntegersBeyondTwoToThe53AreNumbers) {
+  // Found by fuzz/fuzz_case_file: toml++ will not give such an integer as a
+  // double, and the reader used to throw std::bad_optional_access (exit 70).
+  const CaseDescription c = read_case_text(
+      replace(valid_case, "shear_rate = 100.0", "shear_rate = 9007199254740993"), "case.toml");
+  EXPECT_EQ(c.flow.shear_rate, 9007199254740992.0);  // the nearest double
+  const CaseDescription d = read_case_text(
+      replace(valid_case, "midpoint = [0.0, 1.0e-3]", "midpoint = [9223372036854775807, 0]"),
+      "case.toml");
+  EXPECT_EQ(d.initial.placement(0), 9223372036854775808.0);
+}
 
 TEST(CaseFile, CentreOfCurvatureNeedsACurvedFibre) {
   std::string text = replace(valid_case, "arc_angle_deg = 30.0\n", "");

@@ -5,6 +5,7 @@
 #include <fmt/format.h>
 
 #include <cmath>
+#include <filesystem>
 #include <numbers>
 
 #include "fibreflow/case_file.hpp"
@@ -218,6 +219,93 @@ TEST(ContinuedContact, FibreLandsOnAWallAndSlidesWithoutPenetrating) {
   EXPECT_NEAR(last(2), 0.0, 1e-9);
   const Eigen::VectorXd& before = positions.states[positions.states.size() - 11];
   EXPECT_NEAR((last(0) - before(0)) / 1e-3, 0.1, 1e-6);  // sliding at the flow speed
+}
+
+}  // namespace
+}  // namespace fibreflow
+
+namespace fibreflow {
+namespace {
+
+NodalField strip_with_solid_floor() {
+  // 5 x 5 nodes on [0, 4] x [0, 4] mm; the row y = 0 is solid.
+  NodalField f;
+  for (int k = 0; k < 5; ++k) {
+    f.x.push_back(1e-3 * k);
+    f.y.push_back(1e-3 * k);
+  }
+  f.u = Eigen::ArrayXXd::Ones(5, 5);
+  f.v = Eigen::ArrayXXd::Zero(5, 5);
+  f.solid = Eigen::Array<char, Eigen::Dynamic, Eigen::Dynamic>::Zero(5, 5);
+  f.solid.col(0).setOnes();
+  return f;
+}
+
+TEST(Walls, ClosureOfTheFluidRegionIsChecked) {
+  // The built-in slot field and its own outline close the fluid region.
+  SlotChannelSpec spec;
+  spec.fine_spacing = 0.05e-3;
+  spec.coarse_spacing = 0.4e-3;
+  const NodalField slot = solve_slot_channel(spec).field;
+  EXPECT_EQ(walls_closure_problem(slot_channel_walls(spec), slot), "");
+  // Without the slot's downstream wall the channel wall beyond it dangles.
+  std::vector<WallSegment> segments = slot_channel_walls(spec).segments;
+  segments.erase(segments.begin() + 2);
+  EXPECT_NE(walls_closure_problem(walls_from_segments(segments), slot)
+                .find("the walls do not close the fluid region: wall 3 ends at (0.00025, 0)"),
+            std::string::npos);
+  // A solid floor needs a wall within a cell (1.41 mm here) of its edge.
+  const NodalField strip = strip_with_solid_floor();
+  const Walls floor = walls_from_segments({{Vec2(0, 0.5e-3), Vec2(4e-3, 0.5e-3)}});
+  EXPECT_EQ(walls_closure_problem(floor, strip), "");
+  const Walls high = walls_from_segments({{Vec2(0, 3.5e-3), Vec2(4e-3, 3.5e-3)}});
+  EXPECT_NE(walls_closure_problem(high, strip).find("from the nearest wall"), std::string::npos);
+}
+
+namespace fs = std::filesystem;
+
+TEST(Walls, ImportedFieldWithItsWallsDecidesAsTheBuiltInSlot) {
+  // The slot flow written to a VTK file and imported as "gridded", with the
+  // slot's outline given as [walls] with roles: first contact and
+  // continued-rule outcome are those of the built-in slot case (same field,
+  // same walls: to 1e-12 s, round-off).
+  const fs::path folder = fs::temp_directory_path() / "fibreflow-imported-walls";
+  fs::remove_all(folder);
+  fs::create_directories(folder);
+  const std::string fibre =
+      "[fibre]\nlength = 3.6e-3\ndiameter = 3.0e-5\nbending_stiffness = 4.4e-12\n"
+      "radius_of_curvature = 6.875e-3\nmodes = 3\n";
+  const std::string rest =
+      "[initial]\nmidpoint = [-10.25e-3, 0.5e-3]\norientation_deg = 180.0\n"
+      "[integrator]\nend_time = 0.1\nmethod = \"cash-karp54\"\n";
+  const std::string slot_flow =
+      "[flow]\ntype = \"slot-channel\"\nfine_spacing = 0.025e-3\ncoarse_spacing = 0.2e-3\n"
+      "cache_file = \"slot.vtk\"\n";
+  const CaseDescription built_in =
+      read_case_text(fibre + slot_flow + rest, (folder / "a.toml").string());
+  const FlowPtr flow = make_flow(built_in.flow);  // writes slot.vtk
+  ASSERT_TRUE(fs::exists(folder / "slot.vtk"));
+  std::string walls = "[walls]\nsegments = [\n";
+  for (const WallSegment& w : slot_channel_walls(built_in.flow.slot).segments) {
+    std::string role = to_string(w.role);
+    role = role.substr(0, role.size() - 5);
+    walls +=
+        fmt::format("  {{start = [{:.17g}, {:.17g}], end = [{:.17g}, {:.17g}], role = \"{}\"}},\n",
+                    w.start.x(), w.start.y(), w.end.x(), w.end.y(), role);
+  }
+  walls += "]\n";
+  const CaseDescription imported =
+      read_case_text(fibre + "[flow]\ntype = \"gridded\"\nfile = \"slot.vtk\"\n" + walls + rest,
+                     (folder / "b.toml").string());
+  const FlowPtr imported_flow = make_flow(imported.flow);
+  for (const std::string rule : {"first-contact", "continued"}) {
+    const TrialResult a = run_contact_trial(built_in, flow, 0.5e-3, rule);
+    const TrialResult b = run_contact_trial(imported, imported_flow, 0.5e-3, rule);
+    EXPECT_EQ(to_string(a.outcome), to_string(b.outcome)) << rule;
+    EXPECT_NEAR(a.time, b.time, 1e-12) << rule;
+    EXPECT_NE(a.outcome, ContactOutcome::out_of_time) << rule;
+  }
+  fs::remove_all(folder);
 }
 
 }  // namespace

@@ -227,6 +227,14 @@ TEST_F(FlowFiles, MalformedTruncatedOrNonFiniteFilesNameTheProblem) {
   const auto bad_csv = write("bad.csv", "x,y,u,v\n0,0,1,0\n1,0,inf,0\n");
   EXPECT_NE(error_of([&] { read_csv_field(bad_csv); }).find("bad.csv:3: column 'u' is not finite"),
             std::string::npos);
+  // Found by fuzz/fuzz_flow_import: a 132-byte header asking for 10^8
+  // nodes used to allocate 2 GB before finding no data.
+  const auto huge = write("huge.vtk",
+                          "# vtk DataFile Version 3.0\nt\nASCII\nDATASET STRUCTURED_POINTS\n"
+                          "DIMENSIONS 50000000 2 1\nORIGIN 0 0 0\nSPACING 1 1 1\n"
+                          "POINT_DATA 100000000\n");
+  EXPECT_NE(error_of([&] { read_vtk_legacy(huge); }).find("the file is too short for a"),
+            std::string::npos);
   const auto no_column = write("nocol.csv", "x,y,u\n0,0,1\n");
   EXPECT_NE(error_of([&] { read_csv_field(no_column); }).find("no column 'v'"), std::string::npos);
 }
