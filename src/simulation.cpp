@@ -146,7 +146,9 @@ RunReport run_case(const CaseDescription& c, const fs::path& folder, const RunOp
   nlohmann::ordered_json summary;
   summary["tool"] = "fibreflow";
   summary["version"] = std::string(version);
+  // Left "running" (and finished false) by a run that was killed.
   summary["status"] = "running";
+  summary["finished"] = false;
   summary["flow"] = dynamics.flow().describe();
   summary["inputs"] = c.echo;
   summary["integrator"] = {{"method", to_string(c.integrator.method)},
@@ -168,6 +170,7 @@ RunReport run_case(const CaseDescription& c, const fs::path& folder, const RunOp
     report.status = status;
     report.wall_time = std::chrono::duration<double>(Clock::now() - started).count();
     summary["status"] = status;
+    summary["finished"] = true;
     summary["statistics"] = stats_json(report.stats, report.wall_time);
     summary["time_series_rows"] = series.rows();
     summary["shapes_written"] = shapes.shapes();

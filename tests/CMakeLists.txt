@@ -62,6 +62,15 @@ add_test(NAME cli.force_overwrites_output
                  --setup "mkdir taken && touch taken/precious" --
                  $<TARGET_FILE:fibreflow> run ${examples}/shear_rigid_straight.toml -o taken --force)
 
+cli_test(output_is_a_file 4 "exists and is not a folder"
+         run ${examples}/shear_rigid_straight.toml -o ${CMAKE_CURRENT_SOURCE_DIR}/data/long_run.toml)
+
+# Identical runs write identical bytes; a run killed with SIGKILL leaves
+# whole rows and a summary that says it did not finish.
+add_test(NAME cli.deterministic_and_kill_safe
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/robustness.sh $<TARGET_FILE:fibreflow>
+                 ${examples} ${data} ${work}/robustness)
+
 # The convergence tables of docs/convergence.md, regenerated and checked.
 add_test(NAME convergence_tables
          COMMAND $<TARGET_FILE:convergence_tables> ${CMAKE_CURRENT_BINARY_DIR}/convergence.md)
