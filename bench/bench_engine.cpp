@@ -81,6 +81,15 @@ void BM_RightHandSide(benchmark::State& state) {
     dynamics.velocity(q, 0.0, qdot);
     benchmark::DoNotOptimize(qdot.data());
   }
+  // Operation count (docs/performance.md#arithmetic-limit), floating-point
+  // additions and multiplications: per node, geometry 2m + 30, loads and
+  // the rigid block and force 50, coupling and modal force 8m, the
+  // validation flow 6; the Schur solve 8m^2 + 30m + 50.
+  const double m = modes;
+  const double flops = (86.0 + 10.0 * m) * points + 8.0 * m * m + 30.0 * m + 50.0;
+  state.counters["flops"] = flops;
+  state.counters["flop_rate"] =
+      benchmark::Counter(flops, benchmark::Counter::kIsIterationInvariantRate);
 }
 BENCHMARK(BM_RightHandSide)
     ->Args({3, 32})
@@ -91,6 +100,21 @@ BENCHMARK(BM_RightHandSide)
     ->Args({3, 64})
     ->Args({3, 128})
     ->Unit(benchmark::kNanosecond);
+
+// The attainable rate of this build on this core: a dense 96 x 96 matrix
+// product (Eigen's blocked kernel, same compiler flags), 2 n^3 flops.
+void BM_AttainableRate(benchmark::State& state) {
+  const int n = 96;
+  const Eigen::MatrixXd a = Eigen::MatrixXd::Random(n, n), b = Eigen::MatrixXd::Random(n, n);
+  Eigen::MatrixXd c(n, n);
+  for (auto _ : state) {
+    c.noalias() = a * b;
+    benchmark::DoNotOptimize(c.data());
+  }
+  state.counters["flop_rate"] =
+      benchmark::Counter(2.0 * n * n * n, benchmark::Counter::kIsIterationInvariantRate);
+}
+BENCHMARK(BM_AttainableRate)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 

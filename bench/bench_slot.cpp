@@ -4,6 +4,7 @@
 #include <benchmark/benchmark.h>
 
 #include <filesystem>
+#include <vector>
 
 #include "fibreflow/case_file.hpp"
 #include "fibreflow/screening.hpp"
@@ -42,5 +43,30 @@ void BM_CriticalHeightSearch(benchmark::State& state) {
   state.counters["trials"] = static_cast<double>(trials);
 }
 BENCHMARK(BM_CriticalHeightSearch)->Unit(benchmark::kMillisecond)->Iterations(3);
+
+// One lookup in the gridded slot field (the cached default field):
+// velocity alone, and velocity with its gradient, at 4096 points spread
+// over the channel near the slot (cell search by bisection on each axis).
+void BM_GriddedLookup(benchmark::State& state) {
+  const bool with_gradient = state.range(0) != 0;
+  const GriddedFlowField field =
+      cached_slot_channel_field(SlotChannelSpec{}, std::filesystem::path(FIBREFLOW_SOURCE_DIR) /
+                                                       "examples" / "slot" / "slot_flow.flow.vtk");
+  std::vector<Vec2> points;
+  for (int k = 0; k < 4096; ++k)
+    points.emplace_back(-5e-3 + 10e-3 * ((k * 37) % 4096) / 4096.0,
+                        0.05e-3 + 1.9e-3 * ((k * 91) % 4096) / 4096.0);
+  std::size_t k = 0;
+  for (auto _ : state) {
+    const Vec2& x = points[k++ & 4095];
+    if (with_gradient) {
+      benchmark::DoNotOptimize(field.sample(x, 0.0));
+    } else {
+      benchmark::DoNotOptimize(field.velocity(x, 0.0));
+    }
+  }
+  state.SetLabel(with_gradient ? "velocity + gradient" : "velocity");
+}
+BENCHMARK(BM_GriddedLookup)->Arg(0)->Arg(1)->Unit(benchmark::kNanosecond);
 
 }  // namespace
