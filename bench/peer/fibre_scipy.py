@@ -2,7 +2,7 @@
 """Peer implementation of the fibreflow model in NumPy/SciPy.
 
 A curved flexible fibre in 2-D viscous flow, as specified in
-docs/model.md sections 1-6 (shared copy: /work/shared/docs/model.md), written
+docs/model.md sections 1-6, written
 the way a researcher would write it without the C++ engine:
 
 * rest shape: a circular arc of curvature kappa (kappa = 0: straight), body
