@@ -131,16 +131,42 @@ void prepare_output_folder(const fs::path& folder, bool overwrite) {
     throw OutputError(fmt::format("{}: output folder is not writable", folder.string()));
 }
 
-RunReport run_case(const CaseDescription& c, const fs::path& folder, const RunOptions& options) {
-  auto model = make_fibre_model(c);
-  FibreDynamics dynamics(model, make_flow(c.flow));
-  FibreOdeSystem system(dynamics);
-  ContactWatch watch(c, model, dynamics.flow(), initial_state(c), c.contact.rule,
-                     /*deciding_walls_only=*/false);
-  watch.install(dynamics);
-  ContactWatch* contact = watch.active() ? &watch : nullptr;
+namespace {
 
+/// The fibre, its flow and what watches the walls, for one run.
+struct RunSetup {
+  RunSetup(const CaseDescription& c)
+      : model(make_fibre_model(c)),
+        dynamics(model, make_flow(c.flow)),
+        watch(c, model, dynamics.flow(), initial_state(c), c.contact.rule,
+              /*deciding_walls_only=*/false) {
+    watch.install(dynamics);
+  }
+  std::shared_ptr<FibreModel> model;
+  FibreDynamics dynamics;
+  ContactWatch watch;
+};
+
+}  // namespace
+
+RunReport run_case(const CaseDescription& c, const fs::path& folder, const RunOptions& options) {
+  // The output folder first: an unwritable one is refused before any work
+  // (a flow solve can take a while); one made here is removed again if the
+  // case then proves unusable.
+  std::error_code ec;
+  const bool existed = fs::exists(folder, ec);
   prepare_output_folder(folder, options.overwrite);
+  std::unique_ptr<RunSetup> setup;
+  try {
+    setup = std::make_unique<RunSetup>(c);
+  } catch (...) {
+    if (!existed && fs::is_empty(folder, ec)) fs::remove(folder, ec);
+    throw;
+  }
+  auto& model = setup->model;
+  FibreDynamics& dynamics = setup->dynamics;
+  FibreOdeSystem system(dynamics);
+  ContactWatch* contact = setup->watch.active() ? &setup->watch : nullptr;
   const auto started = Clock::now();
 
   nlohmann::ordered_json summary;
