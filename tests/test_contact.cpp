@@ -168,6 +168,27 @@ TEST(CriticalHeight, CurledFibresEnterFromHigherThanStraightOnes) {
   }
 }
 
+TEST(CriticalHeight, ContinuedRuleDecidesLikeTheFirstContactForAStiffStraightFibre) {
+  // The nylon fibre (stiff, straight) released well below its first-contact
+  // H_fcrit (0.23 mm on this grid) touches the slot's downstream wall and,
+  // held there by the contact forces, is drawn into the slot: enters; from
+  // well above it slides along the wall beyond the slot: passes. The
+  // screen's decision must agree with the first-contact rule away from
+  // H_fcrit (the two rules' H_fcrit differ by 1 % on the default grid,
+  // docs/slot.md).
+  const CaseDescription c = read_case_text(slot_case(3.0e-3, 3.29e-10, 0.0), "nylon.toml");
+  const FlowPtr flow = make_flow(c.flow);
+  for (const auto& [height, expected] :
+       {std::pair{0.12e-3, ContactOutcome::enters}, std::pair{0.45e-3, ContactOutcome::passes}}) {
+    EXPECT_EQ(to_string(run_contact_trial(c, flow, height, "first-contact").outcome),
+              to_string(expected))
+        << height;
+    EXPECT_EQ(to_string(run_contact_trial(c, flow, height, "continued").outcome),
+              to_string(expected))
+        << height;
+  }
+}
+
 TEST(CriticalHeight, StartInsideAWallIsRefused) {
   // The 30 deg kraft arc, ends down, sags 0.23 mm: from H_f = 0.1 mm its
   // ends would start inside the slotted wall.
