@@ -408,8 +408,11 @@ InitialSpec read_initial(TableReader* in, const FibreSpec& fibre) {
     initial.placement = placement_from_centre_of_curvature(
         CircularArc(fibre.length, fibre.curvature), centre, theta);
   } else {
+    // Read before the comma initializer: a throw inside one would leave it
+    // unfinished (found by fuzz/fuzz_case_file).
     const Vec2 midpoint = in->vector2_or("midpoint", Vec2::Zero());
-    initial.placement << midpoint.x(), midpoint.y(), in->number_or("orientation_deg", 0.0) * degree;
+    const double orientation = in->number_or("orientation_deg", 0.0) * degree;
+    initial.placement = Eigen::Vector3d(midpoint.x(), midpoint.y(), orientation);
   }
   if (auto amplitudes = in->maybe_numbers("modal_amplitudes")) {
     if (static_cast<int>(amplitudes->size()) != fibre.modes)

@@ -192,12 +192,16 @@ RunReport run_case(const CaseDescription& c, const fs::path& folder, const RunOp
   report.output_folder = folder;
   std::vector<double> y = system.to_scaled(initial_state(c));
   const std::vector<double> times = merged_times(c.output);
+  double integration_time = -1.0;  // s, once the integration has ended
   auto finish = [&](const std::string& status) {
     report.status = status;
     report.wall_time = std::chrono::duration<double>(Clock::now() - started).count();
     summary["status"] = status;
     summary["finished"] = true;
     summary["statistics"] = stats_json(report.stats, report.wall_time);
+    // The integration alone (the engine, with the writes at output times),
+    // without set-up and files: what the benchmarks compare.
+    if (integration_time >= 0.0) summary["statistics"]["integration_wall_time_s"] = integration_time;
     summary["time_series_rows"] = series.rows();
     summary["shapes_written"] = shapes.shapes();
     if (observer.last_state().size() > 0)
@@ -209,7 +213,9 @@ RunReport run_case(const CaseDescription& c, const fs::path& folder, const RunOp
     write_json_atomically(summary_path, summary);
   };
   try {
+    const auto integration_started = Clock::now();
     report.stats = integrate(system, y, c.start_time, times, c.integrator, observer);
+    integration_time = std::chrono::duration<double>(Clock::now() - integration_started).count();
   } catch (const NumericalFailure& failure) {
     series.flush();
     summary["failure"] = {

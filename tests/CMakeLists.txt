@@ -62,6 +62,8 @@ add_test(NAME cli.force_overwrites_output
                  --setup "mkdir taken && touch taken/precious" --
                  $<TARGET_FILE:fibreflow> run ${examples}/shear_rigid_straight.toml -o taken --force)
 
+cli_test(hfcrit_unwritable_output 4 "cannot create output folder"
+         hfcrit ${data}/slot_coarse.toml -o /proc/fibreflow-cannot-write-here)
 cli_test(output_is_a_file 4 "exists and is not a folder"
          run ${examples}/shear_rigid_straight.toml -o ${CMAKE_CURRENT_SOURCE_DIR}/data/long_run.toml)
 

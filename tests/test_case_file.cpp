@@ -159,6 +159,8 @@ INSTANTIATE_TEST_SUITE_P(
         // 2^53, a run too long for a double, an infinite resistance.
         BadInput{"run_too_long", "end_time = 0.01", "start_time = -1e308\nend_time = 1e308",
                  "[integrator] end_time: the run from -1e+308 s to 1e+308 s is too long"},
+        BadInput{"orientation_not_a_number", "orientation_deg = 90.0", "orientation_deg = true",
+                 "[initial] orientation_deg: expected a number, got a boolean"},
         BadInput{"infinite_resistance", "[flow]", "[fluid]\nviscosity = 1e308\n[flow]",
                  "[fluid] the resistance coefficients"},
         BadInput{"walls_with_slot_flow", "type = \"simple-shear\"\nshear_rate = 100.0",

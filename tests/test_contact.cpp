@@ -293,12 +293,11 @@ TEST(Walls, ImportedFieldWithItsWallsDecidesAsTheBuiltInSlot) {
   const fs::path folder = fs::temp_directory_path() / "fibreflow-imported-walls";
   fs::remove_all(folder);
   fs::create_directories(folder);
+  // The nylon fibre (stiff, straight) from 0.12 mm: it enters.
   const std::string fibre =
-      "[fibre]\nlength = 3.6e-3\ndiameter = 3.0e-5\nbending_stiffness = 4.4e-12\n"
-      "radius_of_curvature = 6.875e-3\nmodes = 3\n";
+      "[fibre]\nlength = 3.0e-3\ndiameter = 3.0e-5\nbending_stiffness = 3.29e-10\nmodes = 3\n";
   const std::string rest =
-      "[initial]\nmidpoint = [-10.25e-3, 0.5e-3]\norientation_deg = 180.0\n"
-      "[integrator]\nend_time = 0.1\nmethod = \"cash-karp54\"\n";
+      "[initial]\nmidpoint = [-10.25e-3, 0.12e-3]\n[integrator]\nend_time = 0.1\n";
   const std::string slot_flow =
       "[flow]\ntype = \"slot-channel\"\nfine_spacing = 0.025e-3\ncoarse_spacing = 0.2e-3\n"
       "cache_file = \"slot.vtk\"\n";
@@ -320,11 +319,11 @@ TEST(Walls, ImportedFieldWithItsWallsDecidesAsTheBuiltInSlot) {
                      (folder / "b.toml").string());
   const FlowPtr imported_flow = make_flow(imported.flow);
   for (const std::string rule : {"first-contact", "continued"}) {
-    const TrialResult a = run_contact_trial(built_in, flow, 0.5e-3, rule);
-    const TrialResult b = run_contact_trial(imported, imported_flow, 0.5e-3, rule);
+    const TrialResult a = run_contact_trial(built_in, flow, 0.12e-3, rule);
+    const TrialResult b = run_contact_trial(imported, imported_flow, 0.12e-3, rule);
     EXPECT_EQ(to_string(a.outcome), to_string(b.outcome)) << rule;
     EXPECT_NEAR(a.time, b.time, 1e-12) << rule;
-    EXPECT_NE(a.outcome, ContactOutcome::out_of_time) << rule;
+    EXPECT_EQ(a.outcome, ContactOutcome::enters) << rule;
   }
   fs::remove_all(folder);
 }

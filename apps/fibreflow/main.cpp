@@ -62,6 +62,8 @@ int hfcrit_command(const std::string& case_path, double low, double high, double
                    int scan_points, std::string rule, const std::string& output) {
   const fibreflow::CaseDescription description = fibreflow::read_case_file(case_path);
   if (rule.empty()) rule = description.contact.rule;
+  // Refuse an unwritable output folder before the search, not after it.
+  if (!output.empty()) fibreflow::prepare_output_folder(output, true);
   fmt::print(
       "fibreflow: H_fcrit of '{}': scan of {} heights in [{:g}, {:g}] m, then bisection to {:g} m "
       "({} rule)\n",
@@ -80,7 +82,6 @@ int hfcrit_command(const std::string& case_path, double low, double high, double
   fmt::print("fibreflow: H_fcrit = {:.6f} mm (enters at {:.9g} m, passes at {:.9g} m)\n",
              result.critical_height * 1e3, result.critical_height, result.lowest_passing);
   if (!output.empty()) {
-    fibreflow::prepare_output_folder(output, true);
     nlohmann::ordered_json json;
     json["case"] = description.name;
     json["rule"] = rule;

@@ -5,7 +5,7 @@ For each case file, both implementations integrate the same fibre, flow and
 initial state to the case's end time at the case's tolerances:
 
 * C++: `fibreflow run` with each of its methods (cash-karp54, dopri5,
-  rosenbrock4); time = the smallest statistics.wall_time_s of --repeats runs
+  rosenbrock4); time = the smallest statistics.integration_wall_time_s of --repeats runs
   (integration plus the engine's own output writing and contact watch; the
   case files write only the end state).
 * peer: solve_ivp with RK45, LSODA, BDF and Radau; time = the fastest of
@@ -102,8 +102,11 @@ def run_cpp(fibreflow, case_path, method, rtol, atol, repeats, work):
             raise RuntimeError(f"{variant}: wall contact ({outcome}) ended the run early; "
                                "the peer has no contact model: shorten end_time")
         statistics = summary["statistics"]
-        if best is None or statistics["wall_time_s"] < best[1]:
-            best = (np.array(summary["last_output"]["q"]), statistics["wall_time_s"],
+        # The integration alone when the tool reports it (not the set-up
+        # and file writing around it).
+        seconds = statistics.get("integration_wall_time_s", statistics["wall_time_s"])
+        if best is None or seconds < best[1]:
+            best = (np.array(summary["last_output"]["q"]), seconds,
                     statistics["rhs_evaluations"])
     return best
 

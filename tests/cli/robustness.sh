@@ -18,7 +18,7 @@ for case_file in "$examples/shear_rigid_straight.toml" "$examples/thesis/fig713_
   (cd b && find . -type f ! -name summary.json | sort) > files_b
   cmp -s files_a files_b || fail "$case_file: the two runs wrote different files"
   while read -r f; do cmp "a/$f" "b/$f" || fail "$case_file: $f differs between identical runs"; done < files_a
-  strip() { grep -v '"wall_time_s"' "$1"; }
+  strip() { grep -v 'wall_time_s"' "$1"; }
   diff <(strip a/summary.json) <(strip b/summary.json) ||
     fail "$case_file: summary.json differs beyond its wall time"
   echo "identical output: $(basename "$case_file") ($(wc -l < files_a) files)"
