@@ -164,20 +164,30 @@ std::vector<ContactConstraint::Contact> ContactConstraint::contacts(
   // sample: a wall or corner farther than that plus the band is skipped.
   const Eigen::Vector2d middle = points.col(count / 2);
   const double reach = 0.5 * model.length() + radius_ + band_;
+  // Walls are one-sided, the fluid on their left (walls.hpp): the gap is
+  // the signed distance along the wall's normal, so a point that has
+  // slipped behind a wall is pushed back out, never further in. Points
+  // deeper behind a wall than a few radii are another wall's business.
+  const double behind = -4.0 * radius_ - band_;
   std::vector<double> gap(count);
-  std::vector<Eigen::Vector2d> closest(count);
   for (const WallSegment& wall : walls_.segments) {
     if ((closest_point(wall.start, wall.end, middle) - middle).norm() > reach) continue;
+    const Eigen::Vector2d along = (wall.end - wall.start).normalized();
+    const Eigen::Vector2d normal(-along.y(), along.x());
     for (int k = 0; k < count; ++k) {
-      closest[k] = closest_point(wall.start, wall.end, points.col(k));
-      gap[k] = (points.col(k) - closest[k]).norm() - radius_;
+      double t = 0.0;
+      const Eigen::Vector2d on_wall = closest_point(wall.start, wall.end, points.col(k), &t);
+      const double signed_distance = (points.col(k) - on_wall).dot(normal);
+      gap[k] = (t > 0.0 && t < 1.0 && signed_distance > behind)
+                   ? signed_distance - radius_
+                   : std::numeric_limits<double>::infinity();
     }
     const double h = s[1] - s[0];
     for (int k = 0; k < count; ++k) {
       if (gap[k] >= band_) continue;
-      // Local minima of the clearance, and both ends: a fibre nearly flat
-      // on a wall has its minimum at one end but must not pivot the other
-      // end into the wall.
+      // Local minima of the gap, and both ends: a fibre nearly flat on a
+      // wall has its minimum at one end but must not pivot the other end
+      // into the wall.
       const bool end = k == 0 || k + 1 == count;
       if (!end && ((gap[k - 1] < gap[k]) || (gap[k + 1] < gap[k]))) continue;
       // An interior minimum is refined by a parabola through the three
@@ -185,7 +195,7 @@ std::vector<ContactConstraint::Contact> ContactConstraint::contacts(
       // fibre (a jump from sample to sample would make qdot jump).
       double s_contact = s[k];
       Eigen::Vector2d point = points.col(k);
-      if (!end) {
+      if (!end && std::isfinite(gap[k - 1]) && std::isfinite(gap[k + 1])) {
         const double curvature = gap[k - 1] - 2.0 * gap[k] + gap[k + 1];
         if (curvature > 0.0) {
           const double shift = std::clamp(0.5 * h * (gap[k - 1] - gap[k + 1]) / curvature, -h, h);
@@ -193,26 +203,25 @@ std::vector<ContactConstraint::Contact> ContactConstraint::contacts(
           point = model.point(q, s_contact);
         }
       }
-      double along_wall = 0.0;
-      const Eigen::Vector2d on_wall = closest_point(wall.start, wall.end, point, &along_wall);
-      // Touching a wall's end is a corner contact, found below.
-      if (along_wall <= 0.0 || along_wall >= 1.0) continue;
-      Eigen::Vector2d normal = point - on_wall;
-      const double length = normal.norm();
-      if (length > 1e-15) {
-        normal /= length;
-      } else {
-        const Eigen::Vector2d along = (wall.end - wall.start).normalized();
-        normal = Eigen::Vector2d(-along.y(), along.x());
-      }
-      found.push_back({s_contact, normal, length - radius_});
+      double t = 0.0;
+      const Eigen::Vector2d on_wall = closest_point(wall.start, wall.end, point, &t);
+      // Beyond a wall's end the contact is the corner's, found below.
+      if (t <= 0.0 || t >= 1.0) continue;
+      found.push_back({s_contact, normal, (point - on_wall).dot(normal) - radius_});
     }
   }
-  // Wall ends (corners): the fibre's closest point to each, between samples.
+  // Wall ends (corners), each once: the fibre's closest point to it,
+  // between samples, when that point lies beyond the end of every wall
+  // that meets there (the corner's own region; elsewhere a wall contact
+  // holds the fibre).
   std::vector<Eigen::Vector2d> corners;
   for (const WallSegment& wall : walls_.segments) {
-    corners.push_back(wall.start);
-    corners.push_back(wall.end);
+    for (const Eigen::Vector2d& end : {wall.start, wall.end}) {
+      const bool seen = std::any_of(corners.begin(), corners.end(), [&](const Eigen::Vector2d& c) {
+        return (c - end).norm() <= 1e-12 * (1.0 + end.norm());
+      });
+      if (!seen) corners.push_back(end);
+    }
   }
   for (const Eigen::Vector2d& corner : corners) {
     if ((corner - middle).norm() > reach) continue;
@@ -228,8 +237,16 @@ std::vector<ContactConstraint::Contact> ContactConstraint::contacts(
         best_point = p;
       }
     }
-    if (best - radius_ < band_ && best > 1e-15)
-      found.push_back({best_s, (best_point - corner) / best, best - radius_});
+    if (!(best - radius_ < band_ && best > 1e-15)) continue;
+    bool in_region = true;
+    for (const WallSegment& wall : walls_.segments) {
+      const bool at_start = (wall.start - corner).norm() <= 1e-12 * (1.0 + corner.norm());
+      const bool at_end = (wall.end - corner).norm() <= 1e-12 * (1.0 + corner.norm());
+      if (!at_start && !at_end) continue;
+      const Eigen::Vector2d outward = at_start ? wall.start - wall.end : wall.end - wall.start;
+      if ((best_point - corner).dot(outward) < 0.0) in_region = false;
+    }
+    if (in_region) found.push_back({best_s, (best_point - corner) / best, best - radius_});
   }
   return found;
 }

@@ -35,7 +35,7 @@ Walls slot_channel_walls(const SlotChannelSpec& s) {
       {V(-w, 0.0), V(-w, -D), WallRole::slot_upstream},
       {V(w, -D), V(w, 0.0), WallRole::slot_downstream},
       {V(w, 0.0), V(down, 0.0), WallRole::channel_downstream},
-      {V(up, H), V(down, H), WallRole::channel_upper},
+      {V(down, H), V(up, H), WallRole::channel_upper},
   };
   walls.has_corner = true;
   walls.corner = V(w, 0.0);

@@ -24,6 +24,9 @@ enum class WallRole {
 
 std::string to_string(WallRole role);
 
+/// A wall is one-sided: the fluid lies on its left, going from start to
+/// end (its normal, pointing into the fluid, is the direction turned a
+/// quarter turn anticlockwise). Contact forces push only toward that side.
 struct WallSegment {
   Eigen::Vector2d start;
   Eigen::Vector2d end;
