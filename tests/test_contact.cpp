@@ -248,6 +248,28 @@ TEST(ContinuedContact, FibreLandsOnAWallAndSlidesWithoutPenetrating) {
 namespace fibreflow {
 namespace {
 
+TEST(ContinuedContact, AFibreThatSlippedBehindAWallIsPushedBackOut) {
+  // Walls are one-sided (fluid on the left): a rigid fibre whose centreline
+  // starts 2 um behind the wall y = 0, carried along it at 0.1 m/s, is
+  // pushed back to the fluid side at the approach rate k = 2e4 1/s and
+  // settles touching it, y = d/2, to 1e-7 m within 2 ms (17 relaxation
+  // times). A two-sided wall would push it further in.
+  auto model = testing::make_model(3e-3, 0.0, 0);
+  const Walls walls =
+      walls_from_segments({{Vec2(-20e-3, 0.0), Vec2(20e-3, 0.0), WallRole::channel_downstream}});
+  FibreDynamics dynamics(model, std::make_shared<UniformFlow>(Vec2(0.1, 0.0)));
+  dynamics.set_constraint(std::make_shared<ContactConstraint>(*model, walls, 15e-6, 15e-6, 2e4));
+  FibreOdeSystem system(dynamics);
+  std::vector<double> y = system.to_scaled(Eigen::Vector3d(0.0, -2e-6, 0.0));
+  Positions positions(system);
+  IntegratorSettings settings;
+  settings.method = IntegrationMethod::cash_karp54;
+  integrate(system, y, 0.0, {2e-3}, settings, positions);
+  ASSERT_FALSE(positions.states.empty());
+  EXPECT_NEAR(positions.states.back()(1), 15e-6, 1e-7);
+  EXPECT_NEAR(positions.states.back()(0), 0.1 * 2e-3, 1e-6);  // frictionless sliding
+}
+
 NodalField strip_with_solid_floor() {
   // 5 x 5 nodes on [0, 4] x [0, 4] mm; the row y = 0 is solid.
   NodalField f;
