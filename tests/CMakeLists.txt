@@ -62,10 +62,11 @@ add_test(NAME cli.force_overwrites_output
                  --setup "mkdir taken && touch taken/precious" --
                  $<TARGET_FILE:fibreflow> run ${examples}/shear_rigid_straight.toml -o taken --force)
 
-# The continued rule: the soft kraft fibre slides off the corner and passes
-# from every height (docs/slot.md#continued-contact).
+# The continued rule from the command line: from these heights the kraft
+# fibre slides over the slot and passes (cheap trials; from lower ones it
+# passes too, after standing in the slot: docs/slot.md#continued-contact).
 cli_test(hfcrit_continued_rule 2 "enters the slot from none of the 2 heights"
-         hfcrit ${data}/slot_coarse.toml --rule continued --scan 2 --low 0.1e-3 --high 0.5e-3)
+         hfcrit ${data}/slot_coarse.toml --rule continued --scan 2 --low 0.45e-3 --high 0.6e-3)
 cli_test(hfcrit_unknown_rule 1 "rule"
          hfcrit ${data}/slot_coarse.toml --rule sticky)
 cli_test(hfcrit_unwritable_output 4 "cannot create output folder"
