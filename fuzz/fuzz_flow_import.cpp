@@ -75,10 +75,14 @@ void exercise(fibreflow::NodalField field) {
   const double y1 = field.y.empty() ? 1.0 : field.y.back();
   const fibreflow::GriddedFlowField flow(std::move(field), "fuzzed field");  // may throw InputError
   const Vec2 points[] = {
-      {0.5 * x0 + 0.5 * x1, 0.5 * y0 + 0.5 * y1},    // centre
-      {x0, y0},  {x1, y1},  {x0, y1},  {x1, y0},     // corners (last cell edges)
-      {0.3 * x0 + 0.7 * x1, 0.9 * y0 + 0.1 * y1},    // somewhere inside
-      {x1 + 1.0, y0},  {x0, y0 - 1.0},               // outside
+      {0.5 * x0 + 0.5 * x1, 0.5 * y0 + 0.5 * y1},  // centre
+      {x0, y0},
+      {x1, y1},
+      {x0, y1},
+      {x1, y0},                                    // corners (last cell edges)
+      {0.3 * x0 + 0.7 * x1, 0.9 * y0 + 0.1 * y1},  // somewhere inside
+      {x1 + 1.0, y0},
+      {x0, y0 - 1.0},  // outside
   };
   for (const Vec2& p : points) {
     const Vec2 u = flow.velocity(p, 0.0);

@@ -201,7 +201,8 @@ RunReport run_case(const CaseDescription& c, const fs::path& folder, const RunOp
     summary["statistics"] = stats_json(report.stats, report.wall_time);
     // The integration alone (the engine, with the writes at output times),
     // without set-up and files: what the benchmarks compare.
-    if (integration_time >= 0.0) summary["statistics"]["integration_wall_time_s"] = integration_time;
+    if (integration_time >= 0.0)
+      summary["statistics"]["integration_wall_time_s"] = integration_time;
     summary["time_series_rows"] = series.rows();
     summary["shapes_written"] = shapes.shapes();
     if (observer.last_state().size() > 0)
