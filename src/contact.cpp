@@ -277,33 +277,32 @@ void ContactConstraint::apply(
   const double scale = b.cwiseAbs().maxCoeff() + 1e-300;
   bool solved = (b.array() >= 0.0).all();
   if (!solved && nc <= 10) {
-    std::vector<unsigned> sets(std::size_t{1} << nc);
-    for (unsigned set = 0; set < sets.size(); ++set) sets[set] = set;
-    std::stable_sort(sets.begin(), sets.end(),
-                     [](unsigned x, unsigned y) { return std::popcount(x) < std::popcount(y); });
-    for (unsigned set : sets) {
-      if (set == 0) continue;
-      std::vector<int> members;
-      for (int i = 0; i < nc; ++i)
-        if (set & (1u << i)) members.push_back(i);
-      const int na = static_cast<int>(members.size());
-      Eigen::MatrixXd As(na, na);
-      Eigen::VectorXd bs(na);
-      for (int i = 0; i < na; ++i) {
-        bs(i) = -b(members[i]);
-        for (int j = 0; j < na; ++j) As(i, j) = A(members[i], members[j]);
-      }
-      const Eigen::LDLT<Eigen::MatrixXd> factor(As);
-      if (factor.info() != Eigen::Success) continue;
-      const Eigen::VectorXd ls = factor.solve(bs);
-      if (!ls.allFinite() || (ls.array() < 0.0).any()) continue;
-      if ((As * ls - bs).cwiseAbs().maxCoeff() > 1e-10 * scale) continue;  // singular set
-      Eigen::VectorXd trial = Eigen::VectorXd::Zero(nc);
-      for (int i = 0; i < na; ++i) trial(members[i]) = ls(i);
-      if (((A * trial + b).array() >= -1e-12 * scale).all()) {
-        lambda = trial;
-        solved = true;
-        break;
+    // Active sets by increasing size, without building or sorting a list.
+    const unsigned all = 1u << nc;
+    for (int size = 1; size <= nc && !solved; ++size) {
+      for (unsigned set = 1; set < all && !solved; ++set) {
+        if (std::popcount(set) != size) continue;
+        std::vector<int> members;
+        for (int i = 0; i < nc; ++i)
+          if (set & (1u << i)) members.push_back(i);
+        const int na = static_cast<int>(members.size());
+        Eigen::MatrixXd As(na, na);
+        Eigen::VectorXd bs(na);
+        for (int i = 0; i < na; ++i) {
+          bs(i) = -b(members[i]);
+          for (int j = 0; j < na; ++j) As(i, j) = A(members[i], members[j]);
+        }
+        const Eigen::LDLT<Eigen::MatrixXd> factor(As);
+        if (factor.info() != Eigen::Success) continue;
+        const Eigen::VectorXd ls = factor.solve(bs);
+        if (!ls.allFinite() || (ls.array() < 0.0).any()) continue;
+        if ((As * ls - bs).cwiseAbs().maxCoeff() > 1e-10 * scale) continue;  // singular set
+        Eigen::VectorXd trial = Eigen::VectorXd::Zero(nc);
+        for (int i = 0; i < na; ++i) trial(members[i]) = ls(i);
+        if (((A * trial + b).array() >= -1e-12 * scale).all()) {
+          lambda = trial;
+          solved = true;
+        }
       }
     }
   }

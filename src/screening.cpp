@@ -31,7 +31,12 @@ std::string wall_name(const Walls& walls, const Clearance& clearance) {
 ContactWatch::ContactWatch(const CaseDescription& c, std::shared_ptr<const FibreModel> model,
                            const FlowField& flow, const Eigen::VectorXd& q0,
                            const std::string& rule, bool deciding_walls_only)
-    : rule_(rule), walls_(make_walls(c, flow)) {
+    : ContactWatch(c, std::move(model), flow, make_walls(c, flow), q0, rule, deciding_walls_only) {}
+
+ContactWatch::ContactWatch(const CaseDescription& c, std::shared_ptr<const FibreModel> model,
+                           const FlowField& flow, Walls walls, const Eigen::VectorXd& q0,
+                           const std::string& rule, bool deciding_walls_only)
+    : rule_(rule), walls_(std::move(walls)) {
   if (rule != "first-contact" && rule != "continued")
     throw InputError(
         fmt::format("{}: the screening rule must be first-contact or continued, got '{}'",
@@ -122,7 +127,9 @@ TrialResult run_contact_trial(const CaseDescription& description, FlowPtr flow, 
                               const std::string& rule) {
   CaseDescription c = description;
   auto model = make_fibre_model(c);
-  const std::optional<ScreenGeometry> screen = screen_geometry(make_walls(c, *flow));
+  // The walls once per trial: make_walls checks a gridded field's closure.
+  Walls walls = make_walls(c, *flow);
+  const std::optional<ScreenGeometry> screen = screen_geometry(walls);
   if (!screen)
     throw InputError(
         fmt::format("{}: critical heights need a screen: a slot-channel flow, or [walls] with a "
@@ -134,7 +141,8 @@ TrialResult run_contact_trial(const CaseDescription& description, FlowPtr flow, 
   const Eigen::VectorXd start_state = initial_state(c);
   std::optional<ContactWatch> watch_or_none;
   try {
-    watch_or_none.emplace(c, model, *flow, start_state, rule, /*deciding_walls_only=*/true);
+    watch_or_none.emplace(c, model, *flow, std::move(walls), start_state, rule,
+                          /*deciding_walls_only=*/true);
   } catch (const InputError& error) {
     throw InputError(fmt::format("at H_f = {:.6g} m: {}", height, error.what()));
   }

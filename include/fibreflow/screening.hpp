@@ -28,6 +28,10 @@ class ContactWatch {
   ContactWatch(const CaseDescription& description, std::shared_ptr<const FibreModel> model,
                const FlowField& flow, const Eigen::VectorXd& q0, const std::string& rule,
                bool deciding_walls_only);
+  /// The same with the case's walls already made (make_walls).
+  ContactWatch(const CaseDescription& description, std::shared_ptr<const FibreModel> model,
+               const FlowField& flow, Walls walls, const Eigen::VectorXd& q0,
+               const std::string& rule, bool deciding_walls_only);
 
   /// False when the case has no walls (nothing to watch).
   bool active() const { return !walls_.segments.empty(); }
