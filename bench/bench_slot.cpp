@@ -69,4 +69,30 @@ void BM_GriddedLookup(benchmark::State& state) {
 }
 BENCHMARK(BM_GriddedLookup)->Arg(0)->Arg(1)->Unit(benchmark::kNanosecond);
 
+// The lookups of one right-hand side (one Jacobian): the 32 quadrature
+// nodes of a 3.6 mm fibre lying across the slot, batched, each cell search
+// starting from the previous node's cell. Reported per node.
+void BM_GriddedFibreLookup(benchmark::State& state) {
+  const bool with_gradient = state.range(0) != 0;
+  const GriddedFlowField field =
+      cached_slot_channel_field(SlotChannelSpec{}, std::filesystem::path(FIBREFLOW_SOURCE_DIR) /
+                                                       "examples" / "slot" / "slot_flow.flow.vtk");
+  const int nodes = 32;
+  Eigen::Matrix2Xd points(2, nodes), velocity;
+  Eigen::Matrix4Xd gradient;
+  for (int k = 0; k < nodes; ++k) points.col(k) = Vec2(-1.8e-3 + 3.6e-3 * k / (nodes - 1), 0.4e-3);
+  for (auto _ : state) {
+    if (with_gradient) {
+      field.samples(points, 0.0, velocity, gradient);
+      benchmark::DoNotOptimize(gradient.data());
+    } else {
+      field.velocities(points, 0.0, velocity);
+    }
+    benchmark::DoNotOptimize(velocity.data());
+  }
+  state.SetItemsProcessed(state.iterations() * nodes);
+  state.SetLabel(with_gradient ? "velocity + gradient, 32 nodes" : "velocity, 32 nodes");
+}
+BENCHMARK(BM_GriddedFibreLookup)->Arg(0)->Arg(1)->Unit(benchmark::kNanosecond);
+
 }  // namespace

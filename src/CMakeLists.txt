@@ -27,6 +27,11 @@ target_link_libraries(fibreflow_core
   PRIVATE Boost::headers tomlplusplus::tomlplusplus fibreflow_warnings fibreflow_sanitizers)
 target_compile_features(fibreflow_core PUBLIC cxx_std_20)
 
+# The node loops of the assembly carry `#pragma omp simd` reductions:
+# -fopenmp-simd lets GCC vectorise them (summing in vector lanes, the same
+# order every run) without linking an OpenMP runtime.
+set_source_files_properties(fibre_model.cpp PROPERTIES COMPILE_OPTIONS "-fopenmp-simd")
+
 # Boost 1.74's uBLAS (used by Odeint's rosenbrock4) calls
 # std::allocator::construct, which C++20 removed. The integrator's
 # translation unit is therefore compiled as C++17; its header is C++17-clean

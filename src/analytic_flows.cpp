@@ -12,6 +12,90 @@ void FlowField::velocities(const Eigen::Matrix2Xd& points, double t, Eigen::Matr
   for (Eigen::Index k = 0; k < points.cols(); ++k) out.col(k) = velocity(points.col(k), t);
 }
 
+void FlowField::samples(const Eigen::Matrix2Xd& points, double t, Eigen::Matrix2Xd& velocity,
+                        Eigen::Matrix4Xd& gradient) const {
+  velocity.resize(2, points.cols());
+  gradient.resize(4, points.cols());
+  for (Eigen::Index k = 0; k < points.cols(); ++k) {
+    const FlowSample one = sample(points.col(k), t);
+    velocity.col(k) = one.velocity;
+    gradient.col(k) = Eigen::Map<const Eigen::Vector4d>(one.gradient.data());
+  }
+}
+
+namespace {
+
+// U at each column of `points` with the flow's own velocity(), called
+// without virtual dispatch so the loop inlines.
+template <class Flow>
+void velocities_at(const Flow& flow, const Eigen::Matrix2Xd& points, double t,
+                   Eigen::Matrix2Xd& out) {
+  out.resize(2, points.cols());
+  for (Eigen::Index k = 0; k < points.cols(); ++k)
+    out.col(k) = flow.Flow::velocity(points.col(k), t);
+}
+
+template <class Flow>
+void samples_at(const Flow& flow, const Eigen::Matrix2Xd& points, double t,
+                Eigen::Matrix2Xd& velocity, Eigen::Matrix4Xd& gradient) {
+  velocity.resize(2, points.cols());
+  gradient.resize(4, points.cols());
+  for (Eigen::Index k = 0; k < points.cols(); ++k) {
+    const FlowSample one = flow.Flow::sample(points.col(k), t);
+    velocity.col(k) = one.velocity;
+    gradient.col(k) = Eigen::Map<const Eigen::Vector4d>(one.gradient.data());
+  }
+}
+
+}  // namespace
+
+void UniformFlow::samples(const Eigen::Matrix2Xd& points, double t, Eigen::Matrix2Xd& velocity,
+                          Eigen::Matrix4Xd& gradient) const {
+  samples_at(*this, points, t, velocity, gradient);
+}
+void UniformFlow::velocities(const Eigen::Matrix2Xd& points, double t,
+                             Eigen::Matrix2Xd& out) const {
+  velocities_at(*this, points, t, out);
+}
+void SimpleShearFlow::samples(const Eigen::Matrix2Xd& points, double t, Eigen::Matrix2Xd& velocity,
+                              Eigen::Matrix4Xd& gradient) const {
+  samples_at(*this, points, t, velocity, gradient);
+}
+void SimpleShearFlow::velocities(const Eigen::Matrix2Xd& points, double t,
+                                 Eigen::Matrix2Xd& out) const {
+  velocities_at(*this, points, t, out);
+}
+void PlanarExtensionFlow::samples(const Eigen::Matrix2Xd& points, double t,
+                                  Eigen::Matrix2Xd& velocity, Eigen::Matrix4Xd& gradient) const {
+  samples_at(*this, points, t, velocity, gradient);
+}
+void PlanarExtensionFlow::velocities(const Eigen::Matrix2Xd& points, double t,
+                                     Eigen::Matrix2Xd& out) const {
+  velocities_at(*this, points, t, out);
+}
+void PoiseuilleChannelFlow::samples(const Eigen::Matrix2Xd& points, double t,
+                                    Eigen::Matrix2Xd& velocity, Eigen::Matrix4Xd& gradient) const {
+  samples_at(*this, points, t, velocity, gradient);
+}
+void PoiseuilleChannelFlow::velocities(const Eigen::Matrix2Xd& points, double t,
+                                       Eigen::Matrix2Xd& out) const {
+  velocities_at(*this, points, t, out);
+}
+void ValidationFlow::samples(const Eigen::Matrix2Xd& points, double t, Eigen::Matrix2Xd& velocity,
+                             Eigen::Matrix4Xd& gradient) const {
+  samples_at(*this, points, t, velocity, gradient);
+}
+void ValidationFlow::velocities(const Eigen::Matrix2Xd& points, double t,
+                                Eigen::Matrix2Xd& out) const {
+  velocities_at(*this, points, t, out);
+}
+void TransformedFlow::velocities(const Eigen::Matrix2Xd& points, double t,
+                                 Eigen::Matrix2Xd& out) const {
+  const Eigen::Matrix2Xd local = rotation_.transpose() * (points.colwise() - translation_);
+  original_->velocities(local, t, out);
+  out = rotation_ * out;
+}
+
 FlowSample UniformFlow::sample(const Vec2& x, double t) const {
   return {velocity(x, t), Mat2::Zero()};
 }
@@ -68,6 +152,7 @@ ValidationFlow::ValidationFlow(double peak_velocity, double centre_height, doubl
       reference_length_(reference_length) {
   if (!(reference_length > 0.0))
     throw std::invalid_argument("validation flow reference length must be > 0");
+  slope_ = 4.0 * peak_velocity / reference_length;
 }
 FlowSample ValidationFlow::sample(const Vec2& x, double t) const {
   FlowSample s{velocity(x, t), Mat2::Zero()};

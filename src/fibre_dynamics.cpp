@@ -9,7 +9,6 @@ namespace fibreflow {
 FibreDynamics::FibreDynamics(std::shared_ptr<const FibreModel> model, FlowPtr flow)
     : model_(std::move(model)), flow_(std::move(flow)) {
   if (!model_ || !flow_) throw std::invalid_argument("FibreDynamics needs a model and a flow");
-  resistance_matrix_.resize(model_->dof(), model_->dof());
   fluid_force_.resize(model_->dof());
   rhs_.resize(model_->dof());
 }
@@ -20,20 +19,18 @@ void FibreDynamics::add_force_source(std::shared_ptr<const GeneralizedForceSourc
 
 void FibreDynamics::velocity(const Eigen::VectorXd& q, double t, Eigen::VectorXd& qdot) {
   ++evaluations_;
-  model_->assemble(q, t, *flow_, workspace_, resistance_matrix_, fluid_force_);
+  model_->assemble_body(q, t, *flow_, workspace_, body_);
+  const double c = body_.cos_phi, s = body_.sin_phi;
+  const int m = model_->modes();
+  fluid_force_ = body_.force;
+  fluid_force_(0) = c * body_.force(0) - s * body_.force(1);
+  fluid_force_(1) = s * body_.force(0) + c * body_.force(1);
   rhs_ = fluid_force_;
   const Eigen::VectorXd& stiffness = model_->modal_stiffness();
-  const int m = model_->modes();
-  if (m > 0) rhs_.tail(m) -= stiffness.cwiseProduct(q.tail(m));
+  for (int i = 0; i < m; ++i) rhs_(3 + i) -= stiffness(i) * q(3 + i);
   for (const auto& source : force_sources_) source->add_to(*model_, q, t, rhs_);
 
-  Eigen::Matrix3d schur = resistance_matrix_.topLeftCorner<3, 3>();
-  if (m > 0) {
-    const auto coupling = resistance_matrix_.topRightCorner(3, m);
-    coupling_times_inverse_.noalias() = coupling * model_->modal_block_inverse();
-    schur.noalias() -= coupling_times_inverse_ * coupling.transpose();
-  }
-  cholesky_.compute(schur);
+  cholesky_.compute(body_.rigid - model_->schur_offset());
   if (cholesky_.info() != Eigen::Success)
     throw NumericalFailure("resistance matrix is not positive definite (singular)", t,
                            std::vector<double>(q.data(), q.data() + q.size()));
@@ -45,18 +42,56 @@ void FibreDynamics::velocity(const Eigen::VectorXd& q, double t, Eigen::VectorXd
   if (!qdot.allFinite())
     throw NumericalFailure("non-finite velocity (check the flow field at the fibre)", t,
                            std::vector<double>(q.data(), q.data() + q.size()));
+  last_q_ = q;
+  last_qdot_ = qdot;
+  last_t_ = t;
+  have_last_ = true;
 }
 
+Eigen::MatrixXd FibreDynamics::last_resistance_matrix() const {
+  return model_->resistance_matrix(body_);
+}
+
+bool FibreDynamics::velocity_jacobian(const Eigen::VectorXd& q, double t,
+                                      Eigen::MatrixXd& jacobian) {
+  if (constraint_ || !force_sources_.empty()) return false;
+  if (!(have_last_ && t == last_t_ && q == last_q_)) {
+    Eigen::VectorXd qdot(q.size());
+    velocity(q, t, qdot);
+  }
+  model_->residual_jacobian(q, last_qdot_, t, *flow_, workspace_, residual_jacobian_);
+  const int n = model_->dof();
+  jacobian.resize(n, n);
+  for (int l = 0; l < n; ++l) {
+    column_in_ = residual_jacobian_.col(l);
+    solve(column_in_, column_);
+    jacobian.col(l) = column_;
+  }
+  if (!jacobian.allFinite())
+    throw NumericalFailure("non-finite Jacobian (check the flow field's gradient at the fibre)", t,
+                           std::vector<double>(q.data(), q.data() + q.size()));
+  return true;
+}
+
+// x = M^{-1} b = T M_body^{-1} T^T b with M_body = [R C; C^T D]:
+//   S x_r = b_r - C D^{-1} b_m,  x_m = D^{-1} b_m - (C D^{-1})^T x_r,
+// S = R - C D^{-1} C^T factored by velocity(), C D^{-1} and D^{-1} constant.
 void FibreDynamics::solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) {
   const int m = model_->modes();
-  Eigen::Vector3d rigid_rhs = b.head<3>();
-  if (m > 0) rigid_rhs.noalias() -= coupling_times_inverse_ * b.tail(m);
+  const double c = body_.cos_phi, s = body_.sin_phi;
+  const Eigen::Matrix3Xd& coupling_inverse = model_->coupling_times_modal_inverse();
+  const Eigen::MatrixXd& modal_inverse = model_->modal_block_inverse();
+  Eigen::Vector3d rigid_rhs(c * b(0) + s * b(1), -s * b(0) + c * b(1), b(2));
+  for (int i = 0; i < m; ++i) rigid_rhs -= coupling_inverse.col(i) * b(3 + i);
+  const Eigen::Vector3d rigid = cholesky_.solve(rigid_rhs);
   x.resize(model_->dof());
-  x.head<3>() = cholesky_.solve(rigid_rhs);
-  if (m > 0) {
-    modal_rhs_ = b.tail(m);
-    modal_rhs_.noalias() -= resistance_matrix_.topRightCorner(3, m).transpose() * x.head<3>();
-    x.tail(m).noalias() = model_->modal_block_inverse() * modal_rhs_;
+  x(0) = c * rigid(0) - s * rigid(1);
+  x(1) = s * rigid(0) + c * rigid(1);
+  x(2) = rigid(2);
+  for (int i = 0; i < m; ++i) {
+    double sum = -coupling_inverse.col(i).dot(rigid);
+    for (int j = 0; j < m; ++j) sum += modal_inverse(i, j) * b(3 + j);
+    x(3 + i) = sum;
   }
 }
 
@@ -76,6 +111,15 @@ void FibreOdeSystem::rhs(const double* y, double t, double* dydt) {
   q_ = Eigen::Map<const Eigen::VectorXd>(y, size()).cwiseProduct(scale_);
   dynamics_.velocity(q_, t, qdot_);
   Eigen::Map<Eigen::VectorXd>(dydt, size()) = qdot_.cwiseQuotient(scale_);
+}
+
+bool FibreOdeSystem::jacobian(const double* y, double t, double* dfdy) {
+  q_ = Eigen::Map<const Eigen::VectorXd>(y, size()).cwiseProduct(scale_);
+  if (!dynamics_.velocity_jacobian(q_, t, jacobian_)) return false;
+  // y = q / scale: df_i/dy_j = (dqdot_i/dq_j) scale_j / scale_i.
+  Eigen::Map<Eigen::MatrixXd>(dfdy, size(), size()) =
+      scale_.cwiseInverse().asDiagonal() * jacobian_ * scale_.asDiagonal();
+  return true;
 }
 
 std::vector<double> FibreOdeSystem::physical_state(const double* y) const {

@@ -101,11 +101,52 @@ FibreModel::FibreModel(FibreProperties properties, ResistanceCoefficients resist
   normal_weights_ = resistance_.normal * weights_;
   tangential_weights_ = resistance_.tangential * weights_;
   modal_block_ = basis_ * normal_weights_.asDiagonal() * basis_.transpose();
+
+  // Body-frame tables of the assembly.
+  shapes_by_node_ = basis_.transpose();
+  rest_x_ = rest_positions_.row(0).transpose();
+  rest_y_ = rest_positions_.row(1).transpose();
+  normal_x_ = rest_normals_.row(0).transpose();
+  normal_y_ = rest_normals_.row(1).transpose();
+  tangent_x_ = rest_tangents_.row(0).transpose();
+  tangent_y_ = rest_tangents_.row(1).transpose();
+  normal_arm_.resize(N);
+  tangential_arm_.resize(N);
+  tangential_sigma_.resize(N);
+  rigid_block_0_.setZero();
+  rigid_linear_.setZero(3, m);
+  rigid_quadratic_.setZero(m, m);
+  coupling_body_.setZero(3, m);
+  for (int k = 0; k < N; ++k) {
+    const Vec2 rho = rest_positions_.col(k), nu = rest_normals_.col(k), tau = rest_tangents_.col(k);
+    const Vec2 rho_perp(-rho.y(), rho.x());
+    const double sigma = -nu.y() * tau.x() + nu.x() * tau.y();  // perp(nu).tau
+    const Eigen::Vector3d a(nu.x(), nu.y(), rho_perp.dot(nu));
+    const Eigen::Vector3d b0(tau.x(), tau.y(), rho_perp.dot(tau));
+    normal_arm_(k) = normal_weights_(k) * a(2);
+    tangential_arm_(k) = tangential_weights_(k) * b0(2);
+    tangential_sigma_(k) = tangential_weights_(k) * sigma;
+    rigid_block_0_ +=
+        normal_weights_(k) * a * a.transpose() + tangential_weights_(k) * b0 * b0.transpose();
+    for (int i = 0; i < m; ++i) {
+      rigid_linear_.col(i) += tangential_sigma_(k) * basis_(i, k) * b0;
+      coupling_body_.col(i) += normal_weights_(k) * basis_(i, k) * a;
+      for (int j = 0; j < m; ++j)
+        rigid_quadratic_(i, j) += tangential_sigma_(k) * sigma * basis_(i, k) * basis_(j, k);
+    }
+  }
+
   if (m > 0) {
     const Eigen::LLT<Eigen::MatrixXd> modal_cholesky(modal_block_);
     if (modal_cholesky.info() != Eigen::Success)
       throw std::invalid_argument("too few quadrature points to resolve the modes");
     modal_block_inverse_ = modal_cholesky.solve(Eigen::MatrixXd::Identity(m, m));
+  }
+  coupling_times_inverse_.setZero(3, m);
+  schur_offset_.setZero();
+  if (m > 0) {
+    coupling_times_inverse_ = coupling_body_ * modal_block_inverse_;
+    schur_offset_ = coupling_times_inverse_ * coupling_body_.transpose();
   }
 }
 
@@ -175,105 +216,262 @@ Eigen::VectorXd FibreModel::generalized_point_force(const Eigen::VectorXd& q, do
 }
 
 // M = int [k_n a a^T + k_t b b^T] ds, F = int [k_n a U_n + k_t b U_t] ds with
-// a_j = J_j.n, b_j = J_j.t. For the modal coordinates a = sin_i, b = 0, so the
-// modal block k_n int sin_i sin_j ds is constant and precomputed; only the
-// rigid rows (3 x n) depend on q. In the body frame
-//   a_phi = perp(p).nu, b_phi = perp(p).tau, p = rho + u nu,
-// because rotations preserve dot products and commute with perp.
+// a_j = J_j.n, b_j = J_j.t, assembled in the body frame (rotated by -phi),
+// where rotations preserve the dot products:
+//   a = (nu, perp(rho).nu, S_i), b = (tau, perp(rho).tau + sigma u, 0),
+// because p = rho + u nu and perp(nu).nu = 0, sigma = perp(nu).tau. So the
+// rigid block is M0 + L eta e_phi^T + e_phi (L eta)^T + (eta^T Q eta) e_phi e_phi^T,
+// the coupling and modal blocks are constant, and only F needs the nodes:
+// one pass for the points, the flow, one pass for the loads. Then
+// M = T M_body T^T and F = T F_body with T = diag(Rot(phi), 1, I).
+void FibreModel::assemble_body(const Eigen::VectorXd& q, double t, const FlowField& flow,
+                               AssemblyWorkspace& ws, BodyFrameSystem& out) const {
+  const int N = quadrature_points();
+  const int m = modes();
+  const double c = std::cos(q(2));
+  const double s = std::sin(q(2));
+  const double* eta = q.data() + 3;
+
+  // u(s_k) = sum_i eta_i S_i(s_k), mode by mode over contiguous columns.
+  ws.deflection.setZero(N);
+  double* u = ws.deflection.data();
+  for (int i = 0; i < m; ++i) {
+    const double* shape = shapes_by_node_.data() + static_cast<std::ptrdiff_t>(N) * i;
+    for (int k = 0; k < N; ++k) u[k] += eta[i] * shape[k];
+  }
+  ws.points.resize(2, N);
+  ws.velocities.resize(2, N);
+  const double* rx = rest_x_.data();
+  const double* ry = rest_y_.data();
+  const double* nx = normal_x_.data();
+  const double* ny = normal_y_.data();
+  const double* tx = tangent_x_.data();
+  const double* ty = tangent_y_.data();
+  double* point = ws.points.data();
+  const double X = q(0), Y = q(1);
+  for (int k = 0; k < N; ++k) {
+    const double p_x = rx[k] + u[k] * nx[k];
+    const double p_y = ry[k] + u[k] * ny[k];
+    point[2 * k] = X + c * p_x - s * p_y;
+    point[2 * k + 1] = Y + s * p_x + c * p_y;
+  }
+  flow.velocities(ws.points, t, ws.velocities);
+
+  // Loads in the body frame: U_b = Rot^T U, U_n = nu.U_b, U_t = tau.U_b.
+  const double* velocity = ws.velocities.data();
+  const double* wn = normal_weights_.data();
+  const double* wt = tangential_weights_.data();
+  const double* wn_arm = normal_arm_.data();
+  const double* wt_arm = tangential_arm_.data();
+  const double* wt_sigma = tangential_sigma_.data();
+  double f0 = 0, f1 = 0, f2 = 0;
+#pragma omp simd reduction(+ : f0, f1, f2)
+  for (int k = 0; k < N; ++k) {
+    const double Ux = c * velocity[2 * k] + s * velocity[2 * k + 1];
+    const double Uy = -s * velocity[2 * k] + c * velocity[2 * k + 1];
+    const double Un = nx[k] * Ux + ny[k] * Uy;
+    const double Ut = tx[k] * Ux + ty[k] * Uy;
+    const double normal_load = wn[k] * Un;
+    const double tangential_load = wt[k] * Ut;
+    f0 += normal_load * nx[k] + tangential_load * tx[k];
+    f1 += normal_load * ny[k] + tangential_load * ty[k];
+    f2 += wn_arm[k] * Un + (wt_arm[k] + wt_sigma[k] * u[k]) * Ut;
+    u[k] = normal_load;  // u(s_k) is not needed again: the modal load weight
+  }
+
+  out.cos_phi = c;
+  out.sin_phi = s;
+  out.force.resize(3 + m);
+  out.force(0) = f0;
+  out.force(1) = f1;
+  out.force(2) = f2;
+  for (int i = 0; i < m; ++i) {
+    const double* shape = shapes_by_node_.data() + static_cast<std::ptrdiff_t>(N) * i;
+    double sum = 0.0;
+#pragma omp simd reduction(+ : sum)
+    for (int k = 0; k < N; ++k) sum += shape[k] * u[k];
+    out.force(3 + i) = sum;
+  }
+  out.rigid = rigid_block_0_;
+  if (m > 0) {
+    Eigen::Vector3d linear = Eigen::Vector3d::Zero();
+    double quadratic = 0.0;
+    for (int i = 0; i < m; ++i) {
+      linear += eta[i] * rigid_linear_.col(i);
+      double row = 0.0;
+      for (int j = 0; j < m; ++j) row += rigid_quadratic_(i, j) * eta[j];
+      quadratic += eta[i] * row;
+    }
+    out.rigid.col(2) += linear;
+    out.rigid.row(2) += linear.transpose();
+    out.rigid(2, 2) += quadratic;
+  }
+}
+
+Eigen::MatrixXd FibreModel::resistance_matrix(const BodyFrameSystem& system) const {
+  const int m = modes();
+  Eigen::Matrix3d T = Eigen::Matrix3d::Identity();
+  T.topLeftCorner<2, 2>() << system.cos_phi, -system.sin_phi, system.sin_phi, system.cos_phi;
+  Eigen::MatrixXd M(3 + m, 3 + m);
+  M.topLeftCorner<3, 3>() = T * system.rigid * T.transpose();
+  if (m > 0) {
+    M.topRightCorner(3, m) = T * coupling_body_;
+    M.bottomLeftCorner(m, 3) = M.topRightCorner(3, m).transpose();
+    M.bottomRightCorner(m, m) = modal_block_;
+  }
+  return M;
+}
+
 void FibreModel::assemble(const Eigen::VectorXd& q, double t, const FlowField& flow,
                           AssemblyWorkspace& ws, Eigen::MatrixXd& M, Eigen::VectorXd& F) const {
+  BodyFrameSystem body;
+  assemble_body(q, t, flow, ws, body);
+  M = resistance_matrix(body);
+  F = body.force;
+  F(0) = body.cos_phi * body.force(0) - body.sin_phi * body.force(1);
+  F(1) = body.sin_phi * body.force(0) + body.cos_phi * body.force(1);
+}
+
+// The residual r = sum_k w_k J(s_k)^T f_k - G q, with the force density
+// f = K (U - V), K = k_n n n^T + k_t t t^T, V = J qdot, differentiated at
+// fixed qdot (docs/model-notes.md#jacobian). With perp(a) = (-a_y, a_x),
+// P = Rot p the arm from the midpoint, J = [e_x, e_y, perp(P), S_i n]:
+//   dJ_phi/dphi = -P, dJ_phi/deta_i = dJ_i/dphi = S_i perp(n),
+//   dU/dq_l = grad U J_l, dV/dphi = -P phidot + perp(n) udot,
+//   dV/deta_i = S_i perp(n) phidot,
+//   dK/dphi g = k_n (g_n perp(n) + (perp(n).g) n) + k_t (g_t perp(t) + (perp(t).g) t),
+// so column l of B is sum_k w J^T h_l + (dJ/dq_l)^T f with
+//   h_X = K G e_x, h_Y = K G e_y, h_phi = K (G perp(P) + phidot P - udot perp(n)) + dK/dphi g,
+//   h_eta_i = S_i K (G n - phidot perp(n)).
+// J^T h has rows (h_x, h_y, perp(P).h, S_j n.h); for h = K v these are
+// k_n v_n (n, perp(P).n) + k_t v_t (t, perp(P).t) and S_j k_n v_n. The
+// modal blocks are sums over nodes of a per-node term times S_i and S_j.
+void FibreModel::residual_jacobian(const Eigen::VectorXd& q, const Eigen::VectorXd& qdot, double t,
+                                   const FlowField& flow, AssemblyWorkspace& ws,
+                                   Eigen::MatrixXd& B) const {
   const int N = quadrature_points();
   const int m = modes();
   const int n = dof();
   const double c = std::cos(q(2));
   const double s = std::sin(q(2));
-  ws.points.resize(2, N);
-  ws.normal_rows.resize(3, N);
-  ws.tangential_rows.resize(3, N);
+  const double kn = resistance_.normal;
+  const double kt = resistance_.tangential;
+  const double Xd = qdot(0), Yd = qdot(1), phid = qdot(2);
 
-  // Raw pointers into the tables keep the loop free of Eigen's index
-  // bookkeeping; all arrays are column-major with 2 or 3 rows.
-  const double* amplitudes = q.data() + 3;
-  const double* rest_position = rest_positions_.data();
-  const double* rest_tangent = rest_tangents_.data();
-  const double* rest_normal = rest_normals_.data();
-  const double* shapes = basis_.data();
-  double* point = ws.points.data();
-  double* a = ws.normal_rows.data();
-  double* b = ws.tangential_rows.data();
-  const double X = q(0);
-  const double Y = q(1);
-  for (int k = 0; k < N; ++k) {
-    double u = 0.0;
-    for (int i = 0; i < m; ++i) u += shapes[m * k + i] * amplitudes[i];
-    const double nu_x = rest_normal[2 * k], nu_y = rest_normal[2 * k + 1];
-    const double tau_x = rest_tangent[2 * k], tau_y = rest_tangent[2 * k + 1];
-    const double p_x = rest_position[2 * k] + u * nu_x;
-    const double p_y = rest_position[2 * k + 1] + u * nu_y;
-    point[2 * k] = X + c * p_x - s * p_y;
-    point[2 * k + 1] = Y + s * p_x + c * p_y;
-    a[3 * k] = c * nu_x - s * nu_y;
-    a[3 * k + 1] = s * nu_x + c * nu_y;
-    a[3 * k + 2] = -p_y * nu_x + p_x * nu_y;  // perp(p).nu
-    b[3 * k] = c * tau_x - s * tau_y;
-    b[3 * k + 1] = s * tau_x + c * tau_y;
-    b[3 * k + 2] = -p_y * tau_x + p_x * tau_y;  // perp(p).tau
-  }
-  flow.velocities(ws.points, t, ws.velocities);
-
-  // One pass over the nodes accumulates the rigid 3 x 3 block (upper
-  // triangle), the rigid x modal coupling (3 x m) and both parts of F, in
-  // scalars: no temporaries, nothing the compiler cannot keep in registers.
-  double r00 = 0, r01 = 0, r02 = 0, r11 = 0, r12 = 0, r22 = 0;
-  double f0 = 0, f1 = 0, f2 = 0;
-  ws.coupling.setZero(3, m);
-  ws.modal_force.setZero(m);
-  double* coupling = ws.coupling.data();
-  double* modal_force = ws.modal_force.data();
-  const double* velocity = ws.velocities.data();
-  const double* normal_weight = normal_weights_.data();
-  const double* tangential_weight = tangential_weights_.data();
-  for (int k = 0; k < N; ++k) {
-    const double* ak = a + 3 * k;
-    const double* bk = b + 3 * k;
-    const double Ux = velocity[2 * k];
-    const double Uy = velocity[2 * k + 1];
-    const double wn = normal_weight[k];
-    const double wt = tangential_weight[k];
-    const double normal_load = wn * (Ux * ak[0] + Uy * ak[1]);
-    const double tangential_load = wt * (Ux * bk[0] + Uy * bk[1]);
-    const double wa0 = wn * ak[0], wa1 = wn * ak[1], wa2 = wn * ak[2];
-    const double wb0 = wt * bk[0], wb1 = wt * bk[1], wb2 = wt * bk[2];
-    r00 += wa0 * ak[0] + wb0 * bk[0];
-    r01 += wa0 * ak[1] + wb0 * bk[1];
-    r02 += wa0 * ak[2] + wb0 * bk[2];
-    r11 += wa1 * ak[1] + wb1 * bk[1];
-    r12 += wa1 * ak[2] + wb1 * bk[2];
-    r22 += wa2 * ak[2] + wb2 * bk[2];
-    f0 += normal_load * ak[0] + tangential_load * bk[0];
-    f1 += normal_load * ak[1] + tangential_load * bk[1];
-    f2 += normal_load * ak[2] + tangential_load * bk[2];
-    const double* shape = shapes + m * k;
-    for (int i = 0; i < m; ++i) {
-      coupling[3 * i] += shape[i] * wa0;
-      coupling[3 * i + 1] += shape[i] * wa1;
-      coupling[3 * i + 2] += shape[i] * wa2;
-      modal_force[i] += shape[i] * normal_load;
+  ws.deflection.setZero(N);
+  ws.deflection_rate.setZero(N);
+  double* u = ws.deflection.data();
+  double* ud = ws.deflection_rate.data();
+  for (int i = 0; i < m; ++i) {
+    const double* shape = shapes_by_node_.data() + static_cast<std::ptrdiff_t>(N) * i;
+    for (int k = 0; k < N; ++k) {
+      u[k] += q(3 + i) * shape[k];
+      ud[k] += qdot(3 + i) * shape[k];
     }
   }
-  Eigen::Matrix3d rigid;
-  rigid << r00, r01, r02, r01, r11, r12, r02, r12, r22;
-  const Eigen::Vector3d rigid_force(f0, f1, f2);
+  ws.points.resize(2, N);
+  double* point = ws.points.data();
+  for (int k = 0; k < N; ++k) {
+    const double p_x = rest_x_(k) + u[k] * normal_x_(k);
+    const double p_y = rest_y_(k) + u[k] * normal_y_(k);
+    point[2 * k] = q(0) + c * p_x - s * p_y;
+    point[2 * k + 1] = q(1) + s * p_x + c * p_y;
+  }
+  flow.samples(ws.points, t, ws.velocities, ws.gradients);
 
-  M.resize(n, n);
-  F.resize(n);
-  M.topLeftCorner<3, 3>() = rigid;
-  F.head<3>() = rigid_force;
+  ws.node_terms.resize(N, 7);
+  double* modal_x = ws.node_terms.col(0).data();  // rows X, Y, phi of the eta_i columns / S_i
+  double* modal_y = ws.node_terms.col(1).data();
+  double* modal_phi = ws.node_terms.col(2).data();
+  double* modal_of_x = ws.node_terms.col(3).data();  // row eta_j / S_j of the X, Y, phi columns
+  double* modal_of_y = ws.node_terms.col(4).data();
+  double* modal_of_phi = ws.node_terms.col(5).data();
+  double* modal_modal = ws.node_terms.col(6).data();  // block eta_j, eta_i / (S_i S_j)
+  const double* U = ws.velocities.data();
+  const double* G = ws.gradients.data();
+  double b00 = 0, b10 = 0, b20 = 0, b01 = 0, b11 = 0, b21 = 0, b02 = 0, b12 = 0, b22 = 0;
+#pragma omp simd reduction(+ : b00, b10, b20, b01, b11, b21, b02, b12, b22)
+  for (int k = 0; k < N; ++k) {
+    const double w = weights_(k);
+    const double nx = c * normal_x_(k) - s * normal_y_(k), ny = s * normal_x_(k) + c * normal_y_(k);
+    const double tx = c * tangent_x_(k) - s * tangent_y_(k);
+    const double ty = s * tangent_x_(k) + c * tangent_y_(k);
+    const double Px = point[2 * k] - q(0), Py = point[2 * k + 1] - q(1);
+    const double arm_n = -Py * nx + Px * ny;  // perp(P).n
+    const double arm_t = -Py * tx + Px * ty;  // perp(P).t
+    const double g00 = G[4 * k], g10 = G[4 * k + 1], g01 = G[4 * k + 2], g11 = G[4 * k + 3];
+    // slip g = U - V, V = (Xd, Yd) + phid perp(P) + udot n
+    const double gx = U[2 * k] - Xd + phid * Py - ud[k] * nx;
+    const double gy = U[2 * k + 1] - Yd - phid * Px - ud[k] * ny;
+    const double gn = nx * gx + ny * gy, gt = tx * gx + ty * gy;
+    const double fx = kn * gn * nx + kt * gt * tx, fy = kn * gn * ny + kt * gt * ty;
+    // v for h = K v: columns X, Y, phi (without the dK term) and eta (per S_i).
+    const double v0x = g00, v0y = g10, v1x = g01, v1y = g11;
+    const double v2x = g00 * (-Py) + g01 * Px + phid * Px + ud[k] * ny;
+    const double v2y = g10 * (-Py) + g11 * Px + phid * Py - ud[k] * nx;
+    const double vmx = g00 * nx + g01 * ny + phid * ny;
+    const double vmy = g10 * nx + g11 * ny - phid * nx;
+    const double a0 = kn * (nx * v0x + ny * v0y), e0 = kt * (tx * v0x + ty * v0y);
+    const double a1 = kn * (nx * v1x + ny * v1y), e1 = kt * (tx * v1x + ty * v1y);
+    const double a2 = kn * (nx * v2x + ny * v2y), e2 = kt * (tx * v2x + ty * v2y);
+    const double am = kn * (nx * vmx + ny * vmy), em = kt * (tx * vmx + ty * vmy);
+    // dK/dphi g with perp(n) = (-ny, nx), perp(t) = (-ty, tx).
+    const double pn_g = -ny * gx + nx * gy, pt_g = -ty * gx + tx * gy;
+    const double dx = kn * (gn * -ny + pn_g * nx) + kt * (gt * -ty + pt_g * tx);
+    const double dy = kn * (gn * nx + pn_g * ny) + kt * (gt * tx + pt_g * ty);
+    const double d_arm = -Py * dx + Px * dy, d_n = nx * dx + ny * dy;
+    const double pn_f = -ny * fx + nx * fy;  // perp(n).f
+    b00 += w * (a0 * nx + e0 * tx);
+    b10 += w * (a0 * ny + e0 * ty);
+    b20 += w * (a0 * arm_n + e0 * arm_t);
+    b01 += w * (a1 * nx + e1 * tx);
+    b11 += w * (a1 * ny + e1 * ty);
+    b21 += w * (a1 * arm_n + e1 * arm_t);
+    b02 += w * (a2 * nx + e2 * tx + dx);
+    b12 += w * (a2 * ny + e2 * ty + dy);
+    b22 += w * (a2 * arm_n + e2 * arm_t + d_arm - (Px * fx + Py * fy));
+    modal_x[k] = w * (am * nx + em * tx);
+    modal_y[k] = w * (am * ny + em * ty);
+    modal_phi[k] = w * (am * arm_n + em * arm_t + pn_f);
+    modal_of_x[k] = w * a0;
+    modal_of_y[k] = w * a1;
+    modal_of_phi[k] = w * (a2 + d_n + pn_f);
+    modal_modal[k] = w * am;
+  }
+  B.resize(n, n);
+  B(0, 0) = b00;
+  B(1, 0) = b10;
+  B(2, 0) = b20;
+  B(0, 1) = b01;
+  B(1, 1) = b11;
+  B(2, 1) = b21;
+  B(0, 2) = b02;
+  B(1, 2) = b12;
+  B(2, 2) = b22;
   if (m > 0) {
-    M.topRightCorner(3, m) = ws.coupling;
-    M.bottomLeftCorner(m, 3) = ws.coupling.transpose();
-    M.bottomRightCorner(m, m) = modal_block_;
-    F.tail(m) = ws.modal_force;
+    // Sums over the nodes against S_i (dot products of contiguous columns:
+    // at these sizes loops beat a general matrix product's set-up).
+    auto sum_with = [N](const double* a, const double* b) {
+      double sum = 0.0;
+#pragma omp simd reduction(+ : sum)
+      for (int k = 0; k < N; ++k) sum += a[k] * b[k];
+      return sum;
+    };
+    for (int i = 0; i < m; ++i) {
+      const double* shape_i = shapes_by_node_.data() + static_cast<std::ptrdiff_t>(N) * i;
+      B(0, 3 + i) = sum_with(modal_x, shape_i);
+      B(1, 3 + i) = sum_with(modal_y, shape_i);
+      B(2, 3 + i) = sum_with(modal_phi, shape_i);
+      B(3 + i, 0) = sum_with(modal_of_x, shape_i);
+      B(3 + i, 1) = sum_with(modal_of_y, shape_i);
+      B(3 + i, 2) = sum_with(modal_of_phi, shape_i);
+      for (int k = 0; k < N; ++k) ud[k] = modal_modal[k] * shape_i[k];  // reused as scratch
+      for (int j = 0; j < m; ++j) {
+        const double* shape_j = shapes_by_node_.data() + static_cast<std::ptrdiff_t>(N) * j;
+        B(3 + j, 3 + i) = sum_with(ud, shape_j);
+      }
+      B(3 + i, 3 + i) -= modal_stiffness_(i);
+    }
   }
 }
 

@@ -28,21 +28,26 @@ void check_axis(const std::vector<double>& axis, const char* name, const std::st
   }
 }
 
-// d/dx along the first index of a node array, central inside, one-sided at the ends.
-Eigen::ArrayXXd derivative(const Eigen::ArrayXXd& f, const std::vector<double>& axis,
-                           bool along_x) {
-  Eigen::ArrayXXd d(f.rows(), f.cols());
-  const int n = static_cast<int>(axis.size());
-  for (int a = 0; a < n; ++a) {
-    const int lo = std::max(a - 1, 0), hi = std::min(a + 1, n - 1);
-    const double h = axis[hi] - axis[lo];
-    if (along_x) {
-      d.row(a) = (f.row(hi) - f.row(lo)) / h;
+// The cell [axis[i], axis[i+1]) holding v, found by walking from `i` (the
+// previous point's cell: fibre nodes are close together), with the last
+// cell closed. Same answer as upper_bound - 1, clamped.
+inline int cell_from(const std::vector<double>& axis, double v, int i) {
+  const int last = static_cast<int>(axis.size()) - 2;
+  i = std::clamp(i, 0, last);
+  for (int walk = 0; walk < 2; ++walk) {
+    if (i > 0 && v < axis[i]) {
+      --i;
+    } else if (i < last && v >= axis[i + 1]) {
+      ++i;
     } else {
-      d.col(a) = (f.col(hi) - f.col(lo)) / h;
+      return i;
     }
   }
-  return d;
+  if ((i > 0 && v < axis[i]) || (i < last && v >= axis[i + 1]))
+    i = std::clamp(
+        static_cast<int>(std::upper_bound(axis.begin(), axis.end(), v) - axis.begin()) - 1, 0,
+        last);
+  return i;
 }
 
 }  // namespace
@@ -75,10 +80,6 @@ GriddedFlowField::GriddedFlowField(NodalField field, std::string description)
                                      field_.v(i, j)));
     }
   if (!any_fluid) throw InputError(fmt::format("{}: every node is solid", where));
-  dudx_ = derivative(field_.u, field_.x, true);
-  dudy_ = derivative(field_.u, field_.y, false);
-  dvdx_ = derivative(field_.v, field_.x, true);
-  dvdy_ = derivative(field_.v, field_.y, false);
 }
 
 bool GriddedFlowField::locate(const Vec2& x, int& i, int& j, double& s, double& t) const {
@@ -86,23 +87,21 @@ bool GriddedFlowField::locate(const Vec2& x, int& i, int& j, double& s, double& 
   const auto& Y = field_.y;
   if (!(x.x() >= X.front() && x.x() <= X.back() && x.y() >= Y.front() && x.y() <= Y.back()))
     return false;
-  i = static_cast<int>(std::upper_bound(X.begin(), X.end(), x.x()) - X.begin()) - 1;
-  j = static_cast<int>(std::upper_bound(Y.begin(), Y.end(), x.y()) - Y.begin()) - 1;
-  i = std::clamp(i, 0, static_cast<int>(X.size()) - 2);
-  j = std::clamp(j, 0, static_cast<int>(Y.size()) - 2);
+  i = cell_from(X, x.x(), i);
+  j = cell_from(Y, x.y(), j);
   s = (x.x() - X[i]) / (X[i + 1] - X[i]);
   t = (x.y() - Y[j]) / (Y[j + 1] - Y[j]);
   return true;
 }
 
 bool GriddedFlowField::contains(const Vec2& x) const {
-  int i, j;
+  int i = 0, j = 0;
   double s, t;
   return locate(x, i, j, s, t);
 }
 
 bool GriddedFlowField::in_fluid(const Vec2& x) const {
-  int i, j;
+  int i = static_cast<int>(field_.x.size()) / 2, j = static_cast<int>(field_.y.size()) / 2;
   double s, t;
   if (!locate(x, i, j, s, t)) return false;
   return !field_.solid(i, j) && !field_.solid(i + 1, j) && !field_.solid(i, j + 1) &&
@@ -117,21 +116,65 @@ inline double bilinear(const Eigen::ArrayXXd& f, int i, int j, double s, double 
 }  // namespace
 
 Vec2 GriddedFlowField::velocity(const Vec2& x, double) const {
-  int i, j;
+  int i = static_cast<int>(field_.x.size()) / 2, j = static_cast<int>(field_.y.size()) / 2;
   double s, t;
   if (!locate(x, i, j, s, t)) return Vec2::Zero();
   return {bilinear(field_.u, i, j, s, t), bilinear(field_.v, i, j, s, t)};
 }
 
-FlowSample GriddedFlowField::sample(const Vec2& x, double) const {
+// The interpolant's own derivative in the cell: what the fibre's equations
+// see, so their Jacobian is exact (it jumps across cell edges).
+FlowSample GriddedFlowField::sample_in_cell(int i, int j, double s, double t) const {
+  const auto& u = field_.u;
+  const auto& v = field_.v;
+  const double dx = field_.x[i + 1] - field_.x[i], dy = field_.y[j + 1] - field_.y[j];
   FlowSample result;
-  int i, j;
-  double s, t;
-  if (!locate(x, i, j, s, t)) return result;
-  result.velocity = {bilinear(field_.u, i, j, s, t), bilinear(field_.v, i, j, s, t)};
-  result.gradient << bilinear(dudx_, i, j, s, t), bilinear(dudy_, i, j, s, t),
-      bilinear(dvdx_, i, j, s, t), bilinear(dvdy_, i, j, s, t);
+  result.velocity = {bilinear(u, i, j, s, t), bilinear(v, i, j, s, t)};
+  result.gradient << ((1 - t) * (u(i + 1, j) - u(i, j)) + t * (u(i + 1, j + 1) - u(i, j + 1))) / dx,
+      ((1 - s) * (u(i, j + 1) - u(i, j)) + s * (u(i + 1, j + 1) - u(i + 1, j))) / dy,
+      ((1 - t) * (v(i + 1, j) - v(i, j)) + t * (v(i + 1, j + 1) - v(i, j + 1))) / dx,
+      ((1 - s) * (v(i, j + 1) - v(i, j)) + s * (v(i + 1, j + 1) - v(i + 1, j))) / dy;
   return result;
+}
+
+FlowSample GriddedFlowField::sample(const Vec2& x, double) const {
+  int i = static_cast<int>(field_.x.size()) / 2, j = static_cast<int>(field_.y.size()) / 2;
+  double s, t;
+  if (!locate(x, i, j, s, t)) return {};
+  return sample_in_cell(i, j, s, t);
+}
+
+void GriddedFlowField::velocities(const Eigen::Matrix2Xd& points, double,
+                                  Eigen::Matrix2Xd& out) const {
+  out.resize(2, points.cols());
+  int i = static_cast<int>(field_.x.size()) / 2, j = static_cast<int>(field_.y.size()) / 2;
+  double s, t;
+  for (Eigen::Index k = 0; k < points.cols(); ++k) {
+    if (locate(points.col(k), i, j, s, t)) {
+      out(0, k) = bilinear(field_.u, i, j, s, t);
+      out(1, k) = bilinear(field_.v, i, j, s, t);
+    } else {
+      out.col(k).setZero();
+    }
+  }
+}
+
+void GriddedFlowField::samples(const Eigen::Matrix2Xd& points, double, Eigen::Matrix2Xd& velocity,
+                               Eigen::Matrix4Xd& gradient) const {
+  velocity.resize(2, points.cols());
+  gradient.resize(4, points.cols());
+  int i = static_cast<int>(field_.x.size()) / 2, j = static_cast<int>(field_.y.size()) / 2;
+  double s, t;
+  for (Eigen::Index k = 0; k < points.cols(); ++k) {
+    if (locate(points.col(k), i, j, s, t)) {
+      const FlowSample one = sample_in_cell(i, j, s, t);
+      velocity.col(k) = one.velocity;
+      gradient.col(k) = Eigen::Map<const Eigen::Vector4d>(one.gradient.data());
+    } else {
+      velocity.col(k).setZero();
+      gradient.col(k).setZero();
+    }
+  }
 }
 
 // ---- VTK legacy --------------------------------------------------------------

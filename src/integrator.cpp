@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <Eigen/LU>
 #include <algorithm>
 #include <boost/numeric/odeint.hpp>
 #include <cmath>
@@ -23,6 +24,8 @@ std::string to_string(IntegrationMethod method) {
       return "dopri5";
     case IntegrationMethod::rosenbrock4:
       return "rosenbrock4";
+    case IntegrationMethod::rodas4:
+      return "rodas4";
   }
   return "unknown";
 }
@@ -31,8 +34,10 @@ IntegrationMethod integration_method_from_string(const std::string& name) {
   if (name == "cash-karp54") return IntegrationMethod::cash_karp54;
   if (name == "dopri5") return IntegrationMethod::dopri5;
   if (name == "rosenbrock4") return IntegrationMethod::rosenbrock4;
+  if (name == "rodas4") return IntegrationMethod::rodas4;
   throw std::invalid_argument(fmt::format(
-      "unknown integration method '{}' (expected cash-karp54, dopri5 or rosenbrock4)", name));
+      "unknown integration method '{}' (expected rodas4, rosenbrock4, cash-karp54 or dopri5)",
+      name));
 }
 
 namespace {
@@ -61,6 +66,13 @@ class CountingSystem {
   // the state is scaled to O(1) (fibre lengths), so 1 is its natural size.
   void jacobian(const UState& y, UMatrix& J, double t, UState& dfdt) {
     ++stats.jacobian_evaluations;
+    if (system_.jacobian(&y[0], t, analytic_.data())) {
+      ++stats.analytic_jacobians;
+      for (int j = 0; j < n_; ++j)
+        for (int i = 0; i < n_; ++i) J(i, j) = analytic_[i + n_ * j];
+      time_derivative(&y[0], t, &dfdt[0]);
+      return;
+    }
     const bool cached =
         have_last_ && t == last_t_ && std::equal(last_y_.begin(), last_y_.end(), &y[0]);
     State f0(n_);
@@ -91,6 +103,43 @@ class CountingSystem {
     }
   }
 
+  /// J = df/dy at (y, t) (column-major), with f(y, t) given: the system's
+  /// own Jacobian, or forward differences with h_j = sqrt(eps) max(|y_j|, 1).
+  void jacobian(const double* y, double t, const double* f0, double* J) {
+    ++stats.jacobian_evaluations;
+    if (system_.jacobian(y, t, J)) {
+      ++stats.analytic_jacobians;
+      return;
+    }
+    const double root_eps = std::sqrt(std::numeric_limits<double>::epsilon());
+    std::copy(y, y + n_, shifted_.begin());
+    for (int j = 0; j < n_; ++j) {
+      const double h = root_eps * std::max(std::abs(shifted_[j]), 1.0);
+      const double saved = shifted_[j];
+      shifted_[j] = saved + h;
+      const double actual_h = shifted_[j] - saved;
+      system_.rhs(shifted_.data(), t, f_shift_.data());
+      ++stats.rhs_evaluations;
+      for (int i = 0; i < n_; ++i) J[i + n_ * j] = (f_shift_[i] - f0[i]) / actual_h;
+      shifted_[j] = saved;
+    }
+  }
+
+  /// df/dt at (y, t) by forward differences; zero for autonomous systems.
+  void time_derivative(const double* y, double t, double* dfdt) {
+    if (system_.is_autonomous()) {
+      std::fill(dfdt, dfdt + n_, 0.0);
+      return;
+    }
+    const double root_eps = std::sqrt(std::numeric_limits<double>::epsilon());
+    const double ht = root_eps * std::max(std::abs(t), 1e-6);
+    State f0(n_);
+    system_.rhs(y, t, f0.data());
+    system_.rhs(y, t + ht, f_shift_.data());
+    stats.rhs_evaluations += 2;
+    for (int i = 0; i < n_; ++i) dfdt[i] = (f_shift_[i] - f0[i]) / ht;
+  }
+
   int size() const { return n_; }
   IntegrationStats stats;
 
@@ -98,6 +147,7 @@ class CountingSystem {
   OdeSystem& system_;
   int n_;
   State last_y_, last_f_, shifted_, f_shift_;
+  State analytic_ = State(static_cast<std::size_t>(n_) * n_);
   double last_t_ = 0.0;
   bool have_last_ = false;
 };
@@ -158,6 +208,9 @@ class Run {
           break;
         case IntegrationMethod::rosenbrock4:
           run_rosenbrock(next, dt0);
+          break;
+        case IntegrationMethod::rodas4:
+          run_rodas4(next, dt0);
           break;
       }
     } catch (const NumericalFailure& failure) {
@@ -387,6 +440,137 @@ class Run {
     // Each attempted step takes one Jacobian.
     counting_.stats.rejected_steps =
         std::max(0L, counting_.stats.jacobian_evaluations - counting_.stats.accepted_steps);
+  }
+
+  // RODAS4 (Hairer & Wanner, Solving ODEs II, section VI.4; the method of
+  // Odeint's rosenbrock4 and of Hairer's rodas.f), on Eigen with the
+  // system's Jacobian: 6 stages, order 4, stiffly accurate, with an
+  // embedded order-3 solution and an order-3 dense output that cost nothing
+  // extra. A step costs 6 right-hand sides, one Jacobian, one n x n LU:
+  //   W = I/(gamma h) - J,  Y_1 = y,  Y_i = y + sum_j a_ij g_j,
+  //   W g_i = f(Y_i, t + c_i h) + d_i h f_t + sum_j c_ij g_j / h,
+  //   y1 = Y_6 + g_6, error = g_6.
+  // Error: RMS norm of g_6,i / (atol + rtol max(|y_i|, |y1_i|)), as in
+  // Hairer's codes and SciPy (Odeint takes the max norm); step factor
+  // 0.9 err^(-1/4) within [0.2, 6], at most 1 right after a rejection.
+  void run_rodas4(std::size_t next, double dt) {
+    // Coefficients as Odeint's default_rosenbrock_coefficients (RODAS4).
+    constexpr double gamma = 0.25;
+    constexpr double d1 = 0.25, d2 = -0.1043, d3 = 0.1035, d4 = 0.3620000000000023e-01;
+    constexpr double c2 = 0.386, c3 = 0.21, c4 = 0.63;
+    constexpr double c21 = -0.5668800000000000e+01, a21 = 0.1544000000000000e+01;
+    constexpr double c31 = -0.2430093356833875e+01, c32 = -0.2063599157091915e+00;
+    constexpr double a31 = 0.9466785280815826e+00, a32 = 0.2557011698983284e+00;
+    constexpr double c41 = -0.1073529058151375e+00, c42 = -0.9594562251023355e+01,
+                     c43 = -0.2047028614809616e+02;
+    constexpr double a41 = 0.3314825187068521e+01, a42 = 0.2896124015972201e+01,
+                     a43 = 0.9986419139977817e+00;
+    constexpr double c51 = 0.7496443313967647e+01, c52 = -0.1024680431464352e+02,
+                     c53 = -0.3399990352819905e+02, c54 = 0.1170890893206160e+02;
+    constexpr double a51 = 0.1221224509226641e+01, a52 = 0.6019134481288629e+01,
+                     a53 = 0.1253708332932087e+02, a54 = -0.6878860361058950e+00;
+    constexpr double c61 = 0.8083246795921522e+01, c62 = -0.7981132988064893e+01,
+                     c63 = -0.3152159432874371e+02, c64 = 0.1631930543123136e+02,
+                     c65 = -0.6058818238834054e+01;
+    constexpr double e21 = 0.1012623508344586e+02, e22 = -0.7487995877610167e+01,
+                     e23 = -0.3480091861555747e+02, e24 = -0.7992771707568823e+01,
+                     e25 = 0.1025137723295662e+01;
+    constexpr double e31 = -0.6762803392801253e+00, e32 = 0.6087714651680015e+01,
+                     e33 = 0.1643084320892478e+02, e34 = 0.2476722511418386e+02,
+                     e35 = -0.6594389125716872e+01;
+
+    using Vector = Eigen::VectorXd;
+    const int n = counting_.size();
+    Vector y = Eigen::Map<const Vector>(y_.data(), n);
+    Vector f(n), ft(n), g1(n), g2(n), g3(n), g4(n), g5(n), g6(n), stage(n), y1(n);
+    Vector dense3(n), dense4(n);
+    Eigen::MatrixXd J(n, n), W(n, n);
+    Eigen::PartialPivLU<Eigen::MatrixXd> lu(n);
+    double t = t0_;
+    failure_time_ = t;
+    bool rejected_last = false;
+    State y_out(n);
+    while (next < outputs_.size()) {
+      Vector f0(n);
+      counting_.rhs(y.data(), t, f0.data());
+      counting_.jacobian(y.data(), t, f0.data(), J.data());
+      counting_.time_derivative(y.data(), t, ft.data());
+      while (true) {
+        const double remaining = t_end_ - t;
+        const bool last = dt >= remaining * (1.0 - 1e-12);
+        const double h = last ? remaining : dt;
+        const double inv_h = 1.0 / h;
+        W = -J;
+        W.diagonal().array() += 1.0 / (gamma * h);
+        lu.compute(W);
+        g1 = lu.solve(f0 + (d1 * h) * ft);
+        stage = y + a21 * g1;
+        counting_.rhs(stage.data(), t + c2 * h, f.data());
+        g2 = lu.solve(f + (d2 * h) * ft + (c21 * inv_h) * g1);
+        stage = y + a31 * g1 + a32 * g2;
+        counting_.rhs(stage.data(), t + c3 * h, f.data());
+        g3 = lu.solve(f + (d3 * h) * ft + inv_h * (c31 * g1 + c32 * g2));
+        stage = y + a41 * g1 + a42 * g2 + a43 * g3;
+        counting_.rhs(stage.data(), t + c4 * h, f.data());
+        g4 = lu.solve(f + (d4 * h) * ft + inv_h * (c41 * g1 + c42 * g2 + c43 * g3));
+        stage = y + a51 * g1 + a52 * g2 + a53 * g3 + a54 * g4;
+        counting_.rhs(stage.data(), t + h, f.data());
+        g5 = lu.solve(f + inv_h * (c51 * g1 + c52 * g2 + c53 * g3 + c54 * g4));
+        stage += g5;
+        counting_.rhs(stage.data(), t + h, f.data());
+        g6 = lu.solve(f + inv_h * (c61 * g1 + c62 * g2 + c63 * g3 + c64 * g4 + c65 * g5));
+        y1 = stage + g6;
+        double sum = 0.0;
+        for (int i = 0; i < n; ++i) {
+          const double scale =
+              settings_.absolute_tolerance +
+              settings_.relative_tolerance * std::max(std::abs(y(i)), std::abs(y1(i)));
+          sum += (g6(i) / scale) * (g6(i) / scale);
+        }
+        const double norm = std::sqrt(sum / n);
+        if (!std::isfinite(norm) || norm > 1.0) {
+          // Rejected: a shorter step with the same Jacobian.
+          ++counting_.stats.rejected_steps;
+          dt = h * (std::isfinite(norm) ? std::max(0.2, 0.9 * std::pow(norm, -0.25)) : 0.25);
+          rejected_last = true;
+          if (dt < min_step_) fail(fmt::format("step size underflow (dt = {:.3g} s)", dt), t, y_);
+          if (counting_.stats.rejected_steps > settings_.max_steps)
+            fail("too many rejected steps", t, y_);
+          continue;
+        }
+        double factor = norm > 0.0 ? 0.9 * std::pow(norm, -0.25) : 6.0;
+        factor = std::clamp(factor, 0.2, rejected_last ? 1.0 : 6.0);
+        rejected_last = false;
+        const double t_new = last ? t_end_ : t + h;
+        dt = h * factor;
+        if (settings_.max_step > 0.0) dt = std::min(dt, settings_.max_step);
+        std::copy(y1.data(), y1.data() + n, y_.begin());
+        accepted(t_new, h, dt);
+        dense3 = e21 * g1 + e22 * g2 + e23 * g3 + e24 * g4 + e25 * g5;
+        dense4 = e31 * g1 + e32 * g2 + e33 * g3 + e34 * g4 + e35 * g5;
+        // y(t + s h) = y (1 - s) + s (y1 + (1 - s) (dense3 + s dense4)).
+        auto dense = [&, t_before = t](double time, State& out) {
+          const double u = (time - t_before) / (t_new - t_before);
+          out.resize(n);
+          for (int i = 0; i < n; ++i)
+            out[i] = (1 - u) * y(i) + u * (y1(i) + (1 - u) * (dense3(i) + u * dense4(i)));
+        };
+        if (event_in_step(t, t_new, dense, next, dt)) return;
+        while (next < outputs_.size() && outputs_[next] <= t_new) {
+          if (outputs_[next] == t_new) {
+            std::copy(y1.data(), y1.data() + n, y_out.begin());
+          } else {
+            dense(outputs_[next], y_out);
+          }
+          check_finite(outputs_[next], y_out);
+          observer_.at_output(outputs_[next], y_out, dt);
+          ++next;
+        }
+        y = y1;
+        t = t_new;
+        break;
+      }
+    }
   }
 
   OdeSystem& system_;

@@ -11,6 +11,9 @@ class UniformFlow final : public FlowField {
   explicit UniformFlow(Vec2 velocity) : velocity_(velocity) {}
   Vec2 velocity(const Vec2&, double) const override { return velocity_; }
   FlowSample sample(const Vec2& x, double t) const override;
+  void velocities(const Eigen::Matrix2Xd& points, double t, Eigen::Matrix2Xd& out) const override;
+  void samples(const Eigen::Matrix2Xd& points, double t, Eigen::Matrix2Xd& velocity,
+               Eigen::Matrix4Xd& gradient) const override;
   std::string describe() const override;
 
  private:
@@ -26,6 +29,9 @@ class SimpleShearFlow final : public FlowField {
     return {shear_rate_ * (x.y() - reference_height_), 0.0};
   }
   FlowSample sample(const Vec2& x, double t) const override;
+  void velocities(const Eigen::Matrix2Xd& points, double t, Eigen::Matrix2Xd& out) const override;
+  void samples(const Eigen::Matrix2Xd& points, double t, Eigen::Matrix2Xd& velocity,
+               Eigen::Matrix4Xd& gradient) const override;
   std::string describe() const override;
 
  private:
@@ -43,6 +49,9 @@ class PlanarExtensionFlow final : public FlowField {
     return {strain_rate_ * r.x(), -strain_rate_ * r.y()};
   }
   FlowSample sample(const Vec2& x, double t) const override;
+  void velocities(const Eigen::Matrix2Xd& points, double t, Eigen::Matrix2Xd& out) const override;
+  void samples(const Eigen::Matrix2Xd& points, double t, Eigen::Matrix2Xd& velocity,
+               Eigen::Matrix4Xd& gradient) const override;
   std::string describe() const override;
 
  private:
@@ -57,6 +66,9 @@ class PoiseuilleChannelFlow final : public FlowField {
   PoiseuilleChannelFlow(double centreline_velocity, double half_height, double centre_height);
   Vec2 velocity(const Vec2& x, double) const override;
   FlowSample sample(const Vec2& x, double t) const override;
+  void velocities(const Eigen::Matrix2Xd& points, double t, Eigen::Matrix2Xd& out) const override;
+  void samples(const Eigen::Matrix2Xd& points, double t, Eigen::Matrix2Xd& velocity,
+               Eigen::Matrix4Xd& gradient) const override;
   std::string describe() const override;
 
  private:
@@ -72,14 +84,17 @@ class ValidationFlow final : public FlowField {
  public:
   ValidationFlow(double peak_velocity, double centre_height, double reference_length);
   Vec2 velocity(const Vec2& x, double) const override {
-    return {peak_velocity_ * (4.0 * std::abs(x.y() - centre_height_) / reference_length_ - 1.0),
-            0.0};
+    return {slope_ * std::abs(x.y() - centre_height_) - peak_velocity_, 0.0};
   }
   FlowSample sample(const Vec2& x, double t) const override;
+  void velocities(const Eigen::Matrix2Xd& points, double t, Eigen::Matrix2Xd& out) const override;
+  void samples(const Eigen::Matrix2Xd& points, double t, Eigen::Matrix2Xd& velocity,
+               Eigen::Matrix4Xd& gradient) const override;
   std::string describe() const override;
 
  private:
   double peak_velocity_;
+  double slope_;  // 4 peak_velocity / reference_length (1/s)
   double centre_height_;
   double reference_length_;
 };
@@ -92,6 +107,7 @@ class TransformedFlow final : public FlowField {
   TransformedFlow(FlowPtr original, double rotation, Vec2 translation);
   Vec2 velocity(const Vec2& x, double t) const override;
   FlowSample sample(const Vec2& x, double t) const override;
+  void velocities(const Eigen::Matrix2Xd& points, double t, Eigen::Matrix2Xd& out) const override;
   bool is_steady() const override { return original_->is_steady(); }
   std::string describe() const override;
 

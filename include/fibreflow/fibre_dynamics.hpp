@@ -49,17 +49,23 @@ class FibreDynamics {
   /// qdot at (q, t). Throws NumericalFailure for a singular resistance
   /// matrix or a non-finite result.
   ///
-  /// M = [R C; C^T D] with the modal block D constant (docs/model-notes.md),
-  /// so the solve eliminates the modes with the precomputed D^{-1} and
-  /// factors only the 3 x 3 Schur complement S = R - C D^{-1} C^T, which is
-  /// symmetric positive definite whenever M is.
+  /// In the body frame M = [R C; C^T D] with C and D constant
+  /// (docs/model-notes.md), so the solve eliminates the modes with the
+  /// precomputed D^{-1} and factors only the 3 x 3 Schur complement
+  /// S = R - C D^{-1} C^T, symmetric positive definite whenever M is.
   void velocity(const Eigen::VectorXd& q, double t, Eigen::VectorXd& qdot);
+
+  /// d qdot/dq at (q, t) (n x n) = M^{-1} d/dq [F - M qdot - G q], with
+  /// qdot from velocity() (reused when the last call was at the same q and
+  /// t). Returns false, leaving `jacobian` untouched, when a constraint or
+  /// an extra force source is installed: those are differenced instead.
+  bool velocity_jacobian(const Eigen::VectorXd& q, double t, Eigen::MatrixXd& jacobian);
 
   /// Generalized force on the right-hand side, F - G q + Q_c, from the last
   /// call of velocity() (for power-balance diagnostics).
   const Eigen::VectorXd& last_generalized_force() const { return rhs_; }
   const Eigen::VectorXd& last_fluid_force() const { return fluid_force_; }
-  const Eigen::MatrixXd& last_resistance_matrix() const { return resistance_matrix_; }
+  Eigen::MatrixXd last_resistance_matrix() const;
 
   long evaluations() const { return evaluations_; }
 
@@ -73,11 +79,15 @@ class FibreDynamics {
   std::shared_ptr<const VelocityConstraint> constraint_;
   Eigen::LLT<Eigen::Matrix3d> cholesky_;
   AssemblyWorkspace workspace_;
-  Eigen::MatrixXd resistance_matrix_;
+  BodyFrameSystem body_;
   Eigen::VectorXd fluid_force_;
   Eigen::VectorXd rhs_;
-  Eigen::Matrix3Xd coupling_times_inverse_;  // C D^{-1}, 3 x m
-  Eigen::VectorXd modal_rhs_;                // b_m - C^T qdot_rigid, m
+  // The state of the last velocity() call, whose factorisation is held.
+  Eigen::VectorXd last_q_, last_qdot_;
+  double last_t_ = 0.0;
+  bool have_last_ = false;
+  Eigen::MatrixXd residual_jacobian_;  // B, n x n
+  Eigen::VectorXd column_in_, column_;
   long evaluations_ = 0;
 };
 
@@ -89,6 +99,7 @@ class FibreOdeSystem final : public OdeSystem {
   explicit FibreOdeSystem(FibreDynamics& dynamics);
   int size() const override { return static_cast<int>(scale_.size()); }
   void rhs(const double* y, double t, double* dydt) override;
+  bool jacobian(const double* y, double t, double* dfdy) override;
   bool is_autonomous() const override { return dynamics_.flow().is_steady(); }
   std::vector<double> physical_state(const double* y) const override;
 
@@ -99,6 +110,7 @@ class FibreOdeSystem final : public OdeSystem {
   FibreDynamics& dynamics_;
   Eigen::VectorXd scale_;
   Eigen::VectorXd q_, qdot_;
+  Eigen::MatrixXd jacobian_;
 };
 
 }  // namespace fibreflow

@@ -46,12 +46,24 @@ Eigen::Vector3d placement_from_centre_of_curvature(const CircularArc& shape, con
 
 /// Scratch storage for one assembly; one per thread of evaluation.
 struct AssemblyWorkspace {
-  Eigen::Matrix2Xd points;           // R(s_k), 2 x N
-  Eigen::Matrix2Xd velocities;       // U(R(s_k), t), 2 x N
-  Eigen::Matrix3Xd normal_rows;      // J_j(s_k).n for the rigid coordinates, 3 x N
-  Eigen::Matrix3Xd tangential_rows;  // J_j(s_k).t for the rigid coordinates, 3 x N
-  Eigen::Matrix3Xd coupling;         // rigid x modal block of M, 3 x m
-  Eigen::VectorXd modal_force;       // modal part of F, m
+  Eigen::VectorXd deflection;   // u(s_k), N
+  Eigen::Matrix2Xd points;      // R(s_k), 2 x N
+  Eigen::Matrix2Xd velocities;  // U(R(s_k), t), 2 x N
+  // For residual_jacobian:
+  Eigen::VectorXd deflection_rate;  // udot(s_k), N
+  Eigen::Matrix4Xd gradients;       // grad U(R(s_k), t), 4 x N
+  Eigen::MatrixXd node_terms;       // N x 7: per-node weights of the modal blocks
+};
+
+/// The equations of motion M qdot = F - G q in the body frame (rotated by
+/// -phi: x_body = T^T x with T = diag(Rot(phi), 1, I)), where the coupling
+/// and modal blocks of M are constant (FibreModel::coupling_body,
+/// modal_block) and only the rigid block and F change with q.
+struct BodyFrameSystem {
+  double cos_phi = 1.0;
+  double sin_phi = 0.0;
+  Eigen::Matrix3d rigid = Eigen::Matrix3d::Zero();  // rigid block of M_body
+  Eigen::VectorXd force;                            // F_body, n
 };
 
 /// Composite Gauss-Legendre rule along the fibre (docs/numerics.md).
@@ -107,6 +119,23 @@ class FibreModel {
   void assemble(const Eigen::VectorXd& q, double t, const FlowField& flow,
                 AssemblyWorkspace& workspace, Eigen::MatrixXd& resistance_matrix,
                 Eigen::VectorXd& fluid_force) const;
+  /// The same in the body frame: what FibreDynamics solves.
+  void assemble_body(const Eigen::VectorXd& q, double t, const FlowField& flow,
+                     AssemblyWorkspace& workspace, BodyFrameSystem& system) const;
+  /// M (world frame) from its body-frame rigid block at angle phi.
+  Eigen::MatrixXd resistance_matrix(const BodyFrameSystem& system) const;
+  /// Constant pieces of M_body: the coupling C (3 x m), C D^{-1} (3 x m)
+  /// and C D^{-1} C^T (3 x 3), with D the modal block.
+  const Eigen::Matrix3Xd& coupling_body() const { return coupling_body_; }
+  const Eigen::Matrix3Xd& coupling_times_modal_inverse() const { return coupling_times_inverse_; }
+  const Eigen::Matrix3d& schur_offset() const { return schur_offset_; }
+  /// B = d/dq [F(q, t) - M(q) qdot - G q] at fixed qdot (n x n): with the
+  /// equations of motion M qdot = F - G q, the Jacobian of the velocity is
+  /// d qdot/dq = M^{-1} B. Needs grad U of the flow (FlowField::sample);
+  /// derivation in docs/model-notes.md.
+  void residual_jacobian(const Eigen::VectorXd& q, const Eigen::VectorXd& qdot, double t,
+                         const FlowField& flow, AssemblyWorkspace& workspace,
+                         Eigen::MatrixXd& B) const;
   /// Inverse of the constant modal block k_n int sin_i sin_j ds (m x m,
   /// symmetric positive definite), factored once at construction.
   const Eigen::MatrixXd& modal_block_inverse() const { return modal_block_inverse_; }
@@ -121,14 +150,31 @@ class FibreModel {
   // Quadrature tables on the rest shape (body frame), N nodes.
   Eigen::VectorXd nodes_;
   Eigen::VectorXd weights_;
-  Eigen::VectorXd normal_weights_;      // k_n w_k
-  Eigen::VectorXd tangential_weights_;  // k_t w_k
-  Eigen::Matrix2Xd rest_positions_;     // rho(s_k)
-  Eigen::Matrix2Xd rest_tangents_;      // tau(s_k)
-  Eigen::Matrix2Xd rest_normals_;       // nu(s_k)
-  Eigen::MatrixXd basis_;               // sin(i pi (s_k + L/2)/L), m x N
-  Eigen::MatrixXd modal_block_;         // k_n int sin_i sin_j ds, m x m (constant)
+  Eigen::Matrix2Xd rest_positions_;  // rho(s_k)
+  Eigen::Matrix2Xd rest_tangents_;   // tau(s_k)
+  Eigen::Matrix2Xd rest_normals_;    // nu(s_k)
+  Eigen::MatrixXd basis_;            // sin(i pi (s_k + L/2)/L), m x N
+  Eigen::MatrixXd modal_block_;      // k_n int sin_i sin_j ds, m x m (constant)
   Eigen::MatrixXd modal_block_inverse_;
+  // The assembly in the body frame (docs/model-notes.md#body-frame-assembly):
+  // the rows a = J.n are constant there and b = J.t depends on u only
+  // through b_phi = perp(rho).tau + sigma u, sigma = perp(nu).tau, so M is
+  // a quadratic polynomial in eta with these constant coefficients.
+  Eigen::MatrixXd shapes_by_node_;           // basis_ transposed, N x m
+  Eigen::VectorXd rest_x_, rest_y_;          // rho(s_k) components, N
+  Eigen::VectorXd normal_x_, normal_y_;      // nu(s_k)
+  Eigen::VectorXd tangent_x_, tangent_y_;    // tau(s_k)
+  Eigen::VectorXd normal_weights_;           // k_n w_k
+  Eigen::VectorXd tangential_weights_;       // k_t w_k
+  Eigen::VectorXd normal_arm_;               // k_n w_k perp(rho).nu (the a_phi load weight)
+  Eigen::VectorXd tangential_arm_;           // k_t w_k perp(rho).tau
+  Eigen::VectorXd tangential_sigma_;         // k_t w_k sigma_k
+  Eigen::Matrix3d rigid_block_0_;            // M_rigid at eta = 0, body frame
+  Eigen::Matrix3Xd rigid_linear_;            // sum_k k_t w sigma S_i b0_k, 3 x m
+  Eigen::MatrixXd rigid_quadratic_;          // sum_k k_t w sigma^2 S_i S_j, m x m
+  Eigen::Matrix3Xd coupling_body_;           // sum_k k_n w a_k S_i, 3 x m (constant)
+  Eigen::Matrix3Xd coupling_times_inverse_;  // C D^{-1}
+  Eigen::Matrix3d schur_offset_;             // C D^{-1} C^T
 };
 
 /// The fibre at fixed arc lengths s_k, with the rest geometry and mode

@@ -32,6 +32,12 @@ class FlowField {
   /// Fields that can do better than a loop (gridded lookups) override it.
   virtual void velocities(const Eigen::Matrix2Xd& points, double t, Eigen::Matrix2Xd& out) const;
 
+  /// U and grad U at many points: velocities to the columns of `velocity`
+  /// (2 x N), gradients to those of `gradient` (4 x N: G_00, G_10, G_01,
+  /// G_11, the 2 x 2 matrix column by column).
+  virtual void samples(const Eigen::Matrix2Xd& points, double t, Eigen::Matrix2Xd& velocity,
+                       Eigen::Matrix4Xd& gradient) const;
+
   /// True when U does not depend on t (lets integrators skip dU/dt).
   virtual bool is_steady() const { return true; }
   /// Short human-readable description for logs and summaries.

@@ -3,8 +3,9 @@
 // flow) and imported ones (CSV, VTK legacy) both become a GriddedFlowField.
 //
 // Velocity is interpolated bilinearly in the cell that holds the point, so
-// it is continuous everywhere; the gradient is taken at the nodes by finite
-// differences and interpolated the same way, so it is continuous too.
+// it is continuous everywhere; the gradient is the interpolant's own
+// derivative in that cell (it jumps across cell edges), so the Jacobian of
+// the fibre's equations of motion is exact for the field it moves in.
 // Solid nodes carry zero velocity (walls at rest); points outside the grid
 // see zero velocity and `contains` is false there.
 #pragma once
@@ -33,6 +34,9 @@ class GriddedFlowField final : public FlowField {
 
   Vec2 velocity(const Vec2& x, double t) const override;
   FlowSample sample(const Vec2& x, double t) const override;
+  void velocities(const Eigen::Matrix2Xd& points, double t, Eigen::Matrix2Xd& out) const override;
+  void samples(const Eigen::Matrix2Xd& points, double t, Eigen::Matrix2Xd& velocity,
+               Eigen::Matrix4Xd& gradient) const override;
   std::string describe() const override { return description_; }
 
   bool contains(const Vec2& x) const;
@@ -41,10 +45,11 @@ class GriddedFlowField final : public FlowField {
   const NodalField& field() const { return field_; }
 
  private:
-  // Cell index and local coordinates of x; false outside the grid.
+  // Cell index and local coordinates of x, searched from the cell (i, j)
+  // given; false outside the grid.
   bool locate(const Vec2& x, int& i, int& j, double& s, double& t) const;
+  FlowSample sample_in_cell(int i, int j, double s, double t) const;
   NodalField field_;
-  Eigen::ArrayXXd dudx_, dudy_, dvdx_, dvdy_;
   std::string description_;
 };
 

@@ -6,8 +6,14 @@
 //   cash-karp54  Cash-Karp Runge-Kutta 5(4), the thesis's method; steps are
 //                shortened to land on output times.
 //   dopri5       Dormand-Prince 5(4) with dense output.
-//   rosenbrock4  Kaps-Rentrop 4(3) Rosenbrock method, L-stable, for the stiff
-//                modal equations; dense output; finite-difference Jacobian.
+//   rosenbrock4  Odeint's 6-stage Rosenbrock method of order 4(3) (Hairer &
+//                Wanner's RODAS4 coefficients), L-stable; dense output.
+//   rodas4       the same RODAS4 method on Eigen, with the error in the RMS
+//                norm (as Hairer's codes and SciPy); dense output. The
+//                default: Odeint's uBLAS linear algebra and max-norm step
+//                control cost it steps and time (docs/performance.md).
+// The Rosenbrock methods take the system's own Jacobian when it has one
+// (OdeSystem::jacobian) and difference the right-hand side otherwise.
 #pragma once
 
 #include <string>
@@ -15,7 +21,7 @@
 
 namespace fibreflow {
 
-enum class IntegrationMethod { cash_karp54, dopri5, rosenbrock4 };
+enum class IntegrationMethod { cash_karp54, dopri5, rosenbrock4, rodas4 };
 
 std::string to_string(IntegrationMethod method);
 /// Throws std::invalid_argument for an unknown name.
@@ -27,6 +33,9 @@ class OdeSystem {
   virtual ~OdeSystem() = default;
   virtual int size() const = 0;
   virtual void rhs(const double* y, double t, double* dydt) = 0;
+  /// df/dy at (y, t) into `dfdy` (n x n, column-major) when the system can
+  /// compute it directly; false leaves it to finite differences of rhs().
+  virtual bool jacobian(const double* /*y*/, double /*t*/, double* /*dfdy*/) { return false; }
   /// True when f does not depend on t explicitly.
   virtual bool is_autonomous() const { return false; }
   /// y expressed in the user's variables, for failure reports.
@@ -34,7 +43,7 @@ class OdeSystem {
 };
 
 struct IntegratorSettings {
-  IntegrationMethod method = IntegrationMethod::rosenbrock4;
+  IntegrationMethod method = IntegrationMethod::rodas4;
   double relative_tolerance = 1e-6;
   double absolute_tolerance = 1e-9;
   double initial_step = 0.0;  // s; 0 chooses one from the tolerances
@@ -48,7 +57,8 @@ struct IntegrationStats {
   long accepted_steps = 0;
   long rejected_steps = 0;
   long rhs_evaluations = 0;       // including those spent on Jacobians
-  long jacobian_evaluations = 0;  // finite-difference Jacobians (rosenbrock4)
+  long jacobian_evaluations = 0;  // Jacobians (Rosenbrock methods), of which
+  long analytic_jacobians = 0;    // ... came from OdeSystem::jacobian
   double last_step_size = 0.0;
 };
 
