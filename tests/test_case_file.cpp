@@ -58,7 +58,7 @@ TEST(CaseFile, ValidCaseIsReadWithDefaults) {
   EXPECT_EQ(c.fibre.quadrature.points, 32);
   EXPECT_EQ(c.fluid.resistance, "cox");
   EXPECT_DOUBLE_EQ(c.fluid.viscosity, 1e-3);
-  EXPECT_EQ(c.integrator.method, IntegrationMethod::rosenbrock4);
+  EXPECT_EQ(c.integrator.method, IntegrationMethod::rodas4);
   EXPECT_DOUBLE_EQ(c.initial.placement(2), std::numbers::pi / 2);
   EXPECT_EQ(c.output.times.size(), 201u);  // default: 200 intervals
   EXPECT_DOUBLE_EQ(c.output.times.back(), 0.01);

@@ -103,7 +103,8 @@ TEST_P(Methods, MeetTheirToleranceAndLandOnOutputTimes) {
 INSTANTIATE_TEST_SUITE_P(All, Methods,
                          ::testing::Values(IntegrationMethod::cash_karp54,
                                            IntegrationMethod::dopri5,
-                                           IntegrationMethod::rosenbrock4),
+                                           IntegrationMethod::rosenbrock4,
+                                           IntegrationMethod::rodas4),
                          [](const auto& test_info) {
                            std::string name = to_string(test_info.param);
                            name.erase(std::remove(name.begin(), name.end(), '-'), name.end());
@@ -124,6 +125,58 @@ TEST(Integrator, RosenbrockTakesFarFewerStepsOnAStiffProblem) {
     steps[index++] = integrate(system, y, 0.0, outputs, settings, collector).accepted_steps;
   }
   EXPECT_GT(steps[0], 50 * steps[1]);
+}
+
+/// LinearSystem with its exact Jacobian.
+class LinearSystemWithJacobian final : public OdeSystem {
+ public:
+  explicit LinearSystemWithJacobian(double decay) : decay_(decay) {}
+  int size() const override { return 3; }
+  void rhs(const double* y, double, double* dydt) override {
+    dydt[0] = -decay_ * y[0];
+    dydt[1] = y[2];
+    dydt[2] = -y[1];
+  }
+  bool jacobian(const double*, double, double* dfdy) override {
+    Eigen::Map<Eigen::Matrix3d> J(dfdy);
+    J << -decay_, 0, 0, 0, 0, 1, 0, -1, 0;
+    return true;
+  }
+  bool is_autonomous() const override { return true; }
+
+ private:
+  double decay_;
+};
+
+TEST(Integrator, RosenbrockMethodsTakeTheSystemsJacobian) {
+  // With the system's Jacobian no right-hand side goes to differencing:
+  // rodas4 then costs exactly 1 + 5 per attempted step (the step's slope
+  // and five stages) plus one for the starting step size, and the answer
+  // is the differenced run's to within the tolerance.
+  std::vector<double> outputs = {0.0, 10.0};
+  IntegratorSettings settings;
+  settings.method = IntegrationMethod::rodas4;
+  LinearSystemWithJacobian exact(1e3);
+  LinearSystem differenced(1e3);
+  std::vector<double> y_exact = {1.0, 0.0, 1.0}, y_differenced = y_exact;
+  Collector collector;
+  const IntegrationStats stats = integrate(exact, y_exact, 0.0, outputs, settings, collector);
+  EXPECT_EQ(stats.analytic_jacobians, stats.jacobian_evaluations);
+  EXPECT_EQ(stats.jacobian_evaluations, stats.accepted_steps);
+  EXPECT_EQ(stats.rhs_evaluations,
+            1 + stats.accepted_steps + 5 * (stats.accepted_steps + stats.rejected_steps));
+  const IntegrationStats fd =
+      integrate(differenced, y_differenced, 0.0, outputs, settings, collector);
+  EXPECT_EQ(fd.analytic_jacobians, 0);
+  EXPECT_EQ(fd.rhs_evaluations, stats.rhs_evaluations + 3 * fd.jacobian_evaluations);
+  for (int i = 0; i < 3; ++i) EXPECT_NEAR(y_exact[i], y_differenced[i], 1e-7);
+  for (auto method : {IntegrationMethod::rosenbrock4}) {
+    settings.method = method;
+    std::vector<double> y = {1.0, 0.0, 1.0};
+    const IntegrationStats odeint = integrate(exact, y, 0.0, outputs, settings, collector);
+    EXPECT_EQ(odeint.analytic_jacobians, odeint.jacobian_evaluations);
+    for (int i = 0; i < 3; ++i) EXPECT_NEAR(y[i], y_exact[i], 1e-6);
+  }
 }
 
 class BlowUp final : public OdeSystem {

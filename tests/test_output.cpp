@@ -90,7 +90,7 @@ TEST_F(OutputTest, RunWritesSeriesShapesVtkAndSummary) {
   const auto summary = nlohmann::json::parse(read_text(folder_ / "summary.json"));
   EXPECT_EQ(summary["status"], "completed");
   EXPECT_EQ(summary["inputs"]["fibre"]["modes"], 2);
-  EXPECT_EQ(summary["integrator"]["method"], "rosenbrock4");
+  EXPECT_EQ(summary["integrator"]["method"], "rodas4");
   EXPECT_GT(summary["statistics"]["rhs_evaluations"].get<long>(), 0);
   EXPECT_GT(summary["statistics"]["accepted_steps"].get<long>(), 0);
   EXPECT_TRUE(summary["statistics"].contains("wall_time_s"));

@@ -67,7 +67,8 @@ TEST_P(RigidShear, FollowsCotPhiPlusGt) {
 INSTANTIATE_TEST_SUITE_P(Methods, RigidShear,
                          ::testing::Values(IntegrationMethod::cash_karp54,
                                            IntegrationMethod::dopri5,
-                                           IntegrationMethod::rosenbrock4),
+                                           IntegrationMethod::rosenbrock4,
+                                           IntegrationMethod::rodas4),
                          [](const auto& test_info) {
                            std::string name = to_string(test_info.param);
                            name.erase(std::remove(name.begin(), name.end(), '-'), name.end());
@@ -238,6 +239,98 @@ TEST(Assembly, ResistanceMatrixAndForceMatchFiniteDifferenceJacobians) {
   EXPECT_LT((M - M.transpose()).norm(), 1e-14 * M.norm());
   Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(M);
   EXPECT_GT(eigen.eigenvalues().minCoeff(), 0.0);
+}
+
+// The analytic Jacobian d qdot/dq (FibreModel::residual_jacobian) against
+// central differences of the velocity, on the scaled state the integrators
+// see, for a curled, deflected, moving fibre in flows with every kind of
+// gradient. Central differences with h = 1e-6 are accurate to ~1e-9 of the
+// largest entry (truncation h^2, rounding eps/h); 1e-6 leaves room and is
+// far below an error in any one term (those are O(1) of their entry).
+TEST(Jacobian, AnalyticJacobianMatchesCentralDifferences) {
+  auto model = make_model(3e-3, 0.5 / 3e-3, 3);
+  std::vector<std::pair<std::string, FlowPtr>> flows = {
+      {"rotated shear", std::make_shared<TransformedFlow>(
+                            std::make_shared<SimpleShearFlow>(100.0, 0.0), 0.4, Vec2(1e-4, 2e-4))},
+      {"extension", std::make_shared<PlanarExtensionFlow>(50.0, Vec2(1e-4, -2e-4))},
+      {"Poiseuille", std::make_shared<PoiseuilleChannelFlow>(0.5, 4e-3, 1e-3)},
+      {"validation", std::make_shared<ValidationFlow>(0.1, -5e-3, 3e-3)},
+  };
+  Eigen::VectorXd q(model->dof());
+  q << 2e-4, -1e-4, 0.3, 1e-4, -5e-5, 2e-5;
+  for (const auto& [name, flow] : flows) {
+    FibreDynamics dynamics(model, flow);
+    FibreOdeSystem system(dynamics);
+    const int n = system.size();
+    const std::vector<double> y = system.to_scaled(q);
+    Eigen::MatrixXd analytic(n, n), numeric(n, n);
+    ASSERT_TRUE(system.jacobian(y.data(), 0.0, analytic.data())) << name;
+    for (int j = 0; j < n; ++j) {
+      std::vector<double> plus = y, minus = y;
+      const double h = 1e-6;
+      plus[j] += h;
+      minus[j] -= h;
+      Eigen::VectorXd f_plus(n), f_minus(n);
+      system.rhs(plus.data(), 0.0, f_plus.data());
+      system.rhs(minus.data(), 0.0, f_minus.data());
+      numeric.col(j) = (f_plus - f_minus) / (2 * h);
+    }
+    const double size = numeric.cwiseAbs().maxCoeff();
+    EXPECT_LT((analytic - numeric).cwiseAbs().maxCoeff(), 1e-6 * size) << name << "\nanalytic\n"
+                                                                       << analytic << "\nnumeric\n"
+                                                                       << numeric;
+    // The stiff elastic part is there: the slowest-relaxing mode's rate.
+    EXPECT_LT(analytic(3, 3), 0.0) << name;
+  }
+}
+
+TEST(Jacobian, ConstrainedDynamicsLeaveTheJacobianToDifferences) {
+  // A velocity constraint (wall contact) is not in the analytic Jacobian:
+  // the system says so and the integrator differences instead.
+  class Stop final : public VelocityConstraint {
+   public:
+    void apply(const FibreModel&, const Eigen::VectorXd&,
+               const std::function<void(const Eigen::VectorXd&, Eigen::VectorXd&)>&,
+               Eigen::VectorXd&) const override {}
+  };
+  auto model = make_model(3e-3, 0.5 / 3e-3, 3);
+  FibreDynamics dynamics(model, std::make_shared<SimpleShearFlow>(100.0, 0.0));
+  FibreOdeSystem system(dynamics);
+  std::vector<double> y(system.size(), 0.0);
+  Eigen::MatrixXd J(system.size(), system.size());
+  EXPECT_TRUE(system.jacobian(y.data(), 0.0, J.data()));
+  dynamics.set_constraint(std::make_shared<Stop>());
+  EXPECT_FALSE(system.jacobian(y.data(), 0.0, J.data()));
+}
+
+TEST(Jacobian, AnalyticAndDifferencedJacobiansGiveTheSameTrajectory) {
+  // rodas4 with the analytic Jacobian against Odeint's rosenbrock4 (same
+  // RODAS4 method) with a differenced one, and against cash-karp54: a
+  // curled flexible fibre in shear for G t = 5 at tight tolerances. The
+  // Jacobian changes only the cost, so the end states agree to the
+  // tolerance (1e-9 of L).
+  auto model = make_model(3.6e-3, 1.0 / 6.875e-3, 3, {}, 4.4e-12);
+  auto flow = std::make_shared<SimpleShearFlow>(100.0, 0.0);
+  Eigen::VectorXd q0 = Eigen::VectorXd::Zero(model->dof());
+  q0(2) = pi / 3;
+  IntegratorSettings settings;
+  settings.relative_tolerance = 1e-10;
+  settings.absolute_tolerance = 1e-12;
+  std::vector<Eigen::VectorXd> ends;
+  for (auto method : {IntegrationMethod::rodas4, IntegrationMethod::rosenbrock4,
+                      IntegrationMethod::cash_karp54}) {
+    settings.method = method;
+    const auto run = simulate(model, flow, q0, {0.0, 0.05}, settings);
+    if (method == IntegrationMethod::rodas4) {
+      EXPECT_EQ(run.stats.analytic_jacobians, run.stats.jacobian_evaluations);
+      EXPECT_GT(run.stats.jacobian_evaluations, 0);
+    }
+    ends.push_back(run.states.back());
+  }
+  Eigen::VectorXd scale = Eigen::VectorXd::Constant(model->dof(), 3.6e-3);
+  scale(2) = 1.0;
+  EXPECT_LT((ends[0] - ends[1]).cwiseQuotient(scale).cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_LT((ends[0] - ends[2]).cwiseQuotient(scale).cwiseAbs().maxCoeff(), 1e-9);
 }
 
 TEST(Assembly, PointForceDoesTheVirtualWorkOfItsGeneralizedForce) {

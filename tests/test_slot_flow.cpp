@@ -116,9 +116,53 @@ NodalField linear_field() {
   return f;
 }
 
+TEST(GriddedFlow, GradientIsTheDerivativeOfTheInterpolatedVelocity) {
+  // A field that bilinear interpolation does not reproduce (quadratic and
+  // sine), on an uneven grid. Inside a cell the gradient must be the
+  // derivative of velocity() itself (what makes the fibre Jacobian exact):
+  // central differences with h = 1e-7 stay in the cell and are exact for
+  // the bilinear interpolant up to rounding, ~1e-9 here. The batched calls
+  // must give the single-point answers bit for bit.
+  NodalField f;
+  f.x = {0.0, 0.1, 0.3, 0.7, 1.0};
+  f.y = {-1.0, 0.0, 0.5, 2.0};
+  f.u.resize(5, 4);
+  f.v.resize(5, 4);
+  for (int j = 0; j < 4; ++j)
+    for (int i = 0; i < 5; ++i) {
+      f.u(i, j) = f.x[i] * f.x[i] - std::sin(f.y[j]);
+      f.v(i, j) = f.x[i] * f.y[j] + f.y[j] * f.y[j];
+    }
+  const GriddedFlowField field(f);
+  const std::vector<Vec2> xs = {Vec2(0.05, -0.3), Vec2(0.5, 1.2), Vec2(0.95, 1.9), Vec2(0.2, 0.25),
+                                Vec2(0.65, -0.9)};
+  Eigen::Matrix2Xd points(2, xs.size()), velocity, batch_velocity;
+  Eigen::Matrix4Xd gradient;
+  for (std::size_t k = 0; k < xs.size(); ++k) {
+    points.col(k) = xs[k];
+    const FlowSample s = field.sample(xs[k], 0.0);
+    const double h = 1e-7;
+    for (int d = 0; d < 2; ++d) {
+      const Vec2 dx = Vec2::Unit(d) * h;
+      const Vec2 numeric =
+          (field.velocity(xs[k] + dx, 0.0) - field.velocity(xs[k] - dx, 0.0)) / (2 * h);
+      EXPECT_NEAR(s.gradient(0, d), numeric.x(), 1e-7) << "point " << k;
+      EXPECT_NEAR(s.gradient(1, d), numeric.y(), 1e-7) << "point " << k;
+    }
+  }
+  field.samples(points, 0.0, velocity, gradient);
+  field.velocities(points, 0.0, batch_velocity);
+  for (std::size_t k = 0; k < xs.size(); ++k) {
+    const FlowSample s = field.sample(xs[k], 0.0);
+    EXPECT_EQ(velocity.col(k), s.velocity);
+    EXPECT_EQ(batch_velocity.col(k), s.velocity);
+    EXPECT_EQ(gradient.col(k), Eigen::Map<const Eigen::Vector4d>(s.gradient.data()));
+  }
+}
+
 TEST(GriddedFlow, InterpolatesLinearFieldsExactly) {
-  // Bilinear interpolation reproduces a linear field; the finite-difference
-  // node gradients are exact for it too.
+  // Bilinear interpolation reproduces a linear field, and its derivative is
+  // the field's gradient.
   const GriddedFlowField field(linear_field());
   for (const Vec2& x : {Vec2(0.05, -0.3), Vec2(0.5, 1.2), Vec2(0.99, 1.99), Vec2(0.3, 0.5)}) {
     const FlowSample s = field.sample(x, 0.0);

@@ -5,7 +5,7 @@ For each case file, both implementations integrate the same fibre, flow and
 initial state to the case's end time at the case's tolerances:
 
 * C++: `fibreflow run` with each of its methods (cash-karp54, dopri5,
-  rosenbrock4); time = the smallest statistics.integration_wall_time_s of --repeats runs
+  rosenbrock4, rodas4); time = the smallest statistics.integration_wall_time_s of --repeats runs
   (integration plus the engine's own output writing and contact watch; the
   case files write only the end state).
 * peer: solve_ivp with RK45, LSODA, BDF and Radau; time = the fastest of
@@ -21,7 +21,7 @@ integrator keeps its local error per step within one weight (Boost.Odeint in
 the max norm, SciPy in the RMS norm, up to sqrt(n) looser); global errors of
 these dissipative runs stay within a few weights, so two correct solutions
 agree within d <= 10 (--agreement). A tight-tolerance run of both codes
-(rosenbrock4 and Radau at rtol 1e-10, atol 1e-13) separates the model from
+(rodas4 and Radau at rtol 1e-10, atol 1e-13) separates the model from
 the integration: measured in the weights of the working tolerances, the two
 tight solutions must agree within d <= 0.1 (the models are the same to far
 below what the working tolerances resolve), and every method's error against
@@ -44,10 +44,10 @@ import fibre_scipy
 HERE = pathlib.Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
 DEFAULT_CASES = [HERE / "cases" / "shear_curled_m3.toml", HERE / "cases" / "slot_trajectory.toml"]
-CPP_METHODS = ("cash-karp54", "dopri5", "rosenbrock4")
+CPP_METHODS = ("cash-karp54", "dopri5", "rosenbrock4", "rodas4")
 PEER_METHODS = ("RK45", "LSODA", "BDF", "Radau")
 TIGHT = {"rtol": 1e-10, "atol": 1e-13}
-CPP_TIGHT_METHOD, PEER_TIGHT_METHOD = "rosenbrock4", "Radau"
+CPP_TIGHT_METHOD, PEER_TIGHT_METHOD = "rodas4", "Radau"
 MODEL_AGREEMENT = 0.1  # tight-run difference, in weights of the working tolerances
 
 
