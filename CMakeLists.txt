@@ -22,6 +22,7 @@ find_package(fmt REQUIRED)
 find_package(tomlplusplus REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
+find_package(SUNDIALS 6 REQUIRED)
 
 add_subdirectory(src)
 add_subdirectory(apps)

@@ -67,40 +67,6 @@ BENCHMARK(BM_ValidationTrajectory)
     ->Arg(static_cast<int>(IntegrationMethod::rosenbrock4))
     ->Unit(benchmark::kMicrosecond);
 
-// The peer comparison's shear case (bench/peer/cases/shear_curled_m3.toml)
-// in-process: a curled kraft fibre (3.6 mm, 30 deg arc, m = 3) in simple
-// shear G = 100 1/s for G t = 5, tolerances 1e-6 / 1e-9, end state only.
-void BM_PeerShearTrajectory(benchmark::State& state) {
-  const auto method = static_cast<IntegrationMethod>(state.range(0));
-  const double length = 3.6e-3;
-  FibreProperties properties{CircularArc(length, 1.0 / 6.875e-3), 3e-5, 4.4e-12, 3};
-  auto model = std::make_shared<FibreModel>(properties, cox_coefficients(1e-3, length, 3e-5),
-                                            FibreModel::default_quadrature(3));
-  FlowPtr flow = std::make_shared<SimpleShearFlow>(100.0, 0.0);
-  IntegratorSettings settings;
-  settings.method = method;
-  IntegrationStats stats;
-  for (auto _ : state) {
-    FibreDynamics dynamics(model, flow);
-    FibreOdeSystem system(dynamics);
-    Eigen::VectorXd q0 = Eigen::VectorXd::Zero(model->dof());
-    q0(2) = std::numbers::pi / 3;
-    std::vector<double> y = system.to_scaled(q0);
-    Discard discard;
-    stats = integrate(system, y, 0.0, {0.05}, settings, discard);
-    benchmark::DoNotOptimize(y.data());
-  }
-  state.SetLabel(to_string(method));
-  state.counters["steps"] = static_cast<double>(stats.accepted_steps);
-  state.counters["rhs"] = static_cast<double>(stats.rhs_evaluations);
-  state.counters["jacobians"] = static_cast<double>(stats.jacobian_evaluations);
-}
-BENCHMARK(BM_PeerShearTrajectory)
-    ->Arg(static_cast<int>(IntegrationMethod::cash_karp54))
-    ->Arg(static_cast<int>(IntegrationMethod::rosenbrock4))
-    ->Arg(static_cast<int>(IntegrationMethod::rodas4))
-    ->Unit(benchmark::kMicrosecond);
-
 // One analytic Jacobian d qdot/dq (after the velocity at the same state),
 // against which a finite-difference one costs n + 1 right-hand sides.
 void BM_Jacobian(benchmark::State& state) {

@@ -4,9 +4,12 @@
 #include <benchmark/benchmark.h>
 
 #include <filesystem>
+#include <string>
 #include <vector>
 
 #include "fibreflow/case_file.hpp"
+#include "fibreflow/fibre_dynamics.hpp"
+#include "fibreflow/integrator.hpp"
 #include "fibreflow/screening.hpp"
 #include "fibreflow/slot_flow.hpp"
 
@@ -43,6 +46,64 @@ void BM_CriticalHeightSearch(benchmark::State& state) {
   state.counters["trials"] = static_cast<double>(trials);
 }
 BENCHMARK(BM_CriticalHeightSearch)->Unit(benchmark::kMillisecond)->Iterations(3);
+
+// The peer comparison's cases (bench/peer/cases/*.toml) in-process, as
+// `fibreflow run` integrates them but warm and without writing files: the
+// fibre, the flow (cached) and the contact watch made once; each iteration
+// integrates the case with the watch locating contacts after every step.
+// bench/peer/compare.py takes its C++ times from here (like SciPy's, the
+// fastest of repeated calls in one process).
+class WatchObserver final : public IntegrationObserver {
+ public:
+  WatchObserver(ContactWatch& watch, const FibreOdeSystem& system)
+      : watch_(watch), system_(system) {}
+  void at_output(double, const std::vector<double>& y, double) override {
+    benchmark::DoNotOptimize(y.data());
+  }
+  bool locates_events() const override { return watch_.active(); }
+  double locate_event(const StepInterpolant& step) override { return watch_.locate(step, system_); }
+
+ private:
+  ContactWatch& watch_;
+  const FibreOdeSystem& system_;
+};
+
+void peer_trajectory(benchmark::State& state, const std::string& case_name) {
+  const std::filesystem::path case_file = std::filesystem::path(FIBREFLOW_SOURCE_DIR) / "bench" /
+                                          "peer" / "cases" / (case_name + ".toml");
+  CaseDescription c = read_case_file(case_file);
+  c.integrator.method = static_cast<IntegrationMethod>(state.range(0));
+  const auto model = make_fibre_model(c);
+  const FlowPtr flow = make_flow(c.flow);
+  const Eigen::VectorXd q0 = initial_state(c);
+  IntegrationStats stats;
+  for (auto _ : state) {
+    FibreDynamics dynamics(model, flow);
+    ContactWatch watch(c, model, *flow, q0, c.contact.rule, false);
+    watch.install(dynamics);
+    FibreOdeSystem system(dynamics);
+    std::vector<double> y = system.to_scaled(q0);
+    WatchObserver observer(watch, system);
+    stats = integrate(system, y, c.start_time, {c.end_time}, c.integrator, observer);
+    benchmark::DoNotOptimize(y.data());
+  }
+  state.SetLabel(case_name + " " + to_string(c.integrator.method));
+  state.counters["steps"] = static_cast<double>(stats.accepted_steps);
+  state.counters["rhs"] = static_cast<double>(stats.rhs_evaluations);
+  state.counters["jacobians"] = static_cast<double>(stats.jacobian_evaluations);
+}
+
+void BM_PeerShearTrajectory(benchmark::State& state) { peer_trajectory(state, "shear_curled_m3"); }
+void BM_PeerSlotTrajectory(benchmark::State& state) { peer_trajectory(state, "slot_trajectory"); }
+void peer_methods(benchmark::internal::Benchmark* b) {
+  for (auto method : {IntegrationMethod::cash_karp54, IntegrationMethod::dopri5,
+                      IntegrationMethod::rosenbrock4, IntegrationMethod::rodas4,
+                      IntegrationMethod::cvode_bdf})
+    b->Arg(static_cast<int>(method));
+  b->Unit(benchmark::kMicrosecond);
+}
+BENCHMARK(BM_PeerShearTrajectory)->Apply(peer_methods);
+BENCHMARK(BM_PeerSlotTrajectory)->Apply(peer_methods);
 
 // One lookup in the gridded slot field (the cached default field):
 // velocity alone, and velocity with its gradient, at 4096 points spread

@@ -24,7 +24,9 @@ target_include_directories(fibreflow_core PUBLIC ${PROJECT_SOURCE_DIR}/include
 target_link_libraries(fibreflow_core
   PUBLIC Eigen3::Eigen fmt::fmt
   PUBLIC nlohmann_json::nlohmann_json
-  PRIVATE Boost::headers tomlplusplus::tomlplusplus fibreflow_warnings fibreflow_sanitizers)
+  PRIVATE Boost::headers tomlplusplus::tomlplusplus fibreflow_warnings fibreflow_sanitizers
+          SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared SUNDIALS::sunmatrixdense_shared
+          SUNDIALS::sunlinsoldense_shared)
 target_compile_features(fibreflow_core PUBLIC cxx_std_20)
 
 # The node loops of the assembly carry `#pragma omp simd` reductions:

@@ -59,11 +59,19 @@ void UniformFlow::velocities(const Eigen::Matrix2Xd& points, double t,
 }
 void SimpleShearFlow::samples(const Eigen::Matrix2Xd& points, double t, Eigen::Matrix2Xd& velocity,
                               Eigen::Matrix4Xd& gradient) const {
-  samples_at(*this, points, t, velocity, gradient);
+  velocities(points, t, velocity);
+  gradient.setZero(4, points.cols());
+  gradient.row(2).setConstant(shear_rate_);  // G_xy
 }
-void SimpleShearFlow::velocities(const Eigen::Matrix2Xd& points, double t,
+void SimpleShearFlow::velocities(const Eigen::Matrix2Xd& points, double,
                                  Eigen::Matrix2Xd& out) const {
-  velocities_at(*this, points, t, out);
+  out.resize(2, points.cols());
+  const double* x = points.data();
+  double* u = out.data();
+  for (Eigen::Index k = 0; k < points.cols(); ++k) {
+    u[2 * k] = shear_rate_ * (x[2 * k + 1] - reference_height_);
+    u[2 * k + 1] = 0.0;
+  }
 }
 void PlanarExtensionFlow::samples(const Eigen::Matrix2Xd& points, double t,
                                   Eigen::Matrix2Xd& velocity, Eigen::Matrix4Xd& gradient) const {
@@ -83,11 +91,20 @@ void PoiseuilleChannelFlow::velocities(const Eigen::Matrix2Xd& points, double t,
 }
 void ValidationFlow::samples(const Eigen::Matrix2Xd& points, double t, Eigen::Matrix2Xd& velocity,
                              Eigen::Matrix4Xd& gradient) const {
-  samples_at(*this, points, t, velocity, gradient);
+  velocities(points, t, velocity);
+  gradient.setZero(4, points.cols());
+  for (Eigen::Index k = 0; k < points.cols(); ++k)
+    gradient(2, k) = points(1, k) >= centre_height_ ? slope_ : -slope_;  // G_xy
 }
-void ValidationFlow::velocities(const Eigen::Matrix2Xd& points, double t,
+void ValidationFlow::velocities(const Eigen::Matrix2Xd& points, double,
                                 Eigen::Matrix2Xd& out) const {
-  velocities_at(*this, points, t, out);
+  out.resize(2, points.cols());
+  const double* x = points.data();
+  double* u = out.data();
+  for (Eigen::Index k = 0; k < points.cols(); ++k) {
+    u[2 * k] = slope_ * std::abs(x[2 * k + 1] - centre_height_) - peak_velocity_;
+    u[2 * k + 1] = 0.0;
+  }
 }
 void TransformedFlow::velocities(const Eigen::Matrix2Xd& points, double t,
                                  Eigen::Matrix2Xd& out) const {

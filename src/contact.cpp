@@ -35,6 +35,28 @@ ContactMonitor::ContactMonitor(std::shared_ptr<const FibreModel> model, Walls wa
       radius_(0.5 * model_->properties().diameter),
       time_tolerance_(time_tolerance) {}
 
+namespace {
+
+// Gap between two axis-aligned boxes (x0, x1, y0, y1): a lower bound on the
+// distance between anything inside them.
+double box_gap(const Eigen::Vector4d& a, const Eigen::Vector4d& b) {
+  const double dx = std::max({0.0, a(0) - b(1), b(0) - a(1)});
+  const double dy = std::max({0.0, a(2) - b(3), b(2) - a(3)});
+  return std::hypot(dx, dy);
+}
+
+Eigen::Vector4d segment_box(const Eigen::Vector2d& p, const Eigen::Vector2d& q) {
+  return {std::min(p.x(), q.x()), std::max(p.x(), q.x()), std::min(p.y(), q.y()),
+          std::max(p.y(), q.y())};
+}
+
+}  // namespace
+
+// The smallest distance over every (fibre piece, wall) pair, found in the
+// pairs' order; a pair is skipped when the gap between its bounding boxes
+// already rules it out (gap - radius >= the best so far, or > an upper
+// bound from three fibre points), which leaves the minimum and the pair
+// chosen among equal distances exactly as the full scan's.
 Clearance ContactMonitor::clearance(const Eigen::VectorXd& q) const {
   Clearance best;
   best.value = std::numeric_limits<double>::infinity();
@@ -42,10 +64,25 @@ Clearance ContactMonitor::clearance(const Eigen::VectorXd& q) const {
   Eigen::Matrix2Xd points;
   samples_.points(q, points);
   const double leading_x = points.row(0).maxCoeff();
+  const Eigen::Vector4d fibre_box(points.row(0).minCoeff(), leading_x, points.row(1).minCoeff(),
+                                  points.row(1).maxCoeff());
+  double upper = std::numeric_limits<double>::infinity();
+  for (const WallSegment& wall : walls_.segments) {
+    if (std::find(ignored_.begin(), ignored_.end(), wall.role) != ignored_.end()) continue;
+    for (Eigen::Index k : {Eigen::Index{0}, n / 2, n - 1}) {
+      const Eigen::Vector2d p = points.col(k);
+      upper = std::min(upper, (p - closest_point(wall.start, wall.end, p)).norm() - radius_);
+    }
+  }
   for (std::size_t w = 0; w < walls_.segments.size(); ++w) {
     const WallSegment& wall = walls_.segments[w];
     if (std::find(ignored_.begin(), ignored_.end(), wall.role) != ignored_.end()) continue;
+    const Eigen::Vector4d wall_box = segment_box(wall.start, wall.end);
+    const double wall_gap = box_gap(fibre_box, wall_box) - radius_;
+    if (wall_gap >= best.value || wall_gap > upper) continue;
     for (Eigen::Index k = 0; k + 1 < n; ++k) {
+      const double gap = box_gap(segment_box(points.col(k), points.col(k + 1)), wall_box) - radius_;
+      if (gap >= best.value || gap > upper) continue;
       Eigen::Vector2d on_fibre, on_wall;
       const double d = segment_distance(points.col(k), points.col(k + 1), wall.start, wall.end,
                                         &on_fibre, &on_wall);

@@ -30,10 +30,16 @@ void FibreDynamics::velocity(const Eigen::VectorXd& q, double t, Eigen::VectorXd
   for (int i = 0; i < m; ++i) rhs_(3 + i) -= stiffness(i) * q(3 + i);
   for (const auto& source : force_sources_) source->add_to(*model_, q, t, rhs_);
 
-  cholesky_.compute(body_.rigid - model_->schur_offset());
-  if (cholesky_.info() != Eigen::Success)
+  // S = R - C D^{-1} C^T is symmetric; it is positive definite exactly
+  // when its leading minors are (Sylvester), and then its 3 x 3 inverse by
+  // cofactors is as accurate as a Cholesky solve at this size and cheaper.
+  const Eigen::Matrix3d schur = body_.rigid - model_->schur_offset();
+  const double minor2 = schur(0, 0) * schur(1, 1) - schur(0, 1) * schur(1, 0);
+  const double determinant = schur.determinant();
+  if (!(schur(0, 0) > 0.0 && minor2 > 0.0 && determinant > 0.0))
     throw NumericalFailure("resistance matrix is not positive definite (singular)", t,
                            std::vector<double>(q.data(), q.data() + q.size()));
+  schur_inverse_ = schur.inverse();
   solve(rhs_, qdot);
   if (constraint_) {
     constraint_->apply(
@@ -60,13 +66,7 @@ bool FibreDynamics::velocity_jacobian(const Eigen::VectorXd& q, double t,
     velocity(q, t, qdot);
   }
   model_->residual_jacobian(q, last_qdot_, t, *flow_, workspace_, residual_jacobian_);
-  const int n = model_->dof();
-  jacobian.resize(n, n);
-  for (int l = 0; l < n; ++l) {
-    column_in_ = residual_jacobian_.col(l);
-    solve(column_in_, column_);
-    jacobian.col(l) = column_;
-  }
+  solve_columns(residual_jacobian_, jacobian);
   if (!jacobian.allFinite())
     throw NumericalFailure("non-finite Jacobian (check the flow field's gradient at the fibre)", t,
                            std::vector<double>(q.data(), q.data() + q.size()));
@@ -83,7 +83,7 @@ void FibreDynamics::solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) {
   const Eigen::MatrixXd& modal_inverse = model_->modal_block_inverse();
   Eigen::Vector3d rigid_rhs(c * b(0) + s * b(1), -s * b(0) + c * b(1), b(2));
   for (int i = 0; i < m; ++i) rigid_rhs -= coupling_inverse.col(i) * b(3 + i);
-  const Eigen::Vector3d rigid = cholesky_.solve(rigid_rhs);
+  const Eigen::Vector3d rigid = schur_inverse_ * rigid_rhs;
   x.resize(model_->dof());
   x(0) = c * rigid(0) - s * rigid(1);
   x(1) = s * rigid(0) + c * rigid(1);
@@ -92,6 +92,29 @@ void FibreDynamics::solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) {
     double sum = -coupling_inverse.col(i).dot(rigid);
     for (int j = 0; j < m; ++j) sum += modal_inverse(i, j) * b(3 + j);
     x(3 + i) = sum;
+  }
+}
+
+// solve() for every column of B at once.
+void FibreDynamics::solve_columns(const Eigen::MatrixXd& b, Eigen::MatrixXd& x) const {
+  const int m = model_->modes();
+  const Eigen::Index columns = b.cols();
+  const double c = body_.cos_phi, s = body_.sin_phi;
+  const Eigen::Matrix3Xd& coupling_inverse = model_->coupling_times_modal_inverse();
+  Eigen::Matrix3Xd rigid_rhs(3, columns);
+  rigid_rhs.row(0) = c * b.row(0) + s * b.row(1);
+  rigid_rhs.row(1) = -s * b.row(0) + c * b.row(1);
+  rigid_rhs.row(2) = b.row(2);
+  // Small products: coefficient-wise (lazyProduct), not a blocked GEMM.
+  if (m > 0) rigid_rhs.noalias() -= coupling_inverse.lazyProduct(b.bottomRows(m));
+  const Eigen::Matrix3Xd rigid = schur_inverse_.lazyProduct(rigid_rhs);
+  x.resize(model_->dof(), columns);
+  x.row(0) = c * rigid.row(0) - s * rigid.row(1);
+  x.row(1) = s * rigid.row(0) + c * rigid.row(1);
+  x.row(2) = rigid.row(2);
+  if (m > 0) {
+    x.bottomRows(m).noalias() = model_->modal_block_inverse().lazyProduct(b.bottomRows(m));
+    x.bottomRows(m).noalias() -= coupling_inverse.transpose().lazyProduct(rigid);
   }
 }
 
@@ -117,8 +140,9 @@ bool FibreOdeSystem::jacobian(const double* y, double t, double* dfdy) {
   q_ = Eigen::Map<const Eigen::VectorXd>(y, size()).cwiseProduct(scale_);
   if (!dynamics_.velocity_jacobian(q_, t, jacobian_)) return false;
   // y = q / scale: df_i/dy_j = (dqdot_i/dq_j) scale_j / scale_i.
-  Eigen::Map<Eigen::MatrixXd>(dfdy, size(), size()) =
-      scale_.cwiseInverse().asDiagonal() * jacobian_ * scale_.asDiagonal();
+  const int n = size();
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i < n; ++i) dfdy[i + n * j] = jacobian_(i, j) * scale_(j) / scale_(i);
   return true;
 }
 

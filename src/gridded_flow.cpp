@@ -80,6 +80,13 @@ GriddedFlowField::GriddedFlowField(NodalField field, std::string description)
                                      field_.v(i, j)));
     }
   if (!any_fluid) throw InputError(fmt::format("{}: every node is solid", where));
+  for (std::size_t i = 0; i + 1 < field_.x.size(); ++i)
+    inverse_dx_.push_back(1.0 / (field_.x[i + 1] - field_.x[i]));
+  for (std::size_t j = 0; j + 1 < field_.y.size(); ++j)
+    inverse_dy_.push_back(1.0 / (field_.y[j + 1] - field_.y[j]));
+  nodes_.resize(2, nx * ny);
+  for (Eigen::Index j = 0; j < ny; ++j)
+    for (Eigen::Index i = 0; i < nx; ++i) nodes_.col(i + nx * j) << field_.u(i, j), field_.v(i, j);
 }
 
 bool GriddedFlowField::locate(const Vec2& x, int& i, int& j, double& s, double& t) const {
@@ -89,8 +96,8 @@ bool GriddedFlowField::locate(const Vec2& x, int& i, int& j, double& s, double& 
     return false;
   i = cell_from(X, x.x(), i);
   j = cell_from(Y, x.y(), j);
-  s = (x.x() - X[i]) / (X[i + 1] - X[i]);
-  t = (x.y() - Y[j]) / (Y[j + 1] - Y[j]);
+  s = (x.x() - X[i]) * inverse_dx_[i];
+  t = (x.y() - Y[j]) * inverse_dy_[j];
   return true;
 }
 
@@ -108,32 +115,32 @@ bool GriddedFlowField::in_fluid(const Vec2& x) const {
          !field_.solid(i + 1, j + 1);
 }
 
-namespace {
-inline double bilinear(const Eigen::ArrayXXd& f, int i, int j, double s, double t) {
-  return (1 - s) * (1 - t) * f(i, j) + s * (1 - t) * f(i + 1, j) + (1 - s) * t * f(i, j + 1) +
-         s * t * f(i + 1, j + 1);
+
+Vec2 GriddedFlowField::interpolate(int i, int j, double s, double t) const {
+  const Eigen::Index nx = static_cast<Eigen::Index>(field_.x.size());
+  const Eigen::Index base = i + nx * j;
+  return (1 - t) * ((1 - s) * nodes_.col(base) + s * nodes_.col(base + 1)) +
+         t * ((1 - s) * nodes_.col(base + nx) + s * nodes_.col(base + nx + 1));
 }
-}  // namespace
 
 Vec2 GriddedFlowField::velocity(const Vec2& x, double) const {
   int i = static_cast<int>(field_.x.size()) / 2, j = static_cast<int>(field_.y.size()) / 2;
   double s, t;
   if (!locate(x, i, j, s, t)) return Vec2::Zero();
-  return {bilinear(field_.u, i, j, s, t), bilinear(field_.v, i, j, s, t)};
+  return interpolate(i, j, s, t);
 }
 
 // The interpolant's own derivative in the cell: what the fibre's equations
 // see, so their Jacobian is exact (it jumps across cell edges).
 FlowSample GriddedFlowField::sample_in_cell(int i, int j, double s, double t) const {
-  const auto& u = field_.u;
-  const auto& v = field_.v;
-  const double dx = field_.x[i + 1] - field_.x[i], dy = field_.y[j + 1] - field_.y[j];
+  const Eigen::Index nx = static_cast<Eigen::Index>(field_.x.size());
+  const Eigen::Index base = i + nx * j;
+  const Vec2 f00 = nodes_.col(base), f10 = nodes_.col(base + 1), f01 = nodes_.col(base + nx),
+             f11 = nodes_.col(base + nx + 1);
   FlowSample result;
-  result.velocity = {bilinear(u, i, j, s, t), bilinear(v, i, j, s, t)};
-  result.gradient << ((1 - t) * (u(i + 1, j) - u(i, j)) + t * (u(i + 1, j + 1) - u(i, j + 1))) / dx,
-      ((1 - s) * (u(i, j + 1) - u(i, j)) + s * (u(i + 1, j + 1) - u(i + 1, j))) / dy,
-      ((1 - t) * (v(i + 1, j) - v(i, j)) + t * (v(i + 1, j + 1) - v(i, j + 1))) / dx,
-      ((1 - s) * (v(i, j + 1) - v(i, j)) + s * (v(i + 1, j + 1) - v(i + 1, j))) / dy;
+  result.velocity = (1 - t) * ((1 - s) * f00 + s * f10) + t * ((1 - s) * f01 + s * f11);
+  result.gradient.col(0) = ((1 - t) * (f10 - f00) + t * (f11 - f01)) * inverse_dx_[i];
+  result.gradient.col(1) = ((1 - s) * (f01 - f00) + s * (f11 - f10)) * inverse_dy_[j];
   return result;
 }
 
@@ -151,8 +158,7 @@ void GriddedFlowField::velocities(const Eigen::Matrix2Xd& points, double,
   double s, t;
   for (Eigen::Index k = 0; k < points.cols(); ++k) {
     if (locate(points.col(k), i, j, s, t)) {
-      out(0, k) = bilinear(field_.u, i, j, s, t);
-      out(1, k) = bilinear(field_.v, i, j, s, t);
+      out.col(k) = interpolate(i, j, s, t);
     } else {
       out.col(k).setZero();
     }

@@ -1,10 +1,16 @@
 #include "fibreflow/integrator.hpp"
 
+#include <cvode/cvode.h>
 #include <fmt/format.h>
+#include <nvector/nvector_serial.h>
+#include <sundials/sundials_context.h>
+#include <sunlinsol/sunlinsol_dense.h>
+#include <sunmatrix/sunmatrix_dense.h>
 
 #include <Eigen/LU>
 #include <algorithm>
 #include <boost/numeric/odeint.hpp>
+#include <exception>
 #include <cmath>
 #include <functional>
 #include <limits>
@@ -26,6 +32,8 @@ std::string to_string(IntegrationMethod method) {
       return "rosenbrock4";
     case IntegrationMethod::rodas4:
       return "rodas4";
+    case IntegrationMethod::cvode_bdf:
+      return "cvode-bdf";
   }
   return "unknown";
 }
@@ -35,8 +43,9 @@ IntegrationMethod integration_method_from_string(const std::string& name) {
   if (name == "dopri5") return IntegrationMethod::dopri5;
   if (name == "rosenbrock4") return IntegrationMethod::rosenbrock4;
   if (name == "rodas4") return IntegrationMethod::rodas4;
+  if (name == "cvode-bdf") return IntegrationMethod::cvode_bdf;
   throw std::invalid_argument(fmt::format(
-      "unknown integration method '{}' (expected rodas4, rosenbrock4, cash-karp54 or dopri5)",
+      "unknown integration method '{}' (expected rodas4, cvode-bdf, rosenbrock4, cash-karp54 or dopri5)",
       name));
 }
 
@@ -152,6 +161,53 @@ class CountingSystem {
   bool have_last_ = false;
 };
 
+/// LU factorisation with partial pivoting of a small dense matrix, in
+/// place: plain loops, which at n <= 20 beat a general library's set-up
+/// for every factorisation and solve. A zero pivot leaves infinities in the
+/// solution, which the caller's finiteness checks catch.
+class SmallLu {
+ public:
+  void factor(Eigen::MatrixXd& a) {
+    n_ = static_cast<int>(a.rows());
+    lu_ = a.data();
+    pivots_.resize(n_);
+    inverse_diagonal_.resize(n_);
+    for (int k = 0; k < n_; ++k) {
+      int p = k;
+      for (int i = k + 1; i < n_; ++i)
+        if (std::abs(at(i, k)) > std::abs(at(p, k))) p = i;
+      pivots_[k] = p;
+      if (p != k)
+        for (int j = 0; j < n_; ++j) std::swap(at(k, j), at(p, j));
+      inverse_diagonal_[k] = 1.0 / at(k, k);
+      for (int i = k + 1; i < n_; ++i) at(i, k) *= inverse_diagonal_[k];
+      for (int j = k + 1; j < n_; ++j) {
+        const double factor = at(k, j);
+        for (int i = k + 1; i < n_; ++i) at(i, j) -= at(i, k) * factor;
+      }
+    }
+  }
+  /// b <- A^{-1} b with the factors of the last factor() call.
+  void solve(Eigen::VectorXd& b) const {
+    double* x = b.data();
+    for (int k = 0; k < n_; ++k) std::swap(x[k], x[pivots_[k]]);
+    for (int j = 0; j < n_; ++j)
+      for (int i = j + 1; i < n_; ++i) x[i] -= at(i, j) * x[j];
+    for (int j = n_ - 1; j >= 0; --j) {
+      x[j] *= inverse_diagonal_[j];
+      for (int i = 0; i < j; ++i) x[i] -= at(i, j) * x[j];
+    }
+  }
+
+ private:
+  double& at(int i, int j) { return lu_[i + n_ * j]; }
+  double at(int i, int j) const { return lu_[i + n_ * j]; }
+  int n_ = 0;
+  double* lu_ = nullptr;
+  std::vector<int> pivots_;
+  std::vector<double> inverse_diagonal_;
+};
+
 /// A StepInterpolant over a callable state(t, y).
 class CallableInterpolant final : public StepInterpolant {
  public:
@@ -211,6 +267,9 @@ class Run {
           break;
         case IntegrationMethod::rodas4:
           run_rodas4(next, dt0);
+          break;
+        case IntegrationMethod::cvode_bdf:
+          run_cvode(next, dt0);
           break;
       }
     } catch (const NumericalFailure& failure) {
@@ -485,13 +544,13 @@ class Run {
     Vector f(n), ft(n), g1(n), g2(n), g3(n), g4(n), g5(n), g6(n), stage(n), y1(n);
     Vector dense3(n), dense4(n);
     Eigen::MatrixXd J(n, n), W(n, n);
-    Eigen::PartialPivLU<Eigen::MatrixXd> lu(n);
+    SmallLu lu;
     double t = t0_;
     failure_time_ = t;
     bool rejected_last = false;
     State y_out(n);
+    Vector f0(n);
     while (next < outputs_.size()) {
-      Vector f0(n);
       counting_.rhs(y.data(), t, f0.data());
       counting_.jacobian(y.data(), t, f0.data(), J.data());
       counting_.time_derivative(y.data(), t, ft.data());
@@ -502,23 +561,29 @@ class Run {
         const double inv_h = 1.0 / h;
         W = -J;
         W.diagonal().array() += 1.0 / (gamma * h);
-        lu.compute(W);
-        g1 = lu.solve(f0 + (d1 * h) * ft);
+        lu.factor(W);
+        g1 = f0 + (d1 * h) * ft;
+        lu.solve(g1);
         stage = y + a21 * g1;
         counting_.rhs(stage.data(), t + c2 * h, f.data());
-        g2 = lu.solve(f + (d2 * h) * ft + (c21 * inv_h) * g1);
+        g2 = f + (d2 * h) * ft + (c21 * inv_h) * g1;
+        lu.solve(g2);
         stage = y + a31 * g1 + a32 * g2;
         counting_.rhs(stage.data(), t + c3 * h, f.data());
-        g3 = lu.solve(f + (d3 * h) * ft + inv_h * (c31 * g1 + c32 * g2));
+        g3 = f + (d3 * h) * ft + inv_h * (c31 * g1 + c32 * g2);
+        lu.solve(g3);
         stage = y + a41 * g1 + a42 * g2 + a43 * g3;
         counting_.rhs(stage.data(), t + c4 * h, f.data());
-        g4 = lu.solve(f + (d4 * h) * ft + inv_h * (c41 * g1 + c42 * g2 + c43 * g3));
+        g4 = f + (d4 * h) * ft + inv_h * (c41 * g1 + c42 * g2 + c43 * g3);
+        lu.solve(g4);
         stage = y + a51 * g1 + a52 * g2 + a53 * g3 + a54 * g4;
         counting_.rhs(stage.data(), t + h, f.data());
-        g5 = lu.solve(f + inv_h * (c51 * g1 + c52 * g2 + c53 * g3 + c54 * g4));
+        g5 = f + inv_h * (c51 * g1 + c52 * g2 + c53 * g3 + c54 * g4);
+        lu.solve(g5);
         stage += g5;
         counting_.rhs(stage.data(), t + h, f.data());
-        g6 = lu.solve(f + inv_h * (c61 * g1 + c62 * g2 + c63 * g3 + c64 * g4 + c65 * g5));
+        g6 = f + inv_h * (c61 * g1 + c62 * g2 + c63 * g3 + c64 * g4 + c65 * g5);
+        lu.solve(g6);
         y1 = stage + g6;
         double sum = 0.0;
         for (int i = 0; i < n; ++i) {
@@ -573,6 +638,135 @@ class Run {
     }
   }
 
+  // SUNDIALS CVODE: variable-order (1-5), variable-step BDF with a
+  // modified Newton iteration on a dense LU of I - gamma J, the Jacobian
+  // (the system's own, or forward differences) and its factorisation
+  // reused over many steps; error in the weighted RMS norm with weights
+  // 1 / (rtol |y_i| + atol). One step at a time (CV_ONE_STEP) up to the
+  // end time (a stop time: never beyond it); outputs and events from its
+  // interpolating polynomial (CVodeGetDky).
+  struct Cvode {
+    SUNContext context = nullptr;
+    N_Vector y = nullptr, y_dense = nullptr;
+    SUNMatrix matrix = nullptr;
+    SUNLinearSolver solver = nullptr;
+    void* memory = nullptr;
+    Cvode() = default;
+    Cvode(const Cvode&) = delete;
+    Cvode& operator=(const Cvode&) = delete;
+    ~Cvode() {
+      if (memory) CVodeFree(&memory);
+      if (solver) SUNLinSolFree(solver);
+      if (matrix) SUNMatDestroy(matrix);
+      if (y_dense) N_VDestroy(y_dense);
+      if (y) N_VDestroy(y);
+      if (context) SUNContext_Free(&context);
+    }
+  };
+
+  static int cvode_rhs(double t, N_Vector y, N_Vector ydot, void* data) {
+    auto& run = *static_cast<Run*>(data);
+    try {
+      run.counting_.rhs(N_VGetArrayPointer(y), t, N_VGetArrayPointer(ydot));
+      return 0;
+    } catch (...) {
+      run.callback_failure_ = std::current_exception();
+      return -1;
+    }
+  }
+
+  static int cvode_jacobian(double t, N_Vector y, N_Vector fy, SUNMatrix J, void* data, N_Vector,
+                            N_Vector, N_Vector) {
+    auto& run = *static_cast<Run*>(data);
+    try {
+      run.counting_.jacobian(N_VGetArrayPointer(y), t, N_VGetArrayPointer(fy),
+                             SUNDenseMatrix_Data(J));
+      return 0;
+    } catch (...) {
+      run.callback_failure_ = std::current_exception();
+      return -1;
+    }
+  }
+
+  static void cvode_message(int, const char*, const char* function, char* message, void* data) {
+    static_cast<Run*>(data)->cvode_message_ = fmt::format("{}: {}", function, message);
+  }
+
+  void run_cvode(std::size_t next, double dt) {
+    const int n = counting_.size();
+    Cvode cv;
+    auto check = [&](int flag, const char* what) {
+      if (flag < 0) fail(fmt::format("CVODE {} failed ({})", what, flag), t0_, y_);
+    };
+    check(SUNContext_Create(nullptr, &cv.context), "context");
+    cv.y = N_VNew_Serial(n, cv.context);
+    cv.y_dense = N_VNew_Serial(n, cv.context);
+    std::copy(y_.begin(), y_.end(), N_VGetArrayPointer(cv.y));
+    // Fused vector operations: fewer passes (and calls) over the short state.
+    check(N_VEnableFusedOps_Serial(cv.y, SUNTRUE), "fused vector operations");
+    cv.memory = CVodeCreate(CV_BDF, cv.context);
+    if (!cv.memory) fail("CVODE could not be created", t0_, y_);
+    check(CVodeSetErrHandlerFn(cv.memory, cvode_message, this), "error handler");
+    check(CVodeInit(cv.memory, cvode_rhs, t0_, cv.y), "initialisation");
+    check(CVodeSetUserData(cv.memory, this), "user data");
+    check(CVodeSStolerances(cv.memory, settings_.relative_tolerance, settings_.absolute_tolerance),
+          "tolerances");
+    cv.matrix = SUNDenseMatrix(n, n, cv.context);
+    cv.solver = SUNLinSol_Dense(cv.y, cv.matrix, cv.context);
+    check(CVodeSetLinearSolver(cv.memory, cv.solver, cv.matrix), "linear solver");
+    check(CVodeSetJacFn(cv.memory, cvode_jacobian), "Jacobian");
+    check(CVodeSetInitStep(cv.memory, dt), "initial step");
+    if (settings_.max_step > 0.0) check(CVodeSetMaxStep(cv.memory, settings_.max_step), "max step");
+    check(CVodeSetStopTime(cv.memory, t_end_), "stop time");
+
+    State y_out(n);
+    double t = t0_;
+    failure_time_ = t;
+    auto dense = [&](double time, State& out) {
+      out.resize(n);
+      if (CVodeGetDky(cv.memory, time, 0, cv.y_dense) < 0)
+        fail(fmt::format("CVODE cannot interpolate at t = {:.9g} s", time), t, y_);
+      std::copy(N_VGetArrayPointer(cv.y_dense), N_VGetArrayPointer(cv.y_dense) + n, out.begin());
+    };
+    auto update_stats = [&]() {
+      long error_failures = 0, convergence_failures = 0;
+      CVodeGetNumErrTestFails(cv.memory, &error_failures);
+      CVodeGetNumNonlinSolvConvFails(cv.memory, &convergence_failures);
+      counting_.stats.rejected_steps = error_failures + convergence_failures;
+    };
+    while (next < outputs_.size()) {
+      const double t_before = t;
+      const int flag = CVode(cv.memory, t_end_, cv.y, &t, CV_ONE_STEP);
+      if (flag < 0) {
+        if (callback_failure_) std::rethrow_exception(callback_failure_);
+        fail(fmt::format("CVODE step failed ({})",
+                         cvode_message_.empty() ? std::to_string(flag) : cvode_message_),
+             t_before, y_);
+      }
+      if (flag == CV_TSTOP_RETURN) t = t_end_;
+      std::copy(N_VGetArrayPointer(cv.y), N_VGetArrayPointer(cv.y) + n, y_.begin());
+      double taken = 0.0, proposed = 0.0;
+      CVodeGetLastStep(cv.memory, &taken);
+      CVodeGetCurrentStep(cv.memory, &proposed);
+      accepted(t, taken, flag == CV_TSTOP_RETURN ? std::max(proposed, min_step_) : proposed);
+      if (event_in_step(t_before, t, dense, next, proposed)) {
+        update_stats();
+        return;
+      }
+      while (next < outputs_.size() && outputs_[next] <= t) {
+        if (outputs_[next] == t) {
+          y_out = y_;
+        } else {
+          dense(outputs_[next], y_out);
+        }
+        check_finite(outputs_[next], y_out);
+        observer_.at_output(outputs_[next], y_out, proposed);
+        ++next;
+      }
+    }
+    update_stats();
+  }
+
   OdeSystem& system_;
   CountingSystem counting_;
   State& y_;
@@ -585,6 +779,8 @@ class Run {
   double min_step_ = 0.0;
   double failure_time_ = 0.0;
   bool failure_is_final_ = false;
+  std::exception_ptr callback_failure_;  // thrown inside a CVODE callback
+  std::string cvode_message_;
 };
 
 }  // namespace

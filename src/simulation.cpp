@@ -38,6 +38,7 @@ class OutputObserver final : public IntegrationObserver {
   }
 
   void at_output(double t, const std::vector<double>& y, double step_size) override {
+    const auto started = Clock::now();
     const Eigen::VectorXd q = system_.to_physical(y);
     if (next_row_ < case_.output.times.size() && case_.output.times[next_row_] == t) {
       series_.write(t, q, step_size);
@@ -50,11 +51,15 @@ class OutputObserver final : public IntegrationObserver {
     }
     last_time_ = t;
     last_state_ = q;
+    output_seconds_ += std::chrono::duration<double>(Clock::now() - started).count();
   }
 
   void after_step(double t, const std::vector<double>& y, double step_size) override {
-    if (case_.output.every_step && t < case_.end_time)
+    if (case_.output.every_step && t < case_.end_time) {
+      const auto started = Clock::now();
       series_.write(t, system_.to_physical(y), step_size);
+      output_seconds_ += std::chrono::duration<double>(Clock::now() - started).count();
+    }
     if (options_.progress) {
       const auto now = Clock::now();
       if (std::chrono::duration<double>(now - last_progress_).count() >=
@@ -66,6 +71,8 @@ class OutputObserver final : public IntegrationObserver {
   }
 
   double last_time() const { return last_time_; }
+  /// Wall time spent writing outputs (s), inside the integration.
+  double output_seconds() const { return output_seconds_; }
   const Eigen::VectorXd& last_state() const { return last_state_; }
 
  private:
@@ -78,6 +85,7 @@ class OutputObserver final : public IntegrationObserver {
   std::size_t next_row_ = 0;
   std::size_t next_shape_ = 0;
   double last_time_ = 0.0;
+  double output_seconds_ = 0.0;
   Eigen::VectorXd last_state_;
   Clock::time_point last_progress_;
 };
@@ -199,10 +207,12 @@ RunReport run_case(const CaseDescription& c, const fs::path& folder, const RunOp
     summary["status"] = status;
     summary["finished"] = true;
     summary["statistics"] = stats_json(report.stats, report.wall_time);
-    // The integration alone (the engine, with the writes at output times),
-    // without set-up and files: what the benchmarks compare.
-    if (integration_time >= 0.0)
-      summary["statistics"]["integration_wall_time_s"] = integration_time;
+    // The integration alone (the engine and its contact watch), without
+    // set-up and without writing outputs: what the benchmarks compare.
+    if (integration_time >= 0.0) {
+      summary["statistics"]["integration_wall_time_s"] = integration_time - observer.output_seconds();
+      summary["statistics"]["output_wall_time_s"] = observer.output_seconds();
+    }
     summary["time_series_rows"] = series.rows();
     summary["shapes_written"] = shapes.shapes();
     if (observer.last_state().size() > 0)

@@ -5,9 +5,13 @@ For each case file, both implementations integrate the same fibre, flow and
 initial state to the case's end time at the case's tolerances:
 
 * C++: `fibreflow run` with each of its methods (cash-karp54, dopri5,
-  rosenbrock4, rodas4); time = the smallest statistics.integration_wall_time_s of --repeats runs
-  (integration plus the engine's own output writing and contact watch; the
-  case files write only the end state).
+  rosenbrock4, rodas4, cvode-bdf) for the answers. Time: for the two cases
+  of cases/, the fastest repetition of the in-process benchmark
+  (bench/bench_slot.cpp, BM_Peer*Trajectory: the same case warm, contact
+  watch included, no file writing), symmetric with the peer's best of
+  repeated solve_ivp calls in one process; the one-shot runs' time
+  (statistics.integration_wall_time_s, the fastest of --repeats runs,
+  output writing excluded) is listed as "cold".
 * peer: solve_ivp with RK45, LSODA, BDF and Radau; time = the fastest of
   --peer-repeats runs of solve_ivp alone (no file reading or set-up).
 
@@ -44,7 +48,8 @@ import fibre_scipy
 HERE = pathlib.Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
 DEFAULT_CASES = [HERE / "cases" / "shear_curled_m3.toml", HERE / "cases" / "slot_trajectory.toml"]
-CPP_METHODS = ("cash-karp54", "dopri5", "rosenbrock4", "rodas4")
+CPP_METHODS = ("cash-karp54", "dopri5", "rosenbrock4", "rodas4", "cvode-bdf")
+BENCHMARKS = {"shear_curled_m3": "BM_PeerShearTrajectory", "slot_trajectory": "BM_PeerSlotTrajectory"}
 PEER_METHODS = ("RK45", "LSODA", "BDF", "Radau")
 TIGHT = {"rtol": 1e-10, "atol": 1e-13}
 CPP_TIGHT_METHOD, PEER_TIGHT_METHOD = "rodas4", "Radau"
@@ -111,6 +116,24 @@ def run_cpp(fibreflow, case_path, method, rtol, atol, repeats, work):
     return best
 
 
+def warm_times(bench, case_name, repetitions):
+    """{method: seconds} from the in-process benchmark of the case, or {} without one."""
+    name = BENCHMARKS.get(case_name)
+    if name is None or bench is None or not bench.exists():
+        return {}
+    result = subprocess.run([str(bench), f"--benchmark_filter=^{name}/",
+                             f"--benchmark_repetitions={repetitions}", "--benchmark_format=json"],
+                            check=True, capture_output=True, text=True)
+    times = {}
+    for run in json.loads(result.stdout)["benchmarks"]:
+        if run.get("run_type") != "iteration":
+            continue
+        method = run["label"].split()[-1]
+        seconds = run["real_time"] * {"us": 1e-6, "ms": 1e-3, "ns": 1e-9, "s": 1.0}[run["time_unit"]]
+        times[method] = min(times.get(method, seconds), seconds)
+    return times
+
+
 def difference(q_a, q_b, scale, rtol, atol):
     """max_i |dy_i| / (atol + rtol max |y_i|) on the scaled state y = q / scale."""
     y_a, y_b = q_a / scale, q_b / scale
@@ -133,6 +156,10 @@ def compare_case(case_path, args):
     # C++ first: its first slot-channel run writes the flow cache the peer reads.
     cpp = {method: run_cpp(args.fibreflow, case_path, method, rtol, atol, args.repeats, work)
            for method in CPP_METHODS}
+    cold = {method: result[1] for method, result in cpp.items()}
+    warm = warm_times(args.bench, case_path.stem, args.bench_repetitions)
+    if warm:
+        cpp = {method: (q, warm[method], rhs) for method, (q, _, rhs) in cpp.items()}
     cpp_tight = run_cpp(args.fibreflow, case_path, CPP_TIGHT_METHOD, TIGHT["rtol"],
                         TIGHT["atol"], 1, work / "tight")
     case = fibre_scipy.load_case(case_path)
@@ -155,7 +182,7 @@ def compare_case(case_path, args):
                f"({'agree' if model_agree else 'DISAGREE'}: d <= {MODEL_AGREEMENT:g})"]
     for method, (q, wall, rhs) in cpp.items():
         listing.append(f"  C++  {method:<12} {wall * 1e3:9.2f} ms {rhs:7d} RHS "
-                       f"{wall / rhs * 1e6:8.2f} us/RHS  "
+                       f"{wall / rhs * 1e6:8.2f} us/RHS  (cold run {cold[method] * 1e3:.2f} ms)  "
                        f"error vs q_ref d = {difference(q, reference, scale, rtol, atol):.3g}")
     for method, result in peer.items():
         wall, rhs = result.wall_time_s, result.rhs_evaluations
@@ -172,7 +199,8 @@ def compare_case(case_path, args):
         result = peer[peer_method]
         d = difference(q, result.q, scale, rtol, atol)
         agree = agree and d <= args.agreement
-        rows.append([case.name, pairing, cpp_method, f"{wall * 1e3:.2f}", str(rhs), peer_method,
+        rows.append([case.name, pairing, cpp_method, f"{wall * 1e3:.3f}",
+                     f"{cold[cpp_method] * 1e3:.3f}", str(rhs), peer_method,
                      f"{result.wall_time_s * 1e3:.1f}", str(result.rhs_evaluations),
                      f"{result.wall_time_s / wall:.0f}", f"{d:.3g}",
                      "yes" if d <= args.agreement else "NO"])
@@ -193,6 +221,13 @@ def main(argv=None):
     parser.add_argument("--fibreflow", type=pathlib.Path,
                         default=ROOT / "build" / "release" / "apps" / "fibreflow",
                         help="the C++ tool (default: build/release/apps/fibreflow)")
+    parser.add_argument("--bench", type=pathlib.Path,
+                        default=ROOT / "build" / "release" / "bench" / "fibreflow_bench",
+                        help="the benchmark binary whose BM_Peer*Trajectory give the C++ times "
+                             "(default: build/release/bench/fibreflow_bench; without it the "
+                             "one-shot run times are used)")
+    parser.add_argument("--bench-repetitions", type=int, default=5,
+                        help="benchmark repetitions (fastest)")
     parser.add_argument("--repeats", type=int, default=10, help="C++ runs per method (fastest)")
     parser.add_argument("--peer-repeats", type=int, default=3,
                         help="peer integrations per method (fastest)")
@@ -202,7 +237,8 @@ def main(argv=None):
                         help="folder for the case variants and C++ outputs")
     args = parser.parse_args(argv)
 
-    header = ["case", "pairing", "C++ method", "C++ ms", "C++ RHS", "SciPy method", "SciPy ms",
+    header = ["case", "pairing", "C++ method", "C++ ms", "cold ms", "C++ RHS", "SciPy method",
+              "SciPy ms",
               "SciPy RHS", "ratio", "max diff d", "agree"]
     rows, agree = [], True
     for case_path in args.cases:
@@ -212,7 +248,8 @@ def main(argv=None):
         agree = agree and case_agree
     print_table(header, rows)
     print(f"\nd = max_i |dy_i| / (atol + rtol |y_i|) on the scaled state y = q / (L, L, 1, L...); "
-          f"agree: d <= {args.agreement:g}. ratio = SciPy time / C++ time.")
+          f"agree: d <= {args.agreement:g}. ratio = SciPy time / C++ time (C++ ms: warm, "
+          f"in-process; cold ms: one fibreflow run, output writing excluded).")
     return 0 if agree else 1
 
 

@@ -4,7 +4,7 @@
 // so each thread of a parallel run owns its own FibreDynamics.
 #pragma once
 
-#include <Eigen/Cholesky>
+#include <Eigen/LU>
 #include <Eigen/Core>
 #include <functional>
 #include <memory>
@@ -74,10 +74,11 @@ class FibreDynamics {
   FlowPtr flow_;
   /// x = M^{-1} b with the factorisation of the last velocity() call.
   void solve(const Eigen::VectorXd& b, Eigen::VectorXd& x);
+  void solve_columns(const Eigen::MatrixXd& b, Eigen::MatrixXd& x) const;
 
   std::vector<std::shared_ptr<const GeneralizedForceSource>> force_sources_;
   std::shared_ptr<const VelocityConstraint> constraint_;
-  Eigen::LLT<Eigen::Matrix3d> cholesky_;
+  Eigen::Matrix3d schur_inverse_;  // S^{-1} of the last velocity() call
   AssemblyWorkspace workspace_;
   BodyFrameSystem body_;
   Eigen::VectorXd fluid_force_;
@@ -87,7 +88,6 @@ class FibreDynamics {
   double last_t_ = 0.0;
   bool have_last_ = false;
   Eigen::MatrixXd residual_jacobian_;  // B, n x n
-  Eigen::VectorXd column_in_, column_;
   long evaluations_ = 0;
 };
 

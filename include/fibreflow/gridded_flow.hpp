@@ -49,7 +49,10 @@ class GriddedFlowField final : public FlowField {
   // given; false outside the grid.
   bool locate(const Vec2& x, int& i, int& j, double& s, double& t) const;
   FlowSample sample_in_cell(int i, int j, double s, double t) const;
+  Vec2 interpolate(int i, int j, double s, double t) const;
   NodalField field_;
+  std::vector<double> inverse_dx_, inverse_dy_;  // 1 / cell widths
+  Eigen::Matrix2Xd nodes_;  // (u, v) of node (i, j) in column i + nx j
   std::string description_;
 };
 

@@ -12,7 +12,9 @@
 //                norm (as Hairer's codes and SciPy); dense output. The
 //                default: Odeint's uBLAS linear algebra and max-norm step
 //                control cost it steps and time (docs/performance.md).
-// The Rosenbrock methods take the system's own Jacobian when it has one
+//   cvode-bdf    SUNDIALS CVODE's variable-order BDF (orders 1-5) with a
+//                dense Newton solve, Jacobian reused over many steps.
+// The Rosenbrock methods and cvode-bdf take the system's own Jacobian when it has one
 // (OdeSystem::jacobian) and difference the right-hand side otherwise.
 #pragma once
 
@@ -21,7 +23,7 @@
 
 namespace fibreflow {
 
-enum class IntegrationMethod { cash_karp54, dopri5, rosenbrock4, rodas4 };
+enum class IntegrationMethod { cash_karp54, dopri5, rosenbrock4, rodas4, cvode_bdf };
 
 std::string to_string(IntegrationMethod method);
 /// Throws std::invalid_argument for an unknown name.
