@@ -65,6 +65,8 @@ BENCHMARK(BM_ValidationTrajectory)
     ->Arg(static_cast<int>(IntegrationMethod::cash_karp54))
     ->Arg(static_cast<int>(IntegrationMethod::dopri5))
     ->Arg(static_cast<int>(IntegrationMethod::rosenbrock4))
+    ->Arg(static_cast<int>(IntegrationMethod::rodas4))
+    ->Arg(static_cast<int>(IntegrationMethod::cvode_bdf))
     ->Unit(benchmark::kMicrosecond);
 
 // One analytic Jacobian d qdot/dq (after the velocity at the same state),
@@ -101,11 +103,12 @@ void BM_RightHandSide(benchmark::State& state) {
     benchmark::DoNotOptimize(qdot.data());
   }
   // Operation count (docs/performance.md#arithmetic-limit), floating-point
-  // additions and multiplications: per node, geometry 2m + 30, loads and
-  // the rigid block and force 50, coupling and modal force 8m, the
-  // validation flow 6; the Schur solve 8m^2 + 30m + 50.
+  // additions and multiplications of the body-frame assembly: per node,
+  // deflection and point 2m + 12, the validation flow 3, the loads and
+  // rigid force 28, the modal force 2m; per evaluation, the rigid block's
+  // eta terms, the rotations and the Schur solve, about 8m^2 + 30m + 150.
   const double m = modes;
-  const double flops = (86.0 + 10.0 * m) * points + 8.0 * m * m + 30.0 * m + 50.0;
+  const double flops = (43.0 + 4.0 * m) * points + 8.0 * m * m + 30.0 * m + 150.0;
   state.counters["flops"] = flops;
   state.counters["flop_rate"] =
       benchmark::Counter(flops, benchmark::Counter::kIsIterationInvariantRate);

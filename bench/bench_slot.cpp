@@ -93,12 +93,16 @@ void peer_trajectory(benchmark::State& state, const std::string& case_name) {
   state.counters["jacobians"] = static_cast<double>(stats.jacobian_evaluations);
 }
 
-void BM_PeerShearTrajectory(benchmark::State& state) { peer_trajectory(state, "shear_curled_m3"); }
-void BM_PeerSlotTrajectory(benchmark::State& state) { peer_trajectory(state, "slot_trajectory"); }
+void BM_PeerShearTrajectory(benchmark::State& state) {
+  peer_trajectory(state, "shear_curled_m3");
+}
+void BM_PeerSlotTrajectory(benchmark::State& state) {
+  peer_trajectory(state, "slot_trajectory");
+}
 void peer_methods(benchmark::internal::Benchmark* b) {
-  for (auto method : {IntegrationMethod::cash_karp54, IntegrationMethod::dopri5,
-                      IntegrationMethod::rosenbrock4, IntegrationMethod::rodas4,
-                      IntegrationMethod::cvode_bdf})
+  for (auto method :
+       {IntegrationMethod::cash_karp54, IntegrationMethod::dopri5, IntegrationMethod::rosenbrock4,
+        IntegrationMethod::rodas4, IntegrationMethod::cvode_bdf})
     b->Arg(static_cast<int>(method));
   b->Unit(benchmark::kMicrosecond);
 }

@@ -3,7 +3,7 @@
 // N m^2, L = 3 mm) carried along the slot channel, m = 5 and m = 8, 2 ms
 // from 0.5 mm above the slotted wall (no contact). Each method runs at a
 // ladder of tolerances; its error is the largest difference of the final
-// scaled state from a reference (rosenbrock4 at rtol 1e-12); at each target
+// scaled state from a reference (rodas4 at rtol 1e-12); at each target
 // error the cheapest run of each method that meets it is compared.
 //
 //   stiff_comparison [FLOW_CACHE.vtk]     prints a Markdown table
@@ -72,8 +72,8 @@ int main(int argc, char** argv) {
   const FlowPtr flow =
       std::make_shared<GriddedFlowField>(cached_slot_channel_field(SlotChannelSpec{}, cache));
   fmt::print(
-      "| m | target error | rosenbrock4 RHS | cash-karp54 RHS | RHS ratio | "
-      "rosenbrock4 ms | cash-karp54 ms | time ratio |\n"
+      "| m | target error | rodas4 RHS | cash-karp54 RHS | RHS ratio | "
+      "rodas4 ms | cash-karp54 ms | time ratio |\n"
       "| --- | --- | --- | --- | --- | --- | --- | --- |\n");
   for (const int modes : {5, 8}) {
     FibreProperties properties{CircularArc(3e-3, 0.0), 3e-5, 3.29e-10, modes};
@@ -82,10 +82,10 @@ int main(int argc, char** argv) {
     IntegrationStats stats;
     double seconds = 0.0;
     const std::vector<double> reference =
-        integrate_once(model, flow, IntegrationMethod::rosenbrock4, 1e-12, stats, seconds);
+        integrate_once(model, flow, IntegrationMethod::rodas4, 1e-12, stats, seconds);
     std::vector<Run> runs;
     for (const IntegrationMethod method :
-         {IntegrationMethod::rosenbrock4, IntegrationMethod::cash_karp54}) {
+         {IntegrationMethod::rodas4, IntegrationMethod::cash_karp54}) {
       for (double tolerance = 1e-3; tolerance >= 1e-9; tolerance /= 100.0) {
         Run run{method, tolerance};
         const std::vector<double> y =
@@ -107,7 +107,7 @@ int main(int argc, char** argv) {
             best = &run;
         return best;
       };
-      const Run* stiff = cheapest(IntegrationMethod::rosenbrock4);
+      const Run* stiff = cheapest(IntegrationMethod::rodas4);
       const Run* explicit_rk = cheapest(IntegrationMethod::cash_karp54);
       if (!stiff || !explicit_rk) {
         fmt::print("| {} | {:.0e} | not reached | | | | | |\n", modes, target);

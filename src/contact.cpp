@@ -42,7 +42,7 @@ namespace {
 double box_gap(const Eigen::Vector4d& a, const Eigen::Vector4d& b) {
   const double dx = std::max({0.0, a(0) - b(1), b(0) - a(1)});
   const double dy = std::max({0.0, a(2) - b(3), b(2) - a(3)});
-  return std::hypot(dx, dy);
+  return std::sqrt(dx * dx + dy * dy);
 }
 
 Eigen::Vector4d segment_box(const Eigen::Vector2d& p, const Eigen::Vector2d& q) {

@@ -494,13 +494,18 @@ FibreSamples::FibreSamples(const FibreModel& model, int count)
           model, Eigen::VectorXd::LinSpaced(count, -0.5 * model.length(), 0.5 * model.length())) {}
 
 void FibreSamples::points(const Eigen::VectorXd& q, Eigen::Matrix2Xd& out) const {
-  out = rest_positions_;
+  const Eigen::Index count = arc_lengths_.size();
   const Eigen::Index m = basis_.rows();
-  if (m > 0) {
-    const Eigen::RowVectorXd u = q.tail(m).transpose() * basis_;
-    out += rest_normals_ * u.asDiagonal();
+  const double c = std::cos(q(2)), s = std::sin(q(2));
+  out.resize(2, count);
+  for (Eigen::Index k = 0; k < count; ++k) {
+    double u = 0.0;
+    for (Eigen::Index i = 0; i < m; ++i) u += q(3 + i) * basis_(i, k);
+    const double p_x = rest_positions_(0, k) + u * rest_normals_(0, k);
+    const double p_y = rest_positions_(1, k) + u * rest_normals_(1, k);
+    out(0, k) = q(0) + c * p_x - s * p_y;
+    out(1, k) = q(1) + s * p_x + c * p_y;
   }
-  out = (rotation(q(2)) * out).colwise() + Vec2(q(0), q(1));
 }
 
 }  // namespace fibreflow

@@ -115,7 +115,6 @@ bool GriddedFlowField::in_fluid(const Vec2& x) const {
          !field_.solid(i + 1, j + 1);
 }
 
-
 Vec2 GriddedFlowField::interpolate(int i, int j, double s, double t) const {
   const Eigen::Index nx = static_cast<Eigen::Index>(field_.x.size());
   const Eigen::Index base = i + nx * j;

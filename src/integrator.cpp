@@ -10,8 +10,8 @@
 #include <Eigen/LU>
 #include <algorithm>
 #include <boost/numeric/odeint.hpp>
-#include <exception>
 #include <cmath>
+#include <exception>
 #include <functional>
 #include <limits>
 #include <stdexcept>
@@ -44,9 +44,10 @@ IntegrationMethod integration_method_from_string(const std::string& name) {
   if (name == "rosenbrock4") return IntegrationMethod::rosenbrock4;
   if (name == "rodas4") return IntegrationMethod::rodas4;
   if (name == "cvode-bdf") return IntegrationMethod::cvode_bdf;
-  throw std::invalid_argument(fmt::format(
-      "unknown integration method '{}' (expected rodas4, cvode-bdf, rosenbrock4, cash-karp54 or dopri5)",
-      name));
+  throw std::invalid_argument(
+      fmt::format("unknown integration method '{}' (expected rodas4, cvode-bdf, rosenbrock4, "
+                  "cash-karp54 or dopri5)",
+                  name));
 }
 
 namespace {

@@ -210,7 +210,8 @@ RunReport run_case(const CaseDescription& c, const fs::path& folder, const RunOp
     // The integration alone (the engine and its contact watch), without
     // set-up and without writing outputs: what the benchmarks compare.
     if (integration_time >= 0.0) {
-      summary["statistics"]["integration_wall_time_s"] = integration_time - observer.output_seconds();
+      summary["statistics"]["integration_wall_time_s"] =
+          integration_time - observer.output_seconds();
       summary["statistics"]["output_wall_time_s"] = observer.output_seconds();
     }
     summary["time_series_rows"] = series.rows();

@@ -104,7 +104,7 @@ INSTANTIATE_TEST_SUITE_P(All, Methods,
                          ::testing::Values(IntegrationMethod::cash_karp54,
                                            IntegrationMethod::dopri5,
                                            IntegrationMethod::rosenbrock4,
-                                           IntegrationMethod::rodas4),
+                                           IntegrationMethod::rodas4, IntegrationMethod::cvode_bdf),
                          [](const auto& test_info) {
                            std::string name = to_string(test_info.param);
                            name.erase(std::remove(name.begin(), name.end(), '-'), name.end());
@@ -170,12 +170,19 @@ TEST(Integrator, RosenbrockMethodsTakeTheSystemsJacobian) {
   EXPECT_EQ(fd.analytic_jacobians, 0);
   EXPECT_EQ(fd.rhs_evaluations, stats.rhs_evaluations + 3 * fd.jacobian_evaluations);
   for (int i = 0; i < 3; ++i) EXPECT_NEAR(y_exact[i], y_differenced[i], 1e-7);
-  for (auto method : {IntegrationMethod::rosenbrock4}) {
+  // The other Jacobian users take it too; their end states are within the
+  // 100-tolerance global-error bound of the Methods test of the exact
+  // solution (e^{-1000 t}, sin t, cos t) at t = 10.
+  for (auto method :
+       {IntegrationMethod::rodas4, IntegrationMethod::rosenbrock4, IntegrationMethod::cvode_bdf}) {
     settings.method = method;
     std::vector<double> y = {1.0, 0.0, 1.0};
-    const IntegrationStats odeint = integrate(exact, y, 0.0, outputs, settings, collector);
-    EXPECT_EQ(odeint.analytic_jacobians, odeint.jacobian_evaluations);
-    for (int i = 0; i < 3; ++i) EXPECT_NEAR(y[i], y_exact[i], 1e-6);
+    const IntegrationStats run = integrate(exact, y, 0.0, outputs, settings, collector);
+    EXPECT_EQ(run.analytic_jacobians, run.jacobian_evaluations) << to_string(method);
+    EXPECT_GT(run.jacobian_evaluations, 0) << to_string(method);
+    EXPECT_NEAR(y[0], 0.0, 1e-4) << to_string(method);
+    EXPECT_NEAR(y[1], std::sin(10.0), 1e-4) << to_string(method);
+    EXPECT_NEAR(y[2], std::cos(10.0), 1e-4) << to_string(method);
   }
 }
 
@@ -187,8 +194,9 @@ class BlowUp final : public OdeSystem {
 
 TEST(Integrator, FiniteTimeBlowUpIsANumericalFailureWithTimeAndState) {
   // y' = y^2, y(0) = 1 blows up at t = 1.
-  for (auto method : {IntegrationMethod::cash_karp54, IntegrationMethod::dopri5,
-                      IntegrationMethod::rosenbrock4}) {
+  for (auto method :
+       {IntegrationMethod::cash_karp54, IntegrationMethod::dopri5, IntegrationMethod::rosenbrock4,
+        IntegrationMethod::rodas4, IntegrationMethod::cvode_bdf}) {
     BlowUp system;
     std::vector<double> y = {1.0};
     Collector collector;

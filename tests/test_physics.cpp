@@ -68,7 +68,7 @@ INSTANTIATE_TEST_SUITE_P(Methods, RigidShear,
                          ::testing::Values(IntegrationMethod::cash_karp54,
                                            IntegrationMethod::dopri5,
                                            IntegrationMethod::rosenbrock4,
-                                           IntegrationMethod::rodas4),
+                                           IntegrationMethod::rodas4, IntegrationMethod::cvode_bdf),
                          [](const auto& test_info) {
                            std::string name = to_string(test_info.param);
                            name.erase(std::remove(name.begin(), name.end(), '-'), name.end());
@@ -468,7 +468,8 @@ TEST(Failures, NonFiniteFlowIsANumericalFailureWithTimeAndState) {
   auto model = testing::make_model(3e-3, 0.0, 2);
   Eigen::VectorXd q0 = Eigen::VectorXd::Zero(model->dof());
   q0(0) = -1e-3;  // leading end at x = 0.5 mm, reaches 1 mm at t = 1 ms
-  for (auto method : {IntegrationMethod::cash_karp54, IntegrationMethod::rosenbrock4}) {
+  for (auto method : {IntegrationMethod::cash_karp54, IntegrationMethod::rosenbrock4,
+                      IntegrationMethod::rodas4, IntegrationMethod::cvode_bdf}) {
     IntegratorSettings settings;
     settings.method = method;
     try {

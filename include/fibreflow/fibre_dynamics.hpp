@@ -4,8 +4,8 @@
 // so each thread of a parallel run owns its own FibreDynamics.
 #pragma once
 
-#include <Eigen/LU>
 #include <Eigen/Core>
+#include <Eigen/LU>
 #include <functional>
 #include <memory>
 #include <vector>

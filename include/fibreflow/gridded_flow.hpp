@@ -52,7 +52,7 @@ class GriddedFlowField final : public FlowField {
   Vec2 interpolate(int i, int j, double s, double t) const;
   NodalField field_;
   std::vector<double> inverse_dx_, inverse_dy_;  // 1 / cell widths
-  Eigen::Matrix2Xd nodes_;  // (u, v) of node (i, j) in column i + nx j
+  Eigen::Matrix2Xd nodes_;                       // (u, v) of node (i, j) in column i + nx j
   std::string description_;
 };
 
