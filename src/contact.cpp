@@ -104,6 +104,17 @@ Clearance ContactMonitor::clearance(const Eigen::VectorXd& q) const {
   return best;
 }
 
+double ContactMonitor::clearance_lower_bound(const Eigen::Matrix2Xd& points) const {
+  const Eigen::Vector4d fibre_box(points.row(0).minCoeff(), points.row(0).maxCoeff(),
+                                  points.row(1).minCoeff(), points.row(1).maxCoeff());
+  double bound = walls_.outlet_x - fibre_box(1);
+  for (const WallSegment& wall : walls_.segments) {
+    if (std::find(ignored_.begin(), ignored_.end(), wall.role) != ignored_.end()) continue;
+    bound = std::min(bound, box_gap(fibre_box, segment_box(wall.start, wall.end)) - radius_);
+  }
+  return bound;
+}
+
 ContactEvent ContactMonitor::classify(double time, const Clearance& c) const {
   ContactEvent event;
   event.time = time;
@@ -143,10 +154,18 @@ double ContactMonitor::locate(const StepInterpolant& step, const FibreOdeSystem&
     step.state(step.t_end(), y_end);
     const Eigen::VectorXd q0 = system.to_physical(y_begin), q1 = system.to_physical(y_end);
     Eigen::Matrix2Xd p0, p1;
-    samples_.points(q0, p0);
+    if (last_q_.size() == q0.size() && last_q_ == q0) {
+      p0 = last_points_;
+    } else {
+      samples_.points(q0, p0);
+    }
     samples_.points(q1, p1);
+    last_q_ = q1;
+    last_points_ = p1;
     const double displacement = (p1 - p0).colwise().norm().maxCoeff();
-    if (clearance(q1).value > 2.0 * displacement + radius_) return -1.0;
+    // The cheap bound first; the exact clearance only when it cannot decide.
+    const double reach = 2.0 * displacement + radius_;
+    if (clearance_lower_bound(p1) > reach || clearance(q1).value > reach) return -1.0;
   }
   const double hit = first_zero(
       step, [&](double t) { return clearance_at(t).value; }, time_tolerance_);

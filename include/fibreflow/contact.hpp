@@ -67,6 +67,12 @@ class ContactMonitor {
   double time_tolerance_;
   std::optional<ContactEvent> event_;
   std::vector<WallRole> ignored_;
+  // The fibre's points at the end of the last step located: the next
+  // step's start (its state is the same), so they are not made twice.
+  Eigen::VectorXd last_q_;
+  Eigen::Matrix2Xd last_points_;
+  /// A lower bound on clearance(q) from the bounding box of the points.
+  double clearance_lower_bound(const Eigen::Matrix2Xd& points) const;
 };
 
 /// First time in the step where g(t) <= 0 (g > 0 at its start): the step
