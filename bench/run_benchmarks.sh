@@ -27,8 +27,11 @@ echo
 /usr/bin/python3 - "$work/bench.json" <<'PY'
 import json, sys
 runs = {b["name"]: b for b in json.load(open(sys.argv[1]))["benchmarks"]}
+def find(name):
+    # Benchmarks with a fixed iteration count carry "/iterations:N".
+    return runs.get(name) or next(b for key, b in runs.items() if key.startswith(name + "/"))
 def cpu_us(name):
-    b = runs[name]
+    b = find(name)
     scale = {"ns": 1e-3, "us": 1.0, "ms": 1e3, "s": 1e6}[b["time_unit"]]
     return b["cpu_time"] * scale
 print("| quantity | measured | target | ratio to target |")
@@ -49,8 +52,18 @@ for name, b in runs.items():
         print(f"| RHS m = {m}, N = {n}: {b['flops']:.0f} flops | {cpu_us(name) * 1e3:.0f} ns, "
               f"{b['flop_rate'] / 1e9:.2f} GFLOP/s | | {b['flop_rate'] / peak:.0%} of attainable |")
 for name, b in runs.items():
-    if name.startswith("BM_GriddedLookup/"):
+    if name.startswith("BM_Jacobian/"):
+        m = name.split("/")[1]
+        rhs_m = next((cpu_us(k) for k in runs if k.startswith(f"BM_RightHandSide/{m}/")), None)
+        extra = f"{cpu_us(name) / rhs_m:.1f} right-hand sides" if rhs_m else ""
+        print(f"| analytic Jacobian, m = {m} | {cpu_us(name) * 1e3:.0f} ns | | {extra} |")
+for name, b in runs.items():
+    if name.startswith("BM_GriddedLookup/") or name.startswith("BM_GriddedFibreLookup/"):
         print(f"| gridded lookup, {b.get('label', '')} | {cpu_us(name) * 1e3:.0f} ns | | |")
+for name, b in runs.items():
+    if name.startswith("BM_Peer"):
+        print(f"| peer case in-process, {b.get('label', '')}: {b['steps']:.0f} steps, "
+              f"{b['rhs']:.0f} RHS, {b['jacobians']:.0f} Jacobians | {cpu_us(name):.0f} us | | |")
 solve = cpu_us("BM_SlotFlowSolve/0") / 1e6
 print(f"| slot flow solve, Stokes | {solve:.2f} s | 60 s | {solve / 60:.3f} |")
 print(f"| slot flow solve, Re = 100 | {cpu_us('BM_SlotFlowSolve/100') / 1e6:.2f} s | 60 s | {cpu_us('BM_SlotFlowSolve/100') / 6e7:.3f} |")
