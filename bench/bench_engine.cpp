@@ -60,6 +60,7 @@ void BM_ValidationTrajectory(benchmark::State& state) {
   state.SetLabel(to_string(method));
   state.counters["steps"] = static_cast<double>(stats.accepted_steps);
   state.counters["rhs"] = static_cast<double>(stats.rhs_evaluations);
+  state.counters["jacobians"] = static_cast<double>(stats.jacobian_evaluations);
 }
 BENCHMARK(BM_ValidationTrajectory)
     ->Arg(static_cast<int>(IntegrationMethod::cash_karp54))

@@ -115,6 +115,7 @@ nlohmann::ordered_json stats_json(const IntegrationStats& stats, double wall_tim
   json["rejected_steps"] = stats.rejected_steps;
   json["rhs_evaluations"] = stats.rhs_evaluations;
   json["jacobian_evaluations"] = stats.jacobian_evaluations;
+  json["analytic_jacobians"] = stats.analytic_jacobians;
   json["wall_time_s"] = wall_time;
   return json;
 }

@@ -94,6 +94,13 @@ TEST_F(OutputTest, RunWritesSeriesShapesVtkAndSummary) {
   EXPECT_GT(summary["statistics"]["rhs_evaluations"].get<long>(), 0);
   EXPECT_GT(summary["statistics"]["accepted_steps"].get<long>(), 0);
   EXPECT_TRUE(summary["statistics"].contains("wall_time_s"));
+  // rodas4 on the fibre: every Jacobian is the model's own.
+  EXPECT_GT(summary["statistics"]["jacobian_evaluations"].get<long>(), 0);
+  EXPECT_EQ(summary["statistics"]["analytic_jacobians"],
+            summary["statistics"]["jacobian_evaluations"]);
+  EXPECT_GE(summary["statistics"]["output_wall_time_s"].get<double>(), 0.0);
+  EXPECT_LE(summary["statistics"]["integration_wall_time_s"].get<double>(),
+            summary["statistics"]["wall_time_s"].get<double>());
   EXPECT_DOUBLE_EQ(summary["last_output"]["time_s"].get<double>(), 0.002);
   EXPECT_FALSE(fs::exists(folder_ / "summary.json.tmp"));
 }

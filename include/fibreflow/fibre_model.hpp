@@ -131,7 +131,7 @@ class FibreModel {
   const Eigen::Matrix3d& schur_offset() const { return schur_offset_; }
   /// B = d/dq [F(q, t) - M(q) qdot - G q] at fixed qdot (n x n): with the
   /// equations of motion M qdot = F - G q, the Jacobian of the velocity is
-  /// d qdot/dq = M^{-1} B. Needs grad U of the flow (FlowField::sample);
+  /// d qdot/dq = M^{-1} B. Needs grad U of the flow (FlowField::samples);
   /// derivation in docs/model-notes.md.
   void residual_jacobian(const Eigen::VectorXd& q, const Eigen::VectorXd& qdot, double t,
                          const FlowField& flow, AssemblyWorkspace& workspace,
