@@ -511,7 +511,7 @@ class Run {
   //   W g_i = f(Y_i, t + c_i h) + d_i h f_t + sum_j c_ij g_j / h,
   //   y1 = Y_6 + g_6, error = g_6.
   // Error: RMS norm of g_6,i / (atol + rtol max(|y_i|, |y1_i|)), as in
-  // Hairer's codes and SciPy (Odeint takes the max norm); step factor
+  // Hairer's codes, SciPy and Odeint's Rosenbrock controller; step factor
   // 0.9 err^(-1/4) within [0.2, 6], at most 1 right after a rejection.
   void run_rodas4(std::size_t next, double dt) {
     // Coefficients as Odeint's default_rosenbrock_coefficients (RODAS4).

@@ -1,21 +1,20 @@
 // Time integration of y' = f(y, t) with adaptive steps (docs/numerics.md).
 //
 // The system, the stepper and the observers are separate pieces: changing
-// the method is one setting and never touches the physics. Steppers come
-// from Boost.Odeint:
-//   cash-karp54  Cash-Karp Runge-Kutta 5(4), the thesis's method; steps are
-//                shortened to land on output times.
-//   dopri5       Dormand-Prince 5(4) with dense output.
-//   rosenbrock4  Odeint's 6-stage Rosenbrock method of order 4(3) (Hairer &
-//                Wanner's RODAS4 coefficients), L-stable; dense output.
-//   rodas4       the same RODAS4 method on Eigen, with the error in the RMS
-//                norm (as Hairer's codes and SciPy); dense output. The
-//                default: Odeint's uBLAS linear algebra and max-norm step
-//                control cost it steps and time (docs/performance.md).
+// the method is one setting and never touches the physics.
+//   rodas4       Hairer & Wanner's RODAS4 (6 stages, order 4(3), L-stable,
+//                stiffly accurate) on Eigen, error in the RMS norm (as
+//                Hairer's codes and SciPy); dense output. The default.
 //   cvode-bdf    SUNDIALS CVODE's variable-order BDF (orders 1-5) with a
 //                dense Newton solve, Jacobian reused over many steps.
-// The Rosenbrock methods and cvode-bdf take the system's own Jacobian when it has one
-// (OdeSystem::jacobian) and difference the right-hand side otherwise.
+//   rosenbrock4  Odeint's implementation of the same RODAS4 (uBLAS linear
+//                algebra: the same steps as rodas4, more overhead).
+//   cash-karp54  Odeint's Cash-Karp Runge-Kutta 5(4), the thesis's method;
+//                steps are shortened to land on output times.
+//   dopri5       Odeint's Dormand-Prince 5(4) with dense output.
+// The Rosenbrock methods and cvode-bdf take the system's own Jacobian when
+// it has one (OdeSystem::jacobian) and difference the right-hand side
+// otherwise.
 #pragma once
 
 #include <string>
