@@ -379,6 +379,36 @@ void FibreModel::residual_jacobian(const Eigen::VectorXd& q, const Eigen::Vector
   }
   flow.samples(ws.points, t, ws.velocities, ws.gradients);
 
+  // Node data at unit stride for the vectorised loop below: arm P, U, grad U.
+  ws.node_data.resize(N, 8);
+  double* arm_x = ws.node_data.col(0).data();
+  double* arm_y = ws.node_data.col(1).data();
+  double* u_x = ws.node_data.col(2).data();
+  double* u_y = ws.node_data.col(3).data();
+  double* grad00 = ws.node_data.col(4).data();
+  double* grad10 = ws.node_data.col(5).data();
+  double* grad01 = ws.node_data.col(6).data();
+  double* grad11 = ws.node_data.col(7).data();
+  {
+    const double* U = ws.velocities.data();
+    const double* G = ws.gradients.data();
+    for (int k = 0; k < N; ++k) {
+      arm_x[k] = point[2 * k] - q(0);
+      arm_y[k] = point[2 * k + 1] - q(1);
+      u_x[k] = U[2 * k];
+      u_y[k] = U[2 * k + 1];
+      grad00[k] = G[4 * k];
+      grad10[k] = G[4 * k + 1];
+      grad01[k] = G[4 * k + 2];
+      grad11[k] = G[4 * k + 3];
+    }
+  }
+  const double* weight = weights_.data();
+  const double* rest_nx = normal_x_.data();
+  const double* rest_ny = normal_y_.data();
+  const double* rest_tx = tangent_x_.data();
+  const double* rest_ty = tangent_y_.data();
+
   ws.node_terms.resize(N, 7);
   double* modal_x = ws.node_terms.col(0).data();  // rows X, Y, phi of the eta_i columns / S_i
   double* modal_y = ws.node_terms.col(1).data();
@@ -387,22 +417,20 @@ void FibreModel::residual_jacobian(const Eigen::VectorXd& q, const Eigen::Vector
   double* modal_of_y = ws.node_terms.col(4).data();
   double* modal_of_phi = ws.node_terms.col(5).data();
   double* modal_modal = ws.node_terms.col(6).data();  // block eta_j, eta_i / (S_i S_j)
-  const double* U = ws.velocities.data();
-  const double* G = ws.gradients.data();
   double b00 = 0, b10 = 0, b20 = 0, b01 = 0, b11 = 0, b21 = 0, b02 = 0, b12 = 0, b22 = 0;
 #pragma omp simd reduction(+ : b00, b10, b20, b01, b11, b21, b02, b12, b22)
   for (int k = 0; k < N; ++k) {
-    const double w = weights_(k);
-    const double nx = c * normal_x_(k) - s * normal_y_(k), ny = s * normal_x_(k) + c * normal_y_(k);
-    const double tx = c * tangent_x_(k) - s * tangent_y_(k);
-    const double ty = s * tangent_x_(k) + c * tangent_y_(k);
-    const double Px = point[2 * k] - q(0), Py = point[2 * k + 1] - q(1);
+    const double w = weight[k];
+    const double nx = c * rest_nx[k] - s * rest_ny[k], ny = s * rest_nx[k] + c * rest_ny[k];
+    const double tx = c * rest_tx[k] - s * rest_ty[k];
+    const double ty = s * rest_tx[k] + c * rest_ty[k];
+    const double Px = arm_x[k], Py = arm_y[k];
     const double arm_n = -Py * nx + Px * ny;  // perp(P).n
     const double arm_t = -Py * tx + Px * ty;  // perp(P).t
-    const double g00 = G[4 * k], g10 = G[4 * k + 1], g01 = G[4 * k + 2], g11 = G[4 * k + 3];
+    const double g00 = grad00[k], g10 = grad10[k], g01 = grad01[k], g11 = grad11[k];
     // slip g = U - V, V = (Xd, Yd) + phid perp(P) + udot n
-    const double gx = U[2 * k] - Xd + phid * Py - ud[k] * nx;
-    const double gy = U[2 * k + 1] - Yd - phid * Px - ud[k] * ny;
+    const double gx = u_x[k] - Xd + phid * Py - ud[k] * nx;
+    const double gy = u_y[k] - Yd - phid * Px - ud[k] * ny;
     const double gn = nx * gx + ny * gy, gt = tx * gx + ty * gy;
     const double fx = kn * gn * nx + kt * gt * tx, fy = kn * gn * ny + kt * gt * ty;
     // v for h = K v: columns X, Y, phi (without the dK term) and eta (per S_i).

@@ -9,11 +9,14 @@ initial state to the case's end time at the case's tolerances:
   of cases/, the fastest repetition of the in-process benchmark
   (bench/bench_slot.cpp, BM_Peer*Trajectory: the same case warm, contact
   watch included, no file writing), symmetric with the peer's best of
-  repeated solve_ivp calls in one process; the one-shot runs' time
+  repeated solve_ivp calls in one process. The two sides are timed in
+  --peer-repeats alternating rounds, each keeping its fastest, because the
+  machine's speed drifts between the two halves of a run. The one-shot runs' time
   (statistics.integration_wall_time_s, the fastest of --repeats runs,
   output writing excluded) is listed as "cold".
 * peer: solve_ivp with RK45, LSODA, BDF and Radau; time = the fastest of
-  --peer-repeats runs of solve_ivp alone (no file reading or set-up).
+  --peer-repeats runs of solve_ivp alone (no file reading or set-up), one
+  per round.
 
 Two pairings are tabled: "explicit" (Cash-Karp 5(4) against RK45, the like
 for like) and "best" (the fastest C++ method against the fastest SciPy one).
@@ -157,16 +160,24 @@ def compare_case(case_path, args):
     cpp = {method: run_cpp(args.fibreflow, case_path, method, rtol, atol, args.repeats, work)
            for method in CPP_METHODS}
     cold = {method: result[1] for method, result in cpp.items()}
-    warm = warm_times(args.bench, case_path.stem, args.bench_repetitions)
-    if warm:
-        cpp = {method: (q, warm[method], rhs) for method, (q, _, rhs) in cpp.items()}
     cpp_tight = run_cpp(args.fibreflow, case_path, CPP_TIGHT_METHOD, TIGHT["rtol"],
                         TIGHT["atol"], 1, work / "tight")
     case = fibre_scipy.load_case(case_path)
     scale = case.model.scale
-    peer = {method: fibre_scipy.best_of(case, args.peer_repeats, method=method, rtol=rtol,
-                                        atol=atol)
-            for method in PEER_METHODS}
+    # The machine's speed drifts by up to 2x over tens of seconds: the two
+    # sides are timed in alternating rounds and each keeps its fastest, so
+    # both get the same chances at a quiet moment.
+    warm, peer = {}, {}
+    for _ in range(args.peer_repeats):
+        for method, seconds in warm_times(args.bench, case_path.stem,
+                                          args.bench_repetitions).items():
+            warm[method] = min(warm.get(method, seconds), seconds)
+        for method in PEER_METHODS:
+            result = fibre_scipy.integrate(case, method=method, rtol=rtol, atol=atol)
+            if method not in peer or result.wall_time_s < peer[method].wall_time_s:
+                peer[method] = result
+    if warm:
+        cpp = {method: (q, warm[method], rhs) for method, (q, _, rhs) in cpp.items()}
     peer_tight = fibre_scipy.integrate(case, method=PEER_TIGHT_METHOD, **TIGHT)
 
     reference = cpp_tight[0]
@@ -226,11 +237,12 @@ def main(argv=None):
                         help="the benchmark binary whose BM_Peer*Trajectory give the C++ times "
                              "(default: build/release/bench/fibreflow_bench; without it the "
                              "one-shot run times are used)")
-    parser.add_argument("--bench-repetitions", type=int, default=5,
-                        help="benchmark repetitions (fastest)")
+    parser.add_argument("--bench-repetitions", type=int, default=2,
+                        help="benchmark repetitions per round (fastest)")
     parser.add_argument("--repeats", type=int, default=10, help="C++ runs per method (fastest)")
     parser.add_argument("--peer-repeats", type=int, default=3,
-                        help="peer integrations per method (fastest)")
+                        help="rounds of timing, alternating the two sides: peer integrations "
+                             "per method and C++ benchmark runs (each side's fastest)")
     parser.add_argument("--agreement", type=float, default=10.0,
                         help="largest difference d, in error weights, that still agrees")
     parser.add_argument("--work", type=pathlib.Path, default=HERE / "runs",

@@ -52,6 +52,7 @@ struct AssemblyWorkspace {
   // For residual_jacobian:
   Eigen::VectorXd deflection_rate;  // udot(s_k), N
   Eigen::Matrix4Xd gradients;       // grad U(R(s_k), t), 4 x N
+  Eigen::MatrixXd node_data;        // N x 8: arm, U and grad U at unit stride
   Eigen::MatrixXd node_terms;       // N x 7: per-node weights of the modal blocks
 };
 
