@@ -72,17 +72,10 @@ class CountingSystem {
     have_last_ = true;
   }
 
-  // J_ij = df_i/dy_j by forward differences with h_j = sqrt(eps) max(|y_j|, 1):
-  // the state is scaled to O(1) (fibre lengths), so 1 is its natural size.
+  /// Odeint's Jacobian call: J and df/dt at (y, t). f(y, t) comes from the
+  /// last evaluation when that was at the same point (Odeint evaluates f
+  /// just before), else it is evaluated.
   void jacobian(const UState& y, UMatrix& J, double t, UState& dfdt) {
-    ++stats.jacobian_evaluations;
-    if (system_.jacobian(&y[0], t, analytic_.data())) {
-      ++stats.analytic_jacobians;
-      for (int j = 0; j < n_; ++j)
-        for (int i = 0; i < n_; ++i) J(i, j) = analytic_[i + n_ * j];
-      time_derivative(&y[0], t, &dfdt[0]);
-      return;
-    }
     const bool cached =
         have_last_ && t == last_t_ && std::equal(last_y_.begin(), last_y_.end(), &y[0]);
     State f0(n_);
@@ -91,30 +84,16 @@ class CountingSystem {
     } else {
       rhs(&y[0], t, f0.data());
     }
-    const double root_eps = std::sqrt(std::numeric_limits<double>::epsilon());
-    std::copy(&y[0], &y[0] + n_, shifted_.begin());
-    for (int j = 0; j < n_; ++j) {
-      const double h = root_eps * std::max(std::abs(shifted_[j]), 1.0);
-      const double saved = shifted_[j];
-      shifted_[j] = saved + h;
-      const double actual_h = shifted_[j] - saved;
-      system_.rhs(shifted_.data(), t, f_shift_.data());
-      ++stats.rhs_evaluations;
-      for (int i = 0; i < n_; ++i) J(i, j) = (f_shift_[i] - f0[i]) / actual_h;
-      shifted_[j] = saved;
-    }
-    if (system_.is_autonomous()) {
-      for (int i = 0; i < n_; ++i) dfdt[i] = 0.0;
-    } else {
-      const double ht = root_eps * std::max(std::abs(t), 1e-6);
-      system_.rhs(shifted_.data(), t + ht, f_shift_.data());
-      ++stats.rhs_evaluations;
-      for (int i = 0; i < n_; ++i) dfdt[i] = (f_shift_[i] - f0[i]) / ht;
-    }
+    jacobian(&y[0], t, f0.data(), jacobian_.data());
+    for (int j = 0; j < n_; ++j)
+      for (int i = 0; i < n_; ++i) J(i, j) = jacobian_[i + n_ * j];
+    time_derivative(&y[0], t, f0.data(), &dfdt[0]);
   }
 
-  /// J = df/dy at (y, t) (column-major), with f(y, t) given: the system's
-  /// own Jacobian, or forward differences with h_j = sqrt(eps) max(|y_j|, 1).
+  /// J = df/dy at (y, t) (column-major), with f0 = f(y, t) given: the
+  /// system's own Jacobian, or forward differences with
+  /// h_j = sqrt(eps) max(|y_j|, 1) (the state is scaled to O(1), fibre
+  /// lengths, so 1 is its natural size).
   void jacobian(const double* y, double t, const double* f0, double* J) {
     ++stats.jacobian_evaluations;
     if (system_.jacobian(y, t, J)) {
@@ -135,18 +114,17 @@ class CountingSystem {
     }
   }
 
-  /// df/dt at (y, t) by forward differences; zero for autonomous systems.
-  void time_derivative(const double* y, double t, double* dfdt) {
+  /// df/dt at (y, t), with f0 = f(y, t) given, by a forward difference in
+  /// t; zero for autonomous systems.
+  void time_derivative(const double* y, double t, const double* f0, double* dfdt) {
     if (system_.is_autonomous()) {
       std::fill(dfdt, dfdt + n_, 0.0);
       return;
     }
-    const double root_eps = std::sqrt(std::numeric_limits<double>::epsilon());
-    const double ht = root_eps * std::max(std::abs(t), 1e-6);
-    State f0(n_);
-    system_.rhs(y, t, f0.data());
+    const double ht =
+        std::sqrt(std::numeric_limits<double>::epsilon()) * std::max(std::abs(t), 1e-6);
     system_.rhs(y, t + ht, f_shift_.data());
-    stats.rhs_evaluations += 2;
+    ++stats.rhs_evaluations;
     for (int i = 0; i < n_; ++i) dfdt[i] = (f_shift_[i] - f0[i]) / ht;
   }
 
@@ -157,7 +135,7 @@ class CountingSystem {
   OdeSystem& system_;
   int n_;
   State last_y_, last_f_, shifted_, f_shift_;
-  State analytic_ = State(static_cast<std::size_t>(n_) * n_);
+  State jacobian_ = State(static_cast<std::size_t>(n_) * n_);  // column-major scratch
   double last_t_ = 0.0;
   bool have_last_ = false;
 };
@@ -554,7 +532,7 @@ class Run {
     while (next < outputs_.size()) {
       counting_.rhs(y.data(), t, f0.data());
       counting_.jacobian(y.data(), t, f0.data(), J.data());
-      counting_.time_derivative(y.data(), t, ft.data());
+      counting_.time_derivative(y.data(), t, f0.data(), ft.data());
       while (true) {
         const double remaining = t_end_ - t;
         const bool last = dt >= remaining * (1.0 - 1e-12);

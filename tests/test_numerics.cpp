@@ -36,20 +36,29 @@ TEST(Quadrature, CompositeRuleIntegratesAKinkAtAPanelBoundaryExactly) {
   EXPECT_THROW(composite_gauss_legendre(4, 2, 1.0, 1.0), std::invalid_argument);
 }
 
-/// y' = lambda y (stiff for large |lambda|) and the harmonic oscillator.
+/// y' = lambda y (stiff for large |lambda|) and the harmonic oscillator,
+/// optionally with its exact Jacobian.
 class LinearSystem final : public OdeSystem {
  public:
-  explicit LinearSystem(double decay) : decay_(decay) {}
+  explicit LinearSystem(double decay, bool exact_jacobian = false)
+      : decay_(decay), exact_jacobian_(exact_jacobian) {}
   int size() const override { return 3; }
   void rhs(const double* y, double, double* dydt) override {
     dydt[0] = -decay_ * y[0];
     dydt[1] = y[2];
     dydt[2] = -y[1];
   }
+  bool jacobian(const double*, double, double* dfdy) override {
+    if (!exact_jacobian_) return false;
+    Eigen::Map<Eigen::Matrix3d> J(dfdy);
+    J << -decay_, 0, 0, 0, 0, 1, 0, -1, 0;
+    return true;
+  }
   bool is_autonomous() const override { return true; }
 
  private:
   double decay_;
+  bool exact_jacobian_;
 };
 
 class Collector final : public IntegrationObserver {
@@ -127,27 +136,6 @@ TEST(Integrator, RosenbrockTakesFarFewerStepsOnAStiffProblem) {
   EXPECT_GT(steps[0], 50 * steps[1]);
 }
 
-/// LinearSystem with its exact Jacobian.
-class LinearSystemWithJacobian final : public OdeSystem {
- public:
-  explicit LinearSystemWithJacobian(double decay) : decay_(decay) {}
-  int size() const override { return 3; }
-  void rhs(const double* y, double, double* dydt) override {
-    dydt[0] = -decay_ * y[0];
-    dydt[1] = y[2];
-    dydt[2] = -y[1];
-  }
-  bool jacobian(const double*, double, double* dfdy) override {
-    Eigen::Map<Eigen::Matrix3d> J(dfdy);
-    J << -decay_, 0, 0, 0, 0, 1, 0, -1, 0;
-    return true;
-  }
-  bool is_autonomous() const override { return true; }
-
- private:
-  double decay_;
-};
-
 TEST(Integrator, RosenbrockMethodsTakeTheSystemsJacobian) {
   // With the system's Jacobian no right-hand side goes to differencing:
   // rodas4 then costs exactly 1 + 5 per attempted step (the step's slope
@@ -156,7 +144,7 @@ TEST(Integrator, RosenbrockMethodsTakeTheSystemsJacobian) {
   std::vector<double> outputs = {0.0, 10.0};
   IntegratorSettings settings;
   settings.method = IntegrationMethod::rodas4;
-  LinearSystemWithJacobian exact(1e3);
+  LinearSystem exact(1e3, /*exact_jacobian=*/true);
   LinearSystem differenced(1e3);
   std::vector<double> y_exact = {1.0, 0.0, 1.0}, y_differenced = y_exact;
   Collector collector;

@@ -102,7 +102,9 @@ TEST(SlotFlow, BadGeometryIsRefused) {
 
 // ---- gridded fields --------------------------------------------------------
 
-NodalField linear_field() {
+// U = velocity(x, y) at the nodes of an uneven 5 x 4 grid over [0, 1] x [-1, 2].
+template <class Velocity>
+NodalField field_on_uneven_grid(Velocity velocity) {
   NodalField f;
   f.x = {0.0, 0.1, 0.3, 0.7, 1.0};
   f.y = {-1.0, 0.0, 0.5, 2.0};
@@ -110,10 +112,16 @@ NodalField linear_field() {
   f.v.resize(5, 4);
   for (int j = 0; j < 4; ++j)
     for (int i = 0; i < 5; ++i) {
-      f.u(i, j) = 1.0 + 2.0 * f.x[i] - 3.0 * f.y[j];
-      f.v(i, j) = -0.5 + 4.0 * f.x[i] - 2.0 * f.y[j];
+      const Vec2 U = velocity(f.x[i], f.y[j]);
+      f.u(i, j) = U.x();
+      f.v(i, j) = U.y();
     }
   return f;
+}
+
+NodalField linear_field() {
+  return field_on_uneven_grid(
+      [](double x, double y) { return Vec2(1.0 + 2.0 * x - 3.0 * y, -0.5 + 4.0 * x - 2.0 * y); });
 }
 
 TEST(GriddedFlow, GradientIsTheDerivativeOfTheInterpolatedVelocity) {
@@ -123,17 +131,8 @@ TEST(GriddedFlow, GradientIsTheDerivativeOfTheInterpolatedVelocity) {
   // central differences with h = 1e-7 stay in the cell and are exact for
   // the bilinear interpolant up to rounding, ~1e-9 here. The batched calls
   // must give the single-point answers bit for bit.
-  NodalField f;
-  f.x = {0.0, 0.1, 0.3, 0.7, 1.0};
-  f.y = {-1.0, 0.0, 0.5, 2.0};
-  f.u.resize(5, 4);
-  f.v.resize(5, 4);
-  for (int j = 0; j < 4; ++j)
-    for (int i = 0; i < 5; ++i) {
-      f.u(i, j) = f.x[i] * f.x[i] - std::sin(f.y[j]);
-      f.v(i, j) = f.x[i] * f.y[j] + f.y[j] * f.y[j];
-    }
-  const GriddedFlowField field(f);
+  const GriddedFlowField field(field_on_uneven_grid(
+      [](double x, double y) { return Vec2(x * x - std::sin(y), x * y + y * y); }));
   const std::vector<Vec2> xs = {Vec2(0.05, -0.3), Vec2(0.5, 1.2), Vec2(0.95, 1.9), Vec2(0.2, 0.25),
                                 Vec2(0.65, -0.9)};
   Eigen::Matrix2Xd points(2, xs.size()), velocity, batch_velocity;
