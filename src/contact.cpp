@@ -33,7 +33,9 @@ ContactMonitor::ContactMonitor(std::shared_ptr<const FibreModel> model, Walls wa
       walls_(std::move(walls)),
       samples_(*model_, polyline_points),
       radius_(0.5 * model_->properties().diameter),
-      time_tolerance_(time_tolerance) {}
+      time_tolerance_(time_tolerance) {
+  ignore({});
+}
 
 namespace {
 
@@ -52,32 +54,48 @@ Eigen::Vector4d segment_box(const Eigen::Vector2d& p, const Eigen::Vector2d& q) 
 
 }  // namespace
 
+void ContactMonitor::ignore(std::vector<WallRole> roles) {
+  ignored_ = std::move(roles);
+  watched_.clear();
+  watched_boxes_.clear();
+  for (std::size_t w = 0; w < walls_.segments.size(); ++w) {
+    const WallSegment& wall = walls_.segments[w];
+    if (std::find(ignored_.begin(), ignored_.end(), wall.role) != ignored_.end()) continue;
+    watched_.push_back(static_cast<int>(w));
+    watched_boxes_.push_back(segment_box(wall.start, wall.end));
+  }
+}
+
 // The smallest distance over every (fibre piece, wall) pair, found in the
 // pairs' order; a pair is skipped when the gap between its bounding boxes
 // already rules it out (gap - radius >= the best so far, or > an upper
 // bound from three fibre points), which leaves the minimum and the pair
 // chosen among equal distances exactly as the full scan's.
 Clearance ContactMonitor::clearance(const Eigen::VectorXd& q) const {
-  Clearance best;
-  best.value = std::numeric_limits<double>::infinity();
-  const Eigen::Index n = samples_.size();
   Eigen::Matrix2Xd points;
   samples_.points(q, points);
+  return clearance_of(points);
+}
+
+Clearance ContactMonitor::clearance_of(const Eigen::Matrix2Xd& points) const {
+  Clearance best;
+  best.value = std::numeric_limits<double>::infinity();
+  const Eigen::Index n = points.cols();
   const double leading_x = points.row(0).maxCoeff();
   const Eigen::Vector4d fibre_box(points.row(0).minCoeff(), leading_x, points.row(1).minCoeff(),
                                   points.row(1).maxCoeff());
   double upper = std::numeric_limits<double>::infinity();
-  for (const WallSegment& wall : walls_.segments) {
-    if (std::find(ignored_.begin(), ignored_.end(), wall.role) != ignored_.end()) continue;
+  for (const int w : watched_) {
+    const WallSegment& wall = walls_.segments[w];
     for (Eigen::Index k : {Eigen::Index{0}, n / 2, n - 1}) {
       const Eigen::Vector2d p = points.col(k);
       upper = std::min(upper, (p - closest_point(wall.start, wall.end, p)).norm() - radius_);
     }
   }
-  for (std::size_t w = 0; w < walls_.segments.size(); ++w) {
+  for (std::size_t i = 0; i < watched_.size(); ++i) {
+    const int w = watched_[i];
     const WallSegment& wall = walls_.segments[w];
-    if (std::find(ignored_.begin(), ignored_.end(), wall.role) != ignored_.end()) continue;
-    const Eigen::Vector4d wall_box = segment_box(wall.start, wall.end);
+    const Eigen::Vector4d& wall_box = watched_boxes_[i];
     const double wall_gap = box_gap(fibre_box, wall_box) - radius_;
     if (wall_gap >= best.value || wall_gap > upper) continue;
     for (Eigen::Index k = 0; k + 1 < n; ++k) {
@@ -88,7 +106,7 @@ Clearance ContactMonitor::clearance(const Eigen::VectorXd& q) const {
                                         &on_fibre, &on_wall);
       if (d - radius_ < best.value) {
         best.value = d - radius_;
-        best.segment = static_cast<int>(w);
+        best.segment = w;
         best.wall_point = on_wall;
         best.fibre_point = on_fibre;
         best.at_outlet = false;
@@ -108,10 +126,8 @@ double ContactMonitor::clearance_lower_bound(const Eigen::Matrix2Xd& points) con
   const Eigen::Vector4d fibre_box(points.row(0).minCoeff(), points.row(0).maxCoeff(),
                                   points.row(1).minCoeff(), points.row(1).maxCoeff());
   double bound = walls_.outlet_x - fibre_box(1);
-  for (const WallSegment& wall : walls_.segments) {
-    if (std::find(ignored_.begin(), ignored_.end(), wall.role) != ignored_.end()) continue;
-    bound = std::min(bound, box_gap(fibre_box, segment_box(wall.start, wall.end)) - radius_);
-  }
+  for (const Eigen::Vector4d& wall_box : watched_boxes_)
+    bound = std::min(bound, box_gap(fibre_box, wall_box) - radius_);
   return bound;
 }
 
@@ -149,23 +165,20 @@ double ContactMonitor::locate(const StepInterpolant& step, const FibreOdeSystem&
   // over the step, skip the scan (the motion within one accepted step is
   // close to its chord).
   {
-    std::vector<double> y_begin, y_end;
-    step.state(step.t_begin(), y_begin);
-    step.state(step.t_end(), y_end);
-    const Eigen::VectorXd q0 = system.to_physical(y_begin), q1 = system.to_physical(y_end);
-    Eigen::Matrix2Xd p0, p1;
-    if (last_q_.size() == q0.size() && last_q_ == q0) {
-      p0 = last_points_;
-    } else {
-      samples_.points(q0, p0);
+    if (!(have_last_ && last_time_ == step.t_begin())) {
+      step.state(step.t_begin(), state_);
+      samples_.points(system.to_physical(state_), end_points_);
     }
-    samples_.points(q1, p1);
-    last_q_ = q1;
-    last_points_ = p1;
-    const double displacement = (p1 - p0).colwise().norm().maxCoeff();
+    start_points_.swap(end_points_);
+    step.state(step.t_end(), state_);
+    samples_.points(system.to_physical(state_), end_points_);
+    last_time_ = step.t_end();
+    have_last_ = true;
+    const double displacement = (end_points_ - start_points_).colwise().norm().maxCoeff();
     // The cheap bound first; the exact clearance only when it cannot decide.
     const double reach = 2.0 * displacement + radius_;
-    if (clearance_lower_bound(p1) > reach || clearance(q1).value > reach) return -1.0;
+    if (clearance_lower_bound(end_points_) > reach || clearance_of(end_points_).value > reach)
+      return -1.0;
   }
   const double hit = first_zero(
       step, [&](double t) { return clearance_at(t).value; }, time_tolerance_);

@@ -76,46 +76,43 @@ bool FibreDynamics::velocity_jacobian(const Eigen::VectorXd& q, double t,
 // x = M^{-1} b = T M_body^{-1} T^T b with M_body = [R C; C^T D]:
 //   S x_r = b_r - C D^{-1} b_m,  x_m = D^{-1} b_m - (C D^{-1})^T x_r,
 // S = R - C D^{-1} C^T factored by velocity(), C D^{-1} and D^{-1} constant.
-void FibreDynamics::solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) {
+void FibreDynamics::solve_one(const double* b, double* x) const {
   const int m = model_->modes();
   const double c = body_.cos_phi, s = body_.sin_phi;
-  const Eigen::Matrix3Xd& coupling_inverse = model_->coupling_times_modal_inverse();
-  const Eigen::MatrixXd& modal_inverse = model_->modal_block_inverse();
-  Eigen::Vector3d rigid_rhs(c * b(0) + s * b(1), -s * b(0) + c * b(1), b(2));
-  for (int i = 0; i < m; ++i) rigid_rhs -= coupling_inverse.col(i) * b(3 + i);
-  const Eigen::Vector3d rigid = schur_inverse_ * rigid_rhs;
-  x.resize(model_->dof());
-  x(0) = c * rigid(0) - s * rigid(1);
-  x(1) = s * rigid(0) + c * rigid(1);
-  x(2) = rigid(2);
+  const double* coupling_inverse = model_->coupling_times_modal_inverse().data();  // 3 x m
+  const double* modal_inverse = model_->modal_block_inverse().data();              // m x m
+  double r0 = c * b[0] + s * b[1], r1 = -s * b[0] + c * b[1], r2 = b[2];
   for (int i = 0; i < m; ++i) {
-    double sum = -coupling_inverse.col(i).dot(rigid);
-    for (int j = 0; j < m; ++j) sum += modal_inverse(i, j) * b(3 + j);
-    x(3 + i) = sum;
+    r0 -= coupling_inverse[3 * i] * b[3 + i];
+    r1 -= coupling_inverse[3 * i + 1] * b[3 + i];
+    r2 -= coupling_inverse[3 * i + 2] * b[3 + i];
+  }
+  const Eigen::Matrix3d& S = schur_inverse_;
+  const double x0 = S(0, 0) * r0 + S(0, 1) * r1 + S(0, 2) * r2;
+  const double x1 = S(1, 0) * r0 + S(1, 1) * r1 + S(1, 2) * r2;
+  const double x2 = S(2, 0) * r0 + S(2, 1) * r1 + S(2, 2) * r2;
+  x[0] = c * x0 - s * x1;
+  x[1] = s * x0 + c * x1;
+  x[2] = x2;
+  for (int i = 0; i < m; ++i)
+    x[3 + i] = -(coupling_inverse[3 * i] * x0 + coupling_inverse[3 * i + 1] * x1 +
+                 coupling_inverse[3 * i + 2] * x2);
+  for (int j = 0; j < m; ++j) {
+    const double b_j = b[3 + j];
+    const double* column = modal_inverse + static_cast<std::ptrdiff_t>(m) * j;
+    for (int i = 0; i < m; ++i) x[3 + i] += column[i] * b_j;
   }
 }
 
-// solve() for every column of B at once.
+void FibreDynamics::solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) {
+  x.resize(model_->dof());
+  solve_one(b.data(), x.data());
+}
+
+// solve() for every column of B.
 void FibreDynamics::solve_columns(const Eigen::MatrixXd& b, Eigen::MatrixXd& x) const {
-  const int m = model_->modes();
-  const Eigen::Index columns = b.cols();
-  const double c = body_.cos_phi, s = body_.sin_phi;
-  const Eigen::Matrix3Xd& coupling_inverse = model_->coupling_times_modal_inverse();
-  Eigen::Matrix3Xd rigid_rhs(3, columns);
-  rigid_rhs.row(0) = c * b.row(0) + s * b.row(1);
-  rigid_rhs.row(1) = -s * b.row(0) + c * b.row(1);
-  rigid_rhs.row(2) = b.row(2);
-  // Small products: coefficient-wise (lazyProduct), not a blocked GEMM.
-  if (m > 0) rigid_rhs.noalias() -= coupling_inverse.lazyProduct(b.bottomRows(m));
-  const Eigen::Matrix3Xd rigid = schur_inverse_.lazyProduct(rigid_rhs);
-  x.resize(model_->dof(), columns);
-  x.row(0) = c * rigid.row(0) - s * rigid.row(1);
-  x.row(1) = s * rigid.row(0) + c * rigid.row(1);
-  x.row(2) = rigid.row(2);
-  if (m > 0) {
-    x.bottomRows(m).noalias() = model_->modal_block_inverse().lazyProduct(b.bottomRows(m));
-    x.bottomRows(m).noalias() -= coupling_inverse.transpose().lazyProduct(rigid);
-  }
+  x.resize(b.rows(), b.cols());
+  for (Eigen::Index j = 0; j < b.cols(); ++j) solve_one(b.col(j).data(), x.col(j).data());
 }
 
 void FibreDynamics::set_constraint(std::shared_ptr<const VelocityConstraint> constraint) {
@@ -128,6 +125,7 @@ FibreOdeSystem::FibreOdeSystem(FibreDynamics& dynamics)
       q_(dynamics.model().dof()),
       qdot_(dynamics.model().dof()) {
   scale_(2) = 1.0;
+  inverse_scale_ = scale_.cwiseInverse();
 }
 
 void FibreOdeSystem::rhs(const double* y, double t, double* dydt) {
@@ -142,7 +140,7 @@ bool FibreOdeSystem::jacobian(const double* y, double t, double* dfdy) {
   // y = q / scale: df_i/dy_j = (dqdot_i/dq_j) scale_j / scale_i.
   const int n = size();
   for (int j = 0; j < n; ++j)
-    for (int i = 0; i < n; ++i) dfdy[i + n * j] = jacobian_(i, j) * scale_(j) / scale_(i);
+    for (int i = 0; i < n; ++i) dfdy[i + n * j] = jacobian_(i, j) * scale_(j) * inverse_scale_(i);
   return true;
 }
 

@@ -113,6 +113,8 @@ FibreModel::FibreModel(FibreProperties properties, ResistanceCoefficients resist
   normal_arm_.resize(N);
   tangential_arm_.resize(N);
   tangential_sigma_.resize(N);
+  frame_sign_.resize(N);
+  frame_sign_weights_.resize(N);
   rigid_block_0_.setZero();
   rigid_linear_.setZero(3, m);
   rigid_quadratic_.setZero(m, m);
@@ -126,6 +128,9 @@ FibreModel::FibreModel(FibreProperties properties, ResistanceCoefficients resist
     normal_arm_(k) = normal_weights_(k) * a(2);
     tangential_arm_(k) = tangential_weights_(k) * b0(2);
     tangential_sigma_(k) = tangential_weights_(k) * sigma;
+    // The rest frame is orthonormal, so sigma = +-1 (perp(nu) = sigma tau).
+    frame_sign_(k) = sigma > 0.0 ? 1.0 : -1.0;
+    frame_sign_weights_(k) = frame_sign_(k) * (normal_weights_(k) - tangential_weights_(k));
     rigid_block_0_ +=
         normal_weights_(k) * a * a.transpose() + tangential_weights_(k) * b0 * b0.transpose();
     for (int i = 0; i < m; ++i) {
@@ -354,8 +359,6 @@ void FibreModel::residual_jacobian(const Eigen::VectorXd& q, const Eigen::Vector
   const int n = dof();
   const double c = std::cos(q(2));
   const double s = std::sin(q(2));
-  const double kn = resistance_.normal;
-  const double kt = resistance_.tangential;
   const double Xd = qdot(0), Yd = qdot(1), phid = qdot(2);
 
   ws.deflection.setZero(N);
@@ -403,11 +406,12 @@ void FibreModel::residual_jacobian(const Eigen::VectorXd& q, const Eigen::Vector
       grad11[k] = G[4 * k + 3];
     }
   }
-  const double* weight = weights_.data();
+  const double* wkn = normal_weights_.data();
+  const double* wkt = tangential_weights_.data();
+  const double* wdk = frame_sign_weights_.data();
+  const double* sign = frame_sign_.data();
   const double* rest_nx = normal_x_.data();
   const double* rest_ny = normal_y_.data();
-  const double* rest_tx = tangent_x_.data();
-  const double* rest_ty = tangent_y_.data();
 
   ws.node_terms.resize(N, 7);
   double* modal_x = ws.node_terms.col(0).data();  // rows X, Y, phi of the eta_i columns / S_i
@@ -418,53 +422,55 @@ void FibreModel::residual_jacobian(const Eigen::VectorXd& q, const Eigen::Vector
   double* modal_of_phi = ws.node_terms.col(5).data();
   double* modal_modal = ws.node_terms.col(6).data();  // block eta_j, eta_i / (S_i S_j)
   double b00 = 0, b10 = 0, b20 = 0, b01 = 0, b11 = 0, b21 = 0, b02 = 0, b12 = 0, b22 = 0;
+  // In the frame (n, t) of each node, with perp(n) = sign t, perp(t) = -sign n
+  // (sign = perp(nu).tau = +-1), components v_n = n.v, v_t = t.v:
+  //   perp(P).n = -sign P_t, perp(P).t = sign P_n,
+  //   dK/dphi g = sign (k_n - k_t) (g_t n + g_n t), perp(n).f = sign k_t g_t,
+  // and K v = k_n v_n n + k_t v_t t; every term carries the weight w.
 #pragma omp simd reduction(+ : b00, b10, b20, b01, b11, b21, b02, b12, b22)
   for (int k = 0; k < N; ++k) {
-    const double w = weight[k];
+    const double sg = sign[k];
     const double nx = c * rest_nx[k] - s * rest_ny[k], ny = s * rest_nx[k] + c * rest_ny[k];
-    const double tx = c * rest_tx[k] - s * rest_ty[k];
-    const double ty = s * rest_tx[k] + c * rest_ty[k];
+    const double tx = -sg * ny, ty = sg * nx;
     const double Px = arm_x[k], Py = arm_y[k];
-    const double arm_n = -Py * nx + Px * ny;  // perp(P).n
-    const double arm_t = -Py * tx + Px * ty;  // perp(P).t
+    const double Pn = nx * Px + ny * Py, Pt = tx * Px + ty * Py;
+    const double arm_n = -sg * Pt, arm_t = sg * Pn;
     const double g00 = grad00[k], g10 = grad10[k], g01 = grad01[k], g11 = grad11[k];
+    // n.G e_x, t.G e_x, n.G e_y, t.G e_y
+    const double Gnx = nx * g00 + ny * g10, Gtx = tx * g00 + ty * g10;
+    const double Gny = nx * g01 + ny * g11, Gty = tx * g01 + ty * g11;
     // slip g = U - V, V = (Xd, Yd) + phid perp(P) + udot n
     const double gx = u_x[k] - Xd + phid * Py - ud[k] * nx;
     const double gy = u_y[k] - Yd - phid * Px - ud[k] * ny;
     const double gn = nx * gx + ny * gy, gt = tx * gx + ty * gy;
-    const double fx = kn * gn * nx + kt * gt * tx, fy = kn * gn * ny + kt * gt * ty;
-    // v for h = K v: columns X, Y, phi (without the dK term) and eta (per S_i).
-    const double v0x = g00, v0y = g10, v1x = g01, v1y = g11;
-    const double v2x = g00 * (-Py) + g01 * Px + phid * Px + ud[k] * ny;
-    const double v2y = g10 * (-Py) + g11 * Px + phid * Py - ud[k] * nx;
-    const double vmx = g00 * nx + g01 * ny + phid * ny;
-    const double vmy = g10 * nx + g11 * ny - phid * nx;
-    const double a0 = kn * (nx * v0x + ny * v0y), e0 = kt * (tx * v0x + ty * v0y);
-    const double a1 = kn * (nx * v1x + ny * v1y), e1 = kt * (tx * v1x + ty * v1y);
-    const double a2 = kn * (nx * v2x + ny * v2y), e2 = kt * (tx * v2x + ty * v2y);
-    const double am = kn * (nx * vmx + ny * vmy), em = kt * (tx * vmx + ty * vmy);
-    // dK/dphi g with perp(n) = (-ny, nx), perp(t) = (-ty, tx).
-    const double pn_g = -ny * gx + nx * gy, pt_g = -ty * gx + tx * gy;
-    const double dx = kn * (gn * -ny + pn_g * nx) + kt * (gt * -ty + pt_g * tx);
-    const double dy = kn * (gn * nx + pn_g * ny) + kt * (gt * tx + pt_g * ty);
-    const double d_arm = -Py * dx + Px * dy, d_n = nx * dx + ny * dy;
-    const double pn_f = -ny * fx + nx * fy;  // perp(n).f
-    b00 += w * (a0 * nx + e0 * tx);
-    b10 += w * (a0 * ny + e0 * ty);
-    b20 += w * (a0 * arm_n + e0 * arm_t);
-    b01 += w * (a1 * nx + e1 * tx);
-    b11 += w * (a1 * ny + e1 * ty);
-    b21 += w * (a1 * arm_n + e1 * arm_t);
-    b02 += w * (a2 * nx + e2 * tx + dx);
-    b12 += w * (a2 * ny + e2 * ty + dy);
-    b22 += w * (a2 * arm_n + e2 * arm_t + d_arm - (Px * fx + Py * fy));
-    modal_x[k] = w * (am * nx + em * tx);
-    modal_y[k] = w * (am * ny + em * ty);
-    modal_phi[k] = w * (am * arm_n + em * arm_t + pn_f);
-    modal_of_x[k] = w * a0;
-    modal_of_y[k] = w * a1;
-    modal_of_phi[k] = w * (a2 + d_n + pn_f);
-    modal_modal[k] = w * am;
+    // K v, weighted, for the columns X (v = G e_x), Y (G e_y),
+    // phi (G perp(P) + phid P - udot perp(n)) and eta_i / S_i (G n - phid perp(n)).
+    const double A0 = wkn[k] * Gnx, E0 = wkt[k] * Gtx;
+    const double A1 = wkn[k] * Gny, E1 = wkt[k] * Gty;
+    const double A2 = wkn[k] * (-Py * Gnx + Px * Gny + phid * Pn);
+    const double E2 = wkt[k] * (-Py * Gtx + Px * Gty + phid * Pt - ud[k] * sg);
+    const double Am = wkn[k] * (nx * Gnx + ny * Gny);
+    const double Em = wkt[k] * (nx * Gtx + ny * Gty - phid * sg);
+    const double f_pn = sg * wkt[k] * gt;                    // w perp(n).f
+    const double f_P = wkn[k] * gn * Pn + wkt[k] * gt * Pt;  // w P.f
+    const double dx = wdk[k] * (gt * nx + gn * tx), dy = wdk[k] * (gt * ny + gn * ty);
+    const double d_n = wdk[k] * gt, d_arm = wdk[k] * (gt * arm_n + gn * arm_t);
+    b00 += A0 * nx + E0 * tx;
+    b10 += A0 * ny + E0 * ty;
+    b20 += A0 * arm_n + E0 * arm_t;
+    b01 += A1 * nx + E1 * tx;
+    b11 += A1 * ny + E1 * ty;
+    b21 += A1 * arm_n + E1 * arm_t;
+    b02 += A2 * nx + E2 * tx + dx;
+    b12 += A2 * ny + E2 * ty + dy;
+    b22 += A2 * arm_n + E2 * arm_t + d_arm - f_P;
+    modal_x[k] = Am * nx + Em * tx;
+    modal_y[k] = Am * ny + Em * ty;
+    modal_phi[k] = Am * arm_n + Em * arm_t + f_pn;
+    modal_of_x[k] = A0;
+    modal_of_y[k] = A1;
+    modal_of_phi[k] = A2 + d_n + f_pn;
+    modal_modal[k] = Am;
   }
   B.resize(n, n);
   B(0, 0) = b00;
@@ -493,11 +499,14 @@ void FibreModel::residual_jacobian(const Eigen::VectorXd& q, const Eigen::Vector
       B(3 + i, 0) = sum_with(modal_of_x, shape_i);
       B(3 + i, 1) = sum_with(modal_of_y, shape_i);
       B(3 + i, 2) = sum_with(modal_of_phi, shape_i);
+      // The modal block sum_k Am S_i S_j is symmetric.
       for (int k = 0; k < N; ++k) ud[k] = modal_modal[k] * shape_i[k];  // reused as scratch
-      for (int j = 0; j < m; ++j) {
+      for (int j = i; j < m; ++j) {
         const double* shape_j = shapes_by_node_.data() + static_cast<std::ptrdiff_t>(N) * j;
-        B(3 + j, 3 + i) = sum_with(ud, shape_j);
+        B(3 + j, 3 + i) = B(3 + i, 3 + j) = sum_with(ud, shape_j);
       }
+    }
+    for (int i = 0; i < m; ++i) {
       B(3 + i, 3 + i) -= modal_stiffness_(i);
     }
   }
@@ -507,13 +516,18 @@ FibreSamples::FibreSamples(const FibreModel& model, Eigen::VectorXd arc_lengths)
     : arc_lengths_(std::move(arc_lengths)) {
   const Eigen::Index count = arc_lengths_.size();
   const CircularArc& arc = model.properties().rest_shape;
-  rest_positions_.resize(2, count);
-  rest_normals_.resize(2, count);
-  basis_.resize(model.modes(), count);
+  rest_x_.resize(count);
+  rest_y_.resize(count);
+  normal_x_.resize(count);
+  normal_y_.resize(count);
+  shapes_.resize(count, model.modes());
   for (Eigen::Index k = 0; k < count; ++k) {
-    rest_positions_.col(k) = arc.position(arc_lengths_(k));
-    rest_normals_.col(k) = arc.normal(arc_lengths_(k));
-    if (model.modes() > 0) basis_.col(k) = model.mode_shapes(arc_lengths_(k));
+    const Vec2 rho = arc.position(arc_lengths_(k)), nu = arc.normal(arc_lengths_(k));
+    rest_x_(k) = rho.x();
+    rest_y_(k) = rho.y();
+    normal_x_(k) = nu.x();
+    normal_y_(k) = nu.y();
+    if (model.modes() > 0) shapes_.row(k) = model.mode_shapes(arc_lengths_(k)).transpose();
   }
 }
 
@@ -523,16 +537,29 @@ FibreSamples::FibreSamples(const FibreModel& model, int count)
 
 void FibreSamples::points(const Eigen::VectorXd& q, Eigen::Matrix2Xd& out) const {
   const Eigen::Index count = arc_lengths_.size();
-  const Eigen::Index m = basis_.rows();
+  const Eigen::Index m = shapes_.cols();
   const double c = std::cos(q(2)), s = std::sin(q(2));
+  const double X = q(0), Y = q(1);
   out.resize(2, count);
+  double* point = out.data();
+  const double* rx = rest_x_.data();
+  const double* ry = rest_y_.data();
+  const double* nx = normal_x_.data();
+  const double* ny = normal_y_.data();
+  // u(s_k) mode by mode over contiguous columns, held in the x slots of
+  // `out` until the points overwrite it.
+  for (Eigen::Index k = 0; k < count; ++k) point[2 * k] = 0.0;
+  for (Eigen::Index i = 0; i < m; ++i) {
+    const double eta = q(3 + i);
+    const double* shape = shapes_.col(i).data();
+    for (Eigen::Index k = 0; k < count; ++k) point[2 * k] += eta * shape[k];
+  }
   for (Eigen::Index k = 0; k < count; ++k) {
-    double u = 0.0;
-    for (Eigen::Index i = 0; i < m; ++i) u += q(3 + i) * basis_(i, k);
-    const double p_x = rest_positions_(0, k) + u * rest_normals_(0, k);
-    const double p_y = rest_positions_(1, k) + u * rest_normals_(1, k);
-    out(0, k) = q(0) + c * p_x - s * p_y;
-    out(1, k) = q(1) + s * p_x + c * p_y;
+    const double u = point[2 * k];
+    const double p_x = rx[k] + u * nx[k];
+    const double p_y = ry[k] + u * ny[k];
+    point[2 * k] = X + c * p_x - s * p_y;
+    point[2 * k + 1] = Y + s * p_x + c * p_y;
   }
 }
 

@@ -590,8 +590,11 @@ class Run {
         if (settings_.max_step > 0.0) dt = std::min(dt, settings_.max_step);
         std::copy(y1.data(), y1.data() + n, y_.begin());
         accepted(t_new, h, dt);
-        dense3 = e21 * g1 + e22 * g2 + e23 * g3 + e24 * g4 + e25 * g5;
-        dense4 = e31 * g1 + e32 * g2 + e33 * g3 + e34 * g4 + e35 * g5;
+        // The dense output's coefficients only when something looks inside the step.
+        if (observer_.locates_events() || (next < outputs_.size() && outputs_[next] < t_new)) {
+          dense3 = e21 * g1 + e22 * g2 + e23 * g3 + e24 * g4 + e25 * g5;
+          dense4 = e31 * g1 + e32 * g2 + e33 * g3 + e34 * g4 + e35 * g5;
+        }
         // y(t + s h) = y (1 - s) + s (y1 + (1 - s) (dense3 + s dense4)).
         auto dense = [&, t_before = t](double time, State& out) {
           const double u = (time - t_before) / (t_new - t_before);

@@ -46,13 +46,14 @@ class ContactMonitor {
 
   /// Walls of these roles are not watched (the thesis's first-contact rule
   /// looks only at the downstream walls; docs/slot.md).
-  void ignore(std::vector<WallRole> roles) { ignored_ = std::move(roles); }
+  void ignore(std::vector<WallRole> roles);
 
   Clearance clearance(const Eigen::VectorXd& q) const;
 
   /// Event location over one step of `system`'s scaled state: the first
   /// time the clearance reaches zero (8 samples per step, then bisection to
-  /// the tolerance), or -1. Records the event.
+  /// the tolerance), or -1. Records the event. One monitor watches one run:
+  /// a step that begins where the last one located ended starts from it.
   double locate(const StepInterpolant& step, const FibreOdeSystem& system);
 
   const std::optional<ContactEvent>& event() const { return event_; }
@@ -67,11 +68,18 @@ class ContactMonitor {
   double time_tolerance_;
   std::optional<ContactEvent> event_;
   std::vector<WallRole> ignored_;
+  // The watched walls (not ignored), in the walls' order, with their
+  // bounding boxes (x0, x1, y0, y1).
+  std::vector<int> watched_;
+  std::vector<Eigen::Vector4d> watched_boxes_;
   // The fibre's points at the end of the last step located: the next
-  // step's start (its state is the same), so they are not made twice.
-  Eigen::VectorXd last_q_;
-  Eigen::Matrix2Xd last_points_;
-  /// A lower bound on clearance(q) from the bounding box of the points.
+  // step's start within the same run, so they are not made twice.
+  double last_time_ = 0.0;
+  bool have_last_ = false;
+  Eigen::Matrix2Xd start_points_, end_points_;
+  std::vector<double> state_;
+  Clearance clearance_of(const Eigen::Matrix2Xd& points) const;
+  /// A lower bound on clearance_of(points) from their bounding box.
   double clearance_lower_bound(const Eigen::Matrix2Xd& points) const;
 };
 

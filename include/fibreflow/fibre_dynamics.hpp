@@ -75,6 +75,7 @@ class FibreDynamics {
   /// x = M^{-1} b with the factorisation of the last velocity() call.
   void solve(const Eigen::VectorXd& b, Eigen::VectorXd& x);
   void solve_columns(const Eigen::MatrixXd& b, Eigen::MatrixXd& x) const;
+  void solve_one(const double* b, double* x) const;  // b and x may not alias
 
   std::vector<std::shared_ptr<const GeneralizedForceSource>> force_sources_;
   std::shared_ptr<const VelocityConstraint> constraint_;
@@ -108,7 +109,7 @@ class FibreOdeSystem final : public OdeSystem {
 
  private:
   FibreDynamics& dynamics_;
-  Eigen::VectorXd scale_;
+  Eigen::VectorXd scale_, inverse_scale_;
   Eigen::VectorXd q_, qdot_;
   Eigen::MatrixXd jacobian_;
 };

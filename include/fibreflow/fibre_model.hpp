@@ -170,6 +170,8 @@ class FibreModel {
   Eigen::VectorXd normal_arm_;               // k_n w_k perp(rho).nu (the a_phi load weight)
   Eigen::VectorXd tangential_arm_;           // k_t w_k perp(rho).tau
   Eigen::VectorXd tangential_sigma_;         // k_t w_k sigma_k
+  Eigen::VectorXd frame_sign_;               // sigma_k = perp(nu).tau = +-1
+  Eigen::VectorXd frame_sign_weights_;       // sigma_k (k_n - k_t) w_k
   Eigen::Matrix3d rigid_block_0_;            // M_rigid at eta = 0, body frame
   Eigen::Matrix3Xd rigid_linear_;            // sum_k k_t w sigma S_i b0_k, 3 x m
   Eigen::MatrixXd rigid_quadratic_;          // sum_k k_t w sigma^2 S_i S_j, m x m
@@ -194,9 +196,10 @@ class FibreSamples {
 
  private:
   Eigen::VectorXd arc_lengths_;
-  Eigen::Matrix2Xd rest_positions_;  // rho(s_k)
-  Eigen::Matrix2Xd rest_normals_;    // nu(s_k)
-  Eigen::MatrixXd basis_;            // sin(i pi (s_k + L/2)/L), m x K
+  // Per-sample tables at unit stride (the loops over samples vectorise):
+  Eigen::VectorXd rest_x_, rest_y_;      // rho(s_k)
+  Eigen::VectorXd normal_x_, normal_y_;  // nu(s_k)
+  Eigen::MatrixXd shapes_;               // sin(i pi (s_k + L/2)/L), K x m
 };
 
 }  // namespace fibreflow
