@@ -35,6 +35,11 @@ ContactMonitor::ContactMonitor(std::shared_ptr<const FibreModel> model, Walls wa
       radius_(0.5 * model_->properties().diameter),
       time_tolerance_(time_tolerance) {
   ignore({});
+  Eigen::Matrix2Xd rest;
+  samples_.points(Eigen::VectorXd::Zero(model_->dof()), rest);
+  rest_box_ << rest.row(0).minCoeff(), rest.row(0).maxCoeff(), rest.row(1).minCoeff(),
+      rest.row(1).maxCoeff();
+  rest_reach_ = rest.colwise().norm().maxCoeff();
 }
 
 namespace {
@@ -131,6 +136,25 @@ double ContactMonitor::clearance_lower_bound(const Eigen::Matrix2Xd& points) con
   return bound;
 }
 
+double ContactMonitor::placement_lower_bound(const Eigen::VectorXd& q) const {
+  const double widen = q.tail(q.size() - 3).cwiseAbs().sum();
+  const double half_x = 0.5 * (rest_box_(1) - rest_box_(0)) + widen;
+  const double half_y = 0.5 * (rest_box_(3) - rest_box_(2)) + widen;
+  const double mid_x = 0.5 * (rest_box_(0) + rest_box_(1));
+  const double mid_y = 0.5 * (rest_box_(2) + rest_box_(3));
+  const double c = std::cos(q(2)), s = std::sin(q(2));
+  const double centre_x = q(0) + c * mid_x - s * mid_y;
+  const double centre_y = q(1) + s * mid_x + c * mid_y;
+  const double extent_x = std::abs(c) * half_x + std::abs(s) * half_y;
+  const double extent_y = std::abs(s) * half_x + std::abs(c) * half_y;
+  const Eigen::Vector4d box(centre_x - extent_x, centre_x + extent_x, centre_y - extent_y,
+                            centre_y + extent_y);
+  double bound = walls_.outlet_x - box(1);
+  for (const Eigen::Vector4d& wall_box : watched_boxes_)
+    bound = std::min(bound, box_gap(box, wall_box) - radius_);
+  return bound;
+}
+
 ContactEvent ContactMonitor::classify(double time, const Clearance& c) const {
   ContactEvent event;
   event.time = time;
@@ -165,17 +189,39 @@ double ContactMonitor::locate(const StepInterpolant& step, const FibreOdeSystem&
   // over the step, skip the scan (the motion within one accepted step is
   // close to its chord).
   {
-    if (!(have_last_ && last_time_ == step.t_begin())) {
+    // The step's two end states; its start is the last step's end.
+    const bool continues = have_last_ && last_time_ == step.t_begin();
+    if (!continues) {
       step.state(step.t_begin(), state_);
-      samples_.points(system.to_physical(state_), end_points_);
+      last_q_ = system.to_physical(state_);
     }
-    start_points_.swap(end_points_);
     step.state(step.t_end(), state_);
-    samples_.points(system.to_physical(state_), end_points_);
+    q_ = system.to_physical(state_);
+    // First a bound from the placement alone: no fibre point moves more
+    // than |dX| + |dphi| (max |rho| + sum |eta|) + sum |d eta| over the step.
+    const double largest_move =
+        (q_.head<2>() - last_q_.head<2>()).norm() +
+        std::abs(q_(2) - last_q_(2)) * (rest_reach_ + q_.tail(q_.size() - 3).cwiseAbs().sum()) +
+        (q_.tail(q_.size() - 3) - last_q_.tail(q_.size() - 3)).cwiseAbs().sum();
+    const bool far = placement_lower_bound(q_) > 2.0 * largest_move + radius_;
+    const bool had_points = continues && have_last_points_;
+    last_q_.swap(q_);
     last_time_ = step.t_end();
     have_last_ = true;
+    if (far) {
+      have_last_points_ = false;
+      return -1.0;
+    }
+    // Then the points: the largest displacement of a fibre point, the box
+    // bound, and the exact clearance only when neither decides.
+    if (had_points) {
+      start_points_.swap(end_points_);
+    } else {
+      samples_.points(q_, start_points_);  // q_ now holds the step's start
+    }
+    samples_.points(last_q_, end_points_);
+    have_last_points_ = true;
     const double displacement = (end_points_ - start_points_).colwise().norm().maxCoeff();
-    // The cheap bound first; the exact clearance only when it cannot decide.
     const double reach = 2.0 * displacement + radius_;
     if (clearance_lower_bound(end_points_) > reach || clearance_of(end_points_).value > reach)
       return -1.0;

@@ -75,9 +75,19 @@ class ContactMonitor {
   // The fibre's points at the end of the last step located: the next
   // step's start within the same run, so they are not made twice.
   double last_time_ = 0.0;
-  bool have_last_ = false;
+  bool have_last_ = false;         // last_q_ holds the state at last_time_
+  bool have_last_points_ = false;  // ... and end_points_ its points
+  Eigen::VectorXd last_q_, q_;
   Eigen::Matrix2Xd start_points_, end_points_;
   std::vector<double> state_;
+  // The samples' rest positions rho_k: bounding box (x0, x1, y0, y1) and
+  // largest distance from the midpoint, for bounds without the points.
+  Eigen::Vector4d rest_box_ = Eigen::Vector4d::Zero();
+  double rest_reach_ = 0.0;
+  /// A lower bound on the clearance at q from q alone: the box of the
+  /// samples' rest positions widened by sum |eta_i| (>= |u| everywhere)
+  /// and rotated into place.
+  double placement_lower_bound(const Eigen::VectorXd& q) const;
   Clearance clearance_of(const Eigen::Matrix2Xd& points) const;
   /// A lower bound on clearance_of(points) from their bounding box.
   double clearance_lower_bound(const Eigen::Matrix2Xd& points) const;
