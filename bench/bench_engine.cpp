@@ -68,6 +68,7 @@ BENCHMARK(BM_ValidationTrajectory)
     ->Arg(static_cast<int>(IntegrationMethod::rosenbrock4))
     ->Arg(static_cast<int>(IntegrationMethod::rodas4))
     ->Arg(static_cast<int>(IntegrationMethod::cvode_bdf))
+    ->Arg(static_cast<int>(IntegrationMethod::ros4))
     ->Unit(benchmark::kMicrosecond);
 
 // One analytic Jacobian d qdot/dq (after the velocity at the same state),

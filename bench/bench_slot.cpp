@@ -102,7 +102,7 @@ void BM_PeerSlotTrajectory(benchmark::State& state) {
 void peer_methods(benchmark::internal::Benchmark* b) {
   for (auto method :
        {IntegrationMethod::cash_karp54, IntegrationMethod::dopri5, IntegrationMethod::rosenbrock4,
-        IntegrationMethod::rodas4, IntegrationMethod::cvode_bdf})
+        IntegrationMethod::rodas4, IntegrationMethod::cvode_bdf, IntegrationMethod::ros4})
     b->Arg(static_cast<int>(method));
   b->Unit(benchmark::kMicrosecond);
 }

@@ -427,7 +427,7 @@ InitialSpec read_initial(TableReader* in, const FibreSpec& fibre) {
 
 void read_integrator(TableReader& in, CaseDescription& c) {
   c.integrator.method = integration_method_from_string(in.choice(
-      "method", {"rodas4", "cvode-bdf", "rosenbrock4", "cash-karp54", "dopri5"}, "rodas4"));
+      "method", {"rodas4", "ros4", "cvode-bdf", "rosenbrock4", "cash-karp54", "dopri5"}, "rodas4"));
   c.start_time = in.number_or("start_time", 0.0);
   c.end_time = in.number("end_time", "end of the run in s");
   if (!(c.end_time > c.start_time))

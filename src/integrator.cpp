@@ -32,6 +32,8 @@ std::string to_string(IntegrationMethod method) {
       return "rosenbrock4";
     case IntegrationMethod::rodas4:
       return "rodas4";
+    case IntegrationMethod::ros4:
+      return "ros4";
     case IntegrationMethod::cvode_bdf:
       return "cvode-bdf";
   }
@@ -43,10 +45,11 @@ IntegrationMethod integration_method_from_string(const std::string& name) {
   if (name == "dopri5") return IntegrationMethod::dopri5;
   if (name == "rosenbrock4") return IntegrationMethod::rosenbrock4;
   if (name == "rodas4") return IntegrationMethod::rodas4;
+  if (name == "ros4") return IntegrationMethod::ros4;
   if (name == "cvode-bdf") return IntegrationMethod::cvode_bdf;
   throw std::invalid_argument(
-      fmt::format("unknown integration method '{}' (expected rodas4, cvode-bdf, rosenbrock4, "
-                  "cash-karp54 or dopri5)",
+      fmt::format("unknown integration method '{}' (expected rodas4, ros4, cvode-bdf, "
+                  "rosenbrock4, cash-karp54 or dopri5)",
                   name));
 }
 
@@ -115,14 +118,16 @@ class CountingSystem {
   }
 
   /// df/dt at (y, t), with f0 = f(y, t) given, by a forward difference in
-  /// t; zero for autonomous systems.
+  /// t of sqrt(eps) times the larger of |t| and the run's span (near t = 0
+  /// an increment relative to t alone would be lost in rounding); zero for
+  /// autonomous systems.
   void time_derivative(const double* y, double t, const double* f0, double* dfdt) {
     if (system_.is_autonomous()) {
       std::fill(dfdt, dfdt + n_, 0.0);
       return;
     }
     const double ht =
-        std::sqrt(std::numeric_limits<double>::epsilon()) * std::max(std::abs(t), 1e-6);
+        std::sqrt(std::numeric_limits<double>::epsilon()) * std::max(std::abs(t), time_scale);
     system_.rhs(y, t + ht, f_shift_.data());
     ++stats.rhs_evaluations;
     for (int i = 0; i < n_; ++i) dfdt[i] = (f_shift_[i] - f0[i]) / ht;
@@ -130,6 +135,7 @@ class CountingSystem {
 
   int size() const { return n_; }
   IntegrationStats stats;
+  double time_scale = 1.0;  // s: the span of the run
 
  private:
   OdeSystem& system_;
@@ -219,8 +225,13 @@ class Run {
       throw std::invalid_argument("integrate: output times must be sorted and >= t0");
     if (!(settings.relative_tolerance > 0.0) || !(settings.absolute_tolerance > 0.0))
       throw std::invalid_argument("integrate: tolerances must be positive");
+    if (settings.method == IntegrationMethod::rosenbrock4 && !system.is_autonomous())
+      throw std::invalid_argument(
+          "integrate: rosenbrock4 (Odeint's RODAS4) is first order when f depends on t (one "
+          "time-derivative coefficient of Boost.Odeint's table has the wrong sign); use rodas4");
     t_end_ = outputs.back();
     span_ = t_end_ - t0;
+    if (span_ > 0.0) counting_.time_scale = span_;
     min_step_ = 1e-13 * std::max({span_, std::abs(t0), std::abs(t_end_)});
   }
 
@@ -246,6 +257,9 @@ class Run {
           break;
         case IntegrationMethod::rodas4:
           run_rodas4(next, dt0);
+          break;
+        case IntegrationMethod::ros4:
+          run_ros4(next, dt0);
           break;
         case IntegrationMethod::cvode_bdf:
           run_cvode(next, dt0);
@@ -492,9 +506,12 @@ class Run {
   // Hairer's codes, SciPy and Odeint's Rosenbrock controller; step factor
   // 0.9 err^(-1/4) within [0.2, 6], at most 1 right after a rejection.
   void run_rodas4(std::size_t next, double dt) {
-    // Coefficients as Odeint's default_rosenbrock_coefficients (RODAS4).
+    // Coefficients of Hairer's rodas.f. (Odeint's default_rosenbrock_coefficients
+    // have the same values except d4, whose sign is wrong there: with it the
+    // method drops to first order when f depends on t. The test
+    // Integrator.RosenbrockMethodsConvergeAtFourthOrder shows order 4 here.)
     constexpr double gamma = 0.25;
-    constexpr double d1 = 0.25, d2 = -0.1043, d3 = 0.1035, d4 = 0.3620000000000023e-01;
+    constexpr double d1 = 0.25, d2 = -0.1043, d3 = 0.1035, d4 = -0.3620000000000023e-01;
     constexpr double c2 = 0.386, c3 = 0.21, c4 = 0.63;
     constexpr double c21 = -0.5668800000000000e+01, a21 = 0.1544000000000000e+01;
     constexpr double c31 = -0.2430093356833875e+01, c32 = -0.2063599157091915e+00;
@@ -564,34 +581,19 @@ class Run {
         g6 = f + inv_h * (c61 * g1 + c62 * g2 + c63 * g3 + c64 * g4 + c65 * g5);
         lu.solve(g6);
         y1 = stage + g6;
-        double sum = 0.0;
-        for (int i = 0; i < n; ++i) {
-          const double scale =
-              settings_.absolute_tolerance +
-              settings_.relative_tolerance * std::max(std::abs(y(i)), std::abs(y1(i)));
-          sum += (g6(i) / scale) * (g6(i) / scale);
-        }
-        const double norm = std::sqrt(sum / n);
+        const double norm = error_norm(y, y1, g6);
         if (!std::isfinite(norm) || norm > 1.0) {
-          // Rejected: a shorter step with the same Jacobian.
-          ++counting_.stats.rejected_steps;
-          dt = h * (std::isfinite(norm) ? std::max(0.2, 0.9 * std::pow(norm, -0.25)) : 0.25);
+          dt = after_rejection(h, norm, t);  // the same Jacobian, a shorter step
           rejected_last = true;
-          if (dt < min_step_) fail(fmt::format("step size underflow (dt = {:.3g} s)", dt), t, y_);
-          if (counting_.stats.rejected_steps > settings_.max_steps)
-            fail("too many rejected steps", t, y_);
           continue;
         }
-        double factor = norm > 0.0 ? 0.9 * std::pow(norm, -0.25) : 6.0;
-        factor = std::clamp(factor, 0.2, rejected_last ? 1.0 : 6.0);
-        rejected_last = false;
         const double t_new = last ? t_end_ : t + h;
-        dt = h * factor;
-        if (settings_.max_step > 0.0) dt = std::min(dt, settings_.max_step);
+        dt = next_step(h, norm, rejected_last);
+        rejected_last = false;
         std::copy(y1.data(), y1.data() + n, y_.begin());
         accepted(t_new, h, dt);
         // The dense output's coefficients only when something looks inside the step.
-        if (observer_.locates_events() || (next < outputs_.size() && outputs_[next] < t_new)) {
+        if (looks_inside(next, t_new)) {
           dense3 = e21 * g1 + e22 * g2 + e23 * g3 + e24 * g4 + e25 * g5;
           dense4 = e31 * g1 + e32 * g2 + e33 * g3 + e34 * g4 + e35 * g5;
         }
@@ -602,22 +604,165 @@ class Run {
           for (int i = 0; i < n; ++i)
             out[i] = (1 - u) * y(i) + u * (y1(i) + (1 - u) * (dense3(i) + u * dense4(i)));
         };
-        if (event_in_step(t, t_new, dense, next, dt)) return;
-        while (next < outputs_.size() && outputs_[next] <= t_new) {
-          if (outputs_[next] == t_new) {
-            std::copy(y1.data(), y1.data() + n, y_out.begin());
-          } else {
-            dense(outputs_[next], y_out);
-          }
-          check_finite(outputs_[next], y_out);
-          observer_.at_output(outputs_[next], y_out, dt);
-          ++next;
-        }
+        if (finish_step(t, t_new, dense, y1, next, dt, y_out)) return;
         y = y1;
         t = t_new;
         break;
       }
     }
+  }
+
+  // ROS4 (Hairer & Wanner, Solving ODEs II, section IV.7, with the
+  // L-stable coefficient set of their code ros4, gamma = 0.57282): 4
+  // stages, order 4, embedded order 3, the 4th stage reusing the 3rd's
+  // right-hand side. A step costs 2 new right-hand sides, one Jacobian and
+  // one n x n LU, plus f at the step's end, which is the next step's slope
+  // and gives a cubic Hermite dense output (order 3, as rodas4's). A
+  // rejected attempt costs only 2 right-hand sides: where f is merely
+  // Lipschitz (a bilinearly interpolated field, whose gradient jumps at
+  // cell edges) and steps are often rejected, this beats rodas4's 5.
+  // Same form, error norm and step control as rodas4:
+  //   W g_i = f(Y_i, t + alpha_i h) + d_i h f_t + sum_j c_ij g_j / h,
+  //   y1 = y + sum_i b_i g_i,  error = sum_i e_i g_i.
+  void run_ros4(std::size_t next, double dt) {
+    constexpr double gamma = 0.57282;
+    constexpr double a21 = 2.0, a31 = 1.867943637803922, a32 = 0.2344449711399156;
+    constexpr double alpha2 = 1.14564, alpha3 = 0.65521686381559;
+    constexpr double c21 = -7.137615036412310;
+    constexpr double c31 = 2.580708087951457, c32 = 0.6515950076447975;
+    constexpr double c41 = -2.137148994382534, c42 = -0.3214669691237626, c43 = -0.6949742501781779;
+    constexpr double b1 = 2.255570073418735, b2 = 0.2870493262186792, b3 = 0.4353179431840180,
+                     b4 = 1.093502252409163;
+    constexpr double e1 = -0.2815431932141155, e2 = -0.07276199124938920, e3 = -0.1082196201495311,
+                     e4 = -1.093502252409163;
+    constexpr double d1 = 0.57282, d2 = -1.769193891319233, d3 = 0.7592633437920482,
+                     d4 = -0.1049021087100450;
+
+    using Vector = Eigen::VectorXd;
+    const int n = counting_.size();
+    Vector y = Eigen::Map<const Vector>(y_.data(), n);
+    Vector f0(n), f1(n), f(n), ft(n), g1(n), g2(n), g3(n), g4(n), stage(n), y1(n), error(n);
+    Eigen::MatrixXd J(n, n), W(n, n);
+    SmallLu lu;
+    double t = t0_;
+    failure_time_ = t;
+    bool rejected_last = false;
+    State y_out(n);
+    counting_.rhs(y.data(), t, f0.data());
+    while (next < outputs_.size()) {
+      counting_.jacobian(y.data(), t, f0.data(), J.data());
+      counting_.time_derivative(y.data(), t, f0.data(), ft.data());
+      while (true) {
+        const double remaining = t_end_ - t;
+        const bool last = dt >= remaining * (1.0 - 1e-12);
+        const double h = last ? remaining : dt;
+        const double inv_h = 1.0 / h;
+        W = -J;
+        W.diagonal().array() += 1.0 / (gamma * h);
+        lu.factor(W);
+        g1 = f0 + (d1 * h) * ft;
+        lu.solve(g1);
+        stage = y + a21 * g1;
+        counting_.rhs(stage.data(), t + alpha2 * h, f.data());
+        g2 = f + (d2 * h) * ft + (c21 * inv_h) * g1;
+        lu.solve(g2);
+        stage = y + a31 * g1 + a32 * g2;
+        counting_.rhs(stage.data(), t + alpha3 * h, f.data());
+        g3 = f + (d3 * h) * ft + inv_h * (c31 * g1 + c32 * g2);
+        lu.solve(g3);
+        g4 = f + (d4 * h) * ft + inv_h * (c41 * g1 + c42 * g2 + c43 * g3);
+        lu.solve(g4);
+        y1 = y + b1 * g1 + b2 * g2 + b3 * g3 + b4 * g4;
+        error = e1 * g1 + e2 * g2 + e3 * g3 + e4 * g4;
+        const double norm = error_norm(y, y1, error);
+        if (!std::isfinite(norm) || norm > 1.0) {
+          dt = after_rejection(h, norm, t);
+          rejected_last = true;
+          continue;
+        }
+        const double t_new = last ? t_end_ : t + h;
+        dt = next_step(h, norm, rejected_last);
+        rejected_last = false;
+        std::copy(y1.data(), y1.data() + n, y_.begin());
+        accepted(t_new, h, dt);
+        // f at the end: the next step's slope and the dense output's.
+        if (t_new < t_end_ || looks_inside(next, t_new)) counting_.rhs(y1.data(), t_new, f1.data());
+        auto dense = [&, t_before = t](double time, State& out) {
+          const double span = t_new - t_before;
+          const double u = (time - t_before) / span;
+          const double h00 = (1 + 2 * u) * (1 - u) * (1 - u), h10 = u * (1 - u) * (1 - u);
+          const double h01 = u * u * (3 - 2 * u), h11 = u * u * (u - 1);
+          out.resize(n);
+          for (int i = 0; i < n; ++i)
+            out[i] = h00 * y(i) + h10 * span * f0(i) + h01 * y1(i) + h11 * span * f1(i);
+        };
+        if (finish_step(t, t_new, dense, y1, next, dt, y_out)) return;
+        y = y1;
+        f0 = f1;
+        t = t_new;
+        break;
+      }
+    }
+  }
+
+  // ---- the Rosenbrock methods' shared step control -------------------------
+
+  // RMS norm of error_i / (atol + rtol max(|y_i|, |y1_i|)).
+  double error_norm(const Eigen::VectorXd& y, const Eigen::VectorXd& y1,
+                    const Eigen::VectorXd& error) const {
+    const Eigen::Index n = y.size();
+    double sum = 0.0;
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const double scale = settings_.absolute_tolerance +
+                           settings_.relative_tolerance * std::max(std::abs(y(i)), std::abs(y1(i)));
+      sum += (error(i) / scale) * (error(i) / scale);
+    }
+    return std::sqrt(sum / static_cast<double>(n));
+  }
+
+  // The step to retry after an attempt of h with error `norm` > 1 (or not finite).
+  double after_rejection(double h, double norm, double t) {
+    ++counting_.stats.rejected_steps;
+    const double dt = h * (std::isfinite(norm) ? std::max(0.2, 0.9 * std::pow(norm, -0.25)) : 0.25);
+    if (dt < min_step_) fail(fmt::format("step size underflow (dt = {:.3g} s)", dt), t, y_);
+    if (counting_.stats.rejected_steps > settings_.max_steps)
+      fail("too many rejected steps", t, y_);
+    return dt;
+  }
+
+  // The step after an accepted h: 0.9 err^(-1/4) within [0.2, 6], at most 1
+  // right after a rejection, and within the user's maximum.
+  double next_step(double h, double norm, bool rejected_last) const {
+    double factor = norm > 0.0 ? 0.9 * std::pow(norm, -0.25) : 6.0;
+    factor = std::clamp(factor, 0.2, rejected_last ? 1.0 : 6.0);
+    double dt = h * factor;
+    if (settings_.max_step > 0.0) dt = std::min(dt, settings_.max_step);
+    return dt;
+  }
+
+  // Whether anything will look inside the step ending at t_new: an event
+  // search, or an output time before its end.
+  bool looks_inside(std::size_t next, double t_new) const {
+    return observer_.locates_events() || (next < outputs_.size() && outputs_[next] < t_new);
+  }
+
+  // After an accepted step [t, t_new] ending at y1: the event search and
+  // the outputs in it. True when an event ended the run.
+  template <class Dense>
+  bool finish_step(double t, double t_new, const Dense& dense, const Eigen::VectorXd& y1,
+                   std::size_t& next, double dt, State& y_out) {
+    if (observer_.locates_events() && event_in_step(t, t_new, dense, next, dt)) return true;
+    while (next < outputs_.size() && outputs_[next] <= t_new) {
+      if (outputs_[next] == t_new) {
+        std::copy(y1.data(), y1.data() + y1.size(), y_out.begin());
+      } else {
+        dense(outputs_[next], y_out);
+      }
+      check_finite(outputs_[next], y_out);
+      observer_.at_output(outputs_[next], y_out, dt);
+      ++next;
+    }
+    return false;
   }
 
   // SUNDIALS CVODE: variable-order (1-5), variable-step BDF with a

@@ -91,7 +91,8 @@ INSTANTIATE_TEST_SUITE_P(Methods, ContactMethods,
                          ::testing::Values(IntegrationMethod::cash_karp54,
                                            IntegrationMethod::dopri5,
                                            IntegrationMethod::rosenbrock4,
-                                           IntegrationMethod::rodas4, IntegrationMethod::cvode_bdf),
+                                           IntegrationMethod::rodas4, IntegrationMethod::cvode_bdf,
+                                           IntegrationMethod::ros4),
                          [](const auto& test_info) {
                            std::string name = to_string(test_info.param);
                            name.erase(std::remove(name.begin(), name.end(), '-'), name.end());

@@ -113,7 +113,8 @@ INSTANTIATE_TEST_SUITE_P(All, Methods,
                          ::testing::Values(IntegrationMethod::cash_karp54,
                                            IntegrationMethod::dopri5,
                                            IntegrationMethod::rosenbrock4,
-                                           IntegrationMethod::rodas4, IntegrationMethod::cvode_bdf),
+                                           IntegrationMethod::rodas4, IntegrationMethod::cvode_bdf,
+                                           IntegrationMethod::ros4),
                          [](const auto& test_info) {
                            std::string name = to_string(test_info.param);
                            name.erase(std::remove(name.begin(), name.end(), '-'), name.end());
@@ -153,6 +154,18 @@ TEST(Integrator, RosenbrockMethodsTakeTheSystemsJacobian) {
   EXPECT_EQ(stats.jacobian_evaluations, stats.accepted_steps);
   EXPECT_EQ(stats.rhs_evaluations,
             1 + stats.accepted_steps + 5 * (stats.accepted_steps + stats.rejected_steps));
+  // ros4: 2 per attempt (its 4th stage reuses the 3rd's f), the end slope
+  // of every step but the last (the next step's), the first slope and the
+  // starting step size.
+  {
+    IntegratorSettings ros4 = settings;
+    ros4.method = IntegrationMethod::ros4;
+    std::vector<double> y = {1.0, 0.0, 1.0};
+    const IntegrationStats run = integrate(exact, y, 0.0, outputs, ros4, collector);
+    EXPECT_EQ(run.jacobian_evaluations, run.accepted_steps);
+    EXPECT_EQ(run.rhs_evaluations,
+              1 + run.accepted_steps + 2 * (run.accepted_steps + run.rejected_steps));
+  }
   const IntegrationStats fd =
       integrate(differenced, y_differenced, 0.0, outputs, settings, collector);
   EXPECT_EQ(fd.analytic_jacobians, 0);
@@ -161,8 +174,8 @@ TEST(Integrator, RosenbrockMethodsTakeTheSystemsJacobian) {
   // The other Jacobian users take it too; their end states are within the
   // 100-tolerance global-error bound of the Methods test of the exact
   // solution (e^{-1000 t}, sin t, cos t) at t = 10.
-  for (auto method :
-       {IntegrationMethod::rodas4, IntegrationMethod::rosenbrock4, IntegrationMethod::cvode_bdf}) {
+  for (auto method : {IntegrationMethod::rodas4, IntegrationMethod::rosenbrock4,
+                      IntegrationMethod::cvode_bdf, IntegrationMethod::ros4}) {
     settings.method = method;
     std::vector<double> y = {1.0, 0.0, 1.0};
     const IntegrationStats run = integrate(exact, y, 0.0, outputs, settings, collector);
@@ -174,17 +187,83 @@ TEST(Integrator, RosenbrockMethodsTakeTheSystemsJacobian) {
   }
 }
 
+/// y0' = -y1 + t y0^2 / 10 - y0 / 2, y1' = y0 + cos(t) y1 / 10: nonlinear
+/// and non-autonomous, so every order condition (the f_t terms included)
+/// shows in the error.
+class NonAutonomous final : public OdeSystem {
+ public:
+  int size() const override { return 2; }
+  void rhs(const double* y, double t, double* dydt) override {
+    dydt[0] = -y[1] + 0.1 * t * y[0] * y[0] - 0.5 * y[0];
+    dydt[1] = y[0] + 0.1 * std::cos(t) * y[1];
+  }
+  bool jacobian(const double* y, double t, double* dfdy) override {
+    Eigen::Map<Eigen::Matrix2d> J(dfdy);
+    J << 0.2 * t * y[0] - 0.5, -1.0, 1.0, 0.1 * std::cos(t);
+    return true;
+  }
+};
+
+TEST(Integrator, RosenbrockMethodsConvergeAtFourthOrder) {
+  // Fixed steps (the step held at max_step, tolerances loose enough that
+  // none is rejected): halving h divides the error at t = 2 by 2^4 = 16 for
+  // an order-4 method; [12, 20] allows for the next term at these h. A
+  // wrong coefficient drops the order and the ratio to 8 or less.
+  auto end_state = [](IntegrationMethod method, double h, double tolerance) {
+    NonAutonomous system;
+    std::vector<double> y = {1.0, 0.0};
+    Collector collector;
+    IntegratorSettings settings;
+    settings.method = method;
+    settings.relative_tolerance = settings.absolute_tolerance = tolerance;
+    settings.initial_step = h;
+    settings.max_step = h;
+    const IntegrationStats stats = integrate(system, y, 0.0, {0.0, 2.0}, settings, collector);
+    if (tolerance == 1.0) {
+      EXPECT_EQ(stats.rejected_steps, 0);
+    }
+    return y;
+  };
+  const std::vector<double> reference = end_state(IntegrationMethod::rodas4, 1e-3, 1e-13);
+  for (auto method : {IntegrationMethod::rodas4, IntegrationMethod::ros4}) {
+    std::vector<double> errors;
+    for (double h : {0.125, 0.0625, 0.03125}) {
+      const std::vector<double> y = end_state(method, h, 1.0);
+      errors.push_back(std::max(std::abs(y[0] - reference[0]), std::abs(y[1] - reference[1])));
+    }
+    for (int k = 0; k + 1 < 3; ++k) {
+      EXPECT_GT(errors[k] / errors[k + 1], 12.0) << to_string(method) << " h index " << k;
+      EXPECT_LT(errors[k] / errors[k + 1], 20.0) << to_string(method) << " h index " << k;
+    }
+  }
+  // Odeint's rosenbrock4 has one time-derivative coefficient with the wrong
+  // sign (first order here, an error of 8e-7 at a tolerance of 1e-10), so
+  // it refuses a time-dependent f rather than answer wrongly.
+  NonAutonomous system;
+  std::vector<double> y = {1.0, 0.0};
+  Collector collector;
+  IntegratorSettings settings;
+  settings.method = IntegrationMethod::rosenbrock4;
+  try {
+    integrate(system, y, 0.0, {0.0, 2.0}, settings, collector);
+    FAIL() << "rosenbrock4 accepted a time-dependent system";
+  } catch (const std::invalid_argument& error) {
+    EXPECT_NE(std::string(error.what()).find("rodas4"), std::string::npos) << error.what();
+  }
+}
+
 class BlowUp final : public OdeSystem {
  public:
   int size() const override { return 1; }
   void rhs(const double* y, double, double* dydt) override { dydt[0] = y[0] * y[0]; }
+  bool is_autonomous() const override { return true; }
 };
 
 TEST(Integrator, FiniteTimeBlowUpIsANumericalFailureWithTimeAndState) {
   // y' = y^2, y(0) = 1 blows up at t = 1.
   for (auto method :
        {IntegrationMethod::cash_karp54, IntegrationMethod::dopri5, IntegrationMethod::rosenbrock4,
-        IntegrationMethod::rodas4, IntegrationMethod::cvode_bdf}) {
+        IntegrationMethod::rodas4, IntegrationMethod::cvode_bdf, IntegrationMethod::ros4}) {
     BlowUp system;
     std::vector<double> y = {1.0};
     Collector collector;

@@ -68,7 +68,8 @@ INSTANTIATE_TEST_SUITE_P(Methods, RigidShear,
                          ::testing::Values(IntegrationMethod::cash_karp54,
                                            IntegrationMethod::dopri5,
                                            IntegrationMethod::rosenbrock4,
-                                           IntegrationMethod::rodas4, IntegrationMethod::cvode_bdf),
+                                           IntegrationMethod::rodas4, IntegrationMethod::cvode_bdf,
+                                           IntegrationMethod::ros4),
                          [](const auto& test_info) {
                            std::string name = to_string(test_info.param);
                            name.erase(std::remove(name.begin(), name.end(), '-'), name.end());
@@ -459,7 +460,7 @@ class BrokenFlow final : public FlowField {
   Vec2 velocity(const Vec2& x, double) const override {
     return x.x() > 1e-3 ? Vec2(std::nan(""), 0.0) : Vec2(0.5, 0.0);
   }
-  FlowSample sample(const Vec2& x, double t) const override { return {velocity(x, t), {}}; }
+  FlowSample sample(const Vec2& x, double t) const override { return {velocity(x, t)}; }
   std::string describe() const override { return "broken"; }
 };
 
@@ -468,8 +469,9 @@ TEST(Failures, NonFiniteFlowIsANumericalFailureWithTimeAndState) {
   auto model = testing::make_model(3e-3, 0.0, 2);
   Eigen::VectorXd q0 = Eigen::VectorXd::Zero(model->dof());
   q0(0) = -1e-3;  // leading end at x = 0.5 mm, reaches 1 mm at t = 1 ms
-  for (auto method : {IntegrationMethod::cash_karp54, IntegrationMethod::rosenbrock4,
-                      IntegrationMethod::rodas4, IntegrationMethod::cvode_bdf}) {
+  for (auto method :
+       {IntegrationMethod::cash_karp54, IntegrationMethod::rosenbrock4, IntegrationMethod::rodas4,
+        IntegrationMethod::cvode_bdf, IntegrationMethod::ros4}) {
     IntegratorSettings settings;
     settings.method = method;
     try {
@@ -483,7 +485,8 @@ TEST(Failures, NonFiniteFlowIsANumericalFailureWithTimeAndState) {
       EXPECT_NE(std::string(failure.what()).find("non-finite"), std::string::npos);
       EXPECT_LT(failure.time(), 1.005e-3);
       ASSERT_EQ(failure.state().size(), 5u);
-      EXPECT_NEAR(failure.state()[0], -1e-3 + 0.5 * failure.time(), 1e-12);
+      EXPECT_NEAR(failure.state()[0], -1e-3 + 0.5 * failure.time(), 1e-12)
+          << to_string(method) << failure.what();
     }
   }
 }

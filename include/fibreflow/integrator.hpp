@@ -5,6 +5,10 @@
 //   rodas4       Hairer & Wanner's RODAS4 (6 stages, order 4(3), L-stable,
 //                stiffly accurate) on Eigen, error in the RMS norm (as
 //                Hairer's codes and SciPy); dense output. The default.
+//   ros4         Hairer & Wanner's ROS4, L-stable set (4 stages, 3 right-
+//                hand sides, order 4(3)), the same step control, Hermite
+//                dense output: cheaper rejected steps, so faster where f is
+//                only Lipschitz (gridded fields).
 //   cvode-bdf    SUNDIALS CVODE's variable-order BDF (orders 1-5) with a
 //                dense Newton solve, Jacobian reused over many steps.
 //   rosenbrock4  Odeint's implementation of the same RODAS4 (uBLAS linear
@@ -22,7 +26,7 @@
 
 namespace fibreflow {
 
-enum class IntegrationMethod { cash_karp54, dopri5, rosenbrock4, rodas4, cvode_bdf };
+enum class IntegrationMethod { cash_karp54, dopri5, rosenbrock4, rodas4, cvode_bdf, ros4 };
 
 std::string to_string(IntegrationMethod method);
 /// Throws std::invalid_argument for an unknown name.
