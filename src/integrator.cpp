@@ -15,6 +15,9 @@
 #include <functional>
 #include <limits>
 #include <stdexcept>
+#include <type_traits>
+#include <utility>
+#include <variant>
 
 #include "fibreflow/errors.hpp"
 
@@ -146,51 +149,61 @@ class CountingSystem {
   bool have_last_ = false;
 };
 
-/// LU factorisation with partial pivoting of a small dense matrix, in
-/// place: plain loops, which at n <= 20 beat a general library's set-up
-/// for every factorisation and solve. A zero pivot leaves infinities in the
-/// solution, which the caller's finiteness checks catch.
+/// LU factorisation with partial pivoting of the small Rosenbrock matrix
+/// W: Eigen's, at the size fixed at compile time for n <= 12 (m <= 9
+/// modes), where it unrolls (at n = 6 a solve takes a fifth of the time of
+/// the same loops at a size known only at run time), and dynamic beyond.
+/// A zero pivot leaves infinities in the solution, which the caller's
+/// finiteness checks catch.
 class SmallLu {
  public:
-  void factor(Eigen::MatrixXd& a) {
-    n_ = static_cast<int>(a.rows());
-    lu_ = a.data();
-    pivots_.resize(n_);
-    inverse_diagonal_.resize(n_);
-    for (int k = 0; k < n_; ++k) {
-      int p = k;
-      for (int i = k + 1; i < n_; ++i)
-        if (std::abs(at(i, k)) > std::abs(at(p, k))) p = i;
-      pivots_[k] = p;
-      if (p != k)
-        for (int j = 0; j < n_; ++j) std::swap(at(k, j), at(p, j));
-      inverse_diagonal_[k] = 1.0 / at(k, k);
-      for (int i = k + 1; i < n_; ++i) at(i, k) *= inverse_diagonal_[k];
-      for (int j = k + 1; j < n_; ++j) {
-        const double factor = at(k, j);
-        for (int i = k + 1; i < n_; ++i) at(i, j) -= at(i, k) * factor;
-      }
+  void factor(const Eigen::MatrixXd& a) {
+    const int n = static_cast<int>(a.rows());
+    if (n != n_) {
+      n_ = n;
+      emplace(std::make_integer_sequence<int, unrolled>{});
     }
+    std::visit(
+        [&](auto& lu) {
+          if constexpr (!std::is_same_v<std::decay_t<decltype(lu)>, std::monostate>) {
+            using Matrix = typename std::decay_t<decltype(lu)>::MatrixType;
+            lu.compute(Matrix(a));
+          }
+        },
+        lu_);
   }
   /// b <- A^{-1} b with the factors of the last factor() call.
   void solve(Eigen::VectorXd& b) const {
-    double* x = b.data();
-    for (int k = 0; k < n_; ++k) std::swap(x[k], x[pivots_[k]]);
-    for (int j = 0; j < n_; ++j)
-      for (int i = j + 1; i < n_; ++i) x[i] -= at(i, j) * x[j];
-    for (int j = n_ - 1; j >= 0; --j) {
-      x[j] *= inverse_diagonal_[j];
-      for (int i = 0; i < j; ++i) x[i] -= at(i, j) * x[j];
-    }
+    std::visit(
+        [&](const auto& lu) {
+          if constexpr (!std::is_same_v<std::decay_t<decltype(lu)>, std::monostate>) {
+            using Matrix = typename std::decay_t<decltype(lu)>::MatrixType;
+            using Vector = Eigen::Matrix<double, Matrix::RowsAtCompileTime, 1>;
+            const Vector x = lu.solve(Eigen::Map<const Vector>(b.data(), b.size()));
+            b = x;
+          }
+        },
+        lu_);
   }
 
  private:
-  double& at(int i, int j) { return lu_[i + n_ * j]; }
-  double at(int i, int j) const { return lu_[i + n_ * j]; }
-  int n_ = 0;
-  double* lu_ = nullptr;
-  std::vector<int> pivots_;
-  std::vector<double> inverse_diagonal_;
+  static constexpr int unrolled = 12;
+  template <int N>
+  using Fixed = Eigen::PartialPivLU<Eigen::Matrix<double, N, N>>;
+  template <int... N>
+  static auto variant_of(std::integer_sequence<int, N...>)
+      -> std::variant<std::monostate, Fixed<N + 1>..., Eigen::PartialPivLU<Eigen::MatrixXd>>;
+  using Variant = decltype(variant_of(std::make_integer_sequence<int, unrolled>{}));
+  template <int... N>
+  void emplace(std::integer_sequence<int, N...>) {
+    if (n_ > unrolled || n_ < 1) {
+      lu_.emplace<Eigen::PartialPivLU<Eigen::MatrixXd>>(n_);
+      return;
+    }
+    ((n_ == N + 1 ? (lu_.emplace<Fixed<N + 1>>(), true) : false) || ...);
+  }
+  int n_ = -1;
+  Variant lu_;
 };
 
 /// A StepInterpolant over a callable state(t, y).
