@@ -17,7 +17,6 @@
 #include <stdexcept>
 #include <type_traits>
 #include <utility>
-#include <variant>
 
 #include "fibreflow/errors.hpp"
 
@@ -149,62 +148,86 @@ class CountingSystem {
   bool have_last_ = false;
 };
 
-/// LU factorisation with partial pivoting of the small Rosenbrock matrix
-/// W: Eigen's, at the size fixed at compile time for n <= 12 (m <= 9
-/// modes), where it unrolls (at n = 6 a solve takes a fifth of the time of
-/// the same loops at a size known only at run time), and dynamic beyond.
-/// A zero pivot leaves infinities in the solution, which the caller's
-/// finiteness checks catch.
-class SmallLu {
- public:
-  void factor(const Eigen::MatrixXd& a) {
-    const int n = static_cast<int>(a.rows());
-    if (n != n_) {
-      n_ = n;
-      emplace(std::make_integer_sequence<int, unrolled>{});
+/// Calls body(size) with the state size n as a compile-time constant for
+/// n = 3..12 (rigid to 9 modes) and as Eigen::Dynamic beyond: the
+/// Rosenbrock steppers' small vectors, their n x n matrix and its LU then
+/// have fixed sizes, and Eigen unrolls them (at n = 6 a solve with a
+/// fixed-size LU takes a fifth of the time of the same loops at a size
+/// known only at run time).
+/// The inverse of a small matrix by Gauss-Jordan elimination with partial
+/// pivoting (row operations on the matrix and on the identity). A zero
+/// pivot leaves infinities, which the callers' finiteness checks catch.
+template <int N>
+void gauss_jordan_inverse(Eigen::Matrix<double, N, N> a, Eigen::Matrix<double, N, N>& inverse) {
+  inverse.setIdentity();
+  for (int k = 0; k < N; ++k) {
+    int p = k;
+    for (int i = k + 1; i < N; ++i)
+      if (std::abs(a(i, k)) > std::abs(a(p, k))) p = i;
+    if (p != k) {
+      a.row(k).swap(a.row(p));
+      inverse.row(k).swap(inverse.row(p));
     }
-    std::visit(
-        [&](auto& lu) {
-          if constexpr (!std::is_same_v<std::decay_t<decltype(lu)>, std::monostate>) {
-            using Matrix = typename std::decay_t<decltype(lu)>::MatrixType;
-            lu.compute(Matrix(a));
-          }
-        },
-        lu_);
+    const double reciprocal = 1.0 / a(k, k);
+    a.row(k) *= reciprocal;
+    inverse.row(k) *= reciprocal;
+    for (int i = 0; i < N; ++i) {
+      if (i == k) continue;
+      const double factor = a(i, k);
+      a.row(i) -= factor * a.row(k);
+      inverse.row(i) -= factor * inverse.row(k);
+    }
   }
-  /// b <- A^{-1} b with the factors of the last factor() call.
-  void solve(Eigen::VectorXd& b) const {
-    std::visit(
-        [&](const auto& lu) {
-          if constexpr (!std::is_same_v<std::decay_t<decltype(lu)>, std::monostate>) {
-            using Matrix = typename std::decay_t<decltype(lu)>::MatrixType;
-            using Vector = Eigen::Matrix<double, Matrix::RowsAtCompileTime, 1>;
-            const Vector x = lu.solve(Eigen::Map<const Vector>(b.data(), b.size()));
-            b = x;
-          }
-        },
-        lu_);
+}
+
+/// Solves with the Rosenbrock matrix W, g <- W^{-1} g, six times per
+/// factorisation: at a compile-time size through the explicit inverse, so
+/// the solves are independent matrix-vector products instead of
+/// latency-bound substitutions (6 x 6: inverting and 6 products 226 ns,
+/// an LU and 6 solves 467 ns); at a run-time size (n > 12) through LU
+/// factors.
+template <int N>
+class RosenbrockSolver {
+ public:
+  using Matrix = Eigen::Matrix<double, N, N>;
+  using Vector = Eigen::Matrix<double, N, 1>;
+  explicit RosenbrockSolver(int n) : lu_(N == Eigen::Dynamic ? n : 0), inverse_(n, n), solved_(n) {}
+  void factor(const Matrix& w) {
+    if constexpr (N != Eigen::Dynamic) {
+      gauss_jordan_inverse<N>(w, inverse_);
+    } else {
+      lu_.compute(w);
+    }
+  }
+  void operator()(Vector& g) {
+    if constexpr (N != Eigen::Dynamic) {
+      solved_.noalias() = inverse_ * g;
+    } else {
+      solved_ = lu_.solve(g);
+    }
+    g = solved_;
   }
 
  private:
-  static constexpr int unrolled = 12;
-  template <int N>
-  using Fixed = Eigen::PartialPivLU<Eigen::Matrix<double, N, N>>;
-  template <int... N>
-  static auto variant_of(std::integer_sequence<int, N...>)
-      -> std::variant<std::monostate, Fixed<N + 1>..., Eigen::PartialPivLU<Eigen::MatrixXd>>;
-  using Variant = decltype(variant_of(std::make_integer_sequence<int, unrolled>{}));
-  template <int... N>
-  void emplace(std::integer_sequence<int, N...>) {
-    if (n_ > unrolled || n_ < 1) {
-      lu_.emplace<Eigen::PartialPivLU<Eigen::MatrixXd>>(n_);
-      return;
-    }
-    ((n_ == N + 1 ? (lu_.emplace<Fixed<N + 1>>(), true) : false) || ...);
-  }
-  int n_ = -1;
-  Variant lu_;
+  Eigen::PartialPivLU<Eigen::MatrixXd> lu_;  // used at a run-time size only
+  Matrix inverse_;
+  Vector solved_;
 };
+
+constexpr int smallest_fixed_size = 3, largest_fixed_size = 12;
+
+template <class Body, int... K>
+bool with_fixed_size(int n, Body& body, std::integer_sequence<int, K...>) {
+  constexpr int first = smallest_fixed_size;
+  return ((n == first + K ? (body(std::integral_constant<int, first + K>{}), true) : false) || ...);
+}
+
+template <class Body>
+void with_compile_time_size(int n, Body&& body) {
+  constexpr int count = largest_fixed_size - smallest_fixed_size + 1;
+  if (!with_fixed_size(n, body, std::make_integer_sequence<int, count>{}))
+    body(std::integral_constant<int, Eigen::Dynamic>{});
+}
 
 /// A StepInterpolant over a callable state(t, y).
 class CallableInterpolant final : public StepInterpolant {
@@ -519,6 +542,11 @@ class Run {
   // Hairer's codes, SciPy and Odeint's Rosenbrock controller; step factor
   // 0.9 err^(-1/4) within [0.2, 6], at most 1 right after a rejection.
   void run_rodas4(std::size_t next, double dt) {
+    with_compile_time_size(counting_.size(), [&](auto size) { rodas4_steps<size()>(next, dt); });
+  }
+
+  template <int N>
+  void rodas4_steps(std::size_t next, double dt) {
     // Coefficients of Hairer's rodas.f. (Odeint's default_rosenbrock_coefficients
     // have the same values except d4, whose sign is wrong there: with it the
     // method drops to first order when f depends on t. The test
@@ -547,13 +575,14 @@ class Run {
                      e33 = 0.1643084320892478e+02, e34 = 0.2476722511418386e+02,
                      e35 = -0.6594389125716872e+01;
 
-    using Vector = Eigen::VectorXd;
+    using Vector = Eigen::Matrix<double, N, 1>;
+    using Matrix = Eigen::Matrix<double, N, N>;
     const int n = counting_.size();
     Vector y = Eigen::Map<const Vector>(y_.data(), n);
     Vector f(n), ft(n), g1(n), g2(n), g3(n), g4(n), g5(n), g6(n), stage(n), y1(n);
     Vector dense3(n), dense4(n);
-    Eigen::MatrixXd J(n, n), W(n, n);
-    SmallLu lu;
+    Matrix J(n, n), W(n, n);
+    RosenbrockSolver<N> solve(n);
     double t = t0_;
     failure_time_ = t;
     bool rejected_last = false;
@@ -570,29 +599,29 @@ class Run {
         const double inv_h = 1.0 / h;
         W = -J;
         W.diagonal().array() += 1.0 / (gamma * h);
-        lu.factor(W);
+        solve.factor(W);
         g1 = f0 + (d1 * h) * ft;
-        lu.solve(g1);
+        solve(g1);
         stage = y + a21 * g1;
         counting_.rhs(stage.data(), t + c2 * h, f.data());
         g2 = f + (d2 * h) * ft + (c21 * inv_h) * g1;
-        lu.solve(g2);
+        solve(g2);
         stage = y + a31 * g1 + a32 * g2;
         counting_.rhs(stage.data(), t + c3 * h, f.data());
         g3 = f + (d3 * h) * ft + inv_h * (c31 * g1 + c32 * g2);
-        lu.solve(g3);
+        solve(g3);
         stage = y + a41 * g1 + a42 * g2 + a43 * g3;
         counting_.rhs(stage.data(), t + c4 * h, f.data());
         g4 = f + (d4 * h) * ft + inv_h * (c41 * g1 + c42 * g2 + c43 * g3);
-        lu.solve(g4);
+        solve(g4);
         stage = y + a51 * g1 + a52 * g2 + a53 * g3 + a54 * g4;
         counting_.rhs(stage.data(), t + h, f.data());
         g5 = f + inv_h * (c51 * g1 + c52 * g2 + c53 * g3 + c54 * g4);
-        lu.solve(g5);
+        solve(g5);
         stage += g5;
         counting_.rhs(stage.data(), t + h, f.data());
         g6 = f + inv_h * (c61 * g1 + c62 * g2 + c63 * g3 + c64 * g4 + c65 * g5);
-        lu.solve(g6);
+        solve(g6);
         y1 = stage + g6;
         const double norm = error_norm(y, y1, g6);
         if (!std::isfinite(norm) || norm > 1.0) {
@@ -638,6 +667,11 @@ class Run {
   //   W g_i = f(Y_i, t + alpha_i h) + d_i h f_t + sum_j c_ij g_j / h,
   //   y1 = y + sum_i b_i g_i,  error = sum_i e_i g_i.
   void run_ros4(std::size_t next, double dt) {
+    with_compile_time_size(counting_.size(), [&](auto size) { ros4_steps<size()>(next, dt); });
+  }
+
+  template <int N>
+  void ros4_steps(std::size_t next, double dt) {
     constexpr double gamma = 0.57282;
     constexpr double a21 = 2.0, a31 = 1.867943637803922, a32 = 0.2344449711399156;
     constexpr double alpha2 = 1.14564, alpha3 = 0.65521686381559;
@@ -651,12 +685,13 @@ class Run {
     constexpr double d1 = 0.57282, d2 = -1.769193891319233, d3 = 0.7592633437920482,
                      d4 = -0.1049021087100450;
 
-    using Vector = Eigen::VectorXd;
+    using Vector = Eigen::Matrix<double, N, 1>;
+    using Matrix = Eigen::Matrix<double, N, N>;
     const int n = counting_.size();
     Vector y = Eigen::Map<const Vector>(y_.data(), n);
     Vector f0(n), f1(n), f(n), ft(n), g1(n), g2(n), g3(n), g4(n), stage(n), y1(n), error(n);
-    Eigen::MatrixXd J(n, n), W(n, n);
-    SmallLu lu;
+    Matrix J(n, n), W(n, n);
+    RosenbrockSolver<N> solve(n);
     double t = t0_;
     failure_time_ = t;
     bool rejected_last = false;
@@ -672,19 +707,19 @@ class Run {
         const double inv_h = 1.0 / h;
         W = -J;
         W.diagonal().array() += 1.0 / (gamma * h);
-        lu.factor(W);
+        solve.factor(W);
         g1 = f0 + (d1 * h) * ft;
-        lu.solve(g1);
+        solve(g1);
         stage = y + a21 * g1;
         counting_.rhs(stage.data(), t + alpha2 * h, f.data());
         g2 = f + (d2 * h) * ft + (c21 * inv_h) * g1;
-        lu.solve(g2);
+        solve(g2);
         stage = y + a31 * g1 + a32 * g2;
         counting_.rhs(stage.data(), t + alpha3 * h, f.data());
         g3 = f + (d3 * h) * ft + inv_h * (c31 * g1 + c32 * g2);
-        lu.solve(g3);
+        solve(g3);
         g4 = f + (d4 * h) * ft + inv_h * (c41 * g1 + c42 * g2 + c43 * g3);
-        lu.solve(g4);
+        solve(g4);
         y1 = y + b1 * g1 + b2 * g2 + b3 * g3 + b4 * g4;
         error = e1 * g1 + e2 * g2 + e3 * g3 + e4 * g4;
         const double norm = error_norm(y, y1, error);
@@ -721,8 +756,8 @@ class Run {
   // ---- the Rosenbrock methods' shared step control -------------------------
 
   // RMS norm of error_i / (atol + rtol max(|y_i|, |y1_i|)).
-  double error_norm(const Eigen::VectorXd& y, const Eigen::VectorXd& y1,
-                    const Eigen::VectorXd& error) const {
+  template <class Vector>
+  double error_norm(const Vector& y, const Vector& y1, const Vector& error) const {
     const Eigen::Index n = y.size();
     double sum = 0.0;
     for (Eigen::Index i = 0; i < n; ++i) {
@@ -761,9 +796,9 @@ class Run {
 
   // After an accepted step [t, t_new] ending at y1: the event search and
   // the outputs in it. True when an event ended the run.
-  template <class Dense>
-  bool finish_step(double t, double t_new, const Dense& dense, const Eigen::VectorXd& y1,
-                   std::size_t& next, double dt, State& y_out) {
+  template <class Dense, class Vector>
+  bool finish_step(double t, double t_new, const Dense& dense, const Vector& y1, std::size_t& next,
+                   double dt, State& y_out) {
     if (observer_.locates_events() && event_in_step(t, t_new, dense, next, dt)) return true;
     while (next < outputs_.size() && outputs_[next] <= t_new) {
       if (outputs_[next] == t_new) {

@@ -5,11 +5,12 @@ For each case file, both implementations integrate the same fibre, flow and
 initial state to the case's end time at the case's tolerances:
 
 * C++: `fibreflow run` with each of its methods (cash-karp54, dopri5,
-  rosenbrock4, rodas4, cvode-bdf) for the answers. Time: for the two cases
+  rosenbrock4, rodas4, ros4, cvode-bdf) for the answers. Time: for the two cases
   of cases/, the fastest repetition of the in-process benchmark
   (bench/bench_slot.cpp, BM_Peer*Trajectory: the same case warm, contact
   watch included, no file writing), symmetric with the peer's best of
-  repeated solve_ivp calls in one process. The two sides are timed in
+  repeated solve_ivp calls in one process, each repetition timing a window
+  of about one SciPy call (--bench-window). The two sides are timed in
   --peer-repeats alternating rounds, each keeping its fastest, because the
   machine's speed drifts between the two halves of a run. The one-shot runs' time
   (statistics.integration_wall_time_s, the fastest of --repeats runs,
@@ -51,7 +52,7 @@ import fibre_scipy
 HERE = pathlib.Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
 DEFAULT_CASES = [HERE / "cases" / "shear_curled_m3.toml", HERE / "cases" / "slot_trajectory.toml"]
-CPP_METHODS = ("cash-karp54", "dopri5", "rosenbrock4", "rodas4", "cvode-bdf")
+CPP_METHODS = ("cash-karp54", "dopri5", "rosenbrock4", "rodas4", "ros4", "cvode-bdf")
 BENCHMARKS = {"shear_curled_m3": "BM_PeerShearTrajectory", "slot_trajectory": "BM_PeerSlotTrajectory"}
 PEER_METHODS = ("RK45", "LSODA", "BDF", "Radau")
 TIGHT = {"rtol": 1e-10, "atol": 1e-13}
@@ -119,13 +120,17 @@ def run_cpp(fibreflow, case_path, method, rtol, atol, repeats, work):
     return best
 
 
-def warm_times(bench, case_name, repetitions):
-    """{method: seconds} from the in-process benchmark of the case, or {} without one."""
+def warm_times(bench, case_name, repetitions, window):
+    """{method: seconds} from the in-process benchmark of the case, or {} without one.
+
+    Each repetition times a window of about `window` seconds (the mean over
+    its iterations); the fastest window counts, as the peer's fastest call."""
     name = BENCHMARKS.get(case_name)
     if name is None or bench is None or not bench.exists():
         return {}
     result = subprocess.run([str(bench), f"--benchmark_filter=^{name}/",
-                             f"--benchmark_repetitions={repetitions}", "--benchmark_format=json"],
+                             f"--benchmark_repetitions={repetitions}",
+                             f"--benchmark_min_time={window}", "--benchmark_format=json"],
                             check=True, capture_output=True, text=True)
     times = {}
     for run in json.loads(result.stdout)["benchmarks"]:
@@ -169,8 +174,8 @@ def compare_case(case_path, args):
     # both get the same chances at a quiet moment.
     warm, peer = {}, {}
     for _ in range(args.peer_repeats):
-        for method, seconds in warm_times(args.bench, case_path.stem,
-                                          args.bench_repetitions).items():
+        for method, seconds in warm_times(args.bench, case_path.stem, args.bench_repetitions,
+                                          args.bench_window).items():
             warm[method] = min(warm.get(method, seconds), seconds)
         for method in PEER_METHODS:
             result = fibre_scipy.integrate(case, method=method, rtol=rtol, atol=atol)
@@ -237,10 +242,13 @@ def main(argv=None):
                         help="the benchmark binary whose BM_Peer*Trajectory give the C++ times "
                              "(default: build/release/bench/fibreflow_bench; without it the "
                              "one-shot run times are used)")
-    parser.add_argument("--bench-repetitions", type=int, default=2,
+    parser.add_argument("--bench-repetitions", type=int, default=5,
                         help="benchmark repetitions per round (fastest)")
+    parser.add_argument("--bench-window", type=float, default=0.05,
+                        help="seconds timed by one benchmark repetition: about one SciPy "
+                             "integration, so both sides' fastest are over like windows")
     parser.add_argument("--repeats", type=int, default=10, help="C++ runs per method (fastest)")
-    parser.add_argument("--peer-repeats", type=int, default=3,
+    parser.add_argument("--peer-repeats", type=int, default=5,
                         help="rounds of timing, alternating the two sides: peer integrations "
                              "per method and C++ benchmark runs (each side's fastest)")
     parser.add_argument("--agreement", type=float, default=10.0,
