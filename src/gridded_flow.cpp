@@ -150,34 +150,70 @@ FlowSample GriddedFlowField::sample(const Vec2& x, double) const {
   return sample_in_cell(i, j, s, t);
 }
 
+// The batched lookup of a right-hand side: locate() and interpolate() with
+// the tables held in locals and the corner values read from the
+// interleaved node array directly (the same arithmetic, in the same order).
 void GriddedFlowField::velocities(const Eigen::Matrix2Xd& points, double,
                                   Eigen::Matrix2Xd& out) const {
   out.resize(2, points.cols());
-  int i = static_cast<int>(field_.x.size()) / 2, j = static_cast<int>(field_.y.size()) / 2;
-  double s, t;
+  const std::vector<double>& X = field_.x;
+  const std::vector<double>& Y = field_.y;
+  const double x_first = X.front(), x_last = X.back(), y_first = Y.front(), y_last = Y.back();
+  const std::ptrdiff_t nx = static_cast<std::ptrdiff_t>(X.size());
+  const double* node = nodes_.data();
+  const double* point = points.data();
+  double* velocity = out.data();
+  int i = static_cast<int>(X.size()) / 2, j = static_cast<int>(Y.size()) / 2;
   for (Eigen::Index k = 0; k < points.cols(); ++k) {
-    if (locate(points.col(k), i, j, s, t)) {
-      out.col(k) = interpolate(i, j, s, t);
-    } else {
-      out.col(k).setZero();
+    const double px = point[2 * k], py = point[2 * k + 1];
+    if (!(px >= x_first && px <= x_last && py >= y_first && py <= y_last)) {
+      velocity[2 * k] = velocity[2 * k + 1] = 0.0;
+      continue;
     }
+    i = cell_from(X, px, i);
+    j = cell_from(Y, py, j);
+    const double s = (px - X[i]) * inverse_dx_[i];
+    const double t = (py - Y[j]) * inverse_dy_[j];
+    const double* f00 = node + 2 * (i + nx * j);
+    const double* f01 = f00 + 2 * nx;
+    for (int c = 0; c < 2; ++c)
+      velocity[2 * k + c] =
+          (1 - t) * ((1 - s) * f00[c] + s * f00[2 + c]) + t * ((1 - s) * f01[c] + s * f01[2 + c]);
   }
 }
 
+// As velocities(), with sample_in_cell()'s gradient of the interpolant.
 void GriddedFlowField::samples(const Eigen::Matrix2Xd& points, double, Eigen::Matrix2Xd& velocity,
                                Eigen::Matrix4Xd& gradient) const {
   velocity.resize(2, points.cols());
   gradient.resize(4, points.cols());
-  int i = static_cast<int>(field_.x.size()) / 2, j = static_cast<int>(field_.y.size()) / 2;
-  double s, t;
+  const std::vector<double>& X = field_.x;
+  const std::vector<double>& Y = field_.y;
+  const double x_first = X.front(), x_last = X.back(), y_first = Y.front(), y_last = Y.back();
+  const std::ptrdiff_t nx = static_cast<std::ptrdiff_t>(X.size());
+  const double* node = nodes_.data();
+  const double* point = points.data();
+  double* u = velocity.data();
+  double* g = gradient.data();
+  int i = static_cast<int>(X.size()) / 2, j = static_cast<int>(Y.size()) / 2;
   for (Eigen::Index k = 0; k < points.cols(); ++k) {
-    if (locate(points.col(k), i, j, s, t)) {
-      const FlowSample one = sample_in_cell(i, j, s, t);
-      velocity.col(k) = one.velocity;
-      gradient.col(k) = Eigen::Map<const Eigen::Vector4d>(one.gradient.data());
-    } else {
-      velocity.col(k).setZero();
-      gradient.col(k).setZero();
+    const double px = point[2 * k], py = point[2 * k + 1];
+    if (!(px >= x_first && px <= x_last && py >= y_first && py <= y_last)) {
+      u[2 * k] = u[2 * k + 1] = 0.0;
+      for (int c = 0; c < 4; ++c) g[4 * k + c] = 0.0;
+      continue;
+    }
+    i = cell_from(X, px, i);
+    j = cell_from(Y, py, j);
+    const double s = (px - X[i]) * inverse_dx_[i];
+    const double t = (py - Y[j]) * inverse_dy_[j];
+    const double* f00 = node + 2 * (i + nx * j);
+    const double* f01 = f00 + 2 * nx;
+    for (int c = 0; c < 2; ++c) {
+      const double a = f00[c], b = f00[2 + c], d = f01[c], e = f01[2 + c];  // f00 f10 f01 f11
+      u[2 * k + c] = (1 - t) * ((1 - s) * a + s * b) + t * ((1 - s) * d + s * e);
+      g[4 * k + c] = ((1 - t) * (b - a) + t * (e - d)) * inverse_dx_[i];      // d u_c / dx
+      g[4 * k + 2 + c] = ((1 - s) * (d - a) + s * (e - b)) * inverse_dy_[j];  // d u_c / dy
     }
   }
 }
