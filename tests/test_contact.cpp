@@ -7,6 +7,7 @@
 #include <cmath>
 #include <filesystem>
 #include <numbers>
+#include <random>
 
 #include "fibreflow/case_file.hpp"
 #include "fibreflow/contact.hpp"
@@ -69,6 +70,31 @@ CarryResult carry(const Vec2& velocity, const Eigen::Vector3d& placement, Walls 
   if (run.found) run.event = *monitor.event();
   run.end_time = stats.end_time;
   return run;
+}
+
+TEST(Contact, PlacementBoundNeverExceedsTheClearance) {
+  // The contact watch skips a step when this bound, from (X, Y, phi, eta)
+  // alone, rules a wall out; it must stay below the exact clearance for
+  // any placement and deflection: 2000 random ones over the slot channel
+  // (a curled, deflected fibre, all walls watched, the outlet included).
+  auto model = testing::make_model(3.6e-3, 1.0 / 6.875e-3, 3);
+  const ContactMonitor monitor(model, slot_channel_walls(SlotChannelSpec{}));
+  std::mt19937 random(7);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  int tight = 0;
+  for (int k = 0; k < 2000; ++k) {
+    Eigen::VectorXd q(model->dof());
+    q << -12e-3 + 20e-3 * unit(random), -0.5e-3 + 2.5e-3 * unit(random),
+        2.0 * std::numbers::pi * unit(random), 2e-4 * (unit(random) - 0.5),
+        1e-4 * (unit(random) - 0.5), 5e-5 * (unit(random) - 0.5);
+    const double bound = monitor.placement_lower_bound(q);
+    const double exact = monitor.clearance(q).value;
+    EXPECT_LE(bound, exact + 1e-15) << "placement " << q.transpose();
+    if (exact > 0.0 && bound > 0.5 * exact) ++tight;
+  }
+  // Not vacuous: for a good share of the fibres clear of the walls the
+  // bound is within a factor 2 of the clearance.
+  EXPECT_GT(tight, 100);
 }
 
 class ContactMethods : public ::testing::TestWithParam<IntegrationMethod> {};

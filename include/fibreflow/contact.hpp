@@ -49,6 +49,10 @@ class ContactMonitor {
   void ignore(std::vector<WallRole> roles);
 
   Clearance clearance(const Eigen::VectorXd& q) const;
+  /// A lower bound on clearance(q).value from the placement alone, without
+  /// the fibre's points: the box of the samples' rest positions widened by
+  /// sum |eta_i| (>= |u| everywhere) and rotated into place.
+  double placement_lower_bound(const Eigen::VectorXd& q) const;
 
   /// Event location over one step of `system`'s scaled state: the first
   /// time the clearance reaches zero (8 samples per step, then bisection to
@@ -84,10 +88,7 @@ class ContactMonitor {
   // largest distance from the midpoint, for bounds without the points.
   Eigen::Vector4d rest_box_ = Eigen::Vector4d::Zero();
   double rest_reach_ = 0.0;
-  /// A lower bound on the clearance at q from q alone: the box of the
-  /// samples' rest positions widened by sum |eta_i| (>= |u| everywhere)
-  /// and rotated into place.
-  double placement_lower_bound(const Eigen::VectorXd& q) const;
+
   Clearance clearance_of(const Eigen::Matrix2Xd& points) const;
   /// A lower bound on clearance_of(points) from their bounding box.
   double clearance_lower_bound(const Eigen::Matrix2Xd& points) const;
