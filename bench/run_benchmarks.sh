@@ -44,8 +44,15 @@ best = min(trajectories, key=trajectories.get)
 print(f"| validation trajectory, best ({best}) | {trajectories[best]:.0f} us | 1000 us | {trajectories[best] / 1000:.2f} |")
 rhs = cpu_us("BM_RightHandSide/3/32")
 print(f"| RHS m = 3, N = 32 | {rhs * 1e3:.0f} ns | 2000 ns | {rhs / 2:.2f} |")
-peak = runs["BM_AttainableRate"]["flop_rate"]
-print(f"| attainable rate (96x96 GEMM) | {peak / 1e9:.1f} GFLOP/s | | |")
+# The node loops run in their x86-64-v3 clone where the CPU has AVX2 + FMA
+# (src/fibre_model.cpp): their reference is then the GEMM built for it.
+generic = runs["BM_AttainableRate"]["flop_rate"]
+v3 = runs.get("BM_AttainableRateV3", {}).get("flop_rate")
+peak = v3 or generic
+print(f"| attainable rate (96x96 GEMM), generic x86-64 build | {generic / 1e9:.1f} GFLOP/s | | |")
+if v3:
+    print(f"| attainable rate (96x96 GEMM), x86-64-v3 (AVX2 + FMA), the reference below | "
+          f"{v3 / 1e9:.1f} GFLOP/s | | |")
 for name, b in runs.items():
     if name.startswith("BM_RightHandSide/"):
         m, n = name.split("/")[1:3]
