@@ -180,54 +180,66 @@ void gauss_jordan_inverse(Eigen::Matrix<double, N, N> a, Eigen::Matrix<double, N
   }
 }
 
-/// Solves with the Rosenbrock matrix W, g <- W^{-1} g, six times per
-/// factorisation: at a compile-time size through the explicit inverse, so
-/// the solves are independent matrix-vector products instead of
-/// latency-bound substitutions (6 x 6: inverting and 6 products 226 ns,
-/// an LU and 6 solves 467 ns); at a run-time size (n > 12) through LU
-/// factors.
+// g <- A g for an N x N column-major A, at a compile-time size.
 template <int N>
+void multiply_fixed(const double* a, double* g) {
+  const Eigen::Matrix<double, N, 1> product = Eigen::Map<const Eigen::Matrix<double, N, N>>(a) *
+                                              Eigen::Map<const Eigen::Matrix<double, N, 1>>(g);
+  Eigen::Map<Eigen::Matrix<double, N, 1>> out(g);
+  out = product;
+}
+
+template <int N>
+void invert_fixed(const double* w, double* inverse) {
+  Eigen::Matrix<double, N, N> result;
+  gauss_jordan_inverse<N>(Eigen::Map<const Eigen::Matrix<double, N, N>>(w), result);
+  Eigen::Map<Eigen::Matrix<double, N, N>> out(inverse);
+  out = result;
+}
+
+/// Solves with the Rosenbrock matrix W, g <- W^{-1} g, six times per
+/// factorisation. For n = 3..12 (rigid to 9 modes) through the explicit
+/// inverse, by Gauss-Jordan at a compile-time size: the solves are then
+/// independent matrix-vector products instead of latency-bound
+/// substitutions (6 x 6: inverting and 6 products 226 ns, an LU and 6
+/// solves 467 ns). Beyond, through Eigen's LU. Only these two kernels are
+/// compiled per size; the steppers' vectors keep a run-time size (steppers
+/// compiled per size cost minutes of sanitizer build for a few per cent).
 class RosenbrockSolver {
  public:
-  using Matrix = Eigen::Matrix<double, N, N>;
-  using Vector = Eigen::Matrix<double, N, 1>;
-  explicit RosenbrockSolver(int n) : lu_(N == Eigen::Dynamic ? n : 0), inverse_(n, n), solved_(n) {}
-  void factor(const Matrix& w) {
-    if constexpr (N != Eigen::Dynamic) {
-      gauss_jordan_inverse<N>(w, inverse_);
+  explicit RosenbrockSolver(int n) : n_(n), inverse_(n, n), lu_(n) {
+    select(std::make_integer_sequence<int, largest - smallest + 1>{});
+  }
+  void factor(const Eigen::MatrixXd& w) {
+    if (invert_) {
+      invert_(w.data(), inverse_.data());
     } else {
       lu_.compute(w);
     }
   }
-  void operator()(Vector& g) {
-    if constexpr (N != Eigen::Dynamic) {
-      solved_.noalias() = inverse_ * g;
+  void operator()(Eigen::VectorXd& g) {
+    if (multiply_) {
+      multiply_(inverse_.data(), g.data());
     } else {
-      solved_ = lu_.solve(g);
+      g = lu_.solve(g).eval();
     }
-    g = solved_;
   }
 
  private:
-  Eigen::PartialPivLU<Eigen::MatrixXd> lu_;  // used at a run-time size only
-  Matrix inverse_;
-  Vector solved_;
+  static constexpr int smallest = 3, largest = 12;
+  template <int... K>
+  void select(std::integer_sequence<int, K...>) {
+    ((n_ == smallest + K
+          ? (invert_ = &invert_fixed<smallest + K>, multiply_ = &multiply_fixed<smallest + K>, true)
+          : false) ||
+     ...);
+  }
+  int n_;
+  Eigen::MatrixXd inverse_;
+  Eigen::PartialPivLU<Eigen::MatrixXd> lu_;
+  void (*invert_)(const double*, double*) = nullptr;
+  void (*multiply_)(const double*, double*) = nullptr;
 };
-
-constexpr int smallest_fixed_size = 3, largest_fixed_size = 12;
-
-template <class Body, int... K>
-bool with_fixed_size(int n, Body& body, std::integer_sequence<int, K...>) {
-  constexpr int first = smallest_fixed_size;
-  return ((n == first + K ? (body(std::integral_constant<int, first + K>{}), true) : false) || ...);
-}
-
-template <class Body>
-void with_compile_time_size(int n, Body&& body) {
-  constexpr int count = largest_fixed_size - smallest_fixed_size + 1;
-  if (!with_fixed_size(n, body, std::make_integer_sequence<int, count>{}))
-    body(std::integral_constant<int, Eigen::Dynamic>{});
-}
 
 /// A StepInterpolant over a callable state(t, y).
 class CallableInterpolant final : public StepInterpolant {
@@ -534,7 +546,8 @@ class Run {
   // Odeint's rosenbrock4 and of Hairer's rodas.f), on Eigen with the
   // system's Jacobian: 6 stages, order 4, stiffly accurate, with an
   // embedded order-3 solution and an order-3 dense output that cost nothing
-  // extra. A step costs 6 right-hand sides, one Jacobian, one n x n LU:
+  // extra. A step costs 6 right-hand sides, one Jacobian, one inversion of
+  // W (RosenbrockSolver):
   //   W = I/(gamma h) - J,  Y_1 = y,  Y_i = y + sum_j a_ij g_j,
   //   W g_i = f(Y_i, t + c_i h) + d_i h f_t + sum_j c_ij g_j / h,
   //   y1 = Y_6 + g_6, error = g_6.
@@ -542,11 +555,6 @@ class Run {
   // Hairer's codes, SciPy and Odeint's Rosenbrock controller; step factor
   // 0.9 err^(-1/4) within [0.2, 6], at most 1 right after a rejection.
   void run_rodas4(std::size_t next, double dt) {
-    with_compile_time_size(counting_.size(), [&](auto size) { rodas4_steps<size()>(next, dt); });
-  }
-
-  template <int N>
-  void rodas4_steps(std::size_t next, double dt) {
     // Coefficients of Hairer's rodas.f. (Odeint's default_rosenbrock_coefficients
     // have the same values except d4, whose sign is wrong there: with it the
     // method drops to first order when f depends on t. The test
@@ -575,14 +583,13 @@ class Run {
                      e33 = 0.1643084320892478e+02, e34 = 0.2476722511418386e+02,
                      e35 = -0.6594389125716872e+01;
 
-    using Vector = Eigen::Matrix<double, N, 1>;
-    using Matrix = Eigen::Matrix<double, N, N>;
+    using Vector = Eigen::VectorXd;
     const int n = counting_.size();
     Vector y = Eigen::Map<const Vector>(y_.data(), n);
     Vector f(n), ft(n), g1(n), g2(n), g3(n), g4(n), g5(n), g6(n), stage(n), y1(n);
     Vector dense3(n), dense4(n);
-    Matrix J(n, n), W(n, n);
-    RosenbrockSolver<N> solve(n);
+    Eigen::MatrixXd J(n, n), W(n, n);
+    RosenbrockSolver solve(n);
     double t = t0_;
     failure_time_ = t;
     bool rejected_last = false;
@@ -658,7 +665,7 @@ class Run {
   // L-stable coefficient set of their code ros4, gamma = 0.57282): 4
   // stages, order 4, embedded order 3, the 4th stage reusing the 3rd's
   // right-hand side. A step costs 2 new right-hand sides, one Jacobian and
-  // one n x n LU, plus f at the step's end, which is the next step's slope
+  // one inversion of W, plus f at the step's end, which is the next step's slope
   // and gives a cubic Hermite dense output (order 3, as rodas4's). A
   // rejected attempt costs only 2 right-hand sides: where f is merely
   // Lipschitz (a bilinearly interpolated field, whose gradient jumps at
@@ -667,11 +674,6 @@ class Run {
   //   W g_i = f(Y_i, t + alpha_i h) + d_i h f_t + sum_j c_ij g_j / h,
   //   y1 = y + sum_i b_i g_i,  error = sum_i e_i g_i.
   void run_ros4(std::size_t next, double dt) {
-    with_compile_time_size(counting_.size(), [&](auto size) { ros4_steps<size()>(next, dt); });
-  }
-
-  template <int N>
-  void ros4_steps(std::size_t next, double dt) {
     constexpr double gamma = 0.57282;
     constexpr double a21 = 2.0, a31 = 1.867943637803922, a32 = 0.2344449711399156;
     constexpr double alpha2 = 1.14564, alpha3 = 0.65521686381559;
@@ -685,13 +687,12 @@ class Run {
     constexpr double d1 = 0.57282, d2 = -1.769193891319233, d3 = 0.7592633437920482,
                      d4 = -0.1049021087100450;
 
-    using Vector = Eigen::Matrix<double, N, 1>;
-    using Matrix = Eigen::Matrix<double, N, N>;
+    using Vector = Eigen::VectorXd;
     const int n = counting_.size();
     Vector y = Eigen::Map<const Vector>(y_.data(), n);
     Vector f0(n), f1(n), f(n), ft(n), g1(n), g2(n), g3(n), g4(n), stage(n), y1(n), error(n);
-    Matrix J(n, n), W(n, n);
-    RosenbrockSolver<N> solve(n);
+    Eigen::MatrixXd J(n, n), W(n, n);
+    RosenbrockSolver solve(n);
     double t = t0_;
     failure_time_ = t;
     bool rejected_last = false;
