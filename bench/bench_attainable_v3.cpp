@@ -3,9 +3,7 @@
 // BM_AttainableRate, in a translation unit built for x86-64-v3, where
 // Eigen's packets are AVX2 + FMA. Skipped on a CPU without them (the
 // generic clones then run, and BM_AttainableRate is their reference).
-#include <benchmark/benchmark.h>
-
-#include <Eigen/Core>
+#include "gemm_rate.hpp"
 
 namespace {
 
@@ -16,15 +14,7 @@ void BM_AttainableRateV3(benchmark::State& state) {
     return;
   }
 #endif
-  const int n = 96;
-  const Eigen::MatrixXd a = Eigen::MatrixXd::Random(n, n), b = Eigen::MatrixXd::Random(n, n);
-  Eigen::MatrixXd c(n, n);
-  for (auto _ : state) {
-    c.noalias() = a * b;
-    benchmark::DoNotOptimize(c.data());
-  }
-  state.counters["flop_rate"] =
-      benchmark::Counter(2.0 * n * n * n, benchmark::Counter::kIsIterationInvariantRate);
+  time_gemm(state);
 }
 BENCHMARK(BM_AttainableRateV3)->Unit(benchmark::kMicrosecond);
 

@@ -3,6 +3,8 @@
 // evaluation for several m and quadrature sizes.
 #include <benchmark/benchmark.h>
 
+#include "gemm_rate.hpp"
+
 #include <memory>
 #include <numbers>
 #include <vector>
@@ -128,15 +130,7 @@ BENCHMARK(BM_RightHandSide)
 // The attainable rate of this build on this core: a dense 96 x 96 matrix
 // product (Eigen's blocked kernel, same compiler flags), 2 n^3 flops.
 void BM_AttainableRate(benchmark::State& state) {
-  const int n = 96;
-  const Eigen::MatrixXd a = Eigen::MatrixXd::Random(n, n), b = Eigen::MatrixXd::Random(n, n);
-  Eigen::MatrixXd c(n, n);
-  for (auto _ : state) {
-    c.noalias() = a * b;
-    benchmark::DoNotOptimize(c.data());
-  }
-  state.counters["flop_rate"] =
-      benchmark::Counter(2.0 * n * n * n, benchmark::Counter::kIsIterationInvariantRate);
+  time_gemm(state);
 }
 BENCHMARK(BM_AttainableRate)->Unit(benchmark::kMicrosecond);
 

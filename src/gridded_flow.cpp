@@ -150,36 +150,56 @@ FlowSample GriddedFlowField::sample(const Vec2& x, double) const {
   return sample_in_cell(i, j, s, t);
 }
 
-// The batched lookup of a right-hand side: locate() and interpolate() with
-// the tables held in locals and the corner values read from the
-// interleaved node array directly (the same arithmetic, in the same order).
-void GriddedFlowField::velocities(const Eigen::Matrix2Xd& points, double,
-                                  Eigen::Matrix2Xd& out) const {
-  out.resize(2, points.cols());
-  const std::vector<double>& X = field_.x;
-  const std::vector<double>& Y = field_.y;
+// The batched lookups of a right-hand side or a Jacobian: locate() for
+// each point, the cell search starting from the previous point's cell,
+// and visit(k, corners) with the interleaved (u, v) of the cell's four
+// corners, its cell (i, j) and local coordinates (s, t); outside(k) for a
+// point beyond the grid. Same arithmetic, in the same order, as the
+// one-point lookups.
+struct CellCorners {
+  const double* f00;  // (u, v) at (i, j), then at (i + 1, j)
+  const double* f01;  // (u, v) at (i, j + 1), then at (i + 1, j + 1)
+  int i, j;
+  double s, t;
+};
+
+template <class Visit, class Outside>
+void for_each_cell(const NodalField& field, const Eigen::Matrix2Xd& nodes,
+                   const std::vector<double>& inverse_dx, const std::vector<double>& inverse_dy,
+                   const Eigen::Matrix2Xd& points, Visit&& visit, Outside&& outside) {
+  const std::vector<double>& X = field.x;
+  const std::vector<double>& Y = field.y;
   const double x_first = X.front(), x_last = X.back(), y_first = Y.front(), y_last = Y.back();
   const std::ptrdiff_t nx = static_cast<std::ptrdiff_t>(X.size());
-  const double* node = nodes_.data();
   const double* point = points.data();
-  double* velocity = out.data();
   int i = static_cast<int>(X.size()) / 2, j = static_cast<int>(Y.size()) / 2;
   for (Eigen::Index k = 0; k < points.cols(); ++k) {
     const double px = point[2 * k], py = point[2 * k + 1];
     if (!(px >= x_first && px <= x_last && py >= y_first && py <= y_last)) {
-      velocity[2 * k] = velocity[2 * k + 1] = 0.0;
+      outside(k);
       continue;
     }
     i = cell_from(X, px, i);
     j = cell_from(Y, py, j);
-    const double s = (px - X[i]) * inverse_dx_[i];
-    const double t = (py - Y[j]) * inverse_dy_[j];
-    const double* f00 = node + 2 * (i + nx * j);
-    const double* f01 = f00 + 2 * nx;
-    for (int c = 0; c < 2; ++c)
-      velocity[2 * k + c] =
-          (1 - t) * ((1 - s) * f00[c] + s * f00[2 + c]) + t * ((1 - s) * f01[c] + s * f01[2 + c]);
+    const double* f00 = nodes.data() + 2 * (i + nx * j);
+    visit(k, CellCorners{f00, f00 + 2 * nx, i, j, (px - X[i]) * inverse_dx[i],
+                         (py - Y[j]) * inverse_dy[j]});
   }
+}
+
+void GriddedFlowField::velocities(const Eigen::Matrix2Xd& points, double,
+                                  Eigen::Matrix2Xd& out) const {
+  out.resize(2, points.cols());
+  double* u = out.data();
+  for_each_cell(
+      field_, nodes_, inverse_dx_, inverse_dy_, points,
+      [u](Eigen::Index k, const CellCorners& c) {
+        const double s = c.s, t = c.t;
+        for (int d = 0; d < 2; ++d)
+          u[2 * k + d] = (1 - t) * ((1 - s) * c.f00[d] + s * c.f00[2 + d]) +
+                         t * ((1 - s) * c.f01[d] + s * c.f01[2 + d]);
+      },
+      [u](Eigen::Index k) { u[2 * k] = u[2 * k + 1] = 0.0; });
 }
 
 // As velocities(), with sample_in_cell()'s gradient of the interpolant.
@@ -187,35 +207,25 @@ void GriddedFlowField::samples(const Eigen::Matrix2Xd& points, double, Eigen::Ma
                                Eigen::Matrix4Xd& gradient) const {
   velocity.resize(2, points.cols());
   gradient.resize(4, points.cols());
-  const std::vector<double>& X = field_.x;
-  const std::vector<double>& Y = field_.y;
-  const double x_first = X.front(), x_last = X.back(), y_first = Y.front(), y_last = Y.back();
-  const std::ptrdiff_t nx = static_cast<std::ptrdiff_t>(X.size());
-  const double* node = nodes_.data();
-  const double* point = points.data();
   double* u = velocity.data();
   double* g = gradient.data();
-  int i = static_cast<int>(X.size()) / 2, j = static_cast<int>(Y.size()) / 2;
-  for (Eigen::Index k = 0; k < points.cols(); ++k) {
-    const double px = point[2 * k], py = point[2 * k + 1];
-    if (!(px >= x_first && px <= x_last && py >= y_first && py <= y_last)) {
-      u[2 * k] = u[2 * k + 1] = 0.0;
-      for (int c = 0; c < 4; ++c) g[4 * k + c] = 0.0;
-      continue;
-    }
-    i = cell_from(X, px, i);
-    j = cell_from(Y, py, j);
-    const double s = (px - X[i]) * inverse_dx_[i];
-    const double t = (py - Y[j]) * inverse_dy_[j];
-    const double* f00 = node + 2 * (i + nx * j);
-    const double* f01 = f00 + 2 * nx;
-    for (int c = 0; c < 2; ++c) {
-      const double a = f00[c], b = f00[2 + c], d = f01[c], e = f01[2 + c];  // f00 f10 f01 f11
-      u[2 * k + c] = (1 - t) * ((1 - s) * a + s * b) + t * ((1 - s) * d + s * e);
-      g[4 * k + c] = ((1 - t) * (b - a) + t * (e - d)) * inverse_dx_[i];      // d u_c / dx
-      g[4 * k + 2 + c] = ((1 - s) * (d - a) + s * (e - b)) * inverse_dy_[j];  // d u_c / dy
-    }
-  }
+  const double* inverse_dx = inverse_dx_.data();
+  const double* inverse_dy = inverse_dy_.data();
+  for_each_cell(
+      field_, nodes_, inverse_dx_, inverse_dy_, points,
+      [=](Eigen::Index k, const CellCorners& c) {
+        const double s = c.s, t = c.t;
+        for (int d = 0; d < 2; ++d) {
+          const double a = c.f00[d], b = c.f00[2 + d], e = c.f01[d], f = c.f01[2 + d];
+          u[2 * k + d] = (1 - t) * ((1 - s) * a + s * b) + t * ((1 - s) * e + s * f);
+          g[4 * k + d] = ((1 - t) * (b - a) + t * (f - e)) * inverse_dx[c.i];      // d u_d / dx
+          g[4 * k + 2 + d] = ((1 - s) * (e - a) + s * (f - b)) * inverse_dy[c.j];  // d u_d / dy
+        }
+      },
+      [=](Eigen::Index k) {
+        u[2 * k] = u[2 * k + 1] = 0.0;
+        for (int d = 0; d < 4; ++d) g[4 * k + d] = 0.0;
+      });
 }
 
 // ---- VTK legacy --------------------------------------------------------------

@@ -207,14 +207,17 @@ void invert_fixed(const double* w, double* inverse) {
 /// compiled per size cost minutes of sanitizer build for a few per cent).
 class RosenbrockSolver {
  public:
-  explicit RosenbrockSolver(int n) : n_(n), inverse_(n, n), lu_(n) {
+  explicit RosenbrockSolver(int n) : n_(n), w_(n, n), inverse_(n, n), lu_(n) {
     select(std::make_integer_sequence<int, largest - smallest + 1>{});
   }
-  void factor(const Eigen::MatrixXd& w) {
+  /// Forms and factors W = I / gamma_h - J.
+  void factor(const Eigen::MatrixXd& jacobian, double gamma_h) {
+    w_ = -jacobian;
+    w_.diagonal().array() += 1.0 / gamma_h;
     if (invert_) {
-      invert_(w.data(), inverse_.data());
+      invert_(w_.data(), inverse_.data());
     } else {
-      lu_.compute(w);
+      lu_.compute(w_);
     }
   }
   void operator()(Eigen::VectorXd& g) {
@@ -235,11 +238,26 @@ class RosenbrockSolver {
      ...);
   }
   int n_;
-  Eigen::MatrixXd inverse_;
+  Eigen::MatrixXd w_, inverse_;
   Eigen::PartialPivLU<Eigen::MatrixXd> lu_;
   void (*invert_)(const double*, double*) = nullptr;
   void (*multiply_)(const double*, double*) = nullptr;
 };
+
+/// The cubic Hermite interpolant of a step [t0, t1] from both ends'
+/// states and slopes (order 3), at `time`, into `out`.
+template <class A, class B, class C, class D>
+void hermite(double t0, double t1, const A& y0, const B& f0, const C& y1, const D& f1, double time,
+             State& out) {
+  const double span = t1 - t0;
+  const double u = (time - t0) / span;
+  const double h00 = (1 + 2 * u) * (1 - u) * (1 - u), h10 = u * (1 - u) * (1 - u);
+  const double h01 = u * u * (3 - 2 * u), h11 = u * u * (u - 1);
+  const int n = static_cast<int>(y0.size());
+  out.resize(n);
+  for (int i = 0; i < n; ++i)
+    out[i] = h00 * y0[i] + h10 * span * f0[i] + h01 * y1[i] + h11 * span * f1[i];
+}
 
 /// A StepInterpolant over a callable state(t, y).
 class CallableInterpolant final : public StepInterpolant {
@@ -431,17 +449,10 @@ class Run {
             counting_.rhs(y_.data(), t, f1.data());
             const State y_after = y_;
             const double t_after = t;
-            auto hermite = [=](double time, State& out) {
-              const double span = t_after - t_before;
-              const double u = (time - t_before) / span;
-              const double h00 = (1 + 2 * u) * (1 - u) * (1 - u), h10 = u * (1 - u) * (1 - u);
-              const double h01 = u * u * (3 - 2 * u), h11 = u * u * (u - 1);
-              out.resize(n);
-              for (int i = 0; i < n; ++i)
-                out[i] =
-                    h00 * y_before[i] + h10 * span * f0[i] + h01 * y_after[i] + h11 * span * f1[i];
+            auto dense = [=](double time, State& out) {
+              hermite(t_before, t_after, y_before, f0, y_after, f1, time, out);
             };
-            if (event_in_step(t_before, t_after, hermite, next, dt)) return;
+            if (event_in_step(t_before, t_after, dense, next, dt)) return;
           }
         } else {
           ++counting_.stats.rejected_steps;
@@ -588,7 +599,7 @@ class Run {
     Vector y = Eigen::Map<const Vector>(y_.data(), n);
     Vector f(n), ft(n), g1(n), g2(n), g3(n), g4(n), g5(n), g6(n), stage(n), y1(n);
     Vector dense3(n), dense4(n);
-    Eigen::MatrixXd J(n, n), W(n, n);
+    Eigen::MatrixXd J(n, n);
     RosenbrockSolver solve(n);
     double t = t0_;
     failure_time_ = t;
@@ -600,13 +611,10 @@ class Run {
       counting_.jacobian(y.data(), t, f0.data(), J.data());
       counting_.time_derivative(y.data(), t, f0.data(), ft.data());
       while (true) {
-        const double remaining = t_end_ - t;
-        const bool last = dt >= remaining * (1.0 - 1e-12);
-        const double h = last ? remaining : dt;
+        const bool last = reaches_end(t, dt);
+        const double h = last ? t_end_ - t : dt;
         const double inv_h = 1.0 / h;
-        W = -J;
-        W.diagonal().array() += 1.0 / (gamma * h);
-        solve.factor(W);
+        solve.factor(J, gamma * h);
         g1 = f0 + (d1 * h) * ft;
         solve(g1);
         stage = y + a21 * g1;
@@ -691,7 +699,7 @@ class Run {
     const int n = counting_.size();
     Vector y = Eigen::Map<const Vector>(y_.data(), n);
     Vector f0(n), f1(n), f(n), ft(n), g1(n), g2(n), g3(n), g4(n), stage(n), y1(n), error(n);
-    Eigen::MatrixXd J(n, n), W(n, n);
+    Eigen::MatrixXd J(n, n);
     RosenbrockSolver solve(n);
     double t = t0_;
     failure_time_ = t;
@@ -702,13 +710,10 @@ class Run {
       counting_.jacobian(y.data(), t, f0.data(), J.data());
       counting_.time_derivative(y.data(), t, f0.data(), ft.data());
       while (true) {
-        const double remaining = t_end_ - t;
-        const bool last = dt >= remaining * (1.0 - 1e-12);
-        const double h = last ? remaining : dt;
+        const bool last = reaches_end(t, dt);
+        const double h = last ? t_end_ - t : dt;
         const double inv_h = 1.0 / h;
-        W = -J;
-        W.diagonal().array() += 1.0 / (gamma * h);
-        solve.factor(W);
+        solve.factor(J, gamma * h);
         g1 = f0 + (d1 * h) * ft;
         solve(g1);
         stage = y + a21 * g1;
@@ -737,13 +742,7 @@ class Run {
         // f at the end: the next step's slope and the dense output's.
         if (t_new < t_end_ || looks_inside(next, t_new)) counting_.rhs(y1.data(), t_new, f1.data());
         auto dense = [&, t_before = t](double time, State& out) {
-          const double span = t_new - t_before;
-          const double u = (time - t_before) / span;
-          const double h00 = (1 + 2 * u) * (1 - u) * (1 - u), h10 = u * (1 - u) * (1 - u);
-          const double h01 = u * u * (3 - 2 * u), h11 = u * u * (u - 1);
-          out.resize(n);
-          for (int i = 0; i < n; ++i)
-            out[i] = h00 * y(i) + h10 * span * f0(i) + h01 * y1(i) + h11 * span * f1(i);
+          hermite(t_before, t_new, y, f0, y1, f1, time, out);
         };
         if (finish_step(t, t_new, dense, y1, next, dt, y_out)) return;
         y = y1;
@@ -755,6 +754,9 @@ class Run {
   }
 
   // ---- the Rosenbrock methods' shared step control -------------------------
+
+  // Whether a step of dt from t ends the run (it then lands on t_end exactly).
+  bool reaches_end(double t, double dt) const { return dt >= (t_end_ - t) * (1.0 - 1e-12); }
 
   // RMS norm of error_i / (atol + rtol max(|y_i|, |y1_i|)).
   template <class Vector>
