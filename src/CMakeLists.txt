@@ -1,5 +1,6 @@
 add_library(fibreflow_core
   errors.cpp
+  interrupt.cpp
   quadrature.cpp
   rest_shape.cpp
   analytic_flows.cpp

@@ -103,13 +103,17 @@ class TableReader {
     return record(key, as_number(key, *node));
   }
   double positive(const std::string& key, const std::string& what) {
-    const double value = number(key, what);
-    if (!(value > 0.0)) fail(key, fmt::format("must be positive, got {:g}", value));
-    return value;
+    return check_positive(key, number(key, what));
   }
   double positive_or(const std::string& key, double fallback) {
-    const double value = number_or(key, fallback);
+    return check_positive(key, number_or(key, fallback));
+  }
+  /// Positive and a normal double: a subnormal (below 2.2e-308) length or
+  /// spacing is no physical size and breaks every division by it.
+  double check_positive(const std::string& key, double value) {
     if (!(value > 0.0)) fail(key, fmt::format("must be positive, got {:g}", value));
+    if (!std::isnormal(value))
+      fail(key, fmt::format("must be a normal positive number, got {:g}", value));
     return value;
   }
   long integer_or(const std::string& key, long fallback) {
@@ -348,6 +352,10 @@ FlowSpec read_flow(TableReader& in, const FibreSpec& fibre, const FluidSpec& flu
     slot.fine_spacing = in.positive_or("fine_spacing", slot.fine_spacing);
     slot.coarse_spacing = in.positive_or("coarse_spacing", slot.coarse_spacing);
     slot.grading = in.number_or("grading", slot.grading);
+    const long steps = in.integer_or("reynolds_steps", 0);
+    if (steps < 0 || steps > 1000)
+      in.fail("reynolds_steps", fmt::format("must lie in [0, 1000] (0: automatic), got {}", steps));
+    slot.reynolds_steps = static_cast<int>(steps);
     try {
       validate(slot);
     } catch (const InputError& error) {
@@ -355,6 +363,10 @@ FlowSpec read_flow(TableReader& in, const FibreSpec& fibre, const FluidSpec& flu
     }
     const std::string cache = in.string_or("cache_file", stem + ".flow.vtk");
     flow.cache_file = cache.empty() ? std::filesystem::path{} : base / cache;
+    std::error_code ec;
+    if (!cache.empty() && std::filesystem::is_directory(flow.cache_file, ec))
+      in.fail("cache_file", fmt::format("{} is a folder; give the path of a file",
+                                        flow.cache_file.string()));
   } else if (flow.type == "gridded") {
     const toml::node& node = in.require("file", "path of the flow field file");
     if (!node.is_string()) in.fail("file", "expected a string (a path)");

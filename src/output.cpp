@@ -2,9 +2,14 @@
 
 #include <fmt/format.h>
 
+#include <fcntl.h>
+#include <sys/file.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <atomic>
 #include <cerrno>
 #include <cstring>
-#include <fstream>
 
 #include "fibreflow/errors.hpp"
 
@@ -15,28 +20,117 @@ std::string format_number(double value) {
   return fmt::format("{}", value);
 }
 
-LineFile::LineFile(const fs::path& path) : path_(path) {
-  file_ = std::fopen(path.c_str(), "wb");
-  if (!file_)
+LineFile::LineFile(const fs::path& path, bool append) : path_(path) {
+  const int flags = O_WRONLY | O_CREAT | O_CLOEXEC | (append ? O_APPEND : O_TRUNC);
+  fd_ = ::open(path.c_str(), flags, 0644);
+  if (fd_ < 0)
     throw OutputError(
         fmt::format("{}: cannot open for writing: {}", path.string(), std::strerror(errno)));
+  if (append) {
+    struct stat info {};
+    if (::fstat(fd_, &info) == 0) committed_ = static_cast<std::uint64_t>(info.st_size);
+  }
 }
 
 LineFile::~LineFile() {
-  if (file_) std::fclose(file_);
+  if (fd_ < 0) return;
+  try {
+    flush();
+  } catch (const OutputError&) {
+    // Already cut back to whole lines; the error was or will be reported.
+  }
+  ::close(fd_);
 }
 
-void LineFile::write_line(const std::string& line) {
-  // One fwrite per whole line: a reader never sees half a row once flushed.
-  std::string buffer = line;
-  buffer.push_back('\n');
-  if (std::fwrite(buffer.data(), 1, buffer.size(), file_) != buffer.size())
-    throw OutputError(fmt::format("{}: write failed: {}", path_.string(), std::strerror(errno)));
+void LineFile::write_line(std::string_view line) {
+  buffer_.append(line);
+  buffer_.push_back('\n');
 }
 
 void LineFile::flush() {
-  if (std::fflush(file_) != 0)
-    throw OutputError(fmt::format("{}: flush failed: {}", path_.string(), std::strerror(errno)));
+  std::size_t written = 0;
+  while (written < buffer_.size()) {
+    const ssize_t n = ::write(fd_, buffer_.data() + written, buffer_.size() - written);
+    if (n > 0) {
+      written += static_cast<std::size_t>(n);
+      continue;
+    }
+    if (n < 0 && errno == EINTR) continue;
+    const int error = n < 0 ? errno : ENOSPC;
+    // Cut back to the last whole line: a reader never sees half a row.
+    const bool cut = ::ftruncate(fd_, static_cast<off_t>(committed_)) == 0;
+    ::lseek(fd_, static_cast<off_t>(committed_), SEEK_SET);
+    buffer_.clear();
+    throw OutputError(fmt::format("{}: write failed: {}{}", path_.string(), std::strerror(error),
+                                  cut ? " (the file ends at its last whole row)" : ""));
+  }
+  committed_ += buffer_.size();
+  buffer_.clear();
+}
+
+OutputFolder::OutputFolder(const fs::path& folder, bool allow_existing)
+    : folder_(folder), lock_path_(folder / ".fibreflow.lock") {
+  std::error_code ec;
+  if (fs::exists(folder, ec) && !fs::is_directory(folder, ec))
+    throw OutputError(fmt::format("{}: exists and is not a folder", folder.string()));
+  if (!fs::exists(folder, ec)) {
+    created_ = fs::create_directories(folder, ec);
+    if (ec && !fs::is_directory(folder))
+      throw OutputError(
+          fmt::format("{}: cannot create output folder: {}", folder.string(), ec.message()));
+  }
+  if (::access(folder.c_str(), W_OK | X_OK) != 0)
+    throw OutputError(fmt::format("{}: output folder is not writable", folder.string()));
+  const std::string taken = fmt::format(
+      "{}: output folder exists and is not empty (use --force to overwrite)", folder.string());
+  if (!allow_existing && !fs::is_empty(folder, ec)) throw OutputError(taken);
+  // Create-exclusive without allow_existing: of two runs that both found
+  // the folder empty, only one creates the lock file.
+  for (int attempt = 0; attempt < 100; ++attempt) {
+    const int flags = O_RDWR | O_CREAT | O_CLOEXEC | (allow_existing ? 0 : O_EXCL);
+    lock_fd_ = ::open(lock_path_.c_str(), flags, 0644);
+    if (lock_fd_ < 0) {
+      if (errno == EEXIST) throw OutputError(taken);
+      throw OutputError(fmt::format("{}: cannot create the lock file: {}", lock_path_.string(),
+                                    std::strerror(errno)));
+    }
+    if (::flock(lock_fd_, LOCK_EX | LOCK_NB) != 0) {
+      ::close(lock_fd_);
+      lock_fd_ = -1;
+      throw OutputError(
+          fmt::format("{}: output folder is in use by another fibreflow run", folder.string()));
+    }
+    // The lock file may have been removed by a claim that just ended, after
+    // we opened it: hold the lock only on the file that is in the folder.
+    struct stat held {}, named {};
+    if (::fstat(lock_fd_, &held) == 0 && ::stat(lock_path_.c_str(), &named) == 0 &&
+        held.st_ino == named.st_ino && held.st_dev == named.st_dev) {
+      const std::string pid = fmt::format("{}\n", static_cast<long>(::getpid()));
+      if (::ftruncate(lock_fd_, 0) != 0 || ::write(lock_fd_, pid.data(), pid.size()) < 0) {
+        // The pid is for people; the lock does not need it.
+      }
+      return;
+    }
+    ::close(lock_fd_);
+    lock_fd_ = -1;
+    if (!allow_existing) throw OutputError(taken);
+  }
+  throw OutputError(fmt::format("{}: cannot claim the output folder", folder.string()));
+}
+
+OutputFolder::~OutputFolder() {
+  if (lock_fd_ < 0) return;
+  ::unlink(lock_path_.c_str());  // while still holding the lock
+  ::close(lock_fd_);
+}
+
+void OutputFolder::abandon() {
+  if (lock_fd_ < 0) return;
+  ::unlink(lock_path_.c_str());
+  ::close(lock_fd_);
+  lock_fd_ = -1;
+  std::error_code ec;
+  if (created_ && fs::is_empty(folder_, ec)) fs::remove(folder_, ec);
 }
 
 TimeSeriesWriter::TimeSeriesWriter(const fs::path& path, const FibreModel& model)
@@ -130,9 +224,7 @@ void ShapeWriter::write(double t, const Eigen::VectorXd& q) {
 }
 
 void ShapeWriter::write_collection() const {
-  const fs::path final_path = folder_ / "shapes.pvd";
-  const fs::path temporary = folder_ / "shapes.pvd.tmp";
-  {
+  replace_file_atomically(folder_ / "shapes.pvd", [this](const fs::path& temporary) {
     LineFile pvd(temporary);
     pvd.write_line(R"(<?xml version="1.0"?>)");
     pvd.write_line(R"(<VTKFile type="Collection" version="0.1" byte_order="LittleEndian">)");
@@ -142,23 +234,51 @@ void ShapeWriter::write_collection() const {
     pvd.write_line("  </Collection>");
     pvd.write_line("</VTKFile>");
     pvd.flush();
+  });
+}
+
+void replace_file_atomically(const fs::path& target,
+                             const std::function<void(const fs::path&)>& write) {
+  // Unique per process (pid) and per call (counter): two processes, or two
+  // threads, replacing one file never write the same temporary.
+  static std::atomic<unsigned long> counter{0};
+  const fs::path temporary =
+      fmt::format("{}.tmp-{}-{}", target.string(), static_cast<long>(::getpid()), ++counter);
+  auto remove_temporary = [&temporary]() {
+    std::error_code ignored;
+    fs::remove(temporary, ignored);
+  };
+  try {
+    write(temporary);
+  } catch (...) {
+    remove_temporary();
+    throw;
   }
   std::error_code ec;
-  fs::rename(temporary, final_path, ec);
-  if (ec)
-    throw OutputError(fmt::format("{}: cannot replace: {}", final_path.string(), ec.message()));
+  fs::rename(temporary, target, ec);
+  if (ec) {
+    remove_temporary();
+    throw OutputError(fmt::format("{}: cannot replace: {}", target.string(), ec.message()));
+  }
 }
 
 void write_json_atomically(const fs::path& path, const nlohmann::ordered_json& json) {
-  const fs::path temporary = path.string() + ".tmp";
-  {
+  replace_file_atomically(path, [&json](const fs::path& temporary) {
     LineFile file(temporary);
     file.write_line(json.dump(2));
     file.flush();
+  });
+}
+
+bool overwrite_json_in_place(const fs::path& path, const nlohmann::ordered_json& json) noexcept {
+  try {
+    LineFile file(path);  // truncates: frees the old blocks first
+    file.write_line(json.dump(2));
+    file.flush();
+    return true;
+  } catch (...) {
+    return false;
   }
-  std::error_code ec;
-  fs::rename(temporary, path, ec);
-  if (ec) throw OutputError(fmt::format("{}: cannot replace: {}", path.string(), ec.message()));
 }
 
 }  // namespace fibreflow

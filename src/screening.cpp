@@ -2,9 +2,12 @@
 
 #include <fmt/format.h>
 
+#include <cmath>
+
 #include "fibreflow/errors.hpp"
 #include "fibreflow/fibre_dynamics.hpp"
 #include "fibreflow/gridded_flow.hpp"
+#include "fibreflow/interrupt.hpp"
 
 namespace fibreflow {
 namespace {
@@ -14,6 +17,7 @@ class WatchOnly final : public IntegrationObserver {
  public:
   WatchOnly(ContactWatch& watch, const FibreOdeSystem& system) : watch_(watch), system_(system) {}
   void at_output(double, const std::vector<double>&, double) override {}
+  void after_step(double t, const std::vector<double>&, double) override { check_interrupt(t); }
   bool locates_events() const override { return true; }
   double locate_event(const StepInterpolant& step) override { return watch_.locate(step, system_); }
 
@@ -179,14 +183,31 @@ TrialResult run_contact_trial(const CaseDescription& description, FlowPtr flow, 
   return result;
 }
 
+void check_critical_height_search(double low, double high, double tolerance, int scan_points) {
+  if (!(low < high))
+    throw InputError(fmt::format("hfcrit: need low < high, got {:g} and {:g} m", low, high));
+  if (!(tolerance > 0.0)) throw InputError("hfcrit: the tolerance must be positive");
+  if (!std::isfinite(low) || !std::isfinite(high) || !std::isfinite(tolerance))
+    throw InputError("hfcrit: --low, --high and --tolerance must be finite");
+  // Bisection cannot narrow the bracket below the spacing of doubles at
+  // its ends: a smaller tolerance would repeat one trial for ever.
+  const double top = std::max(std::abs(low), std::abs(high));
+  const double resolution = 4.0 * (std::nextafter(top, HUGE_VAL) - top);
+  if (tolerance < resolution)
+    throw InputError(fmt::format(
+        "hfcrit: --tolerance {:g} m is below the floating-point resolution of heights near "
+        "{:g} m; use at least {:.3g} m",
+        tolerance, top, resolution));
+  if (scan_points < 2 || scan_points > 100000)
+    throw InputError(
+        fmt::format("hfcrit: the scan needs 2 to 100000 heights, got {}", scan_points));
+}
+
 CriticalHeight find_critical_height(const CaseDescription& c, double low, double high,
                                     double tolerance, int scan_points,
                                     const std::function<void(const TrialResult&)>& on_trial,
                                     const std::string& rule) {
-  if (!(low < high))
-    throw InputError(fmt::format("hfcrit: need low < high, got {:g} and {:g} m", low, high));
-  if (!(tolerance > 0.0)) throw InputError("hfcrit: the tolerance must be positive");
-  if (scan_points < 2) throw InputError("hfcrit: the scan needs at least 2 heights");
+  check_critical_height_search(low, high, tolerance, scan_points);
   const FlowPtr flow = make_flow(c.flow);
   CriticalHeight result;
   auto trial = [&](double height) {
@@ -217,6 +238,7 @@ CriticalHeight find_critical_height(const CaseDescription& c, double low, double
         fmt::format("hfcrit: the fibre still enters from H_f = {:g} m: raise --high", high));
   while (above - entering > tolerance) {
     const double mid = 0.5 * (entering + above);
+    if (!(mid > entering && mid < above)) break;  // the bracket stopped shrinking
     if (trial(mid)) {
       entering = mid;
     } else {

@@ -4,11 +4,13 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <csignal>
 #include <fstream>
 
 #include "fibreflow/errors.hpp"
 #include "fibreflow/fibre_dynamics.hpp"
 #include "fibreflow/gridded_flow.hpp"
+#include "fibreflow/interrupt.hpp"
 #include "fibreflow/output.hpp"
 #include "fibreflow/screening.hpp"
 #include "fibreflow/version.hpp"
@@ -55,6 +57,8 @@ class OutputObserver final : public IntegrationObserver {
   }
 
   void after_step(double t, const std::vector<double>& y, double step_size) override {
+    last_step_time_ = t;
+    check_interrupt(t);  // SIGINT or SIGTERM: stop after this whole step
     if (case_.output.every_step && t < case_.end_time) {
       const auto started = Clock::now();
       series_.write(t, system_.to_physical(y), step_size);
@@ -71,6 +75,8 @@ class OutputObserver final : public IntegrationObserver {
   }
 
   double last_time() const { return last_time_; }
+  /// The end of the last accepted step (s): how far the run got.
+  double last_step_time() const { return last_step_time_; }
   /// Wall time spent writing outputs (s), inside the integration.
   double output_seconds() const { return output_seconds_; }
   const Eigen::VectorXd& last_state() const { return last_state_; }
@@ -85,6 +91,7 @@ class OutputObserver final : public IntegrationObserver {
   std::size_t next_row_ = 0;
   std::size_t next_shape_ = 0;
   double last_time_ = 0.0;
+  double last_step_time_ = 0.0;
   double output_seconds_ = 0.0;
   Eigen::VectorXd last_state_;
   Clock::time_point last_progress_;
@@ -122,24 +129,6 @@ nlohmann::ordered_json stats_json(const IntegrationStats& stats, double wall_tim
 
 }  // namespace
 
-void prepare_output_folder(const fs::path& folder, bool overwrite) {
-  std::error_code ec;
-  if (fs::exists(folder, ec)) {
-    if (!fs::is_directory(folder, ec))
-      throw OutputError(fmt::format("{}: exists and is not a folder", folder.string()));
-    if (!overwrite && !fs::is_empty(folder, ec))
-      throw OutputError(fmt::format(
-          "{}: output folder exists and is not empty (use --force to overwrite)", folder.string()));
-  } else {
-    fs::create_directories(folder, ec);
-    if (ec)
-      throw OutputError(
-          fmt::format("{}: cannot create output folder: {}", folder.string(), ec.message()));
-  }
-  if (::access(folder.c_str(), W_OK | X_OK) != 0)
-    throw OutputError(fmt::format("{}: output folder is not writable", folder.string()));
-}
-
 namespace {
 
 /// The fibre, its flow and what watches the walls, for one run.
@@ -156,20 +145,35 @@ struct RunSetup {
   ContactWatch watch;
 };
 
+/// The summary, replaced atomically; if that fails (a full disk has no
+/// room for the temporary) it is overwritten in place with the essentials,
+/// reusing the blocks of the one written at the start, so a run never
+/// stops with a summary that still says "running" when anything can be
+/// written at all.
+void write_summary(const fs::path& path, const nlohmann::ordered_json& summary) {
+  try {
+    write_json_atomically(path, summary);
+  } catch (const OutputError&) {
+    nlohmann::ordered_json essentials;
+    for (const char* key : {"tool", "version", "status", "finished", "failure", "interrupted",
+                            "time_series_rows", "shapes_written", "last_output"})
+      if (summary.contains(key)) essentials[key] = summary[key];
+    overwrite_json_in_place(path, essentials);
+  }
+}
+
 }  // namespace
 
 RunReport run_case(const CaseDescription& c, const fs::path& folder, const RunOptions& options) {
-  // The output folder first: an unwritable one is refused before any work
-  // (a flow solve can take a while); one made here is removed again if the
-  // case then proves unusable.
-  std::error_code ec;
-  const bool existed = fs::exists(folder, ec);
-  prepare_output_folder(folder, options.overwrite);
+  // The output folder first, claimed for the run's life: an unwritable or
+  // taken one is refused before any work (a flow solve can take a while);
+  // one made here is removed again if the case then proves unusable.
+  OutputFolder claim(folder, options.overwrite);
   std::unique_ptr<RunSetup> setup;
   try {
     setup = std::make_unique<RunSetup>(c);
   } catch (...) {
-    if (!existed && fs::is_empty(folder, ec)) fs::remove(folder, ec);
+    claim.abandon();
     throw;
   }
   auto& model = setup->model;
@@ -191,7 +195,7 @@ RunReport run_case(const CaseDescription& c, const fs::path& folder, const RunOp
                            {"absolute_tolerance", c.integrator.absolute_tolerance}};
   summary["files"] = {"time_series.csv", "shapes.csv", "shapes.pvd", "shapes/"};
   const fs::path summary_path = folder / "summary.json";
-  write_json_atomically(summary_path, summary);
+  write_json_atomically(summary_path, summary);  // early and small: see write_summary
 
   TimeSeriesWriter series(folder / "time_series.csv", *model);
   ShapeWriter shapes(folder, *model, c.output.shape_points);
@@ -223,7 +227,7 @@ RunReport run_case(const CaseDescription& c, const fs::path& folder, const RunOp
       summary["contact"] = contact->to_json(report.stats.end_time);
       summary["end_state"] = state_json(*model, report.stats.end_time, system.to_physical(y));
     }
-    write_json_atomically(summary_path, summary);
+    write_summary(summary_path, summary);
   };
   try {
     const auto integration_started = Clock::now();
@@ -234,6 +238,20 @@ RunReport run_case(const CaseDescription& c, const fs::path& folder, const RunOp
     summary["failure"] = {
         {"reason", failure.reason()}, {"time_s", failure.time()}, {"state", failure.state()}};
     report.failure = failure.what();
+    finish("failed");
+    throw;
+  } catch (const Interrupted& interrupt) {
+    // The rows up to the last whole step are written; say how far it got.
+    summary["interrupted"] = {{"signal", interrupt.signal_number() == SIGINT ? "SIGINT" : "SIGTERM"},
+                              {"time_s", interrupt.time()}};
+    report.failure = interrupt.what();
+    finish("interrupted");
+    throw;
+  } catch (const OutputError& error) {
+    // Disk full or a file size limit: the files end at their last whole
+    // row; the summary says why the run stopped, if it can be written.
+    summary["failure"] = {{"reason", error.what()}, {"time_s", observer.last_step_time()}};
+    report.failure = error.what();
     finish("failed");
     throw;
   }

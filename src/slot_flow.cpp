@@ -6,6 +6,7 @@
 #include <fstream>
 
 #include "fibreflow/errors.hpp"
+#include "fibreflow/output.hpp"
 
 namespace fibreflow {
 
@@ -15,6 +16,22 @@ std::string SlotChannelSpec::signature() const {
       "fine={} coarse={} grading={}",
       channel_height, slot_width, slot_depth, upstream_length, downstream_length, mean_velocity,
       slot_velocity_ratio, reynolds, inflow, fine_spacing, coarse_spacing, grading);
+}
+
+double estimated_cells(const SlotChannelSpec& s) {
+  // Cells on a length L refined at one end: int_0^L dx / h(x) with
+  // h = min(coarse, fine + (grading - 1) x), as graded_edges marches it.
+  auto graded = [&s](double length) {
+    const double g = s.grading - 1.0;
+    if (g <= 0.0) return length / s.fine_spacing;
+    const double ramp = std::min(length, (s.coarse_spacing - s.fine_spacing) / g);
+    return std::log1p(g * ramp / s.fine_spacing) / g + (length - ramp) / s.coarse_spacing;
+  };
+  const double nx = graded(s.upstream_length - 0.5 * s.slot_width) +
+                    s.slot_width / s.fine_spacing +
+                    graded(s.downstream_length - 0.5 * s.slot_width);
+  const double ny = graded(s.slot_depth) + 2.0 * graded(0.5 * s.channel_height);
+  return (nx + 1.0) * (ny + 1.0);
 }
 
 void validate(const SlotChannelSpec& s) {
@@ -44,7 +61,19 @@ void validate(const SlotChannelSpec& s) {
     throw InputError(
         fmt::format("slot channel: fine_spacing {:g} m leaves fewer than 4 cells across the slot",
                     s.fine_spacing));
-  if (!(s.grading >= 1.0)) throw InputError("slot channel: grading must be >= 1");
+  if (!(s.grading >= 1.0) || !std::isfinite(s.grading))
+    throw InputError("slot channel: grading must be >= 1");
+  if (s.reynolds_steps < 0 || s.reynolds_steps > 1000)
+    throw InputError(fmt::format(
+        "slot channel: reynolds_steps must lie in [0, 1000] (0: automatic), got {}",
+        s.reynolds_steps));
+  // The direct solver's memory grows faster than the number of cells: a
+  // grid far beyond any useful resolution is refused before it is built.
+  if (const double cells = estimated_cells(s); !(cells <= max_cells))
+    throw InputError(fmt::format(
+        "slot channel: fine_spacing {:g} m and coarse_spacing {:g} m would make about {:.3g} "
+        "grid cells (at most {:g}); use larger spacings",
+        s.fine_spacing, s.coarse_spacing, cells, max_cells));
   if (s.inflow != "developed" && s.inflow != "plug")
     throw InputError(fmt::format(
         "slot channel: inflow must be \"developed\" or \"plug\", got \"{}\"", s.inflow));
@@ -123,7 +152,12 @@ SlotChannelFlow solve_slot_channel(const SlotChannelSpec& spec) {
   problem.stokes = spec.reynolds == 0.0;
   problem.viscosity = problem.stokes ? 1.0 : 1.0 / spec.reynolds;
   SolverSettings settings;
-  if (spec.reynolds > 50.0) {
+  if (spec.reynolds_steps > 0) {
+    // Re/N, 2 Re/N, ..., Re: each stage's Newton starts from the last.
+    settings.viscosity_factors.clear();
+    for (int k = 1; k <= spec.reynolds_steps; ++k)
+      settings.viscosity_factors.push_back(static_cast<double>(spec.reynolds_steps) / k);
+  } else if (spec.reynolds > 50.0) {
     settings.viscosity_factors.clear();
     for (double factor = spec.reynolds / 50.0; factor > 1.0; factor /= 2.5)
       settings.viscosity_factors.push_back(factor);
@@ -132,7 +166,15 @@ SlotChannelFlow solve_slot_channel(const SlotChannelSpec& spec) {
 
   SlotChannelFlow flow;
   flow.spec = spec;
-  flow.solution = solve_steady_flow(problem, settings);
+  try {
+    flow.solution = solve_steady_flow(problem, settings);
+  } catch (const SolverFailure& failure) {
+    throw SolverFailure(fmt::format(
+        "slot channel flow at Re = {:g}: {}; set [flow] reynolds_steps (now {}) to reach Re in "
+        "more, smaller continuation steps, or lower reynolds",
+        spec.reynolds, failure.what(),
+        spec.reynolds_steps > 0 ? std::to_string(spec.reynolds_steps) : "automatic"));
+  }
   const FlowSolution& s = flow.solution;
 
   // Fluxes (SI per unit depth).
@@ -229,27 +271,66 @@ double exit_layer_height(const SlotChannelFlow& flow) {
   return H;
 }
 
+namespace {
+
+constexpr const char* cache_signature_prefix = "fibreflow slot-channel ";
+
+/// The second line (the VTK title) of a file, or "" if it has none.
+std::string vtk_title(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::string first, title;
+  std::getline(in, first);
+  std::getline(in, title);
+  return title;
+}
+
+}  // namespace
+
 GriddedFlowField cached_slot_channel_field(const SlotChannelSpec& spec,
                                            const std::filesystem::path& cache, bool* reused) {
+  namespace fs = std::filesystem;
   const std::string signature = spec.signature();
   if (reused) *reused = false;
-  if (!cache.empty() && std::filesystem::exists(cache)) {
-    std::ifstream in(cache);
-    std::string first, title;
-    std::getline(in, first);
-    std::getline(in, title);
+  std::error_code ec;
+  if (!cache.empty() && fs::is_directory(cache, ec))
+    throw InputError(fmt::format("{}: [flow] cache_file names a folder; give a file name",
+                                 cache.string()));
+  if (!cache.empty() && fs::exists(cache, ec)) {
+    // Only a fibreflow flow cache may be replaced: a user's own field or
+    // case file of the same name is refused and left as it is.
+    const std::string title = vtk_title(cache);
+    const bool ours = title.rfind(cache_signature_prefix, 0) == 0;
+    if (!ours && fs::file_size(cache, ec) > 0)
+      throw InputError(fmt::format(
+          "{}: [flow] cache_file names a file that is not a fibreflow flow cache (its title "
+          "line does not start with \"{}\"); refusing to replace it: name another file",
+          cache.string(), cache_signature_prefix));
     if (title == signature) {
-      if (reused) *reused = true;
-      return GriddedFlowField(read_vtk_legacy(cache),
-                              "slot channel flow (cached " + cache.string() + ")");
+      try {
+        GriddedFlowField field(read_vtk_legacy(cache),
+                               "slot channel flow (cached " + cache.string() + ")");
+        if (reused) *reused = true;
+        return field;
+      } catch (const InputError& error) {
+        warn(fmt::format("the flow cache is unreadable ({}); solving the flow again and "
+                         "rewriting it",
+                         error.what()));
+      }
     }
   }
   const SlotChannelFlow flow = solve_slot_channel(spec);
   if (!cache.empty()) {
-    // Write next to the target and rename: a reader never sees half a field.
-    const std::filesystem::path temporary = cache.string() + ".tmp";
-    write_vtk_rectilinear(temporary, flow.field, signature);
-    std::filesystem::rename(temporary, cache);
+    // A uniquely named temporary beside the target and a rename: a reader
+    // never sees half a field, concurrent first runs never share a file.
+    try {
+      replace_file_atomically(cache, [&](const fs::path& temporary) {
+        write_vtk_rectilinear(temporary, flow.field, signature);
+      });
+    } catch (const OutputError& error) {
+      warn(fmt::format("cannot write the flow cache ({}); the flow was solved and is used, but "
+                       "the next run will solve it again",
+                       error.what()));
+    }
   }
   return GriddedFlowField(flow.field, fmt::format("slot channel flow, Re = {:g}, U_s/U_c = {:g}",
                                                   spec.reynolds, spec.slot_velocity_ratio));

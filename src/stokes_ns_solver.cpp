@@ -1,5 +1,7 @@
 #include "fibreflow/stokes_ns_solver.hpp"
 
+#include "fibreflow/errors.hpp"
+
 #include <fmt/format.h>
 
 #include <Eigen/SparseCore>
@@ -467,16 +469,16 @@ FlowSolution solve_steady_flow(const FlowProblem& problem, const SolverSettings&
       }
       lu.factorize(jacobian);
       if (lu.info() != Eigen::Success)
-        throw std::runtime_error(
-            "flow solver: singular linear system (check the boundary conditions)");
+        throw SolverFailure("flow solver: singular linear system (check the boundary conditions)");
       x -= lu.solve(system.residual());
       ++solution.newton_steps;
-      if (!x.allFinite()) throw std::runtime_error("flow solver: Newton iteration diverged");
+      if (!x.allFinite()) throw SolverFailure("flow solver: Newton iteration diverged");
     }
     if (!converged)
-      throw std::runtime_error(fmt::format(
-          "flow solver: Newton did not converge at viscosity factor {:g} (residual {:.3g}); "
-          "add continuation steps",
+      throw SolverFailure(fmt::format(
+          "flow solver: Newton did not converge in {} steps at viscosity factor {:g} (the stage "
+          "at Re / {:g}; residual {:.3g})",
+          settings.max_newton_steps, factor,
           factor, solution.residual));
   }
   discretisation.extract(x, solution);

@@ -83,3 +83,21 @@ add_test(NAME cli.deterministic_and_kill_safe
 # The convergence tables of docs/convergence.md, regenerated and checked.
 add_test(NAME convergence_tables
          COMMAND $<TARGET_FILE:convergence_tables> ${CMAKE_CURRENT_BINARY_DIR}/convergence.md)
+
+# ---- reliability: hostile input, concurrent runs, interrupts, full disks ----
+cli_test(flow_solver_no_convergence 3 "Newton did not converge .*set \\[flow\\] reynolds_steps"
+         run ${data}/slot_high_reynolds.toml -q)
+cli_test(tiny_fine_spacing 2 "slot_tiny_spacing.toml:[0-9]+: \\[flow\\] slot channel: fine_spacing .* grid cells"
+         run ${data}/slot_tiny_spacing.toml -q)
+cli_test(subnormal_length 2 "subnormal_length.toml:3: \\[fibre\\] length: must be a normal positive number"
+         run ${data}/subnormal_length.toml -q)
+cli_test(hfcrit_tolerance_below_resolution 2 "below the floating-point resolution of heights"
+         hfcrit ${data}/slot_coarse.toml --tolerance 1e-21)
+cli_test(hfcrit_scan_too_large 2 "the scan needs 2 to 100000 heights"
+         hfcrit ${data}/slot_coarse.toml --scan 1000000)
+add_test(NAME cli.concurrent_runs_and_caches
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/concurrency.sh $<TARGET_FILE:fibreflow>
+                 ${examples} ${data} ${work}/concurrency)
+add_test(NAME cli.interrupts_and_full_disks
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/interrupts.sh $<TARGET_FILE:fibreflow>
+                 ${data} ${work}/interrupts)

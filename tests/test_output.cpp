@@ -2,6 +2,11 @@
 // what a failed run leaves behind.
 #include <gtest/gtest.h>
 
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <csignal>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -10,6 +15,8 @@
 
 #include "fibreflow/case_file.hpp"
 #include "fibreflow/errors.hpp"
+#include "fibreflow/interrupt.hpp"
+#include "fibreflow/output.hpp"
 #include "fibreflow/simulation.hpp"
 
 namespace fibreflow {
@@ -102,7 +109,9 @@ TEST_F(OutputTest, RunWritesSeriesShapesVtkAndSummary) {
   EXPECT_LE(summary["statistics"]["integration_wall_time_s"].get<double>(),
             summary["statistics"]["wall_time_s"].get<double>());
   EXPECT_DOUBLE_EQ(summary["last_output"]["time_s"].get<double>(), 0.002);
-  EXPECT_FALSE(fs::exists(folder_ / "summary.json.tmp"));
+  for (const auto& entry : fs::directory_iterator(folder_))
+    EXPECT_EQ(entry.path().string().find(".tmp"), std::string::npos) << entry.path();
+  EXPECT_FALSE(fs::exists(folder_ / ".fibreflow.lock"));
 }
 
 TEST_F(OutputTest, ExistingOutputFolderIsRefusedUnlessOverwriting) {
@@ -118,6 +127,85 @@ TEST_F(OutputTest, ExistingOutputFolderIsRefusedUnlessOverwriting) {
   RunOptions overwrite;
   overwrite.overwrite = true;
   EXPECT_EQ(run_case(c, folder_, overwrite).status, "completed");
+}
+
+TEST_F(OutputTest, AClaimedFolderIsRefusedToASecondClaim) {
+  // flock belongs to the open file: a second claim is refused even from the
+  // same process (two threads of one population), and the first claim's
+  // end frees the folder for a claim that allows existing content.
+  {
+    const OutputFolder first(folder_, false);
+    EXPECT_TRUE(fs::exists(folder_ / ".fibreflow.lock"));
+    EXPECT_THROW(OutputFolder(folder_, false), OutputError);
+    try {
+      const OutputFolder second(folder_, true);
+      FAIL() << "a held folder was claimed twice";
+    } catch (const OutputError& error) {
+      EXPECT_NE(std::string(error.what()).find("in use by another fibreflow run"),
+                std::string::npos);
+    }
+  }
+  EXPECT_FALSE(fs::exists(folder_ / ".fibreflow.lock"));
+  EXPECT_NO_THROW(OutputFolder(folder_, true));
+  // A claim that wrote nothing removes the folder it made.
+  {
+    OutputFolder made(folder_ / "new", false);
+    made.abandon();
+  }
+  EXPECT_FALSE(fs::exists(folder_ / "new"));
+}
+
+TEST_F(OutputTest, AFailedWriteCutsTheFileBackToItsLastWholeLine) {
+  // A file size limit makes write() stop part-way through a flush (as a full
+  // disk does): the file must end at the last whole line, and the error say
+  // so. Run in a child process, so the limit binds nothing else.
+  fs::create_directories(folder_);
+  const fs::path path = folder_ / "rows.csv";
+  const pid_t child = fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    std::signal(SIGXFSZ, SIG_IGN);
+    const rlimit limit{1000, 1000};
+    setrlimit(RLIMIT_FSIZE, &limit);
+    LineFile file(path);
+    const std::string row(99, 'x');  // 100 bytes a line with '\n'
+    for (int k = 0; k < 7; ++k) file.write_line(row);
+    file.flush();  // 700 bytes
+    for (int k = 0; k < 5; ++k) file.write_line(row);
+    try {
+      file.flush();  // 1200 bytes: stops at the limit
+    } catch (const OutputError& error) {
+      const bool says_so =
+          std::string(error.what()).find("ends at its last whole row") != std::string::npos;
+      _exit(says_so && file.size() == 700 ? 0 : 2);
+    }
+    _exit(1);
+  }
+  int status = 0;
+  waitpid(child, &status, 0);
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 0) << "1: no error; 2: wrong message or size";
+  EXPECT_EQ(fs::file_size(path), 700u);
+  const std::string text = read_text(path);
+  EXPECT_EQ(text.back(), '\n');
+}
+
+TEST_F(OutputTest, AnInterruptEndsTheRunWithAnInterruptedSummary) {
+  const CaseDescription c = read_case_text(small_case, "small.toml");
+  request_interrupt(SIGTERM);
+  try {
+    run_case(c, folder_, {});
+    reset_interrupt();
+    FAIL() << "the run did not notice the interrupt";
+  } catch (const Interrupted& interrupt) {
+    reset_interrupt();
+    EXPECT_EQ(static_cast<int>(interrupt.status()), 143);
+  }
+  const auto summary = nlohmann::json::parse(read_text(folder_ / "summary.json"));
+  EXPECT_EQ(summary["status"], "interrupted");
+  EXPECT_EQ(summary["interrupted"]["signal"], "SIGTERM");
+  EXPECT_GT(summary["interrupted"]["time_s"].get<double>(), 0.0);
+  EXPECT_FALSE(fs::exists(folder_ / ".fibreflow.lock"));
 }
 
 TEST_F(OutputTest, NumericalFailureKeepsOutputAndSaysSoInTheSummary) {

@@ -3,14 +3,17 @@
 #include <fmt/format.h>
 #include <CLI/CLI.hpp>
 
+#include <csignal>
 #include <cstdio>
 #include <exception>
+#include <new>
 #include <filesystem>
 #include <optional>
 #include <string>
 
 #include "fibreflow/case_file.hpp"
 #include "fibreflow/errors.hpp"
+#include "fibreflow/interrupt.hpp"
 #include "fibreflow/output.hpp"
 #include "fibreflow/screening.hpp"
 #include "fibreflow/simulation.hpp"
@@ -62,40 +65,66 @@ int hfcrit_command(const std::string& case_path, double low, double high, double
                    int scan_points, std::string rule, const std::string& output) {
   const fibreflow::CaseDescription description = fibreflow::read_case_file(case_path);
   if (rule.empty()) rule = description.contact.rule;
-  // Refuse an unwritable output folder before the search, not after it.
-  if (!output.empty()) fibreflow::prepare_output_folder(output, true);
+  fibreflow::check_critical_height_search(low, high, tolerance, scan_points);
+  // Claim the output folder before the search, not after it: an unwritable
+  // one, or one another run holds, is refused before any trial.
+  std::optional<fibreflow::OutputFolder> claim;
+  if (!output.empty()) claim.emplace(output, /*allow_existing=*/true);
   fmt::print(
       "fibreflow: H_fcrit of '{}': scan of {} heights in [{:g}, {:g}] m, then bisection to {:g} m "
       "({} rule)\n",
       description.name, scan_points, low, high, tolerance, rule);
   fmt::print("{:>6} {:>14} {:>12} {:>14} {:>26}\n", "trial", "H_f (m)", "outcome", "time (s)",
              "wall");
+  // hfcrit.json is rewritten after every trial ("running"), so a search
+  // that is killed or interrupted keeps every finished trial.
+  nlohmann::ordered_json json;
+  json["case"] = description.name;
+  json["rule"] = rule;
+  json["status"] = "running";
+  json["low_m"] = low;
+  json["high_m"] = high;
+  json["tolerance_m"] = tolerance;
+  json["scan_points"] = scan_points;
+  json["trials"] = nlohmann::ordered_json::array();
+  auto save = [&]() {
+    if (claim) fibreflow::write_json_atomically(claim->path() / "hfcrit.json", json);
+  };
+  save();
   int number = 0;
-  const auto result = fibreflow::find_critical_height(
-      description, low, high, tolerance, scan_points,
-      [&](const fibreflow::TrialResult& t) {
-        fmt::print("{:>6} {:>14.9f} {:>12} {:>14.6g} {:>26}\n", ++number, t.height,
-                   fibreflow::to_string(t.outcome), t.time, t.wall);
-        std::fflush(stdout);
-      },
-      rule);
+  fibreflow::CriticalHeight result;
+  try {
+    result = fibreflow::find_critical_height(
+        description, low, high, tolerance, scan_points,
+        [&](const fibreflow::TrialResult& t) {
+          fmt::print("{:>6} {:>14.9f} {:>12} {:>14.6g} {:>26}\n", ++number, t.height,
+                     fibreflow::to_string(t.outcome), t.time, t.wall);
+          std::fflush(stdout);
+          json["trials"].push_back({{"height_m", t.height},
+                                    {"outcome", fibreflow::to_string(t.outcome)},
+                                    {"time_s", t.time},
+                                    {"wall", t.wall},
+                                    {"rhs_evaluations", t.rhs_evaluations}});
+          save();
+        },
+        rule);
+  } catch (const fibreflow::Interrupted& interrupt) {
+    json["status"] = "interrupted";
+    json["reason"] = interrupt.what();
+    save();
+    throw;
+  } catch (const fibreflow::Error& error) {
+    json["status"] = "failed";
+    json["reason"] = error.what();
+    save();
+    throw;
+  }
   fmt::print("fibreflow: H_fcrit = {:.6f} mm (enters at {:.9g} m, passes at {:.9g} m)\n",
              result.critical_height * 1e3, result.critical_height, result.lowest_passing);
-  if (!output.empty()) {
-    nlohmann::ordered_json json;
-    json["case"] = description.name;
-    json["rule"] = rule;
-    json["critical_height_m"] = result.critical_height;
-    json["lowest_passing_height_m"] = result.lowest_passing;
-    json["tolerance_m"] = tolerance;
-    for (const auto& t : result.trials)
-      json["trials"].push_back({{"height_m", t.height},
-                                {"outcome", fibreflow::to_string(t.outcome)},
-                                {"time_s", t.time},
-                                {"wall", t.wall},
-                                {"rhs_evaluations", t.rhs_evaluations}});
-    fibreflow::write_json_atomically(fs::path(output) / "hfcrit.json", json);
-  }
+  json["status"] = "completed";
+  json["critical_height_m"] = result.critical_height;
+  json["lowest_passing_height_m"] = result.lowest_passing;
+  save();
   return 0;
 }
 
@@ -155,6 +184,11 @@ int main(int argc, char** argv) {
     return status == 0 ? 0 : static_cast<int>(ExitStatus::usage);
   }
 
+  // SIGINT and SIGTERM stop a run gracefully (docs/cli.md#interrupts); a
+  // file size limit (ulimit -f) is a write error like a full disk, not a
+  // silent kill by SIGXFSZ.
+  fibreflow::install_interrupt_handlers();
+  std::signal(SIGXFSZ, SIG_IGN);
   try {
     if (*run) return run_command(case_path, output, force, quiet, start_height);
     if (*check) return check_command(case_path);
@@ -162,6 +196,9 @@ int main(int argc, char** argv) {
       return hfcrit_command(case_path, low, high, tolerance, scan_points, rule, hfcrit_output);
   } catch (const fibreflow::Error& error) {
     return report_error(error);
+  } catch (const std::bad_alloc&) {
+    fmt::print(stderr, "fibreflow: error: out of memory\n");
+    return static_cast<int>(ExitStatus::numerical_failure);
   } catch (const std::exception& error) {
     fmt::print(stderr, "fibreflow: internal error: {}\n", error.what());
     return static_cast<int>(ExitStatus::internal_error);

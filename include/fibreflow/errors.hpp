@@ -6,6 +6,7 @@
 //   - broken internal contract -> assert() in debug builds
 #pragma once
 
+#include <functional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -19,6 +20,8 @@ enum class ExitStatus : int {
   numerical_failure = 3,  // run started but the integration failed
   output_error = 4,       // output folder or file could not be written
   internal_error = 70,
+  interrupted_sigint = 130,   // 128 + SIGINT: stopped by the user (Ctrl-C)
+  interrupted_sigterm = 143,  // 128 + SIGTERM: stopped by a job scheduler or kill
 };
 
 /// Base of every error the tool reports to its user.
@@ -58,5 +61,35 @@ class NumericalFailure : public Error {
   double time_;
   std::vector<double> state_;
 };
+
+/// The solution of a flow problem failed (Newton did not converge, a
+/// singular system): the input was accepted, the numerics gave up.
+class SolverFailure : public Error {
+ public:
+  explicit SolverFailure(const std::string& message)
+      : Error(message, ExitStatus::numerical_failure) {}
+};
+
+/// The run was stopped by SIGINT or SIGTERM (interrupt.hpp); it exits with
+/// 128 + the signal's number, as a shell does.
+class Interrupted : public Error {
+ public:
+  Interrupted(int signal_number, double time);
+  int signal_number() const noexcept { return signal_; }
+  double time() const noexcept { return time_; }
+
+ private:
+  int signal_;
+  double time_;
+};
+
+/// Something the user should know that does not stop the run (a cache that
+/// could not be written, a corrupt cache rebuilt). Goes to the warning
+/// handler: by default one line on standard error, "fibreflow: warning: ...".
+/// Thread-safe.
+void warn(const std::string& message);
+/// Replaces the warning handler (empty: the default); returns the old one.
+std::function<void(const std::string&)> set_warning_handler(
+    std::function<void(const std::string&)> handler);
 
 }  // namespace fibreflow

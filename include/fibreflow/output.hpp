@@ -2,12 +2,17 @@
 // VTK PolyData with a ParaView .pvd series, and the JSON run summary.
 //
 // Every writer writes whole lines and flushes them as it goes, so a run that
-// stops early leaves readable files; the summary is replaced atomically.
+// stops early leaves readable files: a flush is one write of whole rows, and
+// a write that fails (disk full, file size limit) is cut back to the last
+// whole row before the error is reported. Files that are replaced (the
+// summary, shapes.pvd, flow caches) go through a uniquely named temporary
+// and a rename, so readers and concurrent writers never see half of one.
 #pragma once
 
 #include <Eigen/Core>
-#include <cstdio>
+#include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -17,20 +22,58 @@
 
 namespace fibreflow {
 
-/// A text file written line by line; throws OutputError on any failure.
+/// A text file written in whole lines; throws OutputError on any failure.
+/// Lines are buffered until flush(), which writes them with one call (or,
+/// if the system writes part, goes on until all are written). If a write
+/// fails the file is truncated back to its size after the last successful
+/// flush, so it always ends with a whole line.
 class LineFile {
  public:
-  explicit LineFile(const std::filesystem::path& path);
-  ~LineFile();
+  /// Creates or truncates `path`. `append`: opens an existing file at its
+  /// end instead (population outputs that grow across resumes).
+  explicit LineFile(const std::filesystem::path& path, bool append = false);
+  ~LineFile();  // flushes what is buffered, ignoring errors
   LineFile(const LineFile&) = delete;
   LineFile& operator=(const LineFile&) = delete;
-  void write_line(const std::string& line);  // appends '\n'
+  void write_line(std::string_view line);  // appends '\n'
   void flush();
+  /// Bytes in the file after the last successful flush.
+  std::uint64_t size() const { return committed_; }
   const std::filesystem::path& path() const { return path_; }
 
  private:
   std::filesystem::path path_;
-  std::FILE* file_ = nullptr;
+  int fd_ = -1;
+  std::uint64_t committed_ = 0;
+  std::string buffer_;
+};
+
+/// An output folder claimed by one run for its whole life.
+///
+/// The claim creates the folder if needed and takes an exclusive lock on
+/// `.fibreflow.lock` inside it (flock, released by the kernel if the
+/// process dies). Without `allow_existing`, the lock file is created
+/// exclusively in an empty folder, so of two runs started together into one
+/// new folder exactly one wins; the other is refused (OutputError, status
+/// 4) before writing anything. With `allow_existing` (--force, --resume,
+/// hfcrit -o) an existing folder is reused, but never one another live run
+/// holds. The lock file is removed when the claim ends.
+class OutputFolder {
+ public:
+  OutputFolder(const std::filesystem::path& folder, bool allow_existing);
+  ~OutputFolder();
+  OutputFolder(const OutputFolder&) = delete;
+  OutputFolder& operator=(const OutputFolder&) = delete;
+  const std::filesystem::path& path() const { return folder_; }
+  /// Ends the claim of a run that wrote nothing: removes the folder again if
+  /// this claim created it and only the lock file is in it.
+  void abandon();
+
+ private:
+  std::filesystem::path folder_;
+  std::filesystem::path lock_path_;
+  int lock_fd_ = -1;
+  bool created_ = false;
 };
 
 /// time_series.csv: one row per output time. Columns (units in the names):
@@ -66,9 +109,23 @@ class ShapeWriter {
   std::vector<std::pair<double, std::string>> entries_;
 };
 
-/// Writes JSON to `path` through a temporary file and a rename, so the file
-/// is always either the old or the new summary, never half of one.
+/// Replaces `target` with what `write` puts in the path it is given: a
+/// temporary beside the target, named uniquely per process and call, then
+/// renamed over the target. Readers see the old file or the new one, never
+/// part of one; concurrent writers never share a temporary. On failure the
+/// temporary is removed and OutputError thrown (the target is untouched).
+void replace_file_atomically(const std::filesystem::path& target,
+                             const std::function<void(const std::filesystem::path&)>& write);
+
+/// Writes JSON to `path` through replace_file_atomically, so the file is
+/// always either the old or the new summary, never half of one.
 void write_json_atomically(const std::filesystem::path& path, const nlohmann::ordered_json& json);
+
+/// The last resort when the disk is full: overwrites `path` in place
+/// (truncate, then one write), reusing its blocks. Returns false if even
+/// that failed.
+bool overwrite_json_in_place(const std::filesystem::path& path,
+                             const nlohmann::ordered_json& json) noexcept;
 
 /// Shortest round-trip decimal form of a double (deterministic).
 std::string format_number(double value);

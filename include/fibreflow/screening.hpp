@@ -78,6 +78,11 @@ struct CriticalHeight {
   std::vector<TrialResult> trials;
 };
 
+/// Throws InputError if [low, high], the tolerance or the scan cannot make
+/// a search: low >= high, non-finite values, a tolerance below the spacing
+/// of doubles at the bracket (bisection would stall), fewer than 2 heights.
+void check_critical_height_search(double low, double high, double tolerance, int scan_points);
+
 /// H_fcrit: the largest H_f in [low, high] from which the fibre enters.
 /// A scan of `scan_points` equally spaced heights brackets it (the largest
 /// that enters and the next above), bisection narrows the bracket to

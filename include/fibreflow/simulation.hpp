@@ -19,7 +19,7 @@ struct RunOptions {
 };
 
 struct RunReport {
-  std::string status;           // "completed" or "failed"
+  std::string status;           // "completed", "failed" or "interrupted"
   std::string contact_outcome;  // slot flows: enters, passes, corner, ... ("" otherwise)
   IntegrationStats stats;
   double wall_time = 0.0;  // s
@@ -27,14 +27,13 @@ struct RunReport {
   std::filesystem::path output_folder;
 };
 
-/// Creates (or, with overwrite, reuses) the output folder and checks it can
-/// be written, before any work. Throws OutputError.
-void prepare_output_folder(const std::filesystem::path& folder, bool overwrite);
-
 /// Runs the case, writing time_series.csv, shapes.csv, shapes/, shapes.pvd
-/// and summary.json into `folder`. A numerical failure is reported in the
-/// summary (status "failed", with its time and state) after everything
-/// computed so far has been written, then rethrown as NumericalFailure.
+/// and summary.json into `folder`, claimed for the run (OutputFolder). A
+/// numerical failure is reported in the summary (status "failed", with its
+/// time and state) after everything computed so far has been written, then
+/// rethrown as NumericalFailure; an output failure (disk full) likewise as
+/// OutputError; SIGINT or SIGTERM (interrupt.hpp) ends the run after its
+/// current step with status "interrupted" and rethrows Interrupted.
 RunReport run_case(const CaseDescription& description, const std::filesystem::path& folder,
                    const RunOptions& options);
 

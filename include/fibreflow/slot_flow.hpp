@@ -30,13 +30,21 @@ struct SlotChannelSpec {
   double fine_spacing = 0.0125e-3;     // grid spacing at the slot (m): 40 cells across W
   double coarse_spacing = 0.1e-3;      // largest grid spacing (m)
   double grading = 1.25;               // spacing growth: h = fine + (grading - 1) distance
+  /// Reynolds continuation: solve at Re/N, 2 Re/N, ..., Re, each from the
+  /// last; 0: automatic (from Re = 50 up by factors of 2.5). Not part of the
+  /// signature: every path converges to the same steady flow.
+  int reynolds_steps = 0;
 
   /// One line naming every parameter, used to recognise a cached field.
   std::string signature() const;
 };
 
-/// Throws InputError for a non-physical geometry or flow.
+/// Throws InputError for a non-physical geometry or flow, or a grid of more
+/// than max_cells cells.
 void validate(const SlotChannelSpec& spec);
+inline constexpr double max_cells = 1.0e6;
+/// The number of grid cells the spec's spacings make (within a few %).
+double estimated_cells(const SlotChannelSpec& spec);
 
 struct SlotChannelFlow {
   SlotChannelSpec spec;
@@ -48,8 +56,8 @@ struct SlotChannelFlow {
   double exit_layer_height = 0.0;  // H_EL (m), see exit_layer_height()
 };
 
-/// Solves the slot flow. Throws InputError for a bad spec, std::runtime_error
-/// when the solver fails.
+/// Solves the slot flow. Throws InputError for a bad spec, SolverFailure
+/// (exit status 3) when the solver fails.
 SlotChannelFlow solve_slot_channel(const SlotChannelSpec& spec);
 
 /// H_EL: the height below which the inflow carries the slot's flux, i.e.
