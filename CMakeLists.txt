@@ -23,6 +23,14 @@ find_package(tomlplusplus REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(SUNDIALS 6 REQUIRED)
+find_package(Threads REQUIRED)
+# Random123 is header-only (Debian librandom123-dev).
+find_path(RANDOM123_INCLUDE_DIR Random123/philox.h REQUIRED)
+# MPI is optional: without it, populations run on the threads of one process.
+option(FIBREFLOW_MPI "Build with MPI (populations over many machines)" ON)
+if(FIBREFLOW_MPI)
+  find_package(MPI COMPONENTS CXX)
+endif()
 
 add_subdirectory(src)
 add_subdirectory(apps)

@@ -1,6 +1,10 @@
 add_library(fibreflow_core
   errors.cpp
   interrupt.cpp
+  random.cpp
+  parallel.cpp
+  population.cpp
+  population_run.cpp
   quadrature.cpp
   rest_shape.cpp
   analytic_flows.cpp
@@ -29,6 +33,12 @@ target_link_libraries(fibreflow_core
           SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared SUNDIALS::sunmatrixdense_shared
           SUNDIALS::sunlinsoldense_shared)
 target_compile_features(fibreflow_core PUBLIC cxx_std_20)
+target_include_directories(fibreflow_core SYSTEM PRIVATE ${RANDOM123_INCLUDE_DIR})
+target_link_libraries(fibreflow_core PUBLIC Threads::Threads)
+if(MPI_CXX_FOUND)
+  target_link_libraries(fibreflow_core PRIVATE MPI::MPI_CXX)
+  target_compile_definitions(fibreflow_core PRIVATE FIBREFLOW_HAVE_MPI)
+endif()
 
 # The node loops of the assembly carry `#pragma omp simd` reductions:
 # -fopenmp-simd lets GCC vectorise them (summing in vector lanes, the same

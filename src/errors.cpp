@@ -37,6 +37,12 @@ Interrupted::Interrupted(int signal_number, double time)
       signal_(signal_number),
       time_(time) {}
 
+Interrupted::Interrupted(int signal_number, const std::string& where)
+    : Error(fmt::format("interrupted by {} {}", signal_name(signal_number), where),
+            static_cast<ExitStatus>(128 + signal_number)),
+      signal_(signal_number),
+      time_(0.0) {}
+
 void warn(const std::string& message) {
   const std::lock_guard lock(warning_mutex);
   if (warning_handler) {

@@ -68,7 +68,7 @@ void LineFile::flush() {
   buffer_.clear();
 }
 
-OutputFolder::OutputFolder(const fs::path& folder, bool allow_existing)
+OutputFolder::OutputFolder(const fs::path& folder, bool allow_existing, const std::string& hint)
     : folder_(folder), lock_path_(folder / ".fibreflow.lock") {
   std::error_code ec;
   if (fs::exists(folder, ec) && !fs::is_directory(folder, ec))
@@ -82,7 +82,7 @@ OutputFolder::OutputFolder(const fs::path& folder, bool allow_existing)
   if (::access(folder.c_str(), W_OK | X_OK) != 0)
     throw OutputError(fmt::format("{}: output folder is not writable", folder.string()));
   const std::string taken = fmt::format(
-      "{}: output folder exists and is not empty (use --force to overwrite)", folder.string());
+      "{}: output folder exists and is not empty ({})", folder.string(), hint);
   if (!allow_existing && !fs::is_empty(folder, ec)) throw OutputError(taken);
   // Create-exclusive without allow_existing: of two runs that both found
   // the folder empty, only one creates the lock file.

@@ -130,7 +130,6 @@ nlohmann::ordered_json ContactWatch::to_json(double end_time) const {
 TrialResult run_contact_trial(const CaseDescription& description, FlowPtr flow, double height,
                               const std::string& rule) {
   CaseDescription c = description;
-  auto model = make_fibre_model(c);
   // The walls once per trial: make_walls checks a gridded field's closure.
   Walls walls = make_walls(c, *flow);
   const std::optional<ScreenGeometry> screen = screen_geometry(walls);
@@ -140,23 +139,37 @@ TrialResult run_contact_trial(const CaseDescription& description, FlowPtr flow, 
                     "slot-downstream wall",
                     description.source.string()));
   c.initial.placement(1) = screen->entrance_y + height;
-  FibreDynamics dynamics(model, flow);
-  FibreOdeSystem system(dynamics);
-  const Eigen::VectorXd start_state = initial_state(c);
-  std::optional<ContactWatch> watch_or_none;
   try {
-    watch_or_none.emplace(c, model, *flow, std::move(walls), start_state, rule,
-                          /*deciding_walls_only=*/true);
+    TrialResult result = run_screening_trial(c, std::move(flow), std::move(walls), rule);
+    result.height = height;
+    return result;
   } catch (const InputError& error) {
     throw InputError(fmt::format("at H_f = {:.6g} m: {}", height, error.what()));
   }
-  ContactWatch& watch = *watch_or_none;
+}
+
+TrialResult run_screening_trial(const CaseDescription& c, FlowPtr flow, Walls walls,
+                                const std::string& rule) {
+  auto model = make_fibre_model(c);
+  FibreDynamics dynamics(model, flow);
+  FibreOdeSystem system(dynamics);
+  const Eigen::VectorXd start_state = initial_state(c);
+  ContactWatch watch(c, model, *flow, std::move(walls), start_state, rule,
+                     /*deciding_walls_only=*/true);
   watch.install(dynamics);
   std::vector<double> y = system.to_scaled(start_state);
   WatchOnly observer(watch, system);
   TrialResult result;
-  result.height = height;
+  if (const std::optional<ScreenGeometry> screen = screen_geometry(watch.walls()))
+    result.height = c.initial.placement(1) - screen->entrance_y;
   IntegrationStats stats;
+  auto max_deflection = [&]() {
+    const Eigen::VectorXd q = system.to_physical(y);
+    double largest = 0.0;
+    for (int k = 0; k <= 32; ++k)
+      largest = std::max(largest, std::abs(model->deflection(q, model->length() * (k / 32.0 - 0.5))));
+    return largest / model->length();
+  };
   if (rule == "continued") {
     // Contact switching at a corner can make the steps collapse: a trial
     // that needs more than 100 000 steps is called stalled (not entered).
@@ -168,6 +181,7 @@ TrialResult run_contact_trial(const CaseDescription& description, FlowPtr flow, 
       result.outcome = ContactOutcome::stalled;
       result.time = failure.time();
       result.wall = "(steps collapsed)";
+      result.max_deflection_over_length = max_deflection();
       return result;
     }
   } else {
@@ -175,6 +189,7 @@ TrialResult run_contact_trial(const CaseDescription& description, FlowPtr flow, 
   }
   result.rhs_evaluations = stats.rhs_evaluations;
   result.time = stats.end_time;
+  result.max_deflection_over_length = max_deflection();
   if (const std::optional<ContactEvent> e = watch.event()) {
     result.outcome = e->outcome;
     result.time = e->time;

@@ -15,6 +15,8 @@
 #include "fibreflow/errors.hpp"
 #include "fibreflow/interrupt.hpp"
 #include "fibreflow/output.hpp"
+#include "fibreflow/parallel.hpp"
+#include "fibreflow/population.hpp"
 #include "fibreflow/screening.hpp"
 #include "fibreflow/simulation.hpp"
 #include "fibreflow/version.hpp"
@@ -129,14 +131,46 @@ int hfcrit_command(const std::string& case_path, double low, double high, double
 }
 
 int check_command(const std::string& case_path) {
-  const fibreflow::CaseDescription description = fibreflow::read_case_file(case_path);
+  fibreflow::CaseDescription description = fibreflow::read_case_file(case_path);
+  if (description.has_population)
+    description.echo["population"] = fibreflow::read_population_spec(description).echo;
   fmt::print("{}\n", description.echo.dump(2));
+  return 0;
+}
+
+int population_command(const std::string& case_path, std::string output, int threads,
+                       bool resume, bool quiet, const fibreflow::Ranks& ranks) {
+  const fibreflow::CaseDescription description = fibreflow::read_case_file(case_path);
+  if (!description.has_population)
+    throw fibreflow::InputError(fmt::format(
+        "{}: no [population] table: see docs/population.md", case_path));
+  if (threads < 0) throw fibreflow::InputError("--threads must be >= 0 (0: all cores)");
+  if (output.empty()) output = fs::path(case_path).stem().string() + ".out";
+  fibreflow::PopulationOptions options;
+  options.threads = threads;
+  options.resume = resume;
+  if (!quiet && ranks.is_root())
+    options.progress = [](long done, long total) {
+      fmt::print(stderr, "fibreflow: {} of {} fibres ({:.0f} %)\n", done, total,
+                 100.0 * static_cast<double>(done) / static_cast<double>(total));
+    };
+  const fibreflow::PopulationReport report =
+      fibreflow::run_population(description, output, options, &ranks);
+  if (!quiet && ranks.is_root())
+    fmt::print(
+        "fibreflow: {} population '{}': {} fibres ({} run now, {} resumed) on {} threads x {} "
+        "ranks in {:.3g} s; {} entered, {} undecided; passage ratio P = {:.4g}; output in {}\n",
+        report.status, description.name, report.fibres, report.run_now, report.resumed_from,
+        report.threads, report.ranks, report.wall_time, report.entered, report.undecided,
+        report.passage_ratio, output);
   return 0;
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
+  // MPI starts only under mpirun (parallel.hpp); one Ranks per process.
+  const fibreflow::Ranks ranks(argc, argv);
   CLI::App app{"fibreflow: a curled flexible fibre in 2-D viscous flow"};
   app.set_version_flag("--version", std::string("fibreflow ") + fibreflow::version);
   app.require_subcommand(1);
@@ -174,6 +208,19 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"first-contact", "continued"}));
   hfcrit->add_option("-o,--output", hfcrit_output, "Folder for hfcrit.json (optional)");
 
+  CLI::App* population =
+      app.add_subcommand("population", "Screen a fibre population: passage ratio by class");
+  population->add_option("case", case_path, "Case file (TOML) with a [population] table")
+      ->required();
+  population->add_option("-o,--output", output, "Output folder (default: <case name>.out)");
+  int threads = 0;
+  population->add_option("--threads", threads, "Threads (default 0: all cores)")
+      ->capture_default_str();
+  bool resume = false;
+  population->add_flag("--resume", resume,
+                       "Continue the population in the output folder: run only what is missing");
+  population->add_flag("-q,--quiet", quiet, "No progress or closing report");
+
   CLI::App* check = app.add_subcommand("check", "Validate a case file and print it resolved");
   check->add_option("case", case_path, "Case file (TOML)")->required();
 
@@ -192,10 +239,17 @@ int main(int argc, char** argv) {
   try {
     if (*run) return run_command(case_path, output, force, quiet, start_height);
     if (*check) return check_command(case_path);
+    if (*population)
+      return population_command(case_path, output, threads, resume, quiet, ranks);
     if (*hfcrit)
       return hfcrit_command(case_path, low, high, tolerance, scan_points, rule, hfcrit_output);
   } catch (const fibreflow::Error& error) {
-    return report_error(error);
+    const int status = report_error(error);
+    // Under MPI, an error on one rank ends them all (the others may wait).
+    if (ranks.size() > 1 && error.status() != ExitStatus::interrupted_sigint &&
+        error.status() != ExitStatus::interrupted_sigterm)
+      ranks.abort(status);
+    return status;
   } catch (const std::bad_alloc&) {
     fmt::print(stderr, "fibreflow: error: out of memory\n");
     return static_cast<int>(ExitStatus::numerical_failure);

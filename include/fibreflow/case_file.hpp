@@ -103,6 +103,12 @@ struct CaseDescription {
   WallsSpec walls;
   /// The case as read, defaults filled in, in SI units (for the summary).
   nlohmann::ordered_json echo;
+  /// The case file's text, for the tables read by other modules
+  /// ([population]: population.hpp, [sweep]: sweep.hpp), which vary the
+  /// case and read it again.
+  std::string text;
+  bool has_population = false;
+  bool has_sweep = false;
 };
 
 /// Reads and validates a case file. Throws InputError.

@@ -75,6 +75,8 @@ class SolverFailure : public Error {
 class Interrupted : public Error {
  public:
   Interrupted(int signal_number, double time);
+  /// With where the run stopped in its own words ("after 174 of 300 fibres").
+  Interrupted(int signal_number, const std::string& where);
   int signal_number() const noexcept { return signal_; }
   double time() const noexcept { return time_; }
 

@@ -60,7 +60,9 @@ class LineFile {
 /// holds. The lock file is removed when the claim ends.
 class OutputFolder {
  public:
-  OutputFolder(const std::filesystem::path& folder, bool allow_existing);
+  /// `hint` ends the message that refuses a non-empty folder.
+  OutputFolder(const std::filesystem::path& folder, bool allow_existing,
+               const std::string& hint = "use --force to overwrite");
   ~OutputFolder();
   OutputFolder(const OutputFolder&) = delete;
   OutputFolder& operator=(const OutputFolder&) = delete;

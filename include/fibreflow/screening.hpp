@@ -59,7 +59,19 @@ struct TrialResult {
   double time = 0.0;  // contact (or end) time (s)
   std::string wall;
   long rhs_evaluations = 0;
+  /// Largest |deflection| along the fibre at the decision (or end) time
+  /// over its length: the small-deflection model's validity (docs/slot.md).
+  double max_deflection_over_length = 0.0;
 };
+
+/// Runs the case's fibre from the case's own initial placement until the
+/// screen decides or the end time, writing nothing; `walls` are the case's
+/// (make_walls), passed in so that many trials share them, like the flow.
+/// Throws InputError if the fibre starts outside the fluid or touching a
+/// wall, NumericalFailure if the run fails (the continued rule's collapsed
+/// steps are the outcome `stalled` instead).
+TrialResult run_screening_trial(const CaseDescription& description, FlowPtr flow, Walls walls,
+                                const std::string& rule = "first-contact");
 
 /// Runs the case's fibre from its initial placement with the midpoint
 /// height replaced by `height`, until first contact or the end time; writes
