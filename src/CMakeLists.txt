@@ -5,6 +5,8 @@ add_library(fibreflow_core
   parallel.cpp
   population.cpp
   population_run.cpp
+  table_run.cpp
+  sweep.cpp
   quadrature.cpp
   rest_shape.cpp
   analytic_flows.cpp

@@ -182,6 +182,7 @@ TrialResult run_screening_trial(const CaseDescription& c, FlowPtr flow, Walls wa
       result.time = failure.time();
       result.wall = "(steps collapsed)";
       result.max_deflection_over_length = max_deflection();
+      result.end_state = system.to_physical(y);
       return result;
     }
   } else {
@@ -190,6 +191,7 @@ TrialResult run_screening_trial(const CaseDescription& c, FlowPtr flow, Walls wa
   result.rhs_evaluations = stats.rhs_evaluations;
   result.time = stats.end_time;
   result.max_deflection_over_length = max_deflection();
+  result.end_state = system.to_physical(y);
   if (const std::optional<ContactEvent> e = watch.event()) {
     result.outcome = e->outcome;
     result.time = e->time;
@@ -221,9 +223,9 @@ void check_critical_height_search(double low, double high, double tolerance, int
 CriticalHeight find_critical_height(const CaseDescription& c, double low, double high,
                                     double tolerance, int scan_points,
                                     const std::function<void(const TrialResult&)>& on_trial,
-                                    const std::string& rule) {
+                                    const std::string& rule, FlowPtr given_flow) {
   check_critical_height_search(low, high, tolerance, scan_points);
-  const FlowPtr flow = make_flow(c.flow);
+  const FlowPtr flow = given_flow ? std::move(given_flow) : make_flow(c.flow);
   CriticalHeight result;
   auto trial = [&](double height) {
     TrialResult t = run_contact_trial(c, flow, height, rule);

@@ -6,6 +6,7 @@ packages=(
   build-essential cmake ninja-build git
   libeigen3-dev libboost-dev libfmt-dev libtomlplusplus-dev libcli11-dev nlohmann-json3-dev libsundials-dev
   libgtest-dev libbenchmark-dev clang libclang-rt-14-dev
+  librandom123-dev libopenmpi-dev openmpi-bin
   python3 python3-matplotlib python3-numpy python3-scipy
 )
 missing=()

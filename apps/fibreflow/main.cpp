@@ -19,6 +19,7 @@
 #include "fibreflow/population.hpp"
 #include "fibreflow/screening.hpp"
 #include "fibreflow/simulation.hpp"
+#include "fibreflow/sweep.hpp"
 #include "fibreflow/version.hpp"
 
 namespace fs = std::filesystem;
@@ -134,7 +135,33 @@ int check_command(const std::string& case_path) {
   fibreflow::CaseDescription description = fibreflow::read_case_file(case_path);
   if (description.has_population)
     description.echo["population"] = fibreflow::read_population_spec(description).echo;
+  if (description.has_sweep) description.echo["sweep_points"] = fibreflow::check_sweep(description);
   fmt::print("{}\n", description.echo.dump(2));
+  return 0;
+}
+
+int sweep_command(const std::string& case_path, std::string output, int threads, bool resume,
+                  bool quiet, const fibreflow::Ranks& ranks) {
+  const fibreflow::CaseDescription description = fibreflow::read_case_file(case_path);
+  if (!description.has_sweep)
+    throw fibreflow::InputError(
+        fmt::format("{}: no [sweep] table: see docs/population.md#sweeps", case_path));
+  if (threads < 0) throw fibreflow::InputError("--threads must be >= 0 (0: all cores)");
+  if (output.empty()) output = fs::path(case_path).stem().string() + ".out";
+  fibreflow::SweepOptions options;
+  options.threads = threads;
+  options.resume = resume;
+  if (!quiet && ranks.is_root())
+    options.progress = [](long done, long total) {
+      fmt::print(stderr, "fibreflow: {} of {} points ({:.0f} %)\n", done, total,
+                 100.0 * static_cast<double>(done) / static_cast<double>(total));
+    };
+  const fibreflow::SweepReport report = fibreflow::run_sweep(description, output, options, &ranks);
+  if (!quiet && ranks.is_root())
+    fmt::print("fibreflow: {} sweep '{}': {} points ({} run now, {} resumed) on {} threads x {} "
+               "ranks in {:.3g} s; output in {}\n",
+               report.status, description.name, report.points, report.run_now,
+               report.resumed_from, report.threads, report.ranks, report.wall_time, output);
   return 0;
 }
 
@@ -221,6 +248,13 @@ int main(int argc, char** argv) {
                        "Continue the population in the output folder: run only what is missing");
   population->add_flag("-q,--quiet", quiet, "No progress or closing report");
 
+  CLI::App* sweep = app.add_subcommand("sweep", "Run a grid of parameter values ([sweep])");
+  sweep->add_option("case", case_path, "Case file (TOML) with a [sweep] table")->required();
+  sweep->add_option("-o,--output", output, "Output folder (default: <case name>.out)");
+  sweep->add_option("--threads", threads, "Threads (default 0: all cores)")->capture_default_str();
+  sweep->add_flag("--resume", resume, "Continue the sweep in the output folder");
+  sweep->add_flag("-q,--quiet", quiet, "No progress or closing report");
+
   CLI::App* check = app.add_subcommand("check", "Validate a case file and print it resolved");
   check->add_option("case", case_path, "Case file (TOML)")->required();
 
@@ -241,6 +275,7 @@ int main(int argc, char** argv) {
     if (*check) return check_command(case_path);
     if (*population)
       return population_command(case_path, output, threads, resume, quiet, ranks);
+    if (*sweep) return sweep_command(case_path, output, threads, resume, quiet, ranks);
     if (*hfcrit)
       return hfcrit_command(case_path, low, high, tolerance, scan_points, rule, hfcrit_output);
   } catch (const fibreflow::Error& error) {

@@ -62,6 +62,8 @@ struct TrialResult {
   /// Largest |deflection| along the fibre at the decision (or end) time
   /// over its length: the small-deflection model's validity (docs/slot.md).
   double max_deflection_over_length = 0.0;
+  /// The state q at the decision (or end) time.
+  Eigen::VectorXd end_state;
 };
 
 /// Runs the case's fibre from the case's own initial placement until the
@@ -103,9 +105,11 @@ void check_critical_height_search(double low, double high, double tolerance, int
 /// and the corner between them) the first touched is the slot's downstream
 /// wall; a corner touch does not count; other walls are not watched.
 /// Throws InputError when no scanned height enters, or the highest does.
+/// `flow`: the case's flow if already made (else made here).
 CriticalHeight find_critical_height(const CaseDescription& description, double low, double high,
                                     double tolerance, int scan_points = 12,
                                     const std::function<void(const TrialResult&)>& on_trial = {},
-                                    const std::string& rule = "first-contact");
+                                    const std::string& rule = "first-contact",
+                                    FlowPtr flow = nullptr);
 
 }  // namespace fibreflow
