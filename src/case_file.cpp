@@ -31,6 +31,10 @@ FibreSpec read_fibre(TableReader& in) {
   FibreSpec fibre;
   fibre.length = in.positive("length", "fibre length L in m");
   fibre.diameter = in.positive("diameter", "fibre diameter d in m");
+  if (!(fibre.diameter < fibre.length))
+    in.fail("diameter", fmt::format("must be smaller than the length {:g} m (a slender fibre), got "
+                                    "{:g} m",
+                                    fibre.length, fibre.diameter));
   fibre.bending_stiffness = in.positive("bending_stiffness", "EI in N m^2");
   const bool by_radius = in.has("radius_of_curvature");
   const bool by_angle = in.has("arc_angle_deg");
@@ -131,6 +135,9 @@ FlowSpec read_flow(TableReader& in, const FibreSpec& fibre, const FluidSpec& flu
     slot.fine_spacing = in.positive_or("fine_spacing", slot.fine_spacing);
     slot.coarse_spacing = in.positive_or("coarse_spacing", slot.coarse_spacing);
     slot.grading = in.number_or("grading", slot.grading);
+    if (!(slot.grading >= 1.0 && slot.grading <= 2.0))
+      in.fail("grading", fmt::format("must lie in [1, 2] (spacing growth from cell to cell), got {:g}",
+                                     slot.grading));
     const long steps = in.integer_or("reynolds_steps", 0);
     if (steps < 0 || steps > 1000)
       in.fail("reynolds_steps", fmt::format("must lie in [0, 1000] (0: automatic), got {}", steps));
@@ -146,10 +153,26 @@ FlowSpec read_flow(TableReader& in, const FibreSpec& fibre, const FluidSpec& flu
     if (!cache.empty() && std::filesystem::is_directory(flow.cache_file, ec))
       in.fail("cache_file", fmt::format("{} is a folder; give the path of a file",
                                         flow.cache_file.string()));
+    if (!cache.empty() && std::filesystem::exists(flow.cache_file, ec)) {
+      if (!std::filesystem::is_regular_file(flow.cache_file, ec))
+        in.fail("cache_file", fmt::format("{} is not a regular file", flow.cache_file.string()));
+      if (!is_replaceable_flow_cache(flow.cache_file))
+        in.fail("cache_file",
+                fmt::format("{} is not a fibreflow flow cache (its title line does not start "
+                            "with \"fibreflow slot-channel \"); refusing to replace it: name "
+                            "another file",
+                            flow.cache_file.string()));
+    }
   } else if (flow.type == "gridded") {
     const toml::node& node = in.require("file", "path of the flow field file");
     if (!node.is_string()) in.fail("file", "expected a string (a path)");
     flow.field_file = base / node.as_string()->get();
+    {
+      std::error_code ec;
+      if (std::filesystem::exists(flow.field_file, ec) &&
+          !std::filesystem::is_regular_file(flow.field_file, ec))
+        in.fail("file", fmt::format("{} is not a regular file", flow.field_file.string()));
+    }
     in.echo("file", flow.field_file.string());
     const std::string extension = flow.field_file.extension().string();
     flow.field_format = in.choice("format", {"vtk", "csv"}, extension == ".csv" ? "csv" : "vtk");
@@ -227,6 +250,12 @@ void read_integrator(TableReader& in, CaseDescription& c) {
   if (!std::isfinite(c.end_time - c.start_time))
     in.fail("end_time", fmt::format("the run from {:g} s to {:g} s is too long to represent",
                                     c.start_time, c.end_time));
+  // Output times are fractions of the run: its length must be a normal
+  // number after division, and resolvable against the start time.
+  if (!std::isnormal((c.end_time - c.start_time) * 1e-7) ||
+      c.end_time - c.start_time < 1e-12 * std::abs(c.start_time))
+    in.fail("end_time", fmt::format("the run from {:g} s to {:g} s is too short to resolve",
+                                    c.start_time, c.end_time));
   c.integrator.relative_tolerance = in.positive_or("relative_tolerance", 1e-6);
   c.integrator.absolute_tolerance = in.positive_or("absolute_tolerance", 1e-9);
   c.integrator.initial_step = in.number_or("initial_step", 0.0);
@@ -284,6 +313,9 @@ void read_output(TableReader* in, CaseDescription& c) {
   c.output.times = time_grid(reader, "times", "interval", c.start_time, c.end_time, 200);
   c.output.shape_times =
       time_grid(reader, "shape_times", "shape_interval", c.start_time, c.end_time, 10);
+  if (c.output.shape_times.size() > 100000)
+    reader.fail(reader.has("shape_times") ? "shape_times" : "shape_interval",
+                fmt::format("would write {} shapes (at most 10^5)", c.output.shape_times.size()));
   const long points = reader.integer_or("shape_points", 65);
   if (points < 2 || points > 100000)
     reader.fail("shape_points", fmt::format("must lie in [2, 100000], got {}", points));
@@ -385,6 +417,17 @@ CaseDescription detail::read_case_table(const toml::table& root, const std::stri
     c.fluid = read_fluid(defaults, c.fibre);
   }
   echo["fluid"] = fluid_echo;
+  try {
+    // The model's own check that the quadrature resolves the modes.
+    const FibreProperties properties{CircularArc(c.fibre.length, c.fibre.curvature),
+                                     c.fibre.diameter, c.fibre.bending_stiffness, c.fibre.modes};
+    const FibreModel model(properties, c.fluid.coefficients, c.fibre.quadrature);
+  } catch (const std::invalid_argument& error) {
+    fibre_in->fail("quadrature_points",
+                   fmt::format("{} ({} points in {} panels for {} modes): add points or panels",
+                               error.what(), c.fibre.quadrature.points, c.fibre.quadrature.panels,
+                               c.fibre.modes));
+  }
   nlohmann::ordered_json flow_echo;
   auto flow_in = top.table("flow", true, flow_echo);
   const std::filesystem::path source_path(source_name);
@@ -459,6 +502,10 @@ CaseDescription read_case_file(const std::filesystem::path& path) {
     throw InputError(fmt::format("{}: case file not found", path.string()));
   if (std::filesystem::is_directory(path, ec))
     throw InputError(fmt::format("{}: is a folder, not a case file", path.string()));
+  if (!std::filesystem::is_regular_file(path, ec))
+    throw InputError(fmt::format("{}: not a regular file", path.string()));
+  if (std::filesystem::file_size(path, ec) > 16u * 1024 * 1024)
+    throw InputError(fmt::format("{}: larger than 16 MiB: not a case file", path.string()));
   std::ifstream in(path, std::ios::binary);
   if (!in)
     throw InputError(fmt::format("{}: cannot open the case file for reading", path.string()));

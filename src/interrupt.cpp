@@ -2,6 +2,7 @@
 
 #include <atomic>
 #include <csignal>
+#include <string>
 
 #include "fibreflow/errors.hpp"
 
@@ -32,6 +33,11 @@ int interrupt_signal() noexcept { return received.load(std::memory_order_relaxed
 void check_interrupt(double time) {
   if (const int signal_number = interrupt_signal(); signal_number != 0)
     throw Interrupted(signal_number, time);
+}
+
+void check_interrupt(const char* where) {
+  if (const int signal_number = interrupt_signal(); signal_number != 0)
+    throw Interrupted(signal_number, std::string(where));
 }
 
 void request_interrupt(int signal_number) noexcept { record_signal(signal_number); }

@@ -71,11 +71,15 @@ void LineFile::flush() {
 OutputFolder::OutputFolder(const fs::path& folder, bool allow_existing, const std::string& hint)
     : folder_(folder), lock_path_(folder / ".fibreflow.lock") {
   std::error_code ec;
-  if (fs::exists(folder, ec) && !fs::is_directory(folder, ec))
+  const fs::file_status status = fs::status(folder, ec);
+  if (ec && ec != std::errc::no_such_file_or_directory)
+    throw OutputError(
+        fmt::format("{}: cannot use as output folder: {}", folder.string(), ec.message()));
+  if (fs::exists(status) && !fs::is_directory(status))
     throw OutputError(fmt::format("{}: exists and is not a folder", folder.string()));
-  if (!fs::exists(folder, ec)) {
+  if (!fs::exists(status)) {
     created_ = fs::create_directories(folder, ec);
-    if (ec && !fs::is_directory(folder))
+    if (ec && !fs::is_directory(folder, ec))
       throw OutputError(
           fmt::format("{}: cannot create output folder: {}", folder.string(), ec.message()));
   }
@@ -84,6 +88,8 @@ OutputFolder::OutputFolder(const fs::path& folder, bool allow_existing, const st
   const std::string taken = fmt::format(
       "{}: output folder exists and is not empty ({})", folder.string(), hint);
   if (!allow_existing && !fs::is_empty(folder, ec)) throw OutputError(taken);
+  if (ec)
+    throw OutputError(fmt::format("{}: cannot read output folder: {}", folder.string(), ec.message()));
   // Create-exclusive without allow_existing: of two runs that both found
   // the folder empty, only one creates the lock file.
   for (int attempt = 0; attempt < 100; ++attempt) {
@@ -220,10 +226,13 @@ void ShapeWriter::write(double t, const Eigen::VectorXd& q) {
     vtp.flush();
   }
   entries_.emplace_back(t, name);
-  write_collection();
+  if (entries_.size() <= 64 ||
+      std::chrono::steady_clock::now() - last_listed_ > std::chrono::milliseconds(500))
+    write_collection();
 }
 
-void ShapeWriter::write_collection() const {
+void ShapeWriter::write_collection() {
+  if (listed_ == entries_.size() && listed_ > 0) return;
   replace_file_atomically(folder_ / "shapes.pvd", [this](const fs::path& temporary) {
     LineFile pvd(temporary);
     pvd.write_line(R"(<?xml version="1.0"?>)");
@@ -235,6 +244,8 @@ void ShapeWriter::write_collection() const {
     pvd.write_line("</VTKFile>");
     pvd.flush();
   });
+  listed_ = entries_.size();
+  last_listed_ = std::chrono::steady_clock::now();
 }
 
 void replace_file_atomically(const fs::path& target,

@@ -6,6 +6,7 @@
 #include <chrono>
 #include <csignal>
 #include <fstream>
+#include <optional>
 
 #include "fibreflow/errors.hpp"
 #include "fibreflow/fibre_dynamics.hpp"
@@ -40,6 +41,7 @@ class OutputObserver final : public IntegrationObserver {
   }
 
   void at_output(double t, const std::vector<double>& y, double step_size) override {
+    check_interrupt(last_step_time_);  // one step can deliver many outputs
     const auto started = Clock::now();
     const Eigen::VectorXd q = system_.to_physical(y);
     if (next_row_ < case_.output.times.size() && case_.output.times[next_row_] == t) {
@@ -102,6 +104,14 @@ std::vector<double> merged_times(const OutputSpec& output) {
   std::merge(output.times.begin(), output.times.end(), output.shape_times.begin(),
              output.shape_times.end(), std::back_inserter(times));
   times.erase(std::unique(times.begin(), times.end()), times.end());
+  return times;
+}
+
+/// The integration's targets: every output time, and the end time (listed
+/// output times may end before it; the run still goes on to end_time).
+std::vector<double> integration_times(const CaseDescription& c) {
+  std::vector<double> times = merged_times(c.output);
+  if (times.empty() || times.back() < c.end_time) times.push_back(c.end_time);
   return times;
 }
 
@@ -197,14 +207,26 @@ RunReport run_case(const CaseDescription& c, const fs::path& folder, const RunOp
   const fs::path summary_path = folder / "summary.json";
   write_json_atomically(summary_path, summary);  // early and small: see write_summary
 
-  TimeSeriesWriter series(folder / "time_series.csv", *model);
-  ShapeWriter shapes(folder, *model, c.output.shape_points);
+  std::optional<TimeSeriesWriter> series_or_none;
+  std::optional<ShapeWriter> shapes_or_none;
+  try {
+    series_or_none.emplace(folder / "time_series.csv", *model);
+    shapes_or_none.emplace(folder, *model, c.output.shape_points);
+  } catch (const OutputError& error) {
+    summary["status"] = "failed";
+    summary["finished"] = true;
+    summary["failure"] = {{"reason", error.what()}, {"time_s", c.start_time}};
+    write_summary(summary_path, summary);
+    throw;
+  }
+  TimeSeriesWriter& series = *series_or_none;
+  ShapeWriter& shapes = *shapes_or_none;
   OutputObserver observer(c, system, series, shapes, options, contact);
 
   RunReport report;
   report.output_folder = folder;
   std::vector<double> y = system.to_scaled(initial_state(c));
-  const std::vector<double> times = merged_times(c.output);
+  const std::vector<double> times = integration_times(c);
   double integration_time = -1.0;  // s, once the integration has ended
   auto finish = [&](const std::string& status) {
     report.status = status;
@@ -218,6 +240,11 @@ RunReport run_case(const CaseDescription& c, const fs::path& folder, const RunOp
       summary["statistics"]["integration_wall_time_s"] =
           integration_time - observer.output_seconds();
       summary["statistics"]["output_wall_time_s"] = observer.output_seconds();
+    }
+    try {
+      shapes.close();  // the last shapes.pvd
+    } catch (const OutputError&) {
+      // Reported by the write that failed first; the .vtp files are there.
     }
     summary["time_series_rows"] = series.rows();
     summary["shapes_written"] = shapes.shapes();

@@ -61,8 +61,8 @@ void validate(const SlotChannelSpec& s) {
     throw InputError(
         fmt::format("slot channel: fine_spacing {:g} m leaves fewer than 4 cells across the slot",
                     s.fine_spacing));
-  if (!(s.grading >= 1.0) || !std::isfinite(s.grading))
-    throw InputError("slot channel: grading must be >= 1");
+  if (!(s.grading >= 1.0 && s.grading <= 2.0))
+    throw InputError("slot channel: grading must lie in [1, 2]");
   if (s.reynolds_steps < 0 || s.reynolds_steps > 1000)
     throw InputError(fmt::format(
         "slot channel: reynolds_steps must lie in [0, 1000] (0: automatic), got {}",
@@ -285,6 +285,12 @@ std::string vtk_title(const std::filesystem::path& path) {
 }
 
 }  // namespace
+
+bool is_replaceable_flow_cache(const std::filesystem::path& path) {
+  std::error_code ec;
+  if (std::filesystem::file_size(path, ec) == 0 && !ec) return true;
+  return vtk_title(path).rfind(cache_signature_prefix, 0) == 0;
+}
 
 GriddedFlowField cached_slot_channel_field(const SlotChannelSpec& spec,
                                            const std::filesystem::path& cache, bool* reused) {

@@ -1,6 +1,7 @@
 #include "fibreflow/stokes_ns_solver.hpp"
 
 #include "fibreflow/errors.hpp"
+#include "fibreflow/interrupt.hpp"
 
 #include <fmt/format.h>
 
@@ -450,6 +451,7 @@ FlowSolution solve_steady_flow(const FlowProblem& problem, const SolverSettings&
     const double mu = problem.viscosity * factor;
     bool converged = false;
     for (int step = 0; step <= settings.max_newton_steps; ++step) {
+      check_interrupt("while solving the flow");
       System system(x, n);
       discretisation.assemble(system, mu, !problem.stokes);
       const double size = system.residual().lpNorm<Eigen::Infinity>();

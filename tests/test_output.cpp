@@ -204,7 +204,8 @@ TEST_F(OutputTest, AnInterruptEndsTheRunWithAnInterruptedSummary) {
   const auto summary = nlohmann::json::parse(read_text(folder_ / "summary.json"));
   EXPECT_EQ(summary["status"], "interrupted");
   EXPECT_EQ(summary["interrupted"]["signal"], "SIGTERM");
-  EXPECT_GT(summary["interrupted"]["time_s"].get<double>(), 0.0);
+  // Noticed at the first output (t = 0), before any step.
+  EXPECT_GE(summary["interrupted"]["time_s"].get<double>(), 0.0);
   EXPECT_FALSE(fs::exists(folder_ / ".fibreflow.lock"));
 }
 

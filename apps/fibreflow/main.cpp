@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 #include <CLI/CLI.hpp>
 
+#include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <exception>
@@ -212,8 +213,20 @@ int main(int argc, char** argv) {
   run->add_flag("-f,--force", force, "Write into an existing, non-empty output folder");
   run->add_flag("-q,--quiet", quiet, "No progress or closing report");
   std::optional<double> start_height;
+  const CLI::Validator finite(
+      [](const std::string& text) {
+        try {
+          std::size_t used = 0;
+          const double value = std::stod(text, &used);
+          if (used == text.size() && std::isfinite(value)) return std::string();
+        } catch (const std::exception&) {
+        }
+        return "'" + text + "' is not a finite number";
+      },
+      "FINITE");
   run->add_option("--start-height", start_height,
-                  "Replace the initial midpoint height Y (m), for slot studies");
+                  "Replace the initial midpoint height Y (m), for slot studies")
+      ->check(finite);
 
   double low = 0.05e-3, high = 1.0e-3, tolerance = 1e-6;
   int scan_points = 12;

@@ -15,6 +15,8 @@ void install_interrupt_handlers();
 int interrupt_signal() noexcept;
 /// Throws Interrupted(signal, time) once a signal has been received.
 void check_interrupt(double time);
+/// The same, naming where the work stopped ("while solving the flow").
+void check_interrupt(const char* where);
 /// Records a signal as the handler would (tests, and callers that stop a
 /// run for their own reasons).
 void request_interrupt(int signal_number) noexcept;

@@ -10,6 +10,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <chrono>
 #include <cstdint>
 #include <filesystem>
 #include <functional>
@@ -101,14 +102,20 @@ class ShapeWriter {
   ShapeWriter(const std::filesystem::path& folder, const FibreModel& model, int points);
   void write(double t, const Eigen::VectorXd& q);
   long shapes() const { return static_cast<long>(entries_.size()); }
+  /// Writes shapes.pvd listing every shape (also done as shapes are written:
+  /// at once for the first 64, then at most every half second, so that many
+  /// shapes do not cost a rewrite each).
+  void close() { write_collection(); }
 
  private:
-  void write_collection() const;
+  void write_collection();
   const FibreModel& model_;
   std::filesystem::path folder_;
   Eigen::VectorXd arc_lengths_;
   LineFile table_;
   std::vector<std::pair<double, std::string>> entries_;
+  std::size_t listed_ = 0;  // entries in the shapes.pvd on disk
+  std::chrono::steady_clock::time_point last_listed_;
 };
 
 /// Replaces `target` with what `write` puts in the path it is given: a

@@ -42,7 +42,7 @@ struct SlotChannelSpec {
 /// Throws InputError for a non-physical geometry or flow, or a grid of more
 /// than max_cells cells.
 void validate(const SlotChannelSpec& spec);
-inline constexpr double max_cells = 1.0e6;
+inline constexpr double max_cells = 2.5e5;
 /// The number of grid cells the spec's spacings make (within a few %).
 double estimated_cells(const SlotChannelSpec& spec);
 
@@ -63,6 +63,10 @@ SlotChannelFlow solve_slot_channel(const SlotChannelSpec& spec);
 /// H_EL: the height below which the inflow carries the slot's flux, i.e.
 /// where the dividing streamline starts: int_0^H_EL u(x_in, y) dy = Q_slot.
 double exit_layer_height(const SlotChannelFlow& flow);
+
+/// True for an empty file or a fibreflow flow cache (its VTK title starts
+/// "fibreflow slot-channel "): the only files a cache may replace.
+bool is_replaceable_flow_cache(const std::filesystem::path& path);
 
 /// The slot flow from `cache` if it holds a field of the same spec
 /// (signature in its title), else solved and written there. `cache` empty:
