@@ -299,9 +299,10 @@ PopulationSpec read_population_spec(const CaseDescription& c) {
           spec.stiffness_reference_length = table.positive_or("reference_length", c.fibre.length);
         }
       });
-  if (!(spec.bending_stiffness.varies() ? spec.bending_stiffness.min > 0.0
+  // Draws lie strictly above min: min >= 0 keeps every stiffness positive.
+  if (!(spec.bending_stiffness.varies() ? spec.bending_stiffness.min >= 0.0
                                         : spec.bending_stiffness.value > 0.0))
-    in->fail("bending_stiffness", "stiffnesses must be positive: set min > 0");
+    in->fail("bending_stiffness", "stiffnesses must be positive: set min >= 0");
 
   // The feed.
   nlohmann::ordered_json feed_echo;

@@ -120,7 +120,7 @@ class Sweep {
       return h + ",critical_height_m,lowest_passing_height_m,trials,note";
     return h +
            ",start_height_m,outcome,decision_time_s,wall,rhs_evaluations,"
-           "max_deflection_over_length,end_X_m,end_Y_m,end_phi_rad";
+           "max_deflection_over_length,end_X_m,end_Y_m,end_phi_rad,note";
   }
 
   std::string run_point(long index) const {
@@ -150,11 +150,20 @@ class Sweep {
       }
     }
     const Walls walls = make_walls(c, *flow);
-    const TrialResult t = run_screening_trial(c, flow, walls, rule_);
+    TrialResult t;
+    try {
+      t = run_screening_trial(c, flow, walls, rule_);
+    } catch (const InputError& error) {
+      // The fibre cannot start here (touching a wall, outside the fluid).
+      std::string note = error.what();
+      for (char& ch : note)
+        if (ch == ',' || ch == '\n') ch = ' ';
+      return row + ",,invalid-start,,,,,,,," + note;
+    }
     std::string wall = t.wall;
     for (char& ch : wall)
       if (ch == ',') ch = ' ';
-    return row + fmt::format(",{},{},{},{},{},{},{},{},{}", t.height, to_string(t.outcome), t.time,
+    return row + fmt::format(",{},{},{},{},{},{},{},{},{},", t.height, to_string(t.outcome), t.time,
                              wall, t.rhs_evaluations, t.max_deflection_over_length,
                              t.end_state(0), t.end_state(1), t.end_state(2));
   }

@@ -94,7 +94,8 @@ TableRun::TableRun(const fs::path& folder, std::string table_name, std::string h
         if (previous.is_discarded() || !previous.contains("inputs"))
           throw InputError(
               fmt::format("{}: missing or unreadable: cannot resume", summary_path.string()));
-        if (previous["inputs"] != inputs)
+        // Compared as written: the summary holds the inputs as dumped.
+        if (previous["inputs"].dump() != nlohmann::ordered_json::parse(inputs.dump()).dump())
           throw InputError(fmt::format(
               "{}: the {} in this folder was run from other inputs: resume it with the same "
               "case file, or write to another folder",

@@ -11,6 +11,7 @@ add_executable(fibreflow_unit_tests
   test_flow_solver.cpp
   test_slot_flow.cpp
   test_contact.cpp
+  test_population.cpp
 )
 target_link_libraries(fibreflow_unit_tests PRIVATE fibreflow::core GTest::gtest_main
                       fibreflow_warnings fibreflow_sanitizers)
@@ -101,3 +102,10 @@ add_test(NAME cli.concurrent_runs_and_caches
 add_test(NAME cli.interrupts_and_full_disks
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/interrupts.sh $<TARGET_FILE:fibreflow>
                  ${data} ${work}/interrupts)
+add_test(NAME cli.population_threads_ranks_resume_and_sweeps
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/population.sh $<TARGET_FILE:fibreflow>
+                 ${data} ${work}/population)
+cli_test(population_without_table 2 "no \\[population\\] table"
+         population ${examples}/shear_rigid_straight.toml)
+cli_test(population_bad_distribution 2 "population_bad.toml:[0-9]+: \\[length\\] distribution: unknown value 'gamma'"
+         population ${data}/population_bad.toml)

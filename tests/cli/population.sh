@@ -1,0 +1,98 @@
+#!/usr/bin/env bash
+# population.sh FIBREFLOW DATA WORKDIR
+# Populations and sweeps (docs/population.md):
+#  (1) fibres.csv and passage.csv are byte-identical for 1, 2 and 3 threads,
+#      and for 2 MPI ranks (mpirun --oversubscribe; skipped without mpirun);
+#  (2) after SIGKILL, --resume runs only what is missing and the final files
+#      equal an uninterrupted run's, byte for byte; after SIGINT the summary
+#      says "interrupted" (exit 130) and --resume completes it the same way;
+#  (3) an existing population folder is refused without --resume (4), and
+#      --resume with other inputs is refused (2);
+#  (4) a sweep's sweep.csv is the same for 1 and 2 threads and after a resume.
+set -uo pipefail
+fibreflow=$1 data=$2 work=$3
+case "$work" in /*/cli-work/*) ;; *) echo "population.sh: refusing work folder $work" >&2; exit 90 ;; esac
+rm -rf "$work" && mkdir -p "$work" && cd "$work" || exit 90
+fail() { echo "population.sh: $*" >&2; exit 1; }
+same() {  # FOLDER_A FOLDER_B FILE...
+  local a=$1 b=$2; shift 2
+  for f in "$@"; do cmp -s "$a/$f" "$b/$f" || fail "$a/$f and $b/$f differ"; done
+}
+status_of() { /usr/bin/python3 -c "import json,sys; print(json.load(open(sys.argv[1]))['status'])" "$1"; }
+
+cp "$data/population_lengths.csv" .
+cp "$data/population_small.toml" small.toml
+sed 's/^count = 48/count = 400/' small.toml > large.toml
+
+# ---- (1) threads and ranks -----------------------------------------------------
+for t in 1 2 3; do
+  "$fibreflow" population small.toml -o "threads_$t" --threads $t -q || fail "--threads $t failed"
+  [ "$(status_of "threads_$t/summary.json")" = completed ] || fail "--threads $t: not completed"
+done
+[ "$(($(wc -l < threads_1/fibres.csv) - 1))" = 48 ] || fail "fibres.csv does not hold 48 fibres"
+same threads_1 threads_2 fibres.csv passage.csv
+same threads_1 threads_3 fibres.csv passage.csv
+echo "(1a) 48 fibres: fibres.csv and passage.csv identical for 1, 2 and 3 threads"
+if command -v mpirun > /dev/null; then
+  # OpenMPI's own allocations are not the project's: no leak report for them.
+  ASAN_OPTIONS="${ASAN_OPTIONS:-}:detect_leaks=0" OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 \
+    mpirun --oversubscribe -np 2 "$fibreflow" population small.toml -o ranks_2 --threads 1 -q ||
+    fail "mpirun -np 2 failed"
+  grep -q '"ranks": 2' ranks_2/summary.json || fail "the MPI run did not use 2 ranks"
+  same threads_1 ranks_2 fibres.csv passage.csv
+  echo "(1b) 2 MPI ranks: identical to one process"
+else
+  echo "(1b) skipped: no mpirun on this machine"
+fi
+
+# ---- (2) kill, interrupt, resume -------------------------------------------------
+"$fibreflow" population large.toml -o whole -q || fail "the uninterrupted population failed"
+for signal in KILL INT; do
+  "$fibreflow" population large.toml -o "stopped_$signal" --threads 2 -q 2> "stopped_$signal.err" &
+  pid=$!
+  for _ in $(seq 400); do
+    [ -f "stopped_$signal/fibres.csv" ] && [ "$(wc -l < "stopped_$signal/fibres.csv")" -gt 20 ] && break
+    sleep 0.05
+  done
+  kill -$signal $pid
+  wait $pid
+  status=$?
+  expected=137; [ $signal = INT ] && expected=130
+  [ $status = $expected ] || fail "SIG$signal: exit $status, expected $expected"
+  rows=$(($(wc -l < "stopped_$signal/fibres.csv") - 1))
+  [ "$rows" -lt 400 ] || fail "SIG$signal: the population finished before the signal"
+  if [ $signal = INT ]; then
+    [ "$(status_of stopped_INT/summary.json)" = interrupted ] || fail "SIGINT: summary not 'interrupted'"
+    grep -q "after $rows of 400 fibres" stopped_INT.err || fail "SIGINT: message: $(cat stopped_INT.err)"
+  else
+    [ "$(status_of stopped_KILL/summary.json)" = running ] || fail "SIGKILL: summary not 'running'"
+  fi
+  [ ! -e "stopped_$signal/passage.csv" ] || fail "SIG$signal: passage.csv written for an unfinished population"
+  "$fibreflow" population large.toml -o "stopped_$signal" --resume -q || fail "SIG$signal: --resume failed"
+  grep -q "\"resumed_from\": $rows," "stopped_$signal/summary.json" || fail "SIG$signal: the summary does not say it resumed from $rows"
+  same whole "stopped_$signal" fibres.csv passage.csv
+  echo "(2) SIG$signal after $rows of 400 fibres: --resume ran the rest, files identical to an uninterrupted run"
+done
+
+# ---- (3) refusals -------------------------------------------------------------------
+"$fibreflow" population large.toml -o whole -q 2> refused.err
+[ $? = 4 ] || fail "an existing population folder was not refused"
+grep -q "use --resume" refused.err || fail "the refusal does not mention --resume: $(cat refused.err)"
+sed 's/^seed = 7/seed = 8/' large.toml > other.toml
+"$fibreflow" population other.toml -o whole --resume -q 2> other.err
+[ $? = 2 ] || fail "--resume with other inputs was not refused"
+grep -q "run from other inputs" other.err || fail "message: $(cat other.err)"
+same whole stopped_KILL fibres.csv passage.csv
+echo "(3) an existing folder refused without --resume; --resume with another seed refused"
+
+# ---- (4) sweeps ------------------------------------------------------------------------
+"$fibreflow" sweep "$data/sweep_small.toml" -o sweep_1 --threads 1 -q || fail "sweep, 1 thread"
+"$fibreflow" sweep "$data/sweep_small.toml" -o sweep_2 --threads 2 -q || fail "sweep, 2 threads"
+[ "$(($(wc -l < sweep_1/sweep.csv) - 1))" = 6 ] || fail "sweep.csv does not hold 6 points"
+same sweep_1 sweep_2 sweep.csv
+head -4 sweep_1/sweep.csv > cut && mkdir sweep_r && mv cut sweep_r/sweep.csv && cp sweep_1/summary.json sweep_r/
+"$fibreflow" sweep "$data/sweep_small.toml" -o sweep_r --resume -q || fail "sweep --resume"
+same sweep_1 sweep_r sweep.csv
+grep -q '"resumed_from": 3,' sweep_r/summary.json || fail "the sweep did not resume from point 3"
+echo "(4) sweep: identical for 1 and 2 threads and after a resume from point 3"
+echo "population.sh: all checks passed"

@@ -1,0 +1,203 @@
+// Populations: counter-based draws, distributions, curl index, the feed's
+// flux weighting, Wilson intervals and the passage ratio's definition.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <numbers>
+#include <string>
+
+#include "fibreflow/case_file.hpp"
+#include "fibreflow/population.hpp"
+#include "fibreflow/random.hpp"
+
+namespace fibreflow {
+namespace {
+
+constexpr double pi = std::numbers::pi;
+
+TEST(CounterRandom, DrawsArePureFunctionsOfSeedIndexStreamAndAttempt) {
+  const CounterRandom a(42, 7), b(42, 7), c(42, 8), d(43, 7);
+  EXPECT_EQ(a.uniform(3, 1), b.uniform(3, 1));
+  EXPECT_NE(a.uniform(3, 1), c.uniform(3, 1));
+  EXPECT_NE(a.uniform(3, 1), d.uniform(3, 1));
+  EXPECT_NE(a.uniform(3, 1), a.uniform(4, 1));
+  EXPECT_NE(a.uniform(3, 1), a.uniform(3, 2));
+}
+
+TEST(CounterRandom, UniformAndNormalMomentsMatchWithinFiveStandardErrors) {
+  // N = 200 000: the mean of U(0,1) has standard error sqrt(1/12/N) = 6.5e-4,
+  // of N(0,1) 2.2e-3; the variance of N(0,1) about sqrt(2/N) = 3.2e-3.
+  const int n = 200000;
+  double su = 0, sn = 0, sn2 = 0;
+  for (int i = 0; i < n; ++i) {
+    const CounterRandom r(1, static_cast<std::uint64_t>(i));
+    const double u = r.uniform(0), z = r.normal(1);
+    ASSERT_GT(u, 0.0);
+    ASSERT_LT(u, 1.0);
+    su += u;
+    sn += z;
+    sn2 += z * z;
+  }
+  EXPECT_NEAR(su / n, 0.5, 5 * 6.5e-4);
+  EXPECT_NEAR(sn / n, 0.0, 5 * 2.2e-3);
+  EXPECT_NEAR(sn2 / n - (sn / n) * (sn / n), 1.0, 5 * 3.2e-3);
+}
+
+TEST(Distribution, LogNormalHasTheRequestedMeanAndSpread) {
+  Distribution d;
+  d.kind = Distribution::Kind::lognormal;
+  d.mean = 2.0e-3;
+  d.sd = 0.8e-3;
+  d.min = 0.0;
+  const int n = 100000;
+  double s = 0, s2 = 0;
+  for (int i = 0; i < n; ++i) {
+    const double x = d.sample(CounterRandom(9, static_cast<std::uint64_t>(i)), 0);
+    s += x;
+    s2 += x * x;
+  }
+  const double mean = s / n, sd = std::sqrt(s2 / n - mean * mean);
+  // Standard error of the mean sd/sqrt(N) = 2.5e-6 m; of the sd about 2 %
+  // of its 5 standard errors for this skewed law.
+  EXPECT_NEAR(mean, 2.0e-3, 5 * 2.5e-6);
+  EXPECT_NEAR(sd, 0.8e-3, 0.02 * 0.8e-3);
+}
+
+TEST(Distribution, TruncatedNormalStaysWithinItsBounds) {
+  Distribution d;
+  d.kind = Distribution::Kind::normal;
+  d.mean = 1.0;
+  d.sd = 1.0;
+  d.min = 0.5;
+  d.max = 1.2;
+  for (int i = 0; i < 5000; ++i) {
+    const double x = d.sample(CounterRandom(3, static_cast<std::uint64_t>(i)), 2);
+    ASSERT_GT(x, 0.5);
+    ASSERT_LT(x, 1.2);
+  }
+}
+
+TEST(Distribution, MeasuredClassesAreDrawnInProportionToTheirCounts) {
+  Distribution d;
+  d.kind = Distribution::Kind::table;
+  d.lower = {0.5e-3, 1.0e-3, 2.0e-3};
+  d.upper = {1.0e-3, 2.0e-3, 4.0e-3};
+  d.weight = {1.0, 3.0, 0.0};  // an empty class is never drawn
+  const int n = 40000;
+  int in_first = 0;
+  for (int i = 0; i < n; ++i) {
+    const double x = d.sample(CounterRandom(5, static_cast<std::uint64_t>(i)), 0);
+    ASSERT_GE(x, 0.5e-3);
+    ASSERT_LT(x, 2.0e-3);
+    in_first += x < 1.0e-3;
+  }
+  // Binomial: p = 1/4, standard error sqrt(p (1 - p) / N) = 2.2e-3.
+  EXPECT_NEAR(static_cast<double>(in_first) / n, 0.25, 5 * 2.2e-3);
+}
+
+TEST(CurlIndex, CircularArcFormulaAndInverse) {
+  // L / chord - 1 = (alpha/2) / sin(alpha/2) - 1.
+  EXPECT_NEAR(curl_index_of_arc(pi / 3), (pi / 6) / 0.5 - 1.0, 1e-15);
+  EXPECT_NEAR(curl_index_of_arc(pi), pi / 2 - 1.0, 1e-15);
+  EXPECT_NEAR(curl_index_of_arc(1e-6), 1e-12 / 24, 1e-20);  // small-angle series
+  for (double alpha : {0.0, 1e-3, 0.3, 1.0, 2.5, pi})
+    EXPECT_NEAR(arc_angle_of_curl_index(curl_index_of_arc(alpha)), alpha, 1e-9);
+}
+
+TEST(Wilson, IntervalsMatchTheClosedForm) {
+  // Wilson 95 % intervals: 0 of 10 -> [0, 0.2775]; 5 of 10 -> [0.2366, 0.7634].
+  auto [a0, b0] = wilson_interval(0, 10);
+  EXPECT_NEAR(a0, 0.0, 1e-12);
+  EXPECT_NEAR(b0, 0.27753, 1e-4);
+  auto [a5, b5] = wilson_interval(5, 10);
+  EXPECT_NEAR(a5, 0.23659, 1e-4);
+  EXPECT_NEAR(b5, 0.76341, 1e-4);
+}
+
+TEST(Passage, RatioIsTheEnteringFractionOverTheFluxFraction) {
+  // 100 fed, 20 enter, the slot takes 20 % of the band's flux: P = 1.
+  std::vector<std::vector<std::string>> rows;
+  for (int i = 0; i < 100; ++i) {
+    std::vector<std::string> row(16, "0");
+    row[1] = "0.002";
+    row[3] = "0.01";
+    row[4] = "1e-12";
+    row[10] = i < 20 ? "enters" : (i < 90 ? "passes" : "out-of-time");
+    rows.push_back(row);
+  }
+  PopulationSpec spec;
+  const std::vector<PassageRow> table = passage_table(rows, spec, 0.2);
+  ASSERT_EQ(table.size(), 1u);  // nothing varies: the "all" row only
+  EXPECT_EQ(table[0].fed, 100);
+  EXPECT_EQ(table[0].entered, 20);
+  EXPECT_EQ(table[0].not_entered, 70);
+  EXPECT_EQ(table[0].undecided, 10);
+  EXPECT_DOUBLE_EQ(table[0].ratio, 1.0);
+  const auto [low, high] = wilson_interval(20, 100);
+  EXPECT_DOUBLE_EQ(table[0].ratio_low, low / 0.2);
+  EXPECT_DOUBLE_EQ(table[0].ratio_high, high / 0.2);
+}
+
+const char* feed_case = R"([fibre]
+length = 0.01e-3
+diameter = 1.0e-6
+bending_stiffness = 1.0e-12
+modes = 1
+[flow]
+type = "slot-channel"
+fine_spacing = 0.05e-3
+coarse_spacing = 0.2e-3
+cache_file = ""
+[initial]
+midpoint = [-10.25e-3, 1.0e-3]
+[integrator]
+end_time = 0.01
+[population]
+count = 6000
+[population.feed]
+heights = "HEIGHTS"
+)";
+
+TEST(Population, FluxWeightedHeightsFollowTheDevelopedProfile) {
+  // Upstream of the slot the inflow is developed: u ~ y (H - y), so
+  // flux-weighted heights have mean H/2 and variance H^2/20 (uniform ones
+  // H^2/12). Short fibres (L = H/200) are depleted near the walls by under
+  // 1 % of the variance. N = 6000: standard error of the mean about
+  // H/sqrt(20 N) = 0.0065 H; of the variance at most 1.2 % (uniform), so
+  // 7 % is five standard errors and the depletion.
+  const double H = 2.0e-3;
+  for (const std::string heights : {"flux", "uniform"}) {
+    std::string text = feed_case;
+    text.replace(text.find("HEIGHTS"), 7, heights);
+    const CaseDescription c = read_case_text(text, "feed.toml");
+    const Population population(c, read_population_spec(c));
+    double s = 0, s2 = 0;
+    const int n = 6000;
+    for (long i = 0; i < n; ++i) {
+      FibreDraw draw;
+      population.fibre_case(i, draw);
+      s += draw.start_height;
+      s2 += draw.start_height * draw.start_height;
+    }
+    const double mean = s / n, variance = s2 / n - mean * mean;
+    const double expected_variance = heights == "flux" ? H * H / 20 : H * H / 12;
+    EXPECT_NEAR(mean, H / 2, 5 * 0.0065 * H) << heights;
+    EXPECT_NEAR(variance / expected_variance, 1.0, 0.07) << heights;
+  }
+}
+
+TEST(Population, AFibreRowDoesNotDependOnTheOrderFibresAreRun) {
+  std::string text = feed_case;
+  text.replace(text.find("HEIGHTS"), 7, "flux");
+  const CaseDescription c = read_case_text(text, "feed.toml");
+  const Population population(c, read_population_spec(c));
+  std::vector<std::string> forward, backward(4);
+  for (long i = 0; i < 4; ++i) forward.push_back(population.run_fibre(i));
+  for (long i = 3; i >= 0; --i) backward[static_cast<std::size_t>(i)] = population.run_fibre(i);
+  EXPECT_EQ(forward, backward);
+}
+
+}  // namespace
+}  // namespace fibreflow
