@@ -12,9 +12,12 @@ add_executable(fibreflow_unit_tests
   test_slot_flow.cpp
   test_contact.cpp
   test_population.cpp
+  test_openfoam_sample.cpp
 )
 target_link_libraries(fibreflow_unit_tests PRIVATE fibreflow::core GTest::gtest_main
                       fibreflow_warnings fibreflow_sanitizers)
+target_compile_definitions(fibreflow_unit_tests PRIVATE
+                           FIBREFLOW_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
 gtest_discover_tests(fibreflow_unit_tests DISCOVERY_TIMEOUT 60)
 
 # ---- command line: exit statuses and messages (docs/cli.md) ----------------
