@@ -464,6 +464,9 @@ CaseDescription detail::read_case_table(const toml::table& root, const std::stri
     TableReader defaults(empty, "contact", source_name, contact_echo);
     TableReader& in = contact_in ? *contact_in : defaults;
     c.contact.rule = in.choice("rule", {"first-contact", "continued"}, "first-contact");
+    c.contact.height_reference =
+        in.choice("height_reference", {"midpoint", "lowest", "centroid", "leading-end"},
+                  "midpoint");
     if (c.flow.type == "slot-channel") {
       c.contact.entry_depth = in.positive_or("entry_depth", 0.5 * c.flow.slot.slot_depth);
       if (c.contact.entry_depth > c.flow.slot.slot_depth)

@@ -470,8 +470,11 @@ CaseDescription Population::fibre_case(long index, FibreDraw& draw) const {
                            : spec_.orientation;
     draw.start_x = spec_.start_x;
     q(0) = draw.start_x;
-    q(1) = entrance_y_ + draw.start_height;
+    q(1) = 0.0;
     q(2) = draw.orientation;
+    // The drawn height is the reference point's (ContactSpec::height_reference).
+    q(1) = entrance_y_ + draw.start_height -
+           reference_height(*model, q, 0.0, c.contact.height_reference);
     draw.placement_draws = static_cast<int>(attempt) + 1;
     if (!(all_walls.clearance(q).value > 0.0)) continue;
     if (gridded) {

@@ -127,6 +127,80 @@ nlohmann::ordered_json ContactWatch::to_json(double end_time) const {
   return json;
 }
 
+namespace {
+
+double reference_offset(const FibreModel& model, const Eigen::VectorXd& q,
+                        const std::string& reference) {
+  if (reference == "midpoint") return q(1);
+  if (reference == "centroid") return model.centroid(q).y();
+  const double L = model.length();
+  if (reference == "leading-end") {
+    const Vec2 a = model.point(q, -0.5 * L), b = model.point(q, 0.5 * L);
+    return a.x() >= b.x() ? a.y() : b.y();
+  }
+  if (reference == "lowest") {
+    double lowest = HUGE_VAL;
+    for (int k = 0; k <= 256; ++k) lowest = std::min(lowest, model.point(q, L * (k / 256.0 - 0.5)).y());
+    return lowest;
+  }
+  throw InputError(fmt::format(
+      "unknown starting-height reference '{}' (expected midpoint, lowest, centroid or "
+      "leading-end)",
+      reference));
+}
+
+}  // namespace
+
+double reference_height(const FibreModel& model, const Eigen::VectorXd& q, double entrance_y,
+                        const std::string& reference) {
+  return reference_offset(model, q, reference) - entrance_y;
+}
+
+double midpoint_y_for_height(const CaseDescription& c, double entrance_y, double height,
+                             const std::string& reference) {
+  const auto model = make_fibre_model(c);
+  Eigen::VectorXd q = initial_state(c);
+  q(1) = 0.0;
+  q.tail(q.size() - 3).setZero();  // undeflected
+  return entrance_y + height - reference_offset(*model, q, reference);
+}
+
+double lowest_fitting_height(const CaseDescription& c, const FlowField& flow,
+                             const std::string& reference) {
+  const Walls walls = make_walls(c, flow);
+  const std::optional<ScreenGeometry> screen = screen_geometry(walls);
+  if (!screen)
+    throw InputError(fmt::format("{}: starting heights need a screen", c.source.string()));
+  const auto model = make_fibre_model(c);
+  const ContactMonitor monitor(model, walls);
+  Eigen::VectorXd q = initial_state(c);
+  const double top = c.flow.type == "slot-channel" ? c.flow.slot.channel_height : 10.0 * c.fibre.length;
+  auto clear = [&](double height) {
+    q(1) = midpoint_y_for_height(c, screen->entrance_y, height, reference);
+    return monitor.clearance(q).value > 0.0;
+  };
+  // With its lowest point on the slotted wall's level the fibre touches it;
+  // somewhat higher it clears every wall: bisection between the two.
+  q(1) = 0.0;
+  q.tail(q.size() - 3).setZero();
+  double low = reference_offset(*model, q, reference) - reference_offset(*model, q, "lowest");
+  q = initial_state(c);
+  double high = low + 0.5 * c.fibre.diameter * (1.0 + 1e-6);
+  while (!clear(high)) {
+    high += std::max(high - low, 1e-9);
+    if (high > top)
+      throw InputError(fmt::format(
+          "{}: the fibre fits at no starting height below {:g} m at its initial x and "
+          "orientation",
+          c.source.string(), top));
+  }
+  for (int k = 0; k < 100 && high - low > 1e-12 * top; ++k) {
+    const double mid = 0.5 * (low + high);
+    (clear(mid) ? high : low) = mid;
+  }
+  return high;
+}
+
 TrialResult run_contact_trial(const CaseDescription& description, FlowPtr flow, double height,
                               const std::string& rule) {
   CaseDescription c = description;
@@ -138,7 +212,8 @@ TrialResult run_contact_trial(const CaseDescription& description, FlowPtr flow, 
         fmt::format("{}: critical heights need a screen: a slot-channel flow, or [walls] with a "
                     "slot-downstream wall",
                     description.source.string()));
-  c.initial.placement(1) = screen->entrance_y + height;
+  c.initial.placement(1) =
+      midpoint_y_for_height(c, screen->entrance_y, height, c.contact.height_reference);
   try {
     TrialResult result = run_screening_trial(c, std::move(flow), std::move(walls), rule);
     result.height = height;
@@ -161,7 +236,8 @@ TrialResult run_screening_trial(const CaseDescription& c, FlowPtr flow, Walls wa
   WatchOnly observer(watch, system);
   TrialResult result;
   if (const std::optional<ScreenGeometry> screen = screen_geometry(watch.walls()))
-    result.height = c.initial.placement(1) - screen->entrance_y;
+    result.height = reference_height(*model, start_state, screen->entrance_y,
+                                     c.contact.height_reference);
   IntegrationStats stats;
   auto max_deflection = [&]() {
     const Eigen::VectorXd q = system.to_physical(y);

@@ -112,3 +112,7 @@ cli_test(population_without_table 2 "no \\[population\\] table"
          population ${examples}/shear_rigid_straight.toml)
 cli_test(population_bad_distribution 2 "population_bad.toml:[0-9]+: \\[length\\] distribution: unknown value 'gamma'"
          population ${data}/population_bad.toml)
+# The default low end of hfcrit is the lowest height at which the fibre
+# fits: for a curled fibre, ends down, it lies a sagitta above the wall.
+cli_test(hfcrit_arc_default_bracket 0 "scan of 8 heights in \\[1\\.53e-05, 0\\.001\\] m.*height of the lowest"
+         hfcrit ${data}/slot_coarse_arc.toml --reference lowest --scan 8 --tolerance 1e-5)

@@ -217,6 +217,44 @@ TEST(CriticalHeight, ContinuedRuleDecidesLikeTheFirstContactForAStiffStraightFib
   }
 }
 
+TEST(CriticalHeight, ReferencePointsFollowTheArcsGeometry) {
+  // The 30 deg kraft arc (L = 3.6 mm, r = 6.875 mm), ends toward the wall
+  // (phi = 180 deg): its ends lie a sagitta r (1 - cos(alpha/2)) below the
+  // midpoint, its centroid r (1 - sin(alpha/2) / (alpha/2)) below it.
+  const double L = 3.6e-3, r = 6.875e-3, half = 0.5 * L / r;
+  const double sagitta = r * (1.0 - std::cos(half));
+  const double centroid_drop = r * (1.0 - std::sin(half) / half);
+  const CaseDescription c = read_case_text(slot_case(L, 4.4e-12, r), "curled.toml");
+  const double H = 0.4e-3;
+  EXPECT_NEAR(midpoint_y_for_height(c, 0.0, H, "midpoint"), H, 1e-15);
+  EXPECT_NEAR(midpoint_y_for_height(c, 0.0, H, "lowest"), H + sagitta, 1e-12);
+  EXPECT_NEAR(midpoint_y_for_height(c, 0.0, H, "leading-end"), H + sagitta, 1e-12);
+  EXPECT_NEAR(midpoint_y_for_height(c, 0.0, H, "centroid"), H + centroid_drop, 1e-12);
+  // hfcrit's default low end: the lowest height at which the fibre, radius
+  // included, clears the slotted wall: d/2 above it for its lowest point.
+  const FlowPtr flow = make_flow(c.flow);
+  EXPECT_NEAR(lowest_fitting_height(c, *flow, "lowest"), 0.5 * c.fibre.diameter, 1e-9);
+  EXPECT_NEAR(lowest_fitting_height(c, *flow, "midpoint"), sagitta + 0.5 * c.fibre.diameter,
+              1e-9);
+}
+
+TEST(CriticalHeight, ShorterOrMoreFlexibleStraightFibresEnterFromHigher) {
+  // Lawryshyn's result for straight fibres, which the thesis cites: shorter
+  // or more flexible fibres have higher H_fcrit. On the default grid the
+  // model gives 0.398 mm at L = 1 mm against 0.208 mm at 4 mm (EI = 1e-11
+  // N m^2), and at L = 4 mm 0.270 mm at EI = 1e-12 against 0.192 mm at 1e-9
+  // (docs/slot.md); asserted here on a coarser grid with margins of a third
+  // of those differences, far above the 5 um bisection tolerance.
+  auto hfcrit = [](double length, double stiffness) {
+    const CaseDescription c = read_case_text(slot_case(length, stiffness, 0.0), "straight.toml");
+    return find_critical_height(c, 0.05e-3, 1.0e-3, 5e-6, 12).critical_height;
+  };
+  const double short_fibre = hfcrit(1.0e-3, 1e-11), long_fibre = hfcrit(4.0e-3, 1e-11);
+  EXPECT_GT(short_fibre, 1.3 * long_fibre) << short_fibre << " " << long_fibre;
+  const double flexible = hfcrit(4.0e-3, 1e-12), stiff = hfcrit(4.0e-3, 1e-9);
+  EXPECT_GT(flexible, 1.12 * stiff) << flexible << " " << stiff;
+}
+
 TEST(CriticalHeight, StartInsideAWallIsRefused) {
   // The 30 deg kraft arc, ends down, sags 0.23 mm: from H_f = 0.1 mm its
   // ends would start inside the slotted wall.

@@ -8,6 +8,8 @@
 #include <cstdio>
 #include <exception>
 #include <new>
+#include <numbers>
+#include <vector>
 #include <filesystem>
 #include <optional>
 #include <string>
@@ -21,6 +23,7 @@
 #include "fibreflow/screening.hpp"
 #include "fibreflow/simulation.hpp"
 #include "fibreflow/sweep.hpp"
+#include "fibreflow/walls.hpp"
 #include "fibreflow/version.hpp"
 
 namespace fs = std::filesystem;
@@ -33,14 +36,46 @@ int report_error(const fibreflow::Error& error) {
   return static_cast<int>(error.status());
 }
 
+/// The slotted wall's level of a case with a screen (0 without one).
+double entrance_level(const fibreflow::CaseDescription& c) {
+  if (c.flow.type == "slot-channel" || c.walls.segments.empty()) return 0.0;
+  const auto screen = fibreflow::screen_geometry(
+      fibreflow::walls_from_segments(c.walls.segments, c.walls.outlet_x));
+  return screen ? screen->entrance_y : 0.0;
+}
+
+/// The command line's conventions put into the case: the starting height's
+/// reference point and which way an arc's ends face.
+void apply_conventions(fibreflow::CaseDescription& c, const std::string& reference,
+                       const std::string& ends) {
+  if (!reference.empty()) {
+    c.contact.height_reference = reference;
+    c.echo["contact"]["height_reference"] = reference;
+  }
+  if (!ends.empty()) {
+    // The arc horizontal, its centre of curvature below the midpoint (ends
+    // toward the slotted wall, phi = 180 deg) or above it (away, phi = 0).
+    c.initial.placement(2) = ends == "toward" ? std::numbers::pi : 0.0;
+    c.echo["initial"]["placement"][2] = c.initial.placement(2);
+    c.echo["initial"]["arc_ends"] = ends;
+  }
+}
+
 int run_command(const std::string& case_path, std::string output, bool force, bool quiet,
-                const std::optional<double>& start_height) {
+                const std::optional<double>& start_height, const std::string& reference,
+                const std::string& ends) {
   fibreflow::CaseDescription description = fibreflow::read_case_file(case_path);
+  apply_conventions(description, reference, ends);
   if (start_height) {
-    // H_f studies: the same case released from another height.
-    description.initial.placement(1) = *start_height;
-    description.echo["initial"]["placement"][1] = *start_height;
+    // H_f studies: the same case released from another height, of the
+    // reference point above the slotted wall.
+    const double y = fibreflow::midpoint_y_for_height(description, entrance_level(description),
+                                                      *start_height,
+                                                      description.contact.height_reference);
+    description.initial.placement(1) = y;
+    description.echo["initial"]["placement"][1] = y;
     description.echo["initial"]["start_height_override"] = *start_height;
+    description.echo["initial"]["start_height_reference"] = description.contact.height_reference;
   }
   if (output.empty()) output = fs::path(case_path).stem().string() + ".out";
   fibreflow::RunOptions options;
@@ -65,10 +100,24 @@ int run_command(const std::string& case_path, std::string output, bool force, bo
   return 0;
 }
 
-int hfcrit_command(const std::string& case_path, double low, double high, double tolerance,
-                   int scan_points, std::string rule, const std::string& output) {
-  const fibreflow::CaseDescription description = fibreflow::read_case_file(case_path);
+int hfcrit_command(const std::string& case_path, std::optional<double> low_given, double high,
+                   double tolerance, int scan_points, std::string rule, const std::string& output,
+                   const std::string& reference, const std::string& ends) {
+  fibreflow::CaseDescription description = fibreflow::read_case_file(case_path);
+  apply_conventions(description, reference, ends);
   if (rule.empty()) rule = description.contact.rule;
+  // The default low end: the lowest height at which the fibre fits (radius
+  // included), whatever the reference point, plus 1 % of its diameter.
+  fibreflow::FlowPtr flow;
+  double low = 0.0;
+  if (low_given) {
+    low = *low_given;
+  } else {
+    flow = fibreflow::make_flow(description.flow);
+    low = fibreflow::lowest_fitting_height(description, *flow,
+                                           description.contact.height_reference) +
+          0.01 * description.fibre.diameter;
+  }
   fibreflow::check_critical_height_search(low, high, tolerance, scan_points);
   // Claim the output folder before the search, not after it: an unwritable
   // one, or one another run holds, is refused before any trial.
@@ -76,8 +125,9 @@ int hfcrit_command(const std::string& case_path, double low, double high, double
   if (!output.empty()) claim.emplace(output, /*allow_existing=*/true);
   fmt::print(
       "fibreflow: H_fcrit of '{}': scan of {} heights in [{:g}, {:g}] m, then bisection to {:g} m "
-      "({} rule)\n",
-      description.name, scan_points, low, high, tolerance, rule);
+      "({} rule; height of the {} above the slotted wall)\n",
+      description.name, scan_points, low, high, tolerance, rule,
+      description.contact.height_reference);
   fmt::print("{:>6} {:>14} {:>12} {:>14} {:>26}\n", "trial", "H_f (m)", "outcome", "time (s)",
              "wall");
   // hfcrit.json is rewritten after every trial ("running"), so a search
@@ -85,6 +135,8 @@ int hfcrit_command(const std::string& case_path, double low, double high, double
   nlohmann::ordered_json json;
   json["case"] = description.name;
   json["rule"] = rule;
+  json["height_reference"] = description.contact.height_reference;
+  json["orientation_deg"] = description.initial.placement(2) * 180.0 / std::numbers::pi;
   json["status"] = "running";
   json["low_m"] = low;
   json["high_m"] = high;
@@ -111,7 +163,7 @@ int hfcrit_command(const std::string& case_path, double low, double high, double
                                     {"rhs_evaluations", t.rhs_evaluations}});
           save();
         },
-        rule);
+        rule, flow);
   } catch (const fibreflow::Interrupted& interrupt) {
     json["status"] = "interrupted";
     json["reason"] = interrupt.what();
@@ -225,16 +277,28 @@ int main(int argc, char** argv) {
       },
       "FINITE");
   run->add_option("--start-height", start_height,
-                  "Replace the initial midpoint height Y (m), for slot studies")
+                  "Start with the reference point (--reference) this far above the slotted "
+                  "wall (m), for slot studies")
       ->check(finite);
+  std::string reference, ends;
+  const std::vector<std::string> references = {"midpoint", "lowest", "centroid", "leading-end"};
+  run->add_option("--reference", reference,
+                  "Starting height's reference point (default: the case's [contact] "
+                  "height_reference, midpoint)")
+      ->check(CLI::IsMember(references));
+  run->add_option("--ends", ends, "An arc's ends toward or away from the slotted wall")
+      ->check(CLI::IsMember({"toward", "away"}));
 
-  double low = 0.05e-3, high = 1.0e-3, tolerance = 1e-6;
+  std::optional<double> low;
+  double high = 1.0e-3, tolerance = 1e-6;
   int scan_points = 12;
   std::string hfcrit_output;
   CLI::App* hfcrit =
       app.add_subcommand("hfcrit", "Critical starting height H_fcrit of a slot case");
   hfcrit->add_option("case", case_path, "Case file (TOML) with a slot-channel flow")->required();
-  hfcrit->add_option("--low", low, "Lowest H_f tried, must enter (m)")->capture_default_str();
+  hfcrit->add_option("--low", low,
+                     "Lowest H_f tried, must enter (m; default: the lowest at which it fits)")
+      ->check(finite);
   hfcrit->add_option("--high", high, "Highest H_f tried, must not enter (m)")
       ->capture_default_str();
   hfcrit->add_option("--tolerance", tolerance, "Bisection tolerance on H_f (m)")
@@ -247,6 +311,12 @@ int main(int argc, char** argv) {
                    "first-contact or continued (default: the case's [contact] rule)")
       ->check(CLI::IsMember({"first-contact", "continued"}));
   hfcrit->add_option("-o,--output", hfcrit_output, "Folder for hfcrit.json (optional)");
+  hfcrit->add_option("--reference", reference,
+                     "H_f's reference point (default: the case's [contact] height_reference, "
+                     "midpoint)")
+      ->check(CLI::IsMember(references));
+  hfcrit->add_option("--ends", ends, "An arc's ends toward or away from the slotted wall")
+      ->check(CLI::IsMember({"toward", "away"}));
 
   CLI::App* population =
       app.add_subcommand("population", "Screen a fibre population: passage ratio by class");
@@ -284,13 +354,14 @@ int main(int argc, char** argv) {
   fibreflow::install_interrupt_handlers();
   std::signal(SIGXFSZ, SIG_IGN);
   try {
-    if (*run) return run_command(case_path, output, force, quiet, start_height);
+    if (*run) return run_command(case_path, output, force, quiet, start_height, reference, ends);
     if (*check) return check_command(case_path);
     if (*population)
       return population_command(case_path, output, threads, resume, quiet, ranks);
     if (*sweep) return sweep_command(case_path, output, threads, resume, quiet, ranks);
     if (*hfcrit)
-      return hfcrit_command(case_path, low, high, tolerance, scan_points, rule, hfcrit_output);
+      return hfcrit_command(case_path, low, high, tolerance, scan_points, rule, hfcrit_output,
+                            reference, ends);
   } catch (const fibreflow::Error& error) {
     const int status = report_error(error);
     // Under MPI, an error on one rank ends them all (the others may wait).

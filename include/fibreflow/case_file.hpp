@@ -78,6 +78,11 @@ struct ContactSpec {
                                // 0: half the slot's depth
   double pass_distance = 0.0;  // continued: rearmost point this far beyond the slot: passes (m)
   double approach_rate = 2.0e4;  // continued: k in g . qdot >= -k gap (1/s)
+  /// The point whose height above the slotted wall is the starting height
+  /// H_f (hfcrit, run --start-height, populations, sweeps): "midpoint" (of
+  /// the undeflected arc), "lowest" (the fibre's lowest centreline point),
+  /// "centroid" or "leading-end" (the downstream end).
+  std::string height_reference = "midpoint";
 };
 
 /// Walls given in the case ([walls]): for imported or analytic flows; the

@@ -53,8 +53,23 @@ class ContactWatch {
   std::shared_ptr<ContactConstraint> constraint_;
 };
 
+/// The midpoint height Y that puts the case's fibre's `reference` point
+/// (ContactSpec::height_reference) `height` above the slotted wall at
+/// `entrance_y`, the fibre undeflected at its initial orientation.
+double midpoint_y_for_height(const CaseDescription& description, double entrance_y, double height,
+                             const std::string& reference);
+/// The reference point's height above `entrance_y` of a placed fibre.
+double reference_height(const FibreModel& model, const Eigen::VectorXd& q, double entrance_y,
+                        const std::string& reference);
+/// The lowest starting height (of the reference point) at which the case's
+/// fibre, radius included, clears every wall at its initial x and
+/// orientation: hfcrit's default low end. Throws InputError if none below
+/// the channel's top does.
+double lowest_fitting_height(const CaseDescription& description, const FlowField& flow,
+                             const std::string& reference);
+
 struct TrialResult {
-  double height = 0.0;  // H_f: initial midpoint height above the slotted wall (m)
+  double height = 0.0;  // H_f: initial height of the reference point above the slotted wall (m)
   ContactOutcome outcome = ContactOutcome::out_of_time;
   double time = 0.0;  // contact (or end) time (s)
   std::string wall;
