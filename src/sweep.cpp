@@ -36,15 +36,19 @@ class Sweep {
     mode_ = in->choice("mode", {"trajectory", "hfcrit"}, "trajectory");
     rule_ = in->choice("rule", {"first-contact", "continued"}, c.contact.rule);
     if (mode_ == "hfcrit") {
-      low_ = in->positive_or("low", 0.05e-3);
-      high_ = in->positive_or("high", 1.0e-3);
+      // Absent: per point, the lowest height at which the fibre fits, and
+      // 1 mm or half the channel, whichever is lower.
+      low_ = in->maybe_number("low");
+      high_ = in->maybe_number("high");
+      if (!low_) in->echo("low", "lowest fitting height");
+      if (!high_) in->echo("high", "min(1 mm, channel_height / 2)");
       tolerance_ = in->positive_or("tolerance", 1e-6);
       const long scan = in->integer_or("scan", 12);
       if (scan < 2 || scan > 100000)
         in->fail("scan", fmt::format("must lie in [2, 100000], got {}", scan));
       scan_ = static_cast<int>(scan);
       try {
-        check_critical_height_search(low_, high_, tolerance_, scan_);
+        if (low_ && high_) check_critical_height_search(*low_, *high_, tolerance_, scan_);
       } catch (const InputError& error) {
         in->fail_table(error.what());
       }
@@ -117,7 +121,7 @@ class Sweep {
     std::string h = "index";
     for (const Parameter& p : parameters_) h += "," + (p.table.empty() ? p.key : p.table + "." + p.key);
     if (mode_ == "hfcrit")
-      return h + ",critical_height_m,lowest_passing_height_m,trials,note";
+      return h + ",height_reference,critical_height_m,lowest_passing_height_m,trials,note";
     return h +
            ",start_height_m,outcome,decision_time_s,wall,rhs_evaluations,"
            "max_deflection_over_length,end_X_m,end_Y_m,end_phi_rad,note";
@@ -136,17 +140,27 @@ class Sweep {
     for (std::size_t k = 0; k < parameters_.size(); ++k) row += "," + parameters_[k].printed[digits[k]];
     if (mode_ == "hfcrit") {
       try {
+        const double low = low_ ? *low_
+                                : lowest_fitting_height(c, *flow, c.contact.height_reference) +
+                                      0.01 * c.fibre.diameter;
+        const double high =
+            high_ ? *high_
+                  : std::min(1.0e-3, c.flow.type == "slot-channel"
+                                         ? 0.5 * c.flow.slot.channel_height
+                                         : 1.0e-3);
         const CriticalHeight h =
-            find_critical_height(c, low_, high_, tolerance_, scan_, {}, rule_, flow);
-        return row + fmt::format(",{},{},{},", h.critical_height, h.lowest_passing,
-                                 h.trials.size());
-      } catch (const InputError& error) {
-        // No bracket at this point (enters from nowhere, or from everywhere):
-        // a result of the sweep, not its end.
+            find_critical_height(c, low, high, tolerance_, scan_, {}, rule_, flow);
+        return row + fmt::format(",{},{},{},{},", c.contact.height_reference, h.critical_height,
+                                 h.lowest_passing, h.trials.size());
+      } catch (const Error& error) {
+        // No bracket at this point (enters from nowhere, or from everywhere),
+        // or a trial whose integration failed: a result of the sweep, not
+        // its end (interrupts still end it).
+        if (dynamic_cast<const Interrupted*>(&error)) throw;
         std::string note = error.what();
         for (char& ch : note)
           if (ch == ',' || ch == '\n') ch = ' ';
-        return row + ",,,," + note;
+        return row + "," + c.contact.height_reference + ",,,," + note;
       }
     }
     const Walls walls = make_walls(c, *flow);
@@ -159,6 +173,11 @@ class Sweep {
       for (char& ch : note)
         if (ch == ',' || ch == '\n') ch = ' ';
       return row + ",,invalid-start,,,,,,,," + note;
+    } catch (const NumericalFailure& error) {
+      std::string note = error.what();
+      for (char& ch : note)
+        if (ch == ',' || ch == '\n') ch = ' ';
+      return row + ",,failed,,,,,,,," + note;
     }
     std::string wall = t.wall;
     for (char& ch : wall)
@@ -206,7 +225,8 @@ class Sweep {
   toml::table root_;
   nlohmann::ordered_json echo_;
   std::string mode_, rule_;
-  double low_ = 0.0, high_ = 0.0, tolerance_ = 0.0;
+  std::optional<double> low_, high_;
+  double tolerance_ = 0.0;
   int scan_ = 12;
   std::vector<Parameter> parameters_;
   long points_ = 0;
