@@ -8,12 +8,14 @@ here=$(cd "$(dirname "$0")/.." && pwd)
 binary=${1:-$here/build/release/apps/fibreflow}
 out=${2:-$here/out/slot}
 [ -x "$binary" ] || { echo "reproduce_slot: no fibreflow binary at $binary (build first)" >&2; exit 2; }
-mkdir -p "$out/hfcrit" "$out/runs"
+mkdir -p "$out/hfcrit" "$out/hfcrit_lowest" "$out/runs"
 for name in nylon_straight nylon_arc30 kraft_straight kraft_arc30; do
   case_file="$here/examples/slot/$name.toml"
-  low=0.05e-3
-  case "$name" in *arc*) low=0.3e-3 ;; esac  # the arcs sag about 0.2 mm
-  "$binary" hfcrit "$case_file" --low "$low" --high 1.2e-3 --tolerance 1e-6 -o "$out/hfcrit/$name"
+  # The default low end: the lowest height at which the fibre fits. H_f of
+  # the midpoint (the default reference) and of the lowest point.
+  "$binary" hfcrit "$case_file" --high 1.2e-3 --tolerance 1e-6 -o "$out/hfcrit/$name"
+  "$binary" hfcrit "$case_file" --high 1.2e-3 --tolerance 1e-6 --reference lowest \
+    -o "$out/hfcrit_lowest/$name"
   critical=$(/usr/bin/python3 -c "import json,sys; print(json.load(open(sys.argv[1]))['critical_height_m'])" \
              "$out/hfcrit/$name/hfcrit.json")
   above=$(/usr/bin/python3 -c "import sys; print(float(sys.argv[1]) + 0.1e-3)" "$critical")

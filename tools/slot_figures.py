@@ -98,8 +98,11 @@ def trajectory_figure(run_dirs, titles, path):
         axes.set_ylim(-0.8, 1.2)
         axes.set_aspect("equal")
         outcome = summary.get("contact", {}).get("outcome", "?")
-        h = summary["inputs"]["initial"]["placement"][1]
-        axes.set_title(f"{title}: H_f = {h * 1e3:.3f} mm -> {outcome}", fontsize="medium")
+        initial = summary["inputs"]["initial"]
+        h = initial.get("start_height_override", initial["placement"][1])
+        reference = initial.get("start_height_reference", "midpoint")
+        axes.set_title(f"{title}: H_f = {h * 1e3:.3f} mm ({reference}) -> {outcome}",
+                       fontsize="medium")
         axes.set_xlabel("x (mm)")
         axes.set_ylabel("y (mm)")
         del end
@@ -116,8 +119,9 @@ def main(argv):
     flow_path, out = argv[1], argv[2]
     try:
         flow_figure(flow_path, out)
-        rows = ["| fibre | shape | L (mm) | EI (N m^2) | thesis H_fcrit (mm) | fibreflow H_fcrit (mm) | trials |",
-                "| --- | --- | --- | --- | --- | --- | --- |"]
+        rows = ["| fibre | shape | L (mm) | EI (N m^2) | thesis H_fcrit (mm) | fibreflow H_fcrit, midpoint (mm) | "
+                "fibreflow H_fcrit, lowest point (mm) | trials |",
+                "| --- | --- | --- | --- | --- | --- | --- | --- |"]
         ours = {}
         for name in ("nylon_straight", "nylon_arc30", "kraft_straight", "kraft_arc30"):
             with open(os.path.join(out, "hfcrit", name, "hfcrit.json")) as handle:
@@ -126,8 +130,11 @@ def main(argv):
             fibre = summary["inputs"]["fibre"]
             ours[name] = result["critical_height_m"] * 1e3
             fibre_name, shape = LABELS[name].split(", ")
+            lowest_path = os.path.join(out, "hfcrit_lowest", name, "hfcrit.json")
+            lowest = (f"{json.load(open(lowest_path))['critical_height_m'] * 1e3:.4f}"
+                      if os.path.exists(lowest_path) else "-")
             rows.append(f"| {fibre_name} | {shape} | {fibre['length'] * 1e3:.1f} | {fibre['bending_stiffness']:.3g} | "
-                        f"{THESIS[name]:.2f} | {ours[name]:.4f} | {len(result['trials'])} |")
+                        f"{THESIS[name]:.2f} | {ours[name]:.4f} | {lowest} | {len(result['trials'])} |")
         rows.append("")
         for fibre in ("nylon", "kraft"):
             thesis_gain = THESIS[f"{fibre}_arc30"] / THESIS[f"{fibre}_straight"] - 1
