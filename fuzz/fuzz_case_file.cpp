@@ -4,7 +4,8 @@
 // fibreflow::InputError. Anything else -- another exception (it escapes and
 // aborts), a crash, a hang, a leak or a sanitizer report -- is a bug. The
 // reader never reads or solves a flow (slot-channel and gridded cases only
-// record paths), so no file I/O or flow solve happens here.
+// record paths), so no flow solve happens here; the only file read is a
+// population's class table, which must be a regular file under 16 MiB.
 #include <cstddef>
 #include <cstdint>
 #include <cstdio>
@@ -13,6 +14,8 @@
 
 #include "fibreflow/case_file.hpp"
 #include "fibreflow/errors.hpp"
+#include "fibreflow/population.hpp"
+#include "fibreflow/sweep.hpp"
 
 namespace {
 
@@ -48,6 +51,13 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   try {
     const fibreflow::CaseDescription c = fibreflow::read_case_text(text, "fuzz/case.toml");
     check(c);
+    // The tables read by their own commands, on the same text.
+    if (c.has_population) {
+      const fibreflow::PopulationSpec spec = fibreflow::read_population_spec(c);
+      if (spec.count < 1) broken("a population of at least one fibre");
+      if (spec.echo.dump(2).empty()) broken("population echo serialises");
+    }
+    if (c.has_sweep && fibreflow::check_sweep(c) < 1) broken("a sweep of at least one point");
   } catch (const fibreflow::InputError&) {
     // Rejected with a message: the expected outcome for bad input.
   }

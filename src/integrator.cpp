@@ -945,6 +945,11 @@ class Run {
     update_stats();
   }
 
+
+ public:
+  const IntegrationStats& statistics() const { return counting_.stats; }
+
+ private:
   OdeSystem& system_;
   CountingSystem counting_;
   State& y_;
@@ -965,9 +970,15 @@ class Run {
 
 IntegrationStats integrate(OdeSystem& system, std::vector<double>& y, double t0,
                            const std::vector<double>& output_times,
-                           const IntegratorSettings& settings, IntegrationObserver& observer) {
+                           const IntegratorSettings& settings, IntegrationObserver& observer,
+                           IntegrationStats* so_far) {
   Run run(system, y, t0, output_times, settings, observer);
-  return run.run();
+  try {
+    return run.run();
+  } catch (...) {
+    if (so_far) *so_far = run.statistics();
+    throw;
+  }
 }
 
 }  // namespace fibreflow

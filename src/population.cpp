@@ -49,8 +49,13 @@ double unit_factor(const std::string& suffix, bool is_length, const std::string&
 /// A measured distribution, as a fibre analyser exports it: CSV with
 /// columns lower_<unit>, upper_<unit> and count (or weight), one class a row.
 void read_class_table(Distribution& d, bool is_length) {
-  std::ifstream in(d.file, std::ios::binary);
   const std::string file = d.file.string();
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(d.file, ec))
+    throw InputError(fmt::format("{}: not a regular file (the class table)", file));
+  if (std::filesystem::file_size(d.file, ec) > 16u * 1024 * 1024)
+    throw InputError(fmt::format("{}: larger than 16 MiB: not a class table", file));
+  std::ifstream in(d.file, std::ios::binary);
   if (!in) throw InputError(fmt::format("{}: cannot open the class table", file));
   std::string line;
   int number = 0;

@@ -258,7 +258,7 @@ RunReport run_case(const CaseDescription& c, const fs::path& folder, const RunOp
   };
   try {
     const auto integration_started = Clock::now();
-    report.stats = integrate(system, y, c.start_time, times, c.integrator, observer);
+    report.stats = integrate(system, y, c.start_time, times, c.integrator, observer, &report.stats);
     integration_time = std::chrono::duration<double>(Clock::now() - integration_started).count();
   } catch (const NumericalFailure& failure) {
     series.flush();

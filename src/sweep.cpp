@@ -95,7 +95,8 @@ class Sweep {
     points_ = 1;
     for (const Parameter& p : parameters_) {
       points_ *= static_cast<long>(p.values.size());
-      if (points_ > 10000000) in->fail("values", "more than 10^7 points");
+      if (points_ > 100000)
+        in->fail("values", "more than 10^5 points: split the sweep, or use a population");
     }
     in->finish();
     echo_["values"] = nlohmann::ordered_json::object();
@@ -213,9 +214,8 @@ class Sweep {
       assignments += fmt::format("{}{}{} = {}", assignments.empty() ? "" : ", ", p.table.empty() ? "" : p.table + ".", p.key, p.printed[digits[k]]);
     }
     try {
-      CaseDescription c = detail::read_case_table(root, base_.source.string());
-      c.text = base_.text;
-      return c;
+      // Without its text: the points need only what was read.
+      return detail::read_case_table(root, base_.source.string());
     } catch (const InputError& error) {
       throw InputError(fmt::format("[sweep] point {} ({}): {}", index, assignments, error.what()));
     }

@@ -206,7 +206,8 @@ class TableReader {
     if (!node) return std::nullopt;
     const toml::table* sub = node->as_table();
     if (!sub) fail(key, fmt::format("expected a table [{}], got a {}", key, type_name(*node)));
-    return TableReader(*sub, key, file_, echo);
+    // Nested tables are named by their path: [population.length].
+    return TableReader(*sub, name_ == "top level" ? key : name_ + "." + key, file_, echo);
   }
 
   /// Every key present but never read is an error: most often a typo.

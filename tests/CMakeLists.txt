@@ -110,7 +110,7 @@ add_test(NAME cli.population_threads_ranks_resume_and_sweeps
                  ${data} ${work}/population)
 cli_test(population_without_table 2 "no \\[population\\] table"
          population ${examples}/shear_rigid_straight.toml)
-cli_test(population_bad_distribution 2 "population_bad.toml:[0-9]+: \\[length\\] distribution: unknown value 'gamma'"
+cli_test(population_bad_distribution 2 "population_bad.toml:[0-9]+: \\[population.length\\] distribution: unknown value 'gamma'"
          population ${data}/population_bad.toml)
 # The default low end of hfcrit is the lowest height at which the fibre
 # fits: for a curled fibre, ends down, it lies a sagitta above the wall.

@@ -230,6 +230,9 @@ TEST_F(OutputTest, NumericalFailureKeepsOutputAndSaysSoInTheSummary) {
   EXPECT_EQ(summary["status"], "failed");
   EXPECT_NE(summary["failure"]["reason"].get<std::string>().find("max_steps"), std::string::npos);
   EXPECT_GT(summary["failure"]["time_s"].get<double>(), 0.0);
+  // The statistics are those up to the failure: the 40 steps of the budget.
+  EXPECT_GE(summary["statistics"]["accepted_steps"].get<long>(), 40);
+  EXPECT_GT(summary["statistics"]["rhs_evaluations"].get<long>(), 40);
   const auto series = lines_of(folder_ / "time_series.csv");
   EXPECT_GT(series.size(), 1u);    // rows written before the failure are kept
   EXPECT_LT(series.size(), 201u);  // and the run did not pretend to finish

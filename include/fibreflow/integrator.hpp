@@ -100,8 +100,11 @@ class IntegrationObserver {
 /// Throws NumericalFailure (step size underflow, non-finite state, step
 /// budget exhausted, failure inside the system) with the time and state,
 /// std::invalid_argument for settings or times that make no sense.
+/// `so_far`: if given, receives the statistics up to a failure or an
+/// exception from the observer (an interrupt) before it propagates.
 IntegrationStats integrate(OdeSystem& system, std::vector<double>& y, double t0,
                            const std::vector<double>& output_times,
-                           const IntegratorSettings& settings, IntegrationObserver& observer);
+                           const IntegratorSettings& settings, IntegrationObserver& observer,
+                           IntegrationStats* so_far = nullptr);
 
 }  // namespace fibreflow
