@@ -77,3 +77,6 @@ print(f"| slot flow solve, Re = 100 | {cpu_us('BM_SlotFlowSolve/100') / 1e6:.2f}
 search = cpu_us("BM_CriticalHeightSearch") / 1e6
 print(f"| H_fcrit search, flow cached | {search:.2f} s | 1 s | {search:.2f} |")
 PY
+
+# Populations on 1 and 2 threads and 2 MPI ranks, side by side.
+/usr/bin/python3 "$root/bench/population_scaling.py" --fibreflow "$build/apps/fibreflow"

@@ -10,6 +10,7 @@
 #include <exception>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <thread>
 #include <vector>
 
@@ -42,7 +43,14 @@ class RankWork {
       : items_(std::move(items)), compute_(compute) {
     const int n = std::max(1, std::min<int>(threads, static_cast<int>(items_.size())));
     running_ = n;
-    for (int k = 0; k < n; ++k) workers_.emplace_back([this] { work(); });
+    try {
+      for (int k = 0; k < n; ++k) workers_.emplace_back([this] { work(); });
+    } catch (...) {
+      // A thread the system would not start: stop and join those that did.
+      stop_ = true;
+      for (auto& worker : workers_) worker.join();
+      throw;
+    }
   }
   ~RankWork() {
     stop_ = true;
@@ -108,8 +116,11 @@ Ranks::Ranks(int& argc, char**& argv) {
     started_ = true;
     MPI_Comm_rank(MPI_COMM_WORLD, &rank_);
     MPI_Comm_size(MPI_COMM_WORLD, &size_);
-    if (const char* local = std::getenv("OMPI_COMM_WORLD_LOCAL_SIZE"))
-      local_size_ = std::max(1, std::atoi(local));
+    // The ranks sharing this machine, whatever the launcher.
+    MPI_Comm node;
+    MPI_Comm_split_type(MPI_COMM_WORLD, MPI_COMM_TYPE_SHARED, rank_, MPI_INFO_NULL, &node);
+    MPI_Comm_size(node, &local_size_);
+    MPI_Comm_free(&node);
   }
 #else
   (void)argc;
@@ -154,7 +165,14 @@ long run_in_index_order(long first, long count, int threads, const Ranks* ranks,
   std::vector<long> mine;
   for (long i = first; i < count; ++i)
     if ((i / chunk) % size == rank) mine.push_back(i);
-  RankWork work(std::move(mine), threads, compute);
+  std::optional<RankWork> work_or_none;
+  std::string start_error;
+  try {
+    work_or_none.emplace(std::move(mine), threads, compute);
+  } catch (const std::exception& error) {
+    if (size == 1) throw;
+    start_error = error.what();
+  }
   std::map<long, std::string> pending;
   long next = first;
   auto commit_ready = [&]() {
@@ -165,6 +183,7 @@ long run_in_index_order(long first, long count, int threads, const Ranks* ranks,
     }
   };
   if (size == 1) {
+    RankWork& work = *work_or_none;
     while (work.take(pending, std::chrono::milliseconds(100))) commit_ready();
     commit_ready();
     return next - first;
@@ -172,9 +191,10 @@ long run_in_index_order(long first, long count, int threads, const Ranks* ranks,
 #ifdef FIBREFLOW_HAVE_MPI
   if (rank != 0) {
     // Send each finished item to rank 0, then say this rank is done.
-    std::string error;
-    int error_status = 0;
-    try {
+    std::string error = start_error;
+    int error_status = start_error.empty() ? 0 : static_cast<int>(ExitStatus::internal_error);
+    if (work_or_none) try {
+      RankWork& work = *work_or_none;
       std::map<long, std::string> finished;
       for (;;) {
         const bool more = work.take(finished, std::chrono::milliseconds(20));
@@ -194,6 +214,9 @@ long run_in_index_order(long first, long count, int threads, const Ranks* ranks,
     } catch (const std::exception& e) {
       error = e.what();
       error_status = static_cast<int>(ExitStatus::internal_error);
+    } catch (...) {
+      error = "unknown error";
+      error_status = static_cast<int>(ExitStatus::internal_error);
     }
     if (!error.empty()) {
       std::string message(sizeof(int), '\0');
@@ -209,9 +232,13 @@ long run_in_index_order(long first, long count, int threads, const Ranks* ranks,
   int others = size - 1;
   std::string remote_error;
   int remote_status = 0;
-  bool own_done = false;
+  bool own_done = !work_or_none;
+  if (!start_error.empty()) {
+    remote_error = "rank 0: " + start_error;
+    remote_status = static_cast<int>(ExitStatus::internal_error);
+  }
   while (others > 0 || !own_done) {
-    if (!own_done) own_done = !work.take(pending, std::chrono::milliseconds(2));
+    if (!own_done) own_done = !work_or_none->take(pending, std::chrono::milliseconds(2));
     int flag = 1;
     while (flag) {
       MPI_Status status;

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <fstream>
 #include <functional>
+#include <optional>
 #include <numbers>
 #include <sstream>
 
@@ -265,8 +266,8 @@ PopulationSpec read_population_spec(const CaseDescription& c) {
   auto in = top.table("population", true, echo);
   const std::filesystem::path base = c.source.parent_path();
   const long count = in->integer_or("count", 100);
-  if (count < 1 || count > 100000000)
-    in->fail("count", fmt::format("must lie in [1, 1e8], got {}", count));
+  if (count < 1 || count > 10000000)
+    in->fail("count", fmt::format("must lie in [1, 1e7], got {}", count));
   spec.count = count;
   const long seed = in->integer_or("seed", 1);
   if (seed < 0) in->fail("seed", fmt::format("must be >= 0, got {}", seed));
@@ -388,9 +389,16 @@ Population::Population(CaseDescription description, PopulationSpec spec)
         "{:g}] m at x = {:g} m",
         base_.source.string(), spec_.band_low, spec_.band_high, spec_.start_x));
   // The slot's flux: -v across the entrance, between its edges.
-  double upstream_edge = screen->downstream_edge_x;
+  // The slot's upstream edge: the downstream-most point of its upstream wall.
+  double upstream_edge = -HUGE_VAL;
   for (const WallSegment& w : walls_.segments)
-    if (w.role == WallRole::slot_upstream) upstream_edge = std::max(w.start.x(), w.end.x());
+    if (w.role == WallRole::slot_upstream)
+      upstream_edge = std::max({upstream_edge, w.start.x(), w.end.x()});
+  if (!std::isfinite(upstream_edge) && base_.flow.type != "slot-channel")
+    throw InputError(fmt::format(
+        "{}: a population needs the slot's upstream wall ([walls] role slot-upstream) to "
+        "measure the slot's flux",
+        base_.source.string()));
   if (base_.flow.type == "slot-channel") upstream_edge = -0.5 * base_.flow.slot.slot_width;
   const int m = 801;
   for (int k = 0; k < m; ++k) {
@@ -502,11 +510,22 @@ std::string Population::csv_header() {
 
 std::string Population::run_fibre(long index) const {
   FibreDraw draw;
-  const CaseDescription c = fibre_case(index, draw);
   std::string outcome, wall, warnings;
   double time = 0.0, deflection = 0.0;
   long rhs = 0;
+  std::optional<CaseDescription> drawn;
   try {
+    drawn.emplace(fibre_case(index, draw));
+  } catch (const InputError& error) {
+    // A draw that makes no valid fibre or placement (diameter above length,
+    // no placement clear of the walls, a truncation never met): this
+    // fibre's outcome, so that the population can still finish; counted as
+    // fed and undecided.
+    outcome = "invalid-draw";
+    warnings = outcome_field(error.what());
+  }
+  if (drawn) try {
+    const CaseDescription& c = *drawn;
     const TrialResult trial = run_screening_trial(c, flow_, walls_, spec_.rule);
     outcome = to_string(trial.outcome);
     time = trial.time;
@@ -557,7 +576,8 @@ std::vector<PassageRow> passage_table(const std::vector<std::vector<std::string>
       const std::string& outcome = row[outcome_col];
       if (outcome == "enters") {
         ++r.entered;
-      } else if (outcome == "out-of-time" || outcome == "stalled" || outcome == "failed") {
+      } else if (outcome == "out-of-time" || outcome == "stalled" || outcome == "failed" ||
+                 outcome == "invalid-draw") {
         ++r.undecided;
       } else {
         ++r.not_entered;
@@ -605,8 +625,19 @@ std::vector<PassageRow> passage_table(const std::vector<std::vector<std::string>
     }
   };
   groups("length", length_col, "m", spec.length_classes, spec.length, spec.length.varies());
-  groups("curl", curl_col, "1", spec.curl_classes, spec.shape, spec.shape.varies());
-  groups("stiffness", stiffness_col, "N m^2", spec.stiffness_classes, spec.bending_stiffness,
+  // A table's own classes serve only the quantity they are of: an arc-angle
+  // table's edges become curl-index edges; a stiffness table's are of EI
+  // before the tie to length, so tied stiffnesses get automatic classes.
+  std::vector<double> curl_edges = spec.curl_classes;
+  if (curl_edges.empty() && spec.shape.kind == Distribution::Kind::table &&
+      !spec.shape_by_curl_index) {
+    for (double edge : spec.shape.lower) curl_edges.push_back(curl_index_of_arc(edge * degree));
+    curl_edges.push_back(curl_index_of_arc(spec.shape.upper.back() * degree));
+  }
+  groups("curl", curl_col, "1", curl_edges, spec.shape, spec.shape.varies());
+  Distribution stiffness = spec.bending_stiffness;
+  if (spec.stiffness_tied_to_length) stiffness.kind = Distribution::Kind::uniform;  // no table edges
+  groups("stiffness", stiffness_col, "N m^2", spec.stiffness_classes, stiffness,
          spec.bending_stiffness.varies() || (spec.stiffness_tied_to_length && spec.length.varies()));
   return table;
 }

@@ -28,6 +28,7 @@ long existing_rows(const fs::path& path, const std::string& header) {
   const std::size_t whole = newline == std::string::npos ? 0 : newline + 1;
   if (whole < text.size() && ::truncate(path.c_str(), static_cast<off_t>(whole)) != 0)
     throw OutputError(fmt::format("{}: cannot cut off its unfinished last row", path.string()));
+  if (whole == 0) return -1;  // empty (cut back to nothing): rewritten from the header
   std::istringstream lines(text.substr(0, whole));
   std::string line;
   if (!std::getline(lines, line) || line != header)
@@ -100,10 +101,14 @@ TableRun::TableRun(const fs::path& folder, std::string table_name, std::string h
               "{}: the {} in this folder was run from other inputs: resume it with the same "
               "case file, or write to another folder",
               folder.string(), command));
-        first_ = std::min(existing_rows(table_path(), header_), count_);
+        const long rows = existing_rows(table_path(), header_);
+        first_ = std::min(std::max(rows, 0L), count_);
       }
     } catch (const Error& error) {
       if (ranks_) ranks_->broadcast(-static_cast<long>(error.status()));
+      throw;
+    } catch (...) {
+      if (ranks_) ranks_->broadcast(-static_cast<long>(ExitStatus::internal_error));
       throw;
     }
     if (ranks_) ranks_->broadcast(first_);
@@ -140,7 +145,7 @@ void TableRun::write_summary(const std::string& status) {
 void TableRun::start() {
   if (!root_) return;
   write_summary("running");
-  const bool append = first_ > 0;
+  const bool append = first_ > 0;  // else (new, or found empty) from the header
   table_.emplace(table_path(), append);
   if (!append) {
     table_->write_line(header_);
@@ -166,14 +171,20 @@ long TableRun::run(const std::function<std::string(long)>& compute, const std::s
                                        progress(done_, count_);
                                      }
                                    });
-  } catch (const Error& error) {
+  } catch (const std::exception& error) {
     if (root_) {
       summary_["failure"] = {{"reason", error.what()}};
       try {
         write_summary("failed");
       } catch (const OutputError&) {
+        // A full disk: the essentials in place, inputs included, so that a
+        // --resume can still check them.
         overwrite_json_in_place(folder_ / "summary.json",
-                                {{"status", "failed"}, {"failure", {{"reason", error.what()}}}});
+                                {{"status", "failed"},
+                                 {"finished", true},
+                                 {"inputs", summary_["inputs"]},
+                                 {"items_done", done_},
+                                 {"failure", {{"reason", error.what()}}}});
       }
     }
     throw;

@@ -199,7 +199,8 @@ int sweep_command(const std::string& case_path, std::string output, int threads,
   if (!description.has_sweep)
     throw fibreflow::InputError(
         fmt::format("{}: no [sweep] table: see docs/population.md#sweeps", case_path));
-  if (threads < 0) throw fibreflow::InputError("--threads must be >= 0 (0: all cores)");
+  if (threads < 0 || threads > 1024)
+    throw fibreflow::InputError("--threads must lie in [0, 1024] (0: all cores)");
   if (output.empty()) output = fs::path(case_path).stem().string() + ".out";
   fibreflow::SweepOptions options;
   options.threads = threads;
@@ -224,7 +225,8 @@ int population_command(const std::string& case_path, std::string output, int thr
   if (!description.has_population)
     throw fibreflow::InputError(fmt::format(
         "{}: no [population] table: see docs/population.md", case_path));
-  if (threads < 0) throw fibreflow::InputError("--threads must be >= 0 (0: all cores)");
+  if (threads < 0 || threads > 1024)
+    throw fibreflow::InputError("--threads must lie in [0, 1024] (0: all cores)");
   if (output.empty()) output = fs::path(case_path).stem().string() + ".out";
   fibreflow::PopulationOptions options;
   options.threads = threads;
@@ -371,9 +373,11 @@ int main(int argc, char** argv) {
     return status;
   } catch (const std::bad_alloc&) {
     fmt::print(stderr, "fibreflow: error: out of memory\n");
+    if (ranks.size() > 1) ranks.abort(static_cast<int>(ExitStatus::numerical_failure));
     return static_cast<int>(ExitStatus::numerical_failure);
   } catch (const std::exception& error) {
     fmt::print(stderr, "fibreflow: internal error: {}\n", error.what());
+    if (ranks.size() > 1) ranks.abort(static_cast<int>(ExitStatus::internal_error));
     return static_cast<int>(ExitStatus::internal_error);
   }
   return static_cast<int>(ExitStatus::usage);
