@@ -308,7 +308,8 @@ std::vector<double> time_grid(TableReader& in, const std::string& list_key,
 void read_output(TableReader* in, CaseDescription& c) {
   static const toml::table empty;
   nlohmann::ordered_json scratch;
-  TableReader fallback(empty, "output", c.source.string(), scratch);
+  const std::string source = c.source.string();  // outlives the reader, which keeps a reference
+  TableReader fallback(empty, "output", source, scratch);
   TableReader& reader = in ? *in : fallback;
   c.output.times = time_grid(reader, "times", "interval", c.start_time, c.end_time, 200);
   c.output.shape_times =

@@ -14,11 +14,13 @@ constexpr double pi = std::numbers::pi;
 // The two node loops that dominate a trajectory (the assembly of every
 // right-hand side and the Jacobian) are compiled twice: for the generic
 // x86-64 of the release build and for x86-64-v3 (AVX2 + FMA), chosen at
-// load time by the CPU (GCC and Clang function multi-versioning). On an
-// AVX2 machine a right-hand side takes about 25 % less time. Results are
+// load time by the CPU (GCC's function multi-versioning). On an AVX2
+// machine a right-hand side takes about 25 % less time. Results are
 // identical run after run on one machine; between machines with and
 // without AVX2 they differ in rounding only (4 lanes, fused multiply-add).
-#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+// Clang (the fuzz build) compiles one version: its target_clones on member
+// functions leaves the plain symbol undefined.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
 #define FIBREFLOW_HOT_KERNEL __attribute__((target_clones("arch=x86-64-v3", "default")))
 #else
 #define FIBREFLOW_HOT_KERNEL

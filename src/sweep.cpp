@@ -28,10 +28,11 @@ struct Parameter {
 /// [flow] table, made once and shared).
 class Sweep {
  public:
-  explicit Sweep(const CaseDescription& c) : base_(c) {
-    root_ = detail::parse_case_text(c.text, c.source.string());
+  explicit Sweep(const CaseDescription& c) : base_(c), source_(c.source.string()) {
+    root_ = detail::parse_case_text(c.text, source_);
     nlohmann::ordered_json top_echo;
-    TableReader top(root_, "top level", c.source.string(), top_echo);
+    // TableReader keeps a reference to the file name: a member, not a temporary.
+    TableReader top(root_, "top level", source_, top_echo);
     auto in = top.table("sweep", true, echo_);
     mode_ = in->choice("mode", {"trajectory", "hfcrit"}, "trajectory");
     rule_ = in->choice("rule", {"first-contact", "continued"}, c.contact.rule);
@@ -222,6 +223,7 @@ class Sweep {
   }
 
   const CaseDescription& base_;
+  std::string source_;
   toml::table root_;
   nlohmann::ordered_json echo_;
   std::string mode_, rule_;

@@ -61,6 +61,8 @@ inline double numeric_value(const toml::node& node) {
 /// left over is reported as unknown, and echoing each value it returns.
 class TableReader {
  public:
+  /// `file` is kept by reference: it must outlive the reader (not a
+  /// temporary such as path.string()).
   TableReader(const toml::table& table, std::string name, const std::string& file,
               nlohmann::ordered_json& echo)
       : table_(table), name_(std::move(name)), file_(file), echo_(echo) {}
