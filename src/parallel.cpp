@@ -184,7 +184,12 @@ long run_in_index_order(long first, long count, int threads, const Ranks* ranks,
   };
   if (size == 1) {
     RankWork& work = *work_or_none;
-    while (work.take(pending, std::chrono::milliseconds(100))) commit_ready();
+    try {
+      while (work.take(pending, std::chrono::milliseconds(100))) commit_ready();
+    } catch (...) {
+      commit_ready();  // the items finished in order before the failing one are kept
+      throw;
+    }
     commit_ready();
     return next - first;
   }

@@ -47,6 +47,7 @@ PopulationReport run_population(const CaseDescription& c, const fs::path& folder
   report.run_now = run.run([&](long index) { return population->run_fibre(index); }, "fibres",
                            options.progress);
   report.wall_time = summary.value("wall_time_s", 0.0);
+  summary["fibres_per_second"] = summary.value("items_per_second", 0.0);
   if (!run.root()) {
     report.status = "completed";
     return report;
