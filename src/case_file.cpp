@@ -136,8 +136,9 @@ FlowSpec read_flow(TableReader& in, const FibreSpec& fibre, const FluidSpec& flu
     slot.coarse_spacing = in.positive_or("coarse_spacing", slot.coarse_spacing);
     slot.grading = in.number_or("grading", slot.grading);
     if (!(slot.grading >= 1.0 && slot.grading <= 2.0))
-      in.fail("grading", fmt::format("must lie in [1, 2] (spacing growth from cell to cell), got {:g}",
-                                     slot.grading));
+      in.fail("grading",
+              fmt::format("must lie in [1, 2] (spacing growth from cell to cell), got {:g}",
+                          slot.grading));
     const long steps = in.integer_or("reynolds_steps", 0);
     if (steps < 0 || steps > 1000)
       in.fail("reynolds_steps", fmt::format("must lie in [0, 1000] (0: automatic), got {}", steps));
@@ -151,8 +152,8 @@ FlowSpec read_flow(TableReader& in, const FibreSpec& fibre, const FluidSpec& flu
     flow.cache_file = cache.empty() ? std::filesystem::path{} : base / cache;
     std::error_code ec;
     if (!cache.empty() && std::filesystem::is_directory(flow.cache_file, ec))
-      in.fail("cache_file", fmt::format("{} is a folder; give the path of a file",
-                                        flow.cache_file.string()));
+      in.fail("cache_file",
+              fmt::format("{} is a folder; give the path of a file", flow.cache_file.string()));
     if (!cache.empty() && std::filesystem::exists(flow.cache_file, ec)) {
       if (!std::filesystem::is_regular_file(flow.cache_file, ec))
         in.fail("cache_file", fmt::format("{} is not a regular file", flow.cache_file.string()));
@@ -380,7 +381,8 @@ toml::table parse_case_text(const std::string& text, const std::string& source_n
 }  // namespace detail
 
 CaseDescription read_case_text(const std::string& text, const std::string& source_name) {
-  CaseDescription c = detail::read_case_table(detail::parse_case_text(text, source_name), source_name);
+  CaseDescription c =
+      detail::read_case_table(detail::parse_case_text(text, source_name), source_name);
   c.text = text;
   return c;
 }
@@ -424,10 +426,10 @@ CaseDescription detail::read_case_table(const toml::table& root, const std::stri
                                      c.fibre.diameter, c.fibre.bending_stiffness, c.fibre.modes};
     const FibreModel model(properties, c.fluid.coefficients, c.fibre.quadrature);
   } catch (const std::invalid_argument& error) {
-    fibre_in->fail("quadrature_points",
-                   fmt::format("{} ({} points in {} panels for {} modes): add points or panels",
-                               error.what(), c.fibre.quadrature.points, c.fibre.quadrature.panels,
-                               c.fibre.modes));
+    fibre_in->fail(
+        "quadrature_points",
+        fmt::format("{} ({} points in {} panels for {} modes): add points or panels", error.what(),
+                    c.fibre.quadrature.points, c.fibre.quadrature.panels, c.fibre.modes));
   }
   nlohmann::ordered_json flow_echo;
   auto flow_in = top.table("flow", true, flow_echo);
@@ -465,9 +467,8 @@ CaseDescription detail::read_case_table(const toml::table& root, const std::stri
     TableReader defaults(empty, "contact", source_name, contact_echo);
     TableReader& in = contact_in ? *contact_in : defaults;
     c.contact.rule = in.choice("rule", {"first-contact", "continued"}, "first-contact");
-    c.contact.height_reference =
-        in.choice("height_reference", {"midpoint", "lowest", "centroid", "leading-end"},
-                  "midpoint");
+    c.contact.height_reference = in.choice(
+        "height_reference", {"midpoint", "lowest", "centroid", "leading-end"}, "midpoint");
     if (c.flow.type == "slot-channel") {
       c.contact.entry_depth = in.positive_or("entry_depth", 0.5 * c.flow.slot.slot_depth);
       if (c.contact.entry_depth > c.flow.slot.slot_depth)

@@ -945,7 +945,6 @@ class Run {
     update_stats();
   }
 
-
  public:
   const IntegrationStats& statistics() const { return counting_.stats; }
 

@@ -28,7 +28,9 @@ void install_interrupt_handlers() {
   sigaction(SIGTERM, &action, nullptr);
 }
 
-int interrupt_signal() noexcept { return received.load(std::memory_order_relaxed); }
+int interrupt_signal() noexcept {
+  return received.load(std::memory_order_relaxed);
+}
 
 void check_interrupt(double time) {
   if (const int signal_number = interrupt_signal(); signal_number != 0)
@@ -40,8 +42,12 @@ void check_interrupt(const char* where) {
     throw Interrupted(signal_number, std::string(where));
 }
 
-void request_interrupt(int signal_number) noexcept { record_signal(signal_number); }
+void request_interrupt(int signal_number) noexcept {
+  record_signal(signal_number);
+}
 
-void reset_interrupt() noexcept { received.store(0); }
+void reset_interrupt() noexcept {
+  received.store(0);
+}
 
 }  // namespace fibreflow

@@ -85,11 +85,12 @@ OutputFolder::OutputFolder(const fs::path& folder, bool allow_existing, const st
   }
   if (::access(folder.c_str(), W_OK | X_OK) != 0)
     throw OutputError(fmt::format("{}: output folder is not writable", folder.string()));
-  const std::string taken = fmt::format(
-      "{}: output folder exists and is not empty ({})", folder.string(), hint);
+  const std::string taken =
+      fmt::format("{}: output folder exists and is not empty ({})", folder.string(), hint);
   if (!allow_existing && !fs::is_empty(folder, ec)) throw OutputError(taken);
   if (ec)
-    throw OutputError(fmt::format("{}: cannot read output folder: {}", folder.string(), ec.message()));
+    throw OutputError(
+        fmt::format("{}: cannot read output folder: {}", folder.string(), ec.message()));
   // Create-exclusive without allow_existing: of two runs that both found
   // the folder empty, only one creates the lock file.
   for (int attempt = 0; attempt < 100; ++attempt) {
@@ -108,7 +109,8 @@ OutputFolder::OutputFolder(const fs::path& folder, bool allow_existing, const st
     }
     // The lock file may have been removed by a claim that just ended, after
     // we opened it: hold the lock only on the file that is in the folder.
-    struct stat held {}, named {};
+    struct stat held {
+    }, named{};
     if (::fstat(lock_fd_, &held) == 0 && ::stat(lock_path_.c_str(), &named) == 0 &&
         held.st_ino == named.st_ino && held.st_dev == named.st_dev) {
       const std::string pid = fmt::format("{}\n", static_cast<long>(::getpid()));

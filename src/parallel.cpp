@@ -38,8 +38,7 @@ constexpr int tag_result = 1, tag_done = 2, tag_error = 3;
 /// collected under one lock for the rank's main thread to take.
 class RankWork {
  public:
-  RankWork(std::vector<long> items, int threads,
-           const std::function<std::string(long)>& compute)
+  RankWork(std::vector<long> items, int threads, const std::function<std::string(long)>& compute)
       : items_(std::move(items)), compute_(compute) {
     const int n = std::max(1, std::min<int>(threads, static_cast<int>(items_.size())));
     running_ = n;
@@ -135,7 +134,9 @@ Ranks::~Ranks() {
   the_ranks = nullptr;
 }
 
-const Ranks* Ranks::current() { return the_ranks; }
+const Ranks* Ranks::current() {
+  return the_ranks;
+}
 
 long Ranks::broadcast(long value) const {
 #ifdef FIBREFLOW_HAVE_MPI
@@ -199,30 +200,30 @@ long run_in_index_order(long first, long count, int threads, const Ranks* ranks,
     std::string error = start_error;
     int error_status = start_error.empty() ? 0 : static_cast<int>(ExitStatus::internal_error);
     if (work_or_none) try {
-      RankWork& work = *work_or_none;
-      std::map<long, std::string> finished;
-      for (;;) {
-        const bool more = work.take(finished, std::chrono::milliseconds(20));
-        for (const auto& [index, text] : finished) {
-          std::string message(sizeof(long), '\0');
-          std::memcpy(message.data(), &index, sizeof(long));
-          message += text;
-          MPI_Send(message.data(), static_cast<int>(message.size()), MPI_BYTE, 0, tag_result,
-                   MPI_COMM_WORLD);
+        RankWork& work = *work_or_none;
+        std::map<long, std::string> finished;
+        for (;;) {
+          const bool more = work.take(finished, std::chrono::milliseconds(20));
+          for (const auto& [index, text] : finished) {
+            std::string message(sizeof(long), '\0');
+            std::memcpy(message.data(), &index, sizeof(long));
+            message += text;
+            MPI_Send(message.data(), static_cast<int>(message.size()), MPI_BYTE, 0, tag_result,
+                     MPI_COMM_WORLD);
+          }
+          finished.clear();
+          if (!more) break;
         }
-        finished.clear();
-        if (!more) break;
+      } catch (const Error& e) {
+        error = e.what();
+        error_status = static_cast<int>(e.status());
+      } catch (const std::exception& e) {
+        error = e.what();
+        error_status = static_cast<int>(ExitStatus::internal_error);
+      } catch (...) {
+        error = "unknown error";
+        error_status = static_cast<int>(ExitStatus::internal_error);
       }
-    } catch (const Error& e) {
-      error = e.what();
-      error_status = static_cast<int>(e.status());
-    } catch (const std::exception& e) {
-      error = e.what();
-      error_status = static_cast<int>(ExitStatus::internal_error);
-    } catch (...) {
-      error = "unknown error";
-      error_status = static_cast<int>(ExitStatus::internal_error);
-    }
     if (!error.empty()) {
       std::string message(sizeof(int), '\0');
       std::memcpy(message.data(), &error_status, sizeof(int));
@@ -252,8 +253,8 @@ long run_in_index_order(long first, long count, int threads, const Ranks* ranks,
       int bytes = 0;
       MPI_Get_count(&status, MPI_BYTE, &bytes);
       std::string message(static_cast<std::size_t>(bytes), '\0');
-      MPI_Recv(message.data(), bytes, MPI_BYTE, status.MPI_SOURCE, status.MPI_TAG,
-               MPI_COMM_WORLD, MPI_STATUS_IGNORE);
+      MPI_Recv(message.data(), bytes, MPI_BYTE, status.MPI_SOURCE, status.MPI_TAG, MPI_COMM_WORLD,
+               MPI_STATUS_IGNORE);
       if (status.MPI_TAG == tag_result) {
         long index = 0;
         std::memcpy(&index, message.data(), sizeof(long));

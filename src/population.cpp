@@ -6,8 +6,8 @@
 #include <cmath>
 #include <fstream>
 #include <functional>
-#include <optional>
 #include <numbers>
+#include <optional>
 #include <sstream>
 
 #include "fibreflow/contact.hpp"
@@ -30,8 +30,14 @@ using detail::pi;
 using detail::TableReader;
 
 // One random stream per sampled quantity (random.hpp).
-enum Stream : std::uint32_t { length_stream, shape_stream, stiffness_stream, diameter_stream,
-                              height_stream, orientation_stream };
+enum Stream : std::uint32_t {
+  length_stream,
+  shape_stream,
+  stiffness_stream,
+  diameter_stream,
+  height_stream,
+  orientation_stream
+};
 
 /// The suffix of a table column (lower_mm) as a factor to the quantity's unit.
 double unit_factor(const std::string& suffix, bool is_length, const std::string& where) {
@@ -101,8 +107,8 @@ void read_class_table(Distribution& d, bool is_length) {
     }
     const int needed = std::max({lower_column, upper_column, count_column});
     if (static_cast<int>(fields.size()) <= needed)
-      throw InputError(fmt::format("{}: expected at least {} fields, got {}", where, needed + 1,
-                                   fields.size()));
+      throw InputError(
+          fmt::format("{}: expected at least {} fields, got {}", where, needed + 1, fields.size()));
     auto number_at = [&](int column) {
       const std::string& text = fields[column];
       std::size_t used = 0;
@@ -233,10 +239,10 @@ double Distribution::sample(const CounterRandom& random, std::uint32_t stream) c
     }
     if (x > min && x < max) return x;
   }
-  throw InputError(fmt::format(
-      "[population] a {} distribution (mean {:g}, sd {:g}) drew 1000 values outside "
-      "({:g}, {:g}): widen min and max",
-      kind == Kind::normal ? "normal" : "log-normal", mean, sd, min, max));
+  throw InputError(
+      fmt::format("[population] a {} distribution (mean {:g}, sd {:g}) drew 1000 values outside "
+                  "({:g}, {:g}): widen min and max",
+                  kind == Kind::normal ? "normal" : "log-normal", mean, sd, min, max));
 }
 
 double curl_index_of_arc(double arc_angle) {
@@ -281,8 +287,8 @@ PopulationSpec read_population_spec(const CaseDescription& c) {
   spec.shape_by_curl_index = in->has("curl_index");
   const double case_angle = c.fibre.curvature * c.fibre.length / degree;
   if (spec.shape_by_curl_index) {
-    spec.shape = read_distribution(*in, "curl_index", curl_index_of_arc(case_angle * degree),
-                                   false, base, echo);
+    spec.shape = read_distribution(*in, "curl_index", curl_index_of_arc(case_angle * degree), false,
+                                   base, echo);
     const double top_curl = curl_index_of_arc(pi);
     if (spec.shape.varies() ? (spec.shape.min < 0.0 || spec.shape.max > top_curl)
                             : (spec.shape.value < 0.0 || spec.shape.value > top_curl))
@@ -321,8 +327,7 @@ PopulationSpec read_population_spec(const CaseDescription& c) {
     (feed ? f.fail_table("give band = [low, high]: midpoint heights above the slotted wall (m)")
           : in->fail_table("give [population.feed] band = [low, high] (m) for a flow without "
                            "a slot-channel geometry"));
-  const Vec2 band =
-      f.vector2_or("band", Vec2(0.0, slot ? c.flow.slot.channel_height : 0.0));
+  const Vec2 band = f.vector2_or("band", Vec2(0.0, slot ? c.flow.slot.channel_height : 0.0));
   if (!(band.y() > band.x())) f.fail("band", "need low < high");
   spec.band_low = band.x();
   spec.band_high = band.y();
@@ -376,8 +381,9 @@ Population::Population(CaseDescription description, PopulationSpec spec)
   std::vector<double> u(n);
   for (int k = 0; k < n; ++k) {
     height_table_[k] = spec_.band_low + (spec_.band_high - spec_.band_low) * k / (n - 1);
-    u[k] = std::max(0.0, flow_->velocity(Vec2(spec_.start_x, entrance_y_ + height_table_[k]),
-                                         base_.start_time).x());
+    u[k] = std::max(
+        0.0,
+        flow_->velocity(Vec2(spec_.start_x, entrance_y_ + height_table_[k]), base_.start_time).x());
     if (k > 0)
       cumulative_flux_[k] = cumulative_flux_[k - 1] +
                             0.5 * (u[k] + u[k - 1]) * (height_table_[k] - height_table_[k - 1]);
@@ -419,8 +425,8 @@ double Population::sample_height(const CounterRandom& random, std::uint32_t atte
   if (!spec_.flux_weighted) return spec_.band_low + (spec_.band_high - spec_.band_low) * u;
   const double target = u * band_flux_;
   const auto it = std::upper_bound(cumulative_flux_.begin(), cumulative_flux_.end(), target);
-  const std::size_t k = std::clamp<std::size_t>(it - cumulative_flux_.begin(), 1,
-                                                cumulative_flux_.size() - 1);
+  const std::size_t k =
+      std::clamp<std::size_t>(it - cumulative_flux_.begin(), 1, cumulative_flux_.size() - 1);
   const double c0 = cumulative_flux_[k - 1], c1 = cumulative_flux_[k];
   const double w = c1 > c0 ? (target - c0) / (c1 - c0) : 0.5;
   return height_table_[k - 1] + w * (height_table_[k] - height_table_[k - 1]);
@@ -525,22 +531,22 @@ std::string Population::run_fibre(long index) const {
     warnings = outcome_field(error.what());
   }
   if (drawn) try {
-    const CaseDescription& c = *drawn;
-    const TrialResult trial = run_screening_trial(c, flow_, walls_, spec_.rule);
-    outcome = to_string(trial.outcome);
-    time = trial.time;
-    wall = trial.wall;
-    rhs = trial.rhs_evaluations;
-    deflection = trial.max_deflection_over_length;
-    if (trial.outcome == ContactOutcome::out_of_time) warnings = "undecided-at-end-time";
-    if (deflection > 0.1)
-      warnings += std::string(warnings.empty() ? "" : ";") + "large-deflection";
-  } catch (const NumericalFailure& failure) {
-    // One fibre's failure is its outcome, not the population's end.
-    outcome = "failed";
-    time = failure.time();
-    warnings = outcome_field(failure.reason());
-  }
+      const CaseDescription& c = *drawn;
+      const TrialResult trial = run_screening_trial(c, flow_, walls_, spec_.rule);
+      outcome = to_string(trial.outcome);
+      time = trial.time;
+      wall = trial.wall;
+      rhs = trial.rhs_evaluations;
+      deflection = trial.max_deflection_over_length;
+      if (trial.outcome == ContactOutcome::out_of_time) warnings = "undecided-at-end-time";
+      if (deflection > 0.1)
+        warnings += std::string(warnings.empty() ? "" : ";") + "large-deflection";
+    } catch (const NumericalFailure& failure) {
+      // One fibre's failure is its outcome, not the population's end.
+      outcome = "failed";
+      time = failure.time();
+      warnings = outcome_field(failure.reason());
+    }
   return fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}", index, draw.length,
                      draw.arc_angle / degree, draw.curl_index, draw.bending_stiffness,
                      draw.diameter, draw.start_x, draw.start_height, draw.orientation / degree,
@@ -563,8 +569,8 @@ std::vector<PassageRow> passage_table(const std::vector<std::vector<std::string>
   // Columns of csv_header().
   constexpr int length_col = 1, curl_col = 3, stiffness_col = 4, outcome_col = 10;
   auto value = [](const std::vector<std::string>& row, int col) { return std::stod(row[col]); };
-  auto make_row = [&](const std::string& group, double lower, double upper,
-                      const std::string& unit, auto&& member) {
+  auto make_row = [&](const std::string& group, double lower, double upper, const std::string& unit,
+                      auto&& member) {
     PassageRow r;
     r.group = group;
     r.lower = lower;
@@ -636,9 +642,11 @@ std::vector<PassageRow> passage_table(const std::vector<std::vector<std::string>
   }
   groups("curl", curl_col, "1", curl_edges, spec.shape, spec.shape.varies());
   Distribution stiffness = spec.bending_stiffness;
-  if (spec.stiffness_tied_to_length) stiffness.kind = Distribution::Kind::uniform;  // no table edges
-  groups("stiffness", stiffness_col, "N m^2", spec.stiffness_classes, stiffness,
-         spec.bending_stiffness.varies() || (spec.stiffness_tied_to_length && spec.length.varies()));
+  if (spec.stiffness_tied_to_length)
+    stiffness.kind = Distribution::Kind::uniform;  // no table edges
+  groups(
+      "stiffness", stiffness_col, "N m^2", spec.stiffness_classes, stiffness,
+      spec.bending_stiffness.varies() || (spec.stiffness_tied_to_length && spec.length.varies()));
   return table;
 }
 

@@ -44,8 +44,8 @@ PopulationReport run_population(const CaseDescription& c, const fs::path& folder
   summary["flux_ratio"] = flux_ratio;
   summary["files"] = {"fibres.csv", "passage.csv"};
   run.start();
-  report.run_now = run.run([&](long index) { return population->run_fibre(index); }, "fibres",
-                           options.progress);
+  report.run_now =
+      run.run([&](long index) { return population->run_fibre(index); }, "fibres", options.progress);
   report.wall_time = summary.value("wall_time_s", 0.0);
   summary["fibres_per_second"] = summary.value("items_per_second", 0.0);
   if (!run.root()) {

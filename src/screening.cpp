@@ -140,13 +140,14 @@ double reference_offset(const FibreModel& model, const Eigen::VectorXd& q,
   }
   if (reference == "lowest") {
     double lowest = HUGE_VAL;
-    for (int k = 0; k <= 256; ++k) lowest = std::min(lowest, model.point(q, L * (k / 256.0 - 0.5)).y());
+    for (int k = 0; k <= 256; ++k)
+      lowest = std::min(lowest, model.point(q, L * (k / 256.0 - 0.5)).y());
     return lowest;
   }
-  throw InputError(fmt::format(
-      "unknown starting-height reference '{}' (expected midpoint, lowest, centroid or "
-      "leading-end)",
-      reference));
+  throw InputError(
+      fmt::format("unknown starting-height reference '{}' (expected midpoint, lowest, centroid or "
+                  "leading-end)",
+                  reference));
 }
 
 }  // namespace
@@ -174,7 +175,8 @@ double lowest_fitting_height(const CaseDescription& c, const FlowField& flow,
   const auto model = make_fibre_model(c);
   const ContactMonitor monitor(model, walls);
   Eigen::VectorXd q = initial_state(c);
-  const double top = c.flow.type == "slot-channel" ? c.flow.slot.channel_height : 10.0 * c.fibre.length;
+  const double top =
+      c.flow.type == "slot-channel" ? c.flow.slot.channel_height : 10.0 * c.fibre.length;
   auto clear = [&](double height) {
     q(1) = midpoint_y_for_height(c, screen->entrance_y, height, reference);
     return monitor.clearance(q).value > 0.0;
@@ -189,10 +191,10 @@ double lowest_fitting_height(const CaseDescription& c, const FlowField& flow,
   while (!clear(high)) {
     high += std::max(high - low, 1e-9);
     if (high > top)
-      throw InputError(fmt::format(
-          "{}: the fibre fits at no starting height below {:g} m at its initial x and "
-          "orientation",
-          c.source.string(), top));
+      throw InputError(
+          fmt::format("{}: the fibre fits at no starting height below {:g} m at its initial x and "
+                      "orientation",
+                      c.source.string(), top));
   }
   for (int k = 0; k < 100 && high - low > 1e-12 * top; ++k) {
     const double mid = 0.5 * (low + high);
@@ -236,14 +238,15 @@ TrialResult run_screening_trial(const CaseDescription& c, FlowPtr flow, Walls wa
   WatchOnly observer(watch, system);
   TrialResult result;
   if (const std::optional<ScreenGeometry> screen = screen_geometry(watch.walls()))
-    result.height = reference_height(*model, start_state, screen->entrance_y,
-                                     c.contact.height_reference);
+    result.height =
+        reference_height(*model, start_state, screen->entrance_y, c.contact.height_reference);
   IntegrationStats stats;
   auto max_deflection = [&]() {
     const Eigen::VectorXd q = system.to_physical(y);
     double largest = 0.0;
     for (int k = 0; k <= 32; ++k)
-      largest = std::max(largest, std::abs(model->deflection(q, model->length() * (k / 32.0 - 0.5))));
+      largest =
+          std::max(largest, std::abs(model->deflection(q, model->length() * (k / 32.0 - 0.5))));
     return largest / model->length();
   };
   if (rule == "continued") {

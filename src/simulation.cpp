@@ -269,8 +269,9 @@ RunReport run_case(const CaseDescription& c, const fs::path& folder, const RunOp
     throw;
   } catch (const Interrupted& interrupt) {
     // The rows up to the last whole step are written; say how far it got.
-    summary["interrupted"] = {{"signal", interrupt.signal_number() == SIGINT ? "SIGINT" : "SIGTERM"},
-                              {"time_s", interrupt.time()}};
+    summary["interrupted"] = {
+        {"signal", interrupt.signal_number() == SIGINT ? "SIGINT" : "SIGTERM"},
+        {"time_s", interrupt.time()}};
     report.failure = interrupt.what();
     finish("interrupted");
     throw;

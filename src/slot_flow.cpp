@@ -27,8 +27,7 @@ double estimated_cells(const SlotChannelSpec& s) {
     const double ramp = std::min(length, (s.coarse_spacing - s.fine_spacing) / g);
     return std::log1p(g * ramp / s.fine_spacing) / g + (length - ramp) / s.coarse_spacing;
   };
-  const double nx = graded(s.upstream_length - 0.5 * s.slot_width) +
-                    s.slot_width / s.fine_spacing +
+  const double nx = graded(s.upstream_length - 0.5 * s.slot_width) + s.slot_width / s.fine_spacing +
                     graded(s.downstream_length - 0.5 * s.slot_width);
   const double ny = graded(s.slot_depth) + 2.0 * graded(0.5 * s.channel_height);
   return (nx + 1.0) * (ny + 1.0);
@@ -64,9 +63,9 @@ void validate(const SlotChannelSpec& s) {
   if (!(s.grading >= 1.0 && s.grading <= 2.0))
     throw InputError("slot channel: grading must lie in [1, 2]");
   if (s.reynolds_steps < 0 || s.reynolds_steps > 1000)
-    throw InputError(fmt::format(
-        "slot channel: reynolds_steps must lie in [0, 1000] (0: automatic), got {}",
-        s.reynolds_steps));
+    throw InputError(
+        fmt::format("slot channel: reynolds_steps must lie in [0, 1000] (0: automatic), got {}",
+                    s.reynolds_steps));
   // The direct solver's memory grows faster than the number of cells: a
   // grid far beyond any useful resolution is refused before it is built.
   if (const double cells = estimated_cells(s); !(cells <= max_cells))
@@ -299,8 +298,8 @@ GriddedFlowField cached_slot_channel_field(const SlotChannelSpec& spec,
   if (reused) *reused = false;
   std::error_code ec;
   if (!cache.empty() && fs::is_directory(cache, ec))
-    throw InputError(fmt::format("{}: [flow] cache_file names a folder; give a file name",
-                                 cache.string()));
+    throw InputError(
+        fmt::format("{}: [flow] cache_file names a folder; give a file name", cache.string()));
   if (!cache.empty() && fs::exists(cache, ec)) {
     // Only a fibreflow flow cache may be replaced: a user's own field or
     // case file of the same name is refused and left as it is.
@@ -318,9 +317,10 @@ GriddedFlowField cached_slot_channel_field(const SlotChannelSpec& spec,
         if (reused) *reused = true;
         return field;
       } catch (const InputError& error) {
-        warn(fmt::format("the flow cache is unreadable ({}); solving the flow again and "
-                         "rewriting it",
-                         error.what()));
+        warn(
+            fmt::format("the flow cache is unreadable ({}); solving the flow again and "
+                        "rewriting it",
+                        error.what()));
       }
     }
   }
@@ -333,9 +333,10 @@ GriddedFlowField cached_slot_channel_field(const SlotChannelSpec& spec,
         write_vtk_rectilinear(temporary, flow.field, signature);
       });
     } catch (const OutputError& error) {
-      warn(fmt::format("cannot write the flow cache ({}); the flow was solved and is used, but "
-                       "the next run will solve it again",
-                       error.what()));
+      warn(
+          fmt::format("cannot write the flow cache ({}); the flow was solved and is used, but "
+                      "the next run will solve it again",
+                      error.what()));
     }
   }
   return GriddedFlowField(flow.field, fmt::format("slot channel flow, Re = {:g}, U_s/U_c = {:g}",

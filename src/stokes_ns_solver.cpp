@@ -480,8 +480,7 @@ FlowSolution solve_steady_flow(const FlowProblem& problem, const SolverSettings&
       throw SolverFailure(fmt::format(
           "flow solver: Newton did not converge in {} steps at viscosity factor {:g} (the stage "
           "at Re / {:g}; residual {:.3g})",
-          settings.max_newton_steps, factor,
-          factor, solution.residual));
+          settings.max_newton_steps, factor, factor, solution.residual));
   }
   discretisation.extract(x, solution);
   return solution;

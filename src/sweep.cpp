@@ -59,8 +59,8 @@ class Sweep {
     if (!values) in->fail("values", "expected a table: [sweep.values] with table.key = [...]");
     auto add = [&](const std::string& table, const std::string& key, const toml::node& node) {
       const std::string name = table.empty() ? key : table + "." + key;
-      const std::string where = fmt::format(
-          "{}:{}: [sweep.values] {}", c.source.string(), node.source().begin.line, name);
+      const std::string where = fmt::format("{}:{}: [sweep.values] {}", c.source.string(),
+                                            node.source().begin.line, name);
       const toml::array* array = node.as_array();
       if (!array || array->empty())
         throw InputError(where + ": expected a non-empty array of values");
@@ -121,7 +121,8 @@ class Sweep {
 
   std::string header() const {
     std::string h = "index";
-    for (const Parameter& p : parameters_) h += "," + (p.table.empty() ? p.key : p.table + "." + p.key);
+    for (const Parameter& p : parameters_)
+      h += "," + (p.table.empty() ? p.key : p.table + "." + p.key);
     if (mode_ == "hfcrit")
       return h + ",height_reference,critical_height_m,lowest_passing_height_m,trials,note";
     return h +
@@ -136,20 +137,21 @@ class Sweep {
     long remainder = index;
     std::vector<std::size_t> digits(parameters_.size());
     for (std::size_t k = parameters_.size(); k-- > 0;) {
-      digits[k] = static_cast<std::size_t>(remainder % static_cast<long>(parameters_[k].values.size()));
+      digits[k] =
+          static_cast<std::size_t>(remainder % static_cast<long>(parameters_[k].values.size()));
       remainder /= static_cast<long>(parameters_[k].values.size());
     }
-    for (std::size_t k = 0; k < parameters_.size(); ++k) row += "," + parameters_[k].printed[digits[k]];
+    for (std::size_t k = 0; k < parameters_.size(); ++k)
+      row += "," + parameters_[k].printed[digits[k]];
     if (mode_ == "hfcrit") {
       try {
         const double low = low_ ? *low_
                                 : lowest_fitting_height(c, *flow, c.contact.height_reference) +
                                       0.01 * c.fibre.diameter;
-        const double high =
-            high_ ? *high_
-                  : std::min(1.0e-3, c.flow.type == "slot-channel"
-                                         ? 0.5 * c.flow.slot.channel_height
-                                         : 1.0e-3);
+        const double high = high_ ? *high_
+                                  : std::min(1.0e-3, c.flow.type == "slot-channel"
+                                                         ? 0.5 * c.flow.slot.channel_height
+                                                         : 1.0e-3);
         const CriticalHeight h =
             find_critical_height(c, low, high, tolerance_, scan_, {}, rule_, flow);
         return row + fmt::format(",{},{},{},{},", c.contact.height_reference, h.critical_height,
@@ -185,8 +187,8 @@ class Sweep {
     for (char& ch : wall)
       if (ch == ',') ch = ' ';
     return row + fmt::format(",{},{},{},{},{},{},{},{},{},", t.height, to_string(t.outcome), t.time,
-                             wall, t.rhs_evaluations, t.max_deflection_over_length,
-                             t.end_state(0), t.end_state(1), t.end_state(2));
+                             wall, t.rhs_evaluations, t.max_deflection_over_length, t.end_state(0),
+                             t.end_state(1), t.end_state(2));
   }
 
  private:
@@ -197,7 +199,8 @@ class Sweep {
     long remainder = index;
     std::vector<std::size_t> digits(parameters_.size());
     for (std::size_t k = parameters_.size(); k-- > 0;) {
-      digits[k] = static_cast<std::size_t>(remainder % static_cast<long>(parameters_[k].values.size()));
+      digits[k] =
+          static_cast<std::size_t>(remainder % static_cast<long>(parameters_[k].values.size()));
       remainder /= static_cast<long>(parameters_[k].values.size());
     }
     for (std::size_t k = 0; k < parameters_.size(); ++k) {
@@ -212,7 +215,8 @@ class Sweep {
                                        base_.source.string(), p.key, p.table));
       }
       value.visit([&](const auto& v) { table->insert_or_assign(p.key, v); });
-      assignments += fmt::format("{}{}{} = {}", assignments.empty() ? "" : ", ", p.table.empty() ? "" : p.table + ".", p.key, p.printed[digits[k]]);
+      assignments += fmt::format("{}{}{} = {}", assignments.empty() ? "" : ", ",
+                                 p.table.empty() ? "" : p.table + ".", p.key, p.printed[digits[k]]);
     }
     try {
       // Without its text: the points need only what was read.
@@ -238,10 +242,12 @@ class Sweep {
 
 }  // namespace
 
-long check_sweep(const CaseDescription& description) { return Sweep(description).points(); }
+long check_sweep(const CaseDescription& description) {
+  return Sweep(description).points();
+}
 
-SweepReport run_sweep(const CaseDescription& c, const fs::path& folder,
-                      const SweepOptions& options, const Ranks* ranks) {
+SweepReport run_sweep(const CaseDescription& c, const fs::path& folder, const SweepOptions& options,
+                      const Ranks* ranks) {
   Sweep sweep(c);
   nlohmann::ordered_json inputs = c.echo;
   inputs["sweep"] = sweep.echo();

@@ -32,8 +32,7 @@ long existing_rows(const fs::path& path, const std::string& header) {
   std::istringstream lines(text.substr(0, whole));
   std::string line;
   if (!std::getline(lines, line) || line != header)
-    throw InputError(
-        fmt::format("{}: its header is not this run's: cannot resume", path.string()));
+    throw InputError(fmt::format("{}: its header is not this run's: cannot resume", path.string()));
   const std::size_t fields = split_csv(header).size();
   long rows = 0;
   while (std::getline(lines, line)) {
@@ -71,9 +70,9 @@ std::vector<std::vector<std::string>> read_table_rows(const fs::path& path) {
   return rows;
 }
 
-TableRun::TableRun(const fs::path& folder, std::string table_name, std::string header,
-                   long count, nlohmann::ordered_json inputs, const std::string& command,
-                   bool resume, const Ranks* ranks, int threads)
+TableRun::TableRun(const fs::path& folder, std::string table_name, std::string header, long count,
+                   nlohmann::ordered_json inputs, const std::string& command, bool resume,
+                   const Ranks* ranks, int threads)
     : folder_(folder),
       table_name_(std::move(table_name)),
       header_(std::move(header)),
@@ -158,19 +157,17 @@ long TableRun::run(const std::function<std::string(long)>& compute, const std::s
   auto last_progress = Clock::now();
   long committed = 0;
   try {
-    committed = run_in_index_order(first_, count_, threads_, ranks_, compute,
-                                   [&](long, const std::string& row) {
-                                     table_->write_line(row);
-                                     table_->flush();
-                                     ++done_;
-                                     const auto now = Clock::now();
-                                     if (progress &&
-                                         std::chrono::duration<double>(now - last_progress)
-                                                 .count() >= 1.0) {
-                                       last_progress = now;
-                                       progress(done_, count_);
-                                     }
-                                   });
+    committed = run_in_index_order(
+        first_, count_, threads_, ranks_, compute, [&](long, const std::string& row) {
+          table_->write_line(row);
+          table_->flush();
+          ++done_;
+          const auto now = Clock::now();
+          if (progress && std::chrono::duration<double>(now - last_progress).count() >= 1.0) {
+            last_progress = now;
+            progress(done_, count_);
+          }
+        });
   } catch (const std::exception& error) {
     if (root_) {
       summary_["failure"] = {{"reason", error.what()}};

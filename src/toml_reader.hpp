@@ -253,7 +253,6 @@ class TableReader {
   std::set<std::string> used_;
 };
 
-
 /// Parses case-file text; a syntax error is an InputError at file:line:column.
 toml::table parse_case_text(const std::string& text, const std::string& source_name);
 

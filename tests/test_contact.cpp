@@ -234,8 +234,7 @@ TEST(CriticalHeight, ReferencePointsFollowTheArcsGeometry) {
   // included, clears the slotted wall: d/2 above it for its lowest point.
   const FlowPtr flow = make_flow(c.flow);
   EXPECT_NEAR(lowest_fitting_height(c, *flow, "lowest"), 0.5 * c.fibre.diameter, 1e-9);
-  EXPECT_NEAR(lowest_fitting_height(c, *flow, "midpoint"), sagitta + 0.5 * c.fibre.diameter,
-              1e-9);
+  EXPECT_NEAR(lowest_fitting_height(c, *flow, "midpoint"), sagitta + 0.5 * c.fibre.diameter, 1e-9);
 }
 
 TEST(CriticalHeight, ShorterOrMoreFlexibleStraightFibresEnterFromHigher) {

@@ -62,8 +62,8 @@ Difference against_builtin(const GriddedFlowField& sample_field, const GriddedFl
       const bool in_slot = std::abs(x) < 0.5 * W && y <= 0.0;
       if (f.solid(i, j) || !(in_channel || in_slot)) continue;
       const Vec2 ours = builtin.velocity({x, y}, 0.0);
-      const double difference = std::max(std::abs(ours.x() - f.u(i, j)),
-                                         std::abs(ours.y() - f.v(i, j)));
+      const double difference =
+          std::max(std::abs(ours.x() - f.u(i, j)), std::abs(ours.y() - f.v(i, j)));
       const double corner = std::min(std::hypot(x + 0.5 * W, y), std::hypot(x - 0.5 * W, y));
       double& largest = corner < 0.15e-3 ? d.near_corners : d.elsewhere;
       largest = std::max(largest, difference);

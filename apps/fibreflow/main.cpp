@@ -7,12 +7,12 @@
 #include <csignal>
 #include <cstdio>
 #include <exception>
+#include <filesystem>
 #include <new>
 #include <numbers>
-#include <vector>
-#include <filesystem>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "fibreflow/case_file.hpp"
 #include "fibreflow/errors.hpp"
@@ -23,8 +23,8 @@
 #include "fibreflow/screening.hpp"
 #include "fibreflow/simulation.hpp"
 #include "fibreflow/sweep.hpp"
-#include "fibreflow/walls.hpp"
 #include "fibreflow/version.hpp"
+#include "fibreflow/walls.hpp"
 
 namespace fs = std::filesystem;
 using fibreflow::ExitStatus;
@@ -69,9 +69,9 @@ int run_command(const std::string& case_path, std::string output, bool force, bo
   if (start_height) {
     // H_f studies: the same case released from another height, of the
     // reference point above the slotted wall.
-    const double y = fibreflow::midpoint_y_for_height(description, entrance_level(description),
-                                                      *start_height,
-                                                      description.contact.height_reference);
+    const double y =
+        fibreflow::midpoint_y_for_height(description, entrance_level(description), *start_height,
+                                         description.contact.height_reference);
     description.initial.placement(1) = y;
     description.echo["initial"]["placement"][1] = y;
     description.echo["initial"]["start_height_override"] = *start_height;
@@ -114,9 +114,9 @@ int hfcrit_command(const std::string& case_path, std::optional<double> low_given
     low = *low_given;
   } else {
     flow = fibreflow::make_flow(description.flow);
-    low = fibreflow::lowest_fitting_height(description, *flow,
-                                           description.contact.height_reference) +
-          0.01 * description.fibre.diameter;
+    low =
+        fibreflow::lowest_fitting_height(description, *flow, description.contact.height_reference) +
+        0.01 * description.fibre.diameter;
   }
   fibreflow::check_critical_height_search(low, high, tolerance, scan_points);
   // Claim the output folder before the search, not after it: an unwritable
@@ -212,19 +212,20 @@ int sweep_command(const std::string& case_path, std::string output, int threads,
     };
   const fibreflow::SweepReport report = fibreflow::run_sweep(description, output, options, &ranks);
   if (!quiet && ranks.is_root())
-    fmt::print("fibreflow: {} sweep '{}': {} points ({} run now, {} resumed) on {} threads x {} "
-               "ranks in {:.3g} s; output in {}\n",
-               report.status, description.name, report.points, report.run_now,
-               report.resumed_from, report.threads, report.ranks, report.wall_time, output);
+    fmt::print(
+        "fibreflow: {} sweep '{}': {} points ({} run now, {} resumed) on {} threads x {} "
+        "ranks in {:.3g} s; output in {}\n",
+        report.status, description.name, report.points, report.run_now, report.resumed_from,
+        report.threads, report.ranks, report.wall_time, output);
   return 0;
 }
 
-int population_command(const std::string& case_path, std::string output, int threads,
-                       bool resume, bool quiet, const fibreflow::Ranks& ranks) {
+int population_command(const std::string& case_path, std::string output, int threads, bool resume,
+                       bool quiet, const fibreflow::Ranks& ranks) {
   const fibreflow::CaseDescription description = fibreflow::read_case_file(case_path);
   if (!description.has_population)
-    throw fibreflow::InputError(fmt::format(
-        "{}: no [population] table: see docs/population.md", case_path));
+    throw fibreflow::InputError(
+        fmt::format("{}: no [population] table: see docs/population.md", case_path));
   if (threads < 0 || threads > 1024)
     throw fibreflow::InputError("--threads must lie in [0, 1024] (0: all cores)");
   if (output.empty()) output = fs::path(case_path).stem().string() + ".out";
@@ -298,8 +299,9 @@ int main(int argc, char** argv) {
   CLI::App* hfcrit =
       app.add_subcommand("hfcrit", "Critical starting height H_fcrit of a slot case");
   hfcrit->add_option("case", case_path, "Case file (TOML) with a slot-channel flow")->required();
-  hfcrit->add_option("--low", low,
-                     "Lowest H_f tried, must enter (m; default: the lowest at which it fits)")
+  hfcrit
+      ->add_option("--low", low,
+                   "Lowest H_f tried, must enter (m; default: the lowest at which it fits)")
       ->check(finite);
   hfcrit->add_option("--high", high, "Highest H_f tried, must not enter (m)")
       ->capture_default_str();
@@ -313,9 +315,10 @@ int main(int argc, char** argv) {
                    "first-contact or continued (default: the case's [contact] rule)")
       ->check(CLI::IsMember({"first-contact", "continued"}));
   hfcrit->add_option("-o,--output", hfcrit_output, "Folder for hfcrit.json (optional)");
-  hfcrit->add_option("--reference", reference,
-                     "H_f's reference point (default: the case's [contact] height_reference, "
-                     "midpoint)")
+  hfcrit
+      ->add_option("--reference", reference,
+                   "H_f's reference point (default: the case's [contact] height_reference, "
+                   "midpoint)")
       ->check(CLI::IsMember(references));
   hfcrit->add_option("--ends", ends, "An arc's ends toward or away from the slotted wall")
       ->check(CLI::IsMember({"toward", "away"}));
@@ -358,8 +361,7 @@ int main(int argc, char** argv) {
   try {
     if (*run) return run_command(case_path, output, force, quiet, start_height, reference, ends);
     if (*check) return check_command(case_path);
-    if (*population)
-      return population_command(case_path, output, threads, resume, quiet, ranks);
+    if (*population) return population_command(case_path, output, threads, resume, quiet, ranks);
     if (*sweep) return sweep_command(case_path, output, threads, resume, quiet, ranks);
     if (*hfcrit)
       return hfcrit_command(case_path, low, high, tolerance, scan_points, rule, hfcrit_output,

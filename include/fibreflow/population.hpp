@@ -89,11 +89,11 @@ PopulationSpec read_population_spec(const CaseDescription& description);
 struct FibreDraw {
   long index = 0;
   double length = 0.0, diameter = 0.0, bending_stiffness = 0.0;
-  double arc_angle = 0.0;    // rad
+  double arc_angle = 0.0;  // rad
   double curl_index = 0.0;
   double start_x = 0.0, start_height = 0.0;  // m (height above the slotted wall)
-  double orientation = 0.0;  // rad
-  int placement_draws = 0;   // placements drawn until one cleared every wall
+  double orientation = 0.0;                  // rad
+  int placement_draws = 0;                   // placements drawn until one cleared every wall
 };
 
 /// The population's shared, read-only state: the case, its flow (solved or
@@ -136,8 +136,8 @@ struct PassageRow {
   double lower = 0.0, upper = 0.0;
   std::string unit;
   long fed = 0, entered = 0;
-  long not_entered = 0;  // decided against the slot: passed over it, corner, left the domain
-  long undecided = 0;    // out of time, stalled, failed: counted as fed, not as entered
+  long not_entered = 0;   // decided against the slot: passed over it, corner, left the domain
+  long undecided = 0;     // out of time, stalled, failed: counted as fed, not as entered
   double fraction = 0.0;  // entered / fed
   double ratio = 0.0, ratio_low = 0.0, ratio_high = 0.0;  // P and its 95 % interval
 };
