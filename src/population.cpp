@@ -14,6 +14,7 @@
 #include "fibreflow/errors.hpp"
 #include "fibreflow/gridded_flow.hpp"
 #include "fibreflow/output.hpp"
+#include "table_run.hpp"
 #include "toml_reader.hpp"
 
 namespace fibreflow {
@@ -198,13 +199,6 @@ Distribution read_distribution(TableReader& population, const std::string& name,
   table->finish();
   echo[name] = table_echo;
   return d;
-}
-
-std::string outcome_field(const std::string& text) {
-  std::string out = text;
-  for (char& c : out)
-    if (c == ',' || c == '\n' || c == '\r' || c == '"') c = ' ';
-  return out;
 }
 
 }  // namespace
@@ -528,7 +522,7 @@ std::string Population::run_fibre(long index) const {
     // fibre's outcome, so that the population can still finish; counted as
     // fed and undecided.
     outcome = "invalid-draw";
-    warnings = outcome_field(error.what());
+    warnings = detail::csv_field(error.what());
   }
   if (drawn) try {
       const CaseDescription& c = *drawn;
@@ -545,12 +539,12 @@ std::string Population::run_fibre(long index) const {
       // One fibre's failure is its outcome, not the population's end.
       outcome = "failed";
       time = failure.time();
-      warnings = outcome_field(failure.reason());
+      warnings = detail::csv_field(failure.reason());
     }
   return fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}", index, draw.length,
                      draw.arc_angle / degree, draw.curl_index, draw.bending_stiffness,
                      draw.diameter, draw.start_x, draw.start_height, draw.orientation / degree,
-                     draw.placement_draws, outcome, time, outcome_field(wall), rhs, deflection,
+                     draw.placement_draws, outcome, time, detail::csv_field(wall), rhs, deflection,
                      warnings);
 }
 

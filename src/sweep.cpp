@@ -76,10 +76,7 @@ class Sweep {
         } else if (v.is_boolean()) {
           p.printed.push_back(v.as_boolean()->get() ? "true" : "false");
         } else {
-          std::string text = v.as_string()->get();
-          for (char& ch : text)
-            if (ch == ',' || ch == '\n' || ch == '\r') ch = ' ';
-          p.printed.push_back(text);
+          p.printed.push_back(detail::csv_field(v.as_string()->get()));
         }
       }
       parameters_.push_back(std::move(p));
@@ -134,13 +131,7 @@ class Sweep {
     const CaseDescription& c = cases_[static_cast<std::size_t>(index)];
     const FlowPtr& flow = flows_.at(c.echo["flow"].dump());
     std::string row = std::to_string(index);
-    long remainder = index;
-    std::vector<std::size_t> digits(parameters_.size());
-    for (std::size_t k = parameters_.size(); k-- > 0;) {
-      digits[k] =
-          static_cast<std::size_t>(remainder % static_cast<long>(parameters_[k].values.size()));
-      remainder /= static_cast<long>(parameters_[k].values.size());
-    }
+    const std::vector<std::size_t> digits = value_indices(index);
     for (std::size_t k = 0; k < parameters_.size(); ++k)
       row += "," + parameters_[k].printed[digits[k]];
     if (mode_ == "hfcrit") {
@@ -161,9 +152,7 @@ class Sweep {
         // or a trial whose integration failed: a result of the sweep, not
         // its end (interrupts still end it).
         if (dynamic_cast<const Interrupted*>(&error)) throw;
-        std::string note = error.what();
-        for (char& ch : note)
-          if (ch == ',' || ch == '\n') ch = ' ';
+        const std::string note = detail::csv_field(error.what());
         return row + "," + c.contact.height_reference + ",,,," + note;
       }
     }
@@ -173,36 +162,35 @@ class Sweep {
       t = run_screening_trial(c, flow, walls, rule_);
     } catch (const InputError& error) {
       // The fibre cannot start here (touching a wall, outside the fluid).
-      std::string note = error.what();
-      for (char& ch : note)
-        if (ch == ',' || ch == '\n') ch = ' ';
+      const std::string note = detail::csv_field(error.what());
       return row + ",,invalid-start,,,,,,,," + note;
     } catch (const NumericalFailure& error) {
-      std::string note = error.what();
-      for (char& ch : note)
-        if (ch == ',' || ch == '\n') ch = ' ';
+      const std::string note = detail::csv_field(error.what());
       return row + ",,failed,,,,,,,," + note;
     }
-    std::string wall = t.wall;
-    for (char& ch : wall)
-      if (ch == ',') ch = ' ';
+    const std::string wall = detail::csv_field(t.wall);
     return row + fmt::format(",{},{},{},{},{},{},{},{},{},", t.height, to_string(t.outcome), t.time,
                              wall, t.rhs_evaluations, t.max_deflection_over_length, t.end_state(0),
                              t.end_state(1), t.end_state(2));
   }
 
  private:
+  /// Point `index`'s value of each parameter, the last varying fastest.
+  std::vector<std::size_t> value_indices(long index) const {
+    std::vector<std::size_t> digits(parameters_.size());
+    for (std::size_t k = parameters_.size(); k-- > 0;) {
+      const long n = static_cast<long>(parameters_[k].values.size());
+      digits[k] = static_cast<std::size_t>(index % n);
+      index /= n;
+    }
+    return digits;
+  }
+
   CaseDescription point_case(long index) const {
     toml::table root = root_;
     root.erase("sweep");
     std::string assignments;
-    long remainder = index;
-    std::vector<std::size_t> digits(parameters_.size());
-    for (std::size_t k = parameters_.size(); k-- > 0;) {
-      digits[k] =
-          static_cast<std::size_t>(remainder % static_cast<long>(parameters_[k].values.size()));
-      remainder /= static_cast<long>(parameters_[k].values.size());
-    }
+    const std::vector<std::size_t> digits = value_indices(index);
     for (std::size_t k = 0; k < parameters_.size(); ++k) {
       const Parameter& p = parameters_[k];
       const toml::node& value = *p.values[digits[k]].node();

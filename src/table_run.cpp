@@ -47,6 +47,12 @@ long existing_rows(const fs::path& path, const std::string& header) {
 
 }  // namespace
 
+std::string csv_field(std::string text) {
+  for (char& c : text)
+    if (c == ',' || c == '\n' || c == '\r' || c == '"') c = ' ';
+  return text;
+}
+
 std::vector<std::string> split_csv(const std::string& line) {
   std::vector<std::string> fields;
   std::size_t start = 0;

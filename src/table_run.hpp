@@ -62,6 +62,9 @@ class TableRun {
   std::chrono::steady_clock::time_point started_;
 };
 
+/// Text made safe as one unquoted CSV field: commas, quotes and line breaks
+/// become spaces.
+std::string csv_field(std::string text);
 /// A CSV line's fields (no quoting: fibreflow's tables hold none).
 std::vector<std::string> split_csv(const std::string& line);
 /// A table's rows, the header skipped.

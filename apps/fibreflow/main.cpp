@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <exception>
 #include <filesystem>
+#include <functional>
 #include <new>
 #include <numbers>
 #include <optional>
@@ -193,23 +194,31 @@ int check_command(const std::string& case_path) {
   return 0;
 }
 
+/// What population and sweep share: the thread count checked, the default
+/// output folder, and the progress line (rank 0 only, unless quiet).
+std::function<void(long, long)> many_items(const std::string& case_path, std::string& output,
+                                           int threads, bool quiet, const fibreflow::Ranks& ranks,
+                                           const std::string& items) {
+  if (threads < 0 || threads > 1024)
+    throw fibreflow::InputError("--threads must lie in [0, 1024] (0: all cores)");
+  if (output.empty()) output = fs::path(case_path).stem().string() + ".out";
+  if (quiet || !ranks.is_root()) return {};
+  return [items](long done, long total) {
+    fmt::print(stderr, "fibreflow: {} of {} {} ({:.0f} %)\n", done, total, items,
+               100.0 * static_cast<double>(done) / static_cast<double>(total));
+  };
+}
+
 int sweep_command(const std::string& case_path, std::string output, int threads, bool resume,
                   bool quiet, const fibreflow::Ranks& ranks) {
   const fibreflow::CaseDescription description = fibreflow::read_case_file(case_path);
   if (!description.has_sweep)
     throw fibreflow::InputError(
         fmt::format("{}: no [sweep] table: see docs/population.md#sweeps", case_path));
-  if (threads < 0 || threads > 1024)
-    throw fibreflow::InputError("--threads must lie in [0, 1024] (0: all cores)");
-  if (output.empty()) output = fs::path(case_path).stem().string() + ".out";
   fibreflow::SweepOptions options;
   options.threads = threads;
   options.resume = resume;
-  if (!quiet && ranks.is_root())
-    options.progress = [](long done, long total) {
-      fmt::print(stderr, "fibreflow: {} of {} points ({:.0f} %)\n", done, total,
-                 100.0 * static_cast<double>(done) / static_cast<double>(total));
-    };
+  options.progress = many_items(case_path, output, threads, quiet, ranks, "points");
   const fibreflow::SweepReport report = fibreflow::run_sweep(description, output, options, &ranks);
   if (!quiet && ranks.is_root())
     fmt::print(
@@ -226,17 +235,10 @@ int population_command(const std::string& case_path, std::string output, int thr
   if (!description.has_population)
     throw fibreflow::InputError(
         fmt::format("{}: no [population] table: see docs/population.md", case_path));
-  if (threads < 0 || threads > 1024)
-    throw fibreflow::InputError("--threads must lie in [0, 1024] (0: all cores)");
-  if (output.empty()) output = fs::path(case_path).stem().string() + ".out";
   fibreflow::PopulationOptions options;
   options.threads = threads;
   options.resume = resume;
-  if (!quiet && ranks.is_root())
-    options.progress = [](long done, long total) {
-      fmt::print(stderr, "fibreflow: {} of {} fibres ({:.0f} %)\n", done, total,
-                 100.0 * static_cast<double>(done) / static_cast<double>(total));
-    };
+  options.progress = many_items(case_path, output, threads, quiet, ranks, "fibres");
   const fibreflow::PopulationReport report =
       fibreflow::run_population(description, output, options, &ranks);
   if (!quiet && ranks.is_root())
