@@ -9,10 +9,10 @@
 #include <numbers>
 #include <vector>
 
-#include "fibreflow/analytic_flows.hpp"
-#include "fibreflow/fibre_dynamics.hpp"
-#include "fibreflow/fibre_model.hpp"
-#include "fibreflow/integrator.hpp"
+#include "fibreflow/flow/analytic_flows.hpp"
+#include "fibreflow/dynamics/fibre_dynamics.hpp"
+#include "fibreflow/fibre/fibre_model.hpp"
+#include "fibreflow/integrate/integrator.hpp"
 
 namespace {
 

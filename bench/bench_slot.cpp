@@ -7,11 +7,11 @@
 #include <string>
 #include <vector>
 
-#include "fibreflow/case_file.hpp"
-#include "fibreflow/fibre_dynamics.hpp"
-#include "fibreflow/integrator.hpp"
-#include "fibreflow/screening.hpp"
-#include "fibreflow/slot_flow.hpp"
+#include "fibreflow/io/case_file.hpp"
+#include "fibreflow/dynamics/fibre_dynamics.hpp"
+#include "fibreflow/integrate/integrator.hpp"
+#include "fibreflow/screen/screening.hpp"
+#include "fibreflow/screen/slot_flow.hpp"
 
 namespace {
 

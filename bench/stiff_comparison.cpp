@@ -16,10 +16,10 @@
 #include <limits>
 #include <vector>
 
-#include "fibreflow/fibre_dynamics.hpp"
-#include "fibreflow/fibre_model.hpp"
-#include "fibreflow/integrator.hpp"
-#include "fibreflow/slot_flow.hpp"
+#include "fibreflow/dynamics/fibre_dynamics.hpp"
+#include "fibreflow/fibre/fibre_model.hpp"
+#include "fibreflow/integrate/integrator.hpp"
+#include "fibreflow/screen/slot_flow.hpp"
 
 namespace {
 

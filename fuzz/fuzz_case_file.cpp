@@ -12,10 +12,10 @@
 #include <cstdlib>
 #include <string>
 
-#include "fibreflow/case_file.hpp"
-#include "fibreflow/errors.hpp"
-#include "fibreflow/population.hpp"
-#include "fibreflow/sweep.hpp"
+#include "fibreflow/io/case_file.hpp"
+#include "fibreflow/base/errors.hpp"
+#include "fibreflow/screen/population.hpp"
+#include "fibreflow/screen/sweep.hpp"
 
 namespace {
 

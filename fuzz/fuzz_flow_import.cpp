@@ -22,8 +22,8 @@
 #include <cstdlib>
 #include <string>
 
-#include "fibreflow/errors.hpp"
-#include "fibreflow/gridded_flow.hpp"
+#include "fibreflow/base/errors.hpp"
+#include "fibreflow/flow/gridded_flow.hpp"
 
 namespace {
 

@@ -1,27 +1,29 @@
+# One folder per layer, each using only the layers above it in this list
+# (docs/architecture.md).
 add_library(fibreflow_core
-  errors.cpp
-  interrupt.cpp
-  random.cpp
-  parallel.cpp
-  population.cpp
-  population_run.cpp
-  table_run.cpp
-  sweep.cpp
-  quadrature.cpp
-  rest_shape.cpp
-  analytic_flows.cpp
-  fibre_model.cpp
-  fibre_dynamics.cpp
-  integrator.cpp
-  case_file.cpp
-  output.cpp
-  simulation.cpp
-  stokes_ns_solver.cpp
-  gridded_flow.cpp
-  slot_flow.cpp
-  walls.cpp
-  contact.cpp
-  screening.cpp
+  base/errors.cpp
+  base/interrupt.cpp
+  base/random.cpp
+  base/parallel.cpp
+  base/quadrature.cpp
+  geometry/rest_shape.cpp
+  geometry/walls.cpp
+  flow/analytic_flows.cpp
+  flow/stokes_ns_solver.cpp
+  flow/gridded_flow.cpp
+  fibre/fibre_model.cpp
+  dynamics/fibre_dynamics.cpp
+  integrate/integrator.cpp
+  contact/contact.cpp
+  screen/slot_flow.cpp
+  screen/screening.cpp
+  screen/population.cpp
+  screen/population_run.cpp
+  screen/table_run.cpp
+  screen/sweep.cpp
+  io/case_file.cpp
+  io/output.cpp
+  driver/simulation.cpp
 )
 add_library(fibreflow::core ALIAS fibreflow_core)
 configure_file(${PROJECT_SOURCE_DIR}/include/fibreflow/version.hpp.in
@@ -36,6 +38,7 @@ target_link_libraries(fibreflow_core
           SUNDIALS::sunlinsoldense_shared)
 target_compile_features(fibreflow_core PUBLIC cxx_std_20)
 target_include_directories(fibreflow_core SYSTEM PRIVATE ${RANDOM123_INCLUDE_DIR})
+target_include_directories(fibreflow_core PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})  # internal headers
 target_link_libraries(fibreflow_core PUBLIC Threads::Threads)
 if(MPI_CXX_FOUND)
   target_link_libraries(fibreflow_core PRIVATE MPI::MPI_CXX)
@@ -45,10 +48,10 @@ endif()
 # The node loops of the assembly carry `#pragma omp simd` reductions:
 # -fopenmp-simd lets GCC vectorise them (summing in vector lanes, the same
 # order every run) without linking an OpenMP runtime.
-set_source_files_properties(fibre_model.cpp PROPERTIES COMPILE_OPTIONS "-fopenmp-simd")
+set_source_files_properties(fibre/fibre_model.cpp PROPERTIES COMPILE_OPTIONS "-fopenmp-simd")
 
 # Boost 1.74's uBLAS (used by Odeint's rosenbrock4) calls
 # std::allocator::construct, which C++20 removed. The integrator's
 # translation unit is therefore compiled as C++17; its header is C++17-clean
 # and no C++20 type crosses that boundary.
-set_source_files_properties(integrator.cpp PROPERTIES COMPILE_OPTIONS "-std=c++17")
+set_source_files_properties(integrate/integrator.cpp PROPERTIES COMPILE_OPTIONS "-std=c++17")

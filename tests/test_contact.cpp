@@ -9,10 +9,10 @@
 #include <numbers>
 #include <random>
 
-#include "fibreflow/case_file.hpp"
-#include "fibreflow/contact.hpp"
-#include "fibreflow/errors.hpp"
-#include "fibreflow/screening.hpp"
+#include "fibreflow/io/case_file.hpp"
+#include "fibreflow/contact/contact.hpp"
+#include "fibreflow/base/errors.hpp"
+#include "fibreflow/screen/screening.hpp"
 #include "test_support.hpp"
 
 namespace fibreflow {

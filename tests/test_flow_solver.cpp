@@ -5,7 +5,7 @@
 #include <cmath>
 #include <vector>
 
-#include "fibreflow/stokes_ns_solver.hpp"
+#include "fibreflow/flow/stokes_ns_solver.hpp"
 
 namespace fibreflow {
 namespace {

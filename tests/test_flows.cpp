@@ -6,7 +6,7 @@
 #include <numbers>
 #include <vector>
 
-#include "fibreflow/analytic_flows.hpp"
+#include "fibreflow/flow/analytic_flows.hpp"
 
 namespace fibreflow {
 namespace {

@@ -4,9 +4,9 @@
 #include <cmath>
 #include <numbers>
 
-#include "fibreflow/errors.hpp"
-#include "fibreflow/integrator.hpp"
-#include "fibreflow/quadrature.hpp"
+#include "fibreflow/base/errors.hpp"
+#include "fibreflow/integrate/integrator.hpp"
+#include "fibreflow/base/quadrature.hpp"
 
 namespace fibreflow {
 namespace {

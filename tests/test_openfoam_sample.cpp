@@ -10,8 +10,8 @@
 #include <filesystem>
 #include <string>
 
-#include "fibreflow/gridded_flow.hpp"
-#include "fibreflow/slot_flow.hpp"
+#include "fibreflow/flow/gridded_flow.hpp"
+#include "fibreflow/screen/slot_flow.hpp"
 
 namespace fibreflow {
 namespace {

@@ -13,11 +13,11 @@
 #include <sstream>
 #include <string>
 
-#include "fibreflow/case_file.hpp"
-#include "fibreflow/errors.hpp"
-#include "fibreflow/interrupt.hpp"
-#include "fibreflow/output.hpp"
-#include "fibreflow/simulation.hpp"
+#include "fibreflow/io/case_file.hpp"
+#include "fibreflow/base/errors.hpp"
+#include "fibreflow/base/interrupt.hpp"
+#include "fibreflow/io/output.hpp"
+#include "fibreflow/driver/simulation.hpp"
 
 namespace fibreflow {
 namespace {

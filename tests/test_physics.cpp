@@ -7,8 +7,8 @@
 #include <numbers>
 #include <random>
 
-#include "fibreflow/errors.hpp"
-#include "fibreflow/quadrature.hpp"
+#include "fibreflow/base/errors.hpp"
+#include "fibreflow/base/quadrature.hpp"
 #include "test_support.hpp"
 
 namespace fibreflow {

@@ -5,9 +5,9 @@
 #include <filesystem>
 #include <fstream>
 
-#include "fibreflow/errors.hpp"
-#include "fibreflow/gridded_flow.hpp"
-#include "fibreflow/slot_flow.hpp"
+#include "fibreflow/base/errors.hpp"
+#include "fibreflow/flow/gridded_flow.hpp"
+#include "fibreflow/screen/slot_flow.hpp"
 
 namespace fibreflow {
 namespace {

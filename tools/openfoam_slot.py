@@ -37,7 +37,7 @@ import numpy as np
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 
-# SlotChannelSpec's defaults (include/fibreflow/slot_flow.hpp), SI.
+# SlotChannelSpec's defaults (include/fibreflow/screen/slot_flow.hpp), SI.
 H, W, D = 2.0e-3, 0.5e-3, 1.0e-3
 L_UP, L_DOWN = 15.0e-3, 10.0e-3
 U_C, RATIO = 1.0, 0.67

@@ -15,17 +15,17 @@
 #include <string>
 #include <vector>
 
-#include "fibreflow/case_file.hpp"
-#include "fibreflow/errors.hpp"
-#include "fibreflow/interrupt.hpp"
-#include "fibreflow/output.hpp"
-#include "fibreflow/parallel.hpp"
-#include "fibreflow/population.hpp"
-#include "fibreflow/screening.hpp"
-#include "fibreflow/simulation.hpp"
-#include "fibreflow/sweep.hpp"
+#include "fibreflow/io/case_file.hpp"
+#include "fibreflow/base/errors.hpp"
+#include "fibreflow/base/interrupt.hpp"
+#include "fibreflow/io/output.hpp"
+#include "fibreflow/base/parallel.hpp"
+#include "fibreflow/screen/population.hpp"
+#include "fibreflow/screen/screening.hpp"
+#include "fibreflow/driver/simulation.hpp"
+#include "fibreflow/screen/sweep.hpp"
 #include "fibreflow/version.hpp"
-#include "fibreflow/walls.hpp"
+#include "fibreflow/geometry/walls.hpp"
 
 namespace fs = std::filesystem;
 using fibreflow::ExitStatus;

@@ -1,0 +1,152 @@
+// First contact of a fibre with the walls (docs/slot.md#contact): the
+// clearance between the deflected fibre (its radius included) and the wall
+// segments, located in time by root finding on the integrator's step
+// interpolant, and classified as a screen would.
+#pragma once
+
+#include <Eigen/Core>
+#include <functional>
+#include <optional>
+#include <string>
+
+#include "fibreflow/dynamics/fibre_dynamics.hpp"
+#include "fibreflow/fibre/fibre_model.hpp"
+#include "fibreflow/geometry/walls.hpp"
+#include "fibreflow/integrate/integrator.hpp"
+
+namespace fibreflow {
+
+/// `stalled`: a continued-contact run whose steps collapsed (a fibre pinned
+/// on a corner, its contacts switching on and off) before the screen
+/// decided; a screen would call it stapled.
+enum class ContactOutcome { enters, passes, corner, other_wall, left_domain, out_of_time, stalled };
+std::string to_string(ContactOutcome outcome);
+
+struct Clearance {
+  double value = 0.0;      // smallest wall distance minus d/2 (m); or outlet margin
+  bool at_outlet = false;  // the smallest is the outlet margin, not a wall
+  int segment = -1;
+  Eigen::Vector2d wall_point = Eigen::Vector2d::Zero();
+  Eigen::Vector2d fibre_point = Eigen::Vector2d::Zero();
+};
+
+struct ContactEvent {
+  ContactOutcome outcome = ContactOutcome::out_of_time;
+  double time = 0.0;
+  Clearance clearance;
+  WallRole role = WallRole::other;
+};
+
+class ContactMonitor {
+ public:
+  /// `polyline_points` samples the fibre's centreline (equally in s);
+  /// `time_tolerance` (s) bounds the located contact time's error.
+  ContactMonitor(std::shared_ptr<const FibreModel> model, Walls walls, int polyline_points = 65,
+                 double time_tolerance = 1e-9);
+
+  /// Walls of these roles are not watched (the thesis's first-contact rule
+  /// looks only at the downstream walls; docs/slot.md).
+  void ignore(std::vector<WallRole> roles);
+
+  Clearance clearance(const Eigen::VectorXd& q) const;
+  /// A lower bound on clearance(q).value from the placement alone, without
+  /// the fibre's points: the box of the samples' rest positions widened by
+  /// sum |eta_i| (>= |u| everywhere) and rotated into place.
+  double placement_lower_bound(const Eigen::VectorXd& q) const;
+
+  /// Event location over one step of `system`'s scaled state: the first
+  /// time the clearance reaches zero (8 samples per step, then bisection to
+  /// the tolerance), or -1. Records the event. One monitor watches one run:
+  /// a step that begins where the last one located ended starts from it.
+  double locate(const StepInterpolant& step, const FibreOdeSystem& system);
+
+  const std::optional<ContactEvent>& event() const { return event_; }
+  ContactEvent classify(double time, const Clearance& clearance) const;
+  const Walls& walls() const { return walls_; }
+
+ private:
+  std::shared_ptr<const FibreModel> model_;
+  Walls walls_;
+  FibreSamples samples_;
+  double radius_;
+  double time_tolerance_;
+  std::optional<ContactEvent> event_;
+  std::vector<WallRole> ignored_;
+  // The watched walls (not ignored), in the walls' order, with their
+  // bounding boxes (x0, x1, y0, y1).
+  std::vector<int> watched_;
+  std::vector<Eigen::Vector4d> watched_boxes_;
+  // The fibre's points at the end of the last step located: the next
+  // step's start within the same run, so they are not made twice.
+  double last_time_ = 0.0;
+  bool have_last_ = false;         // last_q_ holds the state at last_time_
+  bool have_last_points_ = false;  // ... and end_points_ its points
+  Eigen::VectorXd last_q_, q_;
+  Eigen::Matrix2Xd start_points_, end_points_;
+  std::vector<double> state_;
+  // The samples' rest positions rho_k: bounding box (x0, x1, y0, y1) and
+  // largest distance from the midpoint, for bounds without the points.
+  Eigen::Vector4d rest_box_ = Eigen::Vector4d::Zero();
+  double rest_reach_ = 0.0;
+
+  Clearance clearance_of(const Eigen::Matrix2Xd& points) const;
+  /// A lower bound on clearance_of(points) from their bounding box.
+  double clearance_lower_bound(const Eigen::Matrix2Xd& points) const;
+};
+
+/// First time in the step where g(t) <= 0 (g > 0 at its start): the step
+/// scanned in `pieces`, then bisection to `tolerance`; -1 when none.
+double first_zero(const StepInterpolant& step, const std::function<double(double)>& g,
+                  double tolerance, int pieces = 8);
+
+/// Frictionless, non-penetrating wall contact (the continued-contact rule,
+/// model.md 5): point forces P_c = lambda_c n_c, n_c the wall's normal at
+/// contact c, with lambda_c >= 0 and g_c . qdot >= -k gap_c, complementary
+/// (a linear complementarity problem solved by projected Gauss-Seidel),
+/// g_c = J(s_c)^T n_c. The fibre may slide along a wall and pivot on a
+/// corner. Contacts are, for each wall, the local minima of the clearance
+/// along the fibre and the fibre's two ends, and the fibre's closest point
+/// to each wall end (corner), within `band` of touching.
+class ContactConstraint final : public VelocityConstraint {
+ public:
+  ContactConstraint(const FibreModel& model, Walls walls, double radius, double band,
+                    double approach_rate, int samples = 65);
+  void apply(const FibreModel& model, const Eigen::VectorXd& q,
+             const std::function<void(const Eigen::VectorXd&, Eigen::VectorXd&)>& solve,
+             Eigen::VectorXd& qdot) const override;
+
+  struct Contact {
+    double arc_length;       // s_c on the fibre (m)
+    Eigen::Vector2d normal;  // from the wall toward the fibre
+    double gap;              // distance - radius (m)
+  };
+  std::vector<Contact> contacts(const FibreModel& model, const Eigen::VectorXd& q) const;
+
+ private:
+  Walls walls_;
+  double radius_, band_, rate_;
+  FibreSamples samples_;
+};
+
+/// Ends a continued-contact run when the screen has decided: the fibre's
+/// centroid is `entry_depth` below the slot entrance (enters), its
+/// rearmost point `pass_distance` beyond the slot's downstream edge
+/// (passes), or its leading point at the outlet (left the domain).
+class ScreeningMonitor {
+ public:
+  ScreeningMonitor(std::shared_ptr<const FibreModel> model, const ScreenGeometry& screen,
+                   double entry_depth, double pass_distance, double time_tolerance = 1e-9);
+  double locate(const StepInterpolant& step, const FibreOdeSystem& system);
+  const std::optional<ContactEvent>& event() const { return event_; }
+  /// The three margins (m), all positive while undecided.
+  Eigen::Vector3d margins(const Eigen::VectorXd& q) const;
+
+ private:
+  std::shared_ptr<const FibreModel> model_;
+  ScreenGeometry screen_;
+  FibreSamples samples_;
+  double entry_depth_, pass_distance_, time_tolerance_;
+  std::optional<ContactEvent> event_;
+};
+
+}  // namespace fibreflow

@@ -1,0 +1,40 @@
+// One run of a case: model + flow -> integrator -> observers -> writers.
+#pragma once
+
+#include <filesystem>
+#include <functional>
+#include <optional>
+#include <string>
+
+#include "fibreflow/integrate/integrator.hpp"
+#include "fibreflow/io/case_file.hpp"
+
+namespace fibreflow {
+
+struct RunOptions {
+  bool overwrite = false;  // allow an existing, non-empty output folder
+  /// Called now and then with (t, fraction done); empty for silence.
+  std::function<void(double, double)> progress;
+  double progress_interval = 1.0;  // s of wall time between progress calls
+};
+
+struct RunReport {
+  std::string status;           // "completed", "failed" or "interrupted"
+  std::string contact_outcome;  // slot flows: enters, passes, corner, ... ("" otherwise)
+  IntegrationStats stats;
+  double wall_time = 0.0;  // s
+  std::optional<std::string> failure;
+  std::filesystem::path output_folder;
+};
+
+/// Runs the case, writing time_series.csv, shapes.csv, shapes/, shapes.pvd
+/// and summary.json into `folder`, claimed for the run (OutputFolder). A
+/// numerical failure is reported in the summary (status "failed", with its
+/// time and state) after everything computed so far has been written, then
+/// rethrown as NumericalFailure; an output failure (disk full) likewise as
+/// OutputError; SIGINT or SIGTERM (interrupt.hpp) ends the run after its
+/// current step with status "interrupted" and rethrows Interrupted.
+RunReport run_case(const CaseDescription& description, const std::filesystem::path& folder,
+                   const RunOptions& options);
+
+}  // namespace fibreflow

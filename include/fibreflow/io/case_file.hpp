@@ -1,0 +1,134 @@
+// Case files: TOML in, validated parameters out (docs/case-file.md lists
+// every key with its unit and default).
+//
+// Every problem is reported as an InputError naming the file, line, table
+// and key: a missing or unknown key, a wrong type, a non-physical value.
+#pragma once
+
+#include <Eigen/Core>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "fibreflow/fibre/fibre_model.hpp"
+#include "fibreflow/flow/flow.hpp"
+#include "fibreflow/geometry/walls.hpp"
+#include "fibreflow/integrate/integrator.hpp"
+#include "fibreflow/screen/slot_flow.hpp"
+
+namespace fibreflow {
+
+struct FibreSpec {
+  double length = 0.0;             // m
+  double diameter = 0.0;           // m
+  double bending_stiffness = 0.0;  // N m^2
+  double curvature = 0.0;          // 1/m (0: straight)
+  int modes = 3;
+  QuadratureSpec quadrature;
+};
+
+struct FluidSpec {
+  double viscosity = 1.0e-3;            // Pa s
+  std::string resistance = "cox";       // cox | local-sbt | given
+  ResistanceCoefficients coefficients;  // resolved k_n, k_t (N s/m^2)
+};
+
+struct FlowSpec {
+  // uniform | simple-shear | planar-extension | poiseuille | validation |
+  // slot-channel | gridded
+  std::string type;
+  Vec2 velocity = Vec2::Zero();          // uniform (m/s)
+  double shear_rate = 0.0;               // simple-shear (1/s)
+  double strain_rate = 0.0;              // planar-extension (1/s)
+  Vec2 stagnation_point = Vec2::Zero();  // planar-extension (m)
+  double centreline_velocity = 0.0;      // poiseuille (m/s)
+  double half_height = 0.0;              // poiseuille (m)
+  double centre_height = 0.0;            // poiseuille, validation, simple-shear y0 (m)
+  double peak_velocity = 0.0;            // validation U* (m/s)
+  double reference_length = 0.0;         // validation L_ref (m)
+  SlotChannelSpec slot;                  // slot-channel
+  std::filesystem::path cache_file;      // slot-channel: where the field is kept
+  std::filesystem::path field_file;      // gridded: the imported field
+  std::string field_format;              // gridded: "vtk" or "csv"
+  std::string vector_name;               // gridded, vtk: the VECTORS to use ("" first)
+  std::string mask_name = "solid";       // gridded: the solid-node mask's name
+  double length_unit = 1.0;              // gridded: metres per file length unit
+  double velocity_unit = 1.0;            // gridded: m/s per file velocity unit
+  double rotation = 0.0;                 // frame rotation of the whole flow (rad)
+  Vec2 translation = Vec2::Zero();       // frame translation of the whole flow (m)
+};
+
+struct InitialSpec {
+  Eigen::Vector3d placement = Eigen::Vector3d::Zero();  // X (m), Y (m), phi (rad)
+  std::vector<double> modal_amplitudes;                 // eta_i (m), size m
+};
+
+struct OutputSpec {
+  std::vector<double> times;        // time-series rows (s), sorted, within the run
+  std::vector<double> shape_times;  // fibre shapes (s), sorted, within the run
+  int shape_points = 65;            // points along each written shape
+  bool every_step = false;          // also write a row after every accepted step
+};
+
+/// How a run over the slot ends (docs/slot.md#contact).
+struct ContactSpec {
+  std::string rule = "first-contact";  // or "continued"
+  double entry_depth = 0.0;    // continued: centroid this far below the slot entrance: enters (m);
+                               // 0: half the slot's depth
+  double pass_distance = 0.0;  // continued: rearmost point this far beyond the slot: passes (m)
+  double approach_rate = 2.0e4;  // continued: k in g . qdot >= -k gap (1/s)
+  /// The point whose height above the slotted wall is the starting height
+  /// H_f (hfcrit, run --start-height, populations, sweeps): "midpoint" (of
+  /// the undeflected arc), "lowest" (the fibre's lowest centreline point),
+  /// "centroid" or "leading-end" (the downstream end).
+  std::string height_reference = "midpoint";
+};
+
+/// Walls given in the case ([walls]): for imported or analytic flows; the
+/// slot-channel flow makes its own.
+struct WallsSpec {
+  std::vector<WallSegment> segments;
+  std::vector<int> lines;  // each segment's line in the case file
+  double outlet_x = std::numeric_limits<double>::infinity();  // m
+};
+
+struct CaseDescription {
+  std::filesystem::path source;
+  std::string name;
+  FibreSpec fibre;
+  FluidSpec fluid;
+  FlowSpec flow;
+  InitialSpec initial;
+  IntegratorSettings integrator;
+  double start_time = 0.0;  // s
+  double end_time = 0.0;    // s
+  OutputSpec output;
+  ContactSpec contact;
+  WallsSpec walls;
+  /// The case as read, defaults filled in, in SI units (for the summary).
+  nlohmann::ordered_json echo;
+  /// The case file's text, for the tables read by other modules
+  /// ([population]: population.hpp, [sweep]: sweep.hpp), which vary the
+  /// case and read it again.
+  std::string text;
+  bool has_population = false;
+  bool has_sweep = false;
+};
+
+/// Reads and validates a case file. Throws InputError.
+CaseDescription read_case_file(const std::filesystem::path& path);
+/// Same from TOML text; `source_name` names it in messages.
+CaseDescription read_case_text(const std::string& text, const std::string& source_name);
+
+/// The case's walls: the slot-channel outline, or [walls] checked against
+/// the flow (a gridded field's walls must close its fluid region). Throws
+/// InputError naming the wall.
+Walls make_walls(const CaseDescription& description, const FlowField& flow);
+
+/// The model, flow and initial state a validated case describes.
+std::shared_ptr<FibreModel> make_fibre_model(const CaseDescription& description);
+FlowPtr make_flow(const FlowSpec& spec);
+Eigen::VectorXd initial_state(const CaseDescription& description);
+
+}  // namespace fibreflow

@@ -1,0 +1,142 @@
+// Output writers (docs/outputs.md): time series CSV, fibre shapes as CSV and
+// VTK PolyData with a ParaView .pvd series, and the JSON run summary.
+//
+// Every writer writes whole lines and flushes them as it goes, so a run that
+// stops early leaves readable files: a flush is one write of whole rows, and
+// a write that fails (disk full, file size limit) is cut back to the last
+// whole row before the error is reported. Files that are replaced (the
+// summary, shapes.pvd, flow caches) go through a uniquely named temporary
+// and a rename, so readers and concurrent writers never see half of one.
+#pragma once
+
+#include <Eigen/Core>
+#include <chrono>
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "fibreflow/fibre/fibre_model.hpp"
+
+namespace fibreflow {
+
+/// A text file written in whole lines; throws OutputError on any failure.
+/// Lines are buffered until flush(), which writes them with one call (or,
+/// if the system writes part, goes on until all are written). If a write
+/// fails the file is truncated back to its size after the last successful
+/// flush, so it always ends with a whole line.
+class LineFile {
+ public:
+  /// Creates or truncates `path`. `append`: opens an existing file at its
+  /// end instead (population outputs that grow across resumes).
+  explicit LineFile(const std::filesystem::path& path, bool append = false);
+  ~LineFile();  // flushes what is buffered, ignoring errors
+  LineFile(const LineFile&) = delete;
+  LineFile& operator=(const LineFile&) = delete;
+  void write_line(std::string_view line);  // appends '\n'
+  void flush();
+  /// Bytes in the file after the last successful flush.
+  std::uint64_t size() const { return committed_; }
+  const std::filesystem::path& path() const { return path_; }
+
+ private:
+  std::filesystem::path path_;
+  int fd_ = -1;
+  std::uint64_t committed_ = 0;
+  std::string buffer_;
+};
+
+/// An output folder claimed by one run for its whole life.
+///
+/// The claim creates the folder if needed and takes an exclusive lock on
+/// `.fibreflow.lock` inside it (flock, released by the kernel if the
+/// process dies). Without `allow_existing`, the lock file is created
+/// exclusively in an empty folder, so of two runs started together into one
+/// new folder exactly one wins; the other is refused (OutputError, status
+/// 4) before writing anything. With `allow_existing` (--force, --resume,
+/// hfcrit -o) an existing folder is reused, but never one another live run
+/// holds. The lock file is removed when the claim ends.
+class OutputFolder {
+ public:
+  /// `hint` ends the message that refuses a non-empty folder.
+  OutputFolder(const std::filesystem::path& folder, bool allow_existing,
+               const std::string& hint = "use --force to overwrite");
+  ~OutputFolder();
+  OutputFolder(const OutputFolder&) = delete;
+  OutputFolder& operator=(const OutputFolder&) = delete;
+  const std::filesystem::path& path() const { return folder_; }
+  /// Ends the claim of a run that wrote nothing: removes the folder again if
+  /// this claim created it and only the lock file is in it.
+  void abandon();
+
+ private:
+  std::filesystem::path folder_;
+  std::filesystem::path lock_path_;
+  int lock_fd_ = -1;
+  bool created_ = false;
+};
+
+/// time_series.csv: one row per output time. Columns (units in the names):
+/// time_s, X_m, Y_m, phi_rad, eta_<i>_m (i = 1..m), midpoint_deflection_m,
+/// centroid_x_m, centroid_y_m, orientation_rad, elastic_energy_J, step_size_s.
+class TimeSeriesWriter {
+ public:
+  TimeSeriesWriter(const std::filesystem::path& path, const FibreModel& model);
+  void write(double t, const Eigen::VectorXd& q, double step_size);
+  void flush() { file_.flush(); }
+  long rows() const { return rows_; }
+
+ private:
+  const FibreModel& model_;
+  LineFile file_;
+  long rows_ = 0;
+};
+
+/// shapes.csv (time_s, point, s_m, x_m, y_m, deflection_m), one VTK
+/// PolyData file per shape in shapes/, and shapes.pvd listing them by time.
+class ShapeWriter {
+ public:
+  ShapeWriter(const std::filesystem::path& folder, const FibreModel& model, int points);
+  void write(double t, const Eigen::VectorXd& q);
+  long shapes() const { return static_cast<long>(entries_.size()); }
+  /// Writes shapes.pvd listing every shape (also done as shapes are written:
+  /// at once for the first 64, then at most every half second, so that many
+  /// shapes do not cost a rewrite each).
+  void close() { write_collection(); }
+
+ private:
+  void write_collection();
+  const FibreModel& model_;
+  std::filesystem::path folder_;
+  Eigen::VectorXd arc_lengths_;
+  LineFile table_;
+  std::vector<std::pair<double, std::string>> entries_;
+  std::size_t listed_ = 0;  // entries in the shapes.pvd on disk
+  std::chrono::steady_clock::time_point last_listed_;
+};
+
+/// Replaces `target` with what `write` puts in the path it is given: a
+/// temporary beside the target, named uniquely per process and call, then
+/// renamed over the target. Readers see the old file or the new one, never
+/// part of one; concurrent writers never share a temporary. On failure the
+/// temporary is removed and OutputError thrown (the target is untouched).
+void replace_file_atomically(const std::filesystem::path& target,
+                             const std::function<void(const std::filesystem::path&)>& write);
+
+/// Writes JSON to `path` through replace_file_atomically, so the file is
+/// always either the old or the new summary, never half of one.
+void write_json_atomically(const std::filesystem::path& path, const nlohmann::ordered_json& json);
+
+/// The last resort when the disk is full: overwrites `path` in place
+/// (truncate, then one write), reusing its blocks. Returns false if even
+/// that failed.
+bool overwrite_json_in_place(const std::filesystem::path& path,
+                             const nlohmann::ordered_json& json) noexcept;
+
+/// Shortest round-trip decimal form of a double (deterministic).
+std::string format_number(double value);
+
+}  // namespace fibreflow

@@ -1,0 +1,130 @@
+// Screening answers (docs/slot.md#critical-height): does a fibre released
+// at height H_f enter the slot, and the largest H_f for which it does.
+#pragma once
+
+#include <functional>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "fibreflow/contact/contact.hpp"
+#include "fibreflow/dynamics/fibre_dynamics.hpp"
+#include "fibreflow/io/case_file.hpp"
+
+namespace fibreflow {
+
+/// The case's walls and what watches them in one run (docs/slot.md):
+/// under the first-contact rule a ContactMonitor ends the run at the first
+/// touch; under the continued rule contact forces keep the fibre out of
+/// the walls and a ScreeningMonitor ends it when the screen has decided.
+class ContactWatch {
+ public:
+  /// Checks the start: the fibre (radius included) must lie in the fluid,
+  /// clear of every wall; throws InputError naming the point and wall.
+  /// `deciding_walls_only` watches, under the first-contact rule, only the
+  /// walls that decide screening (the thesis's rule, used by hfcrit).
+  ContactWatch(const CaseDescription& description, std::shared_ptr<const FibreModel> model,
+               const FlowField& flow, const Eigen::VectorXd& q0, const std::string& rule,
+               bool deciding_walls_only);
+  /// The same with the case's walls already made (make_walls).
+  ContactWatch(const CaseDescription& description, std::shared_ptr<const FibreModel> model,
+               const FlowField& flow, Walls walls, const Eigen::VectorXd& q0,
+               const std::string& rule, bool deciding_walls_only);
+
+  /// False when the case has no walls (nothing to watch).
+  bool active() const { return !walls_.segments.empty(); }
+  const std::string& rule() const { return rule_; }
+  const Walls& walls() const { return walls_; }
+  /// Installs the contact forces (continued rule) in the dynamics.
+  void install(FibreDynamics& dynamics) const;
+  /// The integrator's event function: the first decision in the step, or -1.
+  double locate(const StepInterpolant& step, const FibreOdeSystem& system);
+  std::optional<ContactEvent> event() const;
+  /// The outcome for a summary: rule, outcome, time, wall and points.
+  nlohmann::ordered_json to_json(double end_time) const;
+
+ private:
+  std::string rule_;
+  Walls walls_;
+  std::unique_ptr<ContactMonitor> first_contact_;
+  std::unique_ptr<ScreeningMonitor> screening_;
+  std::shared_ptr<ContactConstraint> constraint_;
+};
+
+/// The midpoint height Y that puts the case's fibre's `reference` point
+/// (ContactSpec::height_reference) `height` above the slotted wall at
+/// `entrance_y`, the fibre undeflected at its initial orientation.
+double midpoint_y_for_height(const CaseDescription& description, double entrance_y, double height,
+                             const std::string& reference);
+/// The reference point's height above `entrance_y` of a placed fibre.
+double reference_height(const FibreModel& model, const Eigen::VectorXd& q, double entrance_y,
+                        const std::string& reference);
+/// The lowest starting height (of the reference point) at which the case's
+/// fibre, radius included, clears every wall at its initial x and
+/// orientation: hfcrit's default low end. Throws InputError if none below
+/// the channel's top does.
+double lowest_fitting_height(const CaseDescription& description, const FlowField& flow,
+                             const std::string& reference);
+
+struct TrialResult {
+  double height = 0.0;  // H_f: initial height of the reference point above the slotted wall (m)
+  ContactOutcome outcome = ContactOutcome::out_of_time;
+  double time = 0.0;  // contact (or end) time (s)
+  std::string wall;
+  long rhs_evaluations = 0;
+  /// Largest |deflection| along the fibre at the decision (or end) time
+  /// over its length: the small-deflection model's validity (docs/slot.md).
+  double max_deflection_over_length = 0.0;
+  /// The state q at the decision (or end) time.
+  Eigen::VectorXd end_state;
+};
+
+/// Runs the case's fibre from the case's own initial placement until the
+/// screen decides or the end time, writing nothing; `walls` are the case's
+/// (make_walls), passed in so that many trials share them, like the flow.
+/// Throws InputError if the fibre starts outside the fluid or touching a
+/// wall, NumericalFailure if the run fails (the continued rule's collapsed
+/// steps are the outcome `stalled` instead).
+TrialResult run_screening_trial(const CaseDescription& description, FlowPtr flow, Walls walls,
+                                const std::string& rule = "first-contact");
+
+/// Runs the case's fibre from its initial placement with the midpoint
+/// height replaced by `height`, until first contact or the end time; writes
+/// nothing. The flow is passed in so that many trials share one field.
+/// Throws InputError if the fibre would start outside the fluid or touching
+/// a wall, NumericalFailure if the run fails.
+/// `rule` is "first-contact" (the thesis's: deciding walls watched, no
+/// contact forces) or "continued" (contact forces keep the fibre out of
+/// every wall until the screen decides, docs/slot.md).
+TrialResult run_contact_trial(const CaseDescription& description, FlowPtr flow, double height,
+                              const std::string& rule = "first-contact");
+
+struct CriticalHeight {
+  double critical_height = 0.0;  // largest height found to enter (m)
+  double lowest_passing = 0.0;   // smallest height found not to enter (m)
+  std::vector<TrialResult> trials;
+};
+
+/// Throws InputError if [low, high], the tolerance or the scan cannot make
+/// a search: low >= high, non-finite values, a tolerance below the spacing
+/// of doubles at the bracket (bisection would stall), fewer than 2 heights.
+void check_critical_height_search(double low, double high, double tolerance, int scan_points);
+
+/// H_fcrit: the largest H_f in [low, high] from which the fibre enters.
+/// A scan of `scan_points` equally spaced heights brackets it (the largest
+/// that enters and the next above), bisection narrows the bracket to
+/// `tolerance` (m). "Enters" is the thesis's first-contact rule: of the
+/// deciding walls (the slot's downstream wall, the channel wall beyond it,
+/// and the corner between them) the first touched is the slot's downstream
+/// wall; a corner touch does not count; other walls are not watched.
+/// Throws InputError when no scanned height enters, or the highest does.
+/// `flow`: the case's flow if already made (else made here).
+CriticalHeight find_critical_height(const CaseDescription& description, double low, double high,
+                                    double tolerance, int scan_points = 12,
+                                    const std::function<void(const TrialResult&)>& on_trial = {},
+                                    const std::string& rule = "first-contact",
+                                    FlowPtr flow = nullptr);
+
+}  // namespace fibreflow

@@ -1,0 +1,82 @@
+// The screen-slot flow (model.md 8): a channel of height H over a slot of
+// width W and depth D in its lower wall, computed by the steady flow solver
+// (docs/flow-solver.md).
+//
+// Coordinates: x along the channel with the slot centreline at x = 0, y up
+// from the slotted (lower) wall; the channel is 0 < y < H from x = -L_up to
+// x = L_down, the slot |x| < W/2, -D < y < 0. Fluid enters at x = -L_up
+// (plug or fully developed profile of mean U_c), leaves through the slot's
+// bottom with mean velocity U_s = ratio U_c (a developed profile across the
+// slot), and through the channel's end traction-free.
+#pragma once
+
+#include <string>
+
+#include "fibreflow/flow/gridded_flow.hpp"
+#include "fibreflow/flow/stokes_ns_solver.hpp"
+#include "fibreflow/geometry/walls.hpp"
+
+namespace fibreflow {
+
+struct SlotChannelSpec {
+  double channel_height = 2.0e-3;      // H (m)
+  double slot_width = 0.5e-3;          // W (m)
+  double slot_depth = 1.0e-3;          // D (m)
+  double upstream_length = 15.0e-3;    // L_up, inlet to slot centreline (m)
+  double downstream_length = 10.0e-3;  // L_down, slot centreline to outlet (m)
+  double mean_velocity = 1.0;          // U_c, mean inflow velocity (m/s)
+  double slot_velocity_ratio = 0.67;   // U_s / U_c
+  double reynolds = 0.0;               // rho U_c H / mu of the flow; 0: Stokes flow
+  std::string inflow = "developed";    // "developed" (parabolic) or "plug"
+  double fine_spacing = 0.0125e-3;     // grid spacing at the slot (m): 40 cells across W
+  double coarse_spacing = 0.1e-3;      // largest grid spacing (m)
+  double grading = 1.25;               // spacing growth: h = fine + (grading - 1) distance
+  /// Reynolds continuation: solve at Re/N, 2 Re/N, ..., Re, each from the
+  /// last; 0: automatic (from Re = 50 up by factors of 2.5). Not part of the
+  /// signature: every path converges to the same steady flow.
+  int reynolds_steps = 0;
+
+  /// One line naming every parameter, used to recognise a cached field.
+  std::string signature() const;
+};
+
+/// Throws InputError for a non-physical geometry or flow, or a grid of more
+/// than max_cells cells.
+void validate(const SlotChannelSpec& spec);
+inline constexpr double max_cells = 2.5e5;
+/// The number of grid cells the spec's spacings make (within a few %).
+double estimated_cells(const SlotChannelSpec& spec);
+
+struct SlotChannelFlow {
+  SlotChannelSpec spec;
+  FlowSolution solution;           // in units of H and U_c
+  NodalField field;                // SI, at the grid's nodes
+  double inflow_flux = 0.0;        // m^2/s per unit depth
+  double slot_flux = 0.0;          // through the slot entrance y = 0, downward positive
+  double outflow_flux = 0.0;       // through the channel's end
+  double exit_layer_height = 0.0;  // H_EL (m), see exit_layer_height()
+};
+
+/// Solves the slot flow. Throws InputError for a bad spec, SolverFailure
+/// (exit status 3) when the solver fails.
+SlotChannelFlow solve_slot_channel(const SlotChannelSpec& spec);
+
+/// H_EL: the height below which the inflow carries the slot's flux, i.e.
+/// where the dividing streamline starts: int_0^H_EL u(x_in, y) dy = Q_slot.
+double exit_layer_height(const SlotChannelFlow& flow);
+
+/// True for an empty file or a fibreflow flow cache (its VTK title starts
+/// "fibreflow slot-channel "): the only files a cache may replace.
+bool is_replaceable_flow_cache(const std::filesystem::path& path);
+
+/// The slot flow from `cache` if it holds a field of the same spec
+/// (signature in its title), else solved and written there. `cache` empty:
+/// solve without caching.
+GriddedFlowField cached_slot_channel_field(const SlotChannelSpec& spec,
+                                           const std::filesystem::path& cache,
+                                           bool* reused = nullptr);
+
+/// The channel-and-slot outline of model.md 8 (coordinates above).
+Walls slot_channel_walls(const SlotChannelSpec& spec);
+
+}  // namespace fibreflow

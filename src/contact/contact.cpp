@@ -1,0 +1,487 @@
+#include "fibreflow/contact/contact.hpp"
+
+#include <Eigen/Cholesky>
+#include <algorithm>
+#include <bit>
+#include <cmath>
+
+namespace fibreflow {
+
+std::string to_string(ContactOutcome outcome) {
+  switch (outcome) {
+    case ContactOutcome::enters:
+      return "enters";
+    case ContactOutcome::passes:
+      return "passes";
+    case ContactOutcome::corner:
+      return "corner";
+    case ContactOutcome::other_wall:
+      return "other-wall";
+    case ContactOutcome::left_domain:
+      return "left-domain";
+    case ContactOutcome::out_of_time:
+      return "out-of-time";
+    case ContactOutcome::stalled:
+      return "stalled";
+  }
+  return "unknown";
+}
+
+ContactMonitor::ContactMonitor(std::shared_ptr<const FibreModel> model, Walls walls,
+                               int polyline_points, double time_tolerance)
+    : model_(std::move(model)),
+      walls_(std::move(walls)),
+      samples_(*model_, polyline_points),
+      radius_(0.5 * model_->properties().diameter),
+      time_tolerance_(time_tolerance) {
+  ignore({});
+  Eigen::Matrix2Xd rest;
+  samples_.points(Eigen::VectorXd::Zero(model_->dof()), rest);
+  rest_box_ << rest.row(0).minCoeff(), rest.row(0).maxCoeff(), rest.row(1).minCoeff(),
+      rest.row(1).maxCoeff();
+  rest_reach_ = rest.colwise().norm().maxCoeff();
+}
+
+namespace {
+
+// Gap between two axis-aligned boxes (x0, x1, y0, y1): a lower bound on the
+// distance between anything inside them.
+double box_gap(const Eigen::Vector4d& a, const Eigen::Vector4d& b) {
+  const double dx = std::max({0.0, a(0) - b(1), b(0) - a(1)});
+  const double dy = std::max({0.0, a(2) - b(3), b(2) - a(3)});
+  return std::sqrt(dx * dx + dy * dy);
+}
+
+Eigen::Vector4d segment_box(const Eigen::Vector2d& p, const Eigen::Vector2d& q) {
+  return {std::min(p.x(), q.x()), std::max(p.x(), q.x()), std::min(p.y(), q.y()),
+          std::max(p.y(), q.y())};
+}
+
+}  // namespace
+
+void ContactMonitor::ignore(std::vector<WallRole> roles) {
+  ignored_ = std::move(roles);
+  watched_.clear();
+  watched_boxes_.clear();
+  for (std::size_t w = 0; w < walls_.segments.size(); ++w) {
+    const WallSegment& wall = walls_.segments[w];
+    if (std::find(ignored_.begin(), ignored_.end(), wall.role) != ignored_.end()) continue;
+    watched_.push_back(static_cast<int>(w));
+    watched_boxes_.push_back(segment_box(wall.start, wall.end));
+  }
+}
+
+// The smallest distance over every (fibre piece, wall) pair, found in the
+// pairs' order; a pair is skipped when the gap between its bounding boxes
+// already rules it out (gap - radius >= the best so far, or > an upper
+// bound from three fibre points), which leaves the minimum and the pair
+// chosen among equal distances exactly as the full scan's.
+Clearance ContactMonitor::clearance(const Eigen::VectorXd& q) const {
+  Eigen::Matrix2Xd points;
+  samples_.points(q, points);
+  return clearance_of(points);
+}
+
+Clearance ContactMonitor::clearance_of(const Eigen::Matrix2Xd& points) const {
+  Clearance best;
+  best.value = std::numeric_limits<double>::infinity();
+  const Eigen::Index n = points.cols();
+  const double leading_x = points.row(0).maxCoeff();
+  const Eigen::Vector4d fibre_box(points.row(0).minCoeff(), leading_x, points.row(1).minCoeff(),
+                                  points.row(1).maxCoeff());
+  double upper = std::numeric_limits<double>::infinity();
+  for (const int w : watched_) {
+    const WallSegment& wall = walls_.segments[w];
+    for (Eigen::Index k : {Eigen::Index{0}, n / 2, n - 1}) {
+      const Eigen::Vector2d p = points.col(k);
+      upper = std::min(upper, (p - closest_point(wall.start, wall.end, p)).norm() - radius_);
+    }
+  }
+  for (std::size_t i = 0; i < watched_.size(); ++i) {
+    const int w = watched_[i];
+    const WallSegment& wall = walls_.segments[w];
+    const Eigen::Vector4d& wall_box = watched_boxes_[i];
+    const double wall_gap = box_gap(fibre_box, wall_box) - radius_;
+    if (wall_gap >= best.value || wall_gap > upper) continue;
+    for (Eigen::Index k = 0; k + 1 < n; ++k) {
+      const double gap = box_gap(segment_box(points.col(k), points.col(k + 1)), wall_box) - radius_;
+      if (gap >= best.value || gap > upper) continue;
+      Eigen::Vector2d on_fibre, on_wall;
+      const double d = segment_distance(points.col(k), points.col(k + 1), wall.start, wall.end,
+                                        &on_fibre, &on_wall);
+      if (d - radius_ < best.value) {
+        best.value = d - radius_;
+        best.segment = w;
+        best.wall_point = on_wall;
+        best.fibre_point = on_fibre;
+        best.at_outlet = false;
+      }
+    }
+  }
+  const double outlet_margin = walls_.outlet_x - leading_x;
+  if (outlet_margin < best.value) {
+    best.value = outlet_margin;
+    best.at_outlet = true;
+    best.segment = -1;
+  }
+  return best;
+}
+
+double ContactMonitor::clearance_lower_bound(const Eigen::Matrix2Xd& points) const {
+  const Eigen::Vector4d fibre_box(points.row(0).minCoeff(), points.row(0).maxCoeff(),
+                                  points.row(1).minCoeff(), points.row(1).maxCoeff());
+  double bound = walls_.outlet_x - fibre_box(1);
+  for (const Eigen::Vector4d& wall_box : watched_boxes_)
+    bound = std::min(bound, box_gap(fibre_box, wall_box) - radius_);
+  return bound;
+}
+
+double ContactMonitor::placement_lower_bound(const Eigen::VectorXd& q) const {
+  const double widen = q.tail(q.size() - 3).cwiseAbs().sum();
+  const double half_x = 0.5 * (rest_box_(1) - rest_box_(0)) + widen;
+  const double half_y = 0.5 * (rest_box_(3) - rest_box_(2)) + widen;
+  const double mid_x = 0.5 * (rest_box_(0) + rest_box_(1));
+  const double mid_y = 0.5 * (rest_box_(2) + rest_box_(3));
+  const double c = std::cos(q(2)), s = std::sin(q(2));
+  const double centre_x = q(0) + c * mid_x - s * mid_y;
+  const double centre_y = q(1) + s * mid_x + c * mid_y;
+  const double extent_x = std::abs(c) * half_x + std::abs(s) * half_y;
+  const double extent_y = std::abs(s) * half_x + std::abs(c) * half_y;
+  const Eigen::Vector4d box(centre_x - extent_x, centre_x + extent_x, centre_y - extent_y,
+                            centre_y + extent_y);
+  double bound = walls_.outlet_x - box(1);
+  for (const Eigen::Vector4d& wall_box : watched_boxes_)
+    bound = std::min(bound, box_gap(box, wall_box) - radius_);
+  return bound;
+}
+
+ContactEvent ContactMonitor::classify(double time, const Clearance& c) const {
+  ContactEvent event;
+  event.time = time;
+  event.clearance = c;
+  if (c.at_outlet) {
+    event.outcome = ContactOutcome::left_domain;
+    return event;
+  }
+  event.role = walls_.segments[c.segment].role;
+  // Touching the corner point itself (the closest wall point is the corner,
+  // to within a thousandth of the fibre radius) is its own outcome.
+  if (walls_.has_corner && (c.wall_point - walls_.corner).norm() <= 1e-3 * radius_) {
+    event.outcome = ContactOutcome::corner;
+  } else if (event.role == WallRole::slot_downstream) {
+    event.outcome = ContactOutcome::enters;
+  } else if (event.role == WallRole::channel_downstream) {
+    event.outcome = ContactOutcome::passes;
+  } else {
+    event.outcome = ContactOutcome::other_wall;
+  }
+  return event;
+}
+
+double ContactMonitor::locate(const StepInterpolant& step, const FibreOdeSystem& system) {
+  std::vector<double> y;
+  auto clearance_at = [&](double t) {
+    step.state(t, y);
+    return clearance(system.to_physical(y));
+  };
+  // Far from every wall the step cannot reach one: when the clearance at
+  // the step's end exceeds twice the largest displacement of a fibre point
+  // over the step, skip the scan (the motion within one accepted step is
+  // close to its chord).
+  {
+    // The step's two end states; its start is the last step's end.
+    const bool continues = have_last_ && last_time_ == step.t_begin();
+    if (!continues) {
+      step.state(step.t_begin(), state_);
+      last_q_ = system.to_physical(state_);
+    }
+    step.state(step.t_end(), state_);
+    q_ = system.to_physical(state_);
+    // First a bound from the placement alone: no fibre point moves more
+    // than |dX| + |dphi| (max |rho| + sum |eta|) + sum |d eta| over the step.
+    const double largest_move =
+        (q_.head<2>() - last_q_.head<2>()).norm() +
+        std::abs(q_(2) - last_q_(2)) * (rest_reach_ + q_.tail(q_.size() - 3).cwiseAbs().sum()) +
+        (q_.tail(q_.size() - 3) - last_q_.tail(q_.size() - 3)).cwiseAbs().sum();
+    const bool far = placement_lower_bound(q_) > 2.0 * largest_move + radius_;
+    const bool had_points = continues && have_last_points_;
+    last_q_.swap(q_);
+    last_time_ = step.t_end();
+    have_last_ = true;
+    if (far) {
+      have_last_points_ = false;
+      return -1.0;
+    }
+    // Then the points: the largest displacement of a fibre point, the box
+    // bound, and the exact clearance only when neither decides.
+    if (had_points) {
+      start_points_.swap(end_points_);
+    } else {
+      samples_.points(q_, start_points_);  // q_ now holds the step's start
+    }
+    samples_.points(last_q_, end_points_);
+    have_last_points_ = true;
+    const double displacement = (end_points_ - start_points_).colwise().norm().maxCoeff();
+    const double reach = 2.0 * displacement + radius_;
+    if (clearance_lower_bound(end_points_) > reach || clearance_of(end_points_).value > reach)
+      return -1.0;
+  }
+  const double hit = first_zero(
+      step, [&](double t) { return clearance_at(t).value; }, time_tolerance_);
+  if (hit < 0.0) return -1.0;
+  event_ = classify(hit, clearance_at(hit));
+  return hit;
+}
+
+double first_zero(const StepInterpolant& step, const std::function<double(double)>& g,
+                  double tolerance, int pieces) {
+  // Scan so that a brief excursion inside the step is not missed.
+  double lo = step.t_begin();
+  double hi = -1.0;
+  for (int k = 1; k <= pieces; ++k) {
+    const double t = step.t_begin() + (step.t_end() - step.t_begin()) * k / pieces;
+    if (g(t) <= 0.0) {
+      hi = t;
+      break;
+    }
+    lo = t;
+  }
+  if (hi < 0.0) return -1.0;
+  while (hi - lo > tolerance) {  // g > 0 at lo, <= 0 at hi
+    const double mid = 0.5 * (lo + hi);
+    if (g(mid) <= 0.0) {
+      hi = mid;
+    } else {
+      lo = mid;
+    }
+  }
+  return hi;
+}
+
+// ---- continued contact -------------------------------------------------------
+
+ContactConstraint::ContactConstraint(const FibreModel& model, Walls walls, double radius,
+                                     double band, double approach_rate, int samples)
+    : walls_(std::move(walls)),
+      radius_(radius),
+      band_(band),
+      rate_(approach_rate),
+      samples_(model, samples) {}
+
+std::vector<ContactConstraint::Contact> ContactConstraint::contacts(
+    const FibreModel& model, const Eigen::VectorXd& q) const {
+  std::vector<Contact> found;
+  const Eigen::VectorXd& s = samples_.arc_lengths();
+  const int count = static_cast<int>(samples_.size());
+  Eigen::Matrix2Xd points;
+  samples_.points(q, points);
+  // No fibre point is farther than L/2 (along the fibre) from the middle
+  // sample: a wall or corner farther than that plus the band is skipped.
+  const Eigen::Vector2d middle = points.col(count / 2);
+  const double reach = 0.5 * model.length() + radius_ + band_;
+  // Walls are one-sided, the fluid on their left (walls.hpp): the gap is
+  // the signed distance along the wall's normal, so a point that has
+  // slipped behind a wall is pushed back out, never further in. Points
+  // deeper behind a wall than a few radii are another wall's business.
+  const double behind = -4.0 * radius_ - band_;
+  std::vector<double> gap(count);
+  for (const WallSegment& wall : walls_.segments) {
+    if ((closest_point(wall.start, wall.end, middle) - middle).norm() > reach) continue;
+    const Eigen::Vector2d along = (wall.end - wall.start).normalized();
+    const Eigen::Vector2d normal(-along.y(), along.x());
+    for (int k = 0; k < count; ++k) {
+      double t = 0.0;
+      const Eigen::Vector2d on_wall = closest_point(wall.start, wall.end, points.col(k), &t);
+      const double signed_distance = (points.col(k) - on_wall).dot(normal);
+      gap[k] = (t > 0.0 && t < 1.0 && signed_distance > behind)
+                   ? signed_distance - radius_
+                   : std::numeric_limits<double>::infinity();
+    }
+    const double h = s[1] - s[0];
+    for (int k = 0; k < count; ++k) {
+      if (gap[k] >= band_) continue;
+      // Local minima of the gap, and both ends: a fibre nearly flat on a
+      // wall has its minimum at one end but must not pivot the other end
+      // into the wall.
+      const bool end = k == 0 || k + 1 == count;
+      if (!end && ((gap[k - 1] < gap[k]) || (gap[k + 1] < gap[k]))) continue;
+      // An interior minimum is refined by a parabola through the three
+      // samples, so that the contact point moves continuously along the
+      // fibre (a jump from sample to sample would make qdot jump).
+      double s_contact = s[k];
+      Eigen::Vector2d point = points.col(k);
+      if (!end && std::isfinite(gap[k - 1]) && std::isfinite(gap[k + 1])) {
+        const double curvature = gap[k - 1] - 2.0 * gap[k] + gap[k + 1];
+        if (curvature > 0.0) {
+          const double shift = std::clamp(0.5 * h * (gap[k - 1] - gap[k + 1]) / curvature, -h, h);
+          s_contact = s[k] + shift;
+          point = model.point(q, s_contact);
+        }
+      }
+      double t = 0.0;
+      const Eigen::Vector2d on_wall = closest_point(wall.start, wall.end, point, &t);
+      // Beyond a wall's end the contact is the corner's, found below.
+      if (t <= 0.0 || t >= 1.0) continue;
+      found.push_back({s_contact, normal, (point - on_wall).dot(normal) - radius_});
+    }
+  }
+  // Wall ends (corners), each once: the fibre's closest point to it,
+  // between samples, when that point lies beyond the end of every wall
+  // that meets there (the corner's own region; elsewhere a wall contact
+  // holds the fibre).
+  std::vector<Eigen::Vector2d> corners;
+  for (const WallSegment& wall : walls_.segments) {
+    for (const Eigen::Vector2d& end : {wall.start, wall.end}) {
+      const bool seen = std::any_of(corners.begin(), corners.end(), [&](const Eigen::Vector2d& c) {
+        return (c - end).norm() <= 1e-12 * (1.0 + end.norm());
+      });
+      if (!seen) corners.push_back(end);
+    }
+  }
+  for (const Eigen::Vector2d& corner : corners) {
+    if ((corner - middle).norm() > reach) continue;
+    double best = std::numeric_limits<double>::infinity(), best_s = 0.0;
+    Eigen::Vector2d best_point = corner;
+    for (int k = 0; k + 1 < count; ++k) {
+      double t = 0.0;
+      const Eigen::Vector2d p = closest_point(points.col(k), points.col(k + 1), corner, &t);
+      const double d = (p - corner).norm();
+      if (d < best) {
+        best = d;
+        best_s = s[k] + t * (s[k + 1] - s[k]);
+        best_point = p;
+      }
+    }
+    if (!(best - radius_ < band_ && best > 1e-15)) continue;
+    bool in_region = true;
+    for (const WallSegment& wall : walls_.segments) {
+      const bool at_start = (wall.start - corner).norm() <= 1e-12 * (1.0 + corner.norm());
+      const bool at_end = (wall.end - corner).norm() <= 1e-12 * (1.0 + corner.norm());
+      if (!at_start && !at_end) continue;
+      const Eigen::Vector2d outward = at_start ? wall.start - wall.end : wall.end - wall.start;
+      if ((best_point - corner).dot(outward) < 0.0) in_region = false;
+    }
+    if (in_region) found.push_back({best_s, (best_point - corner) / best, best - radius_});
+  }
+  return found;
+}
+
+void ContactConstraint::apply(
+    const FibreModel& model, const Eigen::VectorXd& q,
+    const std::function<void(const Eigen::VectorXd&, Eigen::VectorXd&)>& solve,
+    Eigen::VectorXd& qdot) const {
+  const std::vector<Contact> active = contacts(model, q);
+  if (active.empty()) return;
+  const int nc = static_cast<int>(active.size());
+  std::vector<Eigen::VectorXd> g(nc), h(nc);
+  for (int c = 0; c < nc; ++c) {
+    g[c] = model.generalized_point_force(q, active[c].arc_length, active[c].normal);
+    solve(g[c], h[c]);  // h = M^{-1} g
+  }
+  Eigen::MatrixXd A(nc, nc);
+  Eigen::VectorXd b(nc);
+  for (int i = 0; i < nc; ++i) {
+    for (int j = 0; j < nc; ++j) A(i, j) = g[i].dot(h[j]);
+    b(i) = g[i].dot(qdot) + rate_ * active[i].gap;
+  }
+  // w = A lambda + b >= 0, lambda >= 0, lambda . w = 0. Few contacts: the
+  // exact solution, by trying active sets smallest first (a smooth,
+  // deterministic qdot; an iterative solver's residue would make the
+  // adaptive step chatter). Many: projected Gauss-Seidel.
+  Eigen::VectorXd lambda = Eigen::VectorXd::Zero(nc);
+  const double scale = b.cwiseAbs().maxCoeff() + 1e-300;
+  bool solved = (b.array() >= 0.0).all();
+  if (!solved && nc <= 10) {
+    // Active sets by increasing size, without building or sorting a list.
+    const unsigned all = 1u << nc;
+    for (int size = 1; size <= nc && !solved; ++size) {
+      for (unsigned set = 1; set < all && !solved; ++set) {
+        if (std::popcount(set) != size) continue;
+        std::vector<int> members;
+        for (int i = 0; i < nc; ++i)
+          if (set & (1u << i)) members.push_back(i);
+        const int na = static_cast<int>(members.size());
+        Eigen::MatrixXd As(na, na);
+        Eigen::VectorXd bs(na);
+        for (int i = 0; i < na; ++i) {
+          bs(i) = -b(members[i]);
+          for (int j = 0; j < na; ++j) As(i, j) = A(members[i], members[j]);
+        }
+        const Eigen::LDLT<Eigen::MatrixXd> factor(As);
+        if (factor.info() != Eigen::Success) continue;
+        const Eigen::VectorXd ls = factor.solve(bs);
+        if (!ls.allFinite() || (ls.array() < 0.0).any()) continue;
+        if ((As * ls - bs).cwiseAbs().maxCoeff() > 1e-10 * scale) continue;  // singular set
+        Eigen::VectorXd trial = Eigen::VectorXd::Zero(nc);
+        for (int i = 0; i < na; ++i) trial(members[i]) = ls(i);
+        if (((A * trial + b).array() >= -1e-12 * scale).all()) {
+          lambda = trial;
+          solved = true;
+        }
+      }
+    }
+  }
+  for (int iteration = 0; !solved && iteration < 500; ++iteration) {
+    double change = 0.0;
+    for (int i = 0; i < nc; ++i) {
+      if (!(A(i, i) > 0.0)) continue;
+      const double w = A.row(i).dot(lambda) + b(i);
+      const double updated = std::max(0.0, lambda(i) - w / A(i, i));
+      change = std::max(change, std::abs(updated - lambda(i)) * A(i, i));
+      lambda(i) = updated;
+    }
+    if (change <= 1e-14 * scale) break;
+  }
+  for (int c = 0; c < nc; ++c) qdot += lambda(c) * h[c];
+}
+
+ScreeningMonitor::ScreeningMonitor(std::shared_ptr<const FibreModel> model,
+                                   const ScreenGeometry& screen, double entry_depth,
+                                   double pass_distance, double time_tolerance)
+    : model_(std::move(model)),
+      screen_(screen),
+      samples_(*model_, 33),
+      entry_depth_(entry_depth),
+      pass_distance_(pass_distance),
+      time_tolerance_(time_tolerance) {}
+
+Eigen::Vector3d ScreeningMonitor::margins(const Eigen::VectorXd& q) const {
+  Eigen::Matrix2Xd points;
+  samples_.points(q, points);
+  const double rearmost = points.row(0).minCoeff();
+  const double leading = points.row(0).maxCoeff();
+  const Eigen::Vector2d centroid = model_->centroid(q);
+  return {centroid.y() - (screen_.entrance_y - entry_depth_),
+          screen_.downstream_edge_x + pass_distance_ - rearmost, screen_.outlet_x - leading};
+}
+
+double ScreeningMonitor::locate(const StepInterpolant& step, const FibreOdeSystem& system) {
+  // Locate each decision separately and keep the earliest.
+  std::vector<double> y;
+  double earliest = -1.0;
+  int decided = -1;
+  for (int which = 0; which < 3; ++which) {
+    const double t = first_zero(
+        step,
+        [&](double time) {
+          step.state(time, y);
+          return margins(system.to_physical(y))(which);
+        },
+        time_tolerance_);
+    if (t >= 0.0 && (earliest < 0.0 || t < earliest)) {
+      earliest = t;
+      decided = which;
+    }
+  }
+  if (earliest < 0.0) return -1.0;
+  ContactEvent event;
+  event.time = earliest;
+  event.outcome = decided == 0   ? ContactOutcome::enters
+                  : decided == 1 ? ContactOutcome::passes
+                                 : ContactOutcome::left_domain;
+  event.clearance.at_outlet = decided == 2;
+  event_ = event;
+  return earliest;
+}
+
+}  // namespace fibreflow

@@ -1,0 +1,983 @@
+#include "fibreflow/integrate/integrator.hpp"
+
+#include <cvode/cvode.h>
+#include <fmt/format.h>
+#include <nvector/nvector_serial.h>
+#include <sundials/sundials_context.h>
+#include <sunlinsol/sunlinsol_dense.h>
+#include <sunmatrix/sunmatrix_dense.h>
+
+#include <Eigen/LU>
+#include <algorithm>
+#include <boost/numeric/odeint.hpp>
+#include <cmath>
+#include <exception>
+#include <functional>
+#include <limits>
+#include <stdexcept>
+#include <type_traits>
+#include <utility>
+
+#include "fibreflow/base/errors.hpp"
+
+namespace fibreflow {
+namespace odeint = boost::numeric::odeint;
+namespace ublas = boost::numeric::ublas;
+
+std::string to_string(IntegrationMethod method) {
+  switch (method) {
+    case IntegrationMethod::cash_karp54:
+      return "cash-karp54";
+    case IntegrationMethod::dopri5:
+      return "dopri5";
+    case IntegrationMethod::rosenbrock4:
+      return "rosenbrock4";
+    case IntegrationMethod::rodas4:
+      return "rodas4";
+    case IntegrationMethod::ros4:
+      return "ros4";
+    case IntegrationMethod::cvode_bdf:
+      return "cvode-bdf";
+  }
+  return "unknown";
+}
+
+IntegrationMethod integration_method_from_string(const std::string& name) {
+  if (name == "cash-karp54") return IntegrationMethod::cash_karp54;
+  if (name == "dopri5") return IntegrationMethod::dopri5;
+  if (name == "rosenbrock4") return IntegrationMethod::rosenbrock4;
+  if (name == "rodas4") return IntegrationMethod::rodas4;
+  if (name == "ros4") return IntegrationMethod::ros4;
+  if (name == "cvode-bdf") return IntegrationMethod::cvode_bdf;
+  throw std::invalid_argument(
+      fmt::format("unknown integration method '{}' (expected rodas4, ros4, cvode-bdf, "
+                  "rosenbrock4, cash-karp54 or dopri5)",
+                  name));
+}
+
+namespace {
+
+using State = std::vector<double>;
+using UState = ublas::vector<double>;
+using UMatrix = ublas::matrix<double>;
+
+/// Counts evaluations and remembers the last f(y, t), so the Jacobian taken
+/// right after f at the same point does not evaluate it again.
+class CountingSystem {
+ public:
+  explicit CountingSystem(OdeSystem& system)
+      : system_(system), n_(system.size()), last_y_(n_), last_f_(n_), shifted_(n_), f_shift_(n_) {}
+
+  void rhs(const double* y, double t, double* dydt) {
+    system_.rhs(y, t, dydt);
+    ++stats.rhs_evaluations;
+    std::copy(y, y + n_, last_y_.begin());
+    std::copy(dydt, dydt + n_, last_f_.begin());
+    last_t_ = t;
+    have_last_ = true;
+  }
+
+  /// Odeint's Jacobian call: J and df/dt at (y, t). f(y, t) comes from the
+  /// last evaluation when that was at the same point (Odeint evaluates f
+  /// just before), else it is evaluated.
+  void jacobian(const UState& y, UMatrix& J, double t, UState& dfdt) {
+    const bool cached =
+        have_last_ && t == last_t_ && std::equal(last_y_.begin(), last_y_.end(), &y[0]);
+    State f0(n_);
+    if (cached) {
+      f0 = last_f_;
+    } else {
+      rhs(&y[0], t, f0.data());
+    }
+    jacobian(&y[0], t, f0.data(), jacobian_.data());
+    for (int j = 0; j < n_; ++j)
+      for (int i = 0; i < n_; ++i) J(i, j) = jacobian_[i + n_ * j];
+    time_derivative(&y[0], t, f0.data(), &dfdt[0]);
+  }
+
+  /// J = df/dy at (y, t) (column-major), with f0 = f(y, t) given: the
+  /// system's own Jacobian, or forward differences with
+  /// h_j = sqrt(eps) max(|y_j|, 1) (the state is scaled to O(1), fibre
+  /// lengths, so 1 is its natural size).
+  void jacobian(const double* y, double t, const double* f0, double* J) {
+    ++stats.jacobian_evaluations;
+    if (system_.jacobian(y, t, J)) {
+      ++stats.analytic_jacobians;
+      return;
+    }
+    const double root_eps = std::sqrt(std::numeric_limits<double>::epsilon());
+    std::copy(y, y + n_, shifted_.begin());
+    for (int j = 0; j < n_; ++j) {
+      const double h = root_eps * std::max(std::abs(shifted_[j]), 1.0);
+      const double saved = shifted_[j];
+      shifted_[j] = saved + h;
+      const double actual_h = shifted_[j] - saved;
+      system_.rhs(shifted_.data(), t, f_shift_.data());
+      ++stats.rhs_evaluations;
+      for (int i = 0; i < n_; ++i) J[i + n_ * j] = (f_shift_[i] - f0[i]) / actual_h;
+      shifted_[j] = saved;
+    }
+  }
+
+  /// df/dt at (y, t), with f0 = f(y, t) given, by a forward difference in
+  /// t of sqrt(eps) times the larger of |t| and the run's span (near t = 0
+  /// an increment relative to t alone would be lost in rounding); zero for
+  /// autonomous systems.
+  void time_derivative(const double* y, double t, const double* f0, double* dfdt) {
+    if (system_.is_autonomous()) {
+      std::fill(dfdt, dfdt + n_, 0.0);
+      return;
+    }
+    const double ht =
+        std::sqrt(std::numeric_limits<double>::epsilon()) * std::max(std::abs(t), time_scale);
+    system_.rhs(y, t + ht, f_shift_.data());
+    ++stats.rhs_evaluations;
+    for (int i = 0; i < n_; ++i) dfdt[i] = (f_shift_[i] - f0[i]) / ht;
+  }
+
+  int size() const { return n_; }
+  IntegrationStats stats;
+  double time_scale = 1.0;  // s: the span of the run
+
+ private:
+  OdeSystem& system_;
+  int n_;
+  State last_y_, last_f_, shifted_, f_shift_;
+  State jacobian_ = State(static_cast<std::size_t>(n_) * n_);  // column-major scratch
+  double last_t_ = 0.0;
+  bool have_last_ = false;
+};
+
+/// Calls body(size) with the state size n as a compile-time constant for
+/// n = 3..12 (rigid to 9 modes) and as Eigen::Dynamic beyond: the
+/// Rosenbrock steppers' small vectors, their n x n matrix and its LU then
+/// have fixed sizes, and Eigen unrolls them (at n = 6 a solve with a
+/// fixed-size LU takes a fifth of the time of the same loops at a size
+/// known only at run time).
+/// The inverse of a small matrix by Gauss-Jordan elimination with partial
+/// pivoting (row operations on the matrix and on the identity). A zero
+/// pivot leaves infinities, which the callers' finiteness checks catch.
+template <int N>
+void gauss_jordan_inverse(Eigen::Matrix<double, N, N> a, Eigen::Matrix<double, N, N>& inverse) {
+  inverse.setIdentity();
+  for (int k = 0; k < N; ++k) {
+    int p = k;
+    for (int i = k + 1; i < N; ++i)
+      if (std::abs(a(i, k)) > std::abs(a(p, k))) p = i;
+    if (p != k) {
+      a.row(k).swap(a.row(p));
+      inverse.row(k).swap(inverse.row(p));
+    }
+    const double reciprocal = 1.0 / a(k, k);
+    a.row(k) *= reciprocal;
+    inverse.row(k) *= reciprocal;
+    for (int i = 0; i < N; ++i) {
+      if (i == k) continue;
+      const double factor = a(i, k);
+      a.row(i) -= factor * a.row(k);
+      inverse.row(i) -= factor * inverse.row(k);
+    }
+  }
+}
+
+// g <- A g for an N x N column-major A, at a compile-time size.
+template <int N>
+void multiply_fixed(const double* a, double* g) {
+  const Eigen::Matrix<double, N, 1> product = Eigen::Map<const Eigen::Matrix<double, N, N>>(a) *
+                                              Eigen::Map<const Eigen::Matrix<double, N, 1>>(g);
+  Eigen::Map<Eigen::Matrix<double, N, 1>> out(g);
+  out = product;
+}
+
+template <int N>
+void invert_fixed(const double* w, double* inverse) {
+  Eigen::Matrix<double, N, N> result;
+  gauss_jordan_inverse<N>(Eigen::Map<const Eigen::Matrix<double, N, N>>(w), result);
+  Eigen::Map<Eigen::Matrix<double, N, N>> out(inverse);
+  out = result;
+}
+
+/// Solves with the Rosenbrock matrix W, g <- W^{-1} g, six times per
+/// factorisation. For n = 3..12 (rigid to 9 modes) through the explicit
+/// inverse, by Gauss-Jordan at a compile-time size: the solves are then
+/// independent matrix-vector products instead of latency-bound
+/// substitutions (6 x 6: inverting and 6 products 226 ns, an LU and 6
+/// solves 467 ns). Beyond, through Eigen's LU. Only these two kernels are
+/// compiled per size; the steppers' vectors keep a run-time size (steppers
+/// compiled per size cost minutes of sanitizer build for a few per cent).
+class RosenbrockSolver {
+ public:
+  explicit RosenbrockSolver(int n) : n_(n), w_(n, n), inverse_(n, n), lu_(n) {
+    select(std::make_integer_sequence<int, largest - smallest + 1>{});
+  }
+  /// Forms and factors W = I / gamma_h - J.
+  void factor(const Eigen::MatrixXd& jacobian, double gamma_h) {
+    w_ = -jacobian;
+    w_.diagonal().array() += 1.0 / gamma_h;
+    if (invert_) {
+      invert_(w_.data(), inverse_.data());
+    } else {
+      lu_.compute(w_);
+    }
+  }
+  void operator()(Eigen::VectorXd& g) {
+    if (multiply_) {
+      multiply_(inverse_.data(), g.data());
+    } else {
+      g = lu_.solve(g).eval();
+    }
+  }
+
+ private:
+  static constexpr int smallest = 3, largest = 12;
+  template <int... K>
+  void select(std::integer_sequence<int, K...>) {
+    ((n_ == smallest + K
+          ? (invert_ = &invert_fixed<smallest + K>, multiply_ = &multiply_fixed<smallest + K>, true)
+          : false) ||
+     ...);
+  }
+  int n_;
+  Eigen::MatrixXd w_, inverse_;
+  Eigen::PartialPivLU<Eigen::MatrixXd> lu_;
+  void (*invert_)(const double*, double*) = nullptr;
+  void (*multiply_)(const double*, double*) = nullptr;
+};
+
+/// The cubic Hermite interpolant of a step [t0, t1] from both ends'
+/// states and slopes (order 3), at `time`, into `out`.
+template <class A, class B, class C, class D>
+void hermite(double t0, double t1, const A& y0, const B& f0, const C& y1, const D& f1, double time,
+             State& out) {
+  const double span = t1 - t0;
+  const double u = (time - t0) / span;
+  const double h00 = (1 + 2 * u) * (1 - u) * (1 - u), h10 = u * (1 - u) * (1 - u);
+  const double h01 = u * u * (3 - 2 * u), h11 = u * u * (u - 1);
+  const int n = static_cast<int>(y0.size());
+  out.resize(n);
+  for (int i = 0; i < n; ++i)
+    out[i] = h00 * y0[i] + h10 * span * f0[i] + h01 * y1[i] + h11 * span * f1[i];
+}
+
+/// A StepInterpolant over a callable state(t, y).
+class CallableInterpolant final : public StepInterpolant {
+ public:
+  CallableInterpolant(double t0, double t1, std::function<void(double, State&)> state)
+      : t0_(t0), t1_(t1), state_(std::move(state)) {}
+  double t_begin() const override { return t0_; }
+  double t_end() const override { return t1_; }
+  void state(double t, State& y) const override { state_(t, y); }
+
+ private:
+  double t0_, t1_;
+  std::function<void(double, State&)> state_;
+};
+
+class Run {
+ public:
+  Run(OdeSystem& system, State& y, double t0, const std::vector<double>& outputs,
+      const IntegratorSettings& settings, IntegrationObserver& observer)
+      : system_(system),
+        counting_(system),
+        y_(y),
+        t0_(t0),
+        outputs_(outputs),
+        settings_(settings),
+        observer_(observer) {
+    if (static_cast<int>(y.size()) != system.size())
+      throw std::invalid_argument("integrate: state size does not match the system");
+    if (outputs.empty()) throw std::invalid_argument("integrate: no output times");
+    if (!std::is_sorted(outputs.begin(), outputs.end()) || outputs.front() < t0)
+      throw std::invalid_argument("integrate: output times must be sorted and >= t0");
+    if (!(settings.relative_tolerance > 0.0) || !(settings.absolute_tolerance > 0.0))
+      throw std::invalid_argument("integrate: tolerances must be positive");
+    if (settings.method == IntegrationMethod::rosenbrock4 && !system.is_autonomous())
+      throw std::invalid_argument(
+          "integrate: rosenbrock4 (Odeint's RODAS4) is first order when f depends on t (one "
+          "time-derivative coefficient of Boost.Odeint's table has the wrong sign); use rodas4");
+    t_end_ = outputs.back();
+    span_ = t_end_ - t0;
+    if (span_ > 0.0) counting_.time_scale = span_;
+    min_step_ = 1e-13 * std::max({span_, std::abs(t0), std::abs(t_end_)});
+  }
+
+  IntegrationStats run() {
+    std::size_t next = 0;
+    while (next < outputs_.size() && outputs_[next] <= t0_) {
+      observer_.at_output(outputs_[next], y_, 0.0);
+      ++next;
+    }
+    if (next == outputs_.size()) return counting_.stats;
+    check_finite(t0_, y_);
+    const double dt0 = initial_step();
+    try {
+      switch (settings_.method) {
+        case IntegrationMethod::cash_karp54:
+          run_cash_karp(next, dt0);
+          break;
+        case IntegrationMethod::dopri5:
+          run_dopri5(next, dt0);
+          break;
+        case IntegrationMethod::rosenbrock4:
+          run_rosenbrock(next, dt0);
+          break;
+        case IntegrationMethod::rodas4:
+          run_rodas4(next, dt0);
+          break;
+        case IntegrationMethod::ros4:
+          run_ros4(next, dt0);
+          break;
+        case IntegrationMethod::cvode_bdf:
+          run_cvode(next, dt0);
+          break;
+      }
+    } catch (const NumericalFailure& failure) {
+      if (failure_is_final_) throw;
+      // Raised by the system inside a trial step: report it at the last
+      // point of the solution reached, which is a valid state, and say
+      // where the trial was.
+      fail(fmt::format("{} (in a trial step, evaluating at t = {:.9g} s)", failure.reason(),
+                       failure.time()),
+           failure_time_, y_);
+    } catch (const odeint::odeint_error& error) {
+      fail(fmt::format("step size control failed ({})", error.what()), failure_time_, y_);
+    }
+    if (!counting_.stats.stopped_by_event) counting_.stats.end_time = t_end_;
+    return counting_.stats;
+  }
+
+  // Asks the observer for an event in the step [t0, t1]; when it finds one,
+  // delivers the outputs up to it, leaves its state in y and returns true.
+  bool event_in_step(double t0, double t1, const std::function<void(double, State&)>& state,
+                     std::size_t& next, double step_size) {
+    if (!observer_.locates_events()) return false;
+    const CallableInterpolant step(t0, std::min(t1, t_end_), state);
+    const double event = observer_.locate_event(step);
+    if (!(event >= 0.0)) return false;
+    State y_out(y_.size());
+    while (next < outputs_.size() && outputs_[next] < event) {
+      state(outputs_[next], y_out);
+      observer_.at_output(outputs_[next], y_out, step_size);
+      ++next;
+    }
+    state(event, y_);
+    counting_.stats.stopped_by_event = true;
+    counting_.stats.end_time = event;
+    next = outputs_.size();
+    return true;
+  }
+
+ private:
+  // Hairer, Norsett & Wanner's starting step: 0.01 ||y|| / ||f|| in the
+  // tolerance-weighted norm, capped by the span and the user's maximum.
+  double initial_step() {
+    if (settings_.initial_step > 0.0) return std::min(settings_.initial_step, span_);
+    const int n = counting_.size();
+    State f(n);
+    counting_.rhs(y_.data(), t0_, f.data());
+    double d0 = 0.0, d1 = 0.0;
+    for (int i = 0; i < n; ++i) {
+      const double scale =
+          settings_.absolute_tolerance + settings_.relative_tolerance * std::abs(y_[i]);
+      d0 += (y_[i] / scale) * (y_[i] / scale);
+      d1 += (f[i] / scale) * (f[i] / scale);
+    }
+    double h = (d0 < 1e-10 || d1 < 1e-10) ? 1e-6 * span_ : 0.01 * std::sqrt(d0 / d1);
+    h = std::min(h, span_);
+    if (settings_.max_step > 0.0) h = std::min(h, settings_.max_step);
+    return std::max(h, 10.0 * min_step_);
+  }
+
+  void check_finite(double t, const State& y) {
+    for (double v : y)
+      if (!std::isfinite(v)) fail("non-finite state", t, y);
+  }
+
+  [[noreturn]] void fail(const std::string& reason, double t, const State& y) {
+    failure_is_final_ = true;
+    throw NumericalFailure(reason, t, system_.physical_state(y.data()));
+  }
+
+  // After an accepted step ending at t, with the step proposed for next.
+  void accepted(double t, double taken, double proposed) {
+    ++counting_.stats.accepted_steps;
+    counting_.stats.last_step_size = taken;
+    failure_time_ = t;
+    check_finite(t, y_);
+    if (counting_.stats.accepted_steps > settings_.max_steps)
+      fail(fmt::format("more than {} steps (max_steps)", settings_.max_steps), t, y_);
+    if (proposed < min_step_)
+      fail(fmt::format("step size underflow (dt = {:.3g} s)", proposed), t, y_);
+    observer_.after_step(t, y_, taken);
+  }
+
+  auto explicit_system() {
+    return
+        [this](const State& x, State& dxdt, double t) { counting_.rhs(x.data(), t, dxdt.data()); };
+  }
+
+  // Cash-Karp: controlled steps, shortened to land on each output time.
+  void run_cash_karp(std::size_t next, double dt) {
+    auto stepper =
+        settings_.max_step > 0.0
+            ? odeint::make_controlled(settings_.absolute_tolerance, settings_.relative_tolerance,
+                                      settings_.max_step, odeint::runge_kutta_cash_karp54<State>())
+            : odeint::make_controlled(settings_.absolute_tolerance, settings_.relative_tolerance,
+                                      odeint::runge_kutta_cash_karp54<State>());
+    auto sys = explicit_system();
+    double t = t0_;
+    failure_time_ = t;
+    for (; next < outputs_.size(); ++next) {
+      const double target = outputs_[next];
+      while (t < target) {
+        const double remaining = target - t;
+        const bool clipped = dt >= remaining;
+        double h = clipped ? remaining : dt;
+        const double t_before = t;
+        const State y_before = y_;
+        const auto result = stepper.try_step(sys, y_, t, h);
+        if (result == odeint::success) {
+          if (clipped) t = target;  // land exactly, not one rounding off
+          dt = clipped ? std::max(h, dt) : h;
+          accepted(t, t - t_before, dt);
+          if (observer_.locates_events()) {
+            // Cubic Hermite interpolation from both ends' states and slopes
+            // (two extra right-hand sides per step, only when locating).
+            const int n = counting_.size();
+            State f0(n), f1(n);
+            counting_.rhs(y_before.data(), t_before, f0.data());
+            counting_.rhs(y_.data(), t, f1.data());
+            const State y_after = y_;
+            const double t_after = t;
+            auto dense = [=](double time, State& out) {
+              hermite(t_before, t_after, y_before, f0, y_after, f1, time, out);
+            };
+            if (event_in_step(t_before, t_after, dense, next, dt)) return;
+          }
+        } else {
+          ++counting_.stats.rejected_steps;
+          dt = h;
+          if (dt < min_step_) fail(fmt::format("step size underflow (dt = {:.3g} s)", dt), t, y_);
+          if (counting_.stats.rejected_steps > settings_.max_steps)
+            fail("too many rejected steps", t, y_);
+        }
+      }
+      observer_.at_output(target, y_, dt);
+    }
+  }
+
+  template <class Stepper, class System>
+  void dense_loop(Stepper& stepper, System&& sys, std::size_t next, double dt) {
+    stepper.initialize(y_, t0_, dt);
+    State y_out(y_.size());
+    failure_time_ = t0_;
+    while (next < outputs_.size()) {
+      const double t_before = stepper.current_time();
+      stepper.do_step(sys);
+      const double t_now = stepper.current_time();
+      y_ = stepper.current_state();
+      accepted(t_now, t_now - t_before, stepper.current_time_step());
+      auto dense = [&](double time, State& out) {
+        out.resize(y_.size());
+        stepper.calc_state(time, out);
+      };
+      if (event_in_step(t_before, t_now, dense, next, stepper.current_time_step())) return;
+      while (next < outputs_.size() && outputs_[next] <= t_now) {
+        stepper.calc_state(outputs_[next], y_out);
+        check_finite(outputs_[next], y_out);
+        observer_.at_output(outputs_[next], y_out, stepper.current_time_step());
+        ++next;
+      }
+    }
+    // Leave y at the end time, not at the end of the last (overshooting) step.
+    stepper.calc_state(t_end_, y_);
+  }
+
+  void run_dopri5(std::size_t next, double dt) {
+    const double max_dt = settings_.max_step > 0.0 ? settings_.max_step : 0.0;
+    auto stepper =
+        odeint::make_dense_output(settings_.absolute_tolerance, settings_.relative_tolerance,
+                                  max_dt, odeint::runge_kutta_dopri5<State>());
+    const long evaluations_before = counting_.stats.rhs_evaluations;
+    dense_loop(stepper, explicit_system(), next, dt);
+    // Each dopri5 attempt costs 6 new evaluations (FSAL) plus 1 to start.
+    const long attempts = (counting_.stats.rhs_evaluations - evaluations_before - 1) / 6;
+    counting_.stats.rejected_steps = std::max(0L, attempts - counting_.stats.accepted_steps);
+  }
+
+  void run_rosenbrock(std::size_t next, double dt) {
+    const double max_dt = settings_.max_step > 0.0 ? settings_.max_step : 0.0;
+    auto stepper =
+        odeint::make_dense_output(settings_.absolute_tolerance, settings_.relative_tolerance,
+                                  max_dt, odeint::rosenbrock4<double>());
+    auto deriv = [this](const UState& x, UState& dxdt, double t) {
+      counting_.rhs(&x[0], t, &dxdt[0]);
+    };
+    auto jacobi = [this](const UState& x, UMatrix& J, double t, UState& dfdt) {
+      counting_.jacobian(x, J, t, dfdt);
+    };
+    UState y(y_.size());
+    std::copy(y_.begin(), y_.end(), y.begin());
+    stepper.initialize(y, t0_, dt);
+    UState y_out(y_.size());
+    State y_report(y_.size());
+    failure_time_ = t0_;
+    while (next < outputs_.size()) {
+      const double t_before = stepper.current_time();
+      stepper.do_step(std::make_pair(deriv, jacobi));
+      const double t_now = stepper.current_time();
+      std::copy(stepper.current_state().begin(), stepper.current_state().end(), y_.begin());
+      accepted(t_now, t_now - t_before, stepper.current_time_step());
+      auto dense = [&](double time, State& out) {
+        UState u(y_.size());
+        stepper.calc_state(time, u);
+        out.assign(u.begin(), u.end());
+      };
+      if (event_in_step(t_before, t_now, dense, next, stepper.current_time_step())) {
+        counting_.stats.rejected_steps =
+            std::max(0L, counting_.stats.jacobian_evaluations - counting_.stats.accepted_steps);
+        return;
+      }
+      while (next < outputs_.size() && outputs_[next] <= t_now) {
+        stepper.calc_state(outputs_[next], y_out);
+        std::copy(y_out.begin(), y_out.end(), y_report.begin());
+        check_finite(outputs_[next], y_report);
+        observer_.at_output(outputs_[next], y_report, stepper.current_time_step());
+        ++next;
+      }
+    }
+    stepper.calc_state(t_end_, y_out);
+    std::copy(y_out.begin(), y_out.end(), y_.begin());
+    // Each attempted step takes one Jacobian.
+    counting_.stats.rejected_steps =
+        std::max(0L, counting_.stats.jacobian_evaluations - counting_.stats.accepted_steps);
+  }
+
+  // RODAS4 (Hairer & Wanner, Solving ODEs II, section VI.4; the method of
+  // Odeint's rosenbrock4 and of Hairer's rodas.f), on Eigen with the
+  // system's Jacobian: 6 stages, order 4, stiffly accurate, with an
+  // embedded order-3 solution and an order-3 dense output that cost nothing
+  // extra. A step costs 6 right-hand sides, one Jacobian, one inversion of
+  // W (RosenbrockSolver):
+  //   W = I/(gamma h) - J,  Y_1 = y,  Y_i = y + sum_j a_ij g_j,
+  //   W g_i = f(Y_i, t + c_i h) + d_i h f_t + sum_j c_ij g_j / h,
+  //   y1 = Y_6 + g_6, error = g_6.
+  // Error: RMS norm of g_6,i / (atol + rtol max(|y_i|, |y1_i|)), as in
+  // Hairer's codes, SciPy and Odeint's Rosenbrock controller; step factor
+  // 0.9 err^(-1/4) within [0.2, 6], at most 1 right after a rejection.
+  void run_rodas4(std::size_t next, double dt) {
+    // Coefficients of Hairer's rodas.f. (Odeint's default_rosenbrock_coefficients
+    // have the same values except d4, whose sign is wrong there: with it the
+    // method drops to first order when f depends on t. The test
+    // Integrator.RosenbrockMethodsConvergeAtFourthOrder shows order 4 here.)
+    constexpr double gamma = 0.25;
+    constexpr double d1 = 0.25, d2 = -0.1043, d3 = 0.1035, d4 = -0.3620000000000023e-01;
+    constexpr double c2 = 0.386, c3 = 0.21, c4 = 0.63;
+    constexpr double c21 = -0.5668800000000000e+01, a21 = 0.1544000000000000e+01;
+    constexpr double c31 = -0.2430093356833875e+01, c32 = -0.2063599157091915e+00;
+    constexpr double a31 = 0.9466785280815826e+00, a32 = 0.2557011698983284e+00;
+    constexpr double c41 = -0.1073529058151375e+00, c42 = -0.9594562251023355e+01,
+                     c43 = -0.2047028614809616e+02;
+    constexpr double a41 = 0.3314825187068521e+01, a42 = 0.2896124015972201e+01,
+                     a43 = 0.9986419139977817e+00;
+    constexpr double c51 = 0.7496443313967647e+01, c52 = -0.1024680431464352e+02,
+                     c53 = -0.3399990352819905e+02, c54 = 0.1170890893206160e+02;
+    constexpr double a51 = 0.1221224509226641e+01, a52 = 0.6019134481288629e+01,
+                     a53 = 0.1253708332932087e+02, a54 = -0.6878860361058950e+00;
+    constexpr double c61 = 0.8083246795921522e+01, c62 = -0.7981132988064893e+01,
+                     c63 = -0.3152159432874371e+02, c64 = 0.1631930543123136e+02,
+                     c65 = -0.6058818238834054e+01;
+    constexpr double e21 = 0.1012623508344586e+02, e22 = -0.7487995877610167e+01,
+                     e23 = -0.3480091861555747e+02, e24 = -0.7992771707568823e+01,
+                     e25 = 0.1025137723295662e+01;
+    constexpr double e31 = -0.6762803392801253e+00, e32 = 0.6087714651680015e+01,
+                     e33 = 0.1643084320892478e+02, e34 = 0.2476722511418386e+02,
+                     e35 = -0.6594389125716872e+01;
+
+    using Vector = Eigen::VectorXd;
+    const int n = counting_.size();
+    Vector y = Eigen::Map<const Vector>(y_.data(), n);
+    Vector f(n), ft(n), g1(n), g2(n), g3(n), g4(n), g5(n), g6(n), stage(n), y1(n);
+    Vector dense3(n), dense4(n);
+    Eigen::MatrixXd J(n, n);
+    RosenbrockSolver solve(n);
+    double t = t0_;
+    failure_time_ = t;
+    bool rejected_last = false;
+    State y_out(n);
+    Vector f0(n);
+    while (next < outputs_.size()) {
+      counting_.rhs(y.data(), t, f0.data());
+      counting_.jacobian(y.data(), t, f0.data(), J.data());
+      counting_.time_derivative(y.data(), t, f0.data(), ft.data());
+      while (true) {
+        const bool last = reaches_end(t, dt);
+        const double h = last ? t_end_ - t : dt;
+        const double inv_h = 1.0 / h;
+        solve.factor(J, gamma * h);
+        g1 = f0 + (d1 * h) * ft;
+        solve(g1);
+        stage = y + a21 * g1;
+        counting_.rhs(stage.data(), t + c2 * h, f.data());
+        g2 = f + (d2 * h) * ft + (c21 * inv_h) * g1;
+        solve(g2);
+        stage = y + a31 * g1 + a32 * g2;
+        counting_.rhs(stage.data(), t + c3 * h, f.data());
+        g3 = f + (d3 * h) * ft + inv_h * (c31 * g1 + c32 * g2);
+        solve(g3);
+        stage = y + a41 * g1 + a42 * g2 + a43 * g3;
+        counting_.rhs(stage.data(), t + c4 * h, f.data());
+        g4 = f + (d4 * h) * ft + inv_h * (c41 * g1 + c42 * g2 + c43 * g3);
+        solve(g4);
+        stage = y + a51 * g1 + a52 * g2 + a53 * g3 + a54 * g4;
+        counting_.rhs(stage.data(), t + h, f.data());
+        g5 = f + inv_h * (c51 * g1 + c52 * g2 + c53 * g3 + c54 * g4);
+        solve(g5);
+        stage += g5;
+        counting_.rhs(stage.data(), t + h, f.data());
+        g6 = f + inv_h * (c61 * g1 + c62 * g2 + c63 * g3 + c64 * g4 + c65 * g5);
+        solve(g6);
+        y1 = stage + g6;
+        const double norm = error_norm(y, y1, g6);
+        if (!std::isfinite(norm) || norm > 1.0) {
+          dt = after_rejection(h, norm, t);  // the same Jacobian, a shorter step
+          rejected_last = true;
+          continue;
+        }
+        const double t_new = last ? t_end_ : t + h;
+        dt = next_step(h, norm, rejected_last);
+        rejected_last = false;
+        std::copy(y1.data(), y1.data() + n, y_.begin());
+        accepted(t_new, h, dt);
+        // The dense output's coefficients only when something looks inside the step.
+        if (looks_inside(next, t_new)) {
+          dense3 = e21 * g1 + e22 * g2 + e23 * g3 + e24 * g4 + e25 * g5;
+          dense4 = e31 * g1 + e32 * g2 + e33 * g3 + e34 * g4 + e35 * g5;
+        }
+        // y(t + s h) = y (1 - s) + s (y1 + (1 - s) (dense3 + s dense4)).
+        auto dense = [&, t_before = t](double time, State& out) {
+          const double u = (time - t_before) / (t_new - t_before);
+          out.resize(n);
+          for (int i = 0; i < n; ++i)
+            out[i] = (1 - u) * y(i) + u * (y1(i) + (1 - u) * (dense3(i) + u * dense4(i)));
+        };
+        if (finish_step(t, t_new, dense, y1, next, dt, y_out)) return;
+        y = y1;
+        t = t_new;
+        break;
+      }
+    }
+  }
+
+  // ROS4 (Hairer & Wanner, Solving ODEs II, section IV.7, with the
+  // L-stable coefficient set of their code ros4, gamma = 0.57282): 4
+  // stages, order 4, embedded order 3, the 4th stage reusing the 3rd's
+  // right-hand side. A step costs 2 new right-hand sides, one Jacobian and
+  // one inversion of W, plus f at the step's end, which is the next step's slope
+  // and gives a cubic Hermite dense output (order 3, as rodas4's). A
+  // rejected attempt costs only 2 right-hand sides: where f is merely
+  // Lipschitz (a bilinearly interpolated field, whose gradient jumps at
+  // cell edges) and steps are often rejected, this beats rodas4's 5.
+  // Same form, error norm and step control as rodas4:
+  //   W g_i = f(Y_i, t + alpha_i h) + d_i h f_t + sum_j c_ij g_j / h,
+  //   y1 = y + sum_i b_i g_i,  error = sum_i e_i g_i.
+  void run_ros4(std::size_t next, double dt) {
+    constexpr double gamma = 0.57282;
+    constexpr double a21 = 2.0, a31 = 1.867943637803922, a32 = 0.2344449711399156;
+    constexpr double alpha2 = 1.14564, alpha3 = 0.65521686381559;
+    constexpr double c21 = -7.137615036412310;
+    constexpr double c31 = 2.580708087951457, c32 = 0.6515950076447975;
+    constexpr double c41 = -2.137148994382534, c42 = -0.3214669691237626, c43 = -0.6949742501781779;
+    constexpr double b1 = 2.255570073418735, b2 = 0.2870493262186792, b3 = 0.4353179431840180,
+                     b4 = 1.093502252409163;
+    constexpr double e1 = -0.2815431932141155, e2 = -0.07276199124938920, e3 = -0.1082196201495311,
+                     e4 = -1.093502252409163;
+    constexpr double d1 = 0.57282, d2 = -1.769193891319233, d3 = 0.7592633437920482,
+                     d4 = -0.1049021087100450;
+
+    using Vector = Eigen::VectorXd;
+    const int n = counting_.size();
+    Vector y = Eigen::Map<const Vector>(y_.data(), n);
+    Vector f0(n), f1(n), f(n), ft(n), g1(n), g2(n), g3(n), g4(n), stage(n), y1(n), error(n);
+    Eigen::MatrixXd J(n, n);
+    RosenbrockSolver solve(n);
+    double t = t0_;
+    failure_time_ = t;
+    bool rejected_last = false;
+    State y_out(n);
+    counting_.rhs(y.data(), t, f0.data());
+    while (next < outputs_.size()) {
+      counting_.jacobian(y.data(), t, f0.data(), J.data());
+      counting_.time_derivative(y.data(), t, f0.data(), ft.data());
+      while (true) {
+        const bool last = reaches_end(t, dt);
+        const double h = last ? t_end_ - t : dt;
+        const double inv_h = 1.0 / h;
+        solve.factor(J, gamma * h);
+        g1 = f0 + (d1 * h) * ft;
+        solve(g1);
+        stage = y + a21 * g1;
+        counting_.rhs(stage.data(), t + alpha2 * h, f.data());
+        g2 = f + (d2 * h) * ft + (c21 * inv_h) * g1;
+        solve(g2);
+        stage = y + a31 * g1 + a32 * g2;
+        counting_.rhs(stage.data(), t + alpha3 * h, f.data());
+        g3 = f + (d3 * h) * ft + inv_h * (c31 * g1 + c32 * g2);
+        solve(g3);
+        g4 = f + (d4 * h) * ft + inv_h * (c41 * g1 + c42 * g2 + c43 * g3);
+        solve(g4);
+        y1 = y + b1 * g1 + b2 * g2 + b3 * g3 + b4 * g4;
+        error = e1 * g1 + e2 * g2 + e3 * g3 + e4 * g4;
+        const double norm = error_norm(y, y1, error);
+        if (!std::isfinite(norm) || norm > 1.0) {
+          dt = after_rejection(h, norm, t);
+          rejected_last = true;
+          continue;
+        }
+        const double t_new = last ? t_end_ : t + h;
+        dt = next_step(h, norm, rejected_last);
+        rejected_last = false;
+        std::copy(y1.data(), y1.data() + n, y_.begin());
+        accepted(t_new, h, dt);
+        // f at the end: the next step's slope and the dense output's.
+        if (t_new < t_end_ || looks_inside(next, t_new)) counting_.rhs(y1.data(), t_new, f1.data());
+        auto dense = [&, t_before = t](double time, State& out) {
+          hermite(t_before, t_new, y, f0, y1, f1, time, out);
+        };
+        if (finish_step(t, t_new, dense, y1, next, dt, y_out)) return;
+        y = y1;
+        f0 = f1;
+        t = t_new;
+        break;
+      }
+    }
+  }
+
+  // ---- the Rosenbrock methods' shared step control -------------------------
+
+  // Whether a step of dt from t ends the run (it then lands on t_end exactly).
+  bool reaches_end(double t, double dt) const { return dt >= (t_end_ - t) * (1.0 - 1e-12); }
+
+  // RMS norm of error_i / (atol + rtol max(|y_i|, |y1_i|)).
+  template <class Vector>
+  double error_norm(const Vector& y, const Vector& y1, const Vector& error) const {
+    const Eigen::Index n = y.size();
+    double sum = 0.0;
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const double scale = settings_.absolute_tolerance +
+                           settings_.relative_tolerance * std::max(std::abs(y(i)), std::abs(y1(i)));
+      sum += (error(i) / scale) * (error(i) / scale);
+    }
+    return std::sqrt(sum / static_cast<double>(n));
+  }
+
+  // The step to retry after an attempt of h with error `norm` > 1 (or not finite).
+  double after_rejection(double h, double norm, double t) {
+    ++counting_.stats.rejected_steps;
+    const double dt = h * (std::isfinite(norm) ? std::max(0.2, 0.9 * std::pow(norm, -0.25)) : 0.25);
+    if (dt < min_step_) fail(fmt::format("step size underflow (dt = {:.3g} s)", dt), t, y_);
+    if (counting_.stats.rejected_steps > settings_.max_steps)
+      fail("too many rejected steps", t, y_);
+    return dt;
+  }
+
+  // The step after an accepted h: 0.9 err^(-1/4) within [0.2, 6], at most 1
+  // right after a rejection, and within the user's maximum.
+  double next_step(double h, double norm, bool rejected_last) const {
+    double factor = norm > 0.0 ? 0.9 * std::pow(norm, -0.25) : 6.0;
+    factor = std::clamp(factor, 0.2, rejected_last ? 1.0 : 6.0);
+    double dt = h * factor;
+    if (settings_.max_step > 0.0) dt = std::min(dt, settings_.max_step);
+    return dt;
+  }
+
+  // Whether anything will look inside the step ending at t_new: an event
+  // search, or an output time before its end.
+  bool looks_inside(std::size_t next, double t_new) const {
+    return observer_.locates_events() || (next < outputs_.size() && outputs_[next] < t_new);
+  }
+
+  // After an accepted step [t, t_new] ending at y1: the event search and
+  // the outputs in it. True when an event ended the run.
+  template <class Dense, class Vector>
+  bool finish_step(double t, double t_new, const Dense& dense, const Vector& y1, std::size_t& next,
+                   double dt, State& y_out) {
+    if (observer_.locates_events() && event_in_step(t, t_new, dense, next, dt)) return true;
+    while (next < outputs_.size() && outputs_[next] <= t_new) {
+      if (outputs_[next] == t_new) {
+        std::copy(y1.data(), y1.data() + y1.size(), y_out.begin());
+      } else {
+        dense(outputs_[next], y_out);
+      }
+      check_finite(outputs_[next], y_out);
+      observer_.at_output(outputs_[next], y_out, dt);
+      ++next;
+    }
+    return false;
+  }
+
+  // SUNDIALS CVODE: variable-order (1-5), variable-step BDF with a
+  // modified Newton iteration on a dense LU of I - gamma J, the Jacobian
+  // (the system's own, or forward differences) and its factorisation
+  // reused over many steps; error in the weighted RMS norm with weights
+  // 1 / (rtol |y_i| + atol). One step at a time (CV_ONE_STEP) up to the
+  // end time (a stop time: never beyond it); outputs and events from its
+  // interpolating polynomial (CVodeGetDky).
+  struct Cvode {
+    SUNContext context = nullptr;
+    N_Vector y = nullptr, y_dense = nullptr;
+    SUNMatrix matrix = nullptr;
+    SUNLinearSolver solver = nullptr;
+    void* memory = nullptr;
+    Cvode() = default;
+    Cvode(const Cvode&) = delete;
+    Cvode& operator=(const Cvode&) = delete;
+    ~Cvode() {
+      if (memory) CVodeFree(&memory);
+      if (solver) SUNLinSolFree(solver);
+      if (matrix) SUNMatDestroy(matrix);
+      if (y_dense) N_VDestroy(y_dense);
+      if (y) N_VDestroy(y);
+      if (context) SUNContext_Free(&context);
+    }
+  };
+
+  static int cvode_rhs(double t, N_Vector y, N_Vector ydot, void* data) {
+    auto& run = *static_cast<Run*>(data);
+    try {
+      run.counting_.rhs(N_VGetArrayPointer(y), t, N_VGetArrayPointer(ydot));
+      return 0;
+    } catch (...) {
+      run.callback_failure_ = std::current_exception();
+      return -1;
+    }
+  }
+
+  static int cvode_jacobian(double t, N_Vector y, N_Vector fy, SUNMatrix J, void* data, N_Vector,
+                            N_Vector, N_Vector) {
+    auto& run = *static_cast<Run*>(data);
+    try {
+      run.counting_.jacobian(N_VGetArrayPointer(y), t, N_VGetArrayPointer(fy),
+                             SUNDenseMatrix_Data(J));
+      return 0;
+    } catch (...) {
+      run.callback_failure_ = std::current_exception();
+      return -1;
+    }
+  }
+
+  static void cvode_message(int, const char*, const char* function, char* message, void* data) {
+    static_cast<Run*>(data)->cvode_message_ = fmt::format("{}: {}", function, message);
+  }
+
+  void run_cvode(std::size_t next, double dt) {
+    const int n = counting_.size();
+    Cvode cv;
+    auto check = [&](int flag, const char* what) {
+      if (flag < 0) fail(fmt::format("CVODE {} failed ({})", what, flag), t0_, y_);
+    };
+    check(SUNContext_Create(nullptr, &cv.context), "context");
+    cv.y = N_VNew_Serial(n, cv.context);
+    cv.y_dense = N_VNew_Serial(n, cv.context);
+    std::copy(y_.begin(), y_.end(), N_VGetArrayPointer(cv.y));
+    // Fused vector operations: fewer passes (and calls) over the short state.
+    check(N_VEnableFusedOps_Serial(cv.y, SUNTRUE), "fused vector operations");
+    cv.memory = CVodeCreate(CV_BDF, cv.context);
+    if (!cv.memory) fail("CVODE could not be created", t0_, y_);
+    check(CVodeSetErrHandlerFn(cv.memory, cvode_message, this), "error handler");
+    check(CVodeInit(cv.memory, cvode_rhs, t0_, cv.y), "initialisation");
+    check(CVodeSetUserData(cv.memory, this), "user data");
+    check(CVodeSStolerances(cv.memory, settings_.relative_tolerance, settings_.absolute_tolerance),
+          "tolerances");
+    cv.matrix = SUNDenseMatrix(n, n, cv.context);
+    cv.solver = SUNLinSol_Dense(cv.y, cv.matrix, cv.context);
+    check(CVodeSetLinearSolver(cv.memory, cv.solver, cv.matrix), "linear solver");
+    check(CVodeSetJacFn(cv.memory, cvode_jacobian), "Jacobian");
+    check(CVodeSetInitStep(cv.memory, dt), "initial step");
+    if (settings_.max_step > 0.0) check(CVodeSetMaxStep(cv.memory, settings_.max_step), "max step");
+    check(CVodeSetStopTime(cv.memory, t_end_), "stop time");
+
+    State y_out(n);
+    double t = t0_;
+    failure_time_ = t;
+    auto dense = [&](double time, State& out) {
+      out.resize(n);
+      if (CVodeGetDky(cv.memory, time, 0, cv.y_dense) < 0)
+        fail(fmt::format("CVODE cannot interpolate at t = {:.9g} s", time), t, y_);
+      std::copy(N_VGetArrayPointer(cv.y_dense), N_VGetArrayPointer(cv.y_dense) + n, out.begin());
+    };
+    auto update_stats = [&]() {
+      long error_failures = 0, convergence_failures = 0;
+      CVodeGetNumErrTestFails(cv.memory, &error_failures);
+      CVodeGetNumNonlinSolvConvFails(cv.memory, &convergence_failures);
+      counting_.stats.rejected_steps = error_failures + convergence_failures;
+    };
+    while (next < outputs_.size()) {
+      const double t_before = t;
+      const int flag = CVode(cv.memory, t_end_, cv.y, &t, CV_ONE_STEP);
+      if (flag < 0) {
+        if (callback_failure_) std::rethrow_exception(callback_failure_);
+        fail(fmt::format("CVODE step failed ({})",
+                         cvode_message_.empty() ? std::to_string(flag) : cvode_message_),
+             t_before, y_);
+      }
+      if (flag == CV_TSTOP_RETURN) t = t_end_;
+      std::copy(N_VGetArrayPointer(cv.y), N_VGetArrayPointer(cv.y) + n, y_.begin());
+      double taken = 0.0, proposed = 0.0;
+      CVodeGetLastStep(cv.memory, &taken);
+      CVodeGetCurrentStep(cv.memory, &proposed);
+      accepted(t, taken, flag == CV_TSTOP_RETURN ? std::max(proposed, min_step_) : proposed);
+      if (event_in_step(t_before, t, dense, next, proposed)) {
+        update_stats();
+        return;
+      }
+      while (next < outputs_.size() && outputs_[next] <= t) {
+        if (outputs_[next] == t) {
+          y_out = y_;
+        } else {
+          dense(outputs_[next], y_out);
+        }
+        check_finite(outputs_[next], y_out);
+        observer_.at_output(outputs_[next], y_out, proposed);
+        ++next;
+      }
+    }
+    update_stats();
+  }
+
+ public:
+  const IntegrationStats& statistics() const { return counting_.stats; }
+
+ private:
+  OdeSystem& system_;
+  CountingSystem counting_;
+  State& y_;
+  double t0_;
+  const std::vector<double>& outputs_;
+  const IntegratorSettings& settings_;
+  IntegrationObserver& observer_;
+  double t_end_ = 0.0;
+  double span_ = 0.0;
+  double min_step_ = 0.0;
+  double failure_time_ = 0.0;
+  bool failure_is_final_ = false;
+  std::exception_ptr callback_failure_;  // thrown inside a CVODE callback
+  std::string cvode_message_;
+};
+
+}  // namespace
+
+IntegrationStats integrate(OdeSystem& system, std::vector<double>& y, double t0,
+                           const std::vector<double>& output_times,
+                           const IntegratorSettings& settings, IntegrationObserver& observer,
+                           IntegrationStats* so_far) {
+  Run run(system, y, t0, output_times, settings, observer);
+  try {
+    return run.run();
+  } catch (...) {
+    if (so_far) *so_far = run.statistics();
+    throw;
+  }
+}
+
+}  // namespace fibreflow

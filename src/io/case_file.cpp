@@ -1,0 +1,585 @@
+#include "fibreflow/io/case_file.hpp"
+
+#include <fmt/format.h>
+
+#include <toml++/toml.h>
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <numbers>
+#include <optional>
+#include <set>
+#include <sstream>
+
+#include "fibreflow/base/errors.hpp"
+#include "fibreflow/flow/analytic_flows.hpp"
+#include "fibreflow/flow/gridded_flow.hpp"
+#include "io/toml_reader.hpp"
+
+namespace fibreflow {
+namespace {
+
+using detail::degree;
+using detail::numeric_value;
+using detail::pi;
+using detail::TableReader;
+using detail::type_name;
+
+FibreSpec read_fibre(TableReader& in) {
+  FibreSpec fibre;
+  fibre.length = in.positive("length", "fibre length L in m");
+  fibre.diameter = in.positive("diameter", "fibre diameter d in m");
+  if (!(fibre.diameter < fibre.length))
+    in.fail("diameter", fmt::format("must be smaller than the length {:g} m (a slender fibre), got "
+                                    "{:g} m",
+                                    fibre.length, fibre.diameter));
+  fibre.bending_stiffness = in.positive("bending_stiffness", "EI in N m^2");
+  const bool by_radius = in.has("radius_of_curvature");
+  const bool by_angle = in.has("arc_angle_deg");
+  if (by_radius && by_angle)
+    in.fail("arc_angle_deg", "give either radius_of_curvature or arc_angle_deg, not both");
+  if (by_radius) {
+    const double radius = in.positive("radius_of_curvature", "radius of curvature r in m");
+    fibre.curvature = 1.0 / radius;
+    if (fibre.length / radius > pi * (1.0 + 1e-12))
+      in.fail("radius_of_curvature",
+              fmt::format("arc angle L/r = {:g} deg exceeds 180 deg (need r >= L/pi = {:g} m)",
+                          fibre.length / radius / degree, fibre.length / pi));
+  } else if (by_angle) {
+    const double angle = in.number("arc_angle_deg", "arc angle alpha0 in degrees");
+    if (!(angle >= 0.0 && angle <= 180.0))
+      in.fail("arc_angle_deg", fmt::format("must lie in [0, 180] degrees, got {:g}", angle));
+    fibre.curvature = angle * degree / fibre.length;
+  }
+  in.echo("curvature", fibre.curvature);
+  const long modes = in.integer_or("modes", 3);
+  if (modes < 0) in.fail("modes", fmt::format("must be >= 0, got {}", modes));
+  if (modes > 64) in.fail("modes", fmt::format("at most 64 modes are supported, got {}", modes));
+  fibre.modes = static_cast<int>(modes);
+  const QuadratureSpec fallback = FibreModel::default_quadrature(fibre.modes);
+  const long panels = in.integer_or("quadrature_panels", fallback.panels);
+  if (panels < 1 || panels > 64)
+    in.fail("quadrature_panels", fmt::format("must lie in [1, 64], got {}", panels));
+  const long points = in.integer_or("quadrature_points", fallback.points);
+  if (points < fibre.modes + 3 || points > 4096)
+    in.fail("quadrature_points",
+            fmt::format("must lie in [m + 3, 4096] = [{}, 4096], got {}", fibre.modes + 3, points));
+  if (points % panels != 0)
+    in.fail("quadrature_points",
+            fmt::format("must be a multiple of quadrature_panels = {}, got {}", panels, points));
+  fibre.quadrature = {static_cast<int>(points), static_cast<int>(panels)};
+  in.finish();
+  return fibre;
+}
+
+FluidSpec read_fluid(TableReader& in, const FibreSpec& fibre) {
+  FluidSpec fluid;
+  fluid.viscosity = in.positive_or("viscosity", 1.0e-3);
+  fluid.resistance = in.choice("resistance", {"cox", "local-sbt", "given"}, "cox");
+  if (fluid.resistance == "given") {
+    fluid.coefficients.normal = in.positive("normal_resistance", "k_n in N s/m^2");
+    fluid.coefficients.tangential = in.positive("tangential_resistance", "k_t in N s/m^2");
+  } else {
+    for (const char* key : {"normal_resistance", "tangential_resistance"})
+      if (in.has(key)) in.fail(key, "only used with resistance = \"given\"");
+    if (!(2.0 * fibre.length / fibre.diameter > std::exp(0.5)))
+      in.fail("resistance", "slender-body coefficients need ln(2L/d) > 1/2 (L/d > 0.83)");
+    fluid.coefficients =
+        fluid.resistance == "cox"
+            ? cox_coefficients(fluid.viscosity, fibre.length, fibre.diameter)
+            : local_sbt_coefficients(fluid.viscosity, fibre.length, fibre.diameter);
+  }
+  for (const double k : {fluid.coefficients.normal, fluid.coefficients.tangential})
+    if (!(std::isfinite(k) && k > 0.0))
+      in.fail_table(fmt::format(
+          "the resistance coefficients k_n = {:g}, k_t = {:g} N s/m^2 are not finite and positive",
+          fluid.coefficients.normal, fluid.coefficients.tangential));
+  in.echo("normal_resistance", fluid.coefficients.normal);
+  in.echo("tangential_resistance", fluid.coefficients.tangential);
+  in.finish();
+  return fluid;
+}
+
+FlowSpec read_flow(TableReader& in, const FibreSpec& fibre, const FluidSpec& fluid,
+                   const std::filesystem::path& base, const std::string& stem) {
+  FlowSpec flow;
+  flow.type = in.choice("type",
+                        {"uniform", "simple-shear", "planar-extension", "poiseuille", "validation",
+                         "slot-channel", "gridded"},
+                        std::nullopt);
+  if (flow.type == "uniform") {
+    flow.velocity = in.vector2("velocity", "[Ux, Uy] in m/s");
+  } else if (flow.type == "simple-shear") {
+    flow.shear_rate = in.number("shear_rate", "G in 1/s");
+    flow.centre_height = in.number_or("reference_height", 0.0);
+  } else if (flow.type == "planar-extension") {
+    flow.strain_rate = in.number("strain_rate", "E in 1/s");
+    flow.stagnation_point = in.vector2_or("stagnation_point", Vec2::Zero());
+  } else if (flow.type == "poiseuille") {
+    flow.centreline_velocity = in.number("centreline_velocity", "Umax in m/s");
+    flow.half_height = in.positive("half_height", "h in m");
+    flow.centre_height = in.number_or("centre_height", 0.0);
+  } else if (flow.type == "slot-channel") {
+    SlotChannelSpec& slot = flow.slot;
+    slot.channel_height = in.positive_or("channel_height", slot.channel_height);
+    slot.slot_width = in.positive_or("slot_width", slot.slot_width);
+    slot.slot_depth = in.positive_or("slot_depth", slot.slot_depth);
+    slot.upstream_length = in.positive_or("upstream_length", slot.upstream_length);
+    slot.downstream_length = in.positive_or("downstream_length", slot.downstream_length);
+    slot.mean_velocity = in.positive_or("mean_velocity", slot.mean_velocity);
+    slot.slot_velocity_ratio = in.number_or("slot_velocity_ratio", slot.slot_velocity_ratio);
+    slot.reynolds = in.number_or("reynolds", slot.reynolds);
+    slot.inflow = in.choice("inflow", {"developed", "plug"}, slot.inflow);
+    slot.fine_spacing = in.positive_or("fine_spacing", slot.fine_spacing);
+    slot.coarse_spacing = in.positive_or("coarse_spacing", slot.coarse_spacing);
+    slot.grading = in.number_or("grading", slot.grading);
+    if (!(slot.grading >= 1.0 && slot.grading <= 2.0))
+      in.fail("grading",
+              fmt::format("must lie in [1, 2] (spacing growth from cell to cell), got {:g}",
+                          slot.grading));
+    const long steps = in.integer_or("reynolds_steps", 0);
+    if (steps < 0 || steps > 1000)
+      in.fail("reynolds_steps", fmt::format("must lie in [0, 1000] (0: automatic), got {}", steps));
+    slot.reynolds_steps = static_cast<int>(steps);
+    try {
+      validate(slot);
+    } catch (const InputError& error) {
+      in.fail_table(error.what());
+    }
+    const std::string cache = in.string_or("cache_file", stem + ".flow.vtk");
+    flow.cache_file = cache.empty() ? std::filesystem::path{} : base / cache;
+    std::error_code ec;
+    if (!cache.empty() && std::filesystem::is_directory(flow.cache_file, ec))
+      in.fail("cache_file",
+              fmt::format("{} is a folder; give the path of a file", flow.cache_file.string()));
+    if (!cache.empty() && std::filesystem::exists(flow.cache_file, ec)) {
+      if (!std::filesystem::is_regular_file(flow.cache_file, ec))
+        in.fail("cache_file", fmt::format("{} is not a regular file", flow.cache_file.string()));
+      if (!is_replaceable_flow_cache(flow.cache_file))
+        in.fail("cache_file",
+                fmt::format("{} is not a fibreflow flow cache (its title line does not start "
+                            "with \"fibreflow slot-channel \"); refusing to replace it: name "
+                            "another file",
+                            flow.cache_file.string()));
+    }
+  } else if (flow.type == "gridded") {
+    const toml::node& node = in.require("file", "path of the flow field file");
+    if (!node.is_string()) in.fail("file", "expected a string (a path)");
+    flow.field_file = base / node.as_string()->get();
+    {
+      std::error_code ec;
+      if (std::filesystem::exists(flow.field_file, ec) &&
+          !std::filesystem::is_regular_file(flow.field_file, ec))
+        in.fail("file", fmt::format("{} is not a regular file", flow.field_file.string()));
+    }
+    in.echo("file", flow.field_file.string());
+    const std::string extension = flow.field_file.extension().string();
+    flow.field_format = in.choice("format", {"vtk", "csv"}, extension == ".csv" ? "csv" : "vtk");
+    flow.vector_name = in.string_or("vector", "");
+    flow.mask_name = in.string_or("mask", "solid");
+    flow.length_unit = in.positive_or("length_unit", 1.0);
+    flow.velocity_unit = in.positive_or("velocity_unit", 1.0);
+  } else {  // validation
+    flow.centre_height = in.number_or("centre_height", 0.0);
+    flow.reference_length = in.positive_or("reference_length", fibre.length);
+    const bool by_velocity = in.has("peak_velocity");
+    const bool by_load = in.has("peak_normal_load");
+    if (by_velocity == by_load)
+      in.fail_table(
+          "give exactly one of peak_velocity (U* in m/s) or peak_normal_load "
+          "(F_max = k_n U* in N/m)");
+    if (by_velocity) {
+      flow.peak_velocity = in.number("peak_velocity", "U* in m/s");
+    } else {
+      flow.peak_velocity =
+          in.number("peak_normal_load", "F_max in N/m") / fluid.coefficients.normal;
+      in.echo("peak_velocity", flow.peak_velocity);
+    }
+  }
+  flow.rotation = in.number_or("rotation_deg", 0.0) * degree;
+  flow.translation = in.vector2_or("translation", Vec2::Zero());
+  in.finish();
+  return flow;
+}
+
+InitialSpec read_initial(TableReader* in, const FibreSpec& fibre) {
+  InitialSpec initial;
+  initial.modal_amplitudes.assign(fibre.modes, 0.0);
+  if (!in) return initial;
+  const bool centre_form = in->has("centre_of_curvature") || in->has("theta_deg");
+  const bool midpoint_form = in->has("midpoint") || in->has("orientation_deg");
+  if (centre_form && midpoint_form)
+    in->fail_table(
+        "give either midpoint/orientation_deg or centre_of_curvature/theta_deg, "
+        "not both");
+  if (centre_form) {
+    if (fibre.curvature == 0.0)
+      in->fail(in->has("centre_of_curvature") ? "centre_of_curvature" : "theta_deg",
+               "a straight fibre has no centre of curvature: use midpoint and orientation_deg");
+    const Vec2 centre = in->vector2("centre_of_curvature", "[X0, Y0] in m");
+    const double theta = in->number("theta_deg", "theta in degrees") * degree;
+    initial.placement = placement_from_centre_of_curvature(
+        CircularArc(fibre.length, fibre.curvature), centre, theta);
+  } else {
+    // Read before the comma initializer: a throw inside one would leave it
+    // unfinished (found by fuzz/fuzz_case_file).
+    const Vec2 midpoint = in->vector2_or("midpoint", Vec2::Zero());
+    const double orientation = in->number_or("orientation_deg", 0.0) * degree;
+    initial.placement = Eigen::Vector3d(midpoint.x(), midpoint.y(), orientation);
+  }
+  if (auto amplitudes = in->maybe_numbers("modal_amplitudes")) {
+    if (static_cast<int>(amplitudes->size()) != fibre.modes)
+      in->fail("modal_amplitudes", fmt::format("expected {} amplitudes (one per mode), got {}",
+                                               fibre.modes, amplitudes->size()));
+    initial.modal_amplitudes = *amplitudes;
+  }
+  in->echo("placement", {initial.placement(0), initial.placement(1), initial.placement(2)});
+  in->finish();
+  return initial;
+}
+
+void read_integrator(TableReader& in, CaseDescription& c) {
+  c.integrator.method = integration_method_from_string(in.choice(
+      "method", {"rodas4", "ros4", "cvode-bdf", "rosenbrock4", "cash-karp54", "dopri5"}, "rodas4"));
+  c.start_time = in.number_or("start_time", 0.0);
+  c.end_time = in.number("end_time", "end of the run in s");
+  if (!(c.end_time > c.start_time))
+    in.fail("end_time",
+            fmt::format("must be after start_time = {:g} s, got {:g} s", c.start_time, c.end_time));
+  if (!std::isfinite(c.end_time - c.start_time))
+    in.fail("end_time", fmt::format("the run from {:g} s to {:g} s is too long to represent",
+                                    c.start_time, c.end_time));
+  // Output times are fractions of the run: its length must be a normal
+  // number after division, and resolvable against the start time.
+  if (!std::isnormal((c.end_time - c.start_time) * 1e-7) ||
+      c.end_time - c.start_time < 1e-12 * std::abs(c.start_time))
+    in.fail("end_time", fmt::format("the run from {:g} s to {:g} s is too short to resolve",
+                                    c.start_time, c.end_time));
+  c.integrator.relative_tolerance = in.positive_or("relative_tolerance", 1e-6);
+  c.integrator.absolute_tolerance = in.positive_or("absolute_tolerance", 1e-9);
+  c.integrator.initial_step = in.number_or("initial_step", 0.0);
+  if (c.integrator.initial_step < 0.0) in.fail("initial_step", "must be >= 0 (0: automatic)");
+  c.integrator.max_step = in.number_or("max_step", 0.0);
+  if (c.integrator.max_step < 0.0) in.fail("max_step", "must be >= 0 (0: unlimited)");
+  const long max_steps = in.integer_or("max_steps", 1'000'000);
+  if (max_steps < 1) in.fail("max_steps", "must be at least 1");
+  c.integrator.max_steps = max_steps;
+  in.finish();
+}
+
+std::vector<double> time_grid(TableReader& in, const std::string& list_key,
+                              const std::string& interval_key, double start, double end,
+                              int default_intervals) {
+  if (in.has(list_key) && in.has(interval_key))
+    in.fail(interval_key, fmt::format("give either {} or {}, not both", list_key, interval_key));
+  if (!std::isfinite(end - start))
+    in.fail_table(
+        fmt::format("the run from {:g} s to {:g} s is too long to represent", start, end));
+  std::vector<double> times;
+  if (auto listed = in.maybe_numbers(list_key)) {
+    times = *listed;
+    if (times.empty()) in.fail(list_key, "must not be empty");
+    if (!std::is_sorted(times.begin(), times.end()))
+      in.fail(list_key, "times must be in increasing order");
+    if (times.front() < start || times.back() > end)
+      in.fail(list_key, fmt::format("times must lie within [start_time, end_time] = [{:g}, {:g}] s",
+                                    start, end));
+    times.erase(std::unique(times.begin(), times.end()), times.end());
+    return times;
+  }
+  double interval = (end - start) / default_intervals;
+  if (auto given = in.maybe_number(interval_key)) {
+    interval = *given;
+    if (!(interval > 0.0))
+      in.fail(interval_key, fmt::format("must be positive, got {:g}", interval));
+    if ((end - start) / interval > 1e7) in.fail(interval_key, "would write more than 10^7 rows");
+  }
+  const long count = std::lround(std::floor((end - start) / interval * (1.0 + 1e-12)));
+  for (long k = 0; k <= count; ++k) times.push_back(start + static_cast<double>(k) * interval);
+  if (end - times.back() > 1e-12 * (end - start)) {
+    times.push_back(end);
+  } else {
+    times.back() = end;
+  }
+  return times;
+}
+
+void read_output(TableReader* in, CaseDescription& c) {
+  static const toml::table empty;
+  nlohmann::ordered_json scratch;
+  const std::string source = c.source.string();  // outlives the reader, which keeps a reference
+  TableReader fallback(empty, "output", source, scratch);
+  TableReader& reader = in ? *in : fallback;
+  c.output.times = time_grid(reader, "times", "interval", c.start_time, c.end_time, 200);
+  c.output.shape_times =
+      time_grid(reader, "shape_times", "shape_interval", c.start_time, c.end_time, 10);
+  if (c.output.shape_times.size() > 100000)
+    reader.fail(reader.has("shape_times") ? "shape_times" : "shape_interval",
+                fmt::format("would write {} shapes (at most 10^5)", c.output.shape_times.size()));
+  const long points = reader.integer_or("shape_points", 65);
+  if (points < 2 || points > 100000)
+    reader.fail("shape_points", fmt::format("must lie in [2, 100000], got {}", points));
+  c.output.shape_points = static_cast<int>(points);
+  c.output.every_step = reader.boolean_or("every_step", false);
+  reader.finish();
+}
+
+WallsSpec read_walls(TableReader& in, const std::string& file) {
+  WallsSpec walls;
+  walls.outlet_x = in.number_or("outlet_x", std::numeric_limits<double>::infinity());
+  if (std::isinf(walls.outlet_x)) in.echo("outlet_x", nullptr);
+  const toml::node& node = in.require("segments", "an array of {start, end, role} tables");
+  const toml::array* array = node.as_array();
+  if (!array || array->empty())
+    in.fail("segments",
+            "expected a non-empty array of {start = [x, y], end = [x, y], role} tables");
+  nlohmann::ordered_json segments_echo = nlohmann::ordered_json::array();
+  for (std::size_t k = 0; k < array->size(); ++k) {
+    const toml::table* table = (*array)[k].as_table();
+    if (!table)
+      in.fail("segments", fmt::format("element {} is a {}, not a table {{start, end, role}}", k + 1,
+                                      type_name((*array)[k])));
+    nlohmann::ordered_json segment_echo;
+    TableReader segment(*table, fmt::format("walls.segments[{}]", k + 1), file, segment_echo);
+    WallSegment wall;
+    wall.start = segment.vector2("start", "[x, y] in m");
+    wall.end = segment.vector2("end", "[x, y] in m");
+    const std::string role =
+        segment.choice("role",
+                       {"slot-downstream", "slot-upstream", "channel-downstream",
+                        "channel-upstream", "channel-upper", "other"},
+                       "other");
+    wall.role = *wall_role_from_name(role);
+    if ((wall.end - wall.start).norm() == 0.0)
+      segment.fail_table("the wall has zero length (start and end coincide)");
+    segment.finish();
+    walls.segments.push_back(wall);
+    walls.lines.push_back(static_cast<int>(table->source().begin.line));
+    segments_echo.push_back(segment_echo);
+  }
+  in.echo("segments", segments_echo);
+  in.finish();
+  return walls;
+}
+
+}  // namespace
+
+namespace detail {
+
+toml::table parse_case_text(const std::string& text, const std::string& source_name) {
+  try {
+    return toml::parse(text, source_name);
+  } catch (const toml::parse_error& error) {
+    const auto& where = error.source().begin;
+    throw InputError(fmt::format("{}:{}:{}: TOML syntax error: {}", source_name, where.line,
+                                 where.column, error.description()));
+  }
+}
+
+}  // namespace detail
+
+CaseDescription read_case_text(const std::string& text, const std::string& source_name) {
+  CaseDescription c =
+      detail::read_case_table(detail::parse_case_text(text, source_name), source_name);
+  c.text = text;
+  return c;
+}
+
+CaseDescription detail::read_case_table(const toml::table& root, const std::string& source_name) {
+  CaseDescription c;
+  c.source = source_name;
+  nlohmann::ordered_json& echo = c.echo;
+  TableReader top(root, "top level", source_name, echo);
+
+  nlohmann::ordered_json case_echo;
+  if (auto table = top.table("case", false, case_echo)) {
+    c.name = table->string_or("name", std::filesystem::path(source_name).stem().string());
+    table->string_or("description", "");
+    table->finish();
+  } else {
+    c.name = std::filesystem::path(source_name).stem().string();
+  }
+  echo["case"] = case_echo;
+  echo["case"]["name"] = c.name;
+
+  // Each table echoes into its own object, attached once read: references
+  // into `echo` would not survive its growth.
+  nlohmann::ordered_json fibre_echo;
+  auto fibre_in = top.table("fibre", true, fibre_echo);
+  c.fibre = read_fibre(*fibre_in);
+  echo["fibre"] = fibre_echo;
+  nlohmann::ordered_json fluid_echo;
+  auto fluid_in = top.table("fluid", false, fluid_echo);
+  if (fluid_in) {
+    c.fluid = read_fluid(*fluid_in, c.fibre);
+  } else {
+    static const toml::table empty;
+    TableReader defaults(empty, "fluid", source_name, fluid_echo);
+    c.fluid = read_fluid(defaults, c.fibre);
+  }
+  echo["fluid"] = fluid_echo;
+  try {
+    // The model's own check that the quadrature resolves the modes.
+    const FibreProperties properties{CircularArc(c.fibre.length, c.fibre.curvature),
+                                     c.fibre.diameter, c.fibre.bending_stiffness, c.fibre.modes};
+    const FibreModel model(properties, c.fluid.coefficients, c.fibre.quadrature);
+  } catch (const std::invalid_argument& error) {
+    fibre_in->fail(
+        "quadrature_points",
+        fmt::format("{} ({} points in {} panels for {} modes): add points or panels", error.what(),
+                    c.fibre.quadrature.points, c.fibre.quadrature.panels, c.fibre.modes));
+  }
+  nlohmann::ordered_json flow_echo;
+  auto flow_in = top.table("flow", true, flow_echo);
+  const std::filesystem::path source_path(source_name);
+  c.flow =
+      read_flow(*flow_in, c.fibre, c.fluid, source_path.parent_path(), source_path.stem().string());
+  echo["flow"] = flow_echo;
+  nlohmann::ordered_json initial_echo;
+  auto initial_in = top.table("initial", false, initial_echo);
+  c.initial = read_initial(initial_in ? &*initial_in : nullptr, c.fibre);
+  if (!initial_in) {
+    initial_echo["placement"] = {0.0, 0.0, 0.0};
+    initial_echo["modal_amplitudes"] = c.initial.modal_amplitudes;
+  }
+  echo["initial"] = initial_echo;
+  nlohmann::ordered_json integrator_echo;
+  auto integrator_in = top.table("integrator", true, integrator_echo);
+  read_integrator(*integrator_in, c);
+  echo["integrator"] = integrator_echo;
+  nlohmann::ordered_json walls_echo;
+  if (auto walls_in = top.table("walls", false, walls_echo)) {
+    if (c.flow.type == "slot-channel")
+      walls_in->fail_table("the slot-channel flow makes its own walls: remove [walls]");
+    c.walls = read_walls(*walls_in, source_name);
+    echo["walls"] = walls_echo;
+  }
+  const bool has_screen =
+      c.flow.type == "slot-channel" ||
+      std::any_of(c.walls.segments.begin(), c.walls.segments.end(),
+                  [](const WallSegment& w) { return w.role == WallRole::slot_downstream; });
+  nlohmann::ordered_json contact_echo;
+  auto contact_in = top.table("contact", false, contact_echo);
+  {
+    static const toml::table empty;
+    TableReader defaults(empty, "contact", source_name, contact_echo);
+    TableReader& in = contact_in ? *contact_in : defaults;
+    c.contact.rule = in.choice("rule", {"first-contact", "continued"}, "first-contact");
+    c.contact.height_reference = in.choice(
+        "height_reference", {"midpoint", "lowest", "centroid", "leading-end"}, "midpoint");
+    if (c.flow.type == "slot-channel") {
+      c.contact.entry_depth = in.positive_or("entry_depth", 0.5 * c.flow.slot.slot_depth);
+      if (c.contact.entry_depth > c.flow.slot.slot_depth)
+        in.fail("entry_depth",
+                fmt::format("must not exceed the slot depth {:g} m", c.flow.slot.slot_depth));
+    } else if (in.has("entry_depth")) {
+      c.contact.entry_depth = in.positive_or("entry_depth", 0.0);
+    }
+    c.contact.pass_distance = in.positive_or("pass_distance", c.fibre.length);
+    c.contact.approach_rate = in.positive_or("approach_rate", 2.0e4);
+    if (contact_in && !has_screen)
+      in.fail_table(
+          "contact settings need a screen: a slot-channel flow, or [walls] with a "
+          "slot-downstream wall");
+    in.finish();
+  }
+  echo["contact"] = contact_echo;
+  nlohmann::ordered_json output_echo;
+  auto output_in = top.table("output", false, output_echo);
+  read_output(output_in ? &*output_in : nullptr, c);
+  output_echo["time_rows"] = c.output.times.size();
+  output_echo["shape_count"] = c.output.shape_times.size();
+  echo["output"] = output_echo;
+  // Read by their own modules (population.hpp, sweep.hpp) from c.text.
+  c.has_population = top.has("population");
+  c.has_sweep = top.has("sweep");
+  top.accept("population");
+  top.accept("sweep");
+  top.finish();
+  return c;
+}
+
+CaseDescription read_case_file(const std::filesystem::path& path) {
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec))
+    throw InputError(fmt::format("{}: case file not found", path.string()));
+  if (std::filesystem::is_directory(path, ec))
+    throw InputError(fmt::format("{}: is a folder, not a case file", path.string()));
+  if (!std::filesystem::is_regular_file(path, ec))
+    throw InputError(fmt::format("{}: not a regular file", path.string()));
+  if (std::filesystem::file_size(path, ec) > 16u * 1024 * 1024)
+    throw InputError(fmt::format("{}: larger than 16 MiB: not a case file", path.string()));
+  std::ifstream in(path, std::ios::binary);
+  if (!in)
+    throw InputError(fmt::format("{}: cannot open the case file for reading", path.string()));
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (in.bad()) throw InputError(fmt::format("{}: read error", path.string()));
+  return read_case_text(text.str(), path.string());
+}
+
+std::shared_ptr<FibreModel> make_fibre_model(const CaseDescription& c) {
+  FibreProperties properties{CircularArc(c.fibre.length, c.fibre.curvature), c.fibre.diameter,
+                             c.fibre.bending_stiffness, c.fibre.modes};
+  return std::make_shared<FibreModel>(properties, c.fluid.coefficients, c.fibre.quadrature);
+}
+
+FlowPtr make_flow(const FlowSpec& spec) {
+  FlowPtr flow;
+  if (spec.type == "uniform") {
+    flow = std::make_shared<UniformFlow>(spec.velocity);
+  } else if (spec.type == "simple-shear") {
+    flow = std::make_shared<SimpleShearFlow>(spec.shear_rate, spec.centre_height);
+  } else if (spec.type == "planar-extension") {
+    flow = std::make_shared<PlanarExtensionFlow>(spec.strain_rate, spec.stagnation_point);
+  } else if (spec.type == "poiseuille") {
+    flow = std::make_shared<PoiseuilleChannelFlow>(spec.centreline_velocity, spec.half_height,
+                                                   spec.centre_height);
+  } else if (spec.type == "validation") {
+    flow = std::make_shared<ValidationFlow>(spec.peak_velocity, spec.centre_height,
+                                            spec.reference_length);
+  } else if (spec.type == "slot-channel") {
+    flow =
+        std::make_shared<GriddedFlowField>(cached_slot_channel_field(spec.slot, spec.cache_file));
+  } else if (spec.type == "gridded") {
+    NodalField field = spec.field_format == "csv"
+                           ? read_csv_field(spec.field_file)
+                           : read_vtk_legacy(spec.field_file, spec.vector_name, spec.mask_name);
+    for (double& x : field.x) x *= spec.length_unit;
+    for (double& y : field.y) y *= spec.length_unit;
+    field.u *= spec.velocity_unit;
+    field.v *= spec.velocity_unit;
+    flow = std::make_shared<GriddedFlowField>(std::move(field),
+                                              "imported field " + spec.field_file.string());
+  } else {
+    throw std::invalid_argument("make_flow: unknown flow type " + spec.type);
+  }
+  if (spec.rotation != 0.0 || spec.translation != Vec2::Zero())
+    flow = std::make_shared<TransformedFlow>(flow, spec.rotation, spec.translation);
+  return flow;
+}
+
+Walls make_walls(const CaseDescription& c, const FlowField& flow) {
+  if (c.flow.type == "slot-channel") return slot_channel_walls(c.flow.slot);
+  if (c.walls.segments.empty()) return {};
+  Walls walls = walls_from_segments(c.walls.segments, c.walls.outlet_x);
+  const auto* gridded = dynamic_cast<const GriddedFlowField*>(&flow);
+  if (gridded) {
+    if (std::isinf(walls.outlet_x)) walls.outlet_x = gridded->field().x.back();
+    const std::string problem = walls_closure_problem(walls, gridded->field());
+    if (!problem.empty())
+      throw InputError(fmt::format("{}: [walls] {}", c.source.string(), problem));
+  }
+  return walls;
+}
+
+Eigen::VectorXd initial_state(const CaseDescription& c) {
+  Eigen::VectorXd q(3 + c.fibre.modes);
+  q.head<3>() = c.initial.placement;
+  for (int i = 0; i < c.fibre.modes; ++i) q(3 + i) = c.initial.modal_amplitudes[i];
+  return q;
+}
+
+}  // namespace fibreflow

@@ -1,0 +1,297 @@
+#include "fibreflow/io/output.hpp"
+
+#include <fmt/format.h>
+
+#include <fcntl.h>
+#include <sys/file.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cerrno>
+#include <cstring>
+
+#include "fibreflow/base/errors.hpp"
+
+namespace fibreflow {
+namespace fs = std::filesystem;
+
+std::string format_number(double value) {
+  return fmt::format("{}", value);
+}
+
+LineFile::LineFile(const fs::path& path, bool append) : path_(path) {
+  const int flags = O_WRONLY | O_CREAT | O_CLOEXEC | (append ? O_APPEND : O_TRUNC);
+  fd_ = ::open(path.c_str(), flags, 0644);
+  if (fd_ < 0)
+    throw OutputError(
+        fmt::format("{}: cannot open for writing: {}", path.string(), std::strerror(errno)));
+  if (append) {
+    struct stat info {};
+    if (::fstat(fd_, &info) == 0) committed_ = static_cast<std::uint64_t>(info.st_size);
+  }
+}
+
+LineFile::~LineFile() {
+  if (fd_ < 0) return;
+  try {
+    flush();
+  } catch (const OutputError&) {
+    // Already cut back to whole lines; the error was or will be reported.
+  }
+  ::close(fd_);
+}
+
+void LineFile::write_line(std::string_view line) {
+  buffer_.append(line);
+  buffer_.push_back('\n');
+}
+
+void LineFile::flush() {
+  std::size_t written = 0;
+  while (written < buffer_.size()) {
+    const ssize_t n = ::write(fd_, buffer_.data() + written, buffer_.size() - written);
+    if (n > 0) {
+      written += static_cast<std::size_t>(n);
+      continue;
+    }
+    if (n < 0 && errno == EINTR) continue;
+    const int error = n < 0 ? errno : ENOSPC;
+    // Cut back to the last whole line: a reader never sees half a row.
+    const bool cut = ::ftruncate(fd_, static_cast<off_t>(committed_)) == 0;
+    ::lseek(fd_, static_cast<off_t>(committed_), SEEK_SET);
+    buffer_.clear();
+    throw OutputError(fmt::format("{}: write failed: {}{}", path_.string(), std::strerror(error),
+                                  cut ? " (the file ends at its last whole row)" : ""));
+  }
+  committed_ += buffer_.size();
+  buffer_.clear();
+}
+
+OutputFolder::OutputFolder(const fs::path& folder, bool allow_existing, const std::string& hint)
+    : folder_(folder), lock_path_(folder / ".fibreflow.lock") {
+  std::error_code ec;
+  const fs::file_status status = fs::status(folder, ec);
+  if (ec && ec != std::errc::no_such_file_or_directory)
+    throw OutputError(
+        fmt::format("{}: cannot use as output folder: {}", folder.string(), ec.message()));
+  if (fs::exists(status) && !fs::is_directory(status))
+    throw OutputError(fmt::format("{}: exists and is not a folder", folder.string()));
+  if (!fs::exists(status)) {
+    created_ = fs::create_directories(folder, ec);
+    if (ec && !fs::is_directory(folder, ec))
+      throw OutputError(
+          fmt::format("{}: cannot create output folder: {}", folder.string(), ec.message()));
+  }
+  if (::access(folder.c_str(), W_OK | X_OK) != 0)
+    throw OutputError(fmt::format("{}: output folder is not writable", folder.string()));
+  const std::string taken =
+      fmt::format("{}: output folder exists and is not empty ({})", folder.string(), hint);
+  if (!allow_existing && !fs::is_empty(folder, ec)) throw OutputError(taken);
+  if (ec)
+    throw OutputError(
+        fmt::format("{}: cannot read output folder: {}", folder.string(), ec.message()));
+  // Create-exclusive without allow_existing: of two runs that both found
+  // the folder empty, only one creates the lock file.
+  for (int attempt = 0; attempt < 100; ++attempt) {
+    const int flags = O_RDWR | O_CREAT | O_CLOEXEC | (allow_existing ? 0 : O_EXCL);
+    lock_fd_ = ::open(lock_path_.c_str(), flags, 0644);
+    if (lock_fd_ < 0) {
+      if (errno == EEXIST) throw OutputError(taken);
+      throw OutputError(fmt::format("{}: cannot create the lock file: {}", lock_path_.string(),
+                                    std::strerror(errno)));
+    }
+    if (::flock(lock_fd_, LOCK_EX | LOCK_NB) != 0) {
+      ::close(lock_fd_);
+      lock_fd_ = -1;
+      throw OutputError(
+          fmt::format("{}: output folder is in use by another fibreflow run", folder.string()));
+    }
+    // The lock file may have been removed by a claim that just ended, after
+    // we opened it: hold the lock only on the file that is in the folder.
+    struct stat held {
+    }, named{};
+    if (::fstat(lock_fd_, &held) == 0 && ::stat(lock_path_.c_str(), &named) == 0 &&
+        held.st_ino == named.st_ino && held.st_dev == named.st_dev) {
+      const std::string pid = fmt::format("{}\n", static_cast<long>(::getpid()));
+      if (::ftruncate(lock_fd_, 0) != 0 || ::write(lock_fd_, pid.data(), pid.size()) < 0) {
+        // The pid is for people; the lock does not need it.
+      }
+      return;
+    }
+    ::close(lock_fd_);
+    lock_fd_ = -1;
+    if (!allow_existing) throw OutputError(taken);
+  }
+  throw OutputError(fmt::format("{}: cannot claim the output folder", folder.string()));
+}
+
+OutputFolder::~OutputFolder() {
+  if (lock_fd_ < 0) return;
+  ::unlink(lock_path_.c_str());  // while still holding the lock
+  ::close(lock_fd_);
+}
+
+void OutputFolder::abandon() {
+  if (lock_fd_ < 0) return;
+  ::unlink(lock_path_.c_str());
+  ::close(lock_fd_);
+  lock_fd_ = -1;
+  std::error_code ec;
+  if (created_ && fs::is_empty(folder_, ec)) fs::remove(folder_, ec);
+}
+
+TimeSeriesWriter::TimeSeriesWriter(const fs::path& path, const FibreModel& model)
+    : model_(model), file_(path) {
+  std::string header = "time_s,X_m,Y_m,phi_rad";
+  for (int i = 1; i <= model.modes(); ++i) header += fmt::format(",eta_{}_m", i);
+  header +=
+      ",midpoint_deflection_m,centroid_x_m,centroid_y_m,orientation_rad,elastic_energy_J,"
+      "step_size_s";
+  file_.write_line(header);
+  file_.flush();
+}
+
+void TimeSeriesWriter::write(double t, const Eigen::VectorXd& q, double step_size) {
+  fmt::memory_buffer row;
+  fmt::format_to(std::back_inserter(row), "{}", t);
+  for (Eigen::Index i = 0; i < q.size(); ++i) fmt::format_to(std::back_inserter(row), ",{}", q(i));
+  const Vec2 centroid = model_.centroid(q);
+  fmt::format_to(std::back_inserter(row), ",{},{},{},{},{},{}", model_.midpoint_deflection(q),
+                 centroid.x(), centroid.y(), model_.chord_angle(q), model_.elastic_energy(q),
+                 step_size);
+  file_.write_line(fmt::to_string(row));
+  file_.flush();
+  ++rows_;
+}
+
+ShapeWriter::ShapeWriter(const fs::path& folder, const FibreModel& model, int points)
+    : model_(model), folder_(folder), table_(folder / "shapes.csv") {
+  arc_lengths_ = Eigen::VectorXd::LinSpaced(points, -0.5 * model.length(), 0.5 * model.length());
+  std::error_code ec;
+  fs::create_directories(folder_ / "shapes", ec);
+  if (ec)
+    throw OutputError(
+        fmt::format("{}: cannot create folder: {}", (folder_ / "shapes").string(), ec.message()));
+  table_.write_line("time_s,point,s_m,x_m,y_m,deflection_m");
+  table_.flush();
+  write_collection();
+}
+
+void ShapeWriter::write(double t, const Eigen::VectorXd& q) {
+  const Eigen::Index points = arc_lengths_.size();
+  std::vector<Vec2> positions(points);
+  std::vector<double> deflections(points);
+  for (Eigen::Index k = 0; k < points; ++k) {
+    positions[k] = model_.point(q, arc_lengths_(k));
+    deflections[k] = model_.deflection(q, arc_lengths_(k));
+    table_.write_line(fmt::format("{},{},{},{},{},{}", t, k, arc_lengths_(k), positions[k].x(),
+                                  positions[k].y(), deflections[k]));
+  }
+  table_.flush();
+
+  const std::string name = fmt::format("shapes/shape_{:05d}.vtp", entries_.size());
+  {
+    LineFile vtp(folder_ / name);
+    vtp.write_line(R"(<?xml version="1.0"?>)");
+    vtp.write_line(R"(<VTKFile type="PolyData" version="0.1" byte_order="LittleEndian">)");
+    vtp.write_line("  <PolyData>");
+    vtp.write_line(fmt::format(R"(    <Piece NumberOfPoints="{}" NumberOfLines="1">)", points));
+    vtp.write_line("      <PointData Scalars=\"deflection_m\">");
+    std::string s_values, u_values, xyz;
+    for (Eigen::Index k = 0; k < points; ++k) {
+      s_values += fmt::format(" {}", arc_lengths_(k));
+      u_values += fmt::format(" {}", deflections[k]);
+      xyz += fmt::format(" {} {} 0", positions[k].x(), positions[k].y());
+    }
+    vtp.write_line(R"(        <DataArray type="Float64" Name="arc_length_m" format="ascii">)" +
+                   s_values + "</DataArray>");
+    vtp.write_line(R"(        <DataArray type="Float64" Name="deflection_m" format="ascii">)" +
+                   u_values + "</DataArray>");
+    vtp.write_line("      </PointData>");
+    vtp.write_line("      <Points>");
+    vtp.write_line(R"(        <DataArray type="Float64" NumberOfComponents="3" format="ascii">)" +
+                   xyz + "</DataArray>");
+    vtp.write_line("      </Points>");
+    vtp.write_line("      <Lines>");
+    std::string connectivity;
+    for (Eigen::Index k = 0; k < points; ++k) connectivity += fmt::format(" {}", k);
+    vtp.write_line(R"(        <DataArray type="Int64" Name="connectivity" format="ascii">)" +
+                   connectivity + "</DataArray>");
+    vtp.write_line(fmt::format(
+        R"(        <DataArray type="Int64" Name="offsets" format="ascii"> {}</DataArray>)",
+        points));
+    vtp.write_line("      </Lines>");
+    vtp.write_line("    </Piece>");
+    vtp.write_line("  </PolyData>");
+    vtp.write_line("</VTKFile>");
+    vtp.flush();
+  }
+  entries_.emplace_back(t, name);
+  if (entries_.size() <= 64 ||
+      std::chrono::steady_clock::now() - last_listed_ > std::chrono::milliseconds(500))
+    write_collection();
+}
+
+void ShapeWriter::write_collection() {
+  if (listed_ == entries_.size() && listed_ > 0) return;
+  replace_file_atomically(folder_ / "shapes.pvd", [this](const fs::path& temporary) {
+    LineFile pvd(temporary);
+    pvd.write_line(R"(<?xml version="1.0"?>)");
+    pvd.write_line(R"(<VTKFile type="Collection" version="0.1" byte_order="LittleEndian">)");
+    pvd.write_line("  <Collection>");
+    for (const auto& [time, file] : entries_)
+      pvd.write_line(fmt::format(R"(    <DataSet timestep="{}" part="0" file="{}"/>)", time, file));
+    pvd.write_line("  </Collection>");
+    pvd.write_line("</VTKFile>");
+    pvd.flush();
+  });
+  listed_ = entries_.size();
+  last_listed_ = std::chrono::steady_clock::now();
+}
+
+void replace_file_atomically(const fs::path& target,
+                             const std::function<void(const fs::path&)>& write) {
+  // Unique per process (pid) and per call (counter): two processes, or two
+  // threads, replacing one file never write the same temporary.
+  static std::atomic<unsigned long> counter{0};
+  const fs::path temporary =
+      fmt::format("{}.tmp-{}-{}", target.string(), static_cast<long>(::getpid()), ++counter);
+  auto remove_temporary = [&temporary]() {
+    std::error_code ignored;
+    fs::remove(temporary, ignored);
+  };
+  try {
+    write(temporary);
+  } catch (...) {
+    remove_temporary();
+    throw;
+  }
+  std::error_code ec;
+  fs::rename(temporary, target, ec);
+  if (ec) {
+    remove_temporary();
+    throw OutputError(fmt::format("{}: cannot replace: {}", target.string(), ec.message()));
+  }
+}
+
+void write_json_atomically(const fs::path& path, const nlohmann::ordered_json& json) {
+  replace_file_atomically(path, [&json](const fs::path& temporary) {
+    LineFile file(temporary);
+    file.write_line(json.dump(2));
+    file.flush();
+  });
+}
+
+bool overwrite_json_in_place(const fs::path& path, const nlohmann::ordered_json& json) noexcept {
+  try {
+    LineFile file(path);  // truncates: frees the old blocks first
+    file.write_line(json.dump(2));
+    file.flush();
+    return true;
+  } catch (...) {
+    return false;
+  }
+}
+
+}  // namespace fibreflow

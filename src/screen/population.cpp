@@ -1,0 +1,647 @@
+#include "fibreflow/screen/population.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <functional>
+#include <numbers>
+#include <optional>
+#include <sstream>
+
+#include "fibreflow/base/errors.hpp"
+#include "fibreflow/contact/contact.hpp"
+#include "fibreflow/flow/gridded_flow.hpp"
+#include "fibreflow/io/output.hpp"
+#include "io/toml_reader.hpp"
+#include "screen/table_run.hpp"
+
+namespace fibreflow {
+
+/// The case file parsed once; each fibre's case is a copy with its values.
+struct Population::Template {
+  toml::table root;
+};
+
+namespace {
+
+using detail::degree;
+using detail::pi;
+using detail::TableReader;
+
+// One random stream per sampled quantity (random.hpp).
+enum Stream : std::uint32_t {
+  length_stream,
+  shape_stream,
+  stiffness_stream,
+  diameter_stream,
+  height_stream,
+  orientation_stream
+};
+
+/// The suffix of a table column (lower_mm) as a factor to the quantity's unit.
+double unit_factor(const std::string& suffix, bool is_length, const std::string& where) {
+  if (suffix.empty()) return 1.0;
+  if (is_length) {
+    if (suffix == "m") return 1.0;
+    if (suffix == "mm") return 1e-3;
+    if (suffix == "um") return 1e-6;
+  } else if (suffix == "deg" || suffix == "N_m2") {
+    return 1.0;
+  }
+  throw InputError(fmt::format("{}: unknown unit '{}' in the column names ({})", where, suffix,
+                               is_length ? "m, mm or um" : "the quantity's own unit"));
+}
+
+/// A measured distribution, as a fibre analyser exports it: CSV with
+/// columns lower_<unit>, upper_<unit> and count (or weight), one class a row.
+void read_class_table(Distribution& d, bool is_length) {
+  const std::string file = d.file.string();
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(d.file, ec))
+    throw InputError(fmt::format("{}: not a regular file (the class table)", file));
+  if (std::filesystem::file_size(d.file, ec) > 16u * 1024 * 1024)
+    throw InputError(fmt::format("{}: larger than 16 MiB: not a class table", file));
+  std::ifstream in(d.file, std::ios::binary);
+  if (!in) throw InputError(fmt::format("{}: cannot open the class table", file));
+  std::string line;
+  int number = 0;
+  int lower_column = -1, upper_column = -1, count_column = -1;
+  double lower_factor = 1.0, upper_factor = 1.0;
+  auto split = [](const std::string& text) {
+    std::vector<std::string> fields;
+    std::stringstream stream(text);
+    std::string field;
+    while (std::getline(stream, field, ',')) {
+      field.erase(0, field.find_first_not_of(" \t\r"));
+      field.erase(field.find_last_not_of(" \t\r") + 1);
+      fields.push_back(field);
+    }
+    return fields;
+  };
+  while (std::getline(in, line)) {
+    ++number;
+    const std::string where = fmt::format("{}:{}", file, number);
+    if (line.find_first_not_of(" \t\r") == std::string::npos || line[0] == '#') continue;
+    const std::vector<std::string> fields = split(line);
+    if (lower_column < 0) {  // the header
+      for (int k = 0; k < static_cast<int>(fields.size()); ++k) {
+        const std::string& name = fields[k];
+        auto suffix = [&](const std::string& stem) {
+          return name.size() > stem.size() ? name.substr(stem.size() + 1) : std::string();
+        };
+        if (name.rfind("lower", 0) == 0) {
+          lower_column = k;
+          lower_factor = unit_factor(suffix("lower"), is_length, where);
+        } else if (name.rfind("upper", 0) == 0) {
+          upper_column = k;
+          upper_factor = unit_factor(suffix("upper"), is_length, where);
+        } else if (name == "count" || name == "weight" || name == "fraction") {
+          count_column = k;
+        }
+      }
+      if (lower_column < 0 || upper_column < 0 || count_column < 0)
+        throw InputError(fmt::format(
+            "{}: the header must name columns lower_<unit>, upper_<unit> and count", where));
+      continue;
+    }
+    const int needed = std::max({lower_column, upper_column, count_column});
+    if (static_cast<int>(fields.size()) <= needed)
+      throw InputError(
+          fmt::format("{}: expected at least {} fields, got {}", where, needed + 1, fields.size()));
+    auto number_at = [&](int column) {
+      const std::string& text = fields[column];
+      std::size_t used = 0;
+      double value = 0.0;
+      try {
+        value = std::stod(text, &used);
+      } catch (const std::exception&) {
+        used = 0;
+      }
+      if (used != text.size() || text.empty() || !std::isfinite(value))
+        throw InputError(fmt::format("{}: '{}' is not a finite number", where, text));
+      return value;
+    };
+    const double lower = number_at(lower_column) * lower_factor;
+    const double upper = number_at(upper_column) * upper_factor;
+    const double weight = number_at(count_column);
+    if (!(upper > lower)) throw InputError(fmt::format("{}: need lower < upper", where));
+    if (!(weight >= 0.0)) throw InputError(fmt::format("{}: the count must be >= 0", where));
+    if (!d.upper.empty() && lower < d.upper.back() - 1e-12 * std::abs(lower))
+      throw InputError(fmt::format("{}: classes must be sorted and must not overlap", where));
+    d.lower.push_back(lower);
+    d.upper.push_back(upper);
+    d.weight.push_back(weight);
+  }
+  double total = 0.0;
+  for (double w : d.weight) total += w;
+  if (d.lower.empty() || !(total > 0.0))
+    throw InputError(fmt::format("{}: the class table holds no fibres", file));
+  d.min = d.lower.front();
+  d.max = d.upper.back();
+}
+
+/// [population.<name>]: a distribution; absent, the fixed `fallback`.
+Distribution read_distribution(TableReader& population, const std::string& name, double fallback,
+                               bool is_length, const std::filesystem::path& base,
+                               nlohmann::ordered_json& echo,
+                               const std::function<void(TableReader&)>& extra = {}) {
+  Distribution d;
+  d.value = fallback;
+  nlohmann::ordered_json table_echo;
+  auto table = population.table(name, false, table_echo);
+  if (!table) {
+    echo[name] = {{"distribution", "fixed"}, {"value", fallback}};
+    return d;
+  }
+  const std::string kind =
+      table->choice("distribution", {"fixed", "uniform", "normal", "lognormal", "table"},
+                    table->has("value") ? std::optional<std::string>("fixed") : std::nullopt);
+  auto positive_unless = [&](const std::string& key, double v) {
+    if (is_length && !(v > 0.0)) table->fail(key, fmt::format("must be positive, got {:g}", v));
+  };
+  if (kind == "fixed") {
+    d.kind = Distribution::Kind::fixed;
+    d.value = table->number("value", "the fixed value");
+    positive_unless("value", d.value);
+  } else if (kind == "uniform") {
+    d.kind = Distribution::Kind::uniform;
+    d.min = table->number("min", "the lower bound");
+    d.max = table->number("max", "the upper bound");
+    if (!(d.max > d.min)) table->fail("max", "must exceed min");
+    positive_unless("min", d.min);
+  } else if (kind == "normal" || kind == "lognormal") {
+    d.kind = kind == "normal" ? Distribution::Kind::normal : Distribution::Kind::lognormal;
+    d.mean = table->number("mean", "the mean");
+    d.sd = table->number("sd", "the standard deviation");
+    if (!(d.sd > 0.0)) table->fail("sd", fmt::format("must be positive, got {:g}", d.sd));
+    if (kind == "lognormal" && !(d.mean > 0.0))
+      table->fail("mean", "a log-normal quantity's mean must be positive");
+    d.min = table->number_or("min", kind == "lognormal" || is_length ? 0.0 : -HUGE_VAL);
+    d.max = table->number_or("max", HUGE_VAL);
+    if (!(d.max > d.min)) table->fail("max", "must exceed min");
+    if (is_length && !(d.min >= 0.0)) table->fail("min", "must be >= 0");
+  } else {
+    d.kind = Distribution::Kind::table;
+    const toml::node& node = table->require("file", "the class table (CSV)");
+    if (!node.is_string()) table->fail("file", "expected a string (a path)");
+    d.file = base / node.as_string()->get();
+    table->echo("file", d.file.string());
+    try {
+      read_class_table(d, is_length);
+    } catch (const InputError& error) {
+      table->fail("file", error.what());
+    }
+    positive_unless("file", d.min);
+  }
+  if (extra) extra(*table);
+  table->finish();
+  echo[name] = table_echo;
+  return d;
+}
+
+}  // namespace
+
+double Distribution::sample(const CounterRandom& random, std::uint32_t stream) const {
+  for (std::uint32_t attempt = 0; attempt < 1000; ++attempt) {
+    double x = value;
+    switch (kind) {
+      case Kind::fixed:
+        return value;
+      case Kind::uniform:
+        return min + (max - min) * random.uniform(stream, attempt);
+      case Kind::normal:
+        x = mean + sd * random.normal(stream, attempt);
+        break;
+      case Kind::lognormal: {
+        const double s2 = std::log1p((sd / mean) * (sd / mean));
+        x = std::exp(std::log(mean) - 0.5 * s2 + std::sqrt(s2) * random.normal(stream, attempt));
+        break;
+      }
+      case Kind::table: {
+        double u1 = 0.0, u2 = 0.0;
+        random.uniform_pair(stream, attempt, u1, u2);
+        double total = 0.0;
+        for (double w : weight) total += w;
+        double target = u1 * total;
+        std::size_t k = 0;
+        while (k + 1 < weight.size() && target >= weight[k]) target -= weight[k++];
+        while (weight[k] == 0.0 && k > 0) --k;  // rounding at the top: the last filled class
+        return lower[k] + (upper[k] - lower[k]) * u2;
+      }
+    }
+    if (x > min && x < max) return x;
+  }
+  throw InputError(
+      fmt::format("[population] a {} distribution (mean {:g}, sd {:g}) drew 1000 values outside "
+                  "({:g}, {:g}): widen min and max",
+                  kind == Kind::normal ? "normal" : "log-normal", mean, sd, min, max));
+}
+
+double curl_index_of_arc(double arc_angle) {
+  const double half = 0.5 * arc_angle;
+  if (half < 1e-4) return half * half / 6.0 + 7.0 * half * half * half * half / 360.0;
+  return half / std::sin(half) - 1.0;
+}
+
+double arc_angle_of_curl_index(double curl_index) {
+  // Monotone on [0, pi]: bisection to the last bit.
+  double low = 0.0, high = pi;
+  for (int k = 0; k < 200 && high - low > 0.0; ++k) {
+    const double mid = 0.5 * (low + high);
+    if (mid <= low || mid >= high) break;
+    (curl_index_of_arc(mid) < curl_index ? low : high) = mid;
+  }
+  return 0.5 * (low + high);
+}
+
+PopulationSpec read_population_spec(const CaseDescription& c) {
+  const std::string source = c.source.string();
+  const toml::table root = detail::parse_case_text(c.text, source);
+  nlohmann::ordered_json top_echo;
+  TableReader top(root, "top level", source, top_echo);
+  PopulationSpec spec;
+  nlohmann::ordered_json& echo = spec.echo;
+  auto in = top.table("population", true, echo);
+  const std::filesystem::path base = c.source.parent_path();
+  const long count = in->integer_or("count", 100);
+  if (count < 1 || count > 10000000)
+    in->fail("count", fmt::format("must lie in [1, 1e7], got {}", count));
+  spec.count = count;
+  const long seed = in->integer_or("seed", 1);
+  if (seed < 0) in->fail("seed", fmt::format("must be >= 0, got {}", seed));
+  spec.seed = static_cast<std::uint64_t>(seed);
+  spec.rule = in->choice("rule", {"first-contact", "continued"}, c.contact.rule);
+
+  spec.length = read_distribution(*in, "length", c.fibre.length, true, base, echo);
+  spec.diameter = read_distribution(*in, "diameter", c.fibre.diameter, true, base, echo);
+  if (in->has("arc_angle_deg") && in->has("curl_index"))
+    in->fail("curl_index", "give the rest shape as arc_angle_deg or curl_index, not both");
+  spec.shape_by_curl_index = in->has("curl_index");
+  const double case_angle = c.fibre.curvature * c.fibre.length / degree;
+  if (spec.shape_by_curl_index) {
+    spec.shape = read_distribution(*in, "curl_index", curl_index_of_arc(case_angle * degree), false,
+                                   base, echo);
+    const double top_curl = curl_index_of_arc(pi);
+    if (spec.shape.varies() ? (spec.shape.min < 0.0 || spec.shape.max > top_curl)
+                            : (spec.shape.value < 0.0 || spec.shape.value > top_curl))
+      in->fail("curl_index",
+               fmt::format("a circular arc's curl index lies in [0, {:.6g}] (0 to 180 degrees): "
+                           "set min and max within it",
+                           top_curl));
+  } else {
+    spec.shape = read_distribution(*in, "arc_angle_deg", case_angle, false, base, echo);
+    if (spec.shape.varies() ? (spec.shape.min < 0.0 || spec.shape.max > 180.0)
+                            : (spec.shape.value < 0.0 || spec.shape.value > 180.0))
+      in->fail("arc_angle_deg", "arc angles lie in [0, 180] degrees: set min and max within it");
+  }
+  spec.bending_stiffness = read_distribution(
+      *in, "bending_stiffness", c.fibre.bending_stiffness, false, base, echo,
+      [&](TableReader& table) {
+        spec.stiffness_tied_to_length = table.boolean_or("tied_to_length", false);
+        if (spec.stiffness_tied_to_length) {
+          spec.stiffness_exponent = table.number_or("exponent", 2.0);
+          spec.stiffness_reference_length = table.positive_or("reference_length", c.fibre.length);
+        }
+      });
+  // Draws lie strictly above min: min >= 0 keeps every stiffness positive.
+  if (!(spec.bending_stiffness.varies() ? spec.bending_stiffness.min >= 0.0
+                                        : spec.bending_stiffness.value > 0.0))
+    in->fail("bending_stiffness", "stiffnesses must be positive: set min >= 0");
+
+  // The feed.
+  nlohmann::ordered_json feed_echo;
+  auto feed = in->table("feed", false, feed_echo);
+  static const toml::table empty;
+  TableReader defaults(empty, "population.feed", source, feed_echo);
+  TableReader& f = feed ? *feed : defaults;
+  const bool slot = c.flow.type == "slot-channel";
+  if (!slot && !f.has("band"))
+    (feed ? f.fail_table("give band = [low, high]: midpoint heights above the slotted wall (m)")
+          : in->fail_table("give [population.feed] band = [low, high] (m) for a flow without "
+                           "a slot-channel geometry"));
+  const Vec2 band = f.vector2_or("band", Vec2(0.0, slot ? c.flow.slot.channel_height : 0.0));
+  if (!(band.y() > band.x())) f.fail("band", "need low < high");
+  spec.band_low = band.x();
+  spec.band_high = band.y();
+  spec.flux_weighted = f.choice("heights", {"flux", "uniform"}, "flux") == "flux";
+  spec.orientation_uniform = f.choice("orientation", {"uniform", "fixed"}, "uniform") == "uniform";
+  spec.orientation = f.number_or("orientation_deg", c.initial.placement(2) / degree) * degree;
+  spec.start_x = f.number_or("start_x", c.initial.placement(0));
+  const long draws = f.integer_or("max_placement_draws", 1000);
+  if (draws < 1 || draws > 1000000)
+    f.fail("max_placement_draws", fmt::format("must lie in [1, 1e6], got {}", draws));
+  spec.max_placement_draws = static_cast<int>(draws);
+  f.finish();
+  echo["feed"] = feed_echo;
+
+  nlohmann::ordered_json classes_echo;
+  if (auto classes = in->table("classes", false, classes_echo)) {
+    auto edges = [&](const char* key) {
+      std::vector<double> values = classes->maybe_numbers(key).value_or(std::vector<double>{});
+      if (!values.empty() && values.size() < 2) classes->fail(key, "give at least 2 edges");
+      for (std::size_t k = 1; k < values.size(); ++k)
+        if (!(values[k] > values[k - 1])) classes->fail(key, "edges must increase");
+      return values;
+    };
+    spec.length_classes = edges("length");
+    spec.curl_classes = edges("curl_index");
+    spec.stiffness_classes = edges("bending_stiffness");
+    classes->finish();
+    echo["classes"] = classes_echo;
+  }
+  in->finish();
+  return spec;
+}
+
+// ---- the population ---------------------------------------------------------
+
+Population::Population(CaseDescription description, PopulationSpec spec)
+    : base_(std::move(description)), spec_(std::move(spec)) {
+  flow_ = make_flow(base_.flow);
+  walls_ = make_walls(base_, *flow_);
+  const std::optional<ScreenGeometry> screen = screen_geometry(walls_);
+  if (!screen)
+    throw InputError(fmt::format(
+        "{}: a population needs a screen: a slot-channel flow, or [walls] with a slot-downstream "
+        "wall",
+        base_.source.string()));
+  entrance_y_ = screen->entrance_y;
+  // The feed band's flux at start_x, tabulated for flux-weighted heights.
+  const int n = 2001;
+  height_table_.resize(n);
+  cumulative_flux_.assign(n, 0.0);
+  std::vector<double> u(n);
+  for (int k = 0; k < n; ++k) {
+    height_table_[k] = spec_.band_low + (spec_.band_high - spec_.band_low) * k / (n - 1);
+    u[k] = std::max(
+        0.0,
+        flow_->velocity(Vec2(spec_.start_x, entrance_y_ + height_table_[k]), base_.start_time).x());
+    if (k > 0)
+      cumulative_flux_[k] = cumulative_flux_[k - 1] +
+                            0.5 * (u[k] + u[k - 1]) * (height_table_[k] - height_table_[k - 1]);
+  }
+  band_flux_ = cumulative_flux_.back();
+  if (!(band_flux_ > 0.0))
+    throw InputError(fmt::format(
+        "{}: [population.feed] the flow carries no fluid downstream through the band [{:g}, "
+        "{:g}] m at x = {:g} m",
+        base_.source.string(), spec_.band_low, spec_.band_high, spec_.start_x));
+  // The slot's flux: -v across the entrance, between its edges.
+  // The slot's upstream edge: the downstream-most point of its upstream wall.
+  double upstream_edge = -HUGE_VAL;
+  for (const WallSegment& w : walls_.segments)
+    if (w.role == WallRole::slot_upstream)
+      upstream_edge = std::max({upstream_edge, w.start.x(), w.end.x()});
+  if (!std::isfinite(upstream_edge) && base_.flow.type != "slot-channel")
+    throw InputError(fmt::format(
+        "{}: a population needs the slot's upstream wall ([walls] role slot-upstream) to "
+        "measure the slot's flux",
+        base_.source.string()));
+  if (base_.flow.type == "slot-channel") upstream_edge = -0.5 * base_.flow.slot.slot_width;
+  const int m = 801;
+  for (int k = 0; k < m; ++k) {
+    const double x = upstream_edge + (screen->downstream_edge_x - upstream_edge) * k / (m - 1);
+    const double weight = (k == 0 || k == m - 1) ? 0.5 : 1.0;
+    slot_flux_ -= weight * flow_->velocity(Vec2(x, entrance_y_), base_.start_time).y();
+  }
+  slot_flux_ *= (screen->downstream_edge_x - upstream_edge) / (m - 1);
+  if (!(slot_flux_ > 0.0))
+    throw InputError(fmt::format("{}: no fluid flows into the slot (its flux is {:g} m^2/s)",
+                                 base_.source.string(), slot_flux_));
+  template_ = std::make_shared<const Template>(
+      Template{detail::parse_case_text(base_.text, base_.source.string())});
+}
+
+double Population::sample_height(const CounterRandom& random, std::uint32_t attempt) const {
+  const double u = random.uniform(height_stream, attempt);
+  if (!spec_.flux_weighted) return spec_.band_low + (spec_.band_high - spec_.band_low) * u;
+  const double target = u * band_flux_;
+  const auto it = std::upper_bound(cumulative_flux_.begin(), cumulative_flux_.end(), target);
+  const std::size_t k =
+      std::clamp<std::size_t>(it - cumulative_flux_.begin(), 1, cumulative_flux_.size() - 1);
+  const double c0 = cumulative_flux_[k - 1], c1 = cumulative_flux_[k];
+  const double w = c1 > c0 ? (target - c0) / (c1 - c0) : 0.5;
+  return height_table_[k - 1] + w * (height_table_[k] - height_table_[k - 1]);
+}
+
+CaseDescription Population::fibre_case(long index, FibreDraw& draw) const {
+  const CounterRandom random(spec_.seed, static_cast<std::uint64_t>(index));
+  draw.index = index;
+  draw.length = spec_.length.sample(random, length_stream);
+  draw.diameter = spec_.diameter.sample(random, diameter_stream);
+  draw.bending_stiffness = spec_.bending_stiffness.sample(random, stiffness_stream);
+  if (spec_.stiffness_tied_to_length)
+    draw.bending_stiffness *=
+        std::pow(draw.length / spec_.stiffness_reference_length, spec_.stiffness_exponent);
+  const double shape = spec_.shape.sample(random, shape_stream);
+  draw.arc_angle = spec_.shape_by_curl_index ? arc_angle_of_curl_index(shape) : shape * degree;
+  draw.arc_angle = std::clamp(draw.arc_angle, 0.0, pi);
+  draw.curl_index = curl_index_of_arc(draw.arc_angle);
+
+  // The case with this fibre: [fibre] and [initial] replaced, read again so
+  // that everything derived from the fibre (k_n, k_t, quadrature) follows.
+  toml::table root = template_->root;
+  toml::table& fibre = *root["fibre"].as_table();
+  fibre.insert_or_assign("length", draw.length);
+  fibre.insert_or_assign("diameter", draw.diameter);
+  fibre.insert_or_assign("bending_stiffness", draw.bending_stiffness);
+  fibre.erase("radius_of_curvature");
+  fibre.insert_or_assign("arc_angle_deg", draw.arc_angle / degree);
+  if (!root.contains("initial")) root.insert("initial", toml::table{});
+  if (toml::table* initial = root["initial"].as_table()) {
+    for (const char* key : {"centre_of_curvature", "theta_deg", "midpoint", "orientation_deg"})
+      initial->erase(key);
+  }
+  CaseDescription c;
+  try {
+    c = detail::read_case_table(root, base_.source.string());
+  } catch (const InputError& error) {
+    throw InputError(fmt::format(
+        "[population] fibre {} (length {:g} m, diameter {:g} m, EI {:g} N m^2, arc {:g} deg): {}",
+        index, draw.length, draw.diameter, draw.bending_stiffness, draw.arc_angle / degree,
+        error.what()));
+  }
+  c.text = base_.text;
+
+  // The start: redrawn until the fibre clears every wall (a placement that
+  // would cut a wall is what depletes the feed near it).
+  auto model = make_fibre_model(c);
+  const ContactMonitor all_walls(model, walls_);
+  const auto* gridded = dynamic_cast<const GriddedFlowField*>(flow_.get());
+  Eigen::VectorXd q = initial_state(c);
+  for (std::uint32_t attempt = 0;; ++attempt) {
+    if (static_cast<int>(attempt) >= spec_.max_placement_draws)
+      throw InputError(fmt::format(
+          "[population] fibre {} (length {:g} m): none of {} placements in the feed band cleared "
+          "the walls: widen [population.feed] band",
+          index, draw.length, spec_.max_placement_draws));
+    draw.start_height = sample_height(random, attempt);
+    draw.orientation = spec_.orientation_uniform
+                           ? 2.0 * pi * random.uniform(orientation_stream, attempt)
+                           : spec_.orientation;
+    draw.start_x = spec_.start_x;
+    q(0) = draw.start_x;
+    q(1) = 0.0;
+    q(2) = draw.orientation;
+    // The drawn height is the reference point's (ContactSpec::height_reference).
+    q(1) = entrance_y_ + draw.start_height -
+           reference_height(*model, q, 0.0, c.contact.height_reference);
+    draw.placement_draws = static_cast<int>(attempt) + 1;
+    if (!(all_walls.clearance(q).value > 0.0)) continue;
+    if (gridded) {
+      bool inside = true;
+      for (int k = 0; k <= 64 && inside; ++k)
+        inside = gridded->in_fluid(model->point(q, model->length() * (k / 64.0 - 0.5)));
+      if (!inside) continue;
+    }
+    break;
+  }
+  c.initial.placement = q.head<3>();
+  return c;
+}
+
+std::string Population::csv_header() {
+  return "index,length_m,arc_angle_deg,curl_index,bending_stiffness_N_m2,diameter_m,start_x_m,"
+         "start_height_m,orientation_deg,placement_draws,outcome,decision_time_s,wall,"
+         "rhs_evaluations,max_deflection_over_length,warnings";
+}
+
+std::string Population::run_fibre(long index) const {
+  FibreDraw draw;
+  std::string outcome, wall, warnings;
+  double time = 0.0, deflection = 0.0;
+  long rhs = 0;
+  std::optional<CaseDescription> drawn;
+  try {
+    drawn.emplace(fibre_case(index, draw));
+  } catch (const InputError& error) {
+    // A draw that makes no valid fibre or placement (diameter above length,
+    // no placement clear of the walls, a truncation never met): this
+    // fibre's outcome, so that the population can still finish; counted as
+    // fed and undecided.
+    outcome = "invalid-draw";
+    warnings = detail::csv_field(error.what());
+  }
+  if (drawn) try {
+      const CaseDescription& c = *drawn;
+      const TrialResult trial = run_screening_trial(c, flow_, walls_, spec_.rule);
+      outcome = to_string(trial.outcome);
+      time = trial.time;
+      wall = trial.wall;
+      rhs = trial.rhs_evaluations;
+      deflection = trial.max_deflection_over_length;
+      if (trial.outcome == ContactOutcome::out_of_time) warnings = "undecided-at-end-time";
+      if (deflection > 0.1)
+        warnings += std::string(warnings.empty() ? "" : ";") + "large-deflection";
+    } catch (const NumericalFailure& failure) {
+      // One fibre's failure is its outcome, not the population's end.
+      outcome = "failed";
+      time = failure.time();
+      warnings = detail::csv_field(failure.reason());
+    }
+  return fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}", index, draw.length,
+                     draw.arc_angle / degree, draw.curl_index, draw.bending_stiffness,
+                     draw.diameter, draw.start_x, draw.start_height, draw.orientation / degree,
+                     draw.placement_draws, outcome, time, detail::csv_field(wall), rhs, deflection,
+                     warnings);
+}
+
+// ---- passage -------------------------------------------------------------------
+
+std::pair<double, double> wilson_interval(long k, long n, double z) {
+  if (n <= 0) return {0.0, 1.0};
+  const double nn = static_cast<double>(n), p = static_cast<double>(k) / nn, z2 = z * z;
+  const double centre = (p + z2 / (2 * nn)) / (1 + z2 / nn);
+  const double half = z * std::sqrt(p * (1 - p) / nn + z2 / (4 * nn * nn)) / (1 + z2 / nn);
+  return {std::max(0.0, centre - half), std::min(1.0, centre + half)};
+}
+
+std::vector<PassageRow> passage_table(const std::vector<std::vector<std::string>>& rows,
+                                      const PopulationSpec& spec, double flux_ratio) {
+  // Columns of csv_header().
+  constexpr int length_col = 1, curl_col = 3, stiffness_col = 4, outcome_col = 10;
+  auto value = [](const std::vector<std::string>& row, int col) { return std::stod(row[col]); };
+  auto make_row = [&](const std::string& group, double lower, double upper, const std::string& unit,
+                      auto&& member) {
+    PassageRow r;
+    r.group = group;
+    r.lower = lower;
+    r.upper = upper;
+    r.unit = unit;
+    for (const auto& row : rows) {
+      if (!member(row)) continue;
+      ++r.fed;
+      const std::string& outcome = row[outcome_col];
+      if (outcome == "enters") {
+        ++r.entered;
+      } else if (outcome == "out-of-time" || outcome == "stalled" || outcome == "failed" ||
+                 outcome == "invalid-draw") {
+        ++r.undecided;
+      } else {
+        ++r.not_entered;
+      }
+    }
+    r.fraction = r.fed ? static_cast<double>(r.entered) / static_cast<double>(r.fed) : 0.0;
+    const auto [low, high] = wilson_interval(r.entered, r.fed);
+    r.ratio = r.fraction / flux_ratio;
+    r.ratio_low = low / flux_ratio;
+    r.ratio_high = high / flux_ratio;
+    return r;
+  };
+  std::vector<PassageRow> table;
+  if (rows.empty()) return table;
+  table.push_back(make_row("all", 0.0, 0.0, "", [](const auto&) { return true; }));
+  auto groups = [&](const std::string& group, int col, const std::string& unit,
+                    std::vector<double> edges, const Distribution& d, bool varies) {
+    if (!varies) return;
+    if (edges.empty() && d.kind == Distribution::Kind::table) {
+      edges = d.lower;
+      edges.push_back(d.upper.back());
+    }
+    if (edges.empty()) {
+      double lo = HUGE_VAL, hi = -HUGE_VAL;
+      for (const auto& row : rows) {
+        lo = std::min(lo, value(row, col));
+        hi = std::max(hi, value(row, col));
+      }
+      if (!(hi > lo)) return;
+      // Stiffnesses span decades: their automatic classes are logarithmic.
+      const bool logarithmic = group == "stiffness" && lo > 0.0 && hi / lo > 10.0;
+      const int n = 8;
+      for (int k = 0; k <= n; ++k)
+        edges.push_back(logarithmic ? lo * std::pow(hi / lo, static_cast<double>(k) / n)
+                                    : lo + (hi - lo) * k / n);
+      edges.back() = hi;
+    }
+    for (std::size_t k = 0; k + 1 < edges.size(); ++k) {
+      const double a = edges[k], b = edges[k + 1];
+      const bool last = k + 2 == edges.size();
+      table.push_back(make_row(group, a, b, unit, [&](const auto& row) {
+        const double x = value(row, col);
+        return x >= a && (x < b || (last && x <= b));
+      }));
+    }
+  };
+  groups("length", length_col, "m", spec.length_classes, spec.length, spec.length.varies());
+  // A table's own classes serve only the quantity they are of: an arc-angle
+  // table's edges become curl-index edges; a stiffness table's are of EI
+  // before the tie to length, so tied stiffnesses get automatic classes.
+  std::vector<double> curl_edges = spec.curl_classes;
+  if (curl_edges.empty() && spec.shape.kind == Distribution::Kind::table &&
+      !spec.shape_by_curl_index) {
+    for (double edge : spec.shape.lower) curl_edges.push_back(curl_index_of_arc(edge * degree));
+    curl_edges.push_back(curl_index_of_arc(spec.shape.upper.back() * degree));
+  }
+  groups("curl", curl_col, "1", curl_edges, spec.shape, spec.shape.varies());
+  Distribution stiffness = spec.bending_stiffness;
+  if (spec.stiffness_tied_to_length)
+    stiffness.kind = Distribution::Kind::uniform;  // no table edges
+  groups(
+      "stiffness", stiffness_col, "N m^2", spec.stiffness_classes, stiffness,
+      spec.bending_stiffness.varies() || (spec.stiffness_tied_to_length && spec.length.varies()));
+  return table;
+}
+
+}  // namespace fibreflow

@@ -1,0 +1,88 @@
+// The population command's files (docs/outputs.md#populations): fibres.csv
+// through the shared table run, then passage.csv and the summary's totals.
+#include <fmt/format.h>
+
+#include "fibreflow/base/errors.hpp"
+#include "fibreflow/base/parallel.hpp"
+#include "fibreflow/io/output.hpp"
+#include "fibreflow/screen/population.hpp"
+#include "screen/table_run.hpp"
+
+namespace fibreflow {
+namespace fs = std::filesystem;
+
+std::vector<std::vector<std::string>> read_fibre_rows(const fs::path& path) {
+  return detail::read_table_rows(path);
+}
+
+PopulationReport run_population(const CaseDescription& c, const fs::path& folder,
+                                const PopulationOptions& options, const Ranks* ranks) {
+  const PopulationSpec spec = read_population_spec(c);
+  nlohmann::ordered_json inputs = c.echo;
+  inputs["population"] = spec.echo;
+  detail::TableRun run(folder, "fibres.csv", Population::csv_header(), spec.count, inputs,
+                       "population", options.resume, ranks, options.threads);
+  PopulationReport report;
+  report.fibres = spec.count;
+  report.threads = run.threads();
+  report.ranks = run.ranks();
+  report.resumed_from = run.first();
+
+  // The flow, walls and feed: solved or read once per process, shared.
+  std::optional<Population> population;
+  try {
+    population.emplace(c, spec);
+  } catch (...) {
+    run.abandon();
+    throw;
+  }
+  const double flux_ratio = population->slot_flux() / population->band_flux();
+  nlohmann::ordered_json& summary = run.summary();
+  summary["flow"] = population->flow()->describe();
+  summary["slot_flux_m2_s"] = population->slot_flux();
+  summary["band_flux_m2_s"] = population->band_flux();
+  summary["flux_ratio"] = flux_ratio;
+  summary["files"] = {"fibres.csv", "passage.csv"};
+  run.start();
+  report.run_now =
+      run.run([&](long index) { return population->run_fibre(index); }, "fibres", options.progress);
+  report.wall_time = summary.value("wall_time_s", 0.0);
+  summary["fibres_per_second"] = summary.value("items_per_second", 0.0);
+  if (!run.root()) {
+    report.status = "completed";
+    return report;
+  }
+  const std::vector<std::vector<std::string>> rows = read_fibre_rows(run.table_path());
+  const std::vector<PassageRow> table = passage_table(rows, spec, flux_ratio);
+  replace_file_atomically(folder / "passage.csv", [&](const fs::path& temporary) {
+    LineFile out(temporary);
+    out.write_line(
+        "group,lower,upper,unit,fed,entered,not_entered,undecided,fraction_entering,"
+        "passage_ratio,passage_ratio_ci95_low,passage_ratio_ci95_high");
+    for (const PassageRow& r : table)
+      out.write_line(fmt::format("{},{},{},{},{},{},{},{},{},{},{},{}", r.group, r.lower, r.upper,
+                                 r.unit, r.fed, r.entered, r.not_entered, r.undecided, r.fraction,
+                                 r.ratio, r.ratio_low, r.ratio_high));
+    out.flush();
+  });
+  nlohmann::ordered_json outcomes = nlohmann::ordered_json::object();
+  for (const auto& row : rows) {
+    const std::string& outcome = row[10];
+    outcomes[outcome] = outcomes.value(outcome, 0) + 1;
+  }
+  const PassageRow& all = table.front();
+  report.entered = all.entered;
+  report.undecided = all.undecided;
+  report.passage_ratio = all.ratio;
+  summary["outcomes"] = outcomes;
+  summary["passage_ratio"] = {{"value", all.ratio},
+                              {"ci95", {all.ratio_low, all.ratio_high}},
+                              {"fraction_entering", all.fraction},
+                              {"entered", all.entered},
+                              {"fed", all.fed}};
+  run.complete();
+  report.status = "completed";
+  return report;
+}
+
+}  // namespace fibreflow

@@ -1,0 +1,349 @@
+#include "fibreflow/screen/screening.hpp"
+
+#include <fmt/format.h>
+
+#include <cmath>
+
+#include "fibreflow/base/errors.hpp"
+#include "fibreflow/base/interrupt.hpp"
+#include "fibreflow/dynamics/fibre_dynamics.hpp"
+#include "fibreflow/flow/gridded_flow.hpp"
+
+namespace fibreflow {
+namespace {
+
+/// Only the event function: trials write nothing.
+class WatchOnly final : public IntegrationObserver {
+ public:
+  WatchOnly(ContactWatch& watch, const FibreOdeSystem& system) : watch_(watch), system_(system) {}
+  void at_output(double, const std::vector<double>&, double) override {}
+  void after_step(double t, const std::vector<double>&, double) override { check_interrupt(t); }
+  bool locates_events() const override { return true; }
+  double locate_event(const StepInterpolant& step) override { return watch_.locate(step, system_); }
+
+ private:
+  ContactWatch& watch_;
+  const FibreOdeSystem& system_;
+};
+
+std::string wall_name(const Walls& walls, const Clearance& clearance) {
+  return clearance.at_outlet ? "outlet" : to_string(walls.segments[clearance.segment].role);
+}
+
+}  // namespace
+
+ContactWatch::ContactWatch(const CaseDescription& c, std::shared_ptr<const FibreModel> model,
+                           const FlowField& flow, const Eigen::VectorXd& q0,
+                           const std::string& rule, bool deciding_walls_only)
+    : ContactWatch(c, std::move(model), flow, make_walls(c, flow), q0, rule, deciding_walls_only) {}
+
+ContactWatch::ContactWatch(const CaseDescription& c, std::shared_ptr<const FibreModel> model,
+                           const FlowField& flow, Walls walls, const Eigen::VectorXd& q0,
+                           const std::string& rule, bool deciding_walls_only)
+    : rule_(rule), walls_(std::move(walls)) {
+  if (rule != "first-contact" && rule != "continued")
+    throw InputError(
+        fmt::format("{}: the screening rule must be first-contact or continued, got '{}'",
+                    c.source.string(), rule));
+  // A gridded field's fibre must start in the fluid, walls or not.
+  if (const auto* gridded = dynamic_cast<const GriddedFlowField*>(&flow)) {
+    for (int k = 0; k <= 64; ++k) {
+      const double s = model->length() * (k / 64.0 - 0.5);
+      const Vec2 point = model->point(q0, s);
+      if (!gridded->in_fluid(point))
+        throw InputError(fmt::format(
+            "{}: [initial] the fibre starts outside the fluid: its point at s = {:.6g} m "
+            "lies at ({:.6g}, {:.6g}) m, inside a wall or beyond the flow field",
+            c.source.string(), s, point.x(), point.y()));
+    }
+  }
+  if (!active()) return;
+  {
+    const ContactMonitor all_walls(model, walls_);
+    const Clearance start = all_walls.clearance(q0);
+    if (!(start.value > 0.0))
+      throw InputError(fmt::format(
+          "{}: [initial] the fibre starts touching or inside the {}: clearance {:.3g} m at "
+          "({:.6g}, {:.6g}) m",
+          c.source.string(), wall_name(walls_, start), start.value, start.fibre_point.x(),
+          start.fibre_point.y()));
+  }
+  if (rule == "first-contact") {
+    first_contact_ = std::make_unique<ContactMonitor>(model, walls_);
+    // The thesis's first-contact rule: only the walls that decide screening
+    // are watched; the fibre may graze the others (it has no contact forces).
+    if (deciding_walls_only)
+      first_contact_->ignore(
+          {WallRole::channel_upstream, WallRole::slot_upstream, WallRole::channel_upper});
+    return;
+  }
+  const std::optional<ScreenGeometry> screen = screen_geometry(walls_);
+  if (!screen)
+    throw InputError(
+        fmt::format("{}: the continued-contact rule needs a screen: a slot-channel flow, or "
+                    "[walls] with a slot-downstream wall",
+                    c.source.string()));
+  const double entry_depth =
+      c.contact.entry_depth > 0.0 ? c.contact.entry_depth : 0.5 * screen->depth;
+  constraint_ = std::make_shared<ContactConstraint>(
+      *model, walls_, 0.5 * c.fibre.diameter, 0.5 * c.fibre.diameter, c.contact.approach_rate);
+  screening_ =
+      std::make_unique<ScreeningMonitor>(model, *screen, entry_depth, c.contact.pass_distance);
+}
+
+void ContactWatch::install(FibreDynamics& dynamics) const {
+  if (constraint_) dynamics.set_constraint(constraint_);
+}
+
+double ContactWatch::locate(const StepInterpolant& step, const FibreOdeSystem& system) {
+  if (first_contact_) return first_contact_->locate(step, system);
+  if (screening_) return screening_->locate(step, system);
+  return -1.0;
+}
+
+std::optional<ContactEvent> ContactWatch::event() const {
+  if (first_contact_) return first_contact_->event();
+  if (screening_) return screening_->event();
+  return std::nullopt;
+}
+
+nlohmann::ordered_json ContactWatch::to_json(double end_time) const {
+  nlohmann::ordered_json json;
+  json["rule"] = rule_;
+  const std::optional<ContactEvent> e = event();
+  if (!e) {
+    json["outcome"] = to_string(ContactOutcome::out_of_time);
+    json["time_s"] = end_time;
+    return json;
+  }
+  json["outcome"] = to_string(e->outcome);
+  json["time_s"] = e->time;
+  if (first_contact_) {
+    json["wall"] = wall_name(walls_, e->clearance);
+    json["wall_point_m"] = {e->clearance.wall_point.x(), e->clearance.wall_point.y()};
+    json["fibre_point_m"] = {e->clearance.fibre_point.x(), e->clearance.fibre_point.y()};
+    json["clearance_m"] = e->clearance.value;
+  }
+  return json;
+}
+
+namespace {
+
+double reference_offset(const FibreModel& model, const Eigen::VectorXd& q,
+                        const std::string& reference) {
+  if (reference == "midpoint") return q(1);
+  if (reference == "centroid") return model.centroid(q).y();
+  const double L = model.length();
+  if (reference == "leading-end") {
+    const Vec2 a = model.point(q, -0.5 * L), b = model.point(q, 0.5 * L);
+    return a.x() >= b.x() ? a.y() : b.y();
+  }
+  if (reference == "lowest") {
+    double lowest = HUGE_VAL;
+    for (int k = 0; k <= 256; ++k)
+      lowest = std::min(lowest, model.point(q, L * (k / 256.0 - 0.5)).y());
+    return lowest;
+  }
+  throw InputError(
+      fmt::format("unknown starting-height reference '{}' (expected midpoint, lowest, centroid or "
+                  "leading-end)",
+                  reference));
+}
+
+}  // namespace
+
+double reference_height(const FibreModel& model, const Eigen::VectorXd& q, double entrance_y,
+                        const std::string& reference) {
+  return reference_offset(model, q, reference) - entrance_y;
+}
+
+double midpoint_y_for_height(const CaseDescription& c, double entrance_y, double height,
+                             const std::string& reference) {
+  const auto model = make_fibre_model(c);
+  Eigen::VectorXd q = initial_state(c);
+  q(1) = 0.0;
+  q.tail(q.size() - 3).setZero();  // undeflected
+  return entrance_y + height - reference_offset(*model, q, reference);
+}
+
+double lowest_fitting_height(const CaseDescription& c, const FlowField& flow,
+                             const std::string& reference) {
+  const Walls walls = make_walls(c, flow);
+  const std::optional<ScreenGeometry> screen = screen_geometry(walls);
+  if (!screen)
+    throw InputError(fmt::format("{}: starting heights need a screen", c.source.string()));
+  const auto model = make_fibre_model(c);
+  const ContactMonitor monitor(model, walls);
+  Eigen::VectorXd q = initial_state(c);
+  const double top =
+      c.flow.type == "slot-channel" ? c.flow.slot.channel_height : 10.0 * c.fibre.length;
+  auto clear = [&](double height) {
+    q(1) = midpoint_y_for_height(c, screen->entrance_y, height, reference);
+    return monitor.clearance(q).value > 0.0;
+  };
+  // With its lowest point on the slotted wall's level the fibre touches it;
+  // somewhat higher it clears every wall: bisection between the two.
+  q(1) = 0.0;
+  q.tail(q.size() - 3).setZero();
+  double low = reference_offset(*model, q, reference) - reference_offset(*model, q, "lowest");
+  q = initial_state(c);
+  double high = low + 0.5 * c.fibre.diameter * (1.0 + 1e-6);
+  while (!clear(high)) {
+    high += std::max(high - low, 1e-9);
+    if (high > top)
+      throw InputError(
+          fmt::format("{}: the fibre fits at no starting height below {:g} m at its initial x and "
+                      "orientation",
+                      c.source.string(), top));
+  }
+  for (int k = 0; k < 100 && high - low > 1e-12 * top; ++k) {
+    const double mid = 0.5 * (low + high);
+    (clear(mid) ? high : low) = mid;
+  }
+  return high;
+}
+
+TrialResult run_contact_trial(const CaseDescription& description, FlowPtr flow, double height,
+                              const std::string& rule) {
+  CaseDescription c = description;
+  // The walls once per trial: make_walls checks a gridded field's closure.
+  Walls walls = make_walls(c, *flow);
+  const std::optional<ScreenGeometry> screen = screen_geometry(walls);
+  if (!screen)
+    throw InputError(
+        fmt::format("{}: critical heights need a screen: a slot-channel flow, or [walls] with a "
+                    "slot-downstream wall",
+                    description.source.string()));
+  c.initial.placement(1) =
+      midpoint_y_for_height(c, screen->entrance_y, height, c.contact.height_reference);
+  try {
+    TrialResult result = run_screening_trial(c, std::move(flow), std::move(walls), rule);
+    result.height = height;
+    return result;
+  } catch (const InputError& error) {
+    throw InputError(fmt::format("at H_f = {:.6g} m: {}", height, error.what()));
+  }
+}
+
+TrialResult run_screening_trial(const CaseDescription& c, FlowPtr flow, Walls walls,
+                                const std::string& rule) {
+  auto model = make_fibre_model(c);
+  FibreDynamics dynamics(model, flow);
+  FibreOdeSystem system(dynamics);
+  const Eigen::VectorXd start_state = initial_state(c);
+  ContactWatch watch(c, model, *flow, std::move(walls), start_state, rule,
+                     /*deciding_walls_only=*/true);
+  watch.install(dynamics);
+  std::vector<double> y = system.to_scaled(start_state);
+  WatchOnly observer(watch, system);
+  TrialResult result;
+  if (const std::optional<ScreenGeometry> screen = screen_geometry(watch.walls()))
+    result.height =
+        reference_height(*model, start_state, screen->entrance_y, c.contact.height_reference);
+  IntegrationStats stats;
+  auto max_deflection = [&]() {
+    const Eigen::VectorXd q = system.to_physical(y);
+    double largest = 0.0;
+    for (int k = 0; k <= 32; ++k)
+      largest =
+          std::max(largest, std::abs(model->deflection(q, model->length() * (k / 32.0 - 0.5))));
+    return largest / model->length();
+  };
+  if (rule == "continued") {
+    // Contact switching at a corner can make the steps collapse: a trial
+    // that needs more than 100 000 steps is called stalled (not entered).
+    IntegratorSettings settings = c.integrator;
+    settings.max_steps = std::min<long>(settings.max_steps, 100000);
+    try {
+      stats = integrate(system, y, c.start_time, {c.end_time}, settings, observer);
+    } catch (const NumericalFailure& failure) {
+      result.outcome = ContactOutcome::stalled;
+      result.time = failure.time();
+      result.wall = "(steps collapsed)";
+      result.max_deflection_over_length = max_deflection();
+      result.end_state = system.to_physical(y);
+      return result;
+    }
+  } else {
+    stats = integrate(system, y, c.start_time, {c.end_time}, c.integrator, observer);
+  }
+  result.rhs_evaluations = stats.rhs_evaluations;
+  result.time = stats.end_time;
+  result.max_deflection_over_length = max_deflection();
+  result.end_state = system.to_physical(y);
+  if (const std::optional<ContactEvent> e = watch.event()) {
+    result.outcome = e->outcome;
+    result.time = e->time;
+    result.wall = rule == "continued" ? "(screen decided)" : wall_name(watch.walls(), e->clearance);
+  }
+  return result;
+}
+
+void check_critical_height_search(double low, double high, double tolerance, int scan_points) {
+  if (!(low < high))
+    throw InputError(fmt::format("hfcrit: need low < high, got {:g} and {:g} m", low, high));
+  if (!(tolerance > 0.0)) throw InputError("hfcrit: the tolerance must be positive");
+  if (!std::isfinite(low) || !std::isfinite(high) || !std::isfinite(tolerance))
+    throw InputError("hfcrit: --low, --high and --tolerance must be finite");
+  // Bisection cannot narrow the bracket below the spacing of doubles at
+  // its ends: a smaller tolerance would repeat one trial for ever.
+  const double top = std::max(std::abs(low), std::abs(high));
+  const double resolution = 4.0 * (std::nextafter(top, HUGE_VAL) - top);
+  if (tolerance < resolution)
+    throw InputError(fmt::format(
+        "hfcrit: --tolerance {:g} m is below the floating-point resolution of heights near "
+        "{:g} m; use at least {:.3g} m",
+        tolerance, top, resolution));
+  if (scan_points < 2 || scan_points > 100000)
+    throw InputError(
+        fmt::format("hfcrit: the scan needs 2 to 100000 heights, got {}", scan_points));
+}
+
+CriticalHeight find_critical_height(const CaseDescription& c, double low, double high,
+                                    double tolerance, int scan_points,
+                                    const std::function<void(const TrialResult&)>& on_trial,
+                                    const std::string& rule, FlowPtr given_flow) {
+  check_critical_height_search(low, high, tolerance, scan_points);
+  const FlowPtr flow = given_flow ? std::move(given_flow) : make_flow(c.flow);
+  CriticalHeight result;
+  auto trial = [&](double height) {
+    TrialResult t = run_contact_trial(c, flow, height, rule);
+    result.trials.push_back(t);
+    if (on_trial) on_trial(t);
+    return t.outcome == ContactOutcome::enters;
+  };
+  // Entry need not be monotone in H_f (corner touches interleave), so scan
+  // first: the largest scanned height that enters and the next one above
+  // bracket H_fcrit; bisection then narrows that bracket.
+  double entering = -1.0, above = -1.0;
+  for (int k = 0; k < scan_points; ++k) {
+    const double height = low + (high - low) * k / (scan_points - 1);
+    if (trial(height)) {
+      entering = height;
+      above = -1.0;
+    } else if (entering >= 0.0 && above < 0.0) {
+      above = height;
+    }
+  }
+  if (entering < 0.0)
+    throw InputError(fmt::format(
+        "hfcrit: the fibre enters the slot from none of the {} heights in [{:g}, {:g}] m",
+        scan_points, low, high));
+  if (above < 0.0)
+    throw InputError(
+        fmt::format("hfcrit: the fibre still enters from H_f = {:g} m: raise --high", high));
+  while (above - entering > tolerance) {
+    const double mid = 0.5 * (entering + above);
+    if (!(mid > entering && mid < above)) break;  // the bracket stopped shrinking
+    if (trial(mid)) {
+      entering = mid;
+    } else {
+      above = mid;
+    }
+  }
+  result.critical_height = entering;
+  result.lowest_passing = above;
+  return result;
+}
+
+}  // namespace fibreflow

@@ -1,0 +1,266 @@
+#include "fibreflow/screen/sweep.hpp"
+
+#include <fmt/format.h>
+
+#include <map>
+#include <optional>
+
+#include "fibreflow/base/errors.hpp"
+#include "fibreflow/base/parallel.hpp"
+#include "fibreflow/io/output.hpp"
+#include "fibreflow/screen/screening.hpp"
+#include "io/toml_reader.hpp"
+#include "screen/table_run.hpp"
+
+namespace fibreflow {
+namespace fs = std::filesystem;
+namespace {
+
+using detail::TableReader;
+
+struct Parameter {
+  std::string table, key;  // [table] key, or a top-level key when table is empty
+  std::vector<toml::node_view<const toml::node>> values;
+  std::vector<std::string> printed;  // the values as written in sweep.csv
+};
+
+/// [sweep], every point's case, and the flows they need (one per distinct
+/// [flow] table, made once and shared).
+class Sweep {
+ public:
+  explicit Sweep(const CaseDescription& c) : base_(c), source_(c.source.string()) {
+    root_ = detail::parse_case_text(c.text, source_);
+    nlohmann::ordered_json top_echo;
+    // TableReader keeps a reference to the file name: a member, not a temporary.
+    TableReader top(root_, "top level", source_, top_echo);
+    auto in = top.table("sweep", true, echo_);
+    mode_ = in->choice("mode", {"trajectory", "hfcrit"}, "trajectory");
+    rule_ = in->choice("rule", {"first-contact", "continued"}, c.contact.rule);
+    if (mode_ == "hfcrit") {
+      // Absent: per point, the lowest height at which the fibre fits, and
+      // 1 mm or half the channel, whichever is lower.
+      low_ = in->maybe_number("low");
+      high_ = in->maybe_number("high");
+      if (!low_) in->echo("low", "lowest fitting height");
+      if (!high_) in->echo("high", "min(1 mm, channel_height / 2)");
+      tolerance_ = in->positive_or("tolerance", 1e-6);
+      const long scan = in->integer_or("scan", 12);
+      if (scan < 2 || scan > 100000)
+        in->fail("scan", fmt::format("must lie in [2, 100000], got {}", scan));
+      scan_ = static_cast<int>(scan);
+      try {
+        if (low_ && high_) check_critical_height_search(*low_, *high_, tolerance_, scan_);
+      } catch (const InputError& error) {
+        in->fail_table(error.what());
+      }
+    }
+    const toml::node& values_node = in->require("values", "a table of key = [values]");
+    const toml::table* values = values_node.as_table();
+    if (!values) in->fail("values", "expected a table: [sweep.values] with table.key = [...]");
+    auto add = [&](const std::string& table, const std::string& key, const toml::node& node) {
+      const std::string name = table.empty() ? key : table + "." + key;
+      const std::string where = fmt::format("{}:{}: [sweep.values] {}", c.source.string(),
+                                            node.source().begin.line, name);
+      const toml::array* array = node.as_array();
+      if (!array || array->empty())
+        throw InputError(where + ": expected a non-empty array of values");
+      if (table == "sweep" || table == "population" || key == "sweep")
+        throw InputError(where + ": only case settings can be swept");
+      Parameter p{table, key, {}, {}};
+      for (const toml::node& v : *array) {
+        if (!(v.is_number() || v.is_string() || v.is_boolean()))
+          throw InputError(where + ": values must be numbers, strings or booleans");
+        p.values.emplace_back(v);
+        if (v.is_number()) {
+          p.printed.push_back(format_number(detail::numeric_value(v)));
+        } else if (v.is_boolean()) {
+          p.printed.push_back(v.as_boolean()->get() ? "true" : "false");
+        } else {
+          p.printed.push_back(detail::csv_field(v.as_string()->get()));
+        }
+      }
+      parameters_.push_back(std::move(p));
+    };
+    for (const auto& [table_key, node] : *values) {
+      const std::string table(table_key.str());
+      if (const toml::table* inner = node.as_table()) {
+        for (const auto& [key, value] : *inner) add(table, std::string(key.str()), value);
+      } else {
+        add("", table, node);
+      }
+    }
+    if (parameters_.empty()) in->fail("values", "name at least one key to sweep");
+    points_ = 1;
+    for (const Parameter& p : parameters_) {
+      points_ *= static_cast<long>(p.values.size());
+      if (points_ > 100000)
+        in->fail("values", "more than 10^5 points: split the sweep, or use a population");
+    }
+    in->finish();
+    echo_["values"] = nlohmann::ordered_json::object();
+    for (const Parameter& p : parameters_)
+      echo_["values"][p.table.empty() ? p.key : p.table + "." + p.key] = p.printed;
+    // Every point's case, read now: a bad value stops the sweep before work.
+    for (long i = 0; i < points_; ++i) cases_.push_back(point_case(i));
+  }
+
+  long points() const { return points_; }
+  const nlohmann::ordered_json& echo() const { return echo_; }
+  const std::string& mode() const { return mode_; }
+
+  /// Makes each distinct flow once (slot solves, field imports).
+  void make_flows() {
+    for (const CaseDescription& c : cases_) {
+      const std::string key = c.echo["flow"].dump();
+      if (!flows_.count(key)) flows_.emplace(key, make_flow(c.flow));
+    }
+  }
+
+  std::string header() const {
+    std::string h = "index";
+    for (const Parameter& p : parameters_)
+      h += "," + (p.table.empty() ? p.key : p.table + "." + p.key);
+    if (mode_ == "hfcrit")
+      return h + ",height_reference,critical_height_m,lowest_passing_height_m,trials,note";
+    return h +
+           ",start_height_m,outcome,decision_time_s,wall,rhs_evaluations,"
+           "max_deflection_over_length,end_X_m,end_Y_m,end_phi_rad,note";
+  }
+
+  std::string run_point(long index) const {
+    const CaseDescription& c = cases_[static_cast<std::size_t>(index)];
+    const FlowPtr& flow = flows_.at(c.echo["flow"].dump());
+    std::string row = std::to_string(index);
+    const std::vector<std::size_t> digits = value_indices(index);
+    for (std::size_t k = 0; k < parameters_.size(); ++k)
+      row += "," + parameters_[k].printed[digits[k]];
+    if (mode_ == "hfcrit") {
+      try {
+        const double low = low_ ? *low_
+                                : lowest_fitting_height(c, *flow, c.contact.height_reference) +
+                                      0.01 * c.fibre.diameter;
+        const double high = high_ ? *high_
+                                  : std::min(1.0e-3, c.flow.type == "slot-channel"
+                                                         ? 0.5 * c.flow.slot.channel_height
+                                                         : 1.0e-3);
+        const CriticalHeight h =
+            find_critical_height(c, low, high, tolerance_, scan_, {}, rule_, flow);
+        return row + fmt::format(",{},{},{},{},", c.contact.height_reference, h.critical_height,
+                                 h.lowest_passing, h.trials.size());
+      } catch (const Error& error) {
+        // No bracket at this point (enters from nowhere, or from everywhere),
+        // or a trial whose integration failed: a result of the sweep, not
+        // its end (interrupts still end it).
+        if (dynamic_cast<const Interrupted*>(&error)) throw;
+        const std::string note = detail::csv_field(error.what());
+        return row + "," + c.contact.height_reference + ",,,," + note;
+      }
+    }
+    const Walls walls = make_walls(c, *flow);
+    TrialResult t;
+    try {
+      t = run_screening_trial(c, flow, walls, rule_);
+    } catch (const InputError& error) {
+      // The fibre cannot start here (touching a wall, outside the fluid).
+      const std::string note = detail::csv_field(error.what());
+      return row + ",,invalid-start,,,,,,,," + note;
+    } catch (const NumericalFailure& error) {
+      const std::string note = detail::csv_field(error.what());
+      return row + ",,failed,,,,,,,," + note;
+    }
+    const std::string wall = detail::csv_field(t.wall);
+    return row + fmt::format(",{},{},{},{},{},{},{},{},{},", t.height, to_string(t.outcome), t.time,
+                             wall, t.rhs_evaluations, t.max_deflection_over_length, t.end_state(0),
+                             t.end_state(1), t.end_state(2));
+  }
+
+ private:
+  /// Point `index`'s value of each parameter, the last varying fastest.
+  std::vector<std::size_t> value_indices(long index) const {
+    std::vector<std::size_t> digits(parameters_.size());
+    for (std::size_t k = parameters_.size(); k-- > 0;) {
+      const long n = static_cast<long>(parameters_[k].values.size());
+      digits[k] = static_cast<std::size_t>(index % n);
+      index /= n;
+    }
+    return digits;
+  }
+
+  CaseDescription point_case(long index) const {
+    toml::table root = root_;
+    root.erase("sweep");
+    std::string assignments;
+    const std::vector<std::size_t> digits = value_indices(index);
+    for (std::size_t k = 0; k < parameters_.size(); ++k) {
+      const Parameter& p = parameters_[k];
+      const toml::node& value = *p.values[digits[k]].node();
+      toml::table* table = &root;
+      if (!p.table.empty()) {
+        if (!root.contains(p.table)) root.insert(p.table, toml::table{});
+        table = root[p.table].as_table();
+        if (!table)
+          throw InputError(fmt::format("{}: [sweep.values] {}: [{}] is not a table",
+                                       base_.source.string(), p.key, p.table));
+      }
+      value.visit([&](const auto& v) { table->insert_or_assign(p.key, v); });
+      assignments += fmt::format("{}{}{} = {}", assignments.empty() ? "" : ", ",
+                                 p.table.empty() ? "" : p.table + ".", p.key, p.printed[digits[k]]);
+    }
+    try {
+      // Without its text: the points need only what was read.
+      return detail::read_case_table(root, base_.source.string());
+    } catch (const InputError& error) {
+      throw InputError(fmt::format("[sweep] point {} ({}): {}", index, assignments, error.what()));
+    }
+  }
+
+  const CaseDescription& base_;
+  std::string source_;
+  toml::table root_;
+  nlohmann::ordered_json echo_;
+  std::string mode_, rule_;
+  std::optional<double> low_, high_;
+  double tolerance_ = 0.0;
+  int scan_ = 12;
+  std::vector<Parameter> parameters_;
+  long points_ = 0;
+  std::vector<CaseDescription> cases_;
+  std::map<std::string, FlowPtr> flows_;
+};
+
+}  // namespace
+
+long check_sweep(const CaseDescription& description) {
+  return Sweep(description).points();
+}
+
+SweepReport run_sweep(const CaseDescription& c, const fs::path& folder, const SweepOptions& options,
+                      const Ranks* ranks) {
+  Sweep sweep(c);
+  nlohmann::ordered_json inputs = c.echo;
+  inputs["sweep"] = sweep.echo();
+  detail::TableRun run(folder, "sweep.csv", sweep.header(), sweep.points(), inputs, "sweep",
+                       options.resume, ranks, options.threads);
+  SweepReport report;
+  report.points = sweep.points();
+  report.threads = run.threads();
+  report.ranks = run.ranks();
+  report.resumed_from = run.first();
+  try {
+    sweep.make_flows();
+  } catch (...) {
+    run.abandon();
+    throw;
+  }
+  run.summary()["files"] = {"sweep.csv"};
+  run.summary()["mode"] = sweep.mode();
+  run.start();
+  report.run_now =
+      run.run([&](long index) { return sweep.run_point(index); }, "points", options.progress);
+  report.wall_time = run.summary().value("wall_time_s", 0.0);
+  run.complete();
+  report.status = "completed";
+  return report;
+}
+
+}  // namespace fibreflow
