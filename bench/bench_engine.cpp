@@ -11,17 +11,17 @@
 
 #include "fibreflow/flow/analytic_flows.hpp"
 #include "fibreflow/dynamics/fibre_dynamics.hpp"
-#include "fibreflow/fibre/fibre_model.hpp"
+#include "fibreflow/fibre/modal_arc_model.hpp"
 #include "fibreflow/integrate/integrator.hpp"
 
 namespace {
 
 using namespace fibreflow;
 
-std::shared_ptr<FibreModel> validation_model(int modes, int points) {
+std::shared_ptr<ModalArcModel> validation_model(int modes, int points) {
   FibreProperties properties{CircularArc(3e-3, (2.0 * std::numbers::pi / 180.0) / 3e-3), 3e-5,
                              1e-11, modes};
-  return std::make_shared<FibreModel>(properties, cox_coefficients(1e-3, 3e-3, 3e-5),
+  return std::make_shared<ModalArcModel>(properties, cox_coefficients(1e-3, 3e-3, 3e-5),
                                       QuadratureSpec{points, 2});
 }
 
@@ -77,7 +77,7 @@ BENCHMARK(BM_ValidationTrajectory)
 // against which a finite-difference one costs n + 1 right-hand sides.
 void BM_Jacobian(benchmark::State& state) {
   const int modes = static_cast<int>(state.range(0));
-  auto model = validation_model(modes, FibreModel::default_quadrature(modes).points);
+  auto model = validation_model(modes, ModalArcModel::default_quadrature(modes).points);
   FibreDynamics dynamics(model, validation_flow(*model));
   Eigen::VectorXd q = Eigen::VectorXd::Zero(model->dof());
   q(2) = std::numbers::pi / 2;

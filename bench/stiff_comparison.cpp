@@ -17,7 +17,7 @@
 #include <vector>
 
 #include "fibreflow/dynamics/fibre_dynamics.hpp"
-#include "fibreflow/fibre/fibre_model.hpp"
+#include "fibreflow/fibre/modal_arc_model.hpp"
 #include "fibreflow/integrate/integrator.hpp"
 #include "fibreflow/screen/slot_flow.hpp"
 
@@ -38,7 +38,7 @@ class Nothing final : public IntegrationObserver {
   void at_output(double, const std::vector<double>&, double) override {}
 };
 
-std::vector<double> integrate_once(const std::shared_ptr<FibreModel>& model, const FlowPtr& flow,
+std::vector<double> integrate_once(const std::shared_ptr<ModalArcModel>& model, const FlowPtr& flow,
                                    IntegrationMethod method, double rtol, IntegrationStats& stats,
                                    double& seconds) {
   seconds = std::numeric_limits<double>::infinity();
@@ -77,8 +77,8 @@ int main(int argc, char** argv) {
       "| --- | --- | --- | --- | --- | --- | --- | --- |\n");
   for (const int modes : {5, 8}) {
     FibreProperties properties{CircularArc(3e-3, 0.0), 3e-5, 3.29e-10, modes};
-    auto model = std::make_shared<FibreModel>(properties, cox_coefficients(1e-3, 3e-3, 3e-5),
-                                              FibreModel::default_quadrature(modes));
+    auto model = std::make_shared<ModalArcModel>(properties, cox_coefficients(1e-3, 3e-3, 3e-5),
+                                              ModalArcModel::default_quadrature(modes));
     IntegrationStats stats;
     double seconds = 0.0;
     const std::vector<double> reference =

@@ -12,6 +12,8 @@ add_library(fibreflow_core
   flow/stokes_ns_solver.cpp
   flow/gridded_flow.cpp
   fibre/fibre_model.cpp
+  fibre/modal_arc_model.cpp
+  fibre/rod_model.cpp
   dynamics/fibre_dynamics.cpp
   integrate/integrator.cpp
   contact/contact.cpp
@@ -48,7 +50,7 @@ endif()
 # The node loops of the assembly carry `#pragma omp simd` reductions:
 # -fopenmp-simd lets GCC vectorise them (summing in vector lanes, the same
 # order every run) without linking an OpenMP runtime.
-set_source_files_properties(fibre/fibre_model.cpp PROPERTIES COMPILE_OPTIONS "-fopenmp-simd")
+set_source_files_properties(fibre/modal_arc_model.cpp PROPERTIES COMPILE_OPTIONS "-fopenmp-simd")
 
 # Boost 1.74's uBLAS (used by Odeint's rosenbrock4) calls
 # std::allocator::construct, which C++20 removed. The integrator's

@@ -6,9 +6,9 @@
 #include <numbers>
 #include <string>
 
-#include "fibreflow/io/case_file.hpp"
 #include "fibreflow/base/errors.hpp"
 #include "fibreflow/dynamics/fibre_dynamics.hpp"
+#include "fibreflow/io/case_file.hpp"
 
 namespace fibreflow {
 namespace {

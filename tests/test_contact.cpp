@@ -9,9 +9,9 @@
 #include <numbers>
 #include <random>
 
-#include "fibreflow/io/case_file.hpp"
-#include "fibreflow/contact/contact.hpp"
 #include "fibreflow/base/errors.hpp"
+#include "fibreflow/contact/contact.hpp"
+#include "fibreflow/io/case_file.hpp"
 #include "fibreflow/screen/screening.hpp"
 #include "test_support.hpp"
 

@@ -5,8 +5,8 @@
 #include <numbers>
 
 #include "fibreflow/base/errors.hpp"
-#include "fibreflow/integrate/integrator.hpp"
 #include "fibreflow/base/quadrature.hpp"
+#include "fibreflow/integrate/integrator.hpp"
 
 namespace fibreflow {
 namespace {

@@ -13,11 +13,11 @@
 #include <sstream>
 #include <string>
 
-#include "fibreflow/io/case_file.hpp"
 #include "fibreflow/base/errors.hpp"
 #include "fibreflow/base/interrupt.hpp"
-#include "fibreflow/io/output.hpp"
 #include "fibreflow/driver/simulation.hpp"
+#include "fibreflow/io/case_file.hpp"
+#include "fibreflow/io/output.hpp"
 
 namespace fibreflow {
 namespace {

@@ -46,8 +46,8 @@ TEST_P(RigidShear, FollowsCotPhiPlusGt) {
   for (const ResistanceCoefficients coefficients :
        {cox_coefficients(1e-3, validation_length, 3e-5), ResistanceCoefficients{5e-3, 1e-3}}) {
     FibreProperties properties{CircularArc::straight(validation_length), 3e-5, 1e-11, 0};
-    auto model =
-        std::make_shared<FibreModel>(properties, coefficients, FibreModel::default_quadrature(0));
+    auto model = std::make_shared<ModalArcModel>(properties, coefficients,
+                                                 ModalArcModel::default_quadrature(0));
     auto flow = std::make_shared<SimpleShearFlow>(shear_rate, 0.0);
     Eigen::VectorXd q0(3);
     q0 << 1e-3, 2e-3, 80.0 * pi / 180.0;

@@ -8,9 +8,9 @@
 #include <numbers>
 #include <string>
 
+#include "fibreflow/base/random.hpp"
 #include "fibreflow/io/case_file.hpp"
 #include "fibreflow/screen/population.hpp"
-#include "fibreflow/base/random.hpp"
 
 namespace fibreflow {
 namespace {

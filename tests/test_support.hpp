@@ -4,9 +4,9 @@
 #include <memory>
 #include <vector>
 
-#include "fibreflow/flow/analytic_flows.hpp"
 #include "fibreflow/dynamics/fibre_dynamics.hpp"
-#include "fibreflow/fibre/fibre_model.hpp"
+#include "fibreflow/fibre/modal_arc_model.hpp"
+#include "fibreflow/flow/analytic_flows.hpp"
 #include "fibreflow/integrate/integrator.hpp"
 
 namespace fibreflow::testing {
@@ -19,13 +19,13 @@ inline constexpr double validation_stiffness = 1.0e-11;
 inline constexpr double validation_diameter = 3.0e-5;
 inline constexpr double validation_peak_load = 9.6e-3;  // F_max = k_n U*, N/m
 
-inline std::shared_ptr<FibreModel> make_model(double length, double curvature, int modes,
-                                              QuadratureSpec quadrature = {},
-                                              double stiffness = validation_stiffness) {
+inline std::shared_ptr<ModalArcModel> make_model(double length, double curvature, int modes,
+                                                 QuadratureSpec quadrature = {},
+                                                 double stiffness = validation_stiffness) {
   FibreProperties properties{CircularArc(length, curvature), validation_diameter, stiffness, modes};
   const auto resistance = cox_coefficients(1.0e-3, length, validation_diameter);
-  if (quadrature.points <= 0) quadrature = FibreModel::default_quadrature(modes);
-  return std::make_shared<FibreModel>(properties, resistance, quadrature);
+  if (quadrature.points <= 0) quadrature = ModalArcModel::default_quadrature(modes);
+  return std::make_shared<ModalArcModel>(properties, resistance, quadrature);
 }
 
 /// Records q at every output time.

@@ -15,7 +15,7 @@
 
 #include "fibreflow/flow/analytic_flows.hpp"
 #include "fibreflow/dynamics/fibre_dynamics.hpp"
-#include "fibreflow/fibre/fibre_model.hpp"
+#include "fibreflow/fibre/modal_arc_model.hpp"
 #include "fibreflow/integrate/integrator.hpp"
 
 namespace {
@@ -39,7 +39,7 @@ struct Result {
 // Midpoint deflection of the validation case (straight, L = 3 mm) at `end`.
 Result deflection(int modes, QuadratureSpec quadrature, double end, IntegratorSettings settings) {
   FibreProperties properties{CircularArc::straight(length), diameter, stiffness, modes};
-  auto model = std::make_shared<FibreModel>(properties, cox_coefficients(1e-3, length, diameter),
+  auto model = std::make_shared<ModalArcModel>(properties, cox_coefficients(1e-3, length, diameter),
                                             quadrature);
   FibreDynamics dynamics(
       model, std::make_shared<ValidationFlow>(peak_load / model->resistance().normal, 0.0, length));
@@ -93,7 +93,7 @@ int main(int argc, char** argv) {
                  "| --- | --- | --- | --- |\n");
   std::vector<double> errors(17, 0.0);
   for (int m = 1; m <= 16; ++m) {
-    const Result r = deflection(m, FibreModel::default_quadrature(m), 0.02, tight());
+    const Result r = deflection(m, ModalArcModel::default_quadrature(m), 0.02, tight());
     errors[m] = std::abs(r.deflection / beam_theory - 1.0);
     std::string order;
     if (m % 2 == 1 && m > 4) {
@@ -143,7 +143,7 @@ int main(int argc, char** argv) {
                  "| --- | --- | --- | --- | --- |\n");
   IntegratorSettings best = tight();
   best.relative_tolerance = best.absolute_tolerance = 1e-13;
-  const double transient = deflection(3, FibreModel::default_quadrature(3), 1e-4, best).deflection;
+  const double transient = deflection(3, ModalArcModel::default_quadrature(3), 1e-4, best).deflection;
   for (auto method : {IntegrationMethod::cash_karp54, IntegrationMethod::dopri5,
                       IntegrationMethod::rosenbrock4}) {
     double previous = 1.0;
@@ -151,7 +151,7 @@ int main(int argc, char** argv) {
       IntegratorSettings settings;
       settings.method = method;
       settings.relative_tolerance = settings.absolute_tolerance = tolerance;
-      const Result r = deflection(3, FibreModel::default_quadrature(3), 1e-4, settings);
+      const Result r = deflection(3, ModalArcModel::default_quadrature(3), 1e-4, settings);
       const double error = std::abs(r.deflection / transient - 1.0);
       fmt::format_to(out, "| {} | {:.0e} | {:.3e} | {} | {} |\n", to_string(method), tolerance,
                      error, r.stats.accepted_steps, r.stats.rhs_evaluations);

@@ -32,14 +32,9 @@ ContactMonitor::ContactMonitor(std::shared_ptr<const FibreModel> model, Walls wa
     : model_(std::move(model)),
       walls_(std::move(walls)),
       samples_(*model_, polyline_points),
-      radius_(0.5 * model_->properties().diameter),
+      radius_(0.5 * model_->diameter()),
       time_tolerance_(time_tolerance) {
   ignore({});
-  Eigen::Matrix2Xd rest;
-  samples_.points(Eigen::VectorXd::Zero(model_->dof()), rest);
-  rest_box_ << rest.row(0).minCoeff(), rest.row(0).maxCoeff(), rest.row(1).minCoeff(),
-      rest.row(1).maxCoeff();
-  rest_reach_ = rest.colwise().norm().maxCoeff();
 }
 
 namespace {
@@ -137,18 +132,7 @@ double ContactMonitor::clearance_lower_bound(const Eigen::Matrix2Xd& points) con
 }
 
 double ContactMonitor::placement_lower_bound(const Eigen::VectorXd& q) const {
-  const double widen = q.tail(q.size() - 3).cwiseAbs().sum();
-  const double half_x = 0.5 * (rest_box_(1) - rest_box_(0)) + widen;
-  const double half_y = 0.5 * (rest_box_(3) - rest_box_(2)) + widen;
-  const double mid_x = 0.5 * (rest_box_(0) + rest_box_(1));
-  const double mid_y = 0.5 * (rest_box_(2) + rest_box_(3));
-  const double c = std::cos(q(2)), s = std::sin(q(2));
-  const double centre_x = q(0) + c * mid_x - s * mid_y;
-  const double centre_y = q(1) + s * mid_x + c * mid_y;
-  const double extent_x = std::abs(c) * half_x + std::abs(s) * half_y;
-  const double extent_y = std::abs(s) * half_x + std::abs(c) * half_y;
-  const Eigen::Vector4d box(centre_x - extent_x, centre_x + extent_x, centre_y - extent_y,
-                            centre_y + extent_y);
+  const Eigen::Vector4d box = model_->bounding_box(q);
   double bound = walls_.outlet_x - box(1);
   for (const Eigen::Vector4d& wall_box : watched_boxes_)
     bound = std::min(bound, box_gap(box, wall_box) - radius_);
@@ -197,12 +181,9 @@ double ContactMonitor::locate(const StepInterpolant& step, const FibreOdeSystem&
     }
     step.state(step.t_end(), state_);
     q_ = system.to_physical(state_);
-    // First a bound from the placement alone: no fibre point moves more
-    // than |dX| + |dphi| (max |rho| + sum |eta|) + sum |d eta| over the step.
-    const double largest_move =
-        (q_.head<2>() - last_q_.head<2>()).norm() +
-        std::abs(q_(2) - last_q_(2)) * (rest_reach_ + q_.tail(q_.size() - 3).cwiseAbs().sum()) +
-        (q_.tail(q_.size() - 3) - last_q_.tail(q_.size() - 3)).cwiseAbs().sum();
+    // First a bound from the state alone: the model's bound on how far a
+    // fibre point moves over the step.
+    const double largest_move = model_->displacement_bound(last_q_, q_);
     const bool far = placement_lower_bound(q_) > 2.0 * largest_move + radius_;
     const bool had_points = continues && have_last_points_;
     last_q_.swap(q_);

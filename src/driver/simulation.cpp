@@ -146,7 +146,7 @@ struct RunSetup {
   RunSetup(const CaseDescription& c)
       : model(make_fibre_model(c)),
         dynamics(model, make_flow(c.flow)),
-        watch(c, model, dynamics.flow(), initial_state(c), c.contact.rule,
+        watch(c, model, dynamics.flow(), initial_state(c, *model), c.contact.rule,
               /*deciding_walls_only=*/false) {
     watch.install(dynamics);
   }
@@ -225,7 +225,7 @@ RunReport run_case(const CaseDescription& c, const fs::path& folder, const RunOp
 
   RunReport report;
   report.output_folder = folder;
-  std::vector<double> y = system.to_scaled(initial_state(c));
+  std::vector<double> y = system.to_scaled(initial_state(c, *model));
   const std::vector<double> times = integration_times(c);
   double integration_time = -1.0;  // s, once the integration has ended
   auto finish = [&](const std::string& status) {

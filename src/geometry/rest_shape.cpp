@@ -1,5 +1,6 @@
 #include "fibreflow/geometry/rest_shape.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <stdexcept>
@@ -29,6 +30,119 @@ Eigen::Vector2d CircularArc::tangent(double s) const {
 Eigen::Vector2d CircularArc::normal(double s) const {
   const double angle = curvature_ * s;
   return {std::sin(angle), -std::cos(angle)};
+}
+
+}  // namespace fibreflow
+
+namespace fibreflow {
+namespace {
+
+// theta0(s) of arcs and kinks, s in [-L/2, L/2], theta0(-L/2) = 0; kinks
+// already snapped to joints are counted for s beyond them.
+double arcs_angle(const RestShapeSpec& shape, double s) {
+  const double from_start = s + 0.5 * shape.length;
+  if (shape.arcs.empty()) return shape.curvature * from_start;
+  double angle = 0.0, start = 0.0;
+  for (const RestShapeSpec::Arc& arc : shape.arcs) {
+    const double end = start + arc.length;
+    angle += arc.curvature * (std::clamp(from_start, start, end) - start);
+    start = end;
+  }
+  return angle;
+}
+
+// The polyline's points at arc lengths `at` (measured along it from its
+// first point, scaled to the shape's length).
+std::vector<Eigen::Vector2d> polyline_points(const std::vector<Eigen::Vector2d>& line,
+                                             double length, const std::vector<double>& at) {
+  std::vector<double> cumulative(line.size(), 0.0);
+  for (std::size_t i = 1; i < line.size(); ++i)
+    cumulative[i] = cumulative[i - 1] + (line[i] - line[i - 1]).norm();
+  const double scale = cumulative.back() / length;
+  std::vector<Eigen::Vector2d> out;
+  std::size_t piece = 1;
+  for (const double a : at) {
+    const double target = a * scale;
+    while (piece + 1 < line.size() && cumulative[piece] < target) ++piece;
+    const double span = cumulative[piece] - cumulative[piece - 1];
+    const double f =
+        span > 0.0 ? std::clamp((target - cumulative[piece - 1]) / span, 0.0, 1.0) : 0.0;
+    out.push_back(line[piece - 1] + f * (line[piece] - line[piece - 1]));
+  }
+  return out;
+}
+
+}  // namespace
+
+Eigen::VectorXd segment_rest_angles(const RestShapeSpec& shape, int segments) {
+  const double L = shape.length;
+  if (!(L > 0.0) || !std::isfinite(L))
+    throw std::invalid_argument("rest shape: length must be positive");
+  if (segments < 2) throw std::invalid_argument("rest shape: at least 2 segments");
+  const double h = L / segments;
+  Eigen::VectorXd theta(segments);
+  if (!shape.polyline.empty()) {
+    if (shape.polyline.size() < 2)
+      throw std::invalid_argument("rest shape: a polyline needs at least 2 points");
+    double total = 0.0;
+    for (std::size_t i = 1; i < shape.polyline.size(); ++i)
+      total += (shape.polyline[i] - shape.polyline[i - 1]).norm();
+    if (!(total > 0.0) || !std::isfinite(total))
+      throw std::invalid_argument("rest shape: the polyline has no length");
+    std::vector<double> at(segments + 1);
+    for (int k = 0; k <= segments; ++k) at[k] = k * h;
+    const std::vector<Eigen::Vector2d> nodes = polyline_points(shape.polyline, L, at);
+    double previous = 0.0;
+    for (int k = 0; k < segments; ++k) {
+      const Eigen::Vector2d chord = nodes[k + 1] - nodes[k];
+      if (!(chord.norm() > 1e-9 * h))
+        throw std::invalid_argument(
+            "rest shape: the polyline doubles back on itself within one segment: use more "
+            "segments or a smoother polyline");
+      double angle = std::atan2(chord.y(), chord.x());
+      // Unwrapped: the turn between neighbours is the one below pi.
+      if (k > 0) angle = previous + std::remainder(angle - previous, 2.0 * std::numbers::pi);
+      theta(k) = previous = angle;
+    }
+  } else {
+    if (!shape.arcs.empty()) {
+      double total = 0.0;
+      for (const RestShapeSpec::Arc& arc : shape.arcs) {
+        if (!(arc.length > 0.0) || !std::isfinite(arc.curvature))
+          throw std::invalid_argument(
+              "rest shape: each arc needs a positive length and a finite curvature");
+        total += arc.length;
+      }
+      if (std::abs(total - L) > 1e-9 * L)
+        throw std::invalid_argument(
+            "rest shape: the arcs' lengths must add up to the fibre length");
+    }
+    for (int k = 0; k < segments; ++k) {
+      // The segment's direction is that of the chord int_a^b (cos theta0,
+      // sin theta0) ds of the curve over it, summed at 16 midpoints: exact
+      // for a segment within one arc (the sum is symmetric about its
+      // middle, as the chord is), approximate across an arc's end.
+      const double a = -0.5 * L + k * h;
+      Eigen::Vector2d chord = Eigen::Vector2d::Zero();
+      constexpr int parts = 16;
+      for (int p = 0; p < parts; ++p) {
+        const double angle = arcs_angle(shape, a + (p + 0.5) * h / parts);
+        chord += Eigen::Vector2d(std::cos(angle), std::sin(angle));
+      }
+      double angle = std::atan2(chord.y(), chord.x());
+      const double middle = arcs_angle(shape, a + 0.5 * h);
+      theta(k) = middle + std::remainder(angle - middle, 2.0 * std::numbers::pi);
+    }
+    for (const RestShapeSpec::Kink& kink : shape.kinks) {
+      if (!(std::abs(kink.arc_length) < 0.5 * L) || !std::isfinite(kink.angle))
+        throw std::invalid_argument("rest shape: a kink must lie inside the fibre");
+      const long joint = std::lround((kink.arc_length + 0.5 * L) / h);
+      const long clamped = std::clamp(joint, 1L, static_cast<long>(segments) - 1);
+      for (long k = clamped; k < segments; ++k) theta(k) += kink.angle;
+    }
+  }
+  theta.array() -= theta.mean();
+  return theta;
 }
 
 }  // namespace fibreflow

@@ -14,6 +14,8 @@
 #include <sstream>
 
 #include "fibreflow/base/errors.hpp"
+#include "fibreflow/fibre/modal_arc_model.hpp"
+#include "fibreflow/fibre/rod_model.hpp"
 #include "fibreflow/flow/analytic_flows.hpp"
 #include "fibreflow/flow/gridded_flow.hpp"
 #include "io/toml_reader.hpp"
@@ -27,8 +29,121 @@ using detail::pi;
 using detail::TableReader;
 using detail::type_name;
 
-FibreSpec read_fibre(TableReader& in) {
+// A polyline rest shape: "x,y" per line in m (a header line and lines
+// starting with '#' are skipped). Errors name the file and line.
+std::vector<Vec2> read_rest_polyline(const std::filesystem::path& path) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec))
+    throw InputError(
+        fmt::format("{}: the rest shape file is missing or not a regular file", path.string()));
+  std::ifstream file(path);
+  if (!file) throw InputError(fmt::format("{}: cannot open the rest shape file", path.string()));
+  std::vector<Vec2> points;
+  std::string line;
+  int number = 0;
+  while (std::getline(file, line)) {
+    ++number;
+    if (line.empty() || line[0] == '#') continue;
+    if (number == 1 && line.find_first_of("0123456789") != 0 && line[0] != '-' && line[0] != '+' &&
+        line[0] != '.')
+      continue;  // a header
+    std::istringstream fields(line);
+    double x = 0.0, y = 0.0;
+    char comma = 0;
+    if (!(fields >> x >> comma >> y) || comma != ',' || !std::isfinite(x) || !std::isfinite(y))
+      throw InputError(fmt::format("{}:{}: expected 'x,y' (m), got '{}'", path.string(), number,
+                                   line.substr(0, 60)));
+    points.emplace_back(x, y);
+    if (points.size() > 1000000)
+      throw InputError(fmt::format("{}:{}: more than 1e6 points", path.string(), number));
+  }
+  if (points.size() < 2)
+    throw InputError(fmt::format("{}: a rest shape needs at least 2 points, got {}", path.string(),
+                                 points.size()));
+  return points;
+}
+
+void read_rod_shape(TableReader& in, FibreSpec& fibre, const std::filesystem::path& base) {
+  for (const char* key : {"modes", "quadrature_points", "quadrature_panels"})
+    if (in.has(key)) in.fail(key, "is the modal model's; the rod model is resolved by `segments`");
+  const long segments = in.integer_or("segments", 32);
+  if (segments < 2 || segments > 4096 || segments % 2 != 0)
+    in.fail("segments", fmt::format("must be even and lie in [2, 4096], got {}", segments));
+  fibre.segments = static_cast<int>(segments);
+  fibre.modes = 0;
+  RestShapeSpec& shape = fibre.rest_shape;
+  shape.length = fibre.length;
+  shape.curvature = fibre.curvature;
+  const auto arc_lengths = in.maybe_numbers("arc_lengths");
+  const auto arc_curvatures = in.maybe_numbers("arc_curvatures");
+  if (arc_lengths.has_value() != arc_curvatures.has_value())
+    in.fail(arc_lengths ? "arc_lengths" : "arc_curvatures",
+            "give arc_lengths and arc_curvatures together");
+  const std::string file = in.string_or("rest_shape_file", "");
+  if (arc_lengths) {
+    if (in.has("radius_of_curvature") || in.has("arc_angle_deg") || !file.empty())
+      in.fail("arc_lengths", "give one rest shape: arcs, a uniform curvature or a rest_shape_file");
+    if (arc_lengths->size() != arc_curvatures->size() || arc_lengths->empty())
+      in.fail("arc_curvatures",
+              fmt::format("expected one curvature (1/m) per arc length, got {} and {}",
+                          arc_curvatures->size(), arc_lengths->size()));
+    double total = 0.0;
+    for (std::size_t i = 0; i < arc_lengths->size(); ++i) {
+      const double length = (*arc_lengths)[i], curvature = (*arc_curvatures)[i];
+      if (!(length > 0.0) || !std::isfinite(length))
+        in.fail("arc_lengths",
+                fmt::format("arc {} has length {:g} m: must be positive", i + 1, length));
+      if (!std::isfinite(curvature) || std::abs(curvature) * fibre.length > 1e6)
+        in.fail("arc_curvatures", fmt::format("arc {} has curvature {:g} 1/m", i + 1, curvature));
+      shape.arcs.push_back({length, curvature});
+      total += length;
+    }
+    if (std::abs(total - fibre.length) > 1e-9 * fibre.length)
+      in.fail("arc_lengths",
+              fmt::format("the arcs add up to {:.9g} m, not the fibre length {:.9g} m", total,
+                          fibre.length));
+  }
+  if (!file.empty()) {
+    if (in.has("radius_of_curvature") || in.has("arc_angle_deg"))
+      in.fail("rest_shape_file", "give either a rest_shape_file or a curvature, not both");
+    fibre.rest_shape_file = base / file;
+    shape.polyline = read_rest_polyline(fibre.rest_shape_file);
+  }
+  const auto kink_positions = in.maybe_numbers("kink_positions");
+  const auto kink_angles = in.maybe_numbers("kink_angles_deg");
+  if (kink_positions.has_value() != kink_angles.has_value())
+    in.fail(kink_positions ? "kink_positions" : "kink_angles_deg",
+            "give kink_positions and kink_angles_deg together");
+  if (kink_positions) {
+    if (!file.empty()) in.fail("kink_positions", "a traced rest shape carries its own kinks");
+    if (kink_positions->size() != kink_angles->size())
+      in.fail("kink_angles_deg", fmt::format("expected one angle per kink position, got {} and {}",
+                                             kink_angles->size(), kink_positions->size()));
+    const double h = fibre.length / fibre.segments;
+    for (std::size_t i = 0; i < kink_positions->size(); ++i) {
+      const double s = (*kink_positions)[i], angle = (*kink_angles)[i];
+      if (!(std::abs(s) < 0.5 * fibre.length - 0.5 * h))
+        in.fail("kink_positions",
+                fmt::format("kink {} at s = {:g} m must lie inside the fibre, more than half a "
+                            "segment ({:g} m) from its ends (s is measured from the middle)",
+                            i + 1, s, 0.5 * h));
+      if (!(std::abs(angle) < 180.0))
+        in.fail(
+            "kink_angles_deg",
+            fmt::format("kink {} turns by {:g} degrees: must lie in (-180, 180)", i + 1, angle));
+      shape.kinks.push_back({s, angle * degree});
+    }
+  }
+  try {
+    segment_rest_angles(shape, fibre.segments);
+  } catch (const std::invalid_argument& error) {
+    in.fail_table(error.what());
+  }
+}
+
+FibreSpec read_fibre(TableReader& in, const std::filesystem::path& base) {
   FibreSpec fibre;
+  fibre.model = in.choice("model", {"modal", "rod"}, "modal");
   fibre.length = in.positive("length", "fibre length L in m");
   fibre.diameter = in.positive("diameter", "fibre diameter d in m");
   if (!(fibre.diameter < fibre.length))
@@ -54,11 +169,22 @@ FibreSpec read_fibre(TableReader& in) {
     fibre.curvature = angle * degree / fibre.length;
   }
   in.echo("curvature", fibre.curvature);
+  if (fibre.model == "rod") {
+    read_rod_shape(in, fibre, base);
+    in.finish();
+    return fibre;
+  }
+  for (const char* key : {"segments", "kink_positions", "kink_angles_deg", "arc_lengths",
+                          "arc_curvatures", "rest_shape_file"})
+    if (in.has(key))
+      in.fail(key,
+              "the modal model holds only a circular arc: set model = \"rod\" for "
+              "kinks, piecewise arcs or a traced shape");
   const long modes = in.integer_or("modes", 3);
   if (modes < 0) in.fail("modes", fmt::format("must be >= 0, got {}", modes));
   if (modes > 64) in.fail("modes", fmt::format("at most 64 modes are supported, got {}", modes));
   fibre.modes = static_cast<int>(modes);
-  const QuadratureSpec fallback = FibreModel::default_quadrature(fibre.modes);
+  const QuadratureSpec fallback = ModalArcModel::default_quadrature(fibre.modes);
   const long panels = in.integer_or("quadrature_panels", fallback.panels);
   if (panels < 1 || panels > 64)
     in.fail("quadrature_panels", fmt::format("must lie in [1, 64], got {}", panels));
@@ -229,6 +355,14 @@ InitialSpec read_initial(TableReader* in, const FibreSpec& fibre) {
     const double orientation = in->number_or("orientation_deg", 0.0) * degree;
     initial.placement = Eigen::Vector3d(midpoint.x(), midpoint.y(), orientation);
   }
+  if (fibre.model == "rod" && in->has("modal_amplitudes"))
+    in->fail("modal_amplitudes", "are the modal model's; a rod starts in its rest shape");
+  if (centre_form && fibre.model == "rod" &&
+      (!fibre.rest_shape.arcs.empty() || !fibre.rest_shape.kinks.empty() ||
+       !fibre.rest_shape.polyline.empty()))
+    in->fail_table(
+        "centre_of_curvature/theta_deg place a circular arc: use midpoint and "
+        "orientation_deg for this rest shape");
   if (auto amplitudes = in->maybe_numbers("modal_amplitudes")) {
     if (static_cast<int>(amplitudes->size()) != fibre.modes)
       in->fail("modal_amplitudes", fmt::format("expected {} amplitudes (one per mode), got {}",
@@ -408,7 +542,7 @@ CaseDescription detail::read_case_table(const toml::table& root, const std::stri
   // into `echo` would not survive its growth.
   nlohmann::ordered_json fibre_echo;
   auto fibre_in = top.table("fibre", true, fibre_echo);
-  c.fibre = read_fibre(*fibre_in);
+  c.fibre = read_fibre(*fibre_in, std::filesystem::path(source_name).parent_path());
   echo["fibre"] = fibre_echo;
   nlohmann::ordered_json fluid_echo;
   auto fluid_in = top.table("fluid", false, fluid_echo);
@@ -421,11 +555,11 @@ CaseDescription detail::read_case_table(const toml::table& root, const std::stri
   }
   echo["fluid"] = fluid_echo;
   try {
-    // The model's own check that the quadrature resolves the modes.
-    const FibreProperties properties{CircularArc(c.fibre.length, c.fibre.curvature),
-                                     c.fibre.diameter, c.fibre.bending_stiffness, c.fibre.modes};
-    const FibreModel model(properties, c.fluid.coefficients, c.fibre.quadrature);
+    // The model's own checks (for the modal model: that the quadrature
+    // resolves the modes).
+    make_fibre_model(c);
   } catch (const std::invalid_argument& error) {
+    if (c.fibre.model == "rod") fibre_in->fail_table(error.what());
     fibre_in->fail(
         "quadrature_points",
         fmt::format("{} ({} points in {} panels for {} modes): add points or panels", error.what(),
@@ -521,9 +655,17 @@ CaseDescription read_case_file(const std::filesystem::path& path) {
 }
 
 std::shared_ptr<FibreModel> make_fibre_model(const CaseDescription& c) {
+  if (c.fibre.model == "rod") {
+    RodProperties properties{c.fibre.rest_shape, c.fibre.diameter, c.fibre.bending_stiffness,
+                             c.fibre.segments};
+    properties.rest_shape.length = c.fibre.length;
+    if (properties.rest_shape.arcs.empty() && properties.rest_shape.polyline.empty())
+      properties.rest_shape.curvature = c.fibre.curvature;
+    return std::make_shared<RodModel>(properties, c.fluid.coefficients);
+  }
   FibreProperties properties{CircularArc(c.fibre.length, c.fibre.curvature), c.fibre.diameter,
                              c.fibre.bending_stiffness, c.fibre.modes};
-  return std::make_shared<FibreModel>(properties, c.fluid.coefficients, c.fibre.quadrature);
+  return std::make_shared<ModalArcModel>(properties, c.fluid.coefficients, c.fibre.quadrature);
 }
 
 FlowPtr make_flow(const FlowSpec& spec) {
@@ -576,9 +718,13 @@ Walls make_walls(const CaseDescription& c, const FlowField& flow) {
 }
 
 Eigen::VectorXd initial_state(const CaseDescription& c) {
-  Eigen::VectorXd q(3 + c.fibre.modes);
-  q.head<3>() = c.initial.placement;
-  for (int i = 0; i < c.fibre.modes; ++i) q(3 + i) = c.initial.modal_amplitudes[i];
+  return initial_state(c, *make_fibre_model(c));
+}
+
+Eigen::VectorXd initial_state(const CaseDescription& c, const FibreModel& model) {
+  Eigen::VectorXd q = model.rest_state(c.initial.placement);
+  if (model.kind() == "modal")
+    for (int i = 0; i < c.fibre.modes; ++i) q(3 + i) = c.initial.modal_amplitudes[i];
   return q;
 }
 

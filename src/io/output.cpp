@@ -143,8 +143,8 @@ void OutputFolder::abandon() {
 
 TimeSeriesWriter::TimeSeriesWriter(const fs::path& path, const FibreModel& model)
     : model_(model), file_(path) {
-  std::string header = "time_s,X_m,Y_m,phi_rad";
-  for (int i = 1; i <= model.modes(); ++i) header += fmt::format(",eta_{}_m", i);
+  std::string header = "time_s";
+  for (const std::string& name : model.state_names()) header += "," + name;
   header +=
       ",midpoint_deflection_m,centroid_x_m,centroid_y_m,orientation_rad,elastic_energy_J,"
       "step_size_s";

@@ -470,7 +470,7 @@ CaseDescription Population::fibre_case(long index, FibreDraw& draw) const {
   auto model = make_fibre_model(c);
   const ContactMonitor all_walls(model, walls_);
   const auto* gridded = dynamic_cast<const GriddedFlowField*>(flow_.get());
-  Eigen::VectorXd q = initial_state(c);
+  Eigen::VectorXd q = initial_state(c, *model);
   for (std::uint32_t attempt = 0;; ++attempt) {
     if (static_cast<int>(attempt) >= spec_.max_placement_draws)
       throw InputError(fmt::format(
@@ -482,9 +482,7 @@ CaseDescription Population::fibre_case(long index, FibreDraw& draw) const {
                            ? 2.0 * pi * random.uniform(orientation_stream, attempt)
                            : spec_.orientation;
     draw.start_x = spec_.start_x;
-    q(0) = draw.start_x;
-    q(1) = 0.0;
-    q(2) = draw.orientation;
+    q = model->placed(q, {draw.start_x, 0.0, draw.orientation});
     // The drawn height is the reference point's (ContactSpec::height_reference).
     q(1) = entrance_y_ + draw.start_height -
            reference_height(*model, q, 0.0, c.contact.height_reference);

@@ -160,9 +160,8 @@ double reference_height(const FibreModel& model, const Eigen::VectorXd& q, doubl
 double midpoint_y_for_height(const CaseDescription& c, double entrance_y, double height,
                              const std::string& reference) {
   const auto model = make_fibre_model(c);
-  Eigen::VectorXd q = initial_state(c);
-  q(1) = 0.0;
-  q.tail(q.size() - 3).setZero();  // undeflected
+  const Eigen::Vector3d placement = model->placement(initial_state(c, *model));
+  const Eigen::VectorXd q = model->rest_state({placement(0), 0.0, placement(2)});  // undeflected
   return entrance_y + height - reference_offset(*model, q, reference);
 }
 
@@ -174,7 +173,7 @@ double lowest_fitting_height(const CaseDescription& c, const FlowField& flow,
     throw InputError(fmt::format("{}: starting heights need a screen", c.source.string()));
   const auto model = make_fibre_model(c);
   const ContactMonitor monitor(model, walls);
-  Eigen::VectorXd q = initial_state(c);
+  Eigen::VectorXd q = initial_state(c, *model);
   const double top =
       c.flow.type == "slot-channel" ? c.flow.slot.channel_height : 10.0 * c.fibre.length;
   auto clear = [&](double height) {
@@ -183,10 +182,9 @@ double lowest_fitting_height(const CaseDescription& c, const FlowField& flow,
   };
   // With its lowest point on the slotted wall's level the fibre touches it;
   // somewhat higher it clears every wall: bisection between the two.
-  q(1) = 0.0;
-  q.tail(q.size() - 3).setZero();
-  double low = reference_offset(*model, q, reference) - reference_offset(*model, q, "lowest");
-  q = initial_state(c);
+  const Eigen::Vector3d placement = model->placement(q);
+  const Eigen::VectorXd rest = model->rest_state({placement(0), 0.0, placement(2)});
+  double low = reference_offset(*model, rest, reference) - reference_offset(*model, rest, "lowest");
   double high = low + 0.5 * c.fibre.diameter * (1.0 + 1e-6);
   while (!clear(high)) {
     high += std::max(high - low, 1e-9);
@@ -230,7 +228,7 @@ TrialResult run_screening_trial(const CaseDescription& c, FlowPtr flow, Walls wa
   auto model = make_fibre_model(c);
   FibreDynamics dynamics(model, flow);
   FibreOdeSystem system(dynamics);
-  const Eigen::VectorXd start_state = initial_state(c);
+  const Eigen::VectorXd start_state = initial_state(c, *model);
   ContactWatch watch(c, model, *flow, std::move(walls), start_state, rule,
                      /*deciding_walls_only=*/true);
   watch.install(dynamics);

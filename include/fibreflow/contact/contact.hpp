@@ -10,7 +10,6 @@
 #include <string>
 
 #include "fibreflow/dynamics/fibre_dynamics.hpp"
-#include "fibreflow/fibre/fibre_model.hpp"
 #include "fibreflow/geometry/walls.hpp"
 #include "fibreflow/integrate/integrator.hpp"
 
@@ -49,9 +48,8 @@ class ContactMonitor {
   void ignore(std::vector<WallRole> roles);
 
   Clearance clearance(const Eigen::VectorXd& q) const;
-  /// A lower bound on clearance(q).value from the placement alone, without
-  /// the fibre's points: the box of the samples' rest positions widened by
-  /// sum |eta_i| (>= |u| everywhere) and rotated into place.
+  /// A lower bound on clearance(q).value from the model's bounding box,
+  /// without the fibre's points.
   double placement_lower_bound(const Eigen::VectorXd& q) const;
 
   /// Event location over one step of `system`'s scaled state: the first
@@ -84,10 +82,6 @@ class ContactMonitor {
   Eigen::VectorXd last_q_, q_;
   Eigen::Matrix2Xd start_points_, end_points_;
   std::vector<double> state_;
-  // The samples' rest positions rho_k: bounding box (x0, x1, y0, y1) and
-  // largest distance from the midpoint, for bounds without the points.
-  Eigen::Vector4d rest_box_ = Eigen::Vector4d::Zero();
-  double rest_reach_ = 0.0;
 
   Clearance clearance_of(const Eigen::Matrix2Xd& points) const;
   /// A lower bound on clearance_of(points) from their bounding box.

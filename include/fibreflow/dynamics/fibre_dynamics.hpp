@@ -1,11 +1,10 @@
 // The fibre's inertialess equations of motion as a first-order system
-//   qdot = M(q)^{-1} (F(q, t) - G q + Q_c(q, t))      (model.md section 5)
+//   qdot = M(q)^{-1} (F(q, t) - dE/dq + Q_c(q, t))      (docs/model-notes.md)
 // ready for any integrator. Holds the scratch storage of one evaluation,
 // so each thread of a parallel run owns its own FibreDynamics.
 #pragma once
 
 #include <Eigen/Core>
-#include <Eigen/LU>
 #include <functional>
 #include <memory>
 #include <vector>
@@ -46,55 +45,40 @@ class FibreDynamics {
   void add_force_source(std::shared_ptr<const GeneralizedForceSource> source);
   void set_constraint(std::shared_ptr<const VelocityConstraint> constraint);
 
-  /// qdot at (q, t). Throws NumericalFailure for a singular resistance
-  /// matrix or a non-finite result.
-  ///
-  /// In the body frame M = [R C; C^T D] with C and D constant
-  /// (docs/model-notes.md), so the solve eliminates the modes with the
-  /// precomputed D^{-1} and factors only the 3 x 3 Schur complement
-  /// S = R - C D^{-1} C^T, symmetric positive definite whenever M is.
+  /// qdot at (q, t): the model's workspace assembles and factors M, and
+  /// solves M qdot = F - dE/dq + Q. Throws NumericalFailure for a singular
+  /// resistance matrix or a non-finite result.
   void velocity(const Eigen::VectorXd& q, double t, Eigen::VectorXd& qdot);
 
-  /// d qdot/dq at (q, t) (n x n) = M^{-1} d/dq [F - M qdot - G q], with
+  /// d qdot/dq at (q, t) (n x n) = M^{-1} d/dq [F - M qdot - dE/dq], with
   /// qdot from velocity() (reused when the last call was at the same q and
   /// t). Returns false, leaving `jacobian` untouched, when a constraint or
   /// an extra force source is installed: those are differenced instead.
   bool velocity_jacobian(const Eigen::VectorXd& q, double t, Eigen::MatrixXd& jacobian);
 
-  /// Generalized force on the right-hand side, F - G q + Q_c, from the last
-  /// call of velocity() (for power-balance diagnostics).
-  const Eigen::VectorXd& last_generalized_force() const { return rhs_; }
-  const Eigen::VectorXd& last_fluid_force() const { return fluid_force_; }
-  Eigen::MatrixXd last_resistance_matrix() const;
-
-  long evaluations() const { return evaluations_; }
+  /// The generalized fluid force F of the last call of velocity() (for
+  /// power-balance diagnostics).
+  const Eigen::VectorXd& last_fluid_force() const { return workspace_->fluid_force(); }
+  Eigen::MatrixXd last_resistance_matrix() const { return workspace_->resistance_matrix(); }
 
  private:
   std::shared_ptr<const FibreModel> model_;
   FlowPtr flow_;
-  /// x = M^{-1} b with the factorisation of the last velocity() call.
-  void solve(const Eigen::VectorXd& b, Eigen::VectorXd& x);
-  void solve_columns(const Eigen::MatrixXd& b, Eigen::MatrixXd& x) const;
-  void solve_one(const double* b, double* x) const;  // b and x may not alias
+  std::unique_ptr<FibreWorkspace> workspace_;
 
   std::vector<std::shared_ptr<const GeneralizedForceSource>> force_sources_;
   std::shared_ptr<const VelocityConstraint> constraint_;
-  Eigen::Matrix3d schur_inverse_;  // S^{-1} of the last velocity() call
-  AssemblyWorkspace workspace_;
-  BodyFrameSystem body_;
-  Eigen::VectorXd fluid_force_;
-  Eigen::VectorXd rhs_;
+  Eigen::VectorXd rhs_;  // F - dE/dq + Q of the last velocity() call
   // The state of the last velocity() call, whose factorisation is held.
   Eigen::VectorXd last_q_, last_qdot_;
   double last_t_ = 0.0;
   bool have_last_ = false;
   Eigen::MatrixXd residual_jacobian_;  // B, n x n
-  long evaluations_ = 0;
 };
 
-/// FibreDynamics as an OdeSystem in scaled variables y = q / scale with
-/// scale = (L, L, 1, L, ..., L): positions and amplitudes in fibre lengths,
-/// the angle in radians, so one pair of tolerances fits every component.
+/// FibreDynamics as an OdeSystem in scaled variables y = q / scale with the
+/// model's state_scale(): lengths in fibre lengths, angles in radians, so
+/// one pair of tolerances fits every component.
 class FibreOdeSystem final : public OdeSystem {
  public:
   explicit FibreOdeSystem(FibreDynamics& dynamics);

@@ -1,19 +1,26 @@
-// The curved flexible fibre: kinematics, resistive fluid force, elastic
-// energy and the inertialess equations of motion (model.md sections 1-5,
-// derivation notes in docs/model-notes.md).
+// What the dynamics, contact, screening and output code need of a fibre
+// model, whichever it is (docs/architecture.md#fibre-models):
 //
-// Generalized coordinates q = (X, Y, phi, eta_1..eta_m), n = 3 + m:
-// midpoint (X, Y) of the undeflected arc (m), its rotation phi (rad), and
-// the amplitudes eta_i (m) of the radial deflection
-//   u(s) = sum_i eta_i sin(i pi (s + L/2) / L).
-// A point of the fibre is R(s) = (X, Y) + Rot(phi) [rho(s) + u(s) nu(s)].
+//  - ModalArcModel (modal_arc_model.hpp): a circular arc with small radial
+//    deflections in sine modes, q = (X, Y, phi, eta_1..eta_m);
+//  - RodModel (rod_model.hpp): a geometrically exact inextensible rod of N
+//    straight segments, any rest shape, q = (X, Y, theta_1..theta_N).
+//
+// In both, (X, Y) is the point at arc length s = 0 (the middle of the fibre
+// along its length) of the rest shape's placement, s runs over [-L/2, L/2],
+// and the equations of motion are M(q) qdot = F(q, t) - dE/dq + Q with M the
+// resistance matrix of local resistive-force theory, F the generalized
+// fluid force, E the bending energy and Q any further generalized force
+// (contact). A model is immutable and shared between threads; each thread
+// evaluates through its own FibreWorkspace.
 #pragma once
 
-#include <Eigen/Cholesky>
 #include <Eigen/Core>
+#include <memory>
+#include <string>
+#include <vector>
 
 #include "fibreflow/flow/flow.hpp"
-#include "fibreflow/geometry/rest_shape.hpp"
 
 namespace fibreflow {
 
@@ -30,160 +37,105 @@ ResistanceCoefficients cox_coefficients(double viscosity, double length, double 
 /// k_n = 4 pi mu / (ln(2L/d) + 1/2), k_t = 2 pi mu / (ln(2L/d) - 1/2).
 ResistanceCoefficients local_sbt_coefficients(double viscosity, double length, double diameter);
 
-struct FibreProperties {
-  CircularArc rest_shape;          // length L (m) and curvature kappa (1/m)
-  double diameter = 0.0;           // d (m)
-  double bending_stiffness = 0.0;  // EI (N m^2)
-  int modes = 0;                   // m >= 0 deflection modes (0: rigid)
+/// Scratch storage and the factorised equations of one state, for one
+/// thread. assemble() first; the other calls refer to its state.
+class FibreWorkspace {
+ public:
+  virtual ~FibreWorkspace() = default;
+  /// Assembles M(q), F(q, t) and dE/dq at q and factors M. Throws
+  /// NumericalFailure when M is not positive definite.
+  virtual void assemble(const Eigen::VectorXd& q, double t, const FlowField& flow) = 0;
+  /// Generalized fluid force F (N, N m for angles), n.
+  virtual const Eigen::VectorXd& fluid_force() const = 0;
+  /// Generalized elastic force dE/dq, n.
+  virtual const Eigen::VectorXd& elastic_force() const = 0;
+  /// x = M^{-1} b (n each; b and x may not alias).
+  virtual void solve(const double* b, double* x) const = 0;
+  /// B = d/dq [F(q, t) - M(q) qdot - dE/dq] at fixed qdot (n x n), at the
+  /// assembled q and t: the velocity's Jacobian is M^{-1} B. Needs grad U
+  /// (FlowField::samples).
+  virtual void residual_jacobian(const Eigen::VectorXd& q, const Eigen::VectorXd& qdot, double t,
+                                 const FlowField& flow, Eigen::MatrixXd& B) = 0;
+  /// M at the assembled state (n x n), for diagnostics and tests.
+  virtual Eigen::MatrixXd resistance_matrix() const = 0;
 };
 
-/// Rigid placement (X, Y, phi) from the thesis's centre-of-curvature form
-/// R = R0 + (r + u)(cos(alpha + theta), sin(alpha + theta)), alpha in [0, alpha0]:
-/// X = R0 + r (cos(theta + alpha0/2), sin(theta + alpha0/2)), phi = theta + alpha0/2 + pi/2.
-/// Throws std::invalid_argument for a straight fibre (no centre of curvature).
-Eigen::Vector3d placement_from_centre_of_curvature(const CircularArc& shape, const Vec2& centre,
-                                                   double theta);
-
-/// Scratch storage for one assembly; one per thread of evaluation.
-struct AssemblyWorkspace {
-  Eigen::VectorXd deflection;   // u(s_k), N
-  Eigen::Matrix2Xd points;      // R(s_k), 2 x N
-  Eigen::Matrix2Xd velocities;  // U(R(s_k), t), 2 x N
-  // For residual_jacobian:
-  Eigen::VectorXd deflection_rate;  // udot(s_k), N
-  Eigen::Matrix4Xd gradients;       // grad U(R(s_k), t), 4 x N
-  Eigen::MatrixXd node_data;        // N x 8: arm, U and grad U at unit stride
-  Eigen::MatrixXd node_terms;       // N x 7: per-node weights of the modal blocks
-};
-
-/// The equations of motion M qdot = F - G q in the body frame (rotated by
-/// -phi: x_body = T^T x with T = diag(Rot(phi), 1, I)), where the coupling
-/// and modal blocks of M are constant (FibreModel::coupling_body,
-/// modal_block) and only the rigid block and F change with q.
-struct BodyFrameSystem {
-  double cos_phi = 1.0;
-  double sin_phi = 0.0;
-  Eigen::Matrix3d rigid = Eigen::Matrix3d::Zero();  // rigid block of M_body
-  Eigen::VectorXd force;                            // F_body, n
-};
-
-/// Composite Gauss-Legendre rule along the fibre (docs/numerics.md).
-struct QuadratureSpec {
-  int points = 32;  // total number of nodes, a multiple of `panels`
-  int panels = 2;   // equal panels; 2 puts a panel boundary at the midpoint
+/// The fibre's points at fixed arc lengths, with whatever the model can
+/// tabulate once (contact and screening evaluate many points per step).
+class PointSampler {
+ public:
+  virtual ~PointSampler() = default;
+  /// R(s_k) as the columns of `out` (m).
+  virtual void points(const Eigen::VectorXd& q, Eigen::Matrix2Xd& out) const = 0;
 };
 
 class FibreModel {
  public:
-  /// Throws std::invalid_argument for non-physical properties.
-  FibreModel(FibreProperties properties, ResistanceCoefficients resistance,
-             QuadratureSpec quadrature);
+  virtual ~FibreModel() = default;
 
-  /// Default rule for m modes: 2 panels (split at the midpoint) with
-  /// max(32, 4 m + 16) points in all (docs/convergence.md shows the
-  /// deflection converged there).
-  static QuadratureSpec default_quadrature(int modes);
+  /// "modal" or "rod" (the case file's [fibre] model).
+  virtual std::string kind() const = 0;
+  virtual int dof() const = 0;
+  virtual double length() const = 0;
+  virtual double diameter() const = 0;
+  virtual const ResistanceCoefficients& resistance() const = 0;
+  /// The size of each coordinate for the integrator's tolerances: L for
+  /// lengths, 1 for angles.
+  virtual Eigen::VectorXd state_scale() const = 0;
+  /// Column names of the state's components with their units.
+  virtual std::vector<std::string> state_names() const = 0;
 
-  int modes() const { return properties_.modes; }
-  int dof() const { return 3 + properties_.modes; }
-  int quadrature_points() const { return static_cast<int>(weights_.size()); }
-  const QuadratureSpec& quadrature() const { return quadrature_; }
-  const FibreProperties& properties() const { return properties_; }
-  double length() const { return properties_.rest_shape.length(); }
-  const ResistanceCoefficients& resistance() const { return resistance_; }
-  /// K_i = EI (L/2) ((i pi / L)^2 - kappa^2)^2 (N/m), size m.
-  const Eigen::VectorXd& modal_stiffness() const { return modal_stiffness_; }
+  // ---- placement ------------------------------------------------------
+  /// The undeflected fibre placed at (X, Y, phi): its point s = 0 at
+  /// (X, Y), the rest shape rotated by phi from its body frame (for an arc:
+  /// tangent at s = 0 along +x, centre of curvature on +y).
+  virtual Eigen::VectorXd rest_state(const Eigen::Vector3d& placement) const = 0;
+  /// (X, Y, phi) of a state: the placement whose rest_state it deflects.
+  virtual Eigen::Vector3d placement(const Eigen::VectorXd& q) const = 0;
+  /// q moved rigidly to `placement`, its deflection kept.
+  virtual Eigen::VectorXd placed(const Eigen::VectorXd& q,
+                                 const Eigen::Vector3d& placement) const = 0;
 
-  // ---- configuration geometry -------------------------------------------
-  /// sin(i pi (s + L/2) / L), i = 1..m.
-  Eigen::VectorXd mode_shapes(double s) const;
-  /// u(s) = sum_i eta_i sin(i pi (s + L/2)/L) (m).
-  double deflection(const Eigen::VectorXd& q, double s) const;
-  /// u(0): deflection of the midpoint relative to the ends' rest line (m).
-  double midpoint_deflection(const Eigen::VectorXd& q) const;
-  /// R(s) (m).
-  Vec2 point(const Eigen::VectorXd& q, double s) const;
-  /// Unit normal n(s) = Rot(phi) nu(s) of the undeflected arc.
-  Vec2 normal(const Eigen::VectorXd& q, double s) const;
+  // ---- geometry -------------------------------------------------------
+  /// R(s) (m), s in [-L/2, L/2].
+  virtual Vec2 point(const Eigen::VectorXd& q, double s) const = 0;
+  virtual std::unique_ptr<PointSampler> make_sampler(const Eigen::VectorXd& arc_lengths) const = 0;
   /// Length-weighted centroid (1/L) int R ds (m).
-  Vec2 centroid(const Eigen::VectorXd& q) const;
-  /// Direction of the end-to-end vector R(L/2) - R(-L/2) (rad, in (-pi, pi]).
+  virtual Vec2 centroid(const Eigen::VectorXd& q) const = 0;
+  /// Deflection at s: the displacement of R(s) from the rest shape laid on
+  /// the same chord (the ends' midpoint and direction), along the rest
+  /// shape's normal nu (away from its centre of curvature). For the modal
+  /// model this is its u(s).
+  virtual double deflection(const Eigen::VectorXd& q, double s) const;
+  double midpoint_deflection(const Eigen::VectorXd& q) const { return deflection(q, 0.0); }
+  /// Direction of R(L/2) - R(-L/2) (rad, in (-pi, pi]).
   double chord_angle(const Eigen::VectorXd& q) const;
-  /// V = (1/2) sum_i K_i eta_i^2 (J).
-  double elastic_energy(const Eigen::VectorXd& q) const;
-  /// Generalized force of a point force P (N) applied at s: Q_i = J_i(s).P.
-  Eigen::VectorXd generalized_point_force(const Eigen::VectorXd& q, double s, const Vec2& P) const;
+  /// Bending energy E (J).
+  virtual double elastic_energy(const Eigen::VectorXd& q) const = 0;
+  /// Generalized force of a point force P (N) applied at s: Q = J(s)^T P.
+  virtual Eigen::VectorXd generalized_point_force(const Eigen::VectorXd& q, double s,
+                                                  const Vec2& P) const = 0;
+  /// max |deflection(s)| / L over `samples` points: how far the fibre has
+  /// left small deflection (the modal model's premise).
+  double deflection_over_length(const Eigen::VectorXd& q, int samples = 33) const;
 
-  // ---- equations of motion ----------------------------------------------
-  /// Resistance matrix M(q) (n x n, symmetric positive definite) and
-  /// generalized fluid force F(q, t) (n), model.md section 5.
-  void assemble(const Eigen::VectorXd& q, double t, const FlowField& flow,
-                AssemblyWorkspace& workspace, Eigen::MatrixXd& resistance_matrix,
-                Eigen::VectorXd& fluid_force) const;
-  /// The same in the body frame: what FibreDynamics solves.
-  void assemble_body(const Eigen::VectorXd& q, double t, const FlowField& flow,
-                     AssemblyWorkspace& workspace, BodyFrameSystem& system) const;
-  /// M (world frame) from its body-frame rigid block at angle phi.
-  Eigen::MatrixXd resistance_matrix(const BodyFrameSystem& system) const;
-  /// Constant pieces of M_body: the coupling C (3 x m), C D^{-1} (3 x m)
-  /// and C D^{-1} C^T (3 x 3), with D the modal block.
-  const Eigen::Matrix3Xd& coupling_body() const { return coupling_body_; }
-  const Eigen::Matrix3Xd& coupling_times_modal_inverse() const { return coupling_times_inverse_; }
-  const Eigen::Matrix3d& schur_offset() const { return schur_offset_; }
-  /// B = d/dq [F(q, t) - M(q) qdot - G q] at fixed qdot (n x n): with the
-  /// equations of motion M qdot = F - G q, the Jacobian of the velocity is
-  /// d qdot/dq = M^{-1} B. Needs grad U of the flow (FlowField::samples);
-  /// derivation in docs/model-notes.md.
-  void residual_jacobian(const Eigen::VectorXd& q, const Eigen::VectorXd& qdot, double t,
-                         const FlowField& flow, AssemblyWorkspace& workspace,
-                         Eigen::MatrixXd& B) const;
-  /// Inverse of the constant modal block k_n int sin_i sin_j ds (m x m,
-  /// symmetric positive definite), factored once at construction.
-  const Eigen::MatrixXd& modal_block_inverse() const { return modal_block_inverse_; }
-  /// Elastic generalized force G q (n): zero for the rigid coordinates.
-  Eigen::VectorXd elastic_force(const Eigen::VectorXd& q) const;
+  // ---- bounds for the contact watch -----------------------------------
+  /// A box (x0, x1, y0, y1) holding the whole centreline.
+  virtual Eigen::Vector4d bounding_box(const Eigen::VectorXd& q) const = 0;
+  /// An upper bound on max_s |R(s; b) - R(s; a)| (m).
+  virtual double displacement_bound(const Eigen::VectorXd& a, const Eigen::VectorXd& b) const = 0;
 
- private:
-  FibreProperties properties_;
-  ResistanceCoefficients resistance_;
-  QuadratureSpec quadrature_;
-  Eigen::VectorXd modal_stiffness_;
-  // Quadrature tables on the rest shape (body frame), N nodes.
-  Eigen::VectorXd nodes_;
-  Eigen::VectorXd weights_;
-  Eigen::Matrix2Xd rest_positions_;  // rho(s_k)
-  Eigen::Matrix2Xd rest_tangents_;   // tau(s_k)
-  Eigen::Matrix2Xd rest_normals_;    // nu(s_k)
-  Eigen::MatrixXd basis_;            // sin(i pi (s_k + L/2)/L), m x N
-  Eigen::MatrixXd modal_block_;      // k_n int sin_i sin_j ds, m x m (constant)
-  Eigen::MatrixXd modal_block_inverse_;
-  // The assembly in the body frame (docs/model-notes.md#body-frame-assembly):
-  // the rows a = J.n are constant there and b = J.t depends on u only
-  // through b_phi = perp(rho).tau + sigma u, sigma = perp(nu).tau, so M is
-  // a quadratic polynomial in eta with these constant coefficients.
-  Eigen::MatrixXd shapes_by_node_;           // basis_ transposed, N x m
-  Eigen::VectorXd rest_x_, rest_y_;          // rho(s_k) components, N
-  Eigen::VectorXd normal_x_, normal_y_;      // nu(s_k)
-  Eigen::VectorXd tangent_x_, tangent_y_;    // tau(s_k)
-  Eigen::VectorXd normal_weights_;           // k_n w_k
-  Eigen::VectorXd tangential_weights_;       // k_t w_k
-  Eigen::VectorXd normal_arm_;               // k_n w_k perp(rho).nu (the a_phi load weight)
-  Eigen::VectorXd tangential_arm_;           // k_t w_k perp(rho).tau
-  Eigen::VectorXd tangential_sigma_;         // k_t w_k sigma_k
-  Eigen::VectorXd frame_sign_;               // sigma_k = perp(nu).tau = +-1
-  Eigen::VectorXd frame_sign_weights_;       // sigma_k (k_n - k_t) w_k
-  Eigen::Matrix3d rigid_block_0_;            // M_rigid at eta = 0, body frame
-  Eigen::Matrix3Xd rigid_linear_;            // sum_k k_t w sigma S_i b0_k, 3 x m
-  Eigen::MatrixXd rigid_quadratic_;          // sum_k k_t w sigma^2 S_i S_j, m x m
-  Eigen::Matrix3Xd coupling_body_;           // sum_k k_n w a_k S_i, 3 x m (constant)
-  Eigen::Matrix3Xd coupling_times_inverse_;  // C D^{-1}
-  Eigen::Matrix3d schur_offset_;             // C D^{-1} C^T
+  virtual std::unique_ptr<FibreWorkspace> make_workspace() const = 0;
+
+ protected:
+  /// R(s) of the rest shape in its body frame (rest_state of (0, 0, 0)).
+  Vec2 rest_point(double s) const { return point(rest_state(Eigen::Vector3d::Zero()), s); }
+  /// Unit tangent dR/ds of the rest shape in its body frame.
+  virtual Vec2 rest_tangent(double s) const = 0;
 };
 
-/// The fibre at fixed arc lengths s_k, with the rest geometry and mode
-/// shapes there computed once: R(s_k) for a new q then costs one rotation
-/// and an m-term sum per point, no trigonometry (contact and screening
-/// evaluate many points per step).
+/// A model's points at fixed arc lengths (a thin, copyable handle on the
+/// model's PointSampler).
 class FibreSamples {
  public:
   FibreSamples(const FibreModel& model, Eigen::VectorXd arc_lengths);
@@ -191,15 +143,11 @@ class FibreSamples {
   FibreSamples(const FibreModel& model, int count);
   const Eigen::VectorXd& arc_lengths() const { return arc_lengths_; }
   Eigen::Index size() const { return arc_lengths_.size(); }
-  /// R(s_k), k = 0..size()-1, as the columns of `out` (m).
-  void points(const Eigen::VectorXd& q, Eigen::Matrix2Xd& out) const;
+  void points(const Eigen::VectorXd& q, Eigen::Matrix2Xd& out) const { sampler_->points(q, out); }
 
  private:
   Eigen::VectorXd arc_lengths_;
-  // Per-sample tables at unit stride (the loops over samples vectorise):
-  Eigen::VectorXd rest_x_, rest_y_;      // rho(s_k)
-  Eigen::VectorXd normal_x_, normal_y_;  // nu(s_k)
-  Eigen::MatrixXd shapes_;               // sin(i pi (s_k + L/2)/L), K x m
+  std::shared_ptr<const PointSampler> sampler_;
 };
 
 }  // namespace fibreflow

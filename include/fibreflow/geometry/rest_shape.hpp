@@ -1,7 +1,9 @@
-// Rest shape of the fibre: a circular arc (model.md section 1).
+// Rest shapes of the fibre: the circular arc of the modal model (model.md
+// section 1) and any planar shape for the rod model.
 #pragma once
 
 #include <Eigen/Core>
+#include <vector>
 
 namespace fibreflow {
 
@@ -35,5 +37,36 @@ class CircularArc {
   double length_;
   double curvature_;
 };
+
+}  // namespace fibreflow
+
+namespace fibreflow {
+
+/// A planar rest shape of any curvature, for the rod model: the rest
+/// tangent angle theta0(s) along the arc length, s in [-L/2, L/2].
+/// Given either as arcs and kinks or as a polyline.
+struct RestShapeSpec {
+  struct Arc {
+    double length = 0.0;     // m
+    double curvature = 0.0;  // 1/m, positive turning left (counter-clockwise)
+  };
+  struct Kink {
+    double arc_length = 0.0;  // s of the kink (m), measured from the middle
+    double angle = 0.0;       // concentrated turn of the tangent (rad), positive left
+  };
+  double length = 0.0;                    // L (m)
+  double curvature = 0.0;                 // uniform curvature when `arcs` is empty (1/m)
+  std::vector<Arc> arcs;                  // consecutive arcs from s = -L/2; their lengths sum to L
+  std::vector<Kink> kinks;                // in addition to the arcs' curvature
+  std::vector<Eigen::Vector2d> polyline;  // if given: the shape itself, scaled to length L
+};
+
+/// The rest tangent angles of `segments` equal straight segments of the
+/// shape (the directions of its chords between s_k and s_k + L/N: for an
+/// arc, its tangent at each segment's middle), less their mean, so that
+/// the body frame of a symmetric shape has its chord along +x; a kink turns
+/// the segments beyond the joint nearest to it. Throws
+/// std::invalid_argument for an inconsistent spec.
+Eigen::VectorXd segment_rest_angles(const RestShapeSpec& shape, int segments);
 
 }  // namespace fibreflow

@@ -12,7 +12,9 @@
 #include <vector>
 
 #include "fibreflow/fibre/fibre_model.hpp"
+#include "fibreflow/fibre/modal_arc_model.hpp"
 #include "fibreflow/flow/flow.hpp"
+#include "fibreflow/geometry/rest_shape.hpp"
 #include "fibreflow/geometry/walls.hpp"
 #include "fibreflow/integrate/integrator.hpp"
 #include "fibreflow/screen/slot_flow.hpp"
@@ -20,12 +22,16 @@
 namespace fibreflow {
 
 struct FibreSpec {
-  double length = 0.0;             // m
-  double diameter = 0.0;           // m
-  double bending_stiffness = 0.0;  // N m^2
-  double curvature = 0.0;          // 1/m (0: straight)
-  int modes = 3;
-  QuadratureSpec quadrature;
+  std::string model = "modal";            // "modal" (ModalArcModel) or "rod" (RodModel)
+  double length = 0.0;                    // m
+  double diameter = 0.0;                  // m
+  double bending_stiffness = 0.0;         // N m^2
+  double curvature = 0.0;                 // 1/m (0: straight)
+  int modes = 3;                          // modal
+  QuadratureSpec quadrature;              // modal
+  int segments = 32;                      // rod
+  RestShapeSpec rest_shape;               // rod: arcs, kinks or a traced polyline
+  std::filesystem::path rest_shape_file;  // rod: where the polyline came from
 };
 
 struct FluidSpec {
@@ -130,5 +136,7 @@ Walls make_walls(const CaseDescription& description, const FlowField& flow);
 std::shared_ptr<FibreModel> make_fibre_model(const CaseDescription& description);
 FlowPtr make_flow(const FlowSpec& spec);
 Eigen::VectorXd initial_state(const CaseDescription& description);
+/// The same for a model already made from the description.
+Eigen::VectorXd initial_state(const CaseDescription& description, const FibreModel& model);
 
 }  // namespace fibreflow

@@ -80,8 +80,10 @@ class OutputFolder {
 };
 
 /// time_series.csv: one row per output time. Columns (units in the names):
-/// time_s, X_m, Y_m, phi_rad, eta_<i>_m (i = 1..m), midpoint_deflection_m,
-/// centroid_x_m, centroid_y_m, orientation_rad, elastic_energy_J, step_size_s.
+/// time_s, the state (FibreModel::state_names: X_m, Y_m, phi_rad,
+/// eta_<i>_m for the modal model; X_m, Y_m, theta_<k>_rad for the rod),
+/// midpoint_deflection_m, centroid_x_m, centroid_y_m, orientation_rad,
+/// elastic_energy_J, step_size_s.
 class TimeSeriesWriter {
  public:
   TimeSeriesWriter(const std::filesystem::path& path, const FibreModel& model);
