@@ -13,6 +13,7 @@ add_executable(fibreflow_unit_tests
   test_contact.cpp
   test_population.cpp
   test_openfoam_sample.cpp
+  test_rod.cpp
 )
 target_link_libraries(fibreflow_unit_tests PRIVATE fibreflow::core GTest::gtest_main
                       fibreflow_warnings fibreflow_sanitizers)
