@@ -9,7 +9,9 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <numbers>
+#include <string>
 
 #include "fibreflow/dynamics/fibre_dynamics.hpp"
 #include "fibreflow/fibre/rod_model.hpp"
@@ -393,6 +395,112 @@ TEST(RodFrameInvariance, RotatedAndTranslatedCaseGivesRotatedAndTranslatedAnswer
     EXPECT_LT((a.tail(16).array() + beta - b.tail(16).array()).abs().maxCoeff(), 1e-8);
   }
   EXPECT_GT((original.states.back().head<2>() - q0.head<2>()).norm(), 1e-4);
+}
+
+}  // namespace
+}  // namespace fibreflow
+
+namespace fibreflow {
+namespace {
+
+// The static shape of a straight fibre along y, middle at the origin, in
+// the validation flow U = (U*(4|y|/L - 1), 0) at `load` times the thesis's
+// F_max: relaxed for 20 ms, 100 relaxation times of the first mode.
+double static_midpoint_deflection(std::shared_ptr<const FibreModel> model, double load) {
+  const double peak = load * testing::validation_peak_load / model->resistance().normal;
+  const auto flow = std::make_shared<ValidationFlow>(peak, 0.0, testing::validation_length);
+  const Eigen::VectorXd q0 = model->rest_state({0.0, 0.0, pi / 2});
+  const auto run = simulate(model, flow, q0, uniform_times(0.0, 0.02, 1), tight());
+  return model->midpoint_deflection(run.states.back());
+}
+
+TEST(RodSmallDeflection, AgreesWithTheConvergedModalModelToSecondOrder) {
+  // The modal model is linear here (its deflection is exactly proportional
+  // to the load); the rod is exact in geometry. Their relative difference
+  // D = c0 + c2 (load)^2 + ...: c0 the two discretizations' (below 3e-4 at
+  // m = 8, N = 64), c2 the geometric nonlinearity. Quadratic: the
+  // differences D(1) - D(1/2) and D(1/2) - D(1/4) stand in the ratio
+  // (1 - 1/4) / (1/4 - 1/16) = 4 (measured 3.7; asserted 3.5 to 5).
+  const auto modal = testing::make_model(testing::validation_length, 0.0, 8);
+  const auto rod = make_rod(testing::validation_length, 0.0, 64);
+  auto difference = [&](double load) {
+    return static_midpoint_deflection(rod, load) / static_midpoint_deflection(modal, load) - 1.0;
+  };
+  const double d1 = difference(1.0), d2 = difference(0.5), d4 = difference(0.25);
+  const double d40 = difference(0.025);
+  std::printf("rod / modal - 1: %.4g (load 1), %.4g (1/2), %.4g (1/4), %.4g (1/40)\n", d1, d2, d4,
+              d40);
+  EXPECT_LT(std::abs(d40), 3e-4);
+  EXPECT_GT(std::abs(d1), 0.03);  // 9 % of L: geometry matters
+  const double ratio = (d1 - d2) / (d2 - d4);
+  EXPECT_GT(ratio, 3.5);
+  EXPECT_LT(ratio, 5.0);
+}
+
+}  // namespace
+}  // namespace fibreflow
+
+namespace fibreflow {
+namespace {
+
+// The rod's steady shape in the validation flow against the static
+// elastica solved by SciPy's solve_bvp (tools/elastica_bvp.py, its numbers
+// in tests/data/elastica_validation_flow.csv): the free end relative to
+// the middle, and the steady drift velocity, at 1, 10 and 50 times the
+// thesis's load (end deflections 0.09, 0.34 and 0.41 L). Above a load
+// between 1 and 10 this symmetric steady state is unstable: a rounding-level
+// asymmetry grows and the fibre turns to lie along the flow (seen in the
+// runs, some ms after the shape has settled). So the rod's state compared
+// is the most nearly steady bent one its run passes through: of the outputs
+// (every 25 us over 5 ms) holding at least half the run's largest bending
+// energy, the one with the smallest spread of the segments' rates of turn.
+TEST(RodLargeDeflection, SteadyShapesMatchAnIndependentElasticaSolution) {
+  std::ifstream file(std::string(FIBREFLOW_TEST_DATA_DIR) + "/elastica_validation_flow.csv");
+  ASSERT_TRUE(file.good());
+  std::string line;
+  std::getline(file, line);
+  const double L = testing::validation_length;
+  while (std::getline(file, line)) {
+    double load = 0.0, end_x = 0.0, end_y = 0.0, velocity = 0.0;
+    ASSERT_EQ(std::sscanf(line.c_str(), "%lf,%lf,%lf,%lf", &load, &end_x, &end_y, &velocity), 4);
+    double previous = 0.0;
+    for (const int segments : {32, 64}) {
+      const auto rod = make_rod(L, 0.0, segments);
+      const double peak = load * testing::validation_peak_load / rod->resistance().normal;
+      const auto flow = std::make_shared<ValidationFlow>(peak, 0.0, L);
+      FibreDynamics dynamics(rod, flow);
+      const auto run = simulate(rod, flow, rod->rest_state({0.0, 0.0, pi / 2}),
+                                uniform_times(0.0, 0.005, 200), tight());
+      double calmest = HUGE_VAL, most_bent = 0.0;
+      for (const Eigen::VectorXd& state : run.states)
+        most_bent = std::max(most_bent, rod->elastic_energy(state));
+      Eigen::VectorXd q, qdot;
+      for (std::size_t k = 1; k < run.states.size(); ++k) {
+        if (rod->elastic_energy(run.states[k]) < 0.5 * most_bent) continue;
+        Eigen::VectorXd rate;
+        dynamics.velocity(run.states[k], run.times[k], rate);
+        const Eigen::ArrayXd turning = rate.tail(segments).array();
+        const double spread = (turning - turning.mean()).abs().maxCoeff();
+        if (spread < calmest) {
+          calmest = spread;
+          q = run.states[k];
+          qdot = rate;
+        }
+      }
+      const Vec2 end = rod->point(q, 0.5 * L) - rod->point(q, 0.0);
+      const double error = (end - Vec2(end_x, end_y)).norm();
+      std::printf("load %g, N = %d: end off by %.3g L, drift %.6g m/s (BVP %.6g)\n", load, segments,
+                  error / L, qdot(0), velocity);
+      if (segments == 64) {
+        // The segments' O(h^2) error: below 2e-4 L at N = 64 and falling
+        // about 4 times per doubling of N.
+        EXPECT_LT(error, 2e-4 * L) << "load " << load;
+        EXPECT_GT(previous / error, 3.0) << "load " << load;
+        EXPECT_NEAR(qdot(0), velocity, 1e-3 * std::abs(velocity)) << "load " << load;
+      }
+      previous = error;
+    }
+  }
 }
 
 }  // namespace
