@@ -15,17 +15,17 @@
 #include <string>
 #include <vector>
 
-#include "fibreflow/io/case_file.hpp"
 #include "fibreflow/base/errors.hpp"
 #include "fibreflow/base/interrupt.hpp"
-#include "fibreflow/io/output.hpp"
 #include "fibreflow/base/parallel.hpp"
+#include "fibreflow/driver/simulation.hpp"
+#include "fibreflow/geometry/walls.hpp"
+#include "fibreflow/io/case_file.hpp"
+#include "fibreflow/io/output.hpp"
 #include "fibreflow/screen/population.hpp"
 #include "fibreflow/screen/screening.hpp"
-#include "fibreflow/driver/simulation.hpp"
 #include "fibreflow/screen/sweep.hpp"
 #include "fibreflow/version.hpp"
-#include "fibreflow/geometry/walls.hpp"
 
 namespace fs = std::filesystem;
 using fibreflow::ExitStatus;
@@ -149,6 +149,7 @@ int hfcrit_command(const std::string& case_path, std::optional<double> low_given
   };
   save();
   int number = 0;
+  double most_deflected = 0.0, most_deflected_time = 0.0;
   fibreflow::CriticalHeight result;
   try {
     result = fibreflow::find_critical_height(
@@ -161,7 +162,12 @@ int hfcrit_command(const std::string& case_path, std::optional<double> low_given
                                     {"outcome", fibreflow::to_string(t.outcome)},
                                     {"time_s", t.time},
                                     {"wall", t.wall},
-                                    {"rhs_evaluations", t.rhs_evaluations}});
+                                    {"rhs_evaluations", t.rhs_evaluations},
+                                    {"max_deflection_over_length", t.max_deflection_over_length}});
+          if (t.max_deflection_over_length > most_deflected) {
+            most_deflected = t.max_deflection_over_length;
+            most_deflected_time = t.time;
+          }
           save();
         },
         rule, flow);
@@ -178,6 +184,9 @@ int hfcrit_command(const std::string& case_path, std::optional<double> low_given
   }
   fmt::print("fibreflow: H_fcrit = {:.6f} mm (enters at {:.9g} m, passes at {:.9g} m)\n",
              result.critical_height * 1e3, result.critical_height, result.lowest_passing);
+  if (description.fibre.model == "modal" && most_deflected > fibreflow::small_deflection_limit)
+    fibreflow::warn("hfcrit: a trial's " +
+                    fibreflow::small_deflection_warning(most_deflected, most_deflected_time));
   json["status"] = "completed";
   json["critical_height_m"] = result.critical_height;
   json["lowest_passing_height_m"] = result.lowest_passing;

@@ -55,6 +55,7 @@ class OutputObserver final : public IntegrationObserver {
     }
     last_time_ = t;
     last_state_ = q;
+    watch_deflection(t, q);
     output_seconds_ += std::chrono::duration<double>(Clock::now() - started).count();
   }
 
@@ -76,6 +77,9 @@ class OutputObserver final : public IntegrationObserver {
     }
   }
 
+  /// The largest max |deflection| / L seen at the outputs, and when.
+  double largest_deflection() const { return largest_deflection_; }
+  double largest_deflection_time() const { return largest_deflection_time_; }
   double last_time() const { return last_time_; }
   /// The end of the last accepted step (s): how far the run got.
   double last_step_time() const { return last_step_time_; }
@@ -97,6 +101,20 @@ class OutputObserver final : public IntegrationObserver {
   double output_seconds_ = 0.0;
   Eigen::VectorXd last_state_;
   Clock::time_point last_progress_;
+  double largest_deflection_ = 0.0, largest_deflection_time_ = 0.0;
+  bool warned_ = false;
+
+  void watch_deflection(double t, const Eigen::VectorXd& q) {
+    const double deflection = system_.model().deflection_over_length(q);
+    if (deflection > largest_deflection_) {
+      largest_deflection_ = deflection;
+      largest_deflection_time_ = t;
+    }
+    if (!warned_ && deflection > small_deflection_limit && system_.model().kind() == "modal") {
+      warned_ = true;
+      warn(small_deflection_warning(deflection, t));
+    }
+  }
 };
 
 std::vector<double> merged_times(const OutputSpec& output) {
@@ -246,6 +264,8 @@ RunReport run_case(const CaseDescription& c, const fs::path& folder, const RunOp
     } catch (const OutputError&) {
       // Reported by the write that failed first; the .vtp files are there.
     }
+    summary["largest_deflection"] = {{"over_length", observer.largest_deflection()},
+                                     {"time_s", observer.largest_deflection_time()}};
     summary["time_series_rows"] = series.rows();
     summary["shapes_written"] = shapes.shapes();
     if (observer.last_state().size() > 0)

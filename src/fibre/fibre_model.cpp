@@ -1,5 +1,7 @@
 #include "fibreflow/fibre/fibre_model.hpp"
 
+#include <fmt/format.h>
+
 #include <cmath>
 #include <numbers>
 #include <stdexcept>
@@ -27,6 +29,14 @@ ResistanceCoefficients local_sbt_coefficients(double viscosity, double length, d
   const double log_aspect = std::log(2.0 * length / diameter);
   return {4.0 * std::numbers::pi * viscosity / (log_aspect + 0.5),
           2.0 * std::numbers::pi * viscosity / (log_aspect - 0.5)};
+}
+
+std::string small_deflection_warning(double deflection_over_length, double time) {
+  return fmt::format(
+      "the fibre's deflection reached {:.3g} L at t = {:.6g} s, past the modal model's small "
+      "deflection ({:g} L): its results are doubtful there; run the case with [fibre] model = "
+      "\"rod\" (geometrically exact)",
+      deflection_over_length, time, small_deflection_limit);
 }
 
 double FibreModel::chord_angle(const Eigen::VectorXd& q) const {

@@ -531,7 +531,7 @@ std::string Population::run_fibre(long index) const {
       rhs = trial.rhs_evaluations;
       deflection = trial.max_deflection_over_length;
       if (trial.outcome == ContactOutcome::out_of_time) warnings = "undecided-at-end-time";
-      if (deflection > 0.1)
+      if (deflection > small_deflection_limit && c.fibre.model == "modal")
         warnings += std::string(warnings.empty() ? "" : ";") + "large-deflection";
     } catch (const NumericalFailure& failure) {
       // One fibre's failure is its outcome, not the population's end.

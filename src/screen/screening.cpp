@@ -239,14 +239,7 @@ TrialResult run_screening_trial(const CaseDescription& c, FlowPtr flow, Walls wa
     result.height =
         reference_height(*model, start_state, screen->entrance_y, c.contact.height_reference);
   IntegrationStats stats;
-  auto max_deflection = [&]() {
-    const Eigen::VectorXd q = system.to_physical(y);
-    double largest = 0.0;
-    for (int k = 0; k <= 32; ++k)
-      largest =
-          std::max(largest, std::abs(model->deflection(q, model->length() * (k / 32.0 - 0.5))));
-    return largest / model->length();
-  };
+  auto max_deflection = [&]() { return model->deflection_over_length(system.to_physical(y), 33); };
   if (rule == "continued") {
     // Contact switching at a corner can make the steps collapse: a trial
     // that needs more than 100 000 steps is called stalled (not entered).

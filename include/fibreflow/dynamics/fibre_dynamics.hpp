@@ -86,6 +86,7 @@ class FibreOdeSystem final : public OdeSystem {
   void rhs(const double* y, double t, double* dydt) override;
   bool jacobian(const double* y, double t, double* dfdy) override;
   bool is_autonomous() const override { return dynamics_.flow().is_steady(); }
+  const FibreModel& model() const { return dynamics_.model(); }
   std::vector<double> physical_state(const double* y) const override;
 
   std::vector<double> to_scaled(const Eigen::VectorXd& q) const;

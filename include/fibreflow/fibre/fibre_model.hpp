@@ -69,6 +69,16 @@ class PointSampler {
   virtual void points(const Eigen::VectorXd& q, Eigen::Matrix2Xd& out) const = 0;
 };
 
+/// Beyond this max |deflection| / L the modal model's small-deflection
+/// premise fails (its drag directions and arc length are those of the
+/// undeflected arc; docs/rod-model.md shows the difference growing like the
+/// square of the deflection, 4.5 % of the deflection at 0.09 L): runs warn
+/// and name the rod model.
+inline constexpr double small_deflection_limit = 0.1;
+
+/// The warning for a modal run past small_deflection_limit.
+std::string small_deflection_warning(double deflection_over_length, double time);
+
 class FibreModel {
  public:
   virtual ~FibreModel() = default;
