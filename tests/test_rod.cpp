@@ -241,6 +241,86 @@ TEST(RodBuckling, LessTangentialDragNeedsMoreCompressionToBuckle) {
   EXPECT_LT(whole, extension_threshold(0.5, 0, 100.0, 200.0));
 }
 
+// Bending eigenvalues of a straight rod at angle `angle` through the
+// origin (as bending_rates, for any orientation).
+std::vector<double> bending_rates_at(const RodModel& rod, FlowPtr flow, double angle) {
+  FibreDynamics dynamics(std::shared_ptr<const RodModel>(&rod, [](const RodModel*) {}), flow);
+  const Eigen::VectorXd q = rod.rest_state({0.0, 0.0, angle});
+  Eigen::MatrixXd jacobian;
+  dynamics.velocity_jacobian(q, 0.0, jacobian);
+  const Eigen::EigenSolver<Eigen::MatrixXd> solver(jacobian);
+  std::vector<double> rates;
+  for (int i = 0; i < rod.dof(); ++i) {
+    const Eigen::VectorXd angles = solver.eigenvectors().col(i).real().tail(rod.segments());
+    const double bend = (angles.array() - angles.mean()).matrix().norm();
+    if (bend > 1e-6 * solver.eigenvectors().col(i).real().norm())
+      rates.push_back(solver.eigenvalues()(i).real());
+  }
+  std::sort(rates.rbegin(), rates.rend());
+  return rates;
+}
+
+TEST(RodShear, StraightFibreOnTheCompressionalAxisBucklesAtTwiceTheExtensionalThreshold) {
+  // Simple shear U = (G y, 0) is rotation plus planar extension at rate
+  // G/2 with its compressional axis at 135 degrees: a straight fibre there
+  // is, at that instant, the fibre of RodBuckling with rate G/2. Its first
+  // bending mode turns unstable at eta = k_n G L^4 / EI = 2 x 153.2 = 306.4,
+  // Becker and Shelley's threshold (theirs with a nonlocal operator; with
+  // local drag and k_t/k_n = 1/2 it is this): within 1 %.
+  const double L = 3e-3, EI = 1e-11, kn = 1e-2;
+  const auto rod = make_rod(L, 0.0, 64, EI, {kn, 0.5 * kn});
+  auto growth = [&](double eta) {
+    const double rate = eta * EI / (kn * std::pow(L, 4));
+    return bending_rates_at(*rod, std::make_shared<SimpleShearFlow>(rate, 0.0), 0.75 * pi)[0];
+  };
+  double low = 200.0, high = 400.0;
+  ASSERT_LT(growth(low), 0.0);
+  ASSERT_GT(growth(high), 0.0);
+  while (high - low > 1e-3 * low) {
+    const double mid = 0.5 * (low + high);
+    (growth(mid) > 0.0 ? high : low) = mid;
+  }
+  std::printf("shear: eta_c = %.2f\n", 0.5 * (low + high));
+  EXPECT_NEAR(0.5 * (low + high), 306.4, 3.064);
+}
+
+// Largest bending energy over a passage through the compressional quadrant,
+// relative to its start: a straight kraft-like fibre at 170 degrees with a
+// small bend in its first (symmetric) mode, in shear at `eta`, for the time
+// a rigid fibre takes to turn from 170 to 10 degrees.
+double shear_amplification(double eta) {
+  const double L = 3e-3, EI = 1e-11, kn = 1e-2;
+  const auto rod = make_rod(L, 0.0, 32, EI, {kn, 0.5 * kn});
+  const double rate = eta * EI / (kn * std::pow(L, 4));
+  const auto flow = std::make_shared<SimpleShearFlow>(rate, 0.0);
+  Eigen::VectorXd q = rod->rest_state({0.0, 0.0, 170.0 * pi / 180.0});
+  for (int k = 0; k < rod->segments(); ++k) {
+    const double s = -0.5 * L + (k + 0.5) * rod->segment_length();
+    q(2 + k) += 1e-4 * std::sin(2.0 * pi * s / L);  // w ~ cos: symmetric
+  }
+  // cot(phi) = cot(phi0) + G t for a rigid fibre.
+  const double duration =
+      (1.0 / std::tan(10.0 * pi / 180.0) - 1.0 / std::tan(170.0 * pi / 180.0)) / rate;
+  const auto run = simulate(rod, flow, q, uniform_times(0.0, duration, 400), tight());
+  const double start = rod->elastic_energy(q);
+  double largest = 0.0;
+  for (const auto& state : run.states) largest = std::max(largest, rod->elastic_energy(state));
+  return largest / start;
+}
+
+TEST(RodShear, NoBendingGrowthBelowTheThresholdAndGrowthAbove) {
+  // Below eta_c the small bend only relaxes as the fibre turns through the
+  // compressional quadrant; above it the bend grows (measured: 3.6 x in
+  // energy at twice the threshold; transient, as the quadrant is
+  // passed in a finite time).
+  const double below = shear_amplification(0.8 * 306.4);
+  const double above = shear_amplification(2.0 * 306.4);
+  std::printf("shear: largest bending energy / initial: %.3g (0.8 eta_c), %.3g (2 eta_c)\n", below,
+              above);
+  EXPECT_LE(below, 1.0 + 1e-9);
+  EXPECT_GT(above, 2.0);
+}
+
 // ---- the rigid limit --------------------------------------------------------
 
 TEST(RodRigidLimit, StiffArcMovesAsTheModalModelsRigidArc) {

@@ -13,9 +13,10 @@
 #include <string>
 #include <vector>
 
-#include "fibreflow/flow/analytic_flows.hpp"
 #include "fibreflow/dynamics/fibre_dynamics.hpp"
 #include "fibreflow/fibre/modal_arc_model.hpp"
+#include "fibreflow/fibre/rod_model.hpp"
+#include "fibreflow/flow/analytic_flows.hpp"
 #include "fibreflow/integrate/integrator.hpp"
 
 namespace {
@@ -40,7 +41,7 @@ struct Result {
 Result deflection(int modes, QuadratureSpec quadrature, double end, IntegratorSettings settings) {
   FibreProperties properties{CircularArc::straight(length), diameter, stiffness, modes};
   auto model = std::make_shared<ModalArcModel>(properties, cox_coefficients(1e-3, length, diameter),
-                                            quadrature);
+                                               quadrature);
   FibreDynamics dynamics(
       model, std::make_shared<ValidationFlow>(peak_load / model->resistance().normal, 0.0, length));
   FibreOdeSystem system(dynamics);
@@ -52,11 +53,33 @@ Result deflection(int modes, QuadratureSpec quadrature, double end, IntegratorSe
   return {-model->midpoint_deflection(system.to_physical(last.state)), stats};
 }
 
+// The rod's free end relative to its middle in the validation flow at
+// `load` times F_max, relaxed for 2 ms (the shape has settled; at 10 times
+// the load the symmetric state later turns unstable, tests/test_rod.cpp).
+Eigen::Vector2d rod_end(int segments, double load, IntegratorSettings settings);
+
 IntegratorSettings tight() {
   IntegratorSettings settings;
   settings.relative_tolerance = 1e-12;
   settings.absolute_tolerance = 1e-14;
   return settings;
+}
+
+Eigen::Vector2d rod_end(int segments, double load, IntegratorSettings settings) {
+  RodProperties properties;
+  properties.rest_shape.length = length;
+  properties.diameter = diameter;
+  properties.bending_stiffness = stiffness;
+  properties.segments = segments;
+  auto rod = std::make_shared<RodModel>(properties, cox_coefficients(1e-3, length, diameter));
+  FibreDynamics dynamics(rod, std::make_shared<ValidationFlow>(
+                                  load * peak_load / rod->resistance().normal, 0.0, length));
+  FibreOdeSystem system(dynamics);
+  std::vector<double> y = system.to_scaled(rod->rest_state({0.0, 0.0, pi / 2}));
+  Last last;
+  integrate(system, y, 0.0, {0.002}, settings, last);
+  const Eigen::VectorXd q = system.to_physical(last.state);
+  return rod->point(q, 0.5 * length) - rod->point(q, 0.0);
 }
 
 int failures = 0;
@@ -143,7 +166,8 @@ int main(int argc, char** argv) {
                  "| --- | --- | --- | --- | --- |\n");
   IntegratorSettings best = tight();
   best.relative_tolerance = best.absolute_tolerance = 1e-13;
-  const double transient = deflection(3, ModalArcModel::default_quadrature(3), 1e-4, best).deflection;
+  const double transient =
+      deflection(3, ModalArcModel::default_quadrature(3), 1e-4, best).deflection;
   for (auto method : {IntegrationMethod::cash_karp54, IntegrationMethod::dopri5,
                       IntegrationMethod::rosenbrock4}) {
     double previous = 1.0;
@@ -162,6 +186,36 @@ int main(int argc, char** argv) {
           fmt::format("tolerance: {} error did not fall at {:g}", to_string(method), tolerance));
       previous = error;
     }
+  }
+
+  // 4. The rod model's segments.
+  fmt::format_to(out,
+                 "\n## Rod model: number of segments N\n\n"
+                 "The free end's position relative to the middle, at 1 and 10 times the load\n"
+                 "(end deflections 0.09 L and 0.34 L), against the static elastica solved by\n"
+                 "SciPy's solve_bvp (`tools/elastica_bvp.py`, residual 1e-9): error in units of\n"
+                 "L and the observed order between N/2 and N. Two Gauss points per straight\n"
+                 "segment: second order in h = L/N.\n\n"
+                 "| N | error at 1 x load (L) | order | error at 10 x load (L) | order |\n"
+                 "| --- | --- | --- | --- | --- |\n");
+  // tests/data/elastica_validation_flow.csv (tools/elastica_bvp.py).
+  const Eigen::Vector2d elastica_1(2.706925275924e-04, 1.470634170015e-03);
+  const Eigen::Vector2d elastica_10(1.011774900592e-03, 1.001767833709e-03);
+  double previous_1 = 0.0, previous_10 = 0.0;
+  for (int segments : {4, 8, 16, 32, 64, 128}) {
+    const double e1 = (rod_end(segments, 1.0, tight()) - elastica_1).norm() / length;
+    const double e10 = (rod_end(segments, 10.0, tight()) - elastica_10).norm() / length;
+    const std::string p1 = previous_1 > 0 ? fmt::format("{:.2f}", std::log2(previous_1 / e1)) : "";
+    const std::string p10 =
+        previous_10 > 0 ? fmt::format("{:.2f}", std::log2(previous_10 / e10)) : "";
+    fmt::format_to(out, "| {} | {:.3e} | {} | {:.3e} | {} |\n", segments, e1, p1, e10, p10);
+    if (segments >= 32 && segments <= 128) {
+      require(previous_1 / e1 > 3.0, fmt::format("rod: N = {} not second order at 1 x", segments));
+      require(previous_10 / e10 > 3.0,
+              fmt::format("rod: N = {} not second order at 10 x", segments));
+    }
+    previous_1 = e1;
+    previous_10 = e10;
   }
 
   if (argc > 1) {

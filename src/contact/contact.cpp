@@ -247,7 +247,8 @@ ContactConstraint::ContactConstraint(const FibreModel& model, Walls walls, doubl
       radius_(radius),
       band_(band),
       rate_(approach_rate),
-      samples_(model, samples) {}
+      polygonal_(model.polygonal()),
+      samples_(model, model.contact_samples(samples)) {}
 
 std::vector<ContactConstraint::Contact> ContactConstraint::contacts(
     const FibreModel& model, const Eigen::VectorXd& q) const {
@@ -281,6 +282,16 @@ std::vector<ContactConstraint::Contact> ContactConstraint::contacts(
     const double h = s[1] - s[0];
     for (int k = 0; k < count; ++k) {
       if (gap[k] >= band_) continue;
+      // A polygon's gap to a straight wall is smallest at joints: its local
+      // minima there, ties included (a fibre lying flat on a wall rests on
+      // all its joints, and a set chosen among equal gaps would flicker).
+      if (polygonal_) {
+        const double tie = 1e-9 * radius_;
+        const bool end = k == 0 || k + 1 == count;
+        if (!end && (gap[k - 1] < gap[k] - tie || gap[k + 1] < gap[k] - tie)) continue;
+        found.push_back({s[k], normal, gap[k]});
+        continue;
+      }
       // Local minima of the gap, and both ends: a fibre nearly flat on a
       // wall has its minimum at one end but must not pivot the other end
       // into the wall.
@@ -347,6 +358,69 @@ std::vector<ContactConstraint::Contact> ContactConstraint::contacts(
   return found;
 }
 
+namespace {
+
+// min 1/2 l.A l + b.l over l >= 0 (A symmetric positive semidefinite), by
+// the active-set method of Lawson and Hanson's NNLS carried over to a
+// quadratic: constraints are freed one at a time, most violated first, and
+// each free set's equality-constrained minimum is stepped toward until a
+// multiplier would turn negative. Finite and exact to rounding; false if a
+// free set's matrix is singular or the iterations run out.
+bool nonnegative_qp(const Eigen::MatrixXd& A, const Eigen::VectorXd& b, double tolerance,
+                    Eigen::VectorXd& lambda) {
+  const int n = static_cast<int>(b.size());
+  lambda.setZero(n);
+  std::vector<bool> free(n, false);
+  for (int outer = 0; outer < 3 * n + 10; ++outer) {
+    const Eigen::VectorXd w = A * lambda + b;
+    int most = -1;
+    for (int i = 0; i < n; ++i)
+      if (!free[i] && w(i) < -tolerance && (most < 0 || w(i) < w(most))) most = i;
+    if (most < 0) return true;
+    free[most] = true;
+    for (int inner = 0; inner < n + 1; ++inner) {
+      std::vector<int> members;
+      for (int i = 0; i < n; ++i)
+        if (free[i]) members.push_back(i);
+      const int m = static_cast<int>(members.size());
+      Eigen::MatrixXd As(m, m);
+      Eigen::VectorXd bs(m);
+      for (int i = 0; i < m; ++i) {
+        bs(i) = -b(members[i]);
+        for (int j = 0; j < m; ++j) As(i, j) = A(members[i], members[j]);
+      }
+      const Eigen::LDLT<Eigen::MatrixXd> factor(As);
+      if (factor.info() != Eigen::Success) return false;
+      const Eigen::VectorXd z = factor.solve(bs);
+      if (!z.allFinite() ||
+          (As * z - bs).cwiseAbs().maxCoeff() > 1e-8 * (bs.cwiseAbs().maxCoeff() + tolerance))
+        return false;
+      if ((z.array() > 0.0).all()) {
+        for (int i = 0; i < m; ++i) lambda(members[i]) = z(i);
+        break;
+      }
+      // Step from lambda toward z until the first free multiplier reaches 0.
+      double step = 1.0;
+      for (int i = 0; i < m; ++i)
+        if (z(i) <= 0.0) {
+          const double current = lambda(members[i]);
+          step = std::min(step, current / (current - z(i)));
+        }
+      for (int i = 0; i < m; ++i) {
+        double& value = lambda(members[i]);
+        value += step * (z(i) - value);
+        if (value <= 1e-15 * (std::abs(z(i)) + 1e-300) || (z(i) <= 0.0 && value <= 0.0)) {
+          value = 0.0;
+          free[members[i]] = false;
+        }
+      }
+    }
+  }
+  return false;
+}
+
+}  // namespace
+
 void ContactConstraint::apply(
     const FibreModel& model, const Eigen::VectorXd& q,
     const std::function<void(const Eigen::VectorXd&, Eigen::VectorXd&)>& solve,
@@ -368,7 +442,9 @@ void ContactConstraint::apply(
   // w = A lambda + b >= 0, lambda >= 0, lambda . w = 0. Few contacts: the
   // exact solution, by trying active sets smallest first (a smooth,
   // deterministic qdot; an iterative solver's residue would make the
-  // adaptive step chatter). Many: projected Gauss-Seidel.
+  // adaptive step chatter). Many (a polygon lying on a wall): the same
+  // exact solution by an active-set method (nonnegative_qp); projected
+  // Gauss-Seidel only if that fails.
   Eigen::VectorXd lambda = Eigen::VectorXd::Zero(nc);
   const double scale = b.cwiseAbs().maxCoeff() + 1e-300;
   bool solved = (b.array() >= 0.0).all();
@@ -402,6 +478,7 @@ void ContactConstraint::apply(
       }
     }
   }
+  if (!solved && nc > 10) solved = nonnegative_qp(A, b, 1e-12 * scale, lambda);
   for (int iteration = 0; !solved && iteration < 500; ++iteration) {
     double change = 0.0;
     for (int i = 0; i < nc; ++i) {

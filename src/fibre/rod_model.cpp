@@ -572,6 +572,10 @@ double RodModel::displacement_bound(const Eigen::VectorXd& a, const Eigen::Vecto
          h_ * std::max(turn.head(mid).sum(), turn.tail(segments_ - mid).sum());
 }
 
+Eigen::VectorXd RodModel::contact_samples(int) const {
+  return Eigen::VectorXd::LinSpaced(segments_ + 1, -0.5 * length_, 0.5 * length_);
+}
+
 Vec2 RodModel::rest_tangent(double s) const {
   const double angle = rest_angles_(locate(s).first);
   return {std::cos(angle), std::sin(angle)};

@@ -119,6 +119,7 @@ class ContactConstraint final : public VelocityConstraint {
  private:
   Walls walls_;
   double radius_, band_, rate_;
+  bool polygonal_;
   FibreSamples samples_;
 };
 

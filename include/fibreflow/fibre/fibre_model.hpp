@@ -129,6 +129,16 @@ class FibreModel {
   /// left small deflection (the modal model's premise).
   double deflection_over_length(const Eigen::VectorXd& q, int samples = 33) const;
 
+  /// Arc lengths where wall contact is looked for: `count` equally spaced
+  /// points on a smooth centreline (contacts are the gap's local minima
+  /// among them), or every joint of a polygonal one (a polygon touches a
+  /// straight wall at its joints).
+  virtual Eigen::VectorXd contact_samples(int count) const {
+    return Eigen::VectorXd::LinSpaced(count, -0.5 * length(), 0.5 * length());
+  }
+  /// True when the centreline is straight between contact_samples().
+  virtual bool polygonal() const { return false; }
+
   // ---- bounds for the contact watch -----------------------------------
   /// A box (x0, x1, y0, y1) holding the whole centreline.
   virtual Eigen::Vector4d bounding_box(const Eigen::VectorXd& q) const = 0;

@@ -64,6 +64,9 @@ class RodModel final : public FibreModel {
   /// |dX| + the larger of sum h |d theta_k| over either half.
   double displacement_bound(const Eigen::VectorXd& a, const Eigen::VectorXd& b) const override;
   std::unique_ptr<FibreWorkspace> make_workspace() const override;
+  /// The joints s_k = -L/2 + k h, k = 0..N (whatever `count`).
+  Eigen::VectorXd contact_samples(int count) const override;
+  bool polygonal() const override { return true; }
 
   int segments() const { return segments_; }
   double segment_length() const { return h_; }
