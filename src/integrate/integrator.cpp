@@ -15,7 +15,6 @@
 #include <functional>
 #include <limits>
 #include <stdexcept>
-#include <type_traits>
 #include <utility>
 
 #include "fibreflow/base/errors.hpp"
@@ -148,12 +147,6 @@ class CountingSystem {
   bool have_last_ = false;
 };
 
-/// Calls body(size) with the state size n as a compile-time constant for
-/// n = 3..12 (rigid to 9 modes) and as Eigen::Dynamic beyond: the
-/// Rosenbrock steppers' small vectors, their n x n matrix and its LU then
-/// have fixed sizes, and Eigen unrolls them (at n = 6 a solve with a
-/// fixed-size LU takes a fifth of the time of the same loops at a size
-/// known only at run time).
 /// The inverse of a small matrix by Gauss-Jordan elimination with partial
 /// pivoting (row operations on the matrix and on the identity). A zero
 /// pivot leaves infinities, which the callers' finiteness checks catch.
