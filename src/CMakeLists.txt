@@ -16,6 +16,7 @@ add_library(fibreflow_core
   fibre/rod_model.cpp
   dynamics/fibre_dynamics.cpp
   integrate/integrator.cpp
+  integrate/driver_common.cpp
   contact/contact.cpp
   screen/slot_flow.cpp
   screen/screening.cpp

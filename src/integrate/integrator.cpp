@@ -1,3 +1,7 @@
+// integrate() (integrator.hpp): the method's name, the choice of the
+// driver for its family (driver_common.hpp), and the drivers themselves:
+// Odeint's (cash-karp54, dopri5, rosenbrock4), the Rosenbrock methods on
+// Eigen (rodas4, ros4) and CVODE's (cvode-bdf).
 #include "fibreflow/integrate/integrator.hpp"
 
 #include <cvode/cvode.h>
@@ -12,16 +16,14 @@
 #include <boost/numeric/odeint.hpp>
 #include <cmath>
 #include <exception>
-#include <functional>
-#include <limits>
+#include <memory>
 #include <stdexcept>
+#include <string>
 #include <utility>
 
-#include "fibreflow/base/errors.hpp"
+#include "integrate/driver_common.hpp"
 
 namespace fibreflow {
-namespace odeint = boost::numeric::odeint;
-namespace ublas = boost::numeric::ublas;
 
 std::string to_string(IntegrationMethod method) {
   switch (method) {
@@ -54,98 +56,186 @@ IntegrationMethod integration_method_from_string(const std::string& name) {
                   name));
 }
 
+namespace detail {
 namespace {
 
-using State = std::vector<double>;
+// The Odeint methods (integrator.hpp): cash-karp54, dopri5 and rosenbrock4.
+// Boost 1.74's uBLAS, which rosenbrock4 uses, calls
+// std::allocator::construct, removed in C++20: this file is compiled as
+// C++17 (src/CMakeLists.txt), and what it includes must stay C++17-clean.
+
+namespace odeint = boost::numeric::odeint;
+namespace ublas = boost::numeric::ublas;
+
 using UState = ublas::vector<double>;
 using UMatrix = ublas::matrix<double>;
 
-/// Counts evaluations and remembers the last f(y, t), so the Jacobian taken
-/// right after f at the same point does not evaluate it again.
-class CountingSystem {
+class OdeintDriver final : public Driver {
  public:
-  explicit CountingSystem(OdeSystem& system)
-      : system_(system), n_(system.size()), last_y_(n_), last_f_(n_), shifted_(n_), f_shift_(n_) {}
+  explicit OdeintDriver(const Problem& problem)
+      : Driver(problem), jacobian_(static_cast<std::size_t>(counting_.size()) * counting_.size()) {
+    if (settings_.method == IntegrationMethod::rosenbrock4 && !system_.is_autonomous())
+      throw std::invalid_argument(
+          "integrate: rosenbrock4 (Odeint's RODAS4) is first order when f depends on t (one "
+          "time-derivative coefficient of Boost.Odeint's table has the wrong sign); use rodas4");
+  }
 
-  void rhs(const double* y, double t, double* dydt) {
-    system_.rhs(y, t, dydt);
-    ++stats.rhs_evaluations;
-    std::copy(y, y + n_, last_y_.begin());
-    std::copy(dydt, dydt + n_, last_f_.begin());
-    last_t_ = t;
-    have_last_ = true;
+ private:
+  void integrate_from(double dt) override {
+    try {
+      switch (settings_.method) {
+        case IntegrationMethod::cash_karp54:
+          run_cash_karp(dt);
+          break;
+        case IntegrationMethod::dopri5:
+          run_dopri5(dt);
+          break;
+        case IntegrationMethod::rosenbrock4:
+          run_rosenbrock4(dt);
+          break;
+        default:
+          throw std::logic_error("integrate: not an Odeint method");
+      }
+    } catch (const odeint::odeint_error& error) {
+      fail(fmt::format("step size control failed ({})", error.what()), failure_time_, y_);
+    }
+  }
+
+  auto explicit_system() {
+    return
+        [this](const State& x, State& dxdt, double t) { counting_.rhs(x.data(), t, dxdt.data()); };
   }
 
   /// Odeint's Jacobian call: J and df/dt at (y, t). f(y, t) comes from the
   /// last evaluation when that was at the same point (Odeint evaluates f
   /// just before), else it is evaluated.
   void jacobian(const UState& y, UMatrix& J, double t, UState& dfdt) {
-    const bool cached =
-        have_last_ && t == last_t_ && std::equal(last_y_.begin(), last_y_.end(), &y[0]);
-    State f0(n_);
-    if (cached) {
-      f0 = last_f_;
+    const int n = counting_.size();
+    State f0(n);
+    if (const double* cached = counting_.last_rhs_at(&y[0], t)) {
+      std::copy(cached, cached + n, f0.begin());
     } else {
-      rhs(&y[0], t, f0.data());
+      counting_.rhs(&y[0], t, f0.data());
     }
-    jacobian(&y[0], t, f0.data(), jacobian_.data());
-    for (int j = 0; j < n_; ++j)
-      for (int i = 0; i < n_; ++i) J(i, j) = jacobian_[i + n_ * j];
-    time_derivative(&y[0], t, f0.data(), &dfdt[0]);
+    counting_.jacobian(&y[0], t, f0.data(), jacobian_.data());
+    for (int j = 0; j < n; ++j)
+      for (int i = 0; i < n; ++i) J(i, j) = jacobian_[i + n * j];
+    counting_.time_derivative(&y[0], t, f0.data(), &dfdt[0]);
   }
 
-  /// J = df/dy at (y, t) (column-major), with f0 = f(y, t) given: the
-  /// system's own Jacobian, or forward differences with
-  /// h_j = sqrt(eps) max(|y_j|, 1) (the state is scaled to O(1), fibre
-  /// lengths, so 1 is its natural size).
-  void jacobian(const double* y, double t, const double* f0, double* J) {
-    ++stats.jacobian_evaluations;
-    if (system_.jacobian(y, t, J)) {
-      ++stats.analytic_jacobians;
-      return;
-    }
-    const double root_eps = std::sqrt(std::numeric_limits<double>::epsilon());
-    std::copy(y, y + n_, shifted_.begin());
-    for (int j = 0; j < n_; ++j) {
-      const double h = root_eps * std::max(std::abs(shifted_[j]), 1.0);
-      const double saved = shifted_[j];
-      shifted_[j] = saved + h;
-      const double actual_h = shifted_[j] - saved;
-      system_.rhs(shifted_.data(), t, f_shift_.data());
-      ++stats.rhs_evaluations;
-      for (int i = 0; i < n_; ++i) J[i + n_ * j] = (f_shift_[i] - f0[i]) / actual_h;
-      shifted_[j] = saved;
+  // Cash-Karp: controlled steps, shortened to land on each output time.
+  void run_cash_karp(double dt) {
+    auto stepper =
+        settings_.max_step > 0.0
+            ? odeint::make_controlled(settings_.absolute_tolerance, settings_.relative_tolerance,
+                                      settings_.max_step, odeint::runge_kutta_cash_karp54<State>())
+            : odeint::make_controlled(settings_.absolute_tolerance, settings_.relative_tolerance,
+                                      odeint::runge_kutta_cash_karp54<State>());
+    auto sys = explicit_system();
+    double t = t0_;
+    failure_time_ = t;
+    for (; outputs_remain(); ++next_) {
+      const double target = outputs_[next_];
+      while (t < target) {
+        const double remaining = target - t;
+        const bool clipped = dt >= remaining;
+        double h = clipped ? remaining : dt;
+        const double t_before = t;
+        const State y_before = y_;
+        const auto result = stepper.try_step(sys, y_, t, h);
+        if (result == odeint::success) {
+          if (clipped) t = target;  // land exactly, not one rounding off
+          dt = clipped ? std::max(h, dt) : h;
+          accepted(t, t - t_before, dt);
+          if (observer_.locates_events()) {
+            // Cubic Hermite interpolation from both ends' states and slopes
+            // (two extra right-hand sides per step, only when locating).
+            const int n = counting_.size();
+            State f0(n), f1(n);
+            counting_.rhs(y_before.data(), t_before, f0.data());
+            counting_.rhs(y_.data(), t, f1.data());
+            const State y_after = y_;
+            const double t_after = t;
+            auto dense = [=](double time, State& out) {
+              hermite(t_before, t_after, y_before, f0, y_after, f1, time, out);
+            };
+            if (event_in_step(t_before, t_after, dense, dt)) return;
+          }
+        } else {
+          dt = h;  // Odeint's shortened step
+          rejected(dt, t);
+        }
+      }
+      observer_.at_output(target, y_, dt);
     }
   }
 
-  /// df/dt at (y, t), with f0 = f(y, t) given, by a forward difference in
-  /// t of sqrt(eps) times the larger of |t| and the run's span (near t = 0
-  /// an increment relative to t alone would be lost in rounding); zero for
-  /// autonomous systems.
-  void time_derivative(const double* y, double t, const double* f0, double* dfdt) {
-    if (system_.is_autonomous()) {
-      std::fill(dfdt, dfdt + n_, 0.0);
-      return;
+  /// Odeint's dense-output steppers (dopri5, rosenbrock4, whose states are
+  /// of type Vector): one step at a time, each step's event search and
+  /// outputs from the stepper's interpolant; y_ is left at the end time,
+  /// not at the end of the last (overshooting) step.
+  template <class Vector, class Stepper, class System>
+  void dense_loop(Stepper& stepper, const System& sys, double dt) {
+    Vector start(y_.size()), scratch(y_.size());
+    std::copy(y_.begin(), y_.end(), start.begin());
+    stepper.initialize(start, t0_, dt);
+    auto dense = [&](double time, State& out) {
+      stepper.calc_state(time, scratch);
+      out.assign(scratch.begin(), scratch.end());
+    };
+    failure_time_ = t0_;
+    while (outputs_remain()) {
+      const double t_before = stepper.current_time();
+      stepper.do_step(sys);
+      const double t_now = stepper.current_time();
+      std::copy(stepper.current_state().begin(), stepper.current_state().end(), y_.begin());
+      accepted(t_now, t_now - t_before, stepper.current_time_step());
+      if (event_in_step(t_before, t_now, dense, stepper.current_time_step())) return;
+      deliver_outputs(t_now, dense, nullptr, stepper.current_time_step());
     }
-    const double ht =
-        std::sqrt(std::numeric_limits<double>::epsilon()) * std::max(std::abs(t), time_scale);
-    system_.rhs(y, t + ht, f_shift_.data());
-    ++stats.rhs_evaluations;
-    for (int i = 0; i < n_; ++i) dfdt[i] = (f_shift_[i] - f0[i]) / ht;
+    dense(t_end_, y_);
   }
 
-  int size() const { return n_; }
-  IntegrationStats stats;
-  double time_scale = 1.0;  // s: the span of the run
+  void run_dopri5(double dt) {
+    const double max_dt = settings_.max_step > 0.0 ? settings_.max_step : 0.0;
+    auto stepper =
+        odeint::make_dense_output(settings_.absolute_tolerance, settings_.relative_tolerance,
+                                  max_dt, odeint::runge_kutta_dopri5<State>());
+    const long evaluations_before = counting_.stats.rhs_evaluations;
+    dense_loop<State>(stepper, explicit_system(), dt);
+    // Each dopri5 attempt costs 6 new evaluations (FSAL) plus 1 to start.
+    const long attempts = (counting_.stats.rhs_evaluations - evaluations_before - 1) / 6;
+    counting_.stats.rejected_steps = std::max(0L, attempts - counting_.stats.accepted_steps);
+  }
 
- private:
-  OdeSystem& system_;
-  int n_;
-  State last_y_, last_f_, shifted_, f_shift_;
-  State jacobian_ = State(static_cast<std::size_t>(n_) * n_);  // column-major scratch
-  double last_t_ = 0.0;
-  bool have_last_ = false;
+  void run_rosenbrock4(double dt) {
+    const double max_dt = settings_.max_step > 0.0 ? settings_.max_step : 0.0;
+    auto stepper =
+        odeint::make_dense_output(settings_.absolute_tolerance, settings_.relative_tolerance,
+                                  max_dt, odeint::rosenbrock4<double>());
+    auto deriv = [this](const UState& x, UState& dxdt, double t) {
+      counting_.rhs(&x[0], t, &dxdt[0]);
+    };
+    auto jacobi = [this](const UState& x, UMatrix& J, double t, UState& dfdt) {
+      jacobian(x, J, t, dfdt);
+    };
+    dense_loop<UState>(stepper, std::make_pair(deriv, jacobi), dt);
+    // Each attempted step takes one Jacobian.
+    counting_.stats.rejected_steps =
+        std::max(0L, counting_.stats.jacobian_evaluations - counting_.stats.accepted_steps);
+  }
+
+  State jacobian_;  // column-major scratch
 };
+
+// The Rosenbrock methods on Eigen (integrator.hpp): rodas4 and ros4.
+//   W = I/(gamma h) - J,  Y_1 = y,  Y_i = y + sum_j a_ij g_j,
+//   W g_i = f(Y_i, t + alpha_i h) + d_i h f_t + sum_j c_ij g_j / h,
+// with the Jacobian J and f_t = df/dt taken once per step (a rejected
+// attempt retries with the same ones and a shorter h). Error: RMS norm of
+// error_i / (atol + rtol max(|y_i|, |y1_i|)), as in Hairer's codes, SciPy
+// and Odeint's Rosenbrock controller; step factor 0.9 err^(-1/4) within
+// [0.2, 6], at most 1 right after a rejection.
 
 /// The inverse of a small matrix by Gauss-Jordan elimination with partial
 /// pivoting (row operations on the matrix and on the identity). A zero
@@ -190,13 +280,13 @@ void invert_fixed(const double* w, double* inverse) {
   out = result;
 }
 
-/// Solves with the Rosenbrock matrix W, g <- W^{-1} g, six times per
-/// factorisation. For n = 3..12 (rigid to 9 modes) through the explicit
+/// Solves with the Rosenbrock matrix W, g <- W^{-1} g, once per stage of
+/// each attempt. For n = 3..12 (rigid to 9 modes) through the explicit
 /// inverse, by Gauss-Jordan at a compile-time size: the solves are then
 /// independent matrix-vector products instead of latency-bound
 /// substitutions (6 x 6: inverting and 6 products 226 ns, an LU and 6
 /// solves 467 ns). Beyond, through Eigen's LU. Only these two kernels are
-/// compiled per size; the steppers' vectors keep a run-time size (steppers
+/// compiled per size; the stepper's vectors keep a run-time size (steppers
 /// compiled per size cost minutes of sanitizer build for a few per cent).
 class RosenbrockSolver {
  public:
@@ -237,313 +327,17 @@ class RosenbrockSolver {
   void (*multiply_)(const double*, double*) = nullptr;
 };
 
-/// The cubic Hermite interpolant of a step [t0, t1] from both ends'
-/// states and slopes (order 3), at `time`, into `out`.
-template <class A, class B, class C, class D>
-void hermite(double t0, double t1, const A& y0, const B& f0, const C& y1, const D& f1, double time,
-             State& out) {
-  const double span = t1 - t0;
-  const double u = (time - t0) / span;
-  const double h00 = (1 + 2 * u) * (1 - u) * (1 - u), h10 = u * (1 - u) * (1 - u);
-  const double h01 = u * u * (3 - 2 * u), h11 = u * u * (u - 1);
-  const int n = static_cast<int>(y0.size());
-  out.resize(n);
-  for (int i = 0; i < n; ++i)
-    out[i] = h00 * y0[i] + h10 * span * f0[i] + h01 * y1[i] + h11 * span * f1[i];
-}
-
-/// A StepInterpolant over a callable state(t, y).
-class CallableInterpolant final : public StepInterpolant {
+class RosenbrockDriver final : public Driver {
  public:
-  CallableInterpolant(double t0, double t1, std::function<void(double, State&)> state)
-      : t0_(t0), t1_(t1), state_(std::move(state)) {}
-  double t_begin() const override { return t0_; }
-  double t_end() const override { return t1_; }
-  void state(double t, State& y) const override { state_(t, y); }
+  using Driver::Driver;
 
  private:
-  double t0_, t1_;
-  std::function<void(double, State&)> state_;
-};
-
-class Run {
- public:
-  Run(OdeSystem& system, State& y, double t0, const std::vector<double>& outputs,
-      const IntegratorSettings& settings, IntegrationObserver& observer)
-      : system_(system),
-        counting_(system),
-        y_(y),
-        t0_(t0),
-        outputs_(outputs),
-        settings_(settings),
-        observer_(observer) {
-    if (static_cast<int>(y.size()) != system.size())
-      throw std::invalid_argument("integrate: state size does not match the system");
-    if (outputs.empty()) throw std::invalid_argument("integrate: no output times");
-    if (!std::is_sorted(outputs.begin(), outputs.end()) || outputs.front() < t0)
-      throw std::invalid_argument("integrate: output times must be sorted and >= t0");
-    if (!(settings.relative_tolerance > 0.0) || !(settings.absolute_tolerance > 0.0))
-      throw std::invalid_argument("integrate: tolerances must be positive");
-    if (settings.method == IntegrationMethod::rosenbrock4 && !system.is_autonomous())
-      throw std::invalid_argument(
-          "integrate: rosenbrock4 (Odeint's RODAS4) is first order when f depends on t (one "
-          "time-derivative coefficient of Boost.Odeint's table has the wrong sign); use rodas4");
-    t_end_ = outputs.back();
-    span_ = t_end_ - t0;
-    if (span_ > 0.0) counting_.time_scale = span_;
-    min_step_ = 1e-13 * std::max({span_, std::abs(t0), std::abs(t_end_)});
-  }
-
-  IntegrationStats run() {
-    std::size_t next = 0;
-    while (next < outputs_.size() && outputs_[next] <= t0_) {
-      observer_.at_output(outputs_[next], y_, 0.0);
-      ++next;
+  void integrate_from(double dt) override {
+    if (settings_.method == IntegrationMethod::ros4) {
+      run_ros4(dt);
+    } else {
+      run_rodas4(dt);
     }
-    if (next == outputs_.size()) return counting_.stats;
-    check_finite(t0_, y_);
-    const double dt0 = initial_step();
-    try {
-      switch (settings_.method) {
-        case IntegrationMethod::cash_karp54:
-          run_cash_karp(next, dt0);
-          break;
-        case IntegrationMethod::dopri5:
-          run_dopri5(next, dt0);
-          break;
-        case IntegrationMethod::rosenbrock4:
-          run_rosenbrock(next, dt0);
-          break;
-        case IntegrationMethod::rodas4:
-          run_rodas4(next, dt0);
-          break;
-        case IntegrationMethod::ros4:
-          run_ros4(next, dt0);
-          break;
-        case IntegrationMethod::cvode_bdf:
-          run_cvode(next, dt0);
-          break;
-      }
-    } catch (const NumericalFailure& failure) {
-      if (failure_is_final_) throw;
-      // Raised by the system inside a trial step: report it at the last
-      // point of the solution reached, which is a valid state, and say
-      // where the trial was.
-      fail(fmt::format("{} (in a trial step, evaluating at t = {:.9g} s)", failure.reason(),
-                       failure.time()),
-           failure_time_, y_);
-    } catch (const odeint::odeint_error& error) {
-      fail(fmt::format("step size control failed ({})", error.what()), failure_time_, y_);
-    }
-    if (!counting_.stats.stopped_by_event) counting_.stats.end_time = t_end_;
-    return counting_.stats;
-  }
-
-  // Asks the observer for an event in the step [t0, t1]; when it finds one,
-  // delivers the outputs up to it, leaves its state in y and returns true.
-  bool event_in_step(double t0, double t1, const std::function<void(double, State&)>& state,
-                     std::size_t& next, double step_size) {
-    if (!observer_.locates_events()) return false;
-    const CallableInterpolant step(t0, std::min(t1, t_end_), state);
-    const double event = observer_.locate_event(step);
-    if (!(event >= 0.0)) return false;
-    State y_out(y_.size());
-    while (next < outputs_.size() && outputs_[next] < event) {
-      state(outputs_[next], y_out);
-      observer_.at_output(outputs_[next], y_out, step_size);
-      ++next;
-    }
-    state(event, y_);
-    counting_.stats.stopped_by_event = true;
-    counting_.stats.end_time = event;
-    next = outputs_.size();
-    return true;
-  }
-
- private:
-  // Hairer, Norsett & Wanner's starting step: 0.01 ||y|| / ||f|| in the
-  // tolerance-weighted norm, capped by the span and the user's maximum.
-  double initial_step() {
-    if (settings_.initial_step > 0.0) return std::min(settings_.initial_step, span_);
-    const int n = counting_.size();
-    State f(n);
-    counting_.rhs(y_.data(), t0_, f.data());
-    double d0 = 0.0, d1 = 0.0;
-    for (int i = 0; i < n; ++i) {
-      const double scale =
-          settings_.absolute_tolerance + settings_.relative_tolerance * std::abs(y_[i]);
-      d0 += (y_[i] / scale) * (y_[i] / scale);
-      d1 += (f[i] / scale) * (f[i] / scale);
-    }
-    double h = (d0 < 1e-10 || d1 < 1e-10) ? 1e-6 * span_ : 0.01 * std::sqrt(d0 / d1);
-    h = std::min(h, span_);
-    if (settings_.max_step > 0.0) h = std::min(h, settings_.max_step);
-    return std::max(h, 10.0 * min_step_);
-  }
-
-  void check_finite(double t, const State& y) {
-    for (double v : y)
-      if (!std::isfinite(v)) fail("non-finite state", t, y);
-  }
-
-  [[noreturn]] void fail(const std::string& reason, double t, const State& y) {
-    failure_is_final_ = true;
-    throw NumericalFailure(reason, t, system_.physical_state(y.data()));
-  }
-
-  // After an accepted step ending at t, with the step proposed for next.
-  void accepted(double t, double taken, double proposed) {
-    ++counting_.stats.accepted_steps;
-    counting_.stats.last_step_size = taken;
-    failure_time_ = t;
-    check_finite(t, y_);
-    if (counting_.stats.accepted_steps > settings_.max_steps)
-      fail(fmt::format("more than {} steps (max_steps)", settings_.max_steps), t, y_);
-    if (proposed < min_step_)
-      fail(fmt::format("step size underflow (dt = {:.3g} s)", proposed), t, y_);
-    observer_.after_step(t, y_, taken);
-  }
-
-  auto explicit_system() {
-    return
-        [this](const State& x, State& dxdt, double t) { counting_.rhs(x.data(), t, dxdt.data()); };
-  }
-
-  // Cash-Karp: controlled steps, shortened to land on each output time.
-  void run_cash_karp(std::size_t next, double dt) {
-    auto stepper =
-        settings_.max_step > 0.0
-            ? odeint::make_controlled(settings_.absolute_tolerance, settings_.relative_tolerance,
-                                      settings_.max_step, odeint::runge_kutta_cash_karp54<State>())
-            : odeint::make_controlled(settings_.absolute_tolerance, settings_.relative_tolerance,
-                                      odeint::runge_kutta_cash_karp54<State>());
-    auto sys = explicit_system();
-    double t = t0_;
-    failure_time_ = t;
-    for (; next < outputs_.size(); ++next) {
-      const double target = outputs_[next];
-      while (t < target) {
-        const double remaining = target - t;
-        const bool clipped = dt >= remaining;
-        double h = clipped ? remaining : dt;
-        const double t_before = t;
-        const State y_before = y_;
-        const auto result = stepper.try_step(sys, y_, t, h);
-        if (result == odeint::success) {
-          if (clipped) t = target;  // land exactly, not one rounding off
-          dt = clipped ? std::max(h, dt) : h;
-          accepted(t, t - t_before, dt);
-          if (observer_.locates_events()) {
-            // Cubic Hermite interpolation from both ends' states and slopes
-            // (two extra right-hand sides per step, only when locating).
-            const int n = counting_.size();
-            State f0(n), f1(n);
-            counting_.rhs(y_before.data(), t_before, f0.data());
-            counting_.rhs(y_.data(), t, f1.data());
-            const State y_after = y_;
-            const double t_after = t;
-            auto dense = [=](double time, State& out) {
-              hermite(t_before, t_after, y_before, f0, y_after, f1, time, out);
-            };
-            if (event_in_step(t_before, t_after, dense, next, dt)) return;
-          }
-        } else {
-          ++counting_.stats.rejected_steps;
-          dt = h;
-          if (dt < min_step_) fail(fmt::format("step size underflow (dt = {:.3g} s)", dt), t, y_);
-          if (counting_.stats.rejected_steps > settings_.max_steps)
-            fail("too many rejected steps", t, y_);
-        }
-      }
-      observer_.at_output(target, y_, dt);
-    }
-  }
-
-  template <class Stepper, class System>
-  void dense_loop(Stepper& stepper, System&& sys, std::size_t next, double dt) {
-    stepper.initialize(y_, t0_, dt);
-    State y_out(y_.size());
-    failure_time_ = t0_;
-    while (next < outputs_.size()) {
-      const double t_before = stepper.current_time();
-      stepper.do_step(sys);
-      const double t_now = stepper.current_time();
-      y_ = stepper.current_state();
-      accepted(t_now, t_now - t_before, stepper.current_time_step());
-      auto dense = [&](double time, State& out) {
-        out.resize(y_.size());
-        stepper.calc_state(time, out);
-      };
-      if (event_in_step(t_before, t_now, dense, next, stepper.current_time_step())) return;
-      while (next < outputs_.size() && outputs_[next] <= t_now) {
-        stepper.calc_state(outputs_[next], y_out);
-        check_finite(outputs_[next], y_out);
-        observer_.at_output(outputs_[next], y_out, stepper.current_time_step());
-        ++next;
-      }
-    }
-    // Leave y at the end time, not at the end of the last (overshooting) step.
-    stepper.calc_state(t_end_, y_);
-  }
-
-  void run_dopri5(std::size_t next, double dt) {
-    const double max_dt = settings_.max_step > 0.0 ? settings_.max_step : 0.0;
-    auto stepper =
-        odeint::make_dense_output(settings_.absolute_tolerance, settings_.relative_tolerance,
-                                  max_dt, odeint::runge_kutta_dopri5<State>());
-    const long evaluations_before = counting_.stats.rhs_evaluations;
-    dense_loop(stepper, explicit_system(), next, dt);
-    // Each dopri5 attempt costs 6 new evaluations (FSAL) plus 1 to start.
-    const long attempts = (counting_.stats.rhs_evaluations - evaluations_before - 1) / 6;
-    counting_.stats.rejected_steps = std::max(0L, attempts - counting_.stats.accepted_steps);
-  }
-
-  void run_rosenbrock(std::size_t next, double dt) {
-    const double max_dt = settings_.max_step > 0.0 ? settings_.max_step : 0.0;
-    auto stepper =
-        odeint::make_dense_output(settings_.absolute_tolerance, settings_.relative_tolerance,
-                                  max_dt, odeint::rosenbrock4<double>());
-    auto deriv = [this](const UState& x, UState& dxdt, double t) {
-      counting_.rhs(&x[0], t, &dxdt[0]);
-    };
-    auto jacobi = [this](const UState& x, UMatrix& J, double t, UState& dfdt) {
-      counting_.jacobian(x, J, t, dfdt);
-    };
-    UState y(y_.size());
-    std::copy(y_.begin(), y_.end(), y.begin());
-    stepper.initialize(y, t0_, dt);
-    UState y_out(y_.size());
-    State y_report(y_.size());
-    failure_time_ = t0_;
-    while (next < outputs_.size()) {
-      const double t_before = stepper.current_time();
-      stepper.do_step(std::make_pair(deriv, jacobi));
-      const double t_now = stepper.current_time();
-      std::copy(stepper.current_state().begin(), stepper.current_state().end(), y_.begin());
-      accepted(t_now, t_now - t_before, stepper.current_time_step());
-      auto dense = [&](double time, State& out) {
-        UState u(y_.size());
-        stepper.calc_state(time, u);
-        out.assign(u.begin(), u.end());
-      };
-      if (event_in_step(t_before, t_now, dense, next, stepper.current_time_step())) {
-        counting_.stats.rejected_steps =
-            std::max(0L, counting_.stats.jacobian_evaluations - counting_.stats.accepted_steps);
-        return;
-      }
-      while (next < outputs_.size() && outputs_[next] <= t_now) {
-        stepper.calc_state(outputs_[next], y_out);
-        std::copy(y_out.begin(), y_out.end(), y_report.begin());
-        check_finite(outputs_[next], y_report);
-        observer_.at_output(outputs_[next], y_report, stepper.current_time_step());
-        ++next;
-      }
-    }
-    stepper.calc_state(t_end_, y_out);
-    std::copy(y_out.begin(), y_out.end(), y_.begin());
-    // Each attempted step takes one Jacobian.
-    counting_.stats.rejected_steps =
-        std::max(0L, counting_.stats.jacobian_evaluations - counting_.stats.accepted_steps);
   }
 
   // RODAS4 (Hairer & Wanner, Solving ODEs II, section VI.4; the method of
@@ -558,7 +352,7 @@ class Run {
   // Error: RMS norm of g_6,i / (atol + rtol max(|y_i|, |y1_i|)), as in
   // Hairer's codes, SciPy and Odeint's Rosenbrock controller; step factor
   // 0.9 err^(-1/4) within [0.2, 6], at most 1 right after a rejection.
-  void run_rodas4(std::size_t next, double dt) {
+  void run_rodas4(double dt) {
     // Coefficients of Hairer's rodas.f. (Odeint's default_rosenbrock_coefficients
     // have the same values except d4, whose sign is wrong there: with it the
     // method drops to first order when f depends on t. The test
@@ -597,9 +391,8 @@ class Run {
     double t = t0_;
     failure_time_ = t;
     bool rejected_last = false;
-    State y_out(n);
     Vector f0(n);
-    while (next < outputs_.size()) {
+    while (outputs_remain()) {
       counting_.rhs(y.data(), t, f0.data());
       counting_.jacobian(y.data(), t, f0.data(), J.data());
       counting_.time_derivative(y.data(), t, f0.data(), ft.data());
@@ -643,7 +436,7 @@ class Run {
         std::copy(y1.data(), y1.data() + n, y_.begin());
         accepted(t_new, h, dt);
         // The dense output's coefficients only when something looks inside the step.
-        if (looks_inside(next, t_new)) {
+        if (looks_inside(t_new)) {
           dense3 = e21 * g1 + e22 * g2 + e23 * g3 + e24 * g4 + e25 * g5;
           dense4 = e31 * g1 + e32 * g2 + e33 * g3 + e34 * g4 + e35 * g5;
         }
@@ -654,7 +447,8 @@ class Run {
           for (int i = 0; i < n; ++i)
             out[i] = (1 - u) * y(i) + u * (y1(i) + (1 - u) * (dense3(i) + u * dense4(i)));
         };
-        if (finish_step(t, t_new, dense, y1, next, dt, y_out)) return;
+        if (observer_.locates_events() && event_in_step(t, t_new, dense, dt)) return;
+        deliver_outputs(t_new, dense, y1.data(), dt);
         y = y1;
         t = t_new;
         break;
@@ -674,7 +468,7 @@ class Run {
   // Same form, error norm and step control as rodas4:
   //   W g_i = f(Y_i, t + alpha_i h) + d_i h f_t + sum_j c_ij g_j / h,
   //   y1 = y + sum_i b_i g_i,  error = sum_i e_i g_i.
-  void run_ros4(std::size_t next, double dt) {
+  void run_ros4(double dt) {
     constexpr double gamma = 0.57282;
     constexpr double a21 = 2.0, a31 = 1.867943637803922, a32 = 0.2344449711399156;
     constexpr double alpha2 = 1.14564, alpha3 = 0.65521686381559;
@@ -697,9 +491,8 @@ class Run {
     double t = t0_;
     failure_time_ = t;
     bool rejected_last = false;
-    State y_out(n);
     counting_.rhs(y.data(), t, f0.data());
-    while (next < outputs_.size()) {
+    while (outputs_remain()) {
       counting_.jacobian(y.data(), t, f0.data(), J.data());
       counting_.time_derivative(y.data(), t, f0.data(), ft.data());
       while (true) {
@@ -733,11 +526,12 @@ class Run {
         std::copy(y1.data(), y1.data() + n, y_.begin());
         accepted(t_new, h, dt);
         // f at the end: the next step's slope and the dense output's.
-        if (t_new < t_end_ || looks_inside(next, t_new)) counting_.rhs(y1.data(), t_new, f1.data());
+        if (t_new < t_end_ || looks_inside(t_new)) counting_.rhs(y1.data(), t_new, f1.data());
         auto dense = [&, t_before = t](double time, State& out) {
           hermite(t_before, t_new, y, f0, y1, f1, time, out);
         };
-        if (finish_step(t, t_new, dense, y1, next, dt, y_out)) return;
+        if (observer_.locates_events() && event_in_step(t, t_new, dense, dt)) return;
+        deliver_outputs(t_new, dense, y1.data(), dt);
         y = y1;
         f0 = f1;
         t = t_new;
@@ -745,8 +539,6 @@ class Run {
       }
     }
   }
-
-  // ---- the Rosenbrock methods' shared step control -------------------------
 
   // Whether a step of dt from t ends the run (it then lands on t_end exactly).
   bool reaches_end(double t, double dt) const { return dt >= (t_end_ - t) * (1.0 - 1e-12); }
@@ -766,11 +558,8 @@ class Run {
 
   // The step to retry after an attempt of h with error `norm` > 1 (or not finite).
   double after_rejection(double h, double norm, double t) {
-    ++counting_.stats.rejected_steps;
     const double dt = h * (std::isfinite(norm) ? std::max(0.2, 0.9 * std::pow(norm, -0.25)) : 0.25);
-    if (dt < min_step_) fail(fmt::format("step size underflow (dt = {:.3g} s)", dt), t, y_);
-    if (counting_.stats.rejected_steps > settings_.max_steps)
-      fail("too many rejected steps", t, y_);
+    rejected(dt, t);
     return dt;
   }
 
@@ -783,87 +572,74 @@ class Run {
     if (settings_.max_step > 0.0) dt = std::min(dt, settings_.max_step);
     return dt;
   }
+};
 
-  // Whether anything will look inside the step ending at t_new: an event
-  // search, or an output time before its end.
-  bool looks_inside(std::size_t next, double t_new) const {
-    return observer_.locates_events() || (next < outputs_.size() && outputs_[next] < t_new);
+// SUNDIALS CVODE's BDF method (integrator.hpp, cvode-bdf): variable-order
+// (1-5), variable-step BDF with a modified Newton iteration on a dense LU of
+// I - gamma J, the Jacobian (the system's own, or forward differences) and
+// its factorisation reused over many steps; error in the weighted RMS norm
+// with weights 1 / (rtol |y_i| + atol). One step at a time (CV_ONE_STEP) up
+// to the end time (a stop time: never beyond it); outputs and events from
+// its interpolating polynomial (CVodeGetDky).
+
+/// CVODE's objects for one run, freed in reverse order of creation.
+struct Cvode {
+  SUNContext context = nullptr;
+  N_Vector y = nullptr, y_dense = nullptr;
+  SUNMatrix matrix = nullptr;
+  SUNLinearSolver solver = nullptr;
+  void* memory = nullptr;
+  Cvode() = default;
+  Cvode(const Cvode&) = delete;
+  Cvode& operator=(const Cvode&) = delete;
+  ~Cvode() {
+    if (memory) CVodeFree(&memory);
+    if (solver) SUNLinSolFree(solver);
+    if (matrix) SUNMatDestroy(matrix);
+    if (y_dense) N_VDestroy(y_dense);
+    if (y) N_VDestroy(y);
+    if (context) SUNContext_Free(&context);
   }
+};
 
-  // After an accepted step [t, t_new] ending at y1: the event search and
-  // the outputs in it. True when an event ended the run.
-  template <class Dense, class Vector>
-  bool finish_step(double t, double t_new, const Dense& dense, const Vector& y1, std::size_t& next,
-                   double dt, State& y_out) {
-    if (observer_.locates_events() && event_in_step(t, t_new, dense, next, dt)) return true;
-    while (next < outputs_.size() && outputs_[next] <= t_new) {
-      if (outputs_[next] == t_new) {
-        std::copy(y1.data(), y1.data() + y1.size(), y_out.begin());
-      } else {
-        dense(outputs_[next], y_out);
-      }
-      check_finite(outputs_[next], y_out);
-      observer_.at_output(outputs_[next], y_out, dt);
-      ++next;
-    }
-    return false;
-  }
+class CvodeDriver final : public Driver {
+ public:
+  using Driver::Driver;
 
-  // SUNDIALS CVODE: variable-order (1-5), variable-step BDF with a
-  // modified Newton iteration on a dense LU of I - gamma J, the Jacobian
-  // (the system's own, or forward differences) and its factorisation
-  // reused over many steps; error in the weighted RMS norm with weights
-  // 1 / (rtol |y_i| + atol). One step at a time (CV_ONE_STEP) up to the
-  // end time (a stop time: never beyond it); outputs and events from its
-  // interpolating polynomial (CVodeGetDky).
-  struct Cvode {
-    SUNContext context = nullptr;
-    N_Vector y = nullptr, y_dense = nullptr;
-    SUNMatrix matrix = nullptr;
-    SUNLinearSolver solver = nullptr;
-    void* memory = nullptr;
-    Cvode() = default;
-    Cvode(const Cvode&) = delete;
-    Cvode& operator=(const Cvode&) = delete;
-    ~Cvode() {
-      if (memory) CVodeFree(&memory);
-      if (solver) SUNLinSolFree(solver);
-      if (matrix) SUNMatDestroy(matrix);
-      if (y_dense) N_VDestroy(y_dense);
-      if (y) N_VDestroy(y);
-      if (context) SUNContext_Free(&context);
-    }
-  };
-
+ private:
+  // CVODE's callbacks, with the driver as user data. An exception (a
+  // failure inside the system, an interrupt) cannot cross CVODE's C code:
+  // it is kept, CVODE told of a failure, and it is rethrown after CVode()
+  // returns.
   static int cvode_rhs(double t, N_Vector y, N_Vector ydot, void* data) {
-    auto& run = *static_cast<Run*>(data);
+    auto& driver = *static_cast<CvodeDriver*>(data);
     try {
-      run.counting_.rhs(N_VGetArrayPointer(y), t, N_VGetArrayPointer(ydot));
+      driver.counting_.rhs(N_VGetArrayPointer(y), t, N_VGetArrayPointer(ydot));
       return 0;
     } catch (...) {
-      run.callback_failure_ = std::current_exception();
+      driver.callback_failure_ = std::current_exception();
       return -1;
     }
   }
 
   static int cvode_jacobian(double t, N_Vector y, N_Vector fy, SUNMatrix J, void* data, N_Vector,
                             N_Vector, N_Vector) {
-    auto& run = *static_cast<Run*>(data);
+    auto& driver = *static_cast<CvodeDriver*>(data);
     try {
-      run.counting_.jacobian(N_VGetArrayPointer(y), t, N_VGetArrayPointer(fy),
-                             SUNDenseMatrix_Data(J));
+      driver.counting_.jacobian(N_VGetArrayPointer(y), t, N_VGetArrayPointer(fy),
+                                SUNDenseMatrix_Data(J));
       return 0;
     } catch (...) {
-      run.callback_failure_ = std::current_exception();
+      driver.callback_failure_ = std::current_exception();
       return -1;
     }
   }
 
   static void cvode_message(int, const char*, const char* function, char* message, void* data) {
-    static_cast<Run*>(data)->cvode_message_ = fmt::format("{}: {}", function, message);
+    static_cast<CvodeDriver*>(data)->cvode_message_ = fmt::format("{}: {}", function, message);
   }
 
-  void run_cvode(std::size_t next, double dt) {
+  void integrate_from(double dt) override {
     const int n = counting_.size();
     Cvode cv;
     auto check = [&](int flag, const char* what) {
@@ -890,7 +666,6 @@ class Run {
     if (settings_.max_step > 0.0) check(CVodeSetMaxStep(cv.memory, settings_.max_step), "max step");
     check(CVodeSetStopTime(cv.memory, t_end_), "stop time");
 
-    State y_out(n);
     double t = t0_;
     failure_time_ = t;
     auto dense = [&](double time, State& out) {
@@ -899,13 +674,14 @@ class Run {
         fail(fmt::format("CVODE cannot interpolate at t = {:.9g} s", time), t, y_);
       std::copy(N_VGetArrayPointer(cv.y_dense), N_VGetArrayPointer(cv.y_dense) + n, out.begin());
     };
+    // CVODE's rejections: error test and Newton convergence failures.
     auto update_stats = [&]() {
       long error_failures = 0, convergence_failures = 0;
       CVodeGetNumErrTestFails(cv.memory, &error_failures);
       CVodeGetNumNonlinSolvConvFails(cv.memory, &convergence_failures);
       counting_.stats.rejected_steps = error_failures + convergence_failures;
     };
-    while (next < outputs_.size()) {
+    while (outputs_remain()) {
       const double t_before = t;
       const int flag = CVode(cv.memory, t_end_, cv.y, &t, CV_ONE_STEP);
       if (flag < 0) {
@@ -920,43 +696,51 @@ class Run {
       CVodeGetLastStep(cv.memory, &taken);
       CVodeGetCurrentStep(cv.memory, &proposed);
       accepted(t, taken, flag == CV_TSTOP_RETURN ? std::max(proposed, min_step_) : proposed);
-      if (event_in_step(t_before, t, dense, next, proposed)) {
+      if (event_in_step(t_before, t, dense, proposed)) {
         update_stats();
         return;
       }
-      while (next < outputs_.size() && outputs_[next] <= t) {
-        if (outputs_[next] == t) {
-          y_out = y_;
-        } else {
-          dense(outputs_[next], y_out);
-        }
-        check_finite(outputs_[next], y_out);
-        observer_.at_output(outputs_[next], y_out, proposed);
-        ++next;
-      }
+      deliver_outputs(t, dense, y_.data(), proposed);
     }
     update_stats();
   }
 
- public:
-  const IntegrationStats& statistics() const { return counting_.stats; }
-
- private:
-  OdeSystem& system_;
-  CountingSystem counting_;
-  State& y_;
-  double t0_;
-  const std::vector<double>& outputs_;
-  const IntegratorSettings& settings_;
-  IntegrationObserver& observer_;
-  double t_end_ = 0.0;
-  double span_ = 0.0;
-  double min_step_ = 0.0;
-  double failure_time_ = 0.0;
-  bool failure_is_final_ = false;
   std::exception_ptr callback_failure_;  // thrown inside a CVODE callback
   std::string cvode_message_;
 };
+
+}  // namespace
+
+std::unique_ptr<Driver> make_odeint_driver(const Problem& problem) {
+  return std::make_unique<OdeintDriver>(problem);
+}
+
+std::unique_ptr<Driver> make_rosenbrock_driver(const Problem& problem) {
+  return std::make_unique<RosenbrockDriver>(problem);
+}
+
+std::unique_ptr<Driver> make_cvode_driver(const Problem& problem) {
+  return std::make_unique<CvodeDriver>(problem);
+}
+
+}  // namespace detail
+
+namespace {
+
+std::unique_ptr<detail::Driver> make_driver(const detail::Problem& problem) {
+  switch (problem.settings.method) {
+    case IntegrationMethod::cash_karp54:
+    case IntegrationMethod::dopri5:
+    case IntegrationMethod::rosenbrock4:
+      return detail::make_odeint_driver(problem);
+    case IntegrationMethod::rodas4:
+    case IntegrationMethod::ros4:
+      return detail::make_rosenbrock_driver(problem);
+    case IntegrationMethod::cvode_bdf:
+      return detail::make_cvode_driver(problem);
+  }
+  throw std::invalid_argument("integrate: unknown integration method");
+}
 
 }  // namespace
 
@@ -964,11 +748,12 @@ IntegrationStats integrate(OdeSystem& system, std::vector<double>& y, double t0,
                            const std::vector<double>& output_times,
                            const IntegratorSettings& settings, IntegrationObserver& observer,
                            IntegrationStats* so_far) {
-  Run run(system, y, t0, output_times, settings, observer);
+  const std::unique_ptr<detail::Driver> driver =
+      make_driver({system, y, t0, output_times, settings, observer});
   try {
-    return run.run();
+    return driver->run();
   } catch (...) {
-    if (so_far) *so_far = run.statistics();
+    if (so_far) *so_far = driver->statistics();
     throw;
   }
 }
