@@ -17,6 +17,7 @@ add_library(fibreflow_core
   dynamics/fibre_dynamics.cpp
   integrate/integrator.cpp
   integrate/driver_common.cpp
+  integrate/cvode_driver.cpp
   contact/contact.cpp
   screen/slot_flow.cpp
   screen/screening.cpp

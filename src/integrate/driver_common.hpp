@@ -1,10 +1,11 @@
 // What the drivers of integrate() (integrator.hpp) share, one driver per
-// family of methods: Odeint's steppers, the Rosenbrock methods on Eigen and
-// SUNDIALS CVODE (integrator.cpp, compiled as C++17 for Boost.uBLAS). The
-// shared part holds the checked inputs, the counted right-hand side and its
-// Jacobians, the starting step, the checks after accepted and rejected
-// steps, event location and the delivery of output times. Internal to the
-// library; C++17-clean, as integrator.cpp includes it.
+// family of methods: Odeint's steppers and the Rosenbrock methods on Eigen
+// (integrator.cpp, compiled as C++17 for Boost.uBLAS) and SUNDIALS CVODE
+// (cvode_driver.cpp). The shared part holds the checked inputs, the counted
+// right-hand side and its Jacobians, the starting step, the checks after
+// accepted and rejected steps, event location and the delivery of output
+// times. Internal to the library; C++17-clean, as integrator.cpp includes
+// it.
 #pragma once
 
 #include <algorithm>
@@ -184,7 +185,7 @@ class Driver {
   bool failure_is_final_ = false;
 };
 
-// The drivers, by family (integrator.cpp).
+// The drivers, by family (the files named above).
 std::unique_ptr<Driver> make_odeint_driver(const Problem& problem);
 std::unique_ptr<Driver> make_rosenbrock_driver(const Problem& problem);
 std::unique_ptr<Driver> make_cvode_driver(const Problem& problem);

@@ -1,0 +1,158 @@
+// SUNDIALS CVODE's BDF method (integrator.hpp, cvode-bdf): variable-order
+// (1-5), variable-step BDF with a modified Newton iteration on a dense LU of
+// I - gamma J, the Jacobian (the system's own, or forward differences) and
+// its factorisation reused over many steps; error in the weighted RMS norm
+// with weights 1 / (rtol |y_i| + atol). One step at a time (CV_ONE_STEP) up
+// to the end time (a stop time: never beyond it); outputs and events from
+// its interpolating polynomial (CVodeGetDky).
+#include <cvode/cvode.h>
+#include <fmt/format.h>
+#include <nvector/nvector_serial.h>
+#include <sundials/sundials_context.h>
+#include <sunlinsol/sunlinsol_dense.h>
+#include <sunmatrix/sunmatrix_dense.h>
+
+#include <algorithm>
+#include <exception>
+#include <memory>
+#include <string>
+
+#include "integrate/driver_common.hpp"
+
+namespace fibreflow::detail {
+namespace {
+
+/// CVODE's objects for one run, freed in reverse order of creation.
+struct Cvode {
+  SUNContext context = nullptr;
+  N_Vector y = nullptr, y_dense = nullptr;
+  SUNMatrix matrix = nullptr;
+  SUNLinearSolver solver = nullptr;
+  void* memory = nullptr;
+  Cvode() = default;
+  Cvode(const Cvode&) = delete;
+  Cvode& operator=(const Cvode&) = delete;
+  ~Cvode() {
+    if (memory) CVodeFree(&memory);
+    if (solver) SUNLinSolFree(solver);
+    if (matrix) SUNMatDestroy(matrix);
+    if (y_dense) N_VDestroy(y_dense);
+    if (y) N_VDestroy(y);
+    if (context) SUNContext_Free(&context);
+  }
+};
+
+class CvodeDriver final : public Driver {
+ public:
+  using Driver::Driver;
+
+ private:
+  // CVODE's callbacks, with the driver as user data. An exception (a
+  // failure inside the system, an interrupt) cannot cross CVODE's C code:
+  // it is kept, CVODE told of a failure, and it is rethrown after CVode()
+  // returns.
+  static int cvode_rhs(double t, N_Vector y, N_Vector ydot, void* data) {
+    auto& driver = *static_cast<CvodeDriver*>(data);
+    try {
+      driver.counting_.rhs(N_VGetArrayPointer(y), t, N_VGetArrayPointer(ydot));
+      return 0;
+    } catch (...) {
+      driver.callback_failure_ = std::current_exception();
+      return -1;
+    }
+  }
+
+  static int cvode_jacobian(double t, N_Vector y, N_Vector fy, SUNMatrix J, void* data, N_Vector,
+                            N_Vector, N_Vector) {
+    auto& driver = *static_cast<CvodeDriver*>(data);
+    try {
+      driver.counting_.jacobian(N_VGetArrayPointer(y), t, N_VGetArrayPointer(fy),
+                                SUNDenseMatrix_Data(J));
+      return 0;
+    } catch (...) {
+      driver.callback_failure_ = std::current_exception();
+      return -1;
+    }
+  }
+
+  static void cvode_message(int, const char*, const char* function, char* message, void* data) {
+    static_cast<CvodeDriver*>(data)->cvode_message_ = fmt::format("{}: {}", function, message);
+  }
+
+  void integrate_from(double dt) override {
+    const int n = counting_.size();
+    Cvode cv;
+    auto check = [&](int flag, const char* what) {
+      if (flag < 0) fail(fmt::format("CVODE {} failed ({})", what, flag), t0_, y_);
+    };
+    check(SUNContext_Create(nullptr, &cv.context), "context");
+    cv.y = N_VNew_Serial(n, cv.context);
+    cv.y_dense = N_VNew_Serial(n, cv.context);
+    std::copy(y_.begin(), y_.end(), N_VGetArrayPointer(cv.y));
+    // Fused vector operations: fewer passes (and calls) over the short state.
+    check(N_VEnableFusedOps_Serial(cv.y, SUNTRUE), "fused vector operations");
+    cv.memory = CVodeCreate(CV_BDF, cv.context);
+    if (!cv.memory) fail("CVODE could not be created", t0_, y_);
+    check(CVodeSetErrHandlerFn(cv.memory, cvode_message, this), "error handler");
+    check(CVodeInit(cv.memory, cvode_rhs, t0_, cv.y), "initialisation");
+    check(CVodeSetUserData(cv.memory, this), "user data");
+    check(CVodeSStolerances(cv.memory, settings_.relative_tolerance, settings_.absolute_tolerance),
+          "tolerances");
+    cv.matrix = SUNDenseMatrix(n, n, cv.context);
+    cv.solver = SUNLinSol_Dense(cv.y, cv.matrix, cv.context);
+    check(CVodeSetLinearSolver(cv.memory, cv.solver, cv.matrix), "linear solver");
+    check(CVodeSetJacFn(cv.memory, cvode_jacobian), "Jacobian");
+    check(CVodeSetInitStep(cv.memory, dt), "initial step");
+    if (settings_.max_step > 0.0) check(CVodeSetMaxStep(cv.memory, settings_.max_step), "max step");
+    check(CVodeSetStopTime(cv.memory, t_end_), "stop time");
+
+    double t = t0_;
+    failure_time_ = t;
+    auto dense = [&](double time, State& out) {
+      out.resize(n);
+      if (CVodeGetDky(cv.memory, time, 0, cv.y_dense) < 0)
+        fail(fmt::format("CVODE cannot interpolate at t = {:.9g} s", time), t, y_);
+      std::copy(N_VGetArrayPointer(cv.y_dense), N_VGetArrayPointer(cv.y_dense) + n, out.begin());
+    };
+    // CVODE's rejections: error test and Newton convergence failures.
+    auto update_stats = [&]() {
+      long error_failures = 0, convergence_failures = 0;
+      CVodeGetNumErrTestFails(cv.memory, &error_failures);
+      CVodeGetNumNonlinSolvConvFails(cv.memory, &convergence_failures);
+      counting_.stats.rejected_steps = error_failures + convergence_failures;
+    };
+    while (outputs_remain()) {
+      const double t_before = t;
+      const int flag = CVode(cv.memory, t_end_, cv.y, &t, CV_ONE_STEP);
+      if (flag < 0) {
+        if (callback_failure_) std::rethrow_exception(callback_failure_);
+        fail(fmt::format("CVODE step failed ({})",
+                         cvode_message_.empty() ? std::to_string(flag) : cvode_message_),
+             t_before, y_);
+      }
+      if (flag == CV_TSTOP_RETURN) t = t_end_;
+      std::copy(N_VGetArrayPointer(cv.y), N_VGetArrayPointer(cv.y) + n, y_.begin());
+      double taken = 0.0, proposed = 0.0;
+      CVodeGetLastStep(cv.memory, &taken);
+      CVodeGetCurrentStep(cv.memory, &proposed);
+      accepted(t, taken, flag == CV_TSTOP_RETURN ? std::max(proposed, min_step_) : proposed);
+      if (event_in_step(t_before, t, dense, proposed)) {
+        update_stats();
+        return;
+      }
+      deliver_outputs(t, dense, y_.data(), proposed);
+    }
+    update_stats();
+  }
+
+  std::exception_ptr callback_failure_;  // thrown inside a CVODE callback
+  std::string cvode_message_;
+};
+
+}  // namespace
+
+std::unique_ptr<Driver> make_cvode_driver(const Problem& problem) {
+  return std::make_unique<CvodeDriver>(problem);
+}
+
+}  // namespace fibreflow::detail
