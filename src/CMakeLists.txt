@@ -17,6 +17,7 @@ add_library(fibreflow_core
   dynamics/fibre_dynamics.cpp
   integrate/integrator.cpp
   integrate/driver_common.cpp
+  integrate/odeint_driver.cpp
   integrate/cvode_driver.cpp
   contact/contact.cpp
   screen/slot_flow.cpp
@@ -55,7 +56,8 @@ endif()
 set_source_files_properties(fibre/modal_arc_model.cpp PROPERTIES COMPILE_OPTIONS "-fopenmp-simd")
 
 # Boost 1.74's uBLAS (used by Odeint's rosenbrock4) calls
-# std::allocator::construct, which C++20 removed. The integrator's
-# translation unit is therefore compiled as C++17; its header is C++17-clean
-# and no C++20 type crosses that boundary.
-set_source_files_properties(integrate/integrator.cpp PROPERTIES COMPILE_OPTIONS "-std=c++17")
+# std::allocator::construct, which C++20 removed. The Odeint driver's
+# translation unit is therefore compiled as C++17; the headers it includes
+# (integrator.hpp, driver_common.hpp) are C++17-clean and no C++20 type
+# crosses that boundary.
+set_source_files_properties(integrate/odeint_driver.cpp PROPERTIES COMPILE_OPTIONS "-std=c++17")
