@@ -18,6 +18,7 @@ add_library(fibreflow_core
   integrate/integrator.cpp
   integrate/driver_common.cpp
   integrate/odeint_driver.cpp
+  integrate/rosenbrock_driver.cpp
   integrate/cvode_driver.cpp
   contact/contact.cpp
   screen/slot_flow.cpp

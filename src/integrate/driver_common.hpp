@@ -1,11 +1,11 @@
 // What the drivers of integrate() (integrator.hpp) share, one driver per
 // family of methods: Odeint's steppers (odeint_driver.cpp, compiled as
-// C++17 for Boost.uBLAS), the Rosenbrock methods on Eigen (integrator.cpp)
-// and SUNDIALS CVODE (cvode_driver.cpp). The shared part holds the checked
-// inputs, the counted right-hand side and its Jacobians, the starting step,
-// the checks after accepted and rejected steps, event location and the
-// delivery of output times. Internal to the library; C++17-clean, as
-// odeint_driver.cpp includes it.
+// C++17 for Boost.uBLAS), the Rosenbrock methods on Eigen
+// (rosenbrock_driver.cpp) and SUNDIALS CVODE (cvode_driver.cpp). The shared
+// part holds the checked inputs, the counted right-hand side and its
+// Jacobians, the starting step, the checks after accepted and rejected
+// steps, event location and the delivery of output times. Internal to the
+// library; C++17-clean, as odeint_driver.cpp includes it.
 #pragma once
 
 #include <algorithm>
