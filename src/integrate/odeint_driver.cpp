@@ -142,6 +142,7 @@ class OdeintDriver final : public Driver {
       std::copy(stepper.current_state().begin(), stepper.current_state().end(), y_.begin());
       accepted(t_now, t_now - t_before, stepper.current_time_step());
       if (event_in_step(t_before, t_now, dense, stepper.current_time_step())) return;
+      // Every output from the interpolant, at the step's end too.
       deliver_outputs(t_now, dense, nullptr, stepper.current_time_step());
     }
     dense(t_end_, y_);
