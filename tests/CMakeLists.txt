@@ -56,6 +56,16 @@ cli_test(gridded_truncated 2 "truncated_field.vtk:6: the file is too short for a
 cli_test(check_prints_resolved_case 0 "\"normal_resistance\"" check ${examples}/shear_rigid_straight.toml)
 cli_test(run_example 0 "completed 'shear_rigid_straight' with cash-karp54"
          run ${examples}/shear_rigid_straight.toml -o out)
+# The rod model from the command line: its keys refused for the modal model,
+# its own checks, a traced rest shape (file:line on a bad row), and the
+# continued rule over the slot.
+cli_test(rod_keys_need_rod 2 "kink_positions: the modal model holds only a circular arc: set model = \"rod\""
+         run ${data}/rod_modal_kink.toml)
+cli_test(rod_odd_segments 2 "rod_odd_segments.toml:3: \\[fibre\\] segments: must be even"
+         run ${data}/rod_odd_segments.toml)
+cli_test(rod_traced_bad_row 2 "rod_traced_bad.csv:4: expected 'x,y'" run ${data}/rod_traced_bad.toml)
+cli_test(rod_traced_runs 0 "completed 'rod_traced'" run ${data}/rod_traced.toml -o out)
+cli_test(rod_kinked_slot_continued 0 "contact outcome: passes" run ${data}/rod_kinked_slot.toml -o out)
 
 # Refuses an existing, non-empty output folder; --force overwrites it.
 add_test(NAME cli.refuses_existing_output

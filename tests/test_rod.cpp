@@ -585,3 +585,36 @@ TEST(RodLargeDeflection, SteadyShapesMatchAnIndependentElasticaSolution) {
 
 }  // namespace
 }  // namespace fibreflow
+
+namespace fibreflow {
+namespace {
+
+TEST(RodRestShape, TracedArcGivesTheArcsSegmentAngles) {
+  // A circular arc traced as 2001 points (in other units: scaled to L) must
+  // give the arc's segment angles: chord directions, exact for the arc, to
+  // the polyline's own chord error (1e-6 rad here).
+  const double L = 3e-3, kappa = 0.8 / L;
+  RestShapeSpec arc{L, kappa, {}, {}, {}};
+  RestShapeSpec traced{L, 0.0, {}, {}, {}};
+  const CircularArc exact(L, kappa);
+  for (int k = 0; k <= 2000; ++k)
+    traced.polyline.push_back(1e4 * exact.position(L * (k / 2000.0 - 0.5)));
+  const Eigen::VectorXd a = segment_rest_angles(arc, 16), b = segment_rest_angles(traced, 16);
+  EXPECT_LT((a - b).cwiseAbs().maxCoeff(), 1e-6);
+  // The arc's own: kappa times each segment's middle, mean zero.
+  for (int k = 0; k < 16; ++k) EXPECT_NEAR(a(k), kappa * L * ((k + 0.5) / 16 - 0.5), 1e-12);
+}
+
+TEST(RodRestShape, KinkTurnsTheSegmentsBeyondTheNearestJoint) {
+  // A 60-degree kink at s = 0.1 mm on a straight 3 mm fibre of 16 segments
+  // (h = 0.1875 mm) goes to the joint at s = 0.1875 mm (joint 9).
+  const double L = 3e-3;
+  RestShapeSpec shape{L, 0.0, {}, {{0.1e-3, pi / 3}}, {}};
+  const Eigen::VectorXd theta = segment_rest_angles(shape, 16);
+  for (int k = 1; k < 16; ++k)
+    EXPECT_NEAR(theta(k) - theta(k - 1), k == 9 ? pi / 3 : 0.0, 1e-14) << "joint " << k;
+  EXPECT_NEAR(theta.mean(), 0.0, 1e-15);
+}
+
+}  // namespace
+}  // namespace fibreflow

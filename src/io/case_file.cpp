@@ -41,12 +41,15 @@ std::vector<Vec2> read_rest_polyline(const std::filesystem::path& path) {
   std::vector<Vec2> points;
   std::string line;
   int number = 0;
+  bool header_seen = false;
   while (std::getline(file, line)) {
     ++number;
     if (line.empty() || line[0] == '#') continue;
-    if (number == 1 && line.find_first_of("0123456789") != 0 && line[0] != '-' && line[0] != '+' &&
-        line[0] != '.')
-      continue;  // a header
+    const bool numeric = line.find_first_of("0123456789-+.") == line.find_first_not_of(" \t");
+    if (points.empty() && !header_seen && !numeric) {
+      header_seen = true;  // a header line before the first point
+      continue;
+    }
     std::istringstream fields(line);
     double x = 0.0, y = 0.0;
     char comma = 0;
