@@ -527,7 +527,8 @@ namespace {
 // elastica solved by SciPy's solve_bvp (tools/elastica_bvp.py, its numbers
 // in tests/data/elastica_validation_flow.csv): the free end relative to
 // the middle, and the steady drift velocity, at 1, 10 and 50 times the
-// thesis's load (end deflections 0.09, 0.34 and 0.41 L). Above a load
+// thesis's load (end deflections 0.09, 0.34 and 0.41 L), and a 30-degree
+// arc at the thesis's load (its middle toward -U*). Above a load
 // between 1 and 10 this symmetric steady state is unstable: a rounding-level
 // asymmetry grows and the fibre turns to lie along the flow (seen in the
 // runs, some ms after the shape has settled). So the rod's state compared
@@ -541,11 +542,14 @@ TEST(RodLargeDeflection, SteadyShapesMatchAnIndependentElasticaSolution) {
   std::getline(file, line);
   const double L = testing::validation_length;
   while (std::getline(file, line)) {
-    double load = 0.0, end_x = 0.0, end_y = 0.0, velocity = 0.0;
-    ASSERT_EQ(std::sscanf(line.c_str(), "%lf,%lf,%lf,%lf", &load, &end_x, &end_y, &velocity), 4);
+    double arc = 0.0, load = 0.0, end_x = 0.0, end_y = 0.0, velocity = 0.0;
+    ASSERT_EQ(
+        std::sscanf(line.c_str(), "%lf,%lf,%lf,%lf,%lf", &arc, &load, &end_x, &end_y, &velocity),
+        5);
+    const double kappa = arc * pi / 180.0 / L;
     double previous = 0.0;
     for (const int segments : {32, 64}) {
-      const auto rod = make_rod(L, 0.0, segments);
+      const auto rod = make_rod(L, kappa, segments);
       const double peak = load * testing::validation_peak_load / rod->resistance().normal;
       const auto flow = std::make_shared<ValidationFlow>(peak, 0.0, L);
       FibreDynamics dynamics(rod, flow);
@@ -569,8 +573,8 @@ TEST(RodLargeDeflection, SteadyShapesMatchAnIndependentElasticaSolution) {
       }
       const Vec2 end = rod->point(q, 0.5 * L) - rod->point(q, 0.0);
       const double error = (end - Vec2(end_x, end_y)).norm();
-      std::printf("load %g, N = %d: end off by %.3g L, drift %.6g m/s (BVP %.6g)\n", load, segments,
-                  error / L, qdot(0), velocity);
+      std::printf("arc %g deg, load %g, N = %d: end off by %.3g L, drift %.6g m/s (BVP %.6g)\n",
+                  arc, load, segments, error / L, qdot(0), velocity);
       if (segments == 64) {
         // The segments' O(h^2) error: below 2e-4 L at N = 64 and falling
         // about 4 times per doubling of N.
@@ -579,6 +583,19 @@ TEST(RodLargeDeflection, SteadyShapesMatchAnIndependentElasticaSolution) {
         EXPECT_NEAR(qdot(0), velocity, 1e-3 * std::abs(velocity)) << "load " << load;
       }
       previous = error;
+    }
+    if (arc > 0.0) {
+      // The modal model (m = 8) on the same arc, for docs/rod-model.md: its
+      // arc length and drag directions are the undeflected arc's.
+      const auto modal = testing::make_model(L, kappa, 8);
+      const double peak = load * testing::validation_peak_load / modal->resistance().normal;
+      const auto run =
+          simulate(modal, std::make_shared<ValidationFlow>(peak, 0.0, L),
+                   modal->rest_state({0.0, 0.0, pi / 2}), uniform_times(0.0, 0.005, 1), tight());
+      const Vec2 end =
+          modal->point(run.states.back(), 0.5 * L) - modal->point(run.states.back(), 0.0);
+      std::printf("arc %g deg, load %g: modal m = 8 end off by %.3g L\n", arc, load,
+                  (end - Vec2(end_x, end_y)).norm() / L);
     }
   }
 }

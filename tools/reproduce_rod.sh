@@ -3,11 +3,16 @@
 # H_fcrit of the four thesis slot fibres with both models and both contact
 # rules, runs of both models at the modal model's H_fcrit, and the kinked
 # kraft fibre (examples/rod) in shear and over the slot, with figures.
-#   tools/reproduce_rod.sh [FIBREFLOW_BINARY] [OUTPUT_DIR]
+#   tools/reproduce_rod.sh [FIBREFLOW_BINARY] [OUTPUT_DIR] [--continued]
+# The thesis's first-contact rule takes about two minutes on 2 cores;
+# --continued adds the continued-contact rule (much longer: trials whose
+# steps collapse on a corner run to their step budget).
 set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
 binary=${1:-$here/build/release/apps/fibreflow}
 out=${2:-$here/out/rod}
+rules="first-contact"
+[ "${3:-}" = --continued ] && rules="first-contact continued"
 [ -x "$binary" ] || { echo "reproduce_rod: no fibreflow binary at $binary (build first)" >&2; exit 2; }
 mkdir -p "$out/cases" "$out/hfcrit" "$out/runs"
 json_value() {
@@ -18,12 +23,17 @@ json_value() {
 for name in nylon_straight nylon_arc30 kraft_straight kraft_arc30; do
   source_case="$here/examples/slot/$name.toml"
   for model in modal rod; do
-    for rule in first-contact continued; do
+    for rule in $rules; do
       case_file="$out/cases/${name}_${model}_${rule}.toml"
       sed -e "s#^cache_file = \"slot_flow.flow.vtk\"#cache_file = \"$here/examples/slot/slot_flow.flow.vtk\"#" \
           -e "s#^\[initial\]#[contact]\nrule = \"$rule\"\n\n[initial]#" "$source_case" > "$case_file"
       if [ "$model" = rod ]; then
         sed -i -e 's#^modes = .*#model = "rod"\nsegments = 64#' "$case_file"
+      fi
+      # Continued-contact trials whose steps collapse are called stalled;
+      # the budget is 20 000 steps here (100 000 by default) to bound the time.
+      if [ "$rule" = continued ]; then
+        sed -i -e 's#^\[integrator\]#[integrator]\nmax_steps = 20000#' "$case_file"
       fi
       "$binary" hfcrit "$case_file" --high 1.2e-3 --tolerance 1e-6 \
         -o "$out/hfcrit/${name}_${model}_${rule}" > "$out/hfcrit/${name}_${model}_${rule}.log" 2>&1 ||

@@ -38,6 +38,8 @@ def table(out):
         for rule in ["first-contact", "continued"]:
             modal, modal_bend = hfcrit(out, f"{name}_modal_{rule}")
             rod, rod_bend = hfcrit(out, f"{name}_rod_{rule}")
+            if modal is None and rod is None and not os.path.isdir(os.path.join(out, "hfcrit", f"{name}_modal_{rule}")):
+                continue  # a rule not run (reproduce_rod.sh --continued)
             rows.append((name, rule, modal, rod, modal_bend, rod_bend))
     mm = lambda v: "none" if v is None else f"{v * 1e3:.3f}"  # noqa: E731
     pct = lambda v: "-" if v is None else f"{v:.3f}"  # noqa: E731
