@@ -57,21 +57,22 @@ def table(out):
 
 
 def slot_comparison(out):
-    figure, grid = plt.subplots(2, 2, figsize=(12, 6.5), sharex=True, sharey=True)
+    figure, grid = plt.subplots(2, 2, figsize=(12, 5.5), sharex=True, sharey=True)
     for axes, name in zip(grid.flat, NAMES):
-        for model, colour in [("modal", "tab:blue"), ("rod", "tab:red")]:
+        for model, colour, style in [("modal", "tab:blue", "--"), ("rod", "tab:red", "-")]:
             run = os.path.join(out, "runs", f"{name}_{model}")
             if not os.path.isdir(run):
                 continue
             shapes = fp.read_shapes(run)
             for index, (t, (x, y)) in enumerate(sorted(shapes.items())):
-                axes.plot([v * 1e3 for v in x], [v * 1e3 for v in y], color=colour, lw=1,
+                axes.plot([v * 1e3 for v in x], [v * 1e3 for v in y], color=colour, lw=1, ls=style,
                           alpha=0.35 + 0.65 * (index + 1) / len(shapes),
                           label=model if index == len(shapes) - 1 else None)
         sf.draw_walls(axes, left=-11.5e-3, right=3e-3)
         axes.set_title(f"{sf.LABELS[name]}, from the modal model's H_fcrit", fontsize="small")
         axes.set_aspect("equal", adjustable="box")
-        axes.set_ylim(-1.0, 2.0)
+        axes.set_xlim(-4.5, 1.5)
+        axes.set_ylim(-0.6, 1.2)
         axes.legend(fontsize="small", loc="upper left")
     for axes in grid[-1]:
         axes.set_xlabel("x (mm)")
@@ -88,17 +89,20 @@ def kinked_shear(out):
         return
     figure, (left, right) = plt.subplots(1, 2, figsize=(12, 4.5))
     shapes = fp.read_shapes(run)
-    times = sorted(shapes)
+    times = sorted(shapes)[::5]  # every 25 ms
     colours = plt.cm.viridis([i / max(1, len(times) - 1) for i in range(len(times))])
     for colour, t in zip(colours, times):
         x, y = shapes[t]
         # Each shape about its own middle point, so the turning is seen.
         mx, my = x[len(x) // 2], y[len(y) // 2]
-        left.plot([(v - mx) * 1e3 for v in x], [(v - my) * 1e3 for v in y], color=colour, lw=1)
+        left.plot([(v - mx) * 1e3 for v in x], [(v - my) * 1e3 for v in y], color=colour, lw=1.5,
+                  label=f"{t * 1e3:g} ms")
+    left.plot([0], [0], "k.", ms=8)
+    left.legend(fontsize="x-small", loc="lower left")
     left.set_aspect("equal")
     left.set_xlabel("x - X (mm)")
     left.set_ylabel("y - Y (mm)")
-    left.set_title("kinked kraft fibre in shear, every 5 ms (dark to light)", fontsize="small")
+    left.set_title("kinked kraft fibre in shear about its kink (dot), every 25 ms", fontsize="small")
     left.grid(True, alpha=0.3)
     series = fp.read_series(run)
     right.plot([t * 1e3 for t in series["time_s"]], series["orientation_rad"], label="chord angle (rad)")
