@@ -11,11 +11,6 @@ namespace {
 
 using Mat2 = Eigen::Matrix2d;
 
-// perp(a) = (-a_y, a_x): the normal n_k = perp(t_k) = dt_k/dtheta_k.
-Vec2 perp(const Vec2& a) {
-  return {-a.y(), a.x()};
-}
-
 Mat2 outer(const Vec2& a, const Vec2& b) {
   return a * b.transpose();
 }
