@@ -117,3 +117,62 @@ cli_test(population_bad_distribution 2 "population_bad.toml:[0-9]+: \\[populatio
 # fits: for a curled fibre, ends down, it lies a sagitta above the wall.
 cli_test(hfcrit_arc_default_bracket 0 "scan of 8 heights in \\[1\\.53e-05, 0\\.001\\] m.*height of the lowest"
          hfcrit ${data}/slot_coarse_arc.toml --reference lowest --scan 8 --tolerance 1e-5)
+
+# ---- examples: every case in examples/ against stored results ---------------
+# example_test(CASE COMMAND [--set TABLE KEY VALUE]... [-- ARG...]) runs
+# `fibreflow COMMAND CASE` (CASE relative to examples/) in a copy of examples/
+# and compares compact results (rows of time_series.csv, the contact, H_fcrit,
+# a population's fibres) with tests/data/examples/<CASE without .toml>.<COMMAND>.json:
+# tests/examples/run_example.py, tolerances and their reasons in
+# tests/examples/compare_results.py. The test is examples.<CASE without .toml,
+# / as .>.<COMMAND>, label "examples". To add an example, add its line here and
+# write its reference with tools/update_example_references.sh, which also
+# rewrites them all after a deliberate change of the results.
+function(example_test case_file command)
+  string(REGEX REPLACE "\\.toml$" "" stem ${case_file})
+  string(REPLACE "/" "." name "examples.${stem}.${command}")
+  add_test(NAME ${name}
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/examples/run_example.py
+                   --fibreflow $<TARGET_FILE:fibreflow> --examples ${examples}
+                   --references ${data}/examples --work ${work}/${name}
+                   ${case_file} ${command} ${ARGN})
+  set_tests_properties(${name} PROPERTIES LABELS examples)
+endfunction()
+
+example_test(shear_rigid_straight.toml run)
+example_test(thesis/fig713_r11m_a0.0078125deg_m3.toml run)
+example_test(thesis/fig713_r22m_a0.00390625deg_m3.toml run)
+example_test(thesis/fig713_r22m_a0.005208deg_m3.toml run)
+example_test(thesis/fig713_r22m_a0.0078125deg_m3.toml run)
+example_test(thesis/fig713_r22m_a0.03125deg_m3.toml run)
+example_test(thesis/fig713_r343.8mm_a0.5deg_m0.toml run)
+example_test(thesis/fig713_r343.8mm_a0.5deg_m1.toml run)
+example_test(thesis/fig713_r343.8mm_a0.5deg_m2.toml run)
+example_test(thesis/fig713_r343.8mm_a0.5deg_m3.toml run)
+example_test(thesis/fig713_r343.8mm_a0.5deg_m4.toml run)
+example_test(thesis/fig713_r44m_a0.0078125deg_m3.toml run)
+example_test(thesis/fig713_r85.9mm_a2deg_m3.toml run)
+example_test(thesis/fig713_straight_L3mm_m3.toml run)
+# The slot cases: the trajectory from the case's own start, and H_fcrit.
+example_test(slot/kraft_straight.toml run)
+example_test(slot/kraft_straight.toml hfcrit)
+example_test(slot/kraft_arc30.toml run)
+example_test(slot/kraft_arc30.toml hfcrit)
+example_test(slot/nylon_straight.toml run)
+example_test(slot/nylon_straight.toml hfcrit)
+example_test(slot/nylon_arc30.toml run)
+example_test(slot/nylon_arc30.toml hfcrit)
+# The pulp's 2000 fibres take 20 s: checked as committed, run with its first 24
+# (fibre i depends on the seed and i only, so these are the full run's first 24).
+example_test(population/kraft_pulp.toml population --set population count 24)
+# The sweep's 16 points take 10 s (the flexible 1 mm fibre alone 4 s): checked
+# as committed, run on 4 of them, one without a bracket ("enters from none").
+example_test(sweep/straight_hfcrit_length_stiffness.toml sweep
+             --set sweep.values fibre.length "[2.0e-3, 4.0e-3]"
+             --set sweep.values fibre.bending_stiffness "[1.0e-12, 1.0e-9]")
+# The comparison itself: a reference passes against itself and values moved by
+# half their tolerance, and fails when one moves by twice its tolerance.
+add_test(NAME examples.compare_results
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/examples/test_compare_results.py
+                 ${data}/examples/slot/kraft_straight.run.json)
+set_tests_properties(examples.compare_results PROPERTIES LABELS examples)
