@@ -40,22 +40,25 @@ import sys
 # on the other, and the bound is atol + rtol |y| on the scaled state: lengths
 # in fibre lengths L, angles in radians (docs/numerics.md#the-scaled-state).
 #
-# Measured on an AVX2 machine, with the generic clone and a libm without FMA
-# (GLIBC_TUNABLES=glibc.cpu.hwcaps=-AVX2,-FMA: a machine without AVX2)
-# against the AVX2 + FMA build that wrote the references, over every
-# example's whole time series and 400 fibres of the pulp: the thesis cases
-# (relative_tolerance 1e-8, absolute 1e-11) agree to 1e-14 L; the slot cases
-# (1e-6, 1e-9), whose fibres slide along a wall before they touch it, differ
-# by up to 8.4 times the per-step bound (eta_1 of slot/nylon_straight just
-# before its contact); the pulp's fibres, followed for up to 2000 steps to
-# their decision, by a median of 0.03 and at most 12 times (the deflection
-# of fibre 21 as it leaves the domain, one of the 24 fibres tested), with no
-# outcome changed. A factor of 100 on the bound leaves a margin of 8 over
-# the worst of them; it allows about 1e-7 L on the thesis deflections and
-# 1e-7 L + 1e-4 |y| on the slot trajectories, far below any change of the
+# Measured against the release build on an AVX2 machine that wrote the
+# references, over every example's whole time series and 400 fibres of the
+# pulp, for two other builds: the generic clone with a libm without FMA
+# (GLIBC_TUNABLES=glibc.cpu.hwcaps=-AVX2,-FMA: a machine without AVX2), and
+# the ci preset's build (-O2 under ASan and UBSan, which inlines and
+# contracts differently). The thesis cases (relative_tolerance 1e-8,
+# absolute 1e-11) agree to 1e-14 L. The slot cases (1e-6, 1e-9), whose
+# fibres slide along a wall before they touch it, differ by up to 8.4 times
+# the per-step bound (eta_1 of slot/nylon_straight just before its contact).
+# The pulp's fibres, followed for up to 2000 steps to their decision, differ
+# by a median of 0.03 times the bound and, but for one, at most 9 times;
+# that one, fibre 21 (tested), has a deflection that changes fast as it
+# leaves the domain, and differs there by 12 and 28 times. No outcome
+# changed. A factor of 300 on the bound leaves a margin of 10 over the worst
+# of them; it allows about 3e-7 L on the thesis deflections and
+# 3e-7 L + 3e-4 |y| on the slot trajectories, below any change of the
 # physics worth a test (a changed law, flow or model moves them by 1e-3 and
-# more).
-INTEGRATOR_FACTOR = 100.0
+# more; the slot flow itself is checked to 1e-9 by the population's fluxes).
+INTEGRATOR_FACTOR = 300.0
 
 # Contact times are bisected to 1e-9 s (docs/slot.md#contact); 10 times that,
 # plus the trajectory's relative tolerance, which moves the contact with it.

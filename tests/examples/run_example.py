@@ -232,11 +232,11 @@ def run(command, cwd):
 
 
 def edit(case, table, key, value):
-    """Sets KEY = VALUE in [TABLE] of the case file; the key must be there once."""
+    """Sets KEY = VALUE in [TABLE] of the case file: one line, which must be there once."""
     lines = case.read_text().splitlines(keepends=True)
     current, hits = None, []
     for i, line in enumerate(lines):
-        header = re.fullmatch(r"\s*\[([^\[\]]+)\]\s*(#.*)?", line.rstrip("\n"))
+        header = re.fullmatch(r"\s*\[\[?([^\[\]]+)\]\]?\s*(#.*)?", line.rstrip("\n"))
         if header:
             current = header.group(1).strip()
         elif current == table and re.match(rf"\s*{re.escape(key)}\s*=", line):
