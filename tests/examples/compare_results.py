@@ -93,7 +93,8 @@ def trajectory_tolerance(key, scales):
 
 
 def bisection_tolerance(key, scales):
-    # H_fcrit is the top of the last bracket of a bisection to bisection_tolerance_m.
+    # H_fcrit (the highest height that entered) and the lowest passing height
+    # are the ends of the last bracket of a bisection to bisection_tolerance_m.
     # A trial at a height within rounding of the threshold may decide the
     # other way on another machine; the bisection then ends in a neighbouring
     # bracket, at most one tolerance away. Plus a trajectory length, for the
