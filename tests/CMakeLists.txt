@@ -172,6 +172,10 @@ example_test(slot/nylon_straight.toml run)
 example_test(slot/nylon_straight.toml hfcrit)
 example_test(slot/nylon_arc30.toml run)
 example_test(slot/nylon_arc30.toml hfcrit)
+# The rod model: the kinked kraft fibre in shear and over the slot.
+example_test(rod/kinked_shear.toml run)
+example_test(rod/kinked_slot.toml run)
+example_test(rod/kinked_slot.toml hfcrit)
 # The pulp's 2000 fibres take 20 s: checked as committed, run with its first 24
 # (fibre i depends on the seed and i only, so these are the full run's first 24).
 example_test(population/kraft_pulp.toml population --set population count 24)
