@@ -66,6 +66,7 @@ cli_test(rod_odd_segments 2 "rod_odd_segments.toml:3: \\[fibre\\] segments: must
 cli_test(rod_traced_bad_row 2 "rod_traced_bad.csv:4: expected 'x,y'" run ${data}/rod_traced_bad.toml)
 cli_test(rod_traced_runs 0 "completed 'rod_traced'" run ${data}/rod_traced.toml -o out)
 cli_test(rod_kinked_slot_continued 0 "contact outcome: passes" run ${data}/rod_kinked_slot.toml -o out)
+cli_test(rod_population 0 "48 fibres" population ${data}/rod_population.toml -o out --threads 2)
 
 # Refuses an existing, non-empty output folder; --force overwrites it.
 add_test(NAME cli.refuses_existing_output

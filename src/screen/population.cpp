@@ -496,7 +496,7 @@ CaseDescription Population::fibre_case(long index, FibreDraw& draw) const {
     }
     break;
   }
-  c.initial.placement = q.head<3>();
+  c.initial.placement = model->placement(q);
   return c;
 }
 
