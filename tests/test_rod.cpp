@@ -635,3 +635,21 @@ TEST(RodRestShape, KinkTurnsTheSegmentsBeyondTheNearestJoint) {
 
 }  // namespace
 }  // namespace fibreflow
+
+namespace fibreflow {
+namespace {
+
+TEST(RodRestShape, RefusesWhatTheSegmentsCannotHold) {
+  // More than a quarter turn of curvature per segment, and kinks at one
+  // joint adding up to half a turn, are refused (a message, not garbage
+  // angles).
+  const double L = 3e-3;
+  RestShapeSpec spiral{L, 0.0, {{L, 64.0 * pi / L}}, {}, {}};
+  EXPECT_THROW(segment_rest_angles(spiral, 32), std::invalid_argument);
+  EXPECT_NO_THROW(segment_rest_angles(spiral, 128));
+  RestShapeSpec folded{L, 0.0, {}, {{0.0, 0.6 * pi}, {0.01e-3, 0.6 * pi}}, {}};
+  EXPECT_THROW(segment_rest_angles(folded, 16), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace fibreflow

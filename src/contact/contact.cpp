@@ -31,7 +31,7 @@ ContactMonitor::ContactMonitor(std::shared_ptr<const FibreModel> model, Walls wa
                                int polyline_points, double time_tolerance)
     : model_(std::move(model)),
       walls_(std::move(walls)),
-      samples_(*model_, polyline_points),
+      samples_(*model_, model_->contact_samples(polyline_points)),
       radius_(0.5 * model_->diameter()),
       time_tolerance_(time_tolerance) {
   ignore({});
@@ -376,7 +376,12 @@ bool nonnegative_qp(const Eigen::MatrixXd& A, const Eigen::VectorXd& b, double t
     int most = -1;
     for (int i = 0; i < n; ++i)
       if (!free[i] && w(i) < -tolerance && (most < 0 || w(i) < w(most))) most = i;
-    if (most < 0) return true;
+    if (most < 0) {
+      // The free multipliers must also be complementary: w = 0 where l > 0.
+      for (int i = 0; i < n; ++i)
+        if (lambda(i) < 0.0 || (lambda(i) > 0.0 && std::abs(w(i)) > 1e3 * tolerance)) return false;
+      return true;
+    }
     free[most] = true;
     for (int inner = 0; inner < n + 1; ++inner) {
       std::vector<int> members;
@@ -498,7 +503,7 @@ ScreeningMonitor::ScreeningMonitor(std::shared_ptr<const FibreModel> model,
                                    double pass_distance, double time_tolerance)
     : model_(std::move(model)),
       screen_(screen),
-      samples_(*model_, 33),
+      samples_(*model_, model_->contact_samples(33)),
       entry_depth_(entry_depth),
       pass_distance_(pass_distance),
       time_tolerance_(time_tolerance) {}

@@ -408,26 +408,36 @@ void RodWorkspace::residual_jacobian(const Eigen::VectorXd& q, const Eigen::Vect
 }
 
 /// Points at fixed arc lengths: each one's segment and offset found once.
+/// Holds its own copy of the layout (a sampler may outlive no model, but
+/// is handed around by copies of FibreSamples).
 class RodSampler final : public PointSampler {
  public:
-  RodSampler(const RodModel& model, const Eigen::VectorXd& arc_lengths) : model_(model) {
+  RodSampler(const RodModel& model, const Eigen::VectorXd& arc_lengths)
+      : segments_(model.segments()), h_(model.segment_length()) {
     for (Eigen::Index k = 0; k < arc_lengths.size(); ++k)
       where_.push_back(model.locate(arc_lengths(k)));
   }
   void points(const Eigen::VectorXd& q, Eigen::Matrix2Xd& out) const override {
-    thread_local Eigen::Matrix2Xd joints_;  // scratch, kept between calls
-    model_.joints(q, joints_);
+    thread_local Eigen::Matrix2Xd joints;  // scratch, kept between calls
+    const int mid = segments_ / 2;
+    joints.resize(2, segments_ + 1);
+    joints.col(mid) = Vec2(q(0), q(1));
+    for (int k = mid; k < segments_; ++k)
+      joints.col(k + 1) = joints.col(k) + h_ * Vec2(std::cos(q(2 + k)), std::sin(q(2 + k)));
+    for (int k = mid - 1; k >= 0; --k)
+      joints.col(k) = joints.col(k + 1) - h_ * Vec2(std::cos(q(2 + k)), std::sin(q(2 + k)));
     out.resize(2, static_cast<Eigen::Index>(where_.size()));
     for (std::size_t k = 0; k < where_.size(); ++k) {
       const auto [segment, offset] = where_[k];
       const double angle = q(2 + segment);
       out.col(static_cast<Eigen::Index>(k)) =
-          joints_.col(segment) + offset * Vec2(std::cos(angle), std::sin(angle));
+          joints.col(segment) + offset * Vec2(std::cos(angle), std::sin(angle));
     }
   }
 
  private:
-  const RodModel& model_;
+  int segments_;
+  double h_;
   std::vector<std::pair<int, double>> where_;
 };
 

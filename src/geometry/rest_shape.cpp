@@ -4,6 +4,7 @@
 #include <cmath>
 #include <numbers>
 #include <stdexcept>
+#include <string>
 
 namespace fibreflow {
 
@@ -105,6 +106,18 @@ Eigen::VectorXd segment_rest_angles(const RestShapeSpec& shape, int segments) {
       theta(k) = previous = angle;
     }
   } else {
+    // A segment must not turn by more than a quarter turn of rest curvature:
+    // its chord would no longer stand for the curve (and beyond half a turn
+    // the direction is lost).
+    double sharpest = std::abs(shape.curvature);
+    for (const RestShapeSpec::Arc& arc : shape.arcs)
+      sharpest = std::max(sharpest, std::abs(arc.curvature));
+    if (sharpest * h > 0.5 * std::numbers::pi)
+      throw std::invalid_argument(
+          "rest shape: the curvature turns a segment by more than 90 degrees: use more segments "
+          "(at least " +
+          std::to_string(static_cast<long>(std::ceil(2.0 * sharpest * L / std::numbers::pi))) +
+          ")");
     if (!shape.arcs.empty()) {
       double total = 0.0;
       for (const RestShapeSpec::Arc& arc : shape.arcs) {
@@ -133,13 +146,19 @@ Eigen::VectorXd segment_rest_angles(const RestShapeSpec& shape, int segments) {
       const double middle = arcs_angle(shape, a + 0.5 * h);
       theta(k) = middle + std::remainder(angle - middle, 2.0 * std::numbers::pi);
     }
+    // Kinks as turns at joints, then summed along the fibre (prefix sums).
+    Eigen::VectorXd turn = Eigen::VectorXd::Zero(segments);
     for (const RestShapeSpec::Kink& kink : shape.kinks) {
       if (!(std::abs(kink.arc_length) < 0.5 * L) || !std::isfinite(kink.angle))
         throw std::invalid_argument("rest shape: a kink must lie inside the fibre");
       const long joint = std::lround((kink.arc_length + 0.5 * L) / h);
-      const long clamped = std::clamp(joint, 1L, static_cast<long>(segments) - 1);
-      for (long k = clamped; k < segments; ++k) theta(k) += kink.angle;
+      turn(std::clamp(joint, 1L, static_cast<long>(segments) - 1)) += kink.angle;
     }
+    if (turn.cwiseAbs().maxCoeff() >= std::numbers::pi)
+      throw std::invalid_argument(
+          "rest shape: kinks at one joint turn the fibre by 180 degrees or more");
+    double accumulated = 0.0;
+    for (int k = 0; k < segments; ++k) theta(k) += (accumulated += turn(k));
   }
   theta.array() -= theta.mean();
   return theta;

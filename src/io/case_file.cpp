@@ -5,6 +5,7 @@
 #include <toml++/toml.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <fstream>
 #include <map>
@@ -44,7 +45,8 @@ std::vector<Vec2> read_rest_polyline(const std::filesystem::path& path) {
   bool header_seen = false;
   while (std::getline(file, line)) {
     ++number;
-    if (line.empty() || line[0] == '#') continue;
+    while (!line.empty() && std::isspace(static_cast<unsigned char>(line.back()))) line.pop_back();
+    if (line.find_first_not_of(" \t") == std::string::npos || line[0] == '#') continue;
     const bool numeric = line.find_first_of("0123456789-+.") == line.find_first_not_of(" \t");
     if (points.empty() && !header_seen && !numeric) {
       header_seen = true;  // a header line before the first point
@@ -53,7 +55,8 @@ std::vector<Vec2> read_rest_polyline(const std::filesystem::path& path) {
     std::istringstream fields(line);
     double x = 0.0, y = 0.0;
     char comma = 0;
-    if (!(fields >> x >> comma >> y) || comma != ',' || !std::isfinite(x) || !std::isfinite(y))
+    if (!(fields >> x >> comma >> y) || comma != ',' || !std::isfinite(x) || !std::isfinite(y) ||
+        !(fields >> std::ws).eof())
       throw InputError(fmt::format("{}:{}: expected 'x,y' (m), got '{}'", path.string(), number,
                                    line.substr(0, 60)));
     points.emplace_back(x, y);
@@ -86,6 +89,8 @@ void read_rod_shape(TableReader& in, FibreSpec& fibre, const std::filesystem::pa
   if (arc_lengths) {
     if (in.has("radius_of_curvature") || in.has("arc_angle_deg") || !file.empty())
       in.fail("arc_lengths", "give one rest shape: arcs, a uniform curvature or a rest_shape_file");
+    if (arc_lengths->size() > 4096)
+      in.fail("arc_lengths", fmt::format("at most 4096 arcs, got {}", arc_lengths->size()));
     if (arc_lengths->size() != arc_curvatures->size() || arc_lengths->empty())
       in.fail("arc_curvatures",
               fmt::format("expected one curvature (1/m) per arc length, got {} and {}",
@@ -119,6 +124,9 @@ void read_rod_shape(TableReader& in, FibreSpec& fibre, const std::filesystem::pa
             "give kink_positions and kink_angles_deg together");
   if (kink_positions) {
     if (!file.empty()) in.fail("kink_positions", "a traced rest shape carries its own kinks");
+    if (kink_positions->size() > static_cast<std::size_t>(fibre.segments - 1))
+      in.fail("kink_positions", fmt::format("at most one kink per joint ({}), got {}",
+                                            fibre.segments - 1, kink_positions->size()));
     if (kink_positions->size() != kink_angles->size())
       in.fail("kink_angles_deg", fmt::format("expected one angle per kink position, got {} and {}",
                                              kink_angles->size(), kink_positions->size()));

@@ -253,6 +253,7 @@ TrialResult run_screening_trial(const CaseDescription& c, FlowPtr flow, Walls wa
       result.wall = "(steps collapsed)";
       result.max_deflection_over_length = max_deflection();
       result.end_state = system.to_physical(y);
+      result.end_placement = model->placement(result.end_state);
       return result;
     }
   } else {
@@ -262,6 +263,7 @@ TrialResult run_screening_trial(const CaseDescription& c, FlowPtr flow, Walls wa
   result.time = stats.end_time;
   result.max_deflection_over_length = max_deflection();
   result.end_state = system.to_physical(y);
+  result.end_placement = model->placement(result.end_state);
   if (const std::optional<ContactEvent> e = watch.event()) {
     result.outcome = e->outcome;
     result.time = e->time;

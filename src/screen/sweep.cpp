@@ -170,8 +170,8 @@ class Sweep {
     }
     const std::string wall = detail::csv_field(t.wall);
     return row + fmt::format(",{},{},{},{},{},{},{},{},{},", t.height, to_string(t.outcome), t.time,
-                             wall, t.rhs_evaluations, t.max_deflection_over_length, t.end_state(0),
-                             t.end_state(1), t.end_state(2));
+                             wall, t.rhs_evaluations, t.max_deflection_over_length,
+                             t.end_placement(0), t.end_placement(1), t.end_placement(2));
   }
 
  private:

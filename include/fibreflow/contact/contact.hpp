@@ -38,7 +38,8 @@ struct ContactEvent {
 
 class ContactMonitor {
  public:
-  /// `polyline_points` samples the fibre's centreline (equally in s);
+  /// `polyline_points` samples the fibre's centreline (equally in s; every
+  /// joint of a polygonal model, FibreModel::contact_samples);
   /// `time_tolerance` (s) bounds the located contact time's error.
   ContactMonitor(std::shared_ptr<const FibreModel> model, Walls walls, int polyline_points = 65,
                  double time_tolerance = 1e-9);

@@ -77,8 +77,10 @@ struct TrialResult {
   /// Largest |deflection| along the fibre at the decision (or end) time
   /// over its length: the small-deflection model's validity (docs/slot.md).
   double max_deflection_over_length = 0.0;
-  /// The state q at the decision (or end) time.
+  /// The state q at the decision (or end) time, and its placement
+  /// (X, Y, phi) (FibreModel::placement: the same for either model).
   Eigen::VectorXd end_state;
+  Eigen::Vector3d end_placement = Eigen::Vector3d::Zero();
 };
 
 /// Runs the case's fibre from the case's own initial placement until the
