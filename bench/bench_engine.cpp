@@ -9,9 +9,9 @@
 #include <numbers>
 #include <vector>
 
-#include "fibreflow/flow/analytic_flows.hpp"
 #include "fibreflow/dynamics/fibre_dynamics.hpp"
 #include "fibreflow/fibre/modal_arc_model.hpp"
+#include "fibreflow/flow/analytic_flows.hpp"
 #include "fibreflow/integrate/integrator.hpp"
 
 namespace {
@@ -22,7 +22,7 @@ std::shared_ptr<ModalArcModel> validation_model(int modes, int points) {
   FibreProperties properties{CircularArc(3e-3, (2.0 * std::numbers::pi / 180.0) / 3e-3), 3e-5,
                              1e-11, modes};
   return std::make_shared<ModalArcModel>(properties, cox_coefficients(1e-3, 3e-3, 3e-5),
-                                      QuadratureSpec{points, 2});
+                                         QuadratureSpec{points, 2});
 }
 
 FlowPtr validation_flow(const FibreModel& model) {

@@ -7,9 +7,9 @@
 #include <string>
 #include <vector>
 
-#include "fibreflow/io/case_file.hpp"
 #include "fibreflow/dynamics/fibre_dynamics.hpp"
 #include "fibreflow/integrate/integrator.hpp"
+#include "fibreflow/io/case_file.hpp"
 #include "fibreflow/screen/screening.hpp"
 #include "fibreflow/screen/slot_flow.hpp"
 

@@ -78,7 +78,7 @@ int main(int argc, char** argv) {
   for (const int modes : {5, 8}) {
     FibreProperties properties{CircularArc(3e-3, 0.0), 3e-5, 3.29e-10, modes};
     auto model = std::make_shared<ModalArcModel>(properties, cox_coefficients(1e-3, 3e-3, 3e-5),
-                                              ModalArcModel::default_quadrature(modes));
+                                                 ModalArcModel::default_quadrature(modes));
     IntegrationStats stats;
     double seconds = 0.0;
     const std::vector<double> reference =

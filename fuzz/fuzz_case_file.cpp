@@ -12,8 +12,8 @@
 #include <cstdlib>
 #include <string>
 
-#include "fibreflow/io/case_file.hpp"
 #include "fibreflow/base/errors.hpp"
+#include "fibreflow/io/case_file.hpp"
 #include "fibreflow/screen/population.hpp"
 #include "fibreflow/screen/sweep.hpp"
 

@@ -144,25 +144,29 @@ TEST(RodAlgebra, PointForceDoesTheVirtualWorkOfItsGeneralizedForce) {
 
 // ---- linear stability: eigenvalues of the velocity's Jacobian ------------
 
-// Eigenvalues of d qdot/dq of a straight rod along x through the origin,
+// Eigenvalues of d qdot/dq of a straight rod at `angle` through the origin,
 // with bending in their eigenvectors (the rigid motions, which do not bend,
 // left out), largest real part first.
-std::vector<double> bending_rates(const RodModel& rod, FlowPtr flow) {
+std::vector<double> bending_rates_at(const RodModel& rod, FlowPtr flow, double angle) {
   FibreDynamics dynamics(std::shared_ptr<const RodModel>(&rod, [](const RodModel*) {}), flow);
-  const Eigen::VectorXd q = rod.rest_state(Eigen::Vector3d::Zero());
+  const Eigen::VectorXd q = rod.rest_state({0.0, 0.0, angle});
   Eigen::MatrixXd jacobian;
   dynamics.velocity_jacobian(q, 0.0, jacobian);
   const Eigen::EigenSolver<Eigen::MatrixXd> solver(jacobian);
   std::vector<double> rates;
   for (int i = 0; i < rod.dof(); ++i) {
     const Eigen::VectorXd angles = solver.eigenvectors().col(i).real().tail(rod.segments());
-    // A rigid motion turns every segment alike (or none).
     const double bend = (angles.array() - angles.mean()).matrix().norm();
     if (bend > 1e-6 * solver.eigenvectors().col(i).real().norm())
       rates.push_back(solver.eigenvalues()(i).real());
   }
   std::sort(rates.rbegin(), rates.rend());
   return rates;
+}
+
+// The same for the rod along x.
+std::vector<double> bending_rates(const RodModel& rod, FlowPtr flow) {
+  return bending_rates_at(rod, std::move(flow), 0.0);
 }
 
 TEST(RodRelaxation, BendingModesDecayAtTheFreeFreeBeamRates) {
@@ -239,25 +243,6 @@ TEST(RodBuckling, LessTangentialDragNeedsMoreCompressionToBuckle) {
   std::printf("eta_c: k_t/k_n = 1/4: %.2f, 1: %.2f\n", quarter, whole);
   EXPECT_GT(quarter, extension_threshold(0.5, 0, 100.0, 200.0));
   EXPECT_LT(whole, extension_threshold(0.5, 0, 100.0, 200.0));
-}
-
-// Bending eigenvalues of a straight rod at angle `angle` through the
-// origin (as bending_rates, for any orientation).
-std::vector<double> bending_rates_at(const RodModel& rod, FlowPtr flow, double angle) {
-  FibreDynamics dynamics(std::shared_ptr<const RodModel>(&rod, [](const RodModel*) {}), flow);
-  const Eigen::VectorXd q = rod.rest_state({0.0, 0.0, angle});
-  Eigen::MatrixXd jacobian;
-  dynamics.velocity_jacobian(q, 0.0, jacobian);
-  const Eigen::EigenSolver<Eigen::MatrixXd> solver(jacobian);
-  std::vector<double> rates;
-  for (int i = 0; i < rod.dof(); ++i) {
-    const Eigen::VectorXd angles = solver.eigenvectors().col(i).real().tail(rod.segments());
-    const double bend = (angles.array() - angles.mean()).matrix().norm();
-    if (bend > 1e-6 * solver.eigenvectors().col(i).real().norm())
-      rates.push_back(solver.eigenvalues()(i).real());
-  }
-  std::sort(rates.rbegin(), rates.rend());
-  return rates;
 }
 
 TEST(RodShear, StraightFibreOnTheCompressionalAxisBucklesAtTwiceTheExtensionalThreshold) {

@@ -39,6 +39,17 @@ std::string small_deflection_warning(double deflection_over_length, double time)
       deflection_over_length, time, small_deflection_limit);
 }
 
+void require_fibre_material(double bending_stiffness, double diameter,
+                            const ResistanceCoefficients& resistance) {
+  if (!(bending_stiffness > 0.0) || !std::isfinite(bending_stiffness))
+    throw std::invalid_argument("bending stiffness must be positive");
+  if (!(diameter > 0.0) || !std::isfinite(diameter))
+    throw std::invalid_argument("diameter must be positive");
+  if (!(resistance.normal > 0.0) || !(resistance.tangential > 0.0) ||
+      !std::isfinite(resistance.normal) || !std::isfinite(resistance.tangential))
+    throw std::invalid_argument("resistance coefficients must be positive");
+}
+
 double FibreModel::chord_angle(const Eigen::VectorXd& q) const {
   const Vec2 chord = point(q, 0.5 * length()) - point(q, -0.5 * length());
   return std::atan2(chord.y(), chord.x());

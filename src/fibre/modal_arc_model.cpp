@@ -62,13 +62,7 @@ ModalArcModel::ModalArcModel(FibreProperties properties, ResistanceCoefficients 
   const double kappa = properties_.rest_shape.curvature();
   const int m = properties_.modes;
   if (m < 0) throw std::invalid_argument("number of modes must be >= 0");
-  if (!(properties_.bending_stiffness > 0.0) || !std::isfinite(properties_.bending_stiffness))
-    throw std::invalid_argument("bending stiffness must be positive");
-  if (!(properties_.diameter > 0.0) || !std::isfinite(properties_.diameter))
-    throw std::invalid_argument("diameter must be positive");
-  if (!(resistance_.normal > 0.0) || !(resistance_.tangential > 0.0) ||
-      !std::isfinite(resistance_.normal) || !std::isfinite(resistance_.tangential))
-    throw std::invalid_argument("resistance coefficients must be positive");
+  require_fibre_material(properties_.bending_stiffness, properties_.diameter, resistance_);
   if (quadrature.panels < 1 || quadrature.points < quadrature.panels ||
       quadrature.points % quadrature.panels != 0)
     throw std::invalid_argument("quadrature points must be a positive multiple of the panels");

@@ -452,13 +452,7 @@ RodModel::RodModel(RodProperties properties, ResistanceCoefficients resistance)
     throw std::invalid_argument("the rod needs an even number of segments in [2, 4096]");
   if (!(length_ > 0.0) || !std::isfinite(length_))
     throw std::invalid_argument("fibre length must be positive");
-  if (!(properties_.bending_stiffness > 0.0) || !std::isfinite(properties_.bending_stiffness))
-    throw std::invalid_argument("bending stiffness must be positive");
-  if (!(properties_.diameter > 0.0) || !std::isfinite(properties_.diameter))
-    throw std::invalid_argument("diameter must be positive");
-  if (!(resistance_.normal > 0.0) || !(resistance_.tangential > 0.0) ||
-      !std::isfinite(resistance_.normal) || !std::isfinite(resistance_.tangential))
-    throw std::invalid_argument("resistance coefficients must be positive");
+  require_fibre_material(properties_.bending_stiffness, properties_.diameter, resistance_);
   h_ = length_ / segments_;
   rest_angles_ = segment_rest_angles(properties_.rest_shape, segments_);
   rest_turns_ = rest_angles_.tail(segments_ - 1) - rest_angles_.head(segments_ - 1);

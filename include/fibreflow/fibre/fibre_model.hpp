@@ -37,6 +37,11 @@ ResistanceCoefficients cox_coefficients(double viscosity, double length, double 
 /// k_n = 4 pi mu / (ln(2L/d) + 1/2), k_t = 2 pi mu / (ln(2L/d) - 1/2).
 ResistanceCoefficients local_sbt_coefficients(double viscosity, double length, double diameter);
 
+/// What every model requires of its material: EI, d, k_n and k_t finite
+/// and positive. Throws std::invalid_argument naming the first that is not.
+void require_fibre_material(double bending_stiffness, double diameter,
+                            const ResistanceCoefficients& resistance);
+
 /// Scratch storage and the factorised equations of one state, for one
 /// thread. assemble() first; the other calls refer to its state.
 class FibreWorkspace {
