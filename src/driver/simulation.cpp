@@ -45,7 +45,7 @@ class OutputObserver final : public IntegrationObserver {
     const auto started = Clock::now();
     const Eigen::VectorXd q = system_.to_physical(y);
     if (next_row_ < case_.output.times.size() && case_.output.times[next_row_] == t) {
-      series_.write(t, q, step_size);
+      series_.write(t, q, step_size, motion_columns(y));
       ++next_row_;
     }
     if (next_shape_ < case_.output.shape_times.size() &&
@@ -64,7 +64,7 @@ class OutputObserver final : public IntegrationObserver {
     check_interrupt(t);  // SIGINT or SIGTERM: stop after this whole step
     if (case_.output.every_step && t < case_.end_time) {
       const auto started = Clock::now();
-      series_.write(t, system_.to_physical(y), step_size);
+      series_.write(t, system_.to_physical(y), step_size, motion_columns(y));
       output_seconds_ += std::chrono::duration<double>(Clock::now() - started).count();
     }
     if (options_.progress) {
@@ -75,6 +75,15 @@ class OutputObserver final : public IntegrationObserver {
         options_.progress(t, (t - case_.start_time) / (case_.end_time - case_.start_time));
       }
     }
+  }
+
+  /// With inertia: the centroid's velocity and the kinetic energy of y.
+  std::vector<double> motion_columns(const std::vector<double>& y) const {
+    if (!system_.inertial()) return {};
+    const Eigen::VectorXd q = system_.to_physical(y), qdot = system_.velocity_of(y);
+    FibreDynamics& dynamics = system_.dynamics();
+    const Vec2 velocity = dynamics.centroid_velocity(q, qdot);
+    return {velocity.x(), velocity.y(), dynamics.kinetic_energy(q, qdot)};
   }
 
   /// The largest max |deflection| / L seen at the outputs, and when.
@@ -166,6 +175,7 @@ struct RunSetup {
         dynamics(model, make_flow(c.flow)),
         watch(c, model, dynamics.flow(), initial_state(c, *model), c.contact.rule,
               /*deciding_walls_only=*/false) {
+    dynamics.set_inertia(fibre_inertia(c));
     watch.install(dynamics);
   }
   std::shared_ptr<FibreModel> model;
@@ -221,6 +231,7 @@ RunReport run_case(const CaseDescription& c, const fs::path& folder, const RunOp
   summary["integrator"] = {{"method", to_string(c.integrator.method)},
                            {"relative_tolerance", c.integrator.relative_tolerance},
                            {"absolute_tolerance", c.integrator.absolute_tolerance}};
+  summary["inertia"] = inertia_json(c, dynamics.flow(), *model, initial_state(c, *model));
   summary["files"] = {"time_series.csv", "shapes.csv", "shapes.pvd", "shapes/"};
   const fs::path summary_path = folder / "summary.json";
   write_json_atomically(summary_path, summary);  // early and small: see write_summary
@@ -228,7 +239,9 @@ RunReport run_case(const CaseDescription& c, const fs::path& folder, const RunOp
   std::optional<TimeSeriesWriter> series_or_none;
   std::optional<ShapeWriter> shapes_or_none;
   try {
-    series_or_none.emplace(folder / "time_series.csv", *model);
+    std::vector<std::string> motion;
+    if (system.inertial()) motion = {"centroid_u_m_s", "centroid_v_m_s", "kinetic_energy_J"};
+    series_or_none.emplace(folder / "time_series.csv", *model, motion);
     shapes_or_none.emplace(folder, *model, c.output.shape_points);
   } catch (const OutputError& error) {
     summary["status"] = "failed";
@@ -243,7 +256,16 @@ RunReport run_case(const CaseDescription& c, const fs::path& folder, const RunOp
 
   RunReport report;
   report.output_folder = folder;
-  std::vector<double> y = system.to_scaled(initial_state(c, *model));
+  std::vector<double> y;
+  try {
+    y = initial_ode_state(c, system, initial_state(c, *model));
+  } catch (const NumericalFailure& failure) {
+    summary["status"] = "failed";
+    summary["finished"] = true;
+    summary["failure"] = {{"reason", failure.reason()}, {"time_s", failure.time()}};
+    write_summary(summary_path, summary);
+    throw;
+  }
   const std::vector<double> times = integration_times(c);
   double integration_time = -1.0;  // s, once the integration has ended
   auto finish = [&](const std::string& status) {
@@ -306,7 +328,8 @@ RunReport run_case(const CaseDescription& c, const fs::path& folder, const RunOp
   if (report.stats.stopped_by_event) {
     // The run ended at the contact: its state is the last row and shape.
     const Eigen::VectorXd q_end = system.to_physical(y);
-    series.write(report.stats.end_time, q_end, report.stats.last_step_size);
+    series.write(report.stats.end_time, q_end, report.stats.last_step_size,
+                 observer.motion_columns(y));
     shapes.write(report.stats.end_time, q_end);
   }
   finish("completed");

@@ -706,3 +706,45 @@ std::unique_ptr<FibreWorkspace> ModalArcModel::make_workspace() const {
 }
 
 }  // namespace fibreflow
+
+namespace fibreflow {
+
+std::shared_ptr<const FibreModel> ModalArcModel::reweighted(
+    const ResistanceCoefficients& coefficients) const {
+  return std::make_shared<ModalArcModel>(properties_, coefficients, quadrature_);
+}
+
+void ModalArcModel::node_kinematics(const Eigen::VectorXd& q, const Eigen::VectorXd& qdot,
+                                    NodeKinematics& out) const {
+  const int N = quadrature_points(), n = dof(), m = modes();
+  out.weights = weights_;
+  out.points.resize(2, N);
+  out.tangents.resize(2, N);
+  out.convective.resize(2, N);
+  out.jacobian.setZero(2 * N, n);
+  Eigen::VectorXd u = Eigen::VectorXd::Zero(N), rate = Eigen::VectorXd::Zero(N);
+  if (m > 0) {
+    u.noalias() = basis_.transpose() * q.tail(m);
+    rate.noalias() = basis_.transpose() * qdot.tail(m);
+  }
+  const Eigen::Matrix2d rot = rotation(q(2));
+  const Vec2 origin(q(0), q(1));
+  const double spin = qdot(2);
+  for (int k = 0; k < N; ++k) {
+    const Vec2 arm = rot * (rest_positions_.col(k) + u(k) * rest_normals_.col(k));
+    const Vec2 normal = rot * rest_normals_.col(k);
+    out.points.col(k) = origin + arm;
+    out.tangents.col(k) = rot * rest_tangents_.col(k);
+    out.jacobian(2 * k, 0) = 1.0;
+    out.jacobian(2 * k + 1, 1) = 1.0;
+    out.jacobian(2 * k, 2) = -arm.y();
+    out.jacobian(2 * k + 1, 2) = arm.x();
+    for (int i = 0; i < m; ++i) {
+      out.jacobian(2 * k, 3 + i) = basis_(i, k) * normal.x();
+      out.jacobian(2 * k + 1, 3 + i) = basis_(i, k) * normal.y();
+    }
+    out.convective.col(k) = -spin * spin * arm + 2.0 * spin * rate(k) * Vec2(-normal.y(), normal.x());
+  }
+}
+
+}  // namespace fibreflow

@@ -585,3 +585,65 @@ std::unique_ptr<FibreWorkspace> RodModel::make_workspace() const {
 }
 
 }  // namespace fibreflow
+
+namespace fibreflow {
+
+Eigen::VectorXd RodModel::elastic_force(const Eigen::VectorXd& q) const {
+  // dE/dtheta_k = m_k - m_{k+1}, m_i = (EI/h)(theta_i - theta_{i-1} - Delta_i).
+  Eigen::VectorXd force = Eigen::VectorXd::Zero(dof());
+  const double stiffness = properties_.bending_stiffness / h_;
+  for (int i = 1; i < segments_; ++i) {
+    const double moment = stiffness * (q(2 + i) - q(1 + i) - rest_turns_(i - 1));
+    force(2 + i) += moment;
+    force(1 + i) -= moment;
+  }
+  return force;
+}
+
+std::shared_ptr<const FibreModel> RodModel::reweighted(
+    const ResistanceCoefficients& coefficients) const {
+  return std::make_shared<RodModel>(properties_, coefficients);
+}
+
+void RodModel::node_kinematics(const Eigen::VectorXd& q, const Eigen::VectorXd& qdot,
+                               NodeKinematics& out) const {
+  const int N = segments_, mid = N / 2, G = 2 * N;
+  out.weights.setConstant(G, gauss_weight * h_);
+  out.points.resize(2, G);
+  out.tangents.resize(2, G);
+  out.convective.resize(2, G);
+  out.jacobian.setZero(2 * G, dof());
+  Eigen::Matrix2Xd joint;
+  joints(q, joint);
+  auto tangent = [&](int j) { return Vec2(std::cos(q(2 + j)), std::sin(q(2 + j))); };
+  auto normal = [&](int j) { return Vec2(-std::sin(q(2 + j)), std::cos(q(2 + j))); };
+  // Each segment's share of the points beyond it (away from s = 0): the
+  // columns J_theta_j = a_j n_j and the centripetal -a_j thetadot_j^2 t_j.
+  for (int k = 0; k < N; ++k) {
+    Vec2 convective = Vec2::Zero();
+    Eigen::Matrix2Xd columns = Eigen::Matrix2Xd::Zero(2, N);
+    auto add = [&](int j, double a) {
+      columns.col(j) = a * normal(j);
+      convective -= a * qdot(2 + j) * qdot(2 + j) * tangent(j);
+    };
+    if (k >= mid) {
+      for (int j = mid; j < k; ++j) add(j, h_);
+    } else {
+      for (int j = k + 1; j < mid; ++j) add(j, -h_);
+    }
+    for (int p = 0; p < 2; ++p) {
+      const int g = 2 * k + p;
+      const double offset = (p == 0 ? gauss_low : gauss_high) * h_;
+      const double a = k >= mid ? offset : offset - h_;
+      out.points.col(g) = joint.col(k) + offset * tangent(k);
+      out.tangents.col(g) = tangent(k);
+      out.jacobian(2 * g, 0) = 1.0;
+      out.jacobian(2 * g + 1, 1) = 1.0;
+      out.jacobian.block(2 * g, 2, 2, N) = columns;
+      out.jacobian.block<2, 1>(2 * g, 2 + k) = a * normal(k);
+      out.convective.col(g) = convective - a * qdot(2 + k) * qdot(2 + k) * tangent(k);
+    }
+  }
+}
+
+}  // namespace fibreflow

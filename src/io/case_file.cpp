@@ -180,6 +180,18 @@ FibreSpec read_fibre(TableReader& in, const std::filesystem::path& base) {
     fibre.curvature = angle * degree / fibre.length;
   }
   in.echo("curvature", fibre.curvature);
+  if (in.has("density") && in.has("mass_per_length"))
+    in.fail("mass_per_length", "give either density or mass_per_length, not both");
+  if (in.has("density")) {
+    fibre.density = in.positive("density", "fibre density in kg/m^3");
+    if (fibre.density > 1e5)
+      in.fail("density", fmt::format("{:g} kg/m^3 is no fibre's density (kg/m^3 expected)",
+                                     fibre.density));
+    fibre.mass_per_length = fibre.density * pi * fibre.diameter * fibre.diameter / 4.0;
+    in.echo("mass_per_length", fibre.mass_per_length);
+  } else if (in.has("mass_per_length")) {
+    fibre.mass_per_length = in.positive("mass_per_length", "mass per length in kg/m");
+  }
   if (fibre.model == "rod") {
     read_rod_shape(in, fibre, base);
     in.finish();
@@ -233,6 +245,13 @@ FluidSpec read_fluid(TableReader& in, const FibreSpec& fibre) {
       in.fail_table(fmt::format(
           "the resistance coefficients k_n = {:g}, k_t = {:g} N s/m^2 are not finite and positive",
           fluid.coefficients.normal, fluid.coefficients.tangential));
+  fluid.density = in.number_or("density", 1000.0);
+  if (!(fluid.density >= 0.0 && fluid.density <= 1e5))
+    in.fail("density", fmt::format("must lie in [0, 1e5] kg/m^3, got {:g}", fluid.density));
+  fluid.added_mass_coefficient = in.number_or("added_mass_coefficient", 1.0);
+  if (!(fluid.added_mass_coefficient >= 0.0 && fluid.added_mass_coefficient <= 10.0))
+    in.fail("added_mass_coefficient",
+            fmt::format("must lie in [0, 10], got {:g}", fluid.added_mass_coefficient));
   in.echo("normal_resistance", fluid.coefficients.normal);
   in.echo("tangential_resistance", fluid.coefficients.tangential);
   in.finish();
@@ -379,6 +398,24 @@ InitialSpec read_initial(TableReader* in, const FibreSpec& fibre) {
       in->fail("modal_amplitudes", fmt::format("expected {} amplitudes (one per mode), got {}",
                                                fibre.modes, amplitudes->size()));
     initial.modal_amplitudes = *amplitudes;
+  }
+  if (const toml::node* velocity = in->find("velocity")) {
+    if (fibre.mass_per_length == 0.0)
+      in->fail("velocity", "is for a fibre with mass: set [fibre] density or mass_per_length");
+    if (velocity->is_string()) {
+      initial.velocity = in->choice("velocity", {"inertialess", "rest"}, "inertialess");
+    } else if (velocity->is_array()) {
+      initial.velocity = "given";
+      initial.centroid_velocity = in->vector2("velocity", "[u, v] of the centroid in m/s");
+    } else {
+      in->fail("velocity",
+               "expected \"inertialess\", \"rest\" or the centroid's [u, v] in m/s");
+    }
+  }
+  if (in->has("angular_velocity")) {
+    if (initial.velocity != "given")
+      in->fail("angular_velocity", "goes with a given velocity = [u, v]");
+    initial.angular_velocity = in->number("angular_velocity", "rad/s");
   }
   in->echo("placement", {initial.placement(0), initial.placement(1), initial.placement(2)});
   in->finish();
@@ -624,6 +661,11 @@ CaseDescription detail::read_case_table(const toml::table& root, const std::stri
     }
     c.contact.pass_distance = in.positive_or("pass_distance", c.fibre.length);
     c.contact.approach_rate = in.positive_or("approach_rate", 2.0e4);
+    if (in.has("impact_time")) {
+      c.contact.impact_time = in.positive("impact_time", "s");
+      if (c.fibre.mass_per_length == 0.0)
+        in.fail("impact_time", "is for a fibre with mass: set [fibre] density");
+    }
     if (contact_in && !has_screen)
       in.fail_table(
           "contact settings need a screen: a slot-channel flow, or [walls] with a "

@@ -141,25 +141,28 @@ void OutputFolder::abandon() {
   if (created_ && fs::is_empty(folder_, ec)) fs::remove(folder_, ec);
 }
 
-TimeSeriesWriter::TimeSeriesWriter(const fs::path& path, const FibreModel& model)
+TimeSeriesWriter::TimeSeriesWriter(const fs::path& path, const FibreModel& model,
+                                   const std::vector<std::string>& extra_columns)
     : model_(model), file_(path) {
   std::string header = "time_s";
   for (const std::string& name : model.state_names()) header += "," + name;
-  header +=
-      ",midpoint_deflection_m,centroid_x_m,centroid_y_m,orientation_rad,elastic_energy_J,"
-      "step_size_s";
+  header += ",midpoint_deflection_m,centroid_x_m,centroid_y_m,orientation_rad,elastic_energy_J";
+  for (const std::string& name : extra_columns) header += "," + name;
+  header += ",step_size_s";
   file_.write_line(header);
   file_.flush();
 }
 
-void TimeSeriesWriter::write(double t, const Eigen::VectorXd& q, double step_size) {
+void TimeSeriesWriter::write(double t, const Eigen::VectorXd& q, double step_size,
+                             const std::vector<double>& extra) {
   fmt::memory_buffer row;
   fmt::format_to(std::back_inserter(row), "{}", t);
   for (Eigen::Index i = 0; i < q.size(); ++i) fmt::format_to(std::back_inserter(row), ",{}", q(i));
   const Vec2 centroid = model_.centroid(q);
-  fmt::format_to(std::back_inserter(row), ",{},{},{},{},{},{}", model_.midpoint_deflection(q),
-                 centroid.x(), centroid.y(), model_.chord_angle(q), model_.elastic_energy(q),
-                 step_size);
+  fmt::format_to(std::back_inserter(row), ",{},{},{},{},{}", model_.midpoint_deflection(q),
+                 centroid.x(), centroid.y(), model_.chord_angle(q), model_.elastic_energy(q));
+  for (const double value : extra) fmt::format_to(std::back_inserter(row), ",{}", value);
+  fmt::format_to(std::back_inserter(row), ",{}", step_size);
   file_.write_line(fmt::to_string(row));
   file_.flush();
   ++rows_;

@@ -3,6 +3,8 @@
 #include <fmt/format.h>
 
 #include <cmath>
+#include <limits>
+#include <numbers>
 
 #include "fibreflow/base/errors.hpp"
 #include "fibreflow/base/interrupt.hpp"
@@ -201,6 +203,80 @@ double lowest_fitting_height(const CaseDescription& c, const FlowField& flow,
   return high;
 }
 
+FibreInertia fibre_inertia(const CaseDescription& c) {
+  FibreInertia inertia;
+  if (!(c.fibre.mass_per_length > 0.0)) return inertia;
+  const double area = 0.25 * std::numbers::pi * c.fibre.diameter * c.fibre.diameter;
+  inertia.mass_per_length = c.fibre.mass_per_length;
+  inertia.displaced_mass_per_length = c.fluid.density * area;
+  inertia.added_mass_per_length = c.fluid.added_mass_coefficient * c.fluid.density * area;
+  inertia.impact_time = c.contact.impact_time;
+  return inertia;
+}
+
+std::vector<double> initial_ode_state(const CaseDescription& c, FibreOdeSystem& system,
+                                      const Eigen::VectorXd& q0) {
+  if (!system.inertial()) return system.to_scaled(q0);
+  FibreDynamics& dynamics = system.dynamics();
+  Eigen::VectorXd qdot;
+  if (c.initial.velocity == "rest") {
+    qdot = Eigen::VectorXd::Zero(q0.size());
+  } else if (c.initial.velocity == "given") {
+    qdot = dynamics.rigid_velocity(q0, c.initial.centroid_velocity, c.initial.angular_velocity);
+  } else {
+    dynamics.velocity(q0, c.start_time, qdot);
+  }
+  return system.to_scaled(q0, qdot);
+}
+
+FlowTimeScale flow_time_scale(const CaseDescription& c, const FlowField& flow,
+                              const FibreModel& model, const Eigen::VectorXd& q0) {
+  const FlowSpec& f = c.flow;
+  auto over = [](double length, double speed) {
+    return speed > 0.0 ? length / speed : std::numeric_limits<double>::infinity();
+  };
+  if (f.type == "simple-shear")
+    return {over(1.0, std::abs(f.shear_rate)), "1 / shear rate"};
+  if (f.type == "planar-extension")
+    return {over(1.0, std::abs(f.strain_rate)), "1 / strain rate"};
+  if (f.type == "poiseuille")
+    return {over(f.half_height, std::abs(f.centreline_velocity)),
+            "half height / centreline velocity"};
+  if (f.type == "validation")
+    return {over(f.reference_length, std::abs(f.peak_velocity)),
+            "reference length / peak velocity"};
+  if (f.type == "slot-channel")
+    return {over(f.slot.slot_width, f.slot.mean_velocity), "slot width / mean channel velocity"};
+  const double speed = flow.velocity(model.centroid(q0), c.start_time).norm();
+  return {over(model.length(), speed), "fibre length / flow speed at the fibre's start"};
+}
+
+nlohmann::ordered_json inertia_json(const CaseDescription& c, const FlowField& flow,
+                                    const FibreModel& model, const Eigen::VectorXd& q0) {
+  nlohmann::ordered_json json;
+  const FibreInertia inertia = fibre_inertia(c);
+  json["included"] = inertia.active();
+  if (!inertia.active()) {
+    json["stokes_number"] = 0.0;
+    return json;
+  }
+  const ResistanceCoefficients& k = model.resistance();
+  const FlowTimeScale scale = flow_time_scale(c, flow, model, q0);
+  const double tau = inertia.normal_relaxation_time(k);
+  json["mass_per_length_kg_m"] = inertia.mass_per_length;
+  json["added_mass_per_length_kg_m"] = inertia.added_mass_per_length;
+  json["displaced_mass_per_length_kg_m"] = inertia.displaced_mass_per_length;
+  json["normal_relaxation_time_s"] = tau;
+  json["tangential_relaxation_time_s"] = inertia.tangential_relaxation_time(k);
+  json["initial_velocity"] = c.initial.velocity;
+  if (c.contact.rule == "continued") json["impact_time_s"] = inertia.contact_time(k);
+  json["flow_time_s"] = std::isfinite(scale.seconds) ? nlohmann::ordered_json(scale.seconds)
+                                                     : nlohmann::ordered_json(nullptr);
+  json["flow_time_basis"] = scale.basis;
+  json["stokes_number"] = std::isfinite(scale.seconds) ? tau / scale.seconds : 0.0;
+  return json;
+}
+
 TrialResult run_contact_trial(const CaseDescription& description, FlowPtr flow, double height,
                               const std::string& rule) {
   CaseDescription c = description;
@@ -227,12 +303,13 @@ TrialResult run_screening_trial(const CaseDescription& c, FlowPtr flow, Walls wa
                                 const std::string& rule) {
   auto model = make_fibre_model(c);
   FibreDynamics dynamics(model, flow);
+  dynamics.set_inertia(fibre_inertia(c));
   FibreOdeSystem system(dynamics);
   const Eigen::VectorXd start_state = initial_state(c, *model);
   ContactWatch watch(c, model, *flow, std::move(walls), start_state, rule,
                      /*deciding_walls_only=*/true);
   watch.install(dynamics);
-  std::vector<double> y = system.to_scaled(start_state);
+  std::vector<double> y = initial_ode_state(c, system, start_state);
   WatchOnly observer(watch, system);
   TrialResult result;
   if (const std::optional<ScreenGeometry> screen = screen_geometry(watch.walls()))

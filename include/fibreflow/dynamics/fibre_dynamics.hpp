@@ -1,7 +1,12 @@
-// The fibre's inertialess equations of motion as a first-order system
-//   qdot = M(q)^{-1} (F(q, t) - dE/dq + Q_c(q, t))      (docs/model-notes.md)
-// ready for any integrator. Holds the scratch storage of one evaluation,
-// so each thread of a parallel run owns its own FibreDynamics.
+// The fibre's equations of motion as a first-order system ready for any
+// integrator. Inertialess (the default, docs/model-notes.md):
+//   qdot = M(q)^{-1} (F(q, t) - dE/dq + Q_c(q, t));
+// with the fibre's mass (docs/inertia.md), the state is (q, qdot) and
+//   A(q) qddot = F - M qdot - dE/dq + Q_c + Q_U - c(q, qdot),
+// A the mass matrix (fibre and the fluid's added mass), Q_U the force of
+// the undisturbed flow's acceleration and c the centripetal and Coriolis
+// terms. Holds the scratch storage of one evaluation, so
+// each thread of a parallel run owns its own FibreDynamics.
 #pragma once
 
 #include <Eigen/Core>
@@ -36,12 +41,49 @@ class VelocityConstraint {
                      Eigen::VectorXd& qdot) const = 0;
 };
 
+/// The fibre's mass and the fluid's inertia (docs/inertia.md). A zero
+/// mass per length is the inertialess limit.
+struct FibreInertia {
+  double mass_per_length = 0.0;            // lambda = rho_fibre A (kg/m)
+  double displaced_mass_per_length = 0.0;  // rho_fluid A (kg/m): the undisturbed flow's
+                                           // force rho_fluid A DU/Dt on the fibre's volume
+  double added_mass_per_length = 0.0;      // lambda_a = C_a rho_fluid A, normal motion only (kg/m)
+  /// Continued contact: the time over which an approaching contact's
+  /// normal velocity is removed (a perfectly inelastic impact, regularised);
+  /// 0 picks a hundredth of the normal relaxation time.
+  double impact_time = 0.0;
+
+  bool active() const { return mass_per_length > 0.0; }
+  /// Mass per length seen by motion along the fibre's normal: lambda + lambda_a.
+  double normal_mass() const { return mass_per_length + added_mass_per_length; }
+  /// tau_n = (lambda + lambda_a) / k_n: how fast a normal slip decays (s).
+  double normal_relaxation_time(const ResistanceCoefficients& k) const {
+    return normal_mass() / k.normal;
+  }
+  /// tau_t = lambda / k_t (s).
+  double tangential_relaxation_time(const ResistanceCoefficients& k) const {
+    return mass_per_length / k.tangential;
+  }
+  /// The impact time in use (s).
+  double contact_time(const ResistanceCoefficients& k) const {
+    return impact_time > 0.0 ? impact_time : 0.01 * normal_relaxation_time(k);
+  }
+};
+
 class FibreDynamics {
  public:
   FibreDynamics(std::shared_ptr<const FibreModel> model, FlowPtr flow);
 
   const FibreModel& model() const { return *model_; }
   const FlowField& flow() const { return *flow_; }
+  FlowPtr flow_pointer() const { return flow_; }
+
+  /// Gives the fibre mass (an inactive `inertia` takes it away). Throws
+  /// std::invalid_argument for a negative or non-finite mass.
+  void set_inertia(const FibreInertia& inertia);
+  const FibreInertia& inertia() const { return inertia_; }
+  bool inertial() const { return inertia_.active(); }
+
   void add_force_source(std::shared_ptr<const GeneralizedForceSource> source);
   void set_constraint(std::shared_ptr<const VelocityConstraint> constraint);
 
@@ -56,6 +98,28 @@ class FibreDynamics {
   /// an extra force source is installed: those are differenced instead.
   bool velocity_jacobian(const Eigen::VectorXd& q, double t, Eigen::MatrixXd& jacobian);
 
+  /// qddot at (q, qdot, t), inertial runs only (throws std::logic_error
+  /// otherwise). A contact constraint removes an approaching contact's
+  /// normal velocity over the impact time: qddot += (P(qdot) - qdot) / t_c,
+  /// P the projection onto the admissible velocities in the metric of A
+  /// (a perfectly inelastic impact, regularised).
+  void acceleration(const Eigen::VectorXd& q, const Eigen::VectorXd& qdot, double t,
+                    Eigen::VectorXd& qddot);
+  /// The fibre's own kinetic energy T = (1/2) int lambda |V|^2 ds (J).
+  double kinetic_energy(const Eigen::VectorXd& q, const Eigen::VectorXd& qdot);
+  /// (1/L) int V ds (m/s).
+  Vec2 centroid_velocity(const Eigen::VectorXd& q, const Eigen::VectorXd& qdot);
+  /// Power of the fluid's forces on the fibre at (q, qdot, qddot, t) (W):
+  /// the drag int V.K(U - V) ds and, with inertia, the flow's acceleration
+  /// and added-mass forces int V.[rho_f A DU/Dt + lambda_a n n^T (DU/Dt - R'')] ds.
+  /// With the fibre's own T: d(T + E)/dt = fluid power (+ contact power).
+  double fluid_power(const Eigen::VectorXd& q, const Eigen::VectorXd& qdot,
+                     const Eigen::VectorXd& qddot, double t);
+  /// The generalized velocity of a rigid motion: centroid velocity
+  /// `velocity`, rate of turn `spin` (rad/s), projected in the metric of
+  /// the mass (exact, since both models move rigidly).
+  Eigen::VectorXd rigid_velocity(const Eigen::VectorXd& q, const Vec2& velocity, double spin);
+
   /// The generalized fluid force F of the last call of velocity() (for
   /// power-balance diagnostics).
   const Eigen::VectorXd& last_fluid_force() const { return workspace_->fluid_force(); }
@@ -68,6 +132,19 @@ class FibreDynamics {
 
   std::vector<std::shared_ptr<const GeneralizedForceSource>> force_sources_;
   std::shared_ptr<const VelocityConstraint> constraint_;
+  FibreInertia inertia_;
+  // With inertia: the model reweighted by the mass per length (its
+  // resistance matrix is A), its workspace, and scratch.
+  std::shared_ptr<const FibreModel> mass_model_;
+  std::unique_ptr<FibreWorkspace> mass_workspace_;
+  NodeKinematics nodes_;
+  Eigen::Matrix2Xd node_velocity_, node_acceleration_;
+  Eigen::Matrix4Xd node_gradient_;
+  Eigen::VectorXd projected_;
+  void assemble_mass(const Eigen::VectorXd& q, double t);
+  /// The fluid's acceleration DU/Dt at nodes_.points into node_acceleration_
+  /// (U into node_velocity_).
+  void flow_at_nodes(double t, bool with_acceleration);
   Eigen::VectorXd rhs_;  // F - dE/dq + Q of the last velocity() call
   // The state of the last velocity() call, whose factorisation is held.
   Eigen::VectorXd last_q_, last_qdot_;
@@ -78,24 +155,38 @@ class FibreDynamics {
 
 /// FibreDynamics as an OdeSystem in scaled variables y = q / scale with the
 /// model's state_scale(): lengths in fibre lengths, angles in radians, so
-/// one pair of tolerances fits every component.
+/// one pair of tolerances fits every component. With inertia y = (q /
+/// scale, qdot tau_n / scale), velocities in fibre lengths per normal
+/// relaxation time tau_n (an error of 1 in them moves the fibre about 1
+/// scale unit before it relaxes).
 class FibreOdeSystem final : public OdeSystem {
  public:
   explicit FibreOdeSystem(FibreDynamics& dynamics);
   int size() const override { return static_cast<int>(scale_.size()); }
+  /// n, the model's coordinates (size() is 2n with inertia).
+  int dof() const { return dof_; }
+  bool inertial() const { return size() > dof_; }
   void rhs(const double* y, double t, double* dydt) override;
   bool jacobian(const double* y, double t, double* dfdy) override;
   bool is_autonomous() const override { return dynamics_.flow().is_steady(); }
   const FibreModel& model() const { return dynamics_.model(); }
   std::vector<double> physical_state(const double* y) const override;
 
-  std::vector<double> to_scaled(const Eigen::VectorXd& q) const;
+  /// The scaled state of configuration q (inertialess), or of q moving at
+  /// qdot (with inertia: qdot must then be given).
+  std::vector<double> to_scaled(const Eigen::VectorXd& q,
+                                const Eigen::VectorXd& qdot = Eigen::VectorXd()) const;
+  /// The configuration q of a scaled state.
   Eigen::VectorXd to_physical(const std::vector<double>& y) const;
+  /// Its generalized velocity qdot (with inertia; empty otherwise).
+  Eigen::VectorXd velocity_of(const std::vector<double>& y) const;
+  FibreDynamics& dynamics() const { return dynamics_; }
 
  private:
   FibreDynamics& dynamics_;
+  int dof_;
   Eigen::VectorXd scale_, inverse_scale_;
-  Eigen::VectorXd q_, qdot_;
+  Eigen::VectorXd q_, qdot_, qddot_;
   Eigen::MatrixXd jacobian_;
 };
 

@@ -65,6 +65,19 @@ class FibreWorkspace {
   virtual Eigen::MatrixXd resistance_matrix() const = 0;
 };
 
+/// The motion of the fibre at the nodes of its drag quadrature, for the
+/// full (inertial) equations of motion (model.md 5; docs/inertia.md):
+/// int f(s) ds is sum_g weights(g) f(s_g) with the same nodes, weights
+/// and directions the model's M and F use, so that sum_g w_g J_g^T
+/// K_g (U_g - J_g qdot) is exactly F - M qdot.
+struct NodeKinematics {
+  Eigen::VectorXd weights;      // w_g (m), G
+  Eigen::Matrix2Xd points;      // R(s_g) (m), 2 x G
+  Eigen::Matrix2Xd tangents;    // t(s_g), the drag's unit tangent, 2 x G
+  Eigen::MatrixXd jacobian;     // J(s_g) = dR/dq: rows 2g and 2g + 1, 2G x n
+  Eigen::Matrix2Xd convective;  // (dJ/dt) qdot at s_g: R's acceleration when qddot = 0 (m/s^2)
+};
+
 /// The fibre's points at fixed arc lengths, with whatever the model can
 /// tabulate once (contact and screening evaluate many points per step).
 class PointSampler {
@@ -127,6 +140,8 @@ class FibreModel {
   double chord_angle(const Eigen::VectorXd& q) const;
   /// Bending energy E (J).
   virtual double elastic_energy(const Eigen::VectorXd& q) const = 0;
+  /// Its gradient dE/dq (n).
+  virtual Eigen::VectorXd elastic_force(const Eigen::VectorXd& q) const = 0;
   /// Generalized force of a point force P (N) applied at s: Q = J(s)^T P.
   virtual Eigen::VectorXd generalized_point_force(const Eigen::VectorXd& q, double s,
                                                   const Vec2& P) const = 0;
@@ -151,6 +166,17 @@ class FibreModel {
   virtual double displacement_bound(const Eigen::VectorXd& a, const Eigen::VectorXd& b) const = 0;
 
   virtual std::unique_ptr<FibreWorkspace> make_workspace() const = 0;
+
+  // ---- inertia (docs/inertia.md) --------------------------------------
+  /// The same fibre with other coefficients of the local law. Its
+  /// resistance matrix int [c_n (J.n)(J.n) + c_t (J.t)(J.t)] ds with c_n,
+  /// c_t the mass per length that normal and tangential motion see is the
+  /// mass matrix A of the full equations, solved as fast as M.
+  virtual std::shared_ptr<const FibreModel> reweighted(
+      const ResistanceCoefficients& coefficients) const = 0;
+  /// The fibre's motion at the drag quadrature's nodes at (q, qdot).
+  virtual void node_kinematics(const Eigen::VectorXd& q, const Eigen::VectorXd& qdot,
+                               NodeKinematics& out) const = 0;
 
  protected:
   /// R(s) of the rest shape in its body frame (rest_state of (0, 0, 0)).

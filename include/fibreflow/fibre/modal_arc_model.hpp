@@ -145,7 +145,15 @@ class ModalArcModel final : public FibreModel {
   /// symmetric positive definite), factored once at construction.
   const Eigen::MatrixXd& modal_block_inverse() const { return modal_block_inverse_; }
   /// Elastic generalized force G q (n): zero for the rigid coordinates.
-  Eigen::VectorXd elastic_force(const Eigen::VectorXd& q) const;
+  Eigen::VectorXd elastic_force(const Eigen::VectorXd& q) const override;
+
+  // ---- inertia ----------------------------------------------------------
+  std::shared_ptr<const FibreModel> reweighted(
+      const ResistanceCoefficients& coefficients) const override;
+  /// At the Gauss nodes: J_X = (1, 0), J_Y = (0, 1), J_phi = perp(R - X),
+  /// J_eta_i = sin_i n; (dJ/dt) qdot = -phidot^2 (R - X) + 2 phidot udot perp(n).
+  void node_kinematics(const Eigen::VectorXd& q, const Eigen::VectorXd& qdot,
+                       NodeKinematics& out) const override;
 
  protected:
   Vec2 rest_tangent(double s) const override { return properties_.rest_shape.tangent(s); }

@@ -57,6 +57,13 @@ class RodModel final : public FibreModel {
   std::unique_ptr<PointSampler> make_sampler(const Eigen::VectorXd& arc_lengths) const override;
   Vec2 centroid(const Eigen::VectorXd& q) const override;
   double elastic_energy(const Eigen::VectorXd& q) const override;
+  Eigen::VectorXd elastic_force(const Eigen::VectorXd& q) const override;
+  std::shared_ptr<const FibreModel> reweighted(
+      const ResistanceCoefficients& coefficients) const override;
+  /// At each segment's two Gauss points: J_X = (1, 0), J_Y = (0, 1),
+  /// J_theta_j = a_j(s) n_j; (dJ/dt) qdot = -sum_j a_j(s) thetadot_j^2 t_j.
+  void node_kinematics(const Eigen::VectorXd& q, const Eigen::VectorXd& qdot,
+                       NodeKinematics& out) const override;
   Eigen::VectorXd generalized_point_force(const Eigen::VectorXd& q, double s,
                                           const Vec2& P) const override;
   /// The joints' box (the segments are straight).

@@ -32,12 +32,17 @@ struct FibreSpec {
   int segments = 32;                      // rod
   RestShapeSpec rest_shape;               // rod: arcs, kinks or a traced polyline
   std::filesystem::path rest_shape_file;  // rod: where the polyline came from
+  // Inertia (docs/inertia.md): both 0 is the inertialess limit.
+  double density = 0.0;          // rho_fibre (kg/m^3), if given
+  double mass_per_length = 0.0;  // lambda (kg/m): given, or rho_fibre pi d^2 / 4
 };
 
 struct FluidSpec {
   double viscosity = 1.0e-3;            // Pa s
   std::string resistance = "cox";       // cox | local-sbt | given
   ResistanceCoefficients coefficients;  // resolved k_n, k_t (N s/m^2)
+  double density = 1000.0;              // rho_fluid (kg/m^3): with fibre inertia only
+  double added_mass_coefficient = 1.0;  // C_a of normal motion (1: a circular cylinder)
 };
 
 struct FlowSpec {
@@ -68,6 +73,11 @@ struct FlowSpec {
 struct InitialSpec {
   Eigen::Vector3d placement = Eigen::Vector3d::Zero();  // X (m), Y (m), phi (rad)
   std::vector<double> modal_amplitudes;                 // eta_i (m), size m
+  /// With inertia, the velocity at the start: "inertialess" (the
+  /// inertialess velocity there), "rest", or "given" (a rigid motion).
+  std::string velocity = "inertialess";
+  Vec2 centroid_velocity = Vec2::Zero();  // given (m/s)
+  double angular_velocity = 0.0;          // given (rad/s)
 };
 
 struct OutputSpec {
@@ -84,6 +94,7 @@ struct ContactSpec {
                                // 0: half the slot's depth
   double pass_distance = 0.0;  // continued: rearmost point this far beyond the slot: passes (m)
   double approach_rate = 2.0e4;  // continued: k in g . qdot >= -k gap (1/s)
+  double impact_time = 0.0;      // continued, with inertia (s); 0: tau_n / 100
   /// The point whose height above the slotted wall is the starting height
   /// H_f (hfcrit, run --start-height, populations, sweeps): "midpoint" (of
   /// the undeflected arc), "lowest" (the fibre's lowest centreline point),

@@ -86,8 +86,12 @@ class OutputFolder {
 /// elastic_energy_J, step_size_s.
 class TimeSeriesWriter {
  public:
-  TimeSeriesWriter(const std::filesystem::path& path, const FibreModel& model);
-  void write(double t, const Eigen::VectorXd& q, double step_size);
+  /// `extra_columns`: further columns (before step_size_s), whose values
+  /// each write() gives in the same order.
+  TimeSeriesWriter(const std::filesystem::path& path, const FibreModel& model,
+                   const std::vector<std::string>& extra_columns = {});
+  void write(double t, const Eigen::VectorXd& q, double step_size,
+             const std::vector<double>& extra = {});
   void flush() { file_.flush(); }
   long rows() const { return rows_; }
 

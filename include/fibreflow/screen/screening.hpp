@@ -68,6 +68,30 @@ double reference_height(const FibreModel& model, const Eigen::VectorXd& q, doubl
 double lowest_fitting_height(const CaseDescription& description, const FlowField& flow,
                              const std::string& reference);
 
+/// The fibre's mass and the fluid's inertia a case describes (inactive
+/// when [fibre] gives no density or mass_per_length; docs/inertia.md).
+FibreInertia fibre_inertia(const CaseDescription& description);
+
+/// The integrator's initial state for q0: with inertia, moving at the
+/// case's [initial] velocity (the inertialess velocity at the start, rest,
+/// or a given rigid motion). Install constraints on the dynamics first.
+std::vector<double> initial_ode_state(const CaseDescription& description,
+                                      FibreOdeSystem& system, const Eigen::VectorXd& q0);
+
+/// The time over which the flow changes along a fibre's path, and what it
+/// is made of: the Stokes number of a run is tau_n / this.
+struct FlowTimeScale {
+  double seconds = 0.0;  // infinite for a flow at rest
+  std::string basis;
+};
+FlowTimeScale flow_time_scale(const CaseDescription& description, const FlowField& flow,
+                              const FibreModel& model, const Eigen::VectorXd& q0);
+
+/// The summary's "inertia" block: masses, relaxation times, the flow's
+/// time scale and the Stokes number (0 and `included: false` inertialess).
+nlohmann::ordered_json inertia_json(const CaseDescription& description, const FlowField& flow,
+                                    const FibreModel& model, const Eigen::VectorXd& q0);
+
 struct TrialResult {
   double height = 0.0;  // H_f: initial height of the reference point above the slotted wall (m)
   ContactOutcome outcome = ContactOutcome::out_of_time;
