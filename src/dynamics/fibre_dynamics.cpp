@@ -68,8 +68,8 @@ void FibreDynamics::flow_at_nodes(double t, bool with_acceleration) {
 // + (dJ/dt) qdot and Lambda = lambda I + lambda_a n n^T, virtual work gives
 //   A qddot = sum_g w_g J^T [K (U - V) + (rho_f A + lambda_a n n^T) DU/Dt
 //             - Lambda (dJ/dt) qdot] - dE/dq + Q.
-void FibreDynamics::acceleration(const Eigen::VectorXd& q, const Eigen::VectorXd& qdot,
-                                 double t, Eigen::VectorXd& qddot) {
+void FibreDynamics::acceleration(const Eigen::VectorXd& q, const Eigen::VectorXd& qdot, double t,
+                                 Eigen::VectorXd& qddot) {
   if (!inertial()) throw std::logic_error("FibreDynamics::acceleration needs inertia");
   model_->node_kinematics(q, qdot, nodes_);
   const double lambda = inertia_.mass_per_length, added = inertia_.added_mass_per_length;
@@ -132,8 +132,8 @@ Vec2 FibreDynamics::centroid_velocity(const Eigen::VectorXd& q, const Eigen::Vec
 double FibreDynamics::fluid_power(const Eigen::VectorXd& q, const Eigen::VectorXd& qdot,
                                   const Eigen::VectorXd& qddot, double t) {
   model_->node_kinematics(q, qdot, nodes_);
-  const bool fluid_inertia =
-      inertial() && (inertia_.displaced_mass_per_length > 0.0 || inertia_.added_mass_per_length > 0.0);
+  const bool fluid_inertia = inertial() && (inertia_.displaced_mass_per_length > 0.0 ||
+                                            inertia_.added_mass_per_length > 0.0);
   flow_at_nodes(t, fluid_inertia);
   const ResistanceCoefficients& k = model_->resistance();
   double power = 0.0;
@@ -169,7 +169,8 @@ Eigen::VectorXd FibreDynamics::rigid_velocity(const Eigen::VectorXd& q, const Ve
     const Vec2 w = velocity + spin * Vec2(-arm.y(), arm.x());
     const Vec2 tangent = nodes_.tangents.col(g);
     const Vec2 normal(-tangent.y(), tangent.x());
-    const Vec2 f = inertia_.mass_per_length * w + inertia_.added_mass_per_length * normal.dot(w) * normal;
+    const Vec2 f =
+        inertia_.mass_per_length * w + inertia_.added_mass_per_length * normal.dot(w) * normal;
     b.noalias() += nodes_.weights(g) * (nodes_.jacobian.middleRows<2>(2 * g).transpose() * f);
   }
   assemble_mass(q, 0.0);

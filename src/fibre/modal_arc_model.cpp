@@ -743,7 +743,8 @@ void ModalArcModel::node_kinematics(const Eigen::VectorXd& q, const Eigen::Vecto
       out.jacobian(2 * k, 3 + i) = basis_(i, k) * normal.x();
       out.jacobian(2 * k + 1, 3 + i) = basis_(i, k) * normal.y();
     }
-    out.convective.col(k) = -spin * spin * arm + 2.0 * spin * rate(k) * Vec2(-normal.y(), normal.x());
+    out.convective.col(k) =
+        -spin * spin * arm + 2.0 * spin * rate(k) * Vec2(-normal.y(), normal.x());
   }
 }
 

@@ -615,8 +615,10 @@ void RodModel::node_kinematics(const Eigen::VectorXd& q, const Eigen::VectorXd& 
   out.jacobian.setZero(2 * G, dof());
   Eigen::Matrix2Xd joint;
   joints(q, joint);
-  auto tangent = [&](int j) { return Vec2(std::cos(q(2 + j)), std::sin(q(2 + j))); };
-  auto normal = [&](int j) { return Vec2(-std::sin(q(2 + j)), std::cos(q(2 + j))); };
+  Eigen::Matrix2Xd tangents(2, N);
+  for (int j = 0; j < N; ++j) tangents.col(j) = Vec2(std::cos(q(2 + j)), std::sin(q(2 + j)));
+  auto tangent = [&](int j) { return Vec2(tangents.col(j)); };
+  auto normal = [&](int j) { return Vec2(-tangents(1, j), tangents(0, j)); };
   // Each segment's share of the points beyond it (away from s = 0): the
   // columns J_theta_j = a_j n_j and the centripetal -a_j thetadot_j^2 t_j.
   for (int k = 0; k < N; ++k) {

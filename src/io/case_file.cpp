@@ -185,8 +185,8 @@ FibreSpec read_fibre(TableReader& in, const std::filesystem::path& base) {
   if (in.has("density")) {
     fibre.density = in.positive("density", "fibre density in kg/m^3");
     if (fibre.density > 1e5)
-      in.fail("density", fmt::format("{:g} kg/m^3 is no fibre's density (kg/m^3 expected)",
-                                     fibre.density));
+      in.fail("density",
+              fmt::format("{:g} kg/m^3 is no fibre's density (kg/m^3 expected)", fibre.density));
     fibre.mass_per_length = fibre.density * pi * fibre.diameter * fibre.diameter / 4.0;
     in.echo("mass_per_length", fibre.mass_per_length);
   } else if (in.has("mass_per_length")) {
@@ -408,8 +408,7 @@ InitialSpec read_initial(TableReader* in, const FibreSpec& fibre) {
       initial.velocity = "given";
       initial.centroid_velocity = in->vector2("velocity", "[u, v] of the centroid in m/s");
     } else {
-      in->fail("velocity",
-               "expected \"inertialess\", \"rest\" or the centroid's [u, v] in m/s");
+      in->fail("velocity", "expected \"inertialess\", \"rest\" or the centroid's [u, v] in m/s");
     }
   }
   if (in->has("angular_velocity")) {

@@ -235,10 +235,8 @@ FlowTimeScale flow_time_scale(const CaseDescription& c, const FlowField& flow,
   auto over = [](double length, double speed) {
     return speed > 0.0 ? length / speed : std::numeric_limits<double>::infinity();
   };
-  if (f.type == "simple-shear")
-    return {over(1.0, std::abs(f.shear_rate)), "1 / shear rate"};
-  if (f.type == "planar-extension")
-    return {over(1.0, std::abs(f.strain_rate)), "1 / strain rate"};
+  if (f.type == "simple-shear") return {over(1.0, std::abs(f.shear_rate)), "1 / shear rate"};
+  if (f.type == "planar-extension") return {over(1.0, std::abs(f.strain_rate)), "1 / strain rate"};
   if (f.type == "poiseuille")
     return {over(f.half_height, std::abs(f.centreline_velocity)),
             "half height / centreline velocity"};

@@ -75,8 +75,8 @@ FibreInertia fibre_inertia(const CaseDescription& description);
 /// The integrator's initial state for q0: with inertia, moving at the
 /// case's [initial] velocity (the inertialess velocity at the start, rest,
 /// or a given rigid motion). Install constraints on the dynamics first.
-std::vector<double> initial_ode_state(const CaseDescription& description,
-                                      FibreOdeSystem& system, const Eigen::VectorXd& q0);
+std::vector<double> initial_ode_state(const CaseDescription& description, FibreOdeSystem& system,
+                                      const Eigen::VectorXd& q0);
 
 /// The time over which the flow changes along a fibre's path, and what it
 /// is made of: the Stokes number of a run is tau_n / this.
