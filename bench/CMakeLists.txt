@@ -1,5 +1,6 @@
 find_package(benchmark REQUIRED)
-add_executable(fibreflow_bench bench_engine.cpp bench_slot.cpp bench_rod.cpp bench_attainable_v3.cpp)
+add_executable(fibreflow_bench bench_engine.cpp bench_slot.cpp bench_rod.cpp bench_inertia.cpp
+               bench_attainable_v3.cpp)
 # Only this translation unit is built for x86-64-v3; its benchmark checks
 # the CPU before it runs anything.
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")

@@ -69,6 +69,20 @@ cli_test(rod_traced_runs 0 "completed 'rod_traced'" run ${data}/rod_traced.toml 
 cli_test(rod_kinked_slot_continued 0 "contact outcome: passes" run ${data}/rod_kinked_slot.toml -o out)
 cli_test(rod_population 0 "48 fibres" population ${data}/rod_population.toml -o out --threads 2)
 
+# Fibre inertia: its keys checked, and populations, sweeps, runs and hfcrit
+# with mass (tests/cli/inertia.sh).
+cli_test(inertia_both_masses 2 "inertia_both_masses.toml:8: \\[fibre\\] mass_per_length: give either density or mass_per_length"
+         run ${data}/inertia_both_masses.toml)
+cli_test(inertia_velocity_massless 2 "\\[initial\\] velocity: is for a fibre with mass"
+         run ${data}/inertia_velocity_massless.toml)
+cli_test(inertia_negative_density 2 "\\[fibre\\] density: must lie in \\[0, 1e5\\] kg/m\\^3"
+         run ${data}/inertia_negative_density.toml)
+cli_test(inertia_bad_velocity 2 "\\[initial\\] velocity: unknown value 'sideways'"
+         run ${data}/inertia_bad_velocity.toml)
+add_test(NAME cli.inertia_populations_runs_and_hfcrit
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/inertia.sh $<TARGET_FILE:fibreflow>
+                 ${data} ${work}/inertia)
+
 # Refuses an existing, non-empty output folder; --force overwrites it.
 add_test(NAME cli.refuses_existing_output
          COMMAND ${expect} 4 "taken: output folder exists and is not empty" ${work}/refuses

@@ -182,16 +182,23 @@ FibreSpec read_fibre(TableReader& in, const std::filesystem::path& base) {
   in.echo("curvature", fibre.curvature);
   if (in.has("density") && in.has("mass_per_length"))
     in.fail("mass_per_length", "give either density or mass_per_length, not both");
+  // 0 is the inertialess limit (what a sweep over density starts from).
   if (in.has("density")) {
-    fibre.density = in.positive("density", "fibre density in kg/m^3");
-    if (fibre.density > 1e5)
+    fibre.density = in.number("density", "fibre density in kg/m^3");
+    if (!(fibre.density >= 0.0 && fibre.density <= 1e5))
       in.fail("density",
-              fmt::format("{:g} kg/m^3 is no fibre's density (kg/m^3 expected)", fibre.density));
+              fmt::format("must lie in [0, 1e5] kg/m^3 (0: no mass), got {:g}", fibre.density));
     fibre.mass_per_length = fibre.density * pi * fibre.diameter * fibre.diameter / 4.0;
     in.echo("mass_per_length", fibre.mass_per_length);
   } else if (in.has("mass_per_length")) {
-    fibre.mass_per_length = in.positive("mass_per_length", "mass per length in kg/m");
+    fibre.mass_per_length = in.number("mass_per_length", "mass per length in kg/m");
+    if (!(fibre.mass_per_length >= 0.0 && fibre.mass_per_length <= 1.0))
+      in.fail("mass_per_length", fmt::format("must lie in [0, 1] kg/m (0: no mass), got {:g}",
+                                             fibre.mass_per_length));
   }
+  if (fibre.mass_per_length > 0.0 && !std::isnormal(fibre.mass_per_length))
+    in.fail(in.has("density") ? "density" : "mass_per_length",
+            "gives a mass per length too small to represent: use 0 for no mass");
   if (fibre.model == "rod") {
     read_rod_shape(in, fibre, base);
     in.finish();

@@ -272,6 +272,11 @@ nlohmann::ordered_json inertia_json(const CaseDescription& c, const FlowField& f
                                                      : nlohmann::ordered_json(nullptr);
   json["flow_time_basis"] = scale.basis;
   json["stokes_number"] = std::isfinite(scale.seconds) ? tau / scale.seconds : 0.0;
+  // What carries a fibre across curved streamlines at first order:
+  // v = u - tau_d DU/Dt, tau_d = (lambda - rho_f A) / k_n (docs/inertia.md).
+  const double drift = (inertia.mass_per_length - inertia.displaced_mass_per_length) / k.normal;
+  json["drift_relaxation_time_s"] = drift;
+  json["drift_stokes_number"] = std::isfinite(scale.seconds) ? drift / scale.seconds : 0.0;
   return json;
 }
 
