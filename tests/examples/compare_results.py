@@ -81,6 +81,8 @@ def trajectory_tolerance(key, scales):
     rtol = INTEGRATOR_FACTOR * scales["relative_tolerance"]
     atol = INTEGRATOR_FACTOR * scales["absolute_tolerance"]
     name = re.sub(r"\[\d+\]$", "", key)  # a component of a point: wall_point_m[1]
+    if name.endswith("_m_s"):  # a velocity, integrated in units of L / tau_n
+        return atol * scales["velocity_scale_m_s"], rtol, "trajectory velocity"
     if name.endswith("_s"):  # a time
         return TIME_ATOL_S, rtol, "trajectory time"
     if name.endswith("_m"):  # a length, measured in fibre lengths L

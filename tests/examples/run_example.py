@@ -59,6 +59,8 @@ SKIPPED_COLUMNS = {
     "step_size_s",
     # V = (1/2) sum_i K_i eta_i^2, a function of the amplitudes in the same row.
     "elastic_energy_J",
+    # T = (1/2) int lambda |V|^2 ds, a function of the same row's state.
+    "kinetic_energy_J",
     # Right-hand sides spent: integrator work, not a result (as step_size_s).
     "rhs_evaluations",
     # A table's row number, the key's row index already.
@@ -208,6 +210,13 @@ def scales_of(checked, out):
         "relative_tolerance": checked["integrator"]["relative_tolerance"],
         "absolute_tolerance": checked["integrator"]["absolute_tolerance"],
     }
+    # With fibre inertia the velocities are integrated in units of L / tau_n
+    # (docs/inertia.md#numerics).
+    if (out / "summary.json").exists():
+        inertia = read_json(out / "summary.json").get("inertia", {})
+        if inertia.get("included"):
+            scales["velocity_scale_m_s"] = (
+                checked["fibre"]["length"] / inertia["normal_relaxation_time_s"])
     if (out / "hfcrit.json").exists():
         scales["bisection_tolerance_m"] = read_json(out / "hfcrit.json")["tolerance_m"]
     elif (out / "summary.json").exists():
