@@ -129,7 +129,7 @@ def passage(out):
         ratio = [float(r["passage_ratio"]) for r in rows]
         velocity, density = run[1:].split("_rho")
         axes.plot(centre, ratio, marker="o", ls="-" if float(density) > 0 else ":",
-                  label=f"U = {float(velocity):g} m/s, {'no mass' if float(density) == 0 else density + ' kg/m^3'}"
+                  label=f"U = {float(velocity):g} m/s, {'no mass' if float(density) == 0 else f'{float(density):g} kg/m^3'}"
                         f" (P = {float(overall['passage_ratio']):.3f})")
     axes.set_xlabel("fibre length L (mm)")
     axes.set_ylabel("passage ratio P")
@@ -144,13 +144,16 @@ def passage(out):
         for run, (rows, overall, summary) in tables.items():
             if lengths is None:
                 lengths = [f"{float(r['lower']) * 1e3:g}-{float(r['upper']) * 1e3:g} mm" for r in rows]
-                handle.write("| channel velocity, fibre density | fed | P (all) | " + " | ".join(lengths) + " |\n")
+                handle.write("| channel velocity, fibre density | fed | P, all (95 % interval) | "
+                             + " | ".join(f"P, {x} (fed)" for x in lengths) + " |\n")
                 handle.write("| --- | --- | --- |" + " --- |" * len(lengths) + "\n")
             velocity, density = run[1:].split("_rho")
-            label = f"{float(velocity):g} m/s, {'no mass' if float(density) == 0 else density + ' kg/m^3'}"
-            cells = [f"{float(r['passage_ratio']):.3f}" for r in rows]
-            handle.write(f"| {label} | {overall['fed']} | {float(overall['passage_ratio']):.3f} | "
-                         + " | ".join(cells) + " |\n")
+            label = f"{float(velocity):g} m/s, {'no mass' if float(density) == 0 else f'{float(density):g} kg/m^3'}"
+            cells = [f"{float(r['passage_ratio']):.2f} ({r['fed']})" for r in rows]
+            interval = (f"{float(overall['passage_ratio_ci95_low']):.3f}-"
+                        f"{float(overall['passage_ratio_ci95_high']):.3f}")
+            handle.write(f"| {label} | {overall['fed']} | {float(overall['passage_ratio']):.3f} "
+                         f"({interval}) | " + " | ".join(cells) + " |\n")
 
 
 def trajectories(out):
@@ -164,11 +167,15 @@ def trajectories(out):
             label = "no mass" if kind == "massless" else "1500 kg/m^3"
             axes.plot([v * 1e3 for v in series["centroid_x_m"]], [v * 1e3 for v in series["centroid_y_m"]],
                       color=colour, ls=style, lw=1.2, label=f"centroid, {label}")
-            shapes = fp.read_shapes(run)
-            for index, (t, (x, y)) in enumerate(sorted(shapes.items())):
-                if -4.5e-3 < sum(x) / len(x) < 1.5e-3:
-                    axes.plot([v * 1e3 for v in x], [v * 1e3 for v in y], color=colour, lw=0.8,
-                              ls=style, alpha=0.6)
+            shapes = sorted(fp.read_shapes(run).items())
+            # The shapes every millisecond, faint, and the shape at contact.
+            for index, (t, (x, y)) in enumerate(shapes):
+                last = index == len(shapes) - 1
+                if last or -4.5e-3 < sum(x) / len(x) < 1.5e-3:
+                    axes.plot([v * 1e3 for v in x], [v * 1e3 for v in y], color=colour,
+                              lw=2.0 if last else 0.7, ls="-" if last else style,
+                              alpha=1.0 if last else 0.45,
+                              label=f"at contact, t = {t * 1e3:.1f} ms" if last else None)
         sf.draw_walls(axes, left=-11.5e-3, right=3e-3)
         axes.set_xlim(-4.5, 1.5)
         axes.set_ylim(-1.05, 1.0)

@@ -6,7 +6,7 @@
 # mass, and trajectories of heavy and massless fibres from the same height,
 # with figures and tables.
 #   tools/reproduce_inertia.sh [FIBREFLOW_BINARY] [OUTPUT_DIR] [--count N]
-# About ten minutes on 2 cores (--count 600 fibres per population).
+# About a quarter of an hour on 2 cores (--count 600 fibres per population).
 set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
 binary=${1:-$here/build/release/apps/fibreflow}
@@ -18,10 +18,14 @@ mkdir -p "$out/cases"
 rm -rf "$out/sweeps" "$out/populations" "$out/runs"
 mkdir -p "$out/sweeps" "$out/populations" "$out/runs"
 # Each slot example with a sweep over velocity and density. Every velocity
-# is its own Stokes flow (solved once per sweep, no cache file).
+# is its own Stokes flow (solved once per sweep, no cache file). A fibre
+# carried at 0.1 m/s takes longer than 0.1 s to the slot: the runs may last
+# 1 s (each ends when the fibre touches a wall or leaves the channel). The
+# scan is finer than hfcrit's default: the heights that enter can form a
+# window narrower than 0.1 mm.
 for name in nylon_straight nylon_arc30 kraft_straight kraft_arc30; do
   case_file="$out/cases/${name}_stokes.toml"
-  sed -e 's#^cache_file = .*#cache_file = ""#' \
+  sed -e 's#^cache_file = .*#cache_file = ""#' -e 's#^end_time = .*#end_time = 1.0#' \
       -e "s#^name = \"$name\"#name = \"${name}_stokes\"#" \
       -e 's#^modes = 3#modes = 3\ndensity = 0.0#' "$here/examples/slot/$name.toml" > "$case_file"
   cat >> "$case_file" <<'CASE'
@@ -30,7 +34,7 @@ for name in nylon_straight nylon_arc30 kraft_straight kraft_arc30; do
 mode = "hfcrit"
 high = 1.2e-3
 tolerance = 1.0e-6
-scan = 12
+scan = 24
 
 [sweep.values]
 flow.mean_velocity = [0.1, 0.3, 1.0, 2.0, 5.0]
@@ -43,7 +47,7 @@ for velocity in 1.0 3.0; do
   for density in 0.0 1500.0; do
     case_file="$out/cases/kraft_pulp_${velocity}_${density}.toml"
     sed -e 's#^cache_file = .*#cache_file = ""#' \
-        -e "s#^mean_velocity = .*#mean_velocity = $velocity#" \
+        -e "s#^mean_velocity = .*#mean_velocity = $velocity#" -e 's#^end_time = .*#end_time = 1.0#' \
         -e "s#^count = .*#count = $count#" \
         -e "s#^modes = 3#modes = 3\ndensity = $density#" \
         "$here/examples/population/kraft_pulp.toml" > "$case_file"
