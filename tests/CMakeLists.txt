@@ -75,7 +75,7 @@ cli_test(inertia_both_masses 2 "inertia_both_masses.toml:8: \\[fibre\\] mass_per
          run ${data}/inertia_both_masses.toml)
 cli_test(inertia_velocity_massless 2 "\\[initial\\] velocity: is for a fibre with mass"
          run ${data}/inertia_velocity_massless.toml)
-cli_test(inertia_negative_density 2 "\\[fibre\\] density: must lie in \\[0, 1e5\\] kg/m\\^3"
+cli_test(inertia_negative_density 2 "\\[fibre\\] density: must be 0 \\(no mass\\) or lie in \\[1, 1e5\\] kg/m\\^3"
          run ${data}/inertia_negative_density.toml)
 cli_test(inertia_bad_velocity 2 "\\[initial\\] velocity: unknown value 'sideways'"
          run ${data}/inertia_bad_velocity.toml)

@@ -121,8 +121,8 @@ TEST(Inertia, RigidFibreAtRestRelaxesToTheFlowExactlyExponentially) {
   // V_t / U_t = 1 - exp(-k_t t / lambda), V_n / U_n = 1 - exp(-k_n t /
   // (lambda + lambda_a)), the closed form of lambda V' = k (U - V). It does
   // not turn (no torque about its middle in a uniform flow). Both models,
-  // with and without the fluid's added mass; tolerance 1e-7 of |U|, the
-  // integrator's tolerance (1e-10) times the rod's condition.
+  // with and without the fluid's added mass; tolerance 1e-9 of |U|, ten
+  // times the integrator's tolerance (1e-10; measured 5e-11 and 8e-11).
   const Vec2 U(1.0, 0.5);
   const double lambda = 1500.0 * area, phi = pi / 6.0;
   const Vec2 t_axis(std::cos(phi), std::sin(phi)), n_axis(-std::sin(phi), std::cos(phi));
@@ -150,7 +150,7 @@ TEST(Inertia, RigidFibreAtRestRelaxesToTheFlowExactlyExponentially) {
             {worst, std::abs(V.dot(t_axis) - expected_t), std::abs(V.dot(n_axis) - expected_n)});
         EXPECT_NEAR(model->placement(motion.q[i])(2), phi, 1e-9);
       }
-      EXPECT_LT(worst, 1e-7 * U.norm());
+      EXPECT_LT(worst, 1e-9 * U.norm());
       RecordProperty(model->kind() + "_worst_velocity_error", sci(worst));
     }
   }
@@ -254,42 +254,48 @@ TEST(Inertia, HeavyFibreDriftsOutwardAsTheLeadingOrderCorrectionSays) {
   // measured), sign always outward, growing with St; a neutrally buoyant
   // fibre does not drift (to 3 (tau_n omega)^2).
   const double L = 0.5e-3, omega = 100.0, r0 = 5e-3, duration = 0.02;
-  const auto model = testing::make_model(L, 0.0, 0);
   const auto flow = std::make_shared<SolidBodyRotation>(omega);
-  const ResistanceCoefficients& k = model->resistance();
-  const Eigen::VectorXd q0 = model->rest_state({r0, 0.0, pi / 2.0});  // along the streamline
-  auto drift_rate = [&](const FibreInertia& inertia) {
-    const Motion motion = simulate_inertial(model, flow, inertia, q0, {}, {duration});
-    return std::log(motion.q.back().head<2>().norm() / r0) / duration;
-  };
-  double previous = 0.0;
-  for (const double stokes : {0.005, 0.01, 0.02, 0.04}) {
-    for (const double fluid_density : {0.0, 1000.0}) {
-      // lambda chosen so that tau omega = St.
-      const double lambda = stokes / omega * k.normal + fluid_density * area;
-      const FibreInertia inertia = inertia_of(lambda, fluid_density);
-      const double tau = (lambda - fluid_density * area) / k.normal;
-      const double predicted = tau * omega * omega;
-      const double measured = drift_rate(inertia);
-      // The next order is O(tau_n omega), tau_n the relaxation time of the
-      // whole normal mass (lambda + lambda_a: with water 4 to 6 x tau here).
-      const double next_order = inertia.normal_relaxation_time(k) * omega;
-      EXPECT_GT(measured, 0.0);
-      EXPECT_NEAR(measured / predicted, 1.0, next_order)
-          << "St " << stokes << " fluid " << fluid_density << " measured " << measured
-          << " predicted " << predicted;
-      if (fluid_density == 0.0) {
-        EXPECT_GT(measured, previous);
-        previous = measured;
-        RecordProperty("drift_over_prediction_St_" + std::to_string(stokes),
-                       sci(measured / predicted));
+  // A straight rod in a rigidly turning fluid is not bent (the normal part
+  // of DU/Dt is the same all along it), so both models are rigid here.
+  for (const std::shared_ptr<const FibreModel>& model :
+       std::vector<std::shared_ptr<const FibreModel>>{testing::make_model(L, 0.0, 0),
+                                                      make_rod(L, 0.0, 8)}) {
+    SCOPED_TRACE(model->kind());
+    const ResistanceCoefficients& k = model->resistance();
+    const Eigen::VectorXd q0 = model->rest_state({r0, 0.0, pi / 2.0});  // along the streamline
+    auto drift_rate = [&](const FibreInertia& inertia) {
+      const Motion motion = simulate_inertial(model, flow, inertia, q0, {}, {duration});
+      return std::log(model->centroid(motion.q.back()).norm() / r0) / duration;
+    };
+    double previous = 0.0;
+    for (const double stokes : {0.005, 0.01, 0.02, 0.04}) {
+      for (const double fluid_density : {0.0, 1000.0}) {
+        // lambda chosen so that tau omega = St.
+        const double lambda = stokes / omega * k.normal + fluid_density * area;
+        const FibreInertia inertia = inertia_of(lambda, fluid_density);
+        const double tau = (lambda - fluid_density * area) / k.normal;
+        const double predicted = tau * omega * omega;
+        const double measured = drift_rate(inertia);
+        // The next order is O(tau_n omega), tau_n the relaxation time of the
+        // whole normal mass (lambda + lambda_a: with water 4 to 6 x tau here).
+        const double next_order = inertia.normal_relaxation_time(k) * omega;
+        EXPECT_GT(measured, 0.0);
+        EXPECT_NEAR(measured / predicted, 1.0, next_order)
+            << "St " << stokes << " fluid " << fluid_density << " measured " << measured
+            << " predicted " << predicted;
+        if (fluid_density == 0.0) {
+          EXPECT_GT(measured, previous);
+          previous = measured;
+          RecordProperty(model->kind() + "_drift_over_prediction_St_" + std::to_string(stokes),
+                         sci(measured / predicted));
+        }
       }
     }
+    // Neutrally buoyant, lambda = rho_f A, tau_n omega = 0.04.
+    const FibreInertia neutral = inertia_of(1000.0 * area, 1000.0);
+    const double stokes = neutral.normal_relaxation_time(k) * omega;
+    EXPECT_LT(std::abs(drift_rate(neutral)) / omega, 3.0 * stokes * stokes);
   }
-  // Neutrally buoyant, lambda = rho_f A, tau_n omega = 0.04.
-  const FibreInertia neutral = inertia_of(1000.0 * area, 1000.0);
-  const double stokes = neutral.normal_relaxation_time(k) * omega;
-  EXPECT_LT(std::abs(drift_rate(neutral)) / omega, 3.0 * stokes * stokes);
 }
 
 // ---- 5. the two models with inertia -------------------------------------------
@@ -343,9 +349,10 @@ TEST(Inertia, WallImpactIsPerfectlyInelasticAndFrictionless) {
   // A rigid straight fibre thrown at the wall y = 0 at (0.3, -1) m/s in
   // still fluid. At contact its normal velocity is removed over the impact
   // time (a hundredth of tau_n): no rebound (v_y never above 1e-3 of the
-  // impact speed afterwards), penetration below a tenth of the radius, and
-  // the sliding velocity unchanged by the frictionless impact: it decays as
-  // in free flight, exp(-k_t t / lambda), to 1e-3.
+  // impact speed afterwards), no penetration beyond 1e-3 of the radius
+  // (the approach is slowed within the contact band already), and the
+  // sliding velocity unchanged by the frictionless impact: it decays as in
+  // free flight, exp(-k_t t / lambda), to 1e-3.
   const double L = 1e-3, radius = 0.5 * diameter;
   const auto model = testing::make_model(L, 0.0, 0);
   const Walls walls =
@@ -372,10 +379,41 @@ TEST(Inertia, WallImpactIsPerfectlyInelasticAndFrictionless) {
   }
   ASSERT_GT(impact, 0.0) << "the fibre never reached the wall";
   EXPECT_LT(worst_rebound, 1e-3 * 1.0);
-  EXPECT_GT(lowest - radius, -0.1 * radius);
+  EXPECT_GT(lowest - radius, -1e-3 * radius);
   EXPECT_LT(worst_slide, 1e-3);
   EXPECT_NEAR(motion.q.back()(1), radius, 1e-7);  // resting on the wall
   RecordProperty("penetration_over_radius", sci((radius - lowest) / radius));
+}
+
+TEST(Inertia, AFibrePressedOnAWallDoesNotSinkIntoIt) {
+  // A heavy rigid fibre released at rest 2 um above the wall y = 0 in a
+  // uniform flow (0.5, -1) m/s that carries it along and presses it on the
+  // wall. The contact force takes the drag's push as it comes, so the fibre
+  // settles touching the wall, y = d/2 to 1e-9 m, and slides at the flow's
+  // 0.5 m/s (frictionless), whatever the impact time (tau_n / 100 and
+  // tau_n / 10). A force that only removed the velocity already reached
+  // would let the drag hold it a_n t_c / k deep: 0.5 and 5 um here.
+  const double L = 1e-3, radius = 0.5 * diameter;
+  const auto model = testing::make_model(L, 0.0, 0);
+  const Walls walls =
+      walls_from_segments({{Vec2(-20e-3, 0.0), Vec2(20e-3, 0.0), WallRole::channel_downstream}});
+  const auto flow = std::make_shared<UniformFlow>(Vec2(0.5, -1.0));
+  auto constraint = std::make_shared<ContactConstraint>(*model, walls, radius, radius, 2e4);
+  for (const double fraction : {0.01, 0.1}) {
+    FibreInertia inertia = inertia_of(1500.0 * area, 1000.0);
+    inertia.impact_time = fraction * inertia.normal_relaxation_time(model->resistance());
+    const Eigen::VectorXd q0 = model->rest_state({0.0, radius + 2e-6, 0.0});
+    const Motion motion =
+        simulate_inertial(model, flow, inertia, q0, Eigen::VectorXd::Zero(model->dof()),
+                          testing::uniform_times(0.0, 20e-3, 40), tight(), constraint);
+    double lowest = HUGE_VAL;
+    for (const Eigen::VectorXd& q : motion.q) lowest = std::min(lowest, q(1));
+    EXPECT_NEAR(motion.q.back()(1), radius, 1e-9) << "impact time " << fraction << " tau_n";
+    EXPECT_GT(lowest, radius - 1e-9) << "impact time " << fraction << " tau_n";
+    EXPECT_NEAR(motion.qdot.back()(0), 0.5, 1e-6);
+    EXPECT_NEAR(motion.qdot.back()(1), 0.0, 1e-6);
+    RecordProperty("pressed_end_gap_" + std::to_string(fraction), sci(motion.q.back()(1) - radius));
+  }
 }
 
 }  // namespace

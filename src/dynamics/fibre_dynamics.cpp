@@ -37,26 +37,10 @@ void FibreDynamics::assemble_mass(const Eigen::VectorXd& q, double t) {
 }
 
 void FibreDynamics::flow_at_nodes(double t, bool with_acceleration) {
-  if (!with_acceleration) {
+  if (with_acceleration) {
+    flow_->accelerations(nodes_.points, t, node_velocity_, node_acceleration_);
+  } else {
     flow_->velocities(nodes_.points, t, node_velocity_);
-    return;
-  }
-  flow_->samples(nodes_.points, t, node_velocity_, node_gradient_);
-  const Eigen::Index G = nodes_.points.cols();
-  node_acceleration_.resize(2, G);
-  for (Eigen::Index g = 0; g < G; ++g) {
-    const Vec2 U = node_velocity_.col(g);
-    const Mat2 grad = Eigen::Map<const Mat2>(node_gradient_.col(g).data());
-    node_acceleration_.col(g) = grad * U;  // (U . grad) U
-  }
-  if (!flow_->is_steady()) {
-    // dU/dt by central differences over a step small against any flow's
-    // time scale and large against rounding.
-    const double dt = 1e-7 * (1.0 + std::abs(t));
-    Eigen::Matrix2Xd later, earlier;
-    flow_->velocities(nodes_.points, t + dt, later);
-    flow_->velocities(nodes_.points, t - dt, earlier);
-    node_acceleration_ += (later - earlier) / (2.0 * dt);
   }
 }
 
@@ -98,7 +82,13 @@ void FibreDynamics::acceleration(const Eigen::VectorXd& q, const Eigen::VectorXd
   qddot.resize(model_->dof());
   mass_workspace_->solve(rhs_.data(), qddot.data());
   if (constraint_) {
-    projected_ = qdot;
+    // The velocity the free motion would reach within the impact time,
+    // projected onto the admissible ones: the contact force removes the
+    // excess over t_c, an approaching contact's normal velocity at impact
+    // and the free acceleration's push into a wall alike.
+    const double t_c = inertia_.contact_time(k);
+    predicted_ = qdot + t_c * qddot;
+    projected_ = predicted_;
     constraint_->apply(
         *model_, q,
         [this](const Eigen::VectorXd& b, Eigen::VectorXd& x) {
@@ -106,7 +96,7 @@ void FibreDynamics::acceleration(const Eigen::VectorXd& q, const Eigen::VectorXd
           mass_workspace_->solve(b.data(), x.data());
         },
         projected_);
-    qddot += (projected_ - qdot) / inertia_.contact_time(k);
+    qddot += (projected_ - predicted_) / t_c;
   }
   if (!qddot.allFinite())
     throw NumericalFailure("non-finite acceleration (check the flow field at the fibre)", t,
@@ -245,6 +235,8 @@ FibreOdeSystem::FibreOdeSystem(FibreDynamics& dynamics)
 }
 
 void FibreOdeSystem::rhs(const double* y, double t, double* dydt) {
+  if (dynamics_.inertial() != inertial())
+    throw std::logic_error("FibreOdeSystem: the dynamics' inertia changed after it was made");
   q_ = Eigen::Map<const Eigen::VectorXd>(y, dof_).cwiseProduct(scale_.head(dof_));
   if (!inertial()) {
     dynamics_.velocity(q_, t, qdot_);
@@ -269,8 +261,9 @@ bool FibreOdeSystem::jacobian(const double* y, double t, double* dfdy) {
 }
 
 std::vector<double> FibreOdeSystem::physical_state(const double* y) const {
-  std::vector<double> q(y, y + size());
-  for (int i = 0; i < size(); ++i) q[i] *= scale_(i);
+  // The configuration q (state_names()), with or without inertia.
+  std::vector<double> q(y, y + dof_);
+  for (int i = 0; i < dof_; ++i) q[i] *= scale_(i);
   return q;
 }
 

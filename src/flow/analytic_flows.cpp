@@ -23,6 +23,24 @@ void FlowField::samples(const Eigen::Matrix2Xd& points, double t, Eigen::Matrix2
   }
 }
 
+void FlowField::accelerations(const Eigen::Matrix2Xd& points, double t, Eigen::Matrix2Xd& velocity,
+                              Eigen::Matrix2Xd& acceleration) const {
+  Eigen::Matrix4Xd gradient;
+  samples(points, t, velocity, gradient);
+  acceleration.resize(2, points.cols());
+  for (Eigen::Index k = 0; k < points.cols(); ++k)
+    acceleration.col(k) = Eigen::Map<const Mat2>(gradient.col(k).data()) * velocity.col(k);
+  if (!is_steady()) {
+    // dU/dt by central differences over a step small against any flow's
+    // time scale and large against rounding.
+    const double dt = 1e-7 * (1.0 + std::abs(t));
+    Eigen::Matrix2Xd later, earlier;
+    velocities(points, t + dt, later);
+    velocities(points, t - dt, earlier);
+    acceleration += (later - earlier) / (2.0 * dt);
+  }
+}
+
 namespace {
 
 // U at each column of `points` with the flow's own velocity(), called
@@ -191,6 +209,15 @@ TransformedFlow::TransformedFlow(FlowPtr original, double rotation, Vec2 transla
 }
 Vec2 TransformedFlow::velocity(const Vec2& x, double t) const {
   return rotation_ * original_->velocity(rotation_.transpose() * (x - translation_), t);
+}
+void TransformedFlow::accelerations(const Eigen::Matrix2Xd& points, double t,
+                                    Eigen::Matrix2Xd& velocity,
+                                    Eigen::Matrix2Xd& acceleration) const {
+  // A rigid, steady change of frame: DU/Dt turns as U does.
+  const Eigen::Matrix2Xd local = rotation_.transpose() * (points.colwise() - translation_);
+  original_->accelerations(local, t, velocity, acceleration);
+  velocity = rotation_ * velocity;
+  acceleration = rotation_ * acceleration;
 }
 FlowSample TransformedFlow::sample(const Vec2& x, double t) const {
   const FlowSample s = original_->sample(rotation_.transpose() * (x - translation_), t);

@@ -87,6 +87,30 @@ GriddedFlowField::GriddedFlowField(NodalField field, std::string description)
   nodes_.resize(2, nx * ny);
   for (Eigen::Index j = 0; j < ny; ++j)
     for (Eigen::Index i = 0; i < nx; ++i) nodes_.col(i + nx * j) << field_.u(i, j), field_.v(i, j);
+  // (U . grad) U at the nodes: three-point differences on the uneven grid
+  // (second order), one-sided at the grid's edges; solid nodes, at rest,
+  // have none.
+  auto derivative = [](const std::vector<double>& axis, Eigen::Index k, Eigen::Index n,
+                       const auto& value) {
+    if (n < 2) return 0.0;
+    if (k == 0) return (value(1) - value(0)) / (axis[1] - axis[0]);
+    if (k == n - 1) return (value(n - 1) - value(n - 2)) / (axis[n - 1] - axis[n - 2]);
+    const double h1 = axis[k] - axis[k - 1], h2 = axis[k + 1] - axis[k];
+    return (h1 * h1 * value(k + 1) - h2 * h2 * value(k - 1) + (h2 * h2 - h1 * h1) * value(k)) /
+           (h1 * h2 * (h1 + h2));
+  };
+  acceleration_nodes_.setZero(2, nx * ny);
+  for (Eigen::Index j = 0; j < ny; ++j)
+    for (Eigen::Index i = 0; i < nx; ++i) {
+      if (field_.solid(i, j)) continue;
+      Mat2 gradient;
+      for (int d = 0; d < 2; ++d) {
+        const Eigen::ArrayXXd& f = d == 0 ? field_.u : field_.v;
+        gradient(d, 0) = derivative(field_.x, i, nx, [&](Eigen::Index k) { return f(k, j); });
+        gradient(d, 1) = derivative(field_.y, j, ny, [&](Eigen::Index k) { return f(i, k); });
+      }
+      acceleration_nodes_.col(i + nx * j) = gradient * nodes_.col(i + nx * j);
+    }
 }
 
 bool GriddedFlowField::locate(const Vec2& x, int& i, int& j, double& s, double& t) const {
@@ -200,6 +224,23 @@ void GriddedFlowField::velocities(const Eigen::Matrix2Xd& points, double,
                          t * ((1 - s) * c.f01[d] + s * c.f01[2 + d]);
       },
       [u](Eigen::Index k) { u[2 * k] = u[2 * k + 1] = 0.0; });
+}
+
+void GriddedFlowField::accelerations(const Eigen::Matrix2Xd& points, double t,
+                                     Eigen::Matrix2Xd& velocity,
+                                     Eigen::Matrix2Xd& acceleration) const {
+  velocities(points, t, velocity);
+  acceleration.resize(2, points.cols());
+  double* a = acceleration.data();
+  for_each_cell(
+      field_, acceleration_nodes_, inverse_dx_, inverse_dy_, points,
+      [a](Eigen::Index k, const CellCorners& c) {
+        const double s = c.s, t = c.t;
+        for (int d = 0; d < 2; ++d)
+          a[2 * k + d] = (1 - t) * ((1 - s) * c.f00[d] + s * c.f00[2 + d]) +
+                         t * ((1 - s) * c.f01[d] + s * c.f01[2 + d]);
+      },
+      [a](Eigen::Index k) { a[2 * k] = a[2 * k + 1] = 0.0; });
 }
 
 // As velocities(), with sample_in_cell()'s gradient of the interpolant.

@@ -182,23 +182,27 @@ FibreSpec read_fibre(TableReader& in, const std::filesystem::path& base) {
   in.echo("curvature", fibre.curvature);
   if (in.has("density") && in.has("mass_per_length"))
     in.fail("mass_per_length", "give either density or mass_per_length, not both");
-  // 0 is the inertialess limit (what a sweep over density starts from).
+  // 0 is the inertialess model (what a sweep over density may start from).
+  // A mass is refused where it means a density outside [1, 1e5] kg/m^3: no
+  // fibre is lighter than air or denser than any metal.
+  const double area = pi * fibre.diameter * fibre.diameter / 4.0;
   if (in.has("density")) {
     fibre.density = in.number("density", "fibre density in kg/m^3");
-    if (!(fibre.density >= 0.0 && fibre.density <= 1e5))
-      in.fail("density",
-              fmt::format("must lie in [0, 1e5] kg/m^3 (0: no mass), got {:g}", fibre.density));
-    fibre.mass_per_length = fibre.density * pi * fibre.diameter * fibre.diameter / 4.0;
+    if (!(fibre.density == 0.0 || (fibre.density >= 1.0 && fibre.density <= 1e5)))
+      in.fail("density", fmt::format("must be 0 (no mass) or lie in [1, 1e5] kg/m^3, got {:g}",
+                                     fibre.density));
+    fibre.mass_per_length = fibre.density * area;
     in.echo("mass_per_length", fibre.mass_per_length);
   } else if (in.has("mass_per_length")) {
     fibre.mass_per_length = in.number("mass_per_length", "mass per length in kg/m");
-    if (!(fibre.mass_per_length >= 0.0 && fibre.mass_per_length <= 1.0))
-      in.fail("mass_per_length", fmt::format("must lie in [0, 1] kg/m (0: no mass), got {:g}",
-                                             fibre.mass_per_length));
+    const double density = fibre.mass_per_length / area;
+    if (!(fibre.mass_per_length == 0.0 || (density >= 1.0 && density <= 1e5)))
+      in.fail("mass_per_length",
+              fmt::format("must be 0 (no mass) or mean a density in [1, 1e5] kg/m^3 at d = {:g} m, "
+                          "got {:g} kg/m ({:g} kg/m^3)",
+                          fibre.diameter, fibre.mass_per_length, density));
   }
-  if (fibre.mass_per_length > 0.0 && !std::isnormal(fibre.mass_per_length))
-    in.fail(in.has("density") ? "density" : "mass_per_length",
-            "gives a mass per length too small to represent: use 0 for no mass");
+  fibre.mass_given = in.has("density") || in.has("mass_per_length");
   if (fibre.model == "rod") {
     read_rod_shape(in, fibre, base);
     in.finish();
@@ -406,14 +410,19 @@ InitialSpec read_initial(TableReader* in, const FibreSpec& fibre) {
                                                fibre.modes, amplitudes->size()));
     initial.modal_amplitudes = *amplitudes;
   }
+  // A massless fibre's start has no velocity to give; a fibre whose mass is
+  // set to 0 (a sweep over density) ignores it.
   if (const toml::node* velocity = in->find("velocity")) {
-    if (fibre.mass_per_length == 0.0)
+    if (!fibre.mass_given)
       in->fail("velocity", "is for a fibre with mass: set [fibre] density or mass_per_length");
     if (velocity->is_string()) {
       initial.velocity = in->choice("velocity", {"inertialess", "rest"}, "inertialess");
     } else if (velocity->is_array()) {
       initial.velocity = "given";
       initial.centroid_velocity = in->vector2("velocity", "[u, v] of the centroid in m/s");
+      if (!(initial.centroid_velocity.norm() <= 1e3))
+        in->fail("velocity", fmt::format("|[u, v]| = {:g} m/s: at most 1000 m/s",
+                                         initial.centroid_velocity.norm()));
     } else {
       in->fail("velocity", "expected \"inertialess\", \"rest\" or the centroid's [u, v] in m/s");
     }
@@ -422,6 +431,9 @@ InitialSpec read_initial(TableReader* in, const FibreSpec& fibre) {
     if (initial.velocity != "given")
       in->fail("angular_velocity", "goes with a given velocity = [u, v]");
     initial.angular_velocity = in->number("angular_velocity", "rad/s");
+    if (!(std::abs(initial.angular_velocity) <= 1e7))
+      in->fail("angular_velocity",
+               fmt::format("{:g} rad/s: at most 1e7 rad/s in size", initial.angular_velocity));
   }
   in->echo("placement", {initial.placement(0), initial.placement(1), initial.placement(2)});
   in->finish();
@@ -668,9 +680,24 @@ CaseDescription detail::read_case_table(const toml::table& root, const std::stri
     c.contact.pass_distance = in.positive_or("pass_distance", c.fibre.length);
     c.contact.approach_rate = in.positive_or("approach_rate", 2.0e4);
     if (in.has("impact_time")) {
-      c.contact.impact_time = in.positive("impact_time", "s");
-      if (c.fibre.mass_per_length == 0.0)
-        in.fail("impact_time", "is for a fibre with mass: set [fibre] density");
+      c.contact.impact_time = in.number("impact_time", "s");
+      if (!c.fibre.mass_given)
+        in.fail("impact_time", "is for a fibre with mass: set [fibre] density or mass_per_length");
+      if (c.contact.rule != "continued")
+        in.fail("impact_time", "is for the continued-contact rule (rule = \"continued\")");
+      // An impact must be short against the fibre's own relaxation: at
+      // most tau_n / 10 (a fibre meeting the wall at v_n travels v_n t_c
+      // while it stops).
+      const double area = pi * c.fibre.diameter * c.fibre.diameter / 4.0;
+      const double tau =
+          (c.fibre.mass_per_length + c.fluid.added_mass_coefficient * c.fluid.density * area) /
+          c.fluid.coefficients.normal;
+      if (!(c.contact.impact_time >= 0.0 &&
+            (c.fibre.mass_per_length == 0.0 || c.contact.impact_time <= 0.1 * tau)))
+        in.fail(
+            "impact_time",
+            fmt::format("must be 0 (tau_n / 100) or lie in (0, tau_n / 10 = {:.3g} s], got {:g}",
+                        0.1 * tau, c.contact.impact_time));
     }
     if (contact_in && !has_screen)
       in.fail_table(

@@ -273,9 +273,12 @@ nlohmann::ordered_json inertia_json(const CaseDescription& c, const FlowField& f
   json["flow_time_basis"] = scale.basis;
   json["stokes_number"] = std::isfinite(scale.seconds) ? tau / scale.seconds : 0.0;
   // What carries a fibre across curved streamlines at first order:
-  // v = u - tau_d DU/Dt, tau_d = (lambda - rho_f A) / k_n (docs/inertia.md).
-  const double drift = (inertia.mass_per_length - inertia.displaced_mass_per_length) / k.normal;
+  // v = u - tau_d DU/Dt, tau_d = (lambda - rho_f A) / k across the fibre
+  // (k_n) and along it (k_t) (docs/inertia.md#stokes-numbers).
+  const double excess = inertia.mass_per_length - inertia.displaced_mass_per_length;
+  const double drift = excess / k.normal;
   json["drift_relaxation_time_s"] = drift;
+  json["tangential_drift_relaxation_time_s"] = excess / k.tangential;
   json["drift_stokes_number"] = std::isfinite(scale.seconds) ? drift / scale.seconds : 0.0;
   return json;
 }

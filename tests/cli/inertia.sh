@@ -25,11 +25,13 @@ json() { /usr/bin/python3 -c "import json,sys; d=json.load(open(sys.argv[1])); p
 cp "$data/population_lengths.csv" .
 sed -e 's/^modes = 3/modes = 3\ndensity = 1500.0/' -e 's/^count = 48/count = 8/' \
   "$data/population_small.toml" > heavy.toml
+grep -q '^density = 1500.0' heavy.toml || fail "population_small.toml changed: no density inserted"
 for t in 1 2; do
   "$fibreflow" population heavy.toml -o "threads_$t" --threads $t -q || fail "population --threads $t failed"
   [ "$(json "threads_$t/summary.json" "['status']")" = completed ] || fail "--threads $t: not completed"
 done
 same threads_1 threads_2 fibres.csv passage.csv
+[ "$(json threads_1/summary.json "['inputs']['fibre']['density']")" = 1500.0 ] || fail "the pulp has no mass"
 sed -e 's/^modes = 3/modes = 3\ndensity = 0.0/' "$data/sweep_small.toml" > sweep.toml
 grep -q '^\[sweep.values\]' sweep.toml || fail "sweep_small.toml has no [sweep.values]"
 sed -i 's/^\[sweep.values\]/[sweep.values]\nfibre.density = [0.0, 1500.0]/' sweep.toml
@@ -37,6 +39,15 @@ for t in 1 2; do
   "$fibreflow" sweep sweep.toml -o "sweep_$t" --threads $t -q || fail "sweep --threads $t failed"
 done
 same sweep_1 sweep_2 sweep.csv
+/usr/bin/python3 - sweep_1/sweep.csv <<'PY' || fail "the sweep's massless and heavy points do not differ"
+import csv, sys
+rows = list(csv.DictReader(open(sys.argv[1])))
+key = lambda r: (r["fibre.arc_angle_deg"], r["initial.orientation_deg"])
+light = {key(r): r for r in rows if float(r["fibre.density"]) == 0.0}
+heavy = {key(r): r for r in rows if float(r["fibre.density"]) == 1500.0}
+assert len(light) == len(heavy) == 6, (len(light), len(heavy))
+assert any(light[k]["decision_time_s"] != heavy[k]["decision_time_s"] for k in light)
+PY
 
 # ---- (2) a run's outputs -------------------------------------------------------------
 "$fibreflow" run "$data/inertia_thrown.toml" -o thrown -q || fail "the thrown fibre's run failed"
@@ -59,6 +70,7 @@ PY
 
 # ---- (3) hfcrit -------------------------------------------------------------------------
 sed -e 's/^modes = 3/modes = 3\ndensity = 1500.0/' "$data/slot_coarse.toml" > heavy_slot.toml
+grep -q '^density = 1500.0' heavy_slot.toml || fail "slot_coarse.toml changed: no density inserted"
 "$fibreflow" hfcrit "$data/slot_coarse.toml" --scan 6 --tolerance 1e-5 -o massless > massless.log ||
   fail "massless hfcrit failed"
 "$fibreflow" hfcrit heavy_slot.toml --scan 6 --tolerance 1e-5 -o heavy > heavy.log || fail "heavy hfcrit failed"

@@ -100,9 +100,10 @@ class FibreDynamics {
 
   /// qddot at (q, qdot, t), inertial runs only (throws std::logic_error
   /// otherwise). A contact constraint removes an approaching contact's
-  /// normal velocity over the impact time: qddot += (P(qdot) - qdot) / t_c,
-  /// P the projection onto the admissible velocities in the metric of A
-  /// (a perfectly inelastic impact, regularised).
+  /// normal velocity over the impact time t_c: with w = qdot + t_c qddot,
+  /// qddot += (P(w) - w) / t_c, P the projection onto the admissible
+  /// velocities in the metric of A (a perfectly inelastic impact,
+  /// regularised; docs/inertia.md).
   void acceleration(const Eigen::VectorXd& q, const Eigen::VectorXd& qdot, double t,
                     Eigen::VectorXd& qddot);
   /// The fibre's own kinetic energy T = (1/2) int lambda |V|^2 ds (J).
@@ -121,7 +122,7 @@ class FibreDynamics {
   Eigen::VectorXd rigid_velocity(const Eigen::VectorXd& q, const Vec2& velocity, double spin);
 
   /// The generalized fluid force F of the last call of velocity() (for
-  /// power-balance diagnostics).
+  /// power-balance diagnostics; inertialess runs).
   const Eigen::VectorXd& last_fluid_force() const { return workspace_->fluid_force(); }
   Eigen::MatrixXd last_resistance_matrix() const { return workspace_->resistance_matrix(); }
 
@@ -139,8 +140,7 @@ class FibreDynamics {
   std::unique_ptr<FibreWorkspace> mass_workspace_;
   NodeKinematics nodes_;
   Eigen::Matrix2Xd node_velocity_, node_acceleration_;
-  Eigen::Matrix4Xd node_gradient_;
-  Eigen::VectorXd projected_;
+  Eigen::VectorXd predicted_, projected_;
   void assemble_mass(const Eigen::VectorXd& q, double t);
   /// The fluid's acceleration DU/Dt at nodes_.points into node_acceleration_
   /// (U into node_velocity_).
@@ -161,6 +161,7 @@ class FibreDynamics {
 /// scale unit before it relaxes).
 class FibreOdeSystem final : public OdeSystem {
  public:
+  /// Give the dynamics its inertia first: the state's size follows it.
   explicit FibreOdeSystem(FibreDynamics& dynamics);
   int size() const override { return static_cast<int>(scale_.size()); }
   /// n, the model's coordinates (size() is 2n with inertia).

@@ -108,6 +108,8 @@ class TransformedFlow final : public FlowField {
   Vec2 velocity(const Vec2& x, double t) const override;
   FlowSample sample(const Vec2& x, double t) const override;
   void velocities(const Eigen::Matrix2Xd& points, double t, Eigen::Matrix2Xd& out) const override;
+  void accelerations(const Eigen::Matrix2Xd& points, double t, Eigen::Matrix2Xd& velocity,
+                     Eigen::Matrix2Xd& acceleration) const override;
   bool is_steady() const override { return original_->is_steady(); }
   std::string describe() const override;
 

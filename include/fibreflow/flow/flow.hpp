@@ -38,6 +38,14 @@ class FlowField {
   virtual void samples(const Eigen::Matrix2Xd& points, double t, Eigen::Matrix2Xd& velocity,
                        Eigen::Matrix4Xd& gradient) const;
 
+  /// U and the fluid's acceleration DU/Dt = dU/dt + (U . grad) U (m/s^2)
+  /// at many points, for a fibre with inertia (docs/inertia.md). By
+  /// default from samples() (dU/dt by central differences in time for an
+  /// unsteady field); a gridded field interpolates nodal values instead, so
+  /// that DU/Dt is continuous.
+  virtual void accelerations(const Eigen::Matrix2Xd& points, double t, Eigen::Matrix2Xd& velocity,
+                             Eigen::Matrix2Xd& acceleration) const;
+
   /// True when U does not depend on t (lets integrators skip dU/dt).
   virtual bool is_steady() const { return true; }
   /// Short human-readable description for logs and summaries.

@@ -7,7 +7,11 @@
 // derivative in that cell (it jumps across cell edges), so the Jacobian of
 // the fibre's equations of motion is exact for the field it moves in.
 // Solid nodes carry zero velocity (walls at rest); points outside the grid
-// see zero velocity and `contains` is false there.
+// see zero velocity and `contains` is false there. The fluid's acceleration
+// (U . grad) U, wanted by fibres with inertia, is formed at the nodes by
+// second-order differences and interpolated like the velocity, so it is
+// continuous (the interpolant's own would jump across cell edges, and the
+// integrator would pay for every jump).
 #pragma once
 
 #include <Eigen/Core>
@@ -38,6 +42,8 @@ class GriddedFlowField final : public FlowField {
   void velocities(const Eigen::Matrix2Xd& points, double t, Eigen::Matrix2Xd& out) const override;
   void samples(const Eigen::Matrix2Xd& points, double t, Eigen::Matrix2Xd& velocity,
                Eigen::Matrix4Xd& gradient) const override;
+  void accelerations(const Eigen::Matrix2Xd& points, double t, Eigen::Matrix2Xd& velocity,
+                     Eigen::Matrix2Xd& acceleration) const override;
   std::string describe() const override { return description_; }
 
   bool contains(const Vec2& x) const;
@@ -54,6 +60,7 @@ class GriddedFlowField final : public FlowField {
   NodalField field_;
   std::vector<double> inverse_dx_, inverse_dy_;  // 1 / cell widths
   Eigen::Matrix2Xd nodes_;                       // (u, v) of node (i, j) in column i + nx j
+  Eigen::Matrix2Xd acceleration_nodes_;          // (U . grad) U there, 0 at solid nodes
   std::string description_;
 };
 

@@ -35,6 +35,7 @@ struct FibreSpec {
   // Inertia (docs/inertia.md): both 0 is the inertialess limit.
   double density = 0.0;          // rho_fibre (kg/m^3), if given
   double mass_per_length = 0.0;  // lambda (kg/m): given, or rho_fibre pi d^2 / 4
+  bool mass_given = false;       // density or mass_per_length was set (0 included)
 };
 
 struct FluidSpec {
