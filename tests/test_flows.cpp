@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "fibreflow/flow/analytic_flows.hpp"
+#include "fibreflow/flow/gridded_flow.hpp"
 
 namespace fibreflow {
 namespace {
@@ -115,6 +116,77 @@ TEST(Flows, TransformedFlowIsTheRotatedAndTranslatedField) {
   expect_consistent(turned);
   const TransformedFlow identity(shear, 0.0, Vec2::Zero());
   for (const Vec2& x : probe_points) EXPECT_EQ(identity.velocity(x, 0.0), shear->velocity(x, 0.0));
+}
+
+// ---- the fluid's acceleration DU/Dt (docs/inertia.md) ------------------------
+
+// The divergence-free U = (x^2, -2 x y), (U . grad) U = (2 x^3, 2 x^2 y),
+// sampled on an uneven n x n grid over [0.5, 1.5]^2 (mm).
+GriddedFlowField cubic_acceleration_field(int n) {
+  NodalField f;
+  for (int k = 0; k < n; ++k) {
+    const double r = static_cast<double>(k) / (n - 1);
+    f.x.push_back(1e-3 * (0.5 + r + 0.05 * std::sin(3.0 * r)));
+    f.y.push_back(1e-3 * (0.5 + r * r * 0.5 + 0.5 * r));
+  }
+  f.u.resize(n, n);
+  f.v.resize(n, n);
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i < n; ++i) {
+      const double x = f.x[i] * 1e3, y = f.y[j] * 1e3;  // in mm, U in m/s
+      f.u(i, j) = x * x;
+      f.v(i, j) = -2.0 * x * y;
+    }
+  return GriddedFlowField(std::move(f));
+}
+
+TEST(Flows, AnalyticAccelerationIsGradUTimesU) {
+  // The default DU/Dt = (grad U) U: planar extension, U = E (x, -y), gives
+  // E^2 (x, y) exactly.
+  const PlanarExtensionFlow flow(30.0, Vec2(1e-3, 0.0));
+  Eigen::Matrix2Xd points(2, probe_points.size()), velocity, acceleration;
+  for (std::size_t k = 0; k < probe_points.size(); ++k) points.col(k) = probe_points[k];
+  flow.accelerations(points, 0.0, velocity, acceleration);
+  for (Eigen::Index k = 0; k < points.cols(); ++k) {
+    const Vec2 relative = points.col(k) - Vec2(1e-3, 0.0);
+    EXPECT_LT((Vec2(acceleration.col(k)) - 900.0 * relative).norm(), 1e-12);
+    EXPECT_EQ(Vec2(velocity.col(k)), flow.velocity(points.col(k), 0.0));
+  }
+}
+
+TEST(Flows, GriddedAccelerationIsContinuousAndSecondOrder) {
+  // A gridded field's DU/Dt is interpolated from nodal differences: it is
+  // continuous across cell edges (to rounding, where the interpolant's own
+  // (grad U) U jumps), and its error against the exact (2 x^3, 2 x^2 y)
+  // falls as h^2 (measured order between 1.8 and 2.2 on refinement by 2).
+  std::vector<double> errors;
+  for (const int n : {11, 21, 41}) {
+    const GriddedFlowField field = cubic_acceleration_field(n);
+    Eigen::Matrix2Xd points(2, 400), velocity, acceleration;
+    for (int k = 0; k < 400; ++k)
+      points.col(k) << 1e-3 * (0.6 + 0.8 * ((k * 37) % 400) / 400.0),
+          1e-3 * (0.6 + 0.8 * ((k * 91) % 400) / 400.0);
+    field.accelerations(points, 0.0, velocity, acceleration);
+    double worst = 0.0;
+    for (int k = 0; k < 400; ++k) {
+      const double x = points(0, k) * 1e3, y = points(1, k) * 1e3;
+      // x, y in mm and U in m/s: DU/Dt in m/s^2 is 1e3 (2 x^3, 2 x^2 y).
+      const Vec2 exact = 1e3 * Vec2(2 * x * x * x, 2 * x * x * y);
+      worst = std::max(worst, (Vec2(acceleration.col(k)) - exact).norm());
+    }
+    errors.push_back(worst);
+    // Across a cell edge: the two sides agree to rounding.
+    const double edge = field.field().x[n / 2];
+    Eigen::Matrix2Xd across(2, 2), u2, a2;
+    across << edge * (1 - 1e-12), edge * (1 + 1e-12), 1.0e-3, 1.0e-3;
+    field.accelerations(across, 0.0, u2, a2);
+    EXPECT_LT((a2.col(0) - a2.col(1)).norm(), 1e-9 * a2.col(0).norm());
+  }
+  for (std::size_t i = 0; i + 1 < errors.size(); ++i) {
+    const double order = std::log2(errors[i] / errors[i + 1]);
+    EXPECT_GT(order, 1.8) << errors[i] << " then " << errors[i + 1];
+    EXPECT_LT(order, 2.2) << errors[i] << " then " << errors[i + 1];
+  }
 }
 
 }  // namespace
