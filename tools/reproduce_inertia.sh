@@ -6,12 +6,13 @@
 # mass, and trajectories of heavy and massless fibres from the same height,
 # with figures and tables.
 #   tools/reproduce_inertia.sh [FIBREFLOW_BINARY] [OUTPUT_DIR] [--count N]
-# About a quarter of an hour on 2 cores (--count 600 fibres per population).
+# About six minutes on 2 cores with the example pulp's 2000 fibres per
+# population (--count N: fewer, for a quicker look).
 set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
 binary=${1:-$here/build/release/apps/fibreflow}
 out=${2:-$here/out/inertia}
-count=600
+count=2000
 [ "${3:-}" = --count ] && count=${4:?--count needs a number}
 [ -x "$binary" ] || { echo "reproduce_inertia: no fibreflow binary at $binary (build first)" >&2; exit 2; }
 mkdir -p "$out/cases"
