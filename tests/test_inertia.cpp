@@ -30,16 +30,7 @@ std::string sci(double value) {
 constexpr double diameter = testing::validation_diameter;
 const double area = 0.25 * pi * diameter * diameter;
 
-std::shared_ptr<RodModel> make_rod(double length, double curvature, int segments,
-                                   double stiffness = testing::validation_stiffness) {
-  RodProperties properties;
-  properties.rest_shape.length = length;
-  properties.rest_shape.curvature = curvature;
-  properties.diameter = diameter;
-  properties.bending_stiffness = stiffness;
-  properties.segments = segments;
-  return std::make_shared<RodModel>(properties, cox_coefficients(1.0e-3, length, diameter));
-}
+using testing::make_rod;
 
 /// A fibre of density rho_fibre in a fluid of density rho_fluid (0: no
 /// fluid inertia), added mass coefficient 1.

@@ -21,28 +21,10 @@
 namespace fibreflow {
 namespace {
 
+using testing::make_rod;
 using testing::simulate;
 using testing::uniform_times;
 constexpr double pi = std::numbers::pi;
-
-ResistanceCoefficients water_cox(double length) {
-  return cox_coefficients(1.0e-3, length, testing::validation_diameter);
-}
-
-std::shared_ptr<RodModel> make_rod(double length, double curvature, int segments,
-                                   double stiffness = testing::validation_stiffness,
-                                   ResistanceCoefficients resistance = {},
-                                   std::vector<RestShapeSpec::Kink> kinks = {}) {
-  RodProperties properties;
-  properties.rest_shape.length = length;
-  properties.rest_shape.curvature = curvature;
-  properties.rest_shape.kinks = std::move(kinks);
-  properties.diameter = testing::validation_diameter;
-  properties.bending_stiffness = stiffness;
-  properties.segments = segments;
-  if (resistance.normal == 0.0) resistance = water_cox(length);
-  return std::make_shared<RodModel>(properties, resistance);
-}
 
 // A bent, moved state: the rest shape plus a smooth wave of the angles.
 Eigen::VectorXd bent_state(const RodModel& rod, double amplitude) {

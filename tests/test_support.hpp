@@ -6,6 +6,7 @@
 
 #include "fibreflow/dynamics/fibre_dynamics.hpp"
 #include "fibreflow/fibre/modal_arc_model.hpp"
+#include "fibreflow/fibre/rod_model.hpp"
 #include "fibreflow/flow/analytic_flows.hpp"
 #include "fibreflow/integrate/integrator.hpp"
 
@@ -26,6 +27,22 @@ inline std::shared_ptr<ModalArcModel> make_model(double length, double curvature
   const auto resistance = cox_coefficients(1.0e-3, length, validation_diameter);
   if (quadrature.points <= 0) quadrature = ModalArcModel::default_quadrature(modes);
   return std::make_shared<ModalArcModel>(properties, resistance, quadrature);
+}
+
+/// The rod model of the same fibre (Cox coefficients in water unless given).
+inline std::shared_ptr<RodModel> make_rod(double length, double curvature, int segments,
+                                          double stiffness = validation_stiffness,
+                                          ResistanceCoefficients resistance = {},
+                                          std::vector<RestShapeSpec::Kink> kinks = {}) {
+  RodProperties properties;
+  properties.rest_shape.length = length;
+  properties.rest_shape.curvature = curvature;
+  properties.rest_shape.kinks = std::move(kinks);
+  properties.diameter = validation_diameter;
+  properties.bending_stiffness = stiffness;
+  properties.segments = segments;
+  if (resistance.normal == 0.0) resistance = cox_coefficients(1.0e-3, length, validation_diameter);
+  return std::make_shared<RodModel>(properties, resistance);
 }
 
 /// Records q at every output time.

@@ -87,25 +87,44 @@ def hfcrit_table(out):
 
 
 def hfcrit_figure(rows, out):
+    """H_fcrit against channel velocity (massless, 1000 and 1500 kg/m^3), and
+    its shift from the massless fibre's against the Stokes number."""
     figure, grid = plt.subplots(1, 2, figsize=(11, 4.2))
     colours = dict(zip(NAMES, ["tab:blue", "tab:orange", "tab:green", "tab:red"]))
-    for axes, use_drift in zip(grid, [False, True]):
-        for name in NAMES:
-            for rho, marker in [(1000.0, "s"), (1500.0, "o")]:
-                points = sorted((r[4] if use_drift else r[3], r[5]) for r in rows
-                                if r[0] == name and r[2] == rho and r[5] is not None)
-                if points:
-                    axes.plot([p[0] for p in points], [p[1] * 1e3 for p in points], marker=marker,
-                              color=colours[name], ls="-" if rho == 1500.0 else ":",
-                              label=f"{sf.LABELS[name]}, {rho:g} kg/m^3")
-        axes.set_xscale("symlog", linthresh=0.01)
-        axes.set_xlabel("drift Stokes number tau_d U / w" if use_drift
-                        else "Stokes number tau_n U / w")
-        axes.set_ylabel("H_fcrit (mm)")
+    styles = {0.0: ("--", "x"), 1000.0: (":", "s"), 1500.0: ("-", "o")}
+    for name in NAMES:
+        for rho, (style, marker) in styles.items():
+            points = sorted((r[1], r[5]) for r in rows
+                            if r[0] == name and r[2] == rho and r[5] is not None)
+            if points:
+                grid[0].plot([p[0] for p in points], [p[1] * 1e3 for p in points], marker=marker,
+                             ls=style, color=colours[name],
+                             label=f"{sf.LABELS[name]}, {'no mass' if rho == 0 else f'{rho:g} kg/m^3'}")
+            if rho == 0.0:
+                continue
+            shifts = []
+            for r in rows:
+                if r[0] != name or r[2] != rho or r[5] is None:
+                    continue
+                base = [b for b in rows if b[0] == name and b[2] == 0.0 and b[1] == r[1]]
+                if base and base[0][5] is not None:
+                    shifts.append((r[3], (r[5] - base[0][5]) * 1e3))
+            shifts.sort()
+            if shifts:
+                grid[1].plot([p[0] for p in shifts], [p[1] for p in shifts], marker=marker, ls=style,
+                             color=colours[name])
+    grid[0].set_xscale("log")
+    grid[0].set_xlabel("mean channel velocity U (m/s)")
+    grid[0].set_ylabel("H_fcrit (mm)")
+    grid[0].legend(fontsize="xx-small", ncol=2)
+    grid[1].set_xscale("log")
+    grid[1].axhline(0.0, color="k", lw=0.8)
+    grid[1].set_xlabel("Stokes number tau_n U / w")
+    grid[1].set_ylabel("H_fcrit - H_fcrit without mass (mm)")
+    for axes in grid:
         axes.grid(alpha=0.3)
-    grid[0].legend(fontsize="x-small", ncol=2)
-    figure.suptitle("H_fcrit with fibre inertia (first-contact rule; velocities 0.1 to 5 m/s, water)",
-                    fontsize="medium")
+    figure.suptitle("H_fcrit with fibre inertia (first-contact rule, Stokes flow, water; dotted "
+                    "1000, solid 1500 kg/m^3)", fontsize="medium")
     figure.tight_layout()
     figure.savefig(os.path.join(out, "hfcrit_stokes.png"), dpi=130)
     plt.close(figure)

@@ -143,6 +143,14 @@ int hfcrit_command(const std::string& case_path, std::optional<double> low_given
   json["high_m"] = high;
   json["tolerance_m"] = tolerance;
   json["scan_points"] = scan_points;
+  {
+    // The fibre's mass and Stokes numbers (docs/inertia.md), at the case's
+    // own start.
+    if (!flow) flow = fibreflow::make_flow(description.flow);
+    const auto model = fibreflow::make_fibre_model(description);
+    json["inertia"] = fibreflow::inertia_json(description, *flow, *model,
+                                              fibreflow::initial_state(description, *model));
+  }
   json["trials"] = nlohmann::ordered_json::array();
   auto save = [&]() {
     if (claim) fibreflow::write_json_atomically(claim->path() / "hfcrit.json", json);

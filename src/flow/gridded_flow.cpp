@@ -211,12 +211,17 @@ void for_each_cell(const NodalField& field, const Eigen::Matrix2Xd& nodes,
   }
 }
 
-void GriddedFlowField::velocities(const Eigen::Matrix2Xd& points, double,
-                                  Eigen::Matrix2Xd& out) const {
+namespace {
+
+/// Bilinear interpolation of the 2-vectors at the nodes (`nodes`, column
+/// i + nx j) at each point; 0 outside the grid.
+void interpolate_nodes(const NodalField& field, const Eigen::Matrix2Xd& nodes,
+                       const std::vector<double>& inverse_dx, const std::vector<double>& inverse_dy,
+                       const Eigen::Matrix2Xd& points, Eigen::Matrix2Xd& out) {
   out.resize(2, points.cols());
   double* u = out.data();
   for_each_cell(
-      field_, nodes_, inverse_dx_, inverse_dy_, points,
+      field, nodes, inverse_dx, inverse_dy, points,
       [u](Eigen::Index k, const CellCorners& c) {
         const double s = c.s, t = c.t;
         for (int d = 0; d < 2; ++d)
@@ -226,21 +231,18 @@ void GriddedFlowField::velocities(const Eigen::Matrix2Xd& points, double,
       [u](Eigen::Index k) { u[2 * k] = u[2 * k + 1] = 0.0; });
 }
 
-void GriddedFlowField::accelerations(const Eigen::Matrix2Xd& points, double t,
+}  // namespace
+
+void GriddedFlowField::velocities(const Eigen::Matrix2Xd& points, double,
+                                  Eigen::Matrix2Xd& out) const {
+  interpolate_nodes(field_, nodes_, inverse_dx_, inverse_dy_, points, out);
+}
+
+void GriddedFlowField::accelerations(const Eigen::Matrix2Xd& points, double,
                                      Eigen::Matrix2Xd& velocity,
                                      Eigen::Matrix2Xd& acceleration) const {
-  velocities(points, t, velocity);
-  acceleration.resize(2, points.cols());
-  double* a = acceleration.data();
-  for_each_cell(
-      field_, acceleration_nodes_, inverse_dx_, inverse_dy_, points,
-      [a](Eigen::Index k, const CellCorners& c) {
-        const double s = c.s, t = c.t;
-        for (int d = 0; d < 2; ++d)
-          a[2 * k + d] = (1 - t) * ((1 - s) * c.f00[d] + s * c.f00[2 + d]) +
-                         t * ((1 - s) * c.f01[d] + s * c.f01[2 + d]);
-      },
-      [a](Eigen::Index k) { a[2 * k] = a[2 * k + 1] = 0.0; });
+  interpolate_nodes(field_, nodes_, inverse_dx_, inverse_dy_, points, velocity);
+  interpolate_nodes(field_, acceleration_nodes_, inverse_dx_, inverse_dy_, points, acceleration);
 }
 
 // As velocities(), with sample_in_cell()'s gradient of the interpolant.
