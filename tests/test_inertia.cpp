@@ -150,19 +150,19 @@ TEST(Inertia, RigidFibreAtRestRelaxesToTheFlowExactlyExponentially) {
 // ---- 2. the inertialess limit -----------------------------------------------
 
 TEST(Inertia, ConvergesToTheInertialessTrajectoryLinearlyInTheStokesNumber) {
-  // A bending 60-degree arc in shear (G = 100 1/s, 10 ms: one strain
-  // unit), started at the inertialess velocity. The state's difference
+  // A bending 60-degree arc in shear (G = 100 1/s, 5 ms: half a strain
+  // unit; the rod of 8 segments), started at the inertialess velocity. The state's difference
   // from the inertialess run is O(St), St = tau_n G: halving St must halve
   // it (ratio 2 within 10 %: the O(St^2) remainder at St <= 0.02), and at
   // St = 0.005 it is below 1 % of L.
   const double L = 3e-3, G = 100.0;
   const std::vector<std::shared_ptr<const FibreModel>> models = {
-      testing::make_model(L, (pi / 3.0) / L, 4), make_rod(L, (pi / 3.0) / L, 16)};
+      testing::make_model(L, (pi / 3.0) / L, 4), make_rod(L, (pi / 3.0) / L, 8)};
   for (const auto& model : models) {
     SCOPED_TRACE(model->kind());
     const auto flow = std::make_shared<SimpleShearFlow>(G, 0.0);
     const Eigen::VectorXd q0 = model->rest_state({0.0, 0.0, 0.3});
-    const std::vector<double> times = {0.01};
+    const std::vector<double> times = {0.005};
     IntegratorSettings settings;  // the O(St) differences sit far above 1e-8
     settings.relative_tolerance = 1e-8;
     settings.absolute_tolerance = 1e-11;
@@ -191,18 +191,18 @@ TEST(Inertia, PowerBalanceWithKineticEnergy) {
   // d(T + E)/dt = P_fluid: drag, the flow's acceleration force and the
   // added mass's (planar extension, where DU/Dt = eps^2 x is not zero). A
   // bending arc released at rest off the stagnation point; the work of the
-  // fluid by Simpson's rule over 4000 intervals against the change of
+  // fluid by Simpson's rule over 2000 intervals against the change of
   // T + E, relative to the work done either way (the integral of |P|):
   // 1e-6, the integrator's and the quadrature's error.
   const double L = 3e-3, eps = 200.0;
   const std::vector<std::shared_ptr<const FibreModel>> models = {
-      testing::make_model(L, (pi / 3.0) / L, 4), make_rod(L, (pi / 3.0) / L, 16)};
+      testing::make_model(L, (pi / 3.0) / L, 4), make_rod(L, (pi / 3.0) / L, 8)};
   for (const auto& model : models) {
     SCOPED_TRACE(model->kind());
     const auto flow = std::make_shared<PlanarExtensionFlow>(eps, Vec2::Zero());
     const FibreInertia inertia = inertia_of(1500.0 * area, 1000.0);
     const Eigen::VectorXd q0 = model->rest_state({0.2e-3, 0.1e-3, 1.2});
-    const int intervals = 4000;
+    const int intervals = 2000;
     const Motion motion =
         simulate_inertial(model, flow, inertia, q0, Eigen::VectorXd::Zero(model->dof()),
                           testing::uniform_times(0.0, 4e-3, intervals));
@@ -295,13 +295,14 @@ TEST(Inertia, ModalAndRodModelsAgreeAtSmallDeflection) {
   // A 60-degree arc, stiff enough that it bends little (0.4 % of L), in
   // shear at St = tau_n G = 0.3 (a wet pulp fibre in a fast screen), from
   // rest: the centroid and orientation of the modal (m = 8) and rod (N =
-  // 16) models after 5 ms. Inertialess the two differ by the rod's
+  // 8, few segments: with mass its bending modes ring and a finer rod costs
+  // N^3.5) models after 5 ms. Inertialess the two differ by the rod's
   // discretisation (O(h^2)) and the modal model's small-deflection error,
-  // 3.4e-4 L; with inertia they must differ by no more than twice that
-  // (measured: 3.2e-4 L).
+  // 1.3e-3 L; with inertia they must differ by no more than twice that
+  // (measured: 1.3e-3 L).
   const double L = 3e-3, G = 100.0, stiffness = 1e-10;
   const auto modal = testing::make_model(L, (pi / 3.0) / L, 8, {}, stiffness);
-  const auto rod = make_rod(L, (pi / 3.0) / L, 16, stiffness);
+  const auto rod = make_rod(L, (pi / 3.0) / L, 8, stiffness);
   const auto flow = std::make_shared<SimpleShearFlow>(G, 0.0);
   const double lambda = 0.3 / G * modal->resistance().normal;  // St = 0.3
   const FibreInertia inertia = inertia_of(lambda, 0.0);

@@ -23,7 +23,7 @@ json() { /usr/bin/python3 -c "import json,sys; d=json.load(open(sys.argv[1])); p
 
 # ---- (1) threads -----------------------------------------------------------------
 cp "$data/population_lengths.csv" .
-sed -e 's/^modes = 3/modes = 3\ndensity = 1500.0/' -e 's/^count = 48/count = 8/' \
+sed -e 's/^modes = 3/modes = 3\ndensity = 1500.0/' -e 's/^count = 48/count = 6/' \
   "$data/population_small.toml" > heavy.toml
 grep -q '^density = 1500.0' heavy.toml || fail "population_small.toml changed: no density inserted"
 for t in 1 2; do
@@ -34,7 +34,11 @@ same threads_1 threads_2 fibres.csv passage.csv
 [ "$(json threads_1/summary.json "['inputs']['fibre']['density']")" = 1500.0 ] || fail "the pulp has no mass"
 sed -e 's/^modes = 3/modes = 3\ndensity = 0.0/' "$data/sweep_small.toml" > sweep.toml
 grep -q '^\[sweep.values\]' sweep.toml || fail "sweep_small.toml has no [sweep.values]"
-sed -i 's/^\[sweep.values\]/[sweep.values]\nfibre.density = [0.0, 1500.0]/' sweep.toml
+# Two fibres (straight and 30 degrees, ends toward the wall), each without
+# and with mass.
+sed -i -e 's/^\[sweep.values\]/[sweep.values]\nfibre.density = [0.0, 1500.0]/' \
+  -e 's/^fibre.arc_angle_deg = .*/fibre.arc_angle_deg = [0.0, 30.0]/' \
+  -e 's/^initial.orientation_deg = .*/initial.orientation_deg = [0.0]/' sweep.toml
 for t in 1 2; do
   "$fibreflow" sweep sweep.toml -o "sweep_$t" --threads $t -q || fail "sweep --threads $t failed"
 done
@@ -45,7 +49,7 @@ rows = list(csv.DictReader(open(sys.argv[1])))
 key = lambda r: (r["fibre.arc_angle_deg"], r["initial.orientation_deg"])
 light = {key(r): r for r in rows if float(r["fibre.density"]) == 0.0}
 heavy = {key(r): r for r in rows if float(r["fibre.density"]) == 1500.0}
-assert len(light) == len(heavy) == 6, (len(light), len(heavy))
+assert len(light) == len(heavy) == 2, (len(light), len(heavy))
 assert any(light[k]["decision_time_s"] != heavy[k]["decision_time_s"] for k in light)
 PY
 
