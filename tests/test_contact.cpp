@@ -11,6 +11,7 @@
 
 #include "fibreflow/base/errors.hpp"
 #include "fibreflow/contact/contact.hpp"
+#include "fibreflow/flow/gridded_flow.hpp"
 #include "fibreflow/io/case_file.hpp"
 #include "fibreflow/screen/screening.hpp"
 #include "test_support.hpp"
@@ -392,6 +393,10 @@ TEST(Walls, ImportedFieldWithItsWallsDecidesAsTheBuiltInSlot) {
       read_case_text(fibre + slot_flow + rest, (folder / "a.toml").string());
   const FlowPtr flow = make_flow(built_in.flow);  // writes slot.vtk
   ASSERT_TRUE(fs::exists(folder / "slot.vtk"));
+  // The field the fibre sees, its accept chamber below the slot included.
+  const auto* field = dynamic_cast<const GriddedFlowField*>(flow.get());
+  ASSERT_NE(field, nullptr);
+  write_vtk_rectilinear(folder / "slot_chamber.vtk", field->field(), "the slot with its chamber");
   std::string walls = "[walls]\nsegments = [\n";
   for (const WallSegment& w : slot_channel_walls(built_in.flow.slot).segments) {
     std::string role = to_string(w.role);
@@ -402,7 +407,7 @@ TEST(Walls, ImportedFieldWithItsWallsDecidesAsTheBuiltInSlot) {
   }
   walls += "]\n";
   const CaseDescription imported =
-      read_case_text(fibre + "[flow]\ntype = \"gridded\"\nfile = \"slot.vtk\"\n" + walls + rest,
+      read_case_text(fibre + "[flow]\ntype = \"gridded\"\nfile = \"slot_chamber.vtk\"\n" + walls + rest,
                      (folder / "b.toml").string());
   const FlowPtr imported_flow = make_flow(imported.flow);
   for (const std::string rule : {"first-contact", "continued"}) {

@@ -23,6 +23,8 @@ std::string to_string(ContactOutcome outcome) {
       return "out-of-time";
     case ContactOutcome::stalled:
       return "stalled";
+    case ContactOutcome::stapled:
+      return "stapled";
   }
   return "unknown";
 }
@@ -145,6 +147,7 @@ ContactEvent ContactMonitor::classify(double time, const Clearance& c) const {
   event.clearance = c;
   if (c.at_outlet) {
     event.outcome = ContactOutcome::left_domain;
+    event.boundary = "channel-outlet";
     return event;
   }
   event.role = walls_.segments[c.segment].role;
@@ -498,51 +501,132 @@ void ContactConstraint::apply(
   for (int c = 0; c < nc; ++c) qdot += lambda(c) * h[c];
 }
 
-ScreeningMonitor::ScreeningMonitor(std::shared_ptr<const FibreModel> model,
-                                   const ScreenGeometry& screen, double entry_depth,
-                                   double pass_distance, double time_tolerance)
+ScreeningMonitor::ScreeningMonitor(std::shared_ptr<const FibreModel> model, const Walls& walls,
+                                   const ScreenGeometry& screen, const ScreenDecision& decision,
+                                   double time_tolerance)
     : model_(std::move(model)),
+      walls_(walls),
       screen_(screen),
+      decision_(decision),
       samples_(*model_, model_->contact_samples(33)),
-      entry_depth_(entry_depth),
-      pass_distance_(pass_distance),
+      radius_(0.5 * model_->diameter()),
       time_tolerance_(time_tolerance) {}
+
+Eigen::Vector3d ScreeningMonitor::margins_of(const Eigen::Matrix2Xd& points) const {
+  const double rearmost = points.row(0).minCoeff(), leading = points.row(0).maxCoeff();
+  const double lowest = points.row(1).minCoeff(), highest = points.row(1).maxCoeff();
+  const double domain = std::min({rearmost - walls_.inlet_x, walls_.outlet_x - leading,
+                                  lowest - walls_.bottom_y, walls_.top_y - highest});
+  return {highest - (screen_.entrance_y - decision_.entry_depth),
+          screen_.downstream_edge_x + decision_.pass_distance - rearmost, domain};
+}
 
 Eigen::Vector3d ScreeningMonitor::margins(const Eigen::VectorXd& q) const {
   Eigen::Matrix2Xd points;
   samples_.points(q, points);
-  const double rearmost = points.row(0).minCoeff();
-  const double leading = points.row(0).maxCoeff();
-  const Eigen::Vector2d centroid = model_->centroid(q);
-  return {centroid.y() - (screen_.entrance_y - entry_depth_),
-          screen_.downstream_edge_x + pass_distance_ - rearmost, screen_.outlet_x - leading};
+  return margins_of(points);
+}
+
+std::string ScreeningMonitor::boundary(const Eigen::VectorXd& q) const {
+  Eigen::Matrix2Xd points;
+  samples_.points(q, points);
+  const double rearmost = points.row(0).minCoeff(), leading = points.row(0).maxCoeff();
+  const double highest = points.row(1).maxCoeff();
+  Eigen::Index low = 0;
+  const double lowest = points.row(1).minCoeff(&low);
+  const double margin[4] = {rearmost - walls_.inlet_x, walls_.outlet_x - leading,
+                            lowest - walls_.bottom_y, walls_.top_y - highest};
+  const int which = static_cast<int>(std::min_element(margin, margin + 4) - margin);
+  if (which == 0) return "inlet";
+  if (which == 1) return "channel-outlet";
+  if (which == 3) return "domain-top";
+  // The bottom below the slot is the slot's outlet (accepted fibres leave
+  // there); elsewhere it is the domain's edge.
+  const double x = points(0, low);
+  const bool below_slot = x <= screen_.downstream_edge_x &&
+                          (std::isnan(screen_.upstream_edge_x) || x >= screen_.upstream_edge_x);
+  return below_slot ? "slot-outlet" : "domain-bottom";
+}
+
+bool ScreeningMonitor::across_the_edge(const Eigen::VectorXd& q) const {
+  if (!walls_.has_corner) return false;
+  Eigen::Matrix2Xd points;
+  samples_.points(q, points);
+  const Eigen::Vector2d corner = walls_.corner;
+  bool in_slot = false, beyond = false;
+  double distance = HUGE_VAL;
+  for (Eigen::Index k = 0; k < points.cols(); ++k) {
+    const Eigen::Vector2d p = points.col(k);
+    in_slot = in_slot || (p.x() < corner.x() && p.y() < screen_.entrance_y - radius_);
+    beyond = beyond || p.x() > corner.x() + radius_;
+    if (k + 1 < points.cols())
+      distance = std::min(distance,
+                          (closest_point(p, points.col(k + 1), corner) - corner).norm() - radius_);
+  }
+  return in_slot && beyond && distance <= 0.5 * radius_;
+}
+
+void ScreeningMonitor::finish(double time, const Eigen::VectorXd& q) {
+  if (event_ || !across_the_edge(q)) return;
+  ContactEvent event;
+  event.outcome = ContactOutcome::stapled;
+  event.time = time;
+  event_ = event;
 }
 
 double ScreeningMonitor::locate(const StepInterpolant& step, const FibreOdeSystem& system) {
-  // Locate each decision separately and keep the earliest.
   std::vector<double> y;
+  auto margins_at = [&](double time) {
+    step.state(time, y);
+    return margins(system.to_physical(y));
+  };
+  // The step's two ends; a step far from every decision is skipped (its
+  // margins at the end exceed twice the model's bound on a point's move,
+  // the margins being 1-Lipschitz in the points).
+  if (!(have_last_ && last_time_ == step.t_begin())) {
+    step.state(step.t_begin(), y);
+    last_q_ = system.to_physical(y);
+  }
+  step.state(step.t_end(), y);
+  const Eigen::VectorXd q_end = system.to_physical(y);
+  const double move = model_->displacement_bound(last_q_, q_end);
+  const Eigen::Vector3d end_margins = margins(q_end);
+  last_q_ = q_end;
+  last_time_ = step.t_end();
+  have_last_ = true;
   double earliest = -1.0;
   int decided = -1;
-  for (int which = 0; which < 3; ++which) {
-    const double t = first_zero(
-        step,
-        [&](double time) {
-          step.state(time, y);
-          return margins(system.to_physical(y))(which);
-        },
-        time_tolerance_);
-    if (t >= 0.0 && (earliest < 0.0 || t < earliest)) {
-      earliest = t;
-      decided = which;
-    }
+  if (!(end_margins.minCoeff() > 2.0 * move)) {
+    earliest = first_zero(
+        step, [&](double time) { return margins_at(time).minCoeff(); }, time_tolerance_);
+    if (earliest >= 0.0) margins_at(earliest).minCoeff(&decided);
   }
-  if (earliest < 0.0) return -1.0;
+  if (earliest < 0.0) {
+    // Stapling is a state that lasts, not a crossing: the end of each step.
+    if (std::isfinite(decision_.staple_time) && across_the_edge(q_end)) {
+      if (held_since_ < 0.0) held_since_ = step.t_begin();
+      if (step.t_end() - held_since_ >= decision_.staple_time) {
+        ContactEvent event;
+        event.outcome = ContactOutcome::stapled;
+        event.time = step.t_end();
+        event_ = event;
+        return step.t_end();
+      }
+    } else {
+      held_since_ = -1.0;
+    }
+    return -1.0;
+  }
   ContactEvent event;
   event.time = earliest;
   event.outcome = decided == 0   ? ContactOutcome::enters
                   : decided == 1 ? ContactOutcome::passes
                                  : ContactOutcome::left_domain;
-  event.clearance.at_outlet = decided == 2;
+  if (decided == 2) {
+    step.state(earliest, y);
+    event.boundary = boundary(system.to_physical(y));
+    event.clearance.at_outlet = event.boundary == "channel-outlet";
+  }
   event_ = event;
   return earliest;
 }

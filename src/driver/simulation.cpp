@@ -293,6 +293,7 @@ RunReport run_case(const CaseDescription& c, const fs::path& folder, const RunOp
     if (observer.last_state().size() > 0)
       summary["last_output"] = state_json(*model, observer.last_time(), observer.last_state());
     if (contact && status == "completed") {
+      contact->finish(report.stats.end_time, system.to_physical(y));
       summary["contact"] = contact->to_json(report.stats.end_time);
       summary["end_state"] = state_json(*model, report.stats.end_time, system.to_physical(y));
     }

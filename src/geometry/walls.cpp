@@ -69,6 +69,11 @@ std::optional<ScreenGeometry> screen_geometry(const Walls& walls) {
     g.downstream_edge_x = top.x();
     g.depth = top.y() - bottom.y();
     g.outlet_x = walls.outlet_x;
+    double upstream = -std::numeric_limits<double>::infinity();
+    for (const WallSegment& u : walls.segments)
+      if (u.role == WallRole::slot_upstream)
+        upstream = std::max({upstream, u.start.x(), u.end.x()});
+    if (std::isfinite(upstream) && upstream < g.downstream_edge_x) g.upstream_edge_x = upstream;
     return g;
   }
   return std::nullopt;

@@ -310,6 +310,12 @@ FlowSpec read_flow(TableReader& in, const FibreSpec& fibre, const FluidSpec& flu
     if (steps < 0 || steps > 1000)
       in.fail("reynolds_steps", fmt::format("must lie in [0, 1000] (0: automatic), got {}", steps));
     slot.reynolds_steps = static_cast<int>(steps);
+    // The accept chamber below the slot: deep enough for the fibre to lie
+    // wholly in the slot, entry_depth below its entrance (docs/passage.md).
+    slot.chamber_depth_given = in.has("chamber_depth");
+    slot.chamber_depth = in.positive_or("chamber_depth", fibre.length + slot.slot_width);
+    if (!(slot.chamber_depth <= 1.0))
+      in.fail("chamber_depth", fmt::format("must lie in (0, 1] m, got {:g}", slot.chamber_depth));
     try {
       validate(slot);
     } catch (const InputError& error) {
@@ -670,14 +676,25 @@ CaseDescription detail::read_case_table(const toml::table& root, const std::stri
     c.contact.height_reference = in.choice(
         "height_reference", {"midpoint", "lowest", "centroid", "leading-end"}, "midpoint");
     if (c.flow.type == "slot-channel") {
-      c.contact.entry_depth = in.positive_or("entry_depth", 0.5 * c.flow.slot.slot_depth);
-      if (c.contact.entry_depth > c.flow.slot.slot_depth)
+      // The fibre must fit wholly below the entry depth, inside the slot
+      // and its accept chamber.
+      const SlotChannelSpec& slot = c.flow.slot;
+      c.contact.entry_depth = in.positive_or("entry_depth", slot.slot_width);
+      const double room = slot.slot_depth + slot.chamber_depth - c.fibre.length;
+      if (!(c.contact.entry_depth < room))
         in.fail("entry_depth",
-                fmt::format("must not exceed the slot depth {:g} m", c.flow.slot.slot_depth));
+                fmt::format("{:g} m leaves no room for the fibre: the slot and its accept "
+                            "chamber are {:g} m deep and the fibre {:g} m long (deepen "
+                            "[flow] chamber_depth)",
+                            c.contact.entry_depth, slot.slot_depth + slot.chamber_depth,
+                            c.fibre.length));
     } else if (in.has("entry_depth")) {
       c.contact.entry_depth = in.positive_or("entry_depth", 0.0);
     }
     c.contact.pass_distance = in.positive_or("pass_distance", c.fibre.length);
+    if (in.has("staple_time")) {
+      c.contact.staple_time = in.positive_or("staple_time", 0.0);
+    }
     c.contact.approach_rate = in.positive_or("approach_rate", 2.0e4);
     if (in.has("impact_time")) {
       c.contact.impact_time = in.number("impact_time", "s");
@@ -769,8 +786,7 @@ FlowPtr make_flow(const FlowSpec& spec) {
     flow = std::make_shared<ValidationFlow>(spec.peak_velocity, spec.centre_height,
                                             spec.reference_length);
   } else if (spec.type == "slot-channel") {
-    flow =
-        std::make_shared<GriddedFlowField>(cached_slot_channel_field(spec.slot, spec.cache_file));
+    flow = std::make_shared<GriddedFlowField>(slot_channel_field(spec.slot, spec.cache_file));
   } else if (spec.type == "gridded") {
     NodalField field = spec.field_format == "csv"
                            ? read_csv_field(spec.field_file)
@@ -796,6 +812,10 @@ Walls make_walls(const CaseDescription& c, const FlowField& flow) {
   const auto* gridded = dynamic_cast<const GriddedFlowField*>(&flow);
   if (gridded) {
     if (std::isinf(walls.outlet_x)) walls.outlet_x = gridded->field().x.back();
+    // The grid's edges bound the domain: a fibre reaching one has left it.
+    walls.inlet_x = gridded->field().x.front();
+    walls.bottom_y = gridded->field().y.front();
+    walls.top_y = gridded->field().y.back();
     const std::string problem = walls_closure_problem(walls, gridded->field());
     if (!problem.empty())
       throw InputError(fmt::format("{}: [walls] {}", c.source.string(), problem));

@@ -357,8 +357,42 @@ PopulationSpec read_population_spec(const CaseDescription& c) {
 
 // ---- the population ---------------------------------------------------------
 
+double longest_length(const Distribution& d) {
+  switch (d.kind) {
+    case Distribution::Kind::fixed:
+      return d.value;
+    case Distribution::Kind::table:
+      return d.upper.back();
+    case Distribution::Kind::uniform:
+      return d.max;
+    case Distribution::Kind::normal:
+    case Distribution::Kind::lognormal:
+      // Untruncated: six standard deviations above the mean; a longer draw
+      // leaves through the slot's outlet and is still counted (accepted).
+      return std::isfinite(d.max) ? d.max : d.mean + 6.0 * d.sd;
+  }
+  return d.value;
+}
+
 Population::Population(CaseDescription description, PopulationSpec spec)
     : base_(std::move(description)), spec_(std::move(spec)) {
+  // The domain must hold the longest fibre wholly inside the slot, below
+  // the entry depth (docs/passage.md#the-domain).
+  const double longest = longest_length(spec_.length);
+  if (base_.flow.type == "slot-channel") {
+    SlotChannelSpec& slot = base_.flow.slot;
+    const double needed = longest + base_.contact.entry_depth - slot.slot_depth;
+    if (!slot.chamber_depth_given) {
+      slot.chamber_depth = std::max(slot.chamber_depth, longest + slot.slot_width);
+    } else if (!(slot.chamber_depth > needed)) {
+      throw InputError(fmt::format(
+          "{}: [flow] chamber_depth {:g} m cannot hold the population's longest fibre ({:g} m) "
+          "wholly below the entry depth {:g} m in a slot {:g} m deep: give at least {:g} m, or "
+          "leave it out (automatic)",
+          base_.source.string(), slot.chamber_depth, longest, base_.contact.entry_depth,
+          slot.slot_depth, needed));
+    }
+  }
   flow_ = make_flow(base_.flow);
   walls_ = make_walls(base_, *flow_);
   const std::optional<ScreenGeometry> screen = screen_geometry(walls_);
@@ -368,6 +402,13 @@ Population::Population(CaseDescription description, PopulationSpec spec)
         "wall",
         base_.source.string()));
   entrance_y_ = screen->entrance_y;
+  if (base_.flow.type != "slot-channel" &&
+      !(longest < walls_.top_y - walls_.bottom_y && longest < walls_.outlet_x - spec_.start_x))
+    throw InputError(fmt::format(
+        "{}: the population's longest fibre ({:g} m) does not fit the flow's domain ({:g} m high, "
+        "{:g} m from the feed to the outlet)",
+        base_.source.string(), longest, walls_.top_y - walls_.bottom_y,
+        walls_.outlet_x - spec_.start_x));
   // The feed band's flux at start_x, tabulated for flux-weighted heights.
   const int n = 2001;
   height_table_.resize(n);
@@ -559,7 +600,7 @@ std::pair<double, double> wilson_interval(long k, long n, double z) {
 std::vector<PassageRow> passage_table(const std::vector<std::vector<std::string>>& rows,
                                       const PopulationSpec& spec, double flux_ratio) {
   // Columns of csv_header().
-  constexpr int length_col = 1, curl_col = 3, stiffness_col = 4, outcome_col = 10;
+  constexpr int length_col = 1, curl_col = 3, stiffness_col = 4, outcome_col = 10, wall_col = 12;
   auto value = [](const std::vector<std::string>& row, int col) { return std::stod(row[col]); };
   auto make_row = [&](const std::string& group, double lower, double upper, const std::string& unit,
                       auto&& member) {
@@ -572,8 +613,11 @@ std::vector<PassageRow> passage_table(const std::vector<std::vector<std::string>
       if (!member(row)) continue;
       ++r.fed;
       const std::string& outcome = row[outcome_col];
-      if (outcome == "enters") {
+      // A fibre that left through the slot's outlet was accepted.
+      if (outcome == "enters" || (outcome == "left-domain" && row[wall_col] == "slot-outlet")) {
         ++r.entered;
+      } else if (outcome == "stapled") {
+        ++r.stapled;
       } else if (outcome == "out-of-time" || outcome == "stalled" || outcome == "failed" ||
                  outcome == "invalid-draw") {
         ++r.undecided;

@@ -57,12 +57,12 @@ PopulationReport run_population(const CaseDescription& c, const fs::path& folder
   replace_file_atomically(folder / "passage.csv", [&](const fs::path& temporary) {
     LineFile out(temporary);
     out.write_line(
-        "group,lower,upper,unit,fed,entered,not_entered,undecided,fraction_entering,"
+        "group,lower,upper,unit,fed,entered,not_entered,stapled,undecided,fraction_entering,"
         "passage_ratio,passage_ratio_ci95_low,passage_ratio_ci95_high");
     for (const PassageRow& r : table)
-      out.write_line(fmt::format("{},{},{},{},{},{},{},{},{},{},{},{}", r.group, r.lower, r.upper,
-                                 r.unit, r.fed, r.entered, r.not_entered, r.undecided, r.fraction,
-                                 r.ratio, r.ratio_low, r.ratio_high));
+      out.write_line(fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{}", r.group, r.lower,
+                                 r.upper, r.unit, r.fed, r.entered, r.not_entered, r.stapled,
+                                 r.undecided, r.fraction, r.ratio, r.ratio_low, r.ratio_high));
     out.flush();
   });
   nlohmann::ordered_json outcomes = nlohmann::ordered_json::object();

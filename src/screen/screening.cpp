@@ -70,6 +70,7 @@ ContactWatch::ContactWatch(const CaseDescription& c, std::shared_ptr<const Fibre
           c.source.string(), wall_name(walls_, start), start.value, start.fibre_point.x(),
           start.fibre_point.y()));
   }
+  const std::optional<ScreenGeometry> screen = screen_geometry(walls_);
   if (rule == "first-contact") {
     first_contact_ = std::make_unique<ContactMonitor>(model, walls_);
     // The thesis's first-contact rule: only the walls that decide screening
@@ -77,20 +78,49 @@ ContactWatch::ContactWatch(const CaseDescription& c, std::shared_ptr<const Fibre
     if (deciding_walls_only)
       first_contact_->ignore(
           {WallRole::channel_upstream, WallRole::slot_upstream, WallRole::channel_upper});
-    return;
+  } else {
+    if (!screen)
+      throw InputError(
+          fmt::format("{}: the continued-contact rule needs a screen: a slot-channel flow, or "
+                      "[walls] with a slot-downstream wall",
+                      c.source.string()));
+    constraint_ = std::make_shared<ContactConstraint>(
+        *model, walls_, 0.5 * c.fibre.diameter, 0.5 * c.fibre.diameter, c.contact.approach_rate);
   }
-  const std::optional<ScreenGeometry> screen = screen_geometry(walls_);
-  if (!screen)
-    throw InputError(
-        fmt::format("{}: the continued-contact rule needs a screen: a slot-channel flow, or "
-                    "[walls] with a slot-downstream wall",
-                    c.source.string()));
-  const double entry_depth =
-      c.contact.entry_depth > 0.0 ? c.contact.entry_depth : 0.5 * screen->depth;
-  constraint_ = std::make_shared<ContactConstraint>(
-      *model, walls_, 0.5 * c.fibre.diameter, 0.5 * c.fibre.diameter, c.contact.approach_rate);
-  screening_ =
-      std::make_unique<ScreeningMonitor>(model, *screen, entry_depth, c.contact.pass_distance);
+  // Under either rule the screen decides by where the fibre is: a fibre
+  // carried into the slot without touching a wall enters, one carried on
+  // past it passes (docs/passage.md#the-decision).
+  if (screen) {
+    decision_ = screen_decision(c, rule, flow, *model, *screen, walls_);
+    screening_ = std::make_unique<ScreeningMonitor>(model, walls_, *screen, decision_);
+  }
+}
+
+ScreenDecision screen_decision(const CaseDescription& c, const std::string& rule,
+                               const FlowField& flow,
+                               const FibreModel& model, const ScreenGeometry& screen,
+                               const Walls& walls) {
+  ScreenDecision d;
+  const double L = model.length();
+  d.entry_depth = c.contact.entry_depth > 0.0   ? c.contact.entry_depth
+                  : std::isfinite(screen.width()) ? screen.width()
+                                                  : 0.5 * screen.depth;
+  d.pass_distance = c.contact.pass_distance > 0.0 ? c.contact.pass_distance : L;
+  if (rule != "continued") return d;  // without contact forces nothing holds a fibre
+  if (c.contact.staple_time > 0.0) {
+    d.staple_time = c.contact.staple_time;
+    return d;
+  }
+  // 20 times the time the channel flow takes to carry the fibre its length.
+  double speed = 0.0;
+  if (c.flow.type == "slot-channel") {
+    speed = c.flow.slot.mean_velocity;
+  } else if (walls.has_corner) {
+    const double above = std::min(0.5 * L, 0.5 * (walls.top_y - screen.entrance_y));
+    speed = flow.velocity(walls.corner + Vec2(L, above), c.start_time).norm();
+  }
+  if (speed > 0.0 && std::isfinite(speed)) d.staple_time = 20.0 * L / speed;
+  return d;
 }
 
 void ContactWatch::install(FibreDynamics& dynamics) const {
@@ -98,15 +128,23 @@ void ContactWatch::install(FibreDynamics& dynamics) const {
 }
 
 double ContactWatch::locate(const StepInterpolant& step, const FibreOdeSystem& system) {
-  if (first_contact_) return first_contact_->locate(step, system);
-  if (screening_) return screening_->locate(step, system);
-  return -1.0;
+  const double touch = first_contact_ ? first_contact_->locate(step, system) : -1.0;
+  const double decided = screening_ ? screening_->locate(step, system) : -1.0;
+  if (touch < 0.0 && decided < 0.0) return -1.0;
+  // The earlier of the two; a touch wins a tie (the thesis's rule).
+  const bool by_touch = touch >= 0.0 && (decided < 0.0 || touch <= decided);
+  decided_by_touch_ = by_touch;
+  return by_touch ? touch : decided;
 }
 
 std::optional<ContactEvent> ContactWatch::event() const {
-  if (first_contact_) return first_contact_->event();
-  if (screening_) return screening_->event();
+  if (decided_by_touch_ && first_contact_ && first_contact_->event()) return first_contact_->event();
+  if (screening_ && screening_->event()) return screening_->event();
   return std::nullopt;
+}
+
+void ContactWatch::finish(double time, const Eigen::VectorXd& q) {
+  if (screening_ && !event()) screening_->finish(time, q);
 }
 
 nlohmann::ordered_json ContactWatch::to_json(double end_time) const {
@@ -120,11 +158,14 @@ nlohmann::ordered_json ContactWatch::to_json(double end_time) const {
   }
   json["outcome"] = to_string(e->outcome);
   json["time_s"] = e->time;
-  if (first_contact_) {
+  if (e->outcome == ContactOutcome::left_domain) json["boundary"] = e->boundary;
+  if (decided_by_touch_ && e->outcome != ContactOutcome::left_domain) {
     json["wall"] = wall_name(walls_, e->clearance);
     json["wall_point_m"] = {e->clearance.wall_point.x(), e->clearance.wall_point.y()};
     json["fibre_point_m"] = {e->clearance.fibre_point.x(), e->clearance.fibre_point.y()};
     json["clearance_m"] = e->clearance.value;
+  } else if (screening_) {
+    json["decided_by"] = "position";
   }
   return json;
 }
@@ -331,12 +372,19 @@ TrialResult run_screening_trial(const CaseDescription& c, FlowPtr flow, Walls wa
     try {
       stats = integrate(system, y, c.start_time, {c.end_time}, settings, observer);
     } catch (const NumericalFailure& failure) {
-      result.outcome = ContactOutcome::stalled;
-      result.time = failure.time();
-      result.wall = "(steps collapsed)";
-      result.max_deflection_over_length = max_deflection();
       result.end_state = system.to_physical(y);
       result.end_placement = model->placement(result.end_state);
+      result.time = failure.time();
+      result.max_deflection_over_length = max_deflection();
+      // A fibre held on the edge whose contacts chatter is stapled.
+      watch.finish(failure.time(), result.end_state);
+      if (const std::optional<ContactEvent> e = watch.event()) {
+        result.outcome = e->outcome;
+        result.wall = "(held across the slot's downstream edge)";
+      } else {
+        result.outcome = ContactOutcome::stalled;
+        result.wall = "(steps collapsed)";
+      }
       return result;
     }
   } else {
@@ -347,10 +395,14 @@ TrialResult run_screening_trial(const CaseDescription& c, FlowPtr flow, Walls wa
   result.max_deflection_over_length = max_deflection();
   result.end_state = system.to_physical(y);
   result.end_placement = model->placement(result.end_state);
+  watch.finish(stats.end_time, result.end_state);
   if (const std::optional<ContactEvent> e = watch.event()) {
     result.outcome = e->outcome;
     result.time = e->time;
-    result.wall = rule == "continued" ? "(screen decided)" : wall_name(watch.walls(), e->clearance);
+    result.wall = e->outcome == ContactOutcome::left_domain ? e->boundary
+                  : e->outcome == ContactOutcome::stapled  ? "(held across the slot's downstream edge)"
+                  : watch.decided_by_touch()               ? wall_name(watch.walls(), e->clearance)
+                                                           : "(screen decided)";
   }
   return result;
 }

@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 
@@ -343,9 +344,44 @@ GriddedFlowField cached_slot_channel_field(const SlotChannelSpec& spec,
                                                   spec.reynolds, spec.slot_velocity_ratio));
 }
 
+NodalField with_accept_chamber(const NodalField& field, const SlotChannelSpec& spec) {
+  if (!(spec.chamber_depth > 0.0)) return field;
+  const double outlet = field.y.front();
+  // The flow in the chamber does not vary with y: a row every half slot
+  // width is plenty (and keeps the cell search short).
+  const int rows = std::clamp(
+      static_cast<int>(std::ceil(spec.chamber_depth / (0.5 * spec.slot_width))), 1, 200);
+  const Eigen::Index nx = static_cast<Eigen::Index>(field.x.size());
+  const Eigen::Index ny = static_cast<Eigen::Index>(field.y.size());
+  NodalField out;
+  out.x = field.x;
+  out.y.reserve(field.y.size() + rows);
+  for (int k = rows; k >= 1; --k) out.y.push_back(outlet - spec.chamber_depth * k / rows);
+  out.y.insert(out.y.end(), field.y.begin(), field.y.end());
+  out.u.resize(nx, ny + rows);
+  out.v.resize(nx, ny + rows);
+  out.solid.resize(nx, ny + rows);
+  for (int k = 0; k < rows; ++k) {
+    out.u.col(k) = field.u.col(0);
+    out.v.col(k) = field.v.col(0);
+    out.solid.col(k) = field.solid.col(0);
+  }
+  out.u.rightCols(ny) = field.u;
+  out.v.rightCols(ny) = field.v;
+  out.solid.rightCols(ny) = field.solid;
+  return out;
+}
+
+GriddedFlowField slot_channel_field(const SlotChannelSpec& spec,
+                                    const std::filesystem::path& cache) {
+  const GriddedFlowField solved = cached_slot_channel_field(spec, cache);
+  if (!(spec.chamber_depth > 0.0)) return solved;
+  return GriddedFlowField(with_accept_chamber(solved.field(), spec), solved.describe());
+}
+
 Walls slot_channel_walls(const SlotChannelSpec& s) {
   using V = Eigen::Vector2d;
-  const double H = s.channel_height, w = 0.5 * s.slot_width, D = s.slot_depth;
+  const double H = s.channel_height, w = 0.5 * s.slot_width, D = s.slot_depth + s.chamber_depth;
   const double up = -s.upstream_length, down = s.downstream_length;
   Walls walls;
   walls.segments = {
@@ -358,6 +394,9 @@ Walls slot_channel_walls(const SlotChannelSpec& s) {
   walls.has_corner = true;
   walls.corner = V(w, 0.0);
   walls.outlet_x = down;
+  walls.inlet_x = up;
+  walls.bottom_y = -D;
+  walls.top_y = H;
   return walls;
 }
 

@@ -6,6 +6,7 @@
 
 #include <Eigen/Core>
 #include <functional>
+#include <limits>
 #include <optional>
 #include <string>
 
@@ -18,7 +19,18 @@ namespace fibreflow {
 /// `stalled`: a continued-contact run whose steps collapsed (a fibre pinned
 /// on a corner, its contacts switching on and off) before the screen
 /// decided; a screen would call it stapled.
-enum class ContactOutcome { enters, passes, corner, other_wall, left_domain, out_of_time, stalled };
+/// `stapled`: held across the slot's downstream edge by the flow (the
+/// continued rule; docs/passage.md).
+enum class ContactOutcome {
+  enters,
+  passes,
+  corner,
+  other_wall,
+  left_domain,
+  out_of_time,
+  stalled,
+  stapled
+};
 std::string to_string(ContactOutcome outcome);
 
 struct Clearance {
@@ -34,6 +46,9 @@ struct ContactEvent {
   double time = 0.0;
   Clearance clearance;
   WallRole role = WallRole::other;
+  /// left_domain: the boundary crossed ("channel-outlet", "slot-outlet",
+  /// "inlet", "domain-bottom", "domain-top").
+  std::string boundary;
 };
 
 class ContactMonitor {
@@ -124,25 +139,60 @@ class ContactConstraint final : public VelocityConstraint {
   FibreSamples samples_;
 };
 
-/// Ends a continued-contact run when the screen has decided: the fibre's
-/// centroid is `entry_depth` below the slot entrance (enters), its
-/// rearmost point `pass_distance` beyond the slot's downstream edge
-/// (passes), or its leading point at the outlet (left the domain).
+/// What decides the screen (docs/passage.md#the-decision): where the fibre
+/// is, whatever the rule and whether it touched a wall or not.
+struct ScreenDecision {
+  /// enters: every point of the fibre's centreline this far below the slot
+  /// entrance (m).
+  double entry_depth = 0.0;
+  /// passes: its rearmost point this far beyond the slot's downstream edge
+  /// (m).
+  double pass_distance = 0.0;
+  /// stapled: held across the slot's downstream edge (touching the corner
+  /// with points in the slot and beyond the edge) this long without a break
+  /// (s); infinite: only at the end of a run.
+  double staple_time = std::numeric_limits<double>::infinity();
+};
+
+/// Ends a run over a screen when the screen has decided: the fibre wholly
+/// `entry_depth` below the slot entrance (enters), its rearmost point
+/// `pass_distance` beyond the slot's downstream edge (passes), held across
+/// the downstream edge for `staple_time` (stapled), or any point of it at an
+/// edge of the computed domain (left the domain, the boundary named: the
+/// slot's outlet accepts, the channel's outlet rejects).
 class ScreeningMonitor {
  public:
-  ScreeningMonitor(std::shared_ptr<const FibreModel> model, const ScreenGeometry& screen,
-                   double entry_depth, double pass_distance, double time_tolerance = 1e-9);
+  ScreeningMonitor(std::shared_ptr<const FibreModel> model, const Walls& walls,
+                   const ScreenGeometry& screen, const ScreenDecision& decision,
+                   double time_tolerance = 1e-9);
   double locate(const StepInterpolant& step, const FibreOdeSystem& system);
   const std::optional<ContactEvent>& event() const { return event_; }
-  /// The three margins (m), all positive while undecided.
+  /// The three margins (m), all positive while undecided: entry, pass, and
+  /// the domain's (the smallest distance of a point inside its edges).
   Eigen::Vector3d margins(const Eigen::VectorXd& q) const;
+  /// True when the fibre is held across the slot's downstream edge: within
+  /// half its radius of the corner, with centreline points inside the slot
+  /// (upstream of the edge, below the entrance) and beyond the edge.
+  bool across_the_edge(const Eigen::VectorXd& q) const;
+  /// Records `stapled` at `time` when no decision was reached and the
+  /// fibre `q` is across the edge (a run's end, a collapsed step).
+  void finish(double time, const Eigen::VectorXd& q);
+  /// The boundary a point beyond the domain's edge crossed.
+  std::string boundary(const Eigen::VectorXd& q) const;
 
  private:
   std::shared_ptr<const FibreModel> model_;
+  Walls walls_;
   ScreenGeometry screen_;
+  ScreenDecision decision_;
   FibreSamples samples_;
-  double entry_depth_, pass_distance_, time_tolerance_;
+  double radius_, time_tolerance_;
   std::optional<ContactEvent> event_;
+  double held_since_ = -1.0;  // the edge has held the fibre since (s), or -1
+  Eigen::VectorXd last_q_;
+  double last_time_ = 0.0;
+  bool have_last_ = false;
+  Eigen::Vector3d margins_of(const Eigen::Matrix2Xd& points) const;
 };
 
 }  // namespace fibreflow

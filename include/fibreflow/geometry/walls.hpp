@@ -40,6 +40,12 @@ struct Walls {
   /// Downstream end of the domain: a fibre whose every point is beyond
   /// it has left (infinite when there is none).
   double outlet_x = std::numeric_limits<double>::infinity();
+  /// The rest of the computed domain's box (infinite when unbounded): a
+  /// fibre that reaches its edge has left the domain (the slot-channel's
+  /// bottom is the accept chamber's outlet below the slot).
+  double inlet_x = -std::numeric_limits<double>::infinity();
+  double bottom_y = -std::numeric_limits<double>::infinity();
+  double top_y = std::numeric_limits<double>::infinity();
 };
 
 /// Walls given as segments (a case's [walls]): the corner is found where a
@@ -55,8 +61,14 @@ std::optional<WallRole> wall_role_from_name(const std::string& name);
 struct ScreenGeometry {
   double entrance_y = 0.0;         // the slotted wall's level (m)
   double downstream_edge_x = 0.0;  // the slot's downstream edge (m)
+  /// The slot's upstream edge: the downstream-most point of the
+  /// slot-upstream wall (NaN when the walls have none).
+  double upstream_edge_x = std::numeric_limits<double>::quiet_NaN();
   double depth = 0.0;              // the slot-downstream wall's height (m)
   double outlet_x = std::numeric_limits<double>::infinity();  // end of the domain (m)
+  /// The slot's width, downstream_edge_x - upstream_edge_x (NaN without an
+  /// upstream wall).
+  double width() const { return downstream_edge_x - upstream_edge_x; }
 };
 /// Empty when no wall has the slot-downstream role.
 std::optional<ScreenGeometry> screen_geometry(const Walls& walls);

@@ -91,9 +91,14 @@ struct OutputSpec {
 /// How a run over the slot ends (docs/slot.md#contact).
 struct ContactSpec {
   std::string rule = "first-contact";  // or "continued"
-  double entry_depth = 0.0;    // continued: centroid this far below the slot entrance: enters (m);
-                               // 0: half the slot's depth
-  double pass_distance = 0.0;  // continued: rearmost point this far beyond the slot: passes (m)
+  /// The screen's positional decision, under either rule (docs/passage.md):
+  /// the whole fibre this far below the slot entrance enters (m; 0: the
+  /// slot's width); its rearmost point this far beyond the slot passes (m;
+  /// 0: the fibre's length); held across the downstream edge this long, it
+  /// is stapled (s, the continued rule; 0: 20 fibre lengths' travel).
+  double entry_depth = 0.0;
+  double pass_distance = 0.0;
+  double staple_time = 0.0;
   double approach_rate = 2.0e4;  // continued: k in g . qdot >= -k gap (1/s)
   double impact_time = 0.0;      // continued, with inertia (s); 0: tau_n / 100
   /// The point whose height above the slotted wall is the starting height

@@ -136,7 +136,8 @@ struct PassageRow {
   double lower = 0.0, upper = 0.0;
   std::string unit;
   long fed = 0, entered = 0;
-  long not_entered = 0;   // decided against the slot: passed over it, corner, left the domain
+  long not_entered = 0;   // decided against the slot: passed over it, corner, the channel's outlet
+  long stapled = 0;       // held across the slot's downstream edge (not entered)
   long undecided = 0;     // out of time, stalled, failed: counted as fed, not as entered
   double fraction = 0.0;  // entered / fed
   double ratio = 0.0, ratio_low = 0.0, ratio_high = 0.0;  // P and its 95 % interval

@@ -42,16 +42,36 @@ class ContactWatch {
   /// The integrator's event function: the first decision in the step, or -1.
   double locate(const StepInterpolant& step, const FibreOdeSystem& system);
   std::optional<ContactEvent> event() const;
+  /// At the end of a run without a decision (end time, collapsed steps):
+  /// `stapled` if the fibre q is held across the slot's downstream edge.
+  void finish(double time, const Eigen::VectorXd& q);
+  /// What decides by position (entry depth, pass distance, staple time).
+  const ScreenDecision& decision() const { return decision_; }
+  /// True when the event is a wall touch (first-contact), not a position.
+  bool decided_by_touch() const { return decided_by_touch_; }
   /// The outcome for a summary: rule, outcome, time, wall and points.
   nlohmann::ordered_json to_json(double end_time) const;
 
  private:
   std::string rule_;
   Walls walls_;
+  ScreenDecision decision_;
+  bool decided_by_touch_ = false;
   std::unique_ptr<ContactMonitor> first_contact_;
   std::unique_ptr<ScreeningMonitor> screening_;
   std::shared_ptr<ContactConstraint> constraint_;
 };
+
+/// The screen's positional decision for a case (docs/passage.md): the
+/// entry depth (default the slot's width, or half its depth without an
+/// upstream wall), the pass distance (default the fibre's length) and,
+/// under the continued rule, the staple time (default 20 fibre lengths'
+/// travel at the channel's mean velocity, or at the flow's speed a fibre
+/// length beyond the corner).
+ScreenDecision screen_decision(const CaseDescription& description, const std::string& rule,
+                               const FlowField& flow,
+                               const FibreModel& model, const ScreenGeometry& screen,
+                               const Walls& walls);
 
 /// The midpoint height Y that puts the case's fibre's `reference` point
 /// (ContactSpec::height_reference) `height` above the slotted wall at

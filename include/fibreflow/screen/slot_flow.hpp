@@ -35,6 +35,15 @@ struct SlotChannelSpec {
   /// last; 0: automatic (from Re = 50 up by factors of 2.5). Not part of the
   /// signature: every path converges to the same steady flow.
   int reynolds_steps = 0;
+  /// The accept chamber: the slot continued this far below its outlet
+  /// (y = -D) with the outlet's developed flow, so that a fibre of any
+  /// length fits wholly inside the slot and is never frozen at the grid's
+  /// edge (docs/passage.md#the-domain). Not part of the signature: the
+  /// solved field is the same; the chamber is added after it is solved or
+  /// read. Set by the case reader (the fibre's length plus the slot width,
+  /// or the population's longest fibre's).
+  double chamber_depth = 0.0;
+  bool chamber_depth_given = false;  // set in the case, not derived from the fibre
 
   /// One line naming every parameter, used to recognise a cached field.
   std::string signature() const;
@@ -76,7 +85,20 @@ GriddedFlowField cached_slot_channel_field(const SlotChannelSpec& spec,
                                            const std::filesystem::path& cache,
                                            bool* reused = nullptr);
 
-/// The channel-and-slot outline of model.md 8 (coordinates above).
+/// The channel-and-slot outline of model.md 8 (coordinates above), the
+/// slot's walls continued through the accept chamber to y = -(D +
+/// chamber_depth), the domain's bottom (the accepted fibres' outlet).
 Walls slot_channel_walls(const SlotChannelSpec& spec);
+
+/// The solved field with the accept chamber below the slot's outlet: rows
+/// down to y = -(D + chamber_depth) that repeat the outlet row (the slot's
+/// developed flow, which does not change along a straight slot), solid
+/// beside the slot. Bilinear interpolation across the outlet row is then
+/// the same field continued.
+NodalField with_accept_chamber(const NodalField& field, const SlotChannelSpec& spec);
+
+/// The slot-channel flow a case sees: the cached (or solved) field with
+/// its accept chamber.
+GriddedFlowField slot_channel_field(const SlotChannelSpec& spec, const std::filesystem::path& cache);
 
 }  // namespace fibreflow
