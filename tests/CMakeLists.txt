@@ -11,6 +11,7 @@ add_executable(fibreflow_unit_tests
   test_flow_solver.cpp
   test_slot_flow.cpp
   test_contact.cpp
+  test_passage.cpp
   test_population.cpp
   test_openfoam_sample.cpp
   test_rod.cpp
@@ -204,6 +205,12 @@ example_test(sweep/straight_hfcrit_length_stiffness.toml sweep
              --set sweep.values fibre.bending_stiffness "[1.0e-12, 1.0e-9]")
 # The comparison itself: a reference passes against itself and values moved by
 # half their tolerance, and fails when one moves by twice its tolerance.
+# The tracer limit of slot passage against the concentration-profile model
+# (docs/passage.md).
+add_test(NAME passage.tracer_limit
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/passage/tracer_limit.py
+                 $<TARGET_FILE:fibreflow> ${work}/passage.tracer_limit)
+
 add_test(NAME examples.compare_results
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/examples/test_compare_results.py
                  ${data}/examples/slot/kraft_straight.run.json)

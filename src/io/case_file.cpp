@@ -813,9 +813,21 @@ Walls make_walls(const CaseDescription& c, const FlowField& flow) {
   if (gridded) {
     if (std::isinf(walls.outlet_x)) walls.outlet_x = gridded->field().x.back();
     // The grid's edges bound the domain: a fibre reaching one has left it.
-    walls.inlet_x = gridded->field().x.front();
-    walls.bottom_y = gridded->field().y.front();
-    walls.top_y = gridded->field().y.back();
+    // An edge along which a wall runs is that wall's (the first-contact
+    // rule may let a fibre graze it), not an edge a fibre leaves through.
+    const NodalField& grid = gridded->field();
+    auto walled = [&](double level, bool horizontal) {
+      const double tolerance = 1e-9 * (grid.x.back() - grid.x.front() + grid.y.back() - grid.y.front());
+      return std::any_of(walls.segments.begin(), walls.segments.end(), [&](const WallSegment& w) {
+        return horizontal ? std::abs(w.start.y() - level) <= tolerance &&
+                                std::abs(w.end.y() - level) <= tolerance
+                          : std::abs(w.start.x() - level) <= tolerance &&
+                                std::abs(w.end.x() - level) <= tolerance;
+      });
+    };
+    if (!walled(grid.x.front(), false)) walls.inlet_x = grid.x.front();
+    if (!walled(grid.y.front(), true)) walls.bottom_y = grid.y.front();
+    if (!walled(grid.y.back(), true)) walls.top_y = grid.y.back();
     const std::string problem = walls_closure_problem(walls, gridded->field());
     if (!problem.empty())
       throw InputError(fmt::format("{}: [walls] {}", c.source.string(), problem));

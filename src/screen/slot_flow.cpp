@@ -395,8 +395,9 @@ Walls slot_channel_walls(const SlotChannelSpec& s) {
   walls.corner = V(w, 0.0);
   walls.outlet_x = down;
   walls.inlet_x = up;
-  walls.bottom_y = -D;
-  walls.top_y = H;
+  walls.bottom_y = -D;  // the accept chamber's outlet
+  // The channel's top is a wall (which the first-contact rule lets a fibre
+  // graze): not an edge a fibre leaves through.
   return walls;
 }
 

@@ -1,0 +1,192 @@
+// The screen's decision (docs/passage.md): by where the fibre is, under
+// both rules; the accept chamber below the slot; stapled fibres and the
+// boundaries a fibre leaves through; how passage.csv counts them.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <string>
+
+#include "fibreflow/base/errors.hpp"
+#include "fibreflow/contact/contact.hpp"
+#include "fibreflow/flow/gridded_flow.hpp"
+#include "fibreflow/io/case_file.hpp"
+#include "fibreflow/screen/population.hpp"
+#include "fibreflow/screen/screening.hpp"
+#include "fibreflow/screen/slot_flow.hpp"
+#include "test_support.hpp"
+
+namespace fibreflow {
+namespace {
+
+// A rigid straight fibre of 0.25 mm (L/W = 0.5) over the thesis slot, on a
+// coarse grid (the decision, not the field's accuracy, is under test).
+std::string short_fibre_case(double length = 0.25e-3, const std::string& extra_flow = "") {
+  return "[fibre]\nlength = " + std::to_string(length) +
+         "\ndiameter = 3.0e-5\nbending_stiffness = 3.29e-10\nmodes = 0\n"
+         "[flow]\ntype = \"slot-channel\"\nfine_spacing = 0.025e-3\ncoarse_spacing = 0.2e-3\n"
+         "cache_file = \"\"\n" +
+         extra_flow +
+         "[initial]\nmidpoint = [-10.25e-3, 0.3e-3]\n[integrator]\nend_time = 0.1\n";
+}
+
+TEST(Passage, AShortFibreCarriedIntoTheSlotEntersUnderBothRules) {
+  // Its centre starts at 0.3 mm, below the dividing streamline (H_EL =
+  // 0.52 mm): a tracer-like fibre follows the flow into the slot without
+  // touching a wall. Both rules must call that an entry, decided when every
+  // point is the slot's width below the entrance, inside the slot.
+  const CaseDescription c = read_case_text(short_fibre_case(), "short.toml");
+  const FlowPtr flow = make_flow(c.flow);
+  const double W = c.flow.slot.slot_width;
+  for (const std::string rule : {"first-contact", "continued"}) {
+    const TrialResult t = run_contact_trial(c, flow, 0.3e-3, rule);
+    EXPECT_EQ(to_string(t.outcome), "enters") << rule;
+    EXPECT_EQ(t.wall, "(screen decided)") << rule;
+    const auto model = make_fibre_model(c);
+    for (double s : {-0.5, 0.0, 0.5}) {
+      const Vec2 p = model->point(t.end_state, s * c.fibre.length);
+      EXPECT_LE(p.y(), -W + 1e-9) << rule;  // wholly the entry depth down
+      EXPECT_LT(std::abs(p.x()), 0.5 * W) << rule;  // inside the slot
+    }
+  }
+}
+
+TEST(Passage, AFibreCarriedPastTheSlotPassesByPosition) {
+  // From 0.9 mm the fibre is carried over the slot: it passes once its
+  // rearmost point is a fibre length beyond the downstream edge, without
+  // travelling on to the outlet.
+  const CaseDescription c = read_case_text(short_fibre_case(), "short.toml");
+  const FlowPtr flow = make_flow(c.flow);
+  for (const std::string rule : {"first-contact", "continued"}) {
+    const TrialResult t = run_contact_trial(c, flow, 0.9e-3, rule);
+    EXPECT_EQ(to_string(t.outcome), "passes") << rule;
+    const auto model = make_fibre_model(c);
+    const Vec2 rear = model->point(t.end_state, -0.5 * c.fibre.length);
+    const Vec2 front = model->point(t.end_state, 0.5 * c.fibre.length);
+    EXPECT_NEAR(std::min(rear.x(), front.x()), 0.5 * c.flow.slot.slot_width + c.fibre.length,
+                1e-8)
+        << rule;
+  }
+}
+
+TEST(Passage, TheAcceptChamberContinuesTheSlotsOutletFlow) {
+  // Default chamber: the fibre's length plus the slot width below the
+  // slot's outlet. In it the flow is the outlet's (a developed flow does
+  // not change along a straight slot), solid beside the slot; the slot's
+  // walls run down to the chamber's bottom, the domain's bottom.
+  const CaseDescription c = read_case_text(short_fibre_case(1.0e-3), "chamber.toml");
+  const SlotChannelSpec& s = c.flow.slot;
+  EXPECT_DOUBLE_EQ(s.chamber_depth, 1.0e-3 + s.slot_width);
+  const FlowPtr flow = make_flow(c.flow);
+  const auto* gridded = dynamic_cast<const GriddedFlowField*>(flow.get());
+  ASSERT_NE(gridded, nullptr);
+  const double bottom = -(s.slot_depth + s.chamber_depth);
+  EXPECT_DOUBLE_EQ(gridded->field().y.front(), bottom);
+  for (double x : {-0.2e-3, 0.0, 0.1e-3}) {
+    const Vec2 outlet = flow->velocity(Vec2(x, -s.slot_depth), 0.0);
+    for (double depth : {0.3, 0.7, 1.0}) {
+      const Vec2 below = flow->velocity(Vec2(x, -s.slot_depth - depth * s.chamber_depth), 0.0);
+      EXPECT_NEAR((below - outlet).norm(), 0.0, 1e-12 * outlet.norm()) << x << " " << depth;
+    }
+    EXPECT_LT(outlet.y(), 0.0);  // downward, into the chamber
+  }
+  EXPECT_FALSE(gridded->in_fluid(Vec2(0.3e-3, -s.slot_depth - 0.5 * s.chamber_depth)));
+  const Walls walls = make_walls(c, *flow);
+  EXPECT_DOUBLE_EQ(walls.bottom_y, bottom);
+  bool downstream_wall_to_bottom = false;
+  for (const WallSegment& w : walls.segments)
+    if (w.role == WallRole::slot_downstream)
+      downstream_wall_to_bottom = std::min(w.start.y(), w.end.y()) == bottom;
+  EXPECT_TRUE(downstream_wall_to_bottom);
+  // An entry depth that leaves the fibre no room is refused, naming the key.
+  const std::string text = short_fibre_case(1.0e-3, "chamber_depth = 0.5e-3\n") +
+                           "[contact]\nentry_depth = 1.0e-3\n";
+  try {
+    read_case_text(text, "deep.toml");
+    FAIL() << "accepted";
+  } catch (const InputError& error) {
+    EXPECT_NE(std::string(error.what()).find("entry_depth"), std::string::npos) << error.what();
+  }
+}
+
+TEST(Passage, BoundariesAndTheEdgeThatHoldsAFibre) {
+  // A rigid straight fibre (L = 1 mm, d = 30 um) placed by hand against the
+  // slot-channel's walls (chamber 1 mm): which boundary each placement is
+  // beyond, and whether it is held across the downstream edge.
+  SlotChannelSpec spec;
+  spec.chamber_depth = 1.0e-3;
+  const Walls walls = slot_channel_walls(spec);
+  const ScreenGeometry screen = *screen_geometry(walls);
+  EXPECT_DOUBLE_EQ(screen.width(), spec.slot_width);
+  auto model = testing::make_model(1.0e-3, 0.0, 0);
+  ScreenDecision decision;
+  decision.entry_depth = spec.slot_width;
+  decision.pass_distance = 1.0e-3;
+  const ScreeningMonitor monitor(model, walls, screen, decision);
+  const double r = 0.5 * model->diameter(), w = 0.5 * spec.slot_width;
+  // Below the chamber's bottom, inside the slot: the slot's outlet.
+  EXPECT_EQ(monitor.boundary(model->rest_state({0.0, -2.3e-3, 0.5 * M_PI})), "slot-outlet");
+  // Beyond the channel's end.
+  EXPECT_EQ(monitor.boundary(model->rest_state({spec.downstream_length, 1.0e-3, 0.0})),
+            "channel-outlet");
+  // Lying through the corner at 45 degrees, one radius off it on the
+  // fluid's side: half in the slot, half beyond the edge: held.
+  const Vec2 along(std::cos(0.25 * M_PI), std::sin(0.25 * M_PI));
+  const Vec2 off(-along.y(), along.x());  // up and to the left: the fluid's side
+  const Vec2 centre = Vec2(w, 0.0) + r * off;
+  EXPECT_TRUE(monitor.across_the_edge(model->rest_state({centre.x(), centre.y(), 0.25 * M_PI})));
+  // The same a fibre radius higher: not touching the corner.
+  const Vec2 higher = centre + 2.0 * r * off;
+  EXPECT_FALSE(monitor.across_the_edge(model->rest_state({higher.x(), higher.y(), 0.25 * M_PI})));
+  // Flat on the wall beyond the slot: touching nothing in the slot.
+  EXPECT_FALSE(monitor.across_the_edge(model->rest_state({w + 0.5e-3, r, 0.0})));
+  // Margins: all positive upstream; the entry margin closes wholly below.
+  EXPECT_GT(monitor.margins(model->rest_state({-5e-3, 1e-3, 0.0})).minCoeff(), 0.0);
+  EXPECT_LT(monitor.margins(model->rest_state({0.0, -1.2e-3, 0.5 * M_PI}))(0), 0.0);
+  EXPECT_GT(monitor.margins(model->rest_state({0.0, -0.9e-3, 0.5 * M_PI}))(0), 0.0);
+}
+
+TEST(Passage, TheSlotOutletCountsAsEnteringAndStapledFibresApart) {
+  // 100 fed: 10 enter, 5 leave through the slot's outlet (accepted), 5 are
+  // stapled, 70 pass, 10 leave through the channel's outlet: 15 entered, 5
+  // stapled, 80 not entered, none undecided.
+  std::vector<std::vector<std::string>> rows;
+  for (int i = 0; i < 100; ++i) {
+    std::vector<std::string> row(16, "0");
+    row[1] = "0.002";
+    row[3] = "0.01";
+    row[4] = "1e-12";
+    row[10] = i < 10 ? "enters" : i < 20 ? "left-domain" : i < 25 ? "stapled" : "passes";
+    row[12] = i < 15 ? "slot-outlet" : "channel-outlet";
+    rows.push_back(row);
+  }
+  PopulationSpec spec;
+  const std::vector<PassageRow> table = passage_table(rows, spec, 0.15);
+  ASSERT_EQ(table.size(), 1u);
+  EXPECT_EQ(table[0].fed, 100);
+  EXPECT_EQ(table[0].entered, 15);
+  EXPECT_EQ(table[0].stapled, 5);
+  EXPECT_EQ(table[0].not_entered, 80);
+  EXPECT_EQ(table[0].undecided, 0);
+  EXPECT_DOUBLE_EQ(table[0].ratio, 1.0);
+}
+
+TEST(Passage, APopulationWhoseLongestFibreCannotFitIsRefused) {
+  // A chamber set by hand must hold the longest fibre wholly below the
+  // entry depth; left out, it is made deep enough.
+  const std::string population =
+      "[population]\ncount = 2\n[population.length]\ndistribution = \"uniform\"\n"
+      "min = 0.5e-3\nmax = 4.0e-3\n";
+  const CaseDescription shallow = read_case_text(
+      short_fibre_case(1.0e-3, "chamber_depth = 1.0e-3\n") + population, "shallow.toml");
+  EXPECT_THROW(Population(shallow, read_population_spec(shallow)), InputError);
+  const CaseDescription automatic =
+      read_case_text(short_fibre_case(1.0e-3) + population, "automatic.toml");
+  const Population p(automatic, read_population_spec(automatic));
+  const auto* gridded = dynamic_cast<const GriddedFlowField*>(p.flow().get());
+  ASSERT_NE(gridded, nullptr);
+  EXPECT_DOUBLE_EQ(gridded->field().y.front(),
+                   -(automatic.flow.slot.slot_depth + 4.0e-3 + automatic.flow.slot.slot_width));
+}
+
+}  // namespace
+}  // namespace fibreflow
