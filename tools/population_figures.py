@@ -10,12 +10,15 @@ import argparse
 import csv
 import json
 import os
+import sys
 
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 GROUPS = {  # group: (axis label, scale to display units, log axis, file)
     "length": ("fibre length L (mm)", 1e3, False, "passage_length.png"),
@@ -45,6 +48,7 @@ def main():
     name = summary["inputs"]["case"]["name"]
     overall = next(r for r in passage if r["group"] == "all")
     written = []
+    band = summary["inputs"]["population"]["feed"]["band"]
     for group, (label, scale, log, file) in GROUPS.items():
         rows = [r for r in passage if r["group"] == group]
         if not rows:
@@ -65,6 +69,20 @@ def main():
         ax.axhline(float(overall["passage_ratio"]), color="grey", ls="--", lw=1,
                    label=f"all fibres: P = {float(overall['passage_ratio']):.3g}")
         ax.axhline(1.0, color="k", ls=":", lw=0.8, label="P = 1: as the fluid")
+        flow = summary["inputs"].get("flow", {})
+        if group == "length" and flow.get("type") == "slot-channel":
+            # The concentration-profile model (tools/passage_model.py):
+            # fibres that follow their centre's streamline, depleted at
+            # the walls; straight, at the case's diameter and feed band.
+            import passage_model
+            fibre = summary["inputs"].get("fibre", {})
+            lengths = np.linspace(lower.min(), upper.max(), 40) / scale
+            model = [passage_model.passage_ratio(
+                L, 0.0, fibre.get("diameter", 3e-5), flow.get("channel_height", 2e-3),
+                flow.get("slot_width", 0.5e-3), flow.get("slot_velocity_ratio", 0.67),
+                tuple(band))["passage_ratio"] for L in lengths]
+            ax.plot(lengths * scale, model, "k-", lw=1,
+                    label="concentration-profile model (straight, rigid)")
         if log:
             ax.set_xscale("log")
         ax.set_xlabel(label)
@@ -79,7 +97,9 @@ def main():
         written.append(file)
     heights = {"entered": [], "did not enter": []}
     for f in fibres:
-        key = "entered" if f["outcome"] == "enters" else "did not enter"
+        accepted = f["outcome"] == "enters" or (f["outcome"] == "left-domain"
+                                                 and f["wall"] == "slot-outlet")
+        key = "entered" if accepted else "did not enter"
         heights[key].append(float(f["start_height_m"]) * 1e3)
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
     band = summary["inputs"]["population"]["feed"]["band"]
