@@ -3,7 +3,7 @@
 fibres over the thesis slot at several slot velocity ratios, under both
 rules, beside the concentration-profile model (tools/passage_model.py).
 
-    tools/passage_study.py FIBREFLOW OUT_DIR [--count N] [--ratios 0.3 0.67 1.2]
+    tools/passage_study.py FIBREFLOW OUT_DIR [--count N] [--ratios 0.3 0.67 1.5]
 
 Writes OUT_DIR/passage_vs_length.csv and OUT_DIR/passage_vs_length.png.
 Each point is a population with its own seed, fed with flux-weighted
@@ -60,7 +60,7 @@ def main():
     p.add_argument("binary")
     p.add_argument("out")
     p.add_argument("--count", type=int, default=200)
-    p.add_argument("--ratios", type=float, nargs="+", default=[0.3, 0.67, 1.2])
+    p.add_argument("--ratios", type=float, nargs="+", default=[0.3, 0.67, 1.5])
     p.add_argument("--lw", type=float, nargs="+", default=[0.1, 0.25, 0.5, 1, 2, 4, 8])
     a = p.parse_args()
     os.makedirs(a.out, exist_ok=True)
@@ -95,6 +95,20 @@ def main():
                         s = json.load(f)
                     model = passage_model.passage_ratio(L, 0.0, 3.0e-5, 2.0e-3, W, ratio, (0.0, band))
                     o = s["outcomes"]
+                    # What arrives at the slot: fibres whose centroid came on
+                    # a streamline that enters (arrival_streamline < 1), and
+                    # how many of those the slot captured.
+                    with open(os.path.join(folder, "fibres.csv")) as f:
+                        fibres = list(csv.DictReader(f))
+                    arrived = [r for r in fibres if r["arrival_streamline"]
+                               and float(r["arrival_streamline"]) < 1.0]
+                    captured = sum(r["outcome"] == "enters" for r in arrived)
+                    entered_above = sum(r["outcome"] == "enters" for r in fibres
+                                        if r not in arrived)
+                    lost = {}
+                    for r in arrived:
+                        if r["outcome"] != "enters":
+                            lost[r["outcome"]] = lost.get(r["outcome"], 0) + 1
                     row = {"ratio": ratio, "kind": kind, "rule": rule, "L_over_W": lw,
                            "length_m": L, "fed": s["passage_ratio"]["fed"],
                            "entered": s["passage_ratio"]["entered"],
@@ -102,13 +116,19 @@ def main():
                            "P_low": s["passage_ratio"]["ci95"][0],
                            "P_high": s["passage_ratio"]["ci95"][1],
                            "P_model": model["passage_ratio"],
+                           "P_arriving": len(arrived) / len(fibres) / s["flux_ratio"],
+                           "captured_of_arriving": captured / len(arrived) if arrived else 0.0,
+                           "entered_from_above": entered_above,
+                           "arriving_lost": ";".join(f"{k}:{v}" for k, v in sorted(lost.items())),
                            "corner": o.get("corner", 0), "stapled": o.get("stapled", 0),
                            "undecided": sum(o.get(k, 0) for k in
                                             ("out-of-time", "stalled", "failed", "invalid-draw")),
                            "fibres_per_second": s.get("fibres_per_second", 0.0)}
                     rows.append(row)
                     print(f"{name}: P = {row['P']:.3f} [{row['P_low']:.3f}, {row['P_high']:.3f}]"
-                          f", model {row['P_model']:.3f}", flush=True)
+                          f", model {row['P_model']:.3f}, arriving {row['P_arriving']:.3f}, "
+                          f"captured {row['captured_of_arriving']:.2f}, from above "
+                          f"{entered_above}, lost {row['arriving_lost']}", flush=True)
                     subprocess.run(["rm", "-rf", folder], check=True)
     with open(os.path.join(a.out, "passage_vs_length.csv"), "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(rows[0].keys()))
@@ -128,7 +148,8 @@ def main():
             sel = [r for r in rows if r["ratio"] == ratio and r["kind"] == kind and r["rule"] == rule]
             x = [r["L_over_W"] for r in sel]
             y = [r["P"] for r in sel]
-            err = [[r["P"] - r["P_low"] for r in sel], [r["P_high"] - r["P"] for r in sel]]
+            err = [[max(0.0, r["P"] - r["P_low"]) for r in sel],
+                   [max(0.0, r["P_high"] - r["P"]) for r in sel]]
             ax.errorbar(x, y, yerr=err, fmt=style, capsize=2, label=f"{kind}, {rule}")
         ax.set_xscale("log")
         ax.set_xlabel("L / W")

@@ -510,7 +510,11 @@ ScreeningMonitor::ScreeningMonitor(std::shared_ptr<const FibreModel> model, cons
       decision_(decision),
       samples_(*model_, model_->contact_samples(33)),
       radius_(0.5 * model_->diameter()),
-      time_tolerance_(time_tolerance) {}
+      time_tolerance_(time_tolerance) {
+  const double upstream_edge = std::isnan(screen_.upstream_edge_x) ? screen_.downstream_edge_x
+                                                                   : screen_.upstream_edge_x;
+  arrival_x_ = upstream_edge - model_->length();
+}
 
 Eigen::Vector3d ScreeningMonitor::margins_of(const Eigen::Matrix2Xd& points) const {
   const double rearmost = points.row(0).minCoeff(), leading = points.row(0).maxCoeff();
@@ -589,6 +593,19 @@ double ScreeningMonitor::locate(const StepInterpolant& step, const FibreOdeSyste
   }
   step.state(step.t_end(), y);
   const Eigen::VectorXd q_end = system.to_physical(y);
+  if (std::isnan(arrival_height_) && model_->centroid(q_end).x() >= arrival_x_) {
+    // The arrival: the crossing bisected on the centroid's x.
+    double lo = step.t_begin(), hi = step.t_end();
+    if (model_->centroid(last_q_).x() >= arrival_x_) hi = lo;  // crossed before the watch
+    while (hi - lo > time_tolerance_) {
+      const double mid = 0.5 * (lo + hi);
+      step.state(mid, y);
+      (model_->centroid(system.to_physical(y)).x() >= arrival_x_ ? hi : lo) = mid;
+    }
+    step.state(hi, y);
+    arrival_height_ = model_->centroid(system.to_physical(y)).y() - screen_.entrance_y;
+    step.state(step.t_end(), y);
+  }
   const double move = model_->displacement_bound(last_q_, q_end);
   const Eigen::Vector3d end_margins = margins(q_end);
   last_q_ = q_end;

@@ -448,6 +448,7 @@ Population::Population(CaseDescription description, PopulationSpec spec)
     slot_flux_ -= weight * flow_->velocity(Vec2(x, entrance_y_), base_.start_time).y();
   }
   slot_flux_ *= (screen->downstream_edge_x - upstream_edge) / (m - 1);
+  upstream_edge_ = upstream_edge;
   if (!(slot_flux_ > 0.0))
     throw InputError(fmt::format("{}: no fluid flows into the slot (its flux is {:g} m^2/s)",
                                  base_.source.string(), slot_flux_));
@@ -541,16 +542,30 @@ CaseDescription Population::fibre_case(long index, FibreDraw& draw) const {
   return c;
 }
 
+double Population::arrival_streamline(double length, double height) const {
+  // psi = int_0^h u dy at the arrival plane (the slotted wall is at rest),
+  // by the trapezoid rule on 200 intervals, over the slot's flux.
+  const double x = upstream_edge_ - length;
+  const int n = 200;
+  double psi = 0.0;
+  for (int k = 0; k <= n; ++k) {
+    const double y = entrance_y_ + height * k / n;
+    psi += (k == 0 || k == n ? 0.5 : 1.0) * flow_->velocity(Vec2(x, y), base_.start_time).x();
+  }
+  return psi * height / n / slot_flux_;
+}
+
 std::string Population::csv_header() {
   return "index,length_m,arc_angle_deg,curl_index,bending_stiffness_N_m2,diameter_m,start_x_m,"
          "start_height_m,orientation_deg,placement_draws,outcome,decision_time_s,wall,"
-         "rhs_evaluations,max_deflection_over_length,warnings";
+         "rhs_evaluations,max_deflection_over_length,arrival_height_m,arrival_streamline,warnings";
 }
 
 std::string Population::run_fibre(long index) const {
   FibreDraw draw;
   std::string outcome, wall, warnings;
   double time = 0.0, deflection = 0.0;
+  double arrival = std::numeric_limits<double>::quiet_NaN();
   long rhs = 0;
   std::optional<CaseDescription> drawn;
   try {
@@ -571,6 +586,7 @@ std::string Population::run_fibre(long index) const {
       wall = trial.wall;
       rhs = trial.rhs_evaluations;
       deflection = trial.max_deflection_over_length;
+      arrival = trial.arrival_height;
       if (trial.outcome == ContactOutcome::out_of_time) warnings = "undecided-at-end-time";
       if (deflection > small_deflection_limit && c.fibre.model == "modal")
         warnings += std::string(warnings.empty() ? "" : ";") + "large-deflection";
@@ -580,11 +596,17 @@ std::string Population::run_fibre(long index) const {
       time = failure.time();
       warnings = detail::csv_field(failure.reason());
     }
-  return fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}", index, draw.length,
+  // The arrival height is empty for a fibre that never reached the slot.
+  std::string arrival_text, streamline_text;
+  if (!std::isnan(arrival)) {
+    arrival_text = fmt::format("{}", arrival);
+    streamline_text = fmt::format("{}", arrival_streamline(draw.length, arrival));
+  }
+  return fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}", index, draw.length,
                      draw.arc_angle / degree, draw.curl_index, draw.bending_stiffness,
                      draw.diameter, draw.start_x, draw.start_height, draw.orientation / degree,
                      draw.placement_draws, outcome, time, detail::csv_field(wall), rhs, deflection,
-                     warnings);
+                     arrival_text, streamline_text, warnings);
 }
 
 // ---- passage -------------------------------------------------------------------

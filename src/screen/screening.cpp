@@ -143,6 +143,10 @@ std::optional<ContactEvent> ContactWatch::event() const {
   return std::nullopt;
 }
 
+double ContactWatch::arrival_height() const {
+  return screening_ ? screening_->arrival_height() : std::numeric_limits<double>::quiet_NaN();
+}
+
 void ContactWatch::finish(double time, const Eigen::VectorXd& q) {
   if (screening_ && !event()) screening_->finish(time, q);
 }
@@ -376,6 +380,7 @@ TrialResult run_screening_trial(const CaseDescription& c, FlowPtr flow, Walls wa
       result.end_placement = model->placement(result.end_state);
       result.time = failure.time();
       result.max_deflection_over_length = max_deflection();
+      result.arrival_height = watch.arrival_height();
       // A fibre held on the edge whose contacts chatter is stapled.
       watch.finish(failure.time(), result.end_state);
       if (const std::optional<ContactEvent> e = watch.event()) {
@@ -396,6 +401,7 @@ TrialResult run_screening_trial(const CaseDescription& c, FlowPtr flow, Walls wa
   result.end_state = system.to_physical(y);
   result.end_placement = model->placement(result.end_state);
   watch.finish(stats.end_time, result.end_state);
+  result.arrival_height = watch.arrival_height();
   if (const std::optional<ContactEvent> e = watch.event()) {
     result.outcome = e->outcome;
     result.time = e->time;

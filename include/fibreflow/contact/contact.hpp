@@ -179,6 +179,10 @@ class ScreeningMonitor {
   void finish(double time, const Eigen::VectorXd& q);
   /// The boundary a point beyond the domain's edge crossed.
   std::string boundary(const Eigen::VectorXd& q) const;
+  /// The centroid's height above the slot entrance when it first crossed
+  /// x = (the slot's upstream edge) - L, where the leading end reaches the
+  /// slot: what arrives at the slot (docs/passage.md); NaN before.
+  double arrival_height() const { return arrival_height_; }
 
  private:
   std::shared_ptr<const FibreModel> model_;
@@ -189,6 +193,8 @@ class ScreeningMonitor {
   double radius_, time_tolerance_;
   std::optional<ContactEvent> event_;
   double held_since_ = -1.0;  // the edge has held the fibre since (s), or -1
+  double arrival_x_ = 0.0;
+  double arrival_height_ = std::numeric_limits<double>::quiet_NaN();
   Eigen::VectorXd last_q_;
   double last_time_ = 0.0;
   bool have_last_ = false;

@@ -115,6 +115,11 @@ class Population {
   const FlowPtr& flow() const { return flow_; }
 
   static std::string csv_header();
+  /// The streamline a fibre of `length` arrived on: the fluid flux between
+  /// the slotted wall and its centroid's arrival height (m above the
+  /// entrance) at x = (slot's upstream edge) - length, over the slot's
+  /// flux. Below 1: a streamline that enters the slot.
+  double arrival_streamline(double length, double height) const;
 
  private:
   double sample_height(const CounterRandom& random, std::uint32_t attempt) const;
@@ -128,6 +133,7 @@ class Population {
   double entrance_y_ = 0.0;
   std::vector<double> height_table_, cumulative_flux_;  // the band's flux CDF
   double slot_flux_ = 0.0, band_flux_ = 0.0;
+  double upstream_edge_ = 0.0;  // the slot's upstream edge (m)
 };
 
 /// One passage.csv row: a class of fibres and how many entered.

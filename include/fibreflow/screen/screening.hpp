@@ -3,6 +3,7 @@
 #pragma once
 
 #include <functional>
+#include <limits>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -47,6 +48,8 @@ class ContactWatch {
   void finish(double time, const Eigen::VectorXd& q);
   /// What decides by position (entry depth, pass distance, staple time).
   const ScreenDecision& decision() const { return decision_; }
+  /// ScreeningMonitor::arrival_height (NaN without a screen).
+  double arrival_height() const;
   /// True when the event is a wall touch (first-contact), not a position.
   bool decided_by_touch() const { return decided_by_touch_; }
   /// The outcome for a summary: rule, outcome, time, wall and points.
@@ -125,6 +128,9 @@ struct TrialResult {
   /// (X, Y, phi) (FibreModel::placement: the same for either model).
   Eigen::VectorXd end_state;
   Eigen::Vector3d end_placement = Eigen::Vector3d::Zero();
+  /// The centroid's height above the slot entrance when it reached the
+  /// slot (ScreeningMonitor::arrival_height); NaN if it never did.
+  double arrival_height = std::numeric_limits<double>::quiet_NaN();
 };
 
 /// Runs the case's fibre from the case's own initial placement until the
