@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <cstdlib>
 #include <cmath>
 #include <fstream>
 #include <functional>
@@ -134,10 +135,13 @@ void read_class_table(Distribution& d, bool is_length) {
     d.upper.push_back(upper);
     d.weight.push_back(weight);
   }
-  double total = 0.0;
-  for (double w : d.weight) total += w;
-  if (d.lower.empty() || !(total > 0.0))
+  // Counts relative to the largest, so that no sum of them can overflow
+  // (three classes of 1e308 are a valid, if odd, table).
+  double largest = 0.0;
+  for (double w : d.weight) largest = std::max(largest, w);
+  if (d.lower.empty() || !(largest > 0.0))
     throw InputError(fmt::format("{}: the class table holds no fibres", file));
+  for (double& w : d.weight) w /= largest;
   d.min = d.lower.front();
   d.max = d.upper.back();
 }
@@ -449,6 +453,18 @@ Population::Population(CaseDescription description, PopulationSpec spec)
   }
   slot_flux_ *= (screen->downstream_edge_x - upstream_edge) / (m - 1);
   upstream_edge_ = upstream_edge;
+  // A feed that cannot reach the slot measures nothing: the fibres must
+  // start upstream of it, inside the domain.
+  if (!(spec_.start_x + 0.5 * longest < upstream_edge))
+    throw InputError(fmt::format(
+        "{}: [population.feed] start_x = {:g} m: the fibres (up to {:g} m long) must start "
+        "upstream of the slot, whose upstream edge is at x = {:g} m",
+        base_.source.string(), spec_.start_x, longest, upstream_edge));
+  if (!(spec_.start_x - 0.5 * longest > walls_.inlet_x))
+    throw InputError(fmt::format(
+        "{}: [population.feed] start_x = {:g} m: the fibres (up to {:g} m long) must start "
+        "inside the domain, which begins at x = {:g} m",
+        base_.source.string(), spec_.start_x, longest, walls_.inlet_x));
   if (!(slot_flux_ > 0.0))
     throw InputError(fmt::format("{}: no fluid flows into the slot (its flux is {:g} m^2/s)",
                                  base_.source.string(), slot_flux_));
@@ -602,11 +618,54 @@ std::string Population::run_fibre(long index) const {
     arrival_text = fmt::format("{}", arrival);
     streamline_text = fmt::format("{}", arrival_streamline(draw.length, arrival));
   }
-  return fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}", index, draw.length,
+  return fmt::format("{},{},{},{},{},{},{},{},{}", draw_fields(draw), outcome, time,
+                     detail::csv_field(wall), rhs, deflection, arrival_text, streamline_text,
+                     warnings);
+}
+
+std::string Population::draw_fields(const FibreDraw& draw) {
+  return fmt::format("{},{},{},{},{},{},{},{},{},{}", draw.index, draw.length,
                      draw.arc_angle / degree, draw.curl_index, draw.bending_stiffness,
                      draw.diameter, draw.start_x, draw.start_height, draw.orientation / degree,
-                     draw.placement_draws, outcome, time, detail::csv_field(wall), rhs, deflection,
-                     arrival_text, streamline_text, warnings);
+                     draw.placement_draws);
+}
+
+std::string Population::check_row(long index, const std::vector<std::string>& row) const {
+  // The draw columns must be this fibre's own redraw from (seed, index),
+  // to the last digit: a row edited by hand, or of another population, is
+  // not kept.
+  static const char* const names[] = {"index",      "length_m",        "arc_angle_deg",
+                                      "curl_index", "bending_stiffness_N_m2", "diameter_m",
+                                      "start_x_m",  "start_height_m",  "orientation_deg",
+                                      "placement_draws"};
+  FibreDraw draw;
+  bool valid = true;
+  try {
+    fibre_case(index, draw);
+  } catch (const InputError&) {
+    valid = false;
+  }
+  const std::vector<std::string> expected = detail::split_csv(draw_fields(draw));
+  for (std::size_t k = 0; k < expected.size(); ++k)
+    if (row[k] != expected[k])
+      return fmt::format("{} is {}, but fibre {}'s draw gives {}", names[k], row[k], index,
+                         expected[k]);
+  static const std::vector<std::string> outcomes = {
+      "enters",      "passes",      "corner",  "other-wall", "left-domain", "out-of-time",
+      "stalled",     "stapled",     "failed",  "invalid-draw"};
+  const std::string& outcome = row[10];
+  if (std::find(outcomes.begin(), outcomes.end(), outcome) == outcomes.end())
+    return fmt::format("outcome '{}' is not one fibreflow writes", outcome);
+  if ((outcome == "invalid-draw") == valid)
+    return fmt::format("outcome '{}' does not match fibre {}'s draw, which is {}", outcome, index,
+                       valid ? "valid" : "invalid");
+  for (const int k : {11, 13, 14}) {
+    char* end = nullptr;
+    const double value = std::strtod(row[k].c_str(), &end);
+    if (row[k].empty() || *end != '\0' || !std::isfinite(value) || value < 0.0)
+      return fmt::format("column {} holds '{}', not a number >= 0", k + 1, row[k]);
+  }
+  return {};
 }
 
 // ---- passage -------------------------------------------------------------------

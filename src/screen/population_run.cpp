@@ -36,6 +36,9 @@ PopulationReport run_population(const CaseDescription& c, const fs::path& folder
     run.abandon();
     throw;
   }
+  // Kept rows are this population's own, as drawn (docs/population.md).
+  run.check_kept_rows(
+      [&](long index, const std::vector<std::string>& row) { return population->check_row(index, row); });
   const double flux_ratio = population->slot_flux() / population->band_flux();
   nlohmann::ordered_json& summary = run.summary();
   summary["flow"] = population->flow()->describe();
@@ -59,10 +62,16 @@ PopulationReport run_population(const CaseDescription& c, const fs::path& folder
     out.write_line(
         "group,lower,upper,unit,fed,entered,not_entered,stapled,undecided,fraction_entering,"
         "passage_ratio,passage_ratio_ci95_low,passage_ratio_ci95_high");
-    for (const PassageRow& r : table)
-      out.write_line(fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{}", r.group, r.lower,
-                                 r.upper, r.unit, r.fed, r.entered, r.not_entered, r.stapled,
-                                 r.undecided, r.fraction, r.ratio, r.ratio_low, r.ratio_high));
+    for (const PassageRow& r : table) {
+      // A class none of whose fibres was decided has no passage ratio.
+      const std::string ratio =
+          r.fed > r.undecided ? fmt::format("{},{},{},{}", r.fraction, r.ratio, r.ratio_low,
+                                            r.ratio_high)
+                              : std::string(",,,");
+      out.write_line(fmt::format("{},{},{},{},{},{},{},{},{},{}", r.group, r.lower, r.upper,
+                                 r.unit, r.fed, r.entered, r.not_entered, r.stapled, r.undecided,
+                                 ratio));
+    }
     out.flush();
   });
   nlohmann::ordered_json outcomes = nlohmann::ordered_json::object();
@@ -75,11 +84,31 @@ PopulationReport run_population(const CaseDescription& c, const fs::path& folder
   report.undecided = all.undecided;
   report.passage_ratio = all.ratio;
   summary["outcomes"] = outcomes;
+  const long decided = all.fed - all.undecided;
+  if (decided == 0) {
+    // A passage ratio from no decided fibre is not a result.
+    const std::string reason = fmt::format(
+        "none of the {} fibres was decided (outcomes {}): no passage ratio; raise [integrator] "
+        "end_time, or see the draws' warnings in fibres.csv",
+        all.fed, outcomes.dump());
+    summary["passage_ratio"] = nullptr;
+    summary["failure"] = {{"reason", reason}};
+    run.complete("undecided");
+    throw Error(fmt::format("population: {}", reason), ExitStatus::numerical_failure);
+  }
   summary["passage_ratio"] = {{"value", all.ratio},
                               {"ci95", {all.ratio_low, all.ratio_high}},
                               {"fraction_entering", all.fraction},
                               {"entered", all.entered},
                               {"fed", all.fed}};
+  if (all.undecided > 0) {
+    const std::string text = fmt::format(
+        "{} of {} fibres were undecided (out of time, stalled, failed or invalid draws): P counts "
+        "them as fed and not entered",
+        all.undecided, all.fed);
+    summary["warnings"] = {text};
+    warn(text);
+  }
   run.complete();
   report.status = "completed";
   return report;

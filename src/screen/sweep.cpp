@@ -2,6 +2,9 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
 #include <map>
 #include <optional>
 
@@ -125,6 +128,39 @@ class Sweep {
     return h +
            ",start_height_m,outcome,decision_time_s,wall,rhs_evaluations,"
            "max_deflection_over_length,end_X_m,end_Y_m,end_phi_rad,note";
+  }
+
+  /// What is wrong with a kept sweep.csv row of point `index` (its swept
+  /// values against the point's own, its outcome and numbers), or "".
+  std::string check_row(long index, const std::vector<std::string>& row) const {
+    const std::vector<std::size_t> digits = value_indices(index);
+    for (std::size_t k = 0; k < parameters_.size(); ++k) {
+      const Parameter& p = parameters_[k];
+      if (row[k + 1] != p.printed[digits[k]])
+        return fmt::format("{} is {}, but point {} has {}", p.table.empty() ? p.key : p.table + "." + p.key,
+                           row[k + 1], index, p.printed[digits[k]]);
+    }
+    const std::size_t first = parameters_.size() + 1;
+    auto number_or_empty = [&](std::size_t k) {
+      if (row[k].empty()) return true;
+      char* end = nullptr;
+      const double value = std::strtod(row[k].c_str(), &end);
+      return *end == '\0' && std::isfinite(value);
+    };
+    if (mode_ == "hfcrit") {
+      for (std::size_t k = first + 1; k < first + 4; ++k)
+        if (!number_or_empty(k)) return fmt::format("column {} holds '{}', not a number", k + 1, row[k]);
+      return {};
+    }
+    static const std::vector<std::string> outcomes = {
+        "enters",  "passes",  "corner", "other-wall", "left-domain", "out-of-time",
+        "stalled", "stapled", "failed", "invalid-start"};
+    const std::string& outcome = row[first + 1];
+    if (std::find(outcomes.begin(), outcomes.end(), outcome) == outcomes.end())
+      return fmt::format("outcome '{}' is not one fibreflow writes", outcome);
+    for (std::size_t k : {first, first + 2, first + 4, first + 5, first + 6, first + 7, first + 8})
+      if (!number_or_empty(k)) return fmt::format("column {} holds '{}', not a number", k + 1, row[k]);
+    return {};
   }
 
   std::string run_point(long index) const {
@@ -252,6 +288,8 @@ SweepReport run_sweep(const CaseDescription& c, const fs::path& folder, const Sw
     run.abandon();
     throw;
   }
+  run.check_kept_rows(
+      [&](long index, const std::vector<std::string>& row) { return sweep.check_row(index, row); });
   run.summary()["files"] = {"sweep.csv"};
   run.summary()["mode"] = sweep.mode();
   run.start();

@@ -94,6 +94,32 @@ TableRun::TableRun(const fs::path& folder, std::string table_name, std::string h
     try {
       claim_.emplace(folder, resume, fmt::format("use --resume to continue its {}", command));
       const fs::path summary_path = folder / "summary.json";
+      std::error_code ec;
+      if (resume && fs::exists(summary_path, ec)) {
+        // Only this command's own run is resumed: a run's, a sweep's or a
+        // population's folder is not another command's to continue.
+        std::ifstream in(summary_path, std::ios::binary);
+        const auto previous = nlohmann::ordered_json::parse(in, nullptr, false);
+        const std::string theirs =
+            previous.is_object() ? previous.value("command", std::string("run")) : std::string();
+        if (previous.is_discarded() || !previous.is_object())
+          throw InputError(
+              fmt::format("{}: unreadable: cannot resume", summary_path.string()));
+        if (theirs != command)
+          throw InputError(fmt::format(
+              "{}: the folder holds the output of fibreflow {}, not of a {}: cannot resume it "
+              "as one; write to another folder",
+              folder.string(), theirs, command));
+      } else if (resume) {
+        // No summary: only a folder this command claimed and left before
+        // writing anything (its lock file alone) may be resumed.
+        for (const fs::directory_entry& entry : fs::directory_iterator(folder, ec))
+          if (entry.path().filename() != ".fibreflow.lock")
+            throw InputError(fmt::format(
+                "{}: the folder holds no {} summary (summary.json) but other files ({}): cannot "
+                "resume it; write to another folder",
+                folder.string(), command, entry.path().filename().string()));
+      }
       if (resume && fs::exists(table_path())) {
         std::ifstream in(summary_path, std::ios::binary);
         const auto previous = nlohmann::ordered_json::parse(in, nullptr, false);
@@ -133,6 +159,22 @@ TableRun::TableRun(const fs::path& folder, std::string table_name, std::string h
   summary_["ranks"] = rank_count_;
   summary_["items"] = count_;
   summary_["resumed_from"] = first_;
+}
+
+void TableRun::check_kept_rows(
+    const std::function<std::string(long, const std::vector<std::string>&)>& check) const {
+  if (!root_ || first_ == 0) return;
+  std::ifstream in(table_path(), std::ios::binary);
+  std::string line;
+  std::getline(in, line);  // the header, checked when the run was claimed
+  for (long index = 0; index < first_ && std::getline(in, line); ++index) {
+    const std::string problem = check(index, split_csv(line));
+    if (!problem.empty())
+      throw InputError(fmt::format(
+          "{}:{}: {}: cannot resume (a row edited, or not this run's); remove the rows from "
+          "this one on, or write to another folder",
+          table_path().string(), index + 2, problem));
+  }
 }
 
 void TableRun::abandon() {
@@ -211,8 +253,8 @@ long TableRun::run(const std::function<std::string(long)>& compute, const std::s
   return committed;
 }
 
-void TableRun::complete() {
-  if (root_) write_summary("completed");
+void TableRun::complete(const std::string& status) {
+  if (root_) write_summary(status);
 }
 
 }  // namespace fibreflow::detail

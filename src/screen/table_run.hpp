@@ -34,6 +34,11 @@ class TableRun {
   const std::filesystem::path& folder() const { return folder_; }
   std::filesystem::path table_path() const { return folder_ / table_name_; }
 
+  /// Resuming: checks every kept row (rank 0) with `check`, which returns
+  /// what is wrong with row `index` or "" (a row edited by hand, another
+  /// run's rows); throws InputError naming the table's file and line.
+  void check_kept_rows(
+      const std::function<std::string(long, const std::vector<std::string>&)>& check) const;
   /// Removes a folder this run made if nothing was written to it.
   void abandon();
   /// Writes the "running" summary and opens the table (rank 0).
@@ -44,8 +49,9 @@ class TableRun {
   /// Returns the rows written now (0 off rank 0).
   long run(const std::function<std::string(long)>& compute, const std::string& what,
            const std::function<void(long, long)>& progress);
-  /// The "completed" summary (rank 0).
-  void complete();
+  /// The final summary (rank 0): "completed", or another ending status
+  /// ("undecided": a population with no decided fibre).
+  void complete(const std::string& status = "completed");
 
  private:
   void write_summary(const std::string& status);

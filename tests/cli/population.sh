@@ -8,7 +8,9 @@
 #      says "interrupted" (exit 130) and --resume completes it the same way;
 #  (3) an existing population folder is refused without --resume (4), and
 #      --resume with other inputs is refused (2);
-#  (4) a sweep's sweep.csv is the same for 1 and 2 threads and after a resume.
+#  (4) a sweep's sweep.csv is the same for 1 and 2 threads and after a resume;
+#  (5) --resume refuses another command's folder and rows edited by hand;
+#  (6) a population with no decided fibre exits 3 without P.
 set -uo pipefail
 fibreflow=$1 data=$2 work=$3
 case "$work" in /*/cli-work/*) ;; *) echo "population.sh: refusing work folder $work" >&2; exit 90 ;; esac
@@ -95,4 +97,40 @@ head -4 sweep_1/sweep.csv > cut && mkdir sweep_r && mv cut sweep_r/sweep.csv && 
 same sweep_1 sweep_r sweep.csv
 grep -q '"resumed_from": 3,' sweep_r/summary.json || fail "the sweep did not resume from point 3"
 echo "(4) sweep: identical for 1 and 2 threads and after a resume from point 3"
+# ---- (5) resume only this command's own, unedited run ------------------------------------
+expect_refusal() {  # STATUS PATTERN COMMAND...
+  local status=$1 pattern=$2; shift 2
+  "$@" -q 2> refusal.err
+  local got=$?
+  [ $got = "$status" ] || fail "$*: exit $got, expected $status: $(cat refusal.err)"
+  grep -q -- "$pattern" refusal.err || fail "$*: message: $(cat refusal.err)"
+}
+"$fibreflow" run small.toml -o a_run -q || fail "run"
+cp a_run/summary.json a_run.summary
+expect_refusal 2 "holds the output of fibreflow run, not of a population" \
+  "$fibreflow" population small.toml -o a_run --resume
+cmp -s a_run/summary.json a_run.summary || fail "a refused resume replaced the run's summary"
+expect_refusal 2 "holds the output of fibreflow population, not of a sweep" \
+  "$fibreflow" sweep "$data/sweep_small.toml" -o whole --resume
+expect_refusal 2 "holds the output of fibreflow sweep, not of a population" \
+  "$fibreflow" population small.toml -o sweep_1 --resume
+mkdir foreign && echo data > foreign/notes.txt
+expect_refusal 2 "holds no population summary" "$fibreflow" population small.toml -o foreign --resume
+# A kept row edited by hand (an impossible length, a NaN diameter) is refused with its line.
+for edit in 's/^3,[^,]*,/3,-1,/' 's/^(5,[^,]*,[^,]*,[^,]*,[^,]*,)[^,]*,/\1nan,/'; do
+  rm -rf edited && cp -r threads_1 edited && sed -E -i "$edit" edited/fibres.csv
+  head -10 edited/fibres.csv > edited/cut && mv edited/cut edited/fibres.csv
+  cp threads_1/summary.json edited/summary.json
+  expect_refusal 2 "fibres.csv:[0-9]*: .*draw gives" "$fibreflow" population small.toml -o edited --resume
+done
+echo "(5) --resume refuses another command's folder, a foreign folder and edited rows (file:line)"
+
+# ---- (6) a population with no decided fibre is no result ------------------------------------
+sed 's/^end_time = 0.1/end_time = 1.0e-6/' small.toml > undecided.toml
+expect_refusal 3 "none of the 48 fibres was decided" "$fibreflow" population undecided.toml -o undecided
+[ "$(status_of undecided/summary.json)" = undecided ] || fail "the summary of an undecided population"
+grep -q '"passage_ratio": null' undecided/summary.json || fail "an undecided population has a P"
+sed 's/^midpoint = \[-10.25e-3, 1.0e-3\]/midpoint = [2.0e-3, 1.0e-3]/' small.toml > downstream.toml
+expect_refusal 2 "must start upstream of the slot" "$fibreflow" population downstream.toml -o downstream
+echo "(6) a population with no decided fibre exits 3 without P; a feed downstream of the slot refused"
 echo "population.sh: all checks passed"

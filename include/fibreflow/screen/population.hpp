@@ -115,6 +115,12 @@ class Population {
   const FlowPtr& flow() const { return flow_; }
 
   static std::string csv_header();
+  /// The draw's columns of fibres.csv (index to placement_draws).
+  static std::string draw_fields(const FibreDraw& draw);
+  /// What is wrong with a kept fibres.csv row of fibre `index` (its draw
+  /// columns against the fibre's redraw, its outcome and numbers), or ""
+  /// (used by --resume).
+  std::string check_row(long index, const std::vector<std::string>& row) const;
   /// The streamline a fibre of `length` arrived on: the fluid flux between
   /// the slotted wall and its centroid's arrival height (m above the
   /// entrance) at x = (slot's upstream edge) - length, over the slot's
