@@ -5,6 +5,7 @@
 #include <cmath>
 #include <numbers>
 #include <string>
+#include <vector>
 
 #include "fibreflow/base/errors.hpp"
 #include "fibreflow/dynamics/fibre_dynamics.hpp"
@@ -161,8 +162,8 @@ INSTANTIATE_TEST_SUITE_P(
                  "[integrator] end_time: the run from -1e+308 s to 1e+308 s is too long"},
         BadInput{"orientation_not_a_number", "orientation_deg = 90.0", "orientation_deg = true",
                  "[initial] orientation_deg: expected a number, got a boolean"},
-        BadInput{"infinite_resistance", "[flow]", "[fluid]\nviscosity = 1e308\n[flow]",
-                 "[fluid] the resistance coefficients"},
+        BadInput{"absurd_viscosity", "[flow]", "[fluid]\nviscosity = 1e308\n[flow]",
+                 "[fluid] viscosity: must lie in [1e-06, 10000] Pa s"},
         BadInput{"walls_with_slot_flow", "type = \"simple-shear\"\nshear_rate = 100.0",
                  "type = \"slot-channel\"\n[walls]\nsegments = []",
                  "[walls] the slot-channel flow makes its own walls"},
@@ -183,13 +184,49 @@ INSTANTIATE_TEST_SUITE_P(
 TEST(CaseFile, IntegersBeyondTwoToThe53AreNumbers) {
   // Found by fuzz/fuzz_case_file: toml++ will not give such an integer as a
   // double, and the reader used to throw std::bad_optional_access (exit 70).
+  // Read as the nearest double, they are then refused by the physical
+  // ranges (docs/case-file.md#ranges), naming the key.
+  EXPECT_NE(error_of(replace(valid_case, "shear_rate = 100.0", "shear_rate = 9007199254740993"))
+                .find("[flow] shear_rate: 9.0072e+15 1/s: at most"),
+            std::string::npos);
+  EXPECT_NE(error_of(replace(valid_case, "midpoint = [0.0, 1.0e-3]",
+                             "midpoint = [9223372036854775807, 0]"))
+                .find("[initial] midpoint: a fibre 9.22337e+18 m from the origin"),
+            std::string::npos);
   const CaseDescription c = read_case_text(
-      replace(valid_case, "shear_rate = 100.0", "shear_rate = 9007199254740993"), "case.toml");
-  EXPECT_EQ(c.flow.shear_rate, 9007199254740992.0);  // the nearest double
-  const CaseDescription d = read_case_text(
-      replace(valid_case, "midpoint = [0.0, 1.0e-3]", "midpoint = [9223372036854775807, 0]"),
-      "case.toml");
-  EXPECT_EQ(d.initial.placement(0), 9223372036854775808.0);
+      replace(valid_case, "shear_rate = 100.0", "shear_rate = 9007199"), "case.toml");
+  EXPECT_EQ(c.flow.shear_rate, 9007199.0);
+}
+
+TEST(CaseFile, AbsurdButFinitePhysicsIsRefusedNamingTheKey) {
+  // Each physical input has a plausible range (docs/case-file.md#ranges):
+  // finite values outside it are refused with the key's line, not run.
+  struct Absurd {
+    std::string from, to, expected;
+  };
+  const std::vector<Absurd> cases = {
+      {"length = 3.0e-3", "length = 1.0e3", "case.toml:2: [fibre] length: must lie in [1e-06, 1] m"},
+      {"length = 3.0e-3\ndiameter = 3.0e-5", "length = 1.0e-9\ndiameter = 1.0e-10",
+       "[fibre] length: must lie in"},
+      {"diameter = 3.0e-5", "diameter = 1.0e-20", "[fibre] diameter: must lie in [1e-08, 0.01] m"},
+      {"bending_stiffness = 1.0e-11", "bending_stiffness = 1.0e-300",
+       "[fibre] bending_stiffness: 1e-300 N m^2 at d = 3e-05 m means a Young's modulus"},
+      {"bending_stiffness = 1.0e-11", "bending_stiffness = 1.0e300",
+       "[fibre] bending_stiffness: 1e+300 N m^2"},
+      {"[flow]", "[fluid]\nviscosity = 1e-30\n[flow]", "[fluid] viscosity: must lie in"},
+      {"shear_rate = 100.0", "shear_rate = 1e300", "[flow] shear_rate: 1e+300 1/s: at most"},
+      {"midpoint = [0.0, 1.0e-3]", "midpoint = [1e300, 1.0e-3]",
+       "[initial] midpoint: a fibre 1e+300 m from the origin"},
+      {"orientation_deg = 90.0", "orientation_deg = 90.0\nmodal_amplitudes = [1.0, 0.0, 0.0]",
+       "[initial] modal_amplitudes: an amplitude of 1 m on a fibre 0.003 m long"},
+      {"type = \"simple-shear\"\nshear_rate = 100.0",
+       "type = \"slot-channel\"\nmean_velocity = 1e10\ncache_file = \"\"",
+       "[flow] mean_velocity: a flow speed of 1e+10 m/s: at most 1000 m/s"},
+  };
+  for (const Absurd& a : cases) {
+    const std::string message = error_of(replace(valid_case, a.from, a.to));
+    EXPECT_NE(message.find(a.expected), std::string::npos) << message << "\nexpected: " << a.expected;
+  }
 }
 
 TEST(CaseFile, CentreOfCurvatureNeedsACurvedFibre) {

@@ -2,12 +2,14 @@
 // flux weighting, Wilson intervals and the passage ratio's definition.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <numbers>
 #include <string>
 
+#include "fibreflow/base/errors.hpp"
 #include "fibreflow/base/random.hpp"
 #include "fibreflow/io/case_file.hpp"
 #include "fibreflow/screen/population.hpp"
@@ -197,6 +199,60 @@ TEST(Population, AFibreRowDoesNotDependOnTheOrderFibresAreRun) {
   for (long i = 0; i < 4; ++i) forward.push_back(population.run_fibre(i));
   for (long i = 3; i >= 0; --i) backward[static_cast<std::size_t>(i)] = population.run_fibre(i);
   EXPECT_EQ(forward, backward);
+}
+
+}  // namespace
+}  // namespace fibreflow
+
+namespace fibreflow {
+namespace {
+
+TEST(Population, DistributionsThatCanDrawAbsurdFibresAreRefusedUpFront) {
+  // A uniform length up to 1 km, and a stiffness tied to length that
+  // reaches E = 1e20 Pa on the longest fibre: refused before any fibre runs,
+  // naming the sub-table.
+  auto error_of = [](const std::string& population) {
+    std::string text = feed_case;
+    text.replace(text.find("HEIGHTS"), 7, "flux");
+    try {
+      const CaseDescription c = read_case_text(text + population, "absurd.toml");
+      read_population_spec(c);
+    } catch (const InputError& error) {
+      return std::string(error.what());
+    }
+    return std::string("accepted");
+  };
+  EXPECT_NE(error_of("[population.length]\ndistribution = \"uniform\"\nmin = 1e-3\nmax = 1e3\n")
+                .find("[population] length: draws lengths in [0.001, 1000] m"),
+            std::string::npos);
+  EXPECT_NE(error_of("[population.length]\ndistribution = \"uniform\"\nmin = 1e-5\nmax = 1e-1\n"
+                     "[population.bending_stiffness]\nvalue = 1e-12\ntied_to_length = true\n"
+                     "exponent = 8.0\nreference_length = 1e-5\n")
+                .find("bending_stiffness: draws stiffnesses up to"),
+            std::string::npos);
+}
+
+TEST(Distribution, ClassCountsThatWouldOverflowAreDrawnInProportion) {
+  // Three classes of 1e308 each: their sum overflows a double, yet each must
+  // be drawn a third of the time (within five standard errors).
+  const std::filesystem::path file = std::filesystem::temp_directory_path() / "huge_counts.csv";
+  {
+    std::ofstream out(file);
+    out << "lower_mm,upper_mm,count\n1,2,1e308\n2,3,1e308\n3,4,1e308\n";
+  }
+  std::string text = feed_case;
+  text.replace(text.find("HEIGHTS"), 7, "flux");
+  text += "[population.length]\ndistribution = \"table\"\nfile = \"" + file.string() + "\"\n";
+  const CaseDescription c = read_case_text(text, "huge.toml");
+  const PopulationSpec spec = read_population_spec(c);
+  int counts[3] = {0, 0, 0};
+  const int n = 3000;
+  for (long i = 0; i < n; ++i) {
+    const double L = spec.length.sample(CounterRandom(5, static_cast<std::uint64_t>(i)), 0);
+    ++counts[std::clamp(static_cast<int>((L - 1e-3) / 1e-3), 0, 2)];
+  }
+  for (int k = 0; k < 3; ++k) EXPECT_NEAR(counts[k], n / 3.0, 5.0 * std::sqrt(n * 2.0 / 9.0)) << k;
+  std::filesystem::remove(file);
 }
 
 }  // namespace

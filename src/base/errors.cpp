@@ -43,7 +43,15 @@ Interrupted::Interrupted(int signal_number, const std::string& where)
       signal_(signal_number),
       time_(0.0) {}
 
+namespace {
+thread_local int quiet_depth = 0;
+}  // namespace
+
+QuietWarnings::QuietWarnings() { ++quiet_depth; }
+QuietWarnings::~QuietWarnings() { --quiet_depth; }
+
 void warn(const std::string& message) {
+  if (quiet_depth > 0) return;
   const std::lock_guard lock(warning_mutex);
   if (warning_handler) {
     warning_handler(message);

@@ -1,4 +1,5 @@
 #include "fibreflow/io/case_file.hpp"
+#include "fibreflow/io/ranges.hpp"
 
 #include <fmt/format.h>
 
@@ -156,12 +157,34 @@ FibreSpec read_fibre(TableReader& in, const std::filesystem::path& base) {
   FibreSpec fibre;
   fibre.model = in.choice("model", {"modal", "rod"}, "modal");
   fibre.length = in.positive("length", "fibre length L in m");
+  if (!(fibre.length >= ranges::min_length && fibre.length <= ranges::max_length))
+    in.fail("length", fmt::format("must lie in [{:g}, {:g}] m (a fibre, from a micrometre to a "
+                                  "metre), got {:g} m",
+                                  ranges::min_length, ranges::max_length, fibre.length));
   fibre.diameter = in.positive("diameter", "fibre diameter d in m");
+  if (!(fibre.diameter >= ranges::min_diameter && fibre.diameter <= ranges::max_diameter))
+    in.fail("diameter", fmt::format("must lie in [{:g}, {:g}] m, got {:g} m", ranges::min_diameter,
+                                    ranges::max_diameter, fibre.diameter));
   if (!(fibre.diameter < fibre.length))
     in.fail("diameter", fmt::format("must be smaller than the length {:g} m (a slender fibre), got "
                                     "{:g} m",
                                     fibre.length, fibre.diameter));
+  if (fibre.length < ranges::slender_aspect_ratio * fibre.diameter)
+    warn(fmt::format("{}: L/d = {:.3g} is below {:g}: the slender-body drag is only "
+                     "roughly right for so stubby a fibre",
+                     in.where("length"), fibre.length / fibre.diameter,
+                     ranges::slender_aspect_ratio));
   fibre.bending_stiffness = in.positive("bending_stiffness", "EI in N m^2");
+  {
+    const double modulus = ranges::youngs_modulus(fibre.bending_stiffness, fibre.diameter);
+    if (!(modulus >= ranges::min_modulus && modulus <= ranges::max_modulus))
+      in.fail("bending_stiffness",
+              fmt::format("{:g} N m^2 at d = {:g} m means a Young's modulus E = 64 EI / (pi d^4) "
+                          "= {:.3g} Pa, outside [{:g}, {:g}] Pa (softer than any gel or stiffer "
+                          "than any solid)",
+                          fibre.bending_stiffness, fibre.diameter, modulus, ranges::min_modulus,
+                          ranges::max_modulus));
+  }
   const bool by_radius = in.has("radius_of_curvature");
   const bool by_angle = in.has("arc_angle_deg");
   if (by_radius && by_angle)
@@ -237,6 +260,10 @@ FibreSpec read_fibre(TableReader& in, const std::filesystem::path& base) {
 FluidSpec read_fluid(TableReader& in, const FibreSpec& fibre) {
   FluidSpec fluid;
   fluid.viscosity = in.positive_or("viscosity", 1.0e-3);
+  if (!(fluid.viscosity >= ranges::min_viscosity && fluid.viscosity <= ranges::max_viscosity))
+    in.fail("viscosity", fmt::format("must lie in [{:g}, {:g}] Pa s (a liquid), got {:g}",
+                                     ranges::min_viscosity, ranges::max_viscosity,
+                                     fluid.viscosity));
   fluid.resistance = in.choice("resistance", {"cox", "local-sbt", "given"}, "cox");
   if (fluid.resistance == "given") {
     fluid.coefficients.normal = in.positive("normal_resistance", "k_n in N s/m^2");
@@ -269,6 +296,20 @@ FluidSpec read_fluid(TableReader& in, const FibreSpec& fibre) {
   return fluid;
 }
 
+/// Refuses a flow speed beyond ranges::max_speed (the liquid would not be
+/// incompressible), naming the key.
+void speed_in_range(TableReader& in, const std::string& key, double speed) {
+  if (!(std::abs(speed) <= ranges::max_speed))
+    in.fail(key, fmt::format("a flow speed of {:g} m/s: at most {:g} m/s (beyond it the liquid is "
+                             "not incompressible)",
+                             speed, ranges::max_speed));
+}
+
+void rate_in_range(TableReader& in, const std::string& key, double rate) {
+  if (!(std::abs(rate) <= ranges::max_rate))
+    in.fail(key, fmt::format("{:g} 1/s: at most {:g} 1/s", rate, ranges::max_rate));
+}
+
 FlowSpec read_flow(TableReader& in, const FibreSpec& fibre, const FluidSpec& fluid,
                    const std::filesystem::path& base, const std::string& stem) {
   FlowSpec flow;
@@ -278,14 +319,18 @@ FlowSpec read_flow(TableReader& in, const FibreSpec& fibre, const FluidSpec& flu
                         std::nullopt);
   if (flow.type == "uniform") {
     flow.velocity = in.vector2("velocity", "[Ux, Uy] in m/s");
+    speed_in_range(in, "velocity", flow.velocity.norm());
   } else if (flow.type == "simple-shear") {
     flow.shear_rate = in.number("shear_rate", "G in 1/s");
+    rate_in_range(in, "shear_rate", flow.shear_rate);
     flow.centre_height = in.number_or("reference_height", 0.0);
   } else if (flow.type == "planar-extension") {
     flow.strain_rate = in.number("strain_rate", "E in 1/s");
+    rate_in_range(in, "strain_rate", flow.strain_rate);
     flow.stagnation_point = in.vector2_or("stagnation_point", Vec2::Zero());
   } else if (flow.type == "poiseuille") {
     flow.centreline_velocity = in.number("centreline_velocity", "Umax in m/s");
+    speed_in_range(in, "centreline_velocity", flow.centreline_velocity);
     flow.half_height = in.positive("half_height", "h in m");
     flow.centre_height = in.number_or("centre_height", 0.0);
   } else if (flow.type == "slot-channel") {
@@ -296,6 +341,7 @@ FlowSpec read_flow(TableReader& in, const FibreSpec& fibre, const FluidSpec& flu
     slot.upstream_length = in.positive_or("upstream_length", slot.upstream_length);
     slot.downstream_length = in.positive_or("downstream_length", slot.downstream_length);
     slot.mean_velocity = in.positive_or("mean_velocity", slot.mean_velocity);
+    speed_in_range(in, "mean_velocity", slot.mean_velocity);
     slot.slot_velocity_ratio = in.number_or("slot_velocity_ratio", slot.slot_velocity_ratio);
     slot.reynolds = in.number_or("reynolds", slot.reynolds);
     slot.inflow = in.choice("inflow", {"developed", "plug"}, slot.inflow);
@@ -365,9 +411,11 @@ FlowSpec read_flow(TableReader& in, const FibreSpec& fibre, const FluidSpec& flu
           "(F_max = k_n U* in N/m)");
     if (by_velocity) {
       flow.peak_velocity = in.number("peak_velocity", "U* in m/s");
+      speed_in_range(in, "peak_velocity", flow.peak_velocity);
     } else {
       flow.peak_velocity =
           in.number("peak_normal_load", "F_max in N/m") / fluid.coefficients.normal;
+      speed_in_range(in, "peak_normal_load", flow.peak_velocity);
       in.echo("peak_velocity", flow.peak_velocity);
     }
   }
@@ -402,6 +450,11 @@ InitialSpec read_initial(TableReader* in, const FibreSpec& fibre) {
     const double orientation = in->number_or("orientation_deg", 0.0) * degree;
     initial.placement = Eigen::Vector3d(midpoint.x(), midpoint.y(), orientation);
   }
+  for (int k = 0; k < 2; ++k)
+    if (!(std::abs(initial.placement(k)) <= ranges::max_position))
+      in->fail(centre_form ? "centre_of_curvature" : "midpoint",
+               fmt::format("a fibre {:g} m from the origin: positions must lie within {:g} m",
+                           std::abs(initial.placement(k)), ranges::max_position));
   if (fibre.model == "rod" && in->has("modal_amplitudes"))
     in->fail("modal_amplitudes", "are the modal model's; a rod starts in its rest shape");
   if (centre_form && fibre.model == "rod" &&
@@ -415,6 +468,13 @@ InitialSpec read_initial(TableReader* in, const FibreSpec& fibre) {
       in->fail("modal_amplitudes", fmt::format("expected {} amplitudes (one per mode), got {}",
                                                fibre.modes, amplitudes->size()));
     initial.modal_amplitudes = *amplitudes;
+    // A deflection as large as the fibre is beyond any model of it.
+    for (double a : initial.modal_amplitudes)
+      if (!(std::abs(a) <= 0.5 * fibre.length))
+        in->fail("modal_amplitudes",
+                 fmt::format("an amplitude of {:g} m on a fibre {:g} m long: at most half its "
+                             "length",
+                             a, fibre.length));
   }
   // A massless fibre's start has no velocity to give; a fibre whose mass is
   // set to 0 (a sweep over density) ignores it.
@@ -795,6 +855,12 @@ FlowPtr make_flow(const FlowSpec& spec) {
     for (double& y : field.y) y *= spec.length_unit;
     field.u *= spec.velocity_unit;
     field.v *= spec.velocity_unit;
+    const double fastest = std::sqrt((field.u.square() + field.v.square()).maxCoeff());
+    if (!(fastest <= ranges::max_speed))
+      throw InputError(fmt::format(
+          "{}: [flow] the field's largest speed is {:g} m/s (velocity_unit {:g}): at most {:g} "
+          "m/s (beyond it the liquid is not incompressible); check velocity_unit",
+          spec.field_file.string(), fastest, spec.velocity_unit, ranges::max_speed));
     flow = std::make_shared<GriddedFlowField>(std::move(field),
                                               "imported field " + spec.field_file.string());
   } else {

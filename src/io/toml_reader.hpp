@@ -76,6 +76,13 @@ class TableReader {
     const std::string where = line > 0 ? fmt::format("{}:{}", file_, line) : file_;
     throw InputError(fmt::format("{}: [{}] {}: {}", where, name_, key, message));
   }
+  /// "FILE:LINE: [table] key" of a key (or of the table), for warnings.
+  std::string where(const std::string& key) const {
+    const toml::node* node = table_.get(key);
+    const auto line = node ? node->source().begin.line : table_.source().begin.line;
+    return fmt::format("{}: [{}] {}", line > 0 ? fmt::format("{}:{}", file_, line) : file_, name_,
+                       key);
+  }
   [[noreturn]] void fail_table(const std::string& message) const {
     const auto line = table_.source().begin.line;
     const std::string where = line > 0 ? fmt::format("{}:{}", file_, line) : file_;

@@ -15,6 +15,7 @@
 #include "fibreflow/contact/contact.hpp"
 #include "fibreflow/flow/gridded_flow.hpp"
 #include "fibreflow/io/output.hpp"
+#include "fibreflow/io/ranges.hpp"
 #include "io/toml_reader.hpp"
 #include "screen/table_run.hpp"
 
@@ -205,6 +206,59 @@ Distribution read_distribution(TableReader& population, const std::string& name,
   return d;
 }
 
+/// The values a distribution can draw, as far as bounded: [lo, hi], an
+/// unbounded side infinite.
+std::pair<double, double> reachable(const Distribution& d) {
+  switch (d.kind) {
+    case Distribution::Kind::fixed:
+      return {d.value, d.value};
+    case Distribution::Kind::table:
+      return {d.lower.front(), d.upper.back()};
+    case Distribution::Kind::lognormal:
+      return {std::max(d.min, 0.0), d.max};
+    default:
+      return {d.min, d.max};
+  }
+}
+
+/// A population is refused up front when its distributions can draw
+/// fibres outside the physical ranges (ranges.hpp), bounded sides only: an
+/// unbounded normal or log-normal tail is each fibre's own check.
+void check_reachable_ranges(const PopulationSpec& spec, TableReader& in) {
+  const auto [l_lo, l_hi] = reachable(spec.length);
+  const auto [d_lo, d_hi] = reachable(spec.diameter);
+  auto [e_lo, e_hi] = reachable(spec.bending_stiffness);
+  if ((std::isfinite(l_lo) && l_lo > 0.0 && l_lo < ranges::min_length) ||
+      (std::isfinite(l_hi) && l_hi > ranges::max_length))
+    in.fail("length", fmt::format("draws lengths in [{:g}, {:g}] m, outside [{:g}, {:g}] m", l_lo,
+                                  l_hi, ranges::min_length, ranges::max_length));
+  if ((std::isfinite(d_lo) && d_lo > 0.0 && d_lo < ranges::min_diameter) ||
+      (std::isfinite(d_hi) && d_hi > ranges::max_diameter))
+    in.fail("diameter", fmt::format("draws diameters in [{:g}, {:g}] m, outside [{:g}, {:g}] m",
+                                    d_lo, d_hi, ranges::min_diameter, ranges::max_diameter));
+  if (spec.stiffness_tied_to_length) {
+    // EI (L / L_ref)^n over the reachable lengths.
+    const double a = std::pow(l_lo / spec.stiffness_reference_length, spec.stiffness_exponent);
+    const double b = std::pow(l_hi / spec.stiffness_reference_length, spec.stiffness_exponent);
+    e_lo *= std::min(a, b);
+    e_hi *= std::max(a, b);
+  }
+  // The stiffest fibre on the thinnest diameter, the softest on the
+  // thickest: both moduli in range.
+  const double stiffest = std::isfinite(e_hi) && std::isfinite(d_lo) && d_lo > 0.0
+                              ? ranges::youngs_modulus(e_hi, d_lo)
+                              : 0.0;
+  const double softest = e_lo > 0.0 && std::isfinite(e_lo) && std::isfinite(d_hi)
+                             ? ranges::youngs_modulus(e_lo, d_hi)
+                             : ranges::min_modulus;
+  if (stiffest > ranges::max_modulus || softest < ranges::min_modulus)
+    in.fail("bending_stiffness",
+            fmt::format("draws stiffnesses up to {:g} N m^2 (Young's modulus up to {:.3g} Pa) and "
+                        "down to {:g} N m^2 ({:.3g} Pa) over the drawn diameters: outside [{:g}, "
+                        "{:g}] Pa",
+                        e_hi, stiffest, e_lo, softest, ranges::min_modulus, ranges::max_modulus));
+}
+
 }  // namespace
 
 double Distribution::sample(const CounterRandom& random, std::uint32_t stream) const {
@@ -313,6 +367,7 @@ PopulationSpec read_population_spec(const CaseDescription& c) {
   if (!(spec.bending_stiffness.varies() ? spec.bending_stiffness.min >= 0.0
                                         : spec.bending_stiffness.value > 0.0))
     in->fail("bending_stiffness", "stiffnesses must be positive: set min >= 0");
+  check_reachable_ranges(spec, *in);
 
   // The feed.
   nlohmann::ordered_json feed_echo;
@@ -514,6 +569,7 @@ CaseDescription Population::fibre_case(long index, FibreDraw& draw) const {
   }
   CaseDescription c;
   try {
+    const QuietWarnings quiet;  // the base case said them once
     c = detail::read_case_table(root, base_.source.string());
   } catch (const InputError& error) {
     throw InputError(fmt::format(

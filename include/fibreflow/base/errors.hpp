@@ -90,6 +90,16 @@ class Interrupted : public Error {
 /// handler: by default one line on standard error, "fibreflow: warning: ...".
 /// Thread-safe.
 void warn(const std::string& message);
+/// While one lives, warn() on this thread says nothing: a population's
+/// fibre cases, read again for every fibre, would repeat the base case's
+/// warnings thousands of times.
+class QuietWarnings {
+ public:
+  QuietWarnings();
+  ~QuietWarnings();
+  QuietWarnings(const QuietWarnings&) = delete;
+  QuietWarnings& operator=(const QuietWarnings&) = delete;
+};
 /// Replaces the warning handler (empty: the default); returns the old one.
 std::function<void(const std::string&)> set_warning_handler(
     std::function<void(const std::string&)> handler);
