@@ -54,6 +54,7 @@ cli_test(slot_start_inside_wall 2 "the fibre starts touching or inside the chann
 cli_test(hfcrit_finds_height 0 "H_fcrit = 0\\.2[0-9]+ mm" hfcrit ${data}/slot_coarse.toml --tolerance 5e-6)
 cli_test(hfcrit_bad_bracket 2 "enters the slot from none of the" hfcrit ${data}/slot_coarse.toml
          --low 0.5e-3 --high 0.9e-3)
+cli_test(gridded_leaves_its_grid 0 "contact outcome: left-domain through x-max at t = 0.013" run ${data}/gridded_leaves.toml)
 cli_test(gridded_truncated 2 "truncated_field.vtk:6: the file is too short for a 3 x 3 grid" run ${data}/gridded_bad.toml)
 cli_test(check_prints_resolved_case 0 "\"normal_resistance\"" check ${examples}/shear_rigid_straight.toml)
 cli_test(run_example 0 "completed 'shear_rigid_straight' with cash-karp54"

@@ -501,6 +501,44 @@ void ContactConstraint::apply(
   for (int c = 0; c < nc; ++c) qdot += lambda(c) * h[c];
 }
 
+DomainMonitor::DomainMonitor(std::shared_ptr<const FibreModel> model, const Walls& box,
+                             double time_tolerance)
+    : model_(std::move(model)),
+      box_(box),
+      samples_(*model_, model_->contact_samples(33)),
+      time_tolerance_(time_tolerance) {}
+
+double DomainMonitor::margin(const Eigen::VectorXd& q) const {
+  Eigen::Matrix2Xd points;
+  samples_.points(q, points);
+  return std::min({points.row(0).minCoeff() - box_.inlet_x, box_.outlet_x - points.row(0).maxCoeff(),
+                   points.row(1).minCoeff() - box_.bottom_y, box_.top_y - points.row(1).maxCoeff()});
+}
+
+double DomainMonitor::locate(const StepInterpolant& step, const FibreOdeSystem& system) {
+  std::vector<double> y;
+  auto margin_at = [&](double time) {
+    step.state(time, y);
+    return margin(system.to_physical(y));
+  };
+  const double hit = first_zero(step, margin_at, time_tolerance_);
+  if (hit < 0.0) return -1.0;
+  step.state(hit, y);
+  Eigen::Matrix2Xd points;
+  samples_.points(system.to_physical(y), points);
+  const double margins[4] = {points.row(0).minCoeff() - box_.inlet_x,
+                             box_.outlet_x - points.row(0).maxCoeff(),
+                             points.row(1).minCoeff() - box_.bottom_y,
+                             box_.top_y - points.row(1).maxCoeff()};
+  static const char* const names[4] = {"x-min", "x-max", "y-min", "y-max"};
+  ContactEvent event;
+  event.outcome = ContactOutcome::left_domain;
+  event.time = hit;
+  event.boundary = names[std::min_element(margins, margins + 4) - margins];
+  event_ = event;
+  return hit;
+}
+
 ScreeningMonitor::ScreeningMonitor(std::shared_ptr<const FibreModel> model, const Walls& walls,
                                    const ScreenGeometry& screen, const ScreenDecision& decision,
                                    double time_tolerance)

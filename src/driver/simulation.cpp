@@ -334,9 +334,12 @@ RunReport run_case(const CaseDescription& c, const fs::path& folder, const RunOp
     shapes.write(report.stats.end_time, q_end);
   }
   finish("completed");
-  if (contact)
-    report.contact_outcome =
-        to_string(contact->event() ? contact->event()->outcome : ContactOutcome::out_of_time);
+  if (contact) {
+    const std::optional<ContactEvent> e = contact->event();
+    report.contact_outcome = to_string(e ? e->outcome : ContactOutcome::out_of_time);
+    if (e && e->outcome == ContactOutcome::left_domain)
+      report.contact_outcome += " through " + e->boundary;
+  }
   return report;
 }
 

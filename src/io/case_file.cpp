@@ -873,9 +873,20 @@ FlowPtr make_flow(const FlowSpec& spec) {
 
 Walls make_walls(const CaseDescription& c, const FlowField& flow) {
   if (c.flow.type == "slot-channel") return slot_channel_walls(c.flow.slot);
-  if (c.walls.segments.empty()) return {};
-  Walls walls = walls_from_segments(c.walls.segments, c.walls.outlet_x);
   const auto* gridded = dynamic_cast<const GriddedFlowField*>(&flow);
+  if (c.walls.segments.empty()) {
+    // No walls: an imported grid's edges still bound the domain.
+    Walls box;
+    if (gridded) {
+      const NodalField& grid = gridded->field();
+      box.inlet_x = grid.x.front();
+      box.outlet_x = grid.x.back();
+      box.bottom_y = grid.y.front();
+      box.top_y = grid.y.back();
+    }
+    return box;
+  }
+  Walls walls = walls_from_segments(c.walls.segments, c.walls.outlet_x);
   if (gridded) {
     if (std::isinf(walls.outlet_x)) walls.outlet_x = gridded->field().x.back();
     // The grid's edges bound the domain: a fibre reaching one has left it.

@@ -59,7 +59,13 @@ ContactWatch::ContactWatch(const CaseDescription& c, std::shared_ptr<const Fibre
             c.source.string(), s, point.x(), point.y()));
     }
   }
-  if (!active()) return;
+  // Without a screen a finite domain (an imported grid) still ends a run
+  // whose fibre reaches its edge.
+  if (!screen_geometry(walls_) &&
+      (std::isfinite(walls_.inlet_x) || std::isfinite(walls_.outlet_x) ||
+       std::isfinite(walls_.bottom_y) || std::isfinite(walls_.top_y)))
+    domain_ = std::make_unique<DomainMonitor>(model, walls_);
+  if (walls_.segments.empty()) return;
   {
     const ContactMonitor all_walls(model, walls_);
     const Clearance start = all_walls.clearance(q0);
@@ -129,7 +135,9 @@ void ContactWatch::install(FibreDynamics& dynamics) const {
 
 double ContactWatch::locate(const StepInterpolant& step, const FibreOdeSystem& system) {
   const double touch = first_contact_ ? first_contact_->locate(step, system) : -1.0;
-  const double decided = screening_ ? screening_->locate(step, system) : -1.0;
+  const double decided = screening_ ? screening_->locate(step, system)
+                         : domain_  ? domain_->locate(step, system)
+                                    : -1.0;
   if (touch < 0.0 && decided < 0.0) return -1.0;
   // The earlier of the two; a touch wins a tie (the thesis's rule).
   const bool by_touch = touch >= 0.0 && (decided < 0.0 || touch <= decided);
@@ -140,6 +148,7 @@ double ContactWatch::locate(const StepInterpolant& step, const FibreOdeSystem& s
 std::optional<ContactEvent> ContactWatch::event() const {
   if (decided_by_touch_ && first_contact_ && first_contact_->event()) return first_contact_->event();
   if (screening_ && screening_->event()) return screening_->event();
+  if (domain_ && domain_->event()) return domain_->event();
   return std::nullopt;
 }
 

@@ -139,6 +139,27 @@ class ContactConstraint final : public VelocityConstraint {
   FibreSamples samples_;
 };
 
+/// Ends a run without a screen when a fibre point reaches an edge of a
+/// finite domain (an imported field's grid): `left-domain`, naming the
+/// edge ("x-min", "x-max", "y-min", "y-max"), never a fibre frozen where the
+/// field ends.
+class DomainMonitor {
+ public:
+  DomainMonitor(std::shared_ptr<const FibreModel> model, const Walls& box,
+                double time_tolerance = 1e-9);
+  double locate(const StepInterpolant& step, const FibreOdeSystem& system);
+  const std::optional<ContactEvent>& event() const { return event_; }
+  /// The smallest distance of a centreline point inside the box (m).
+  double margin(const Eigen::VectorXd& q) const;
+
+ private:
+  std::shared_ptr<const FibreModel> model_;
+  Walls box_;
+  FibreSamples samples_;
+  double time_tolerance_;
+  std::optional<ContactEvent> event_;
+};
+
 /// What decides the screen (docs/passage.md#the-decision): where the fibre
 /// is, whatever the rule and whether it touched a wall or not.
 struct ScreenDecision {

@@ -34,8 +34,9 @@ class ContactWatch {
                const FlowField& flow, Walls walls, const Eigen::VectorXd& q0,
                const std::string& rule, bool deciding_walls_only);
 
-  /// False when the case has no walls (nothing to watch).
-  bool active() const { return !walls_.segments.empty(); }
+  /// False when the case has no walls and an unbounded domain (nothing to
+  /// watch).
+  bool active() const { return !walls_.segments.empty() || domain_ != nullptr; }
   const std::string& rule() const { return rule_; }
   const Walls& walls() const { return walls_; }
   /// Installs the contact forces (continued rule) in the dynamics.
@@ -62,6 +63,7 @@ class ContactWatch {
   bool decided_by_touch_ = false;
   std::unique_ptr<ContactMonitor> first_contact_;
   std::unique_ptr<ScreeningMonitor> screening_;
+  std::unique_ptr<DomainMonitor> domain_;  // no screen, a finite domain
   std::shared_ptr<ContactConstraint> constraint_;
 };
 
