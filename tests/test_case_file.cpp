@@ -222,9 +222,22 @@ TEST(CaseFile, AbsurdButFinitePhysicsIsRefusedNamingTheKey) {
       {"type = \"simple-shear\"\nshear_rate = 100.0",
        "type = \"slot-channel\"\nmean_velocity = 1e10\ncache_file = \"\"",
        "[flow] mean_velocity: a flow speed of 1e+10 m/s: at most 1000 m/s"},
+      {"end_time = 0.01", "end_time = 0.01\nmax_step = 1e-300",
+       "[integrator] max_step: 1e-300 s would need 1e+298 steps"},
+      {"end_time = 0.01", "end_time = 0.01\ninitial_step = 1e-300",
+       "[integrator] initial_step: must be 0 (automatic) or lie in"},
+      {"type = \"simple-shear\"\nshear_rate = 100.0",
+       "type = \"slot-channel\"\ncache_file = \"\"\n[contact]\nrule = \"continued\"\n"
+       "impact_time = 1e-300",
+       "[contact] impact_time: must be 0 (tau_n / 100) or lie in [tau_n / 10^4"},
   };
   for (const Absurd& a : cases) {
-    const std::string message = error_of(replace(valid_case, a.from, a.to));
+    // The impact time is a massive fibre's: give this one a density.
+    std::string text = replace(valid_case, a.from, a.to);
+    if (a.to.find("impact_time") != std::string::npos)
+      text = replace(replace(text, "modes = 3", "modes = 3\ndensity = 1500.0"),
+                     "midpoint = [0.0, 1.0e-3]", "midpoint = [-10.25e-3, 1.0e-3]");
+    const std::string message = error_of(text);
     EXPECT_NE(message.find(a.expected), std::string::npos) << message << "\nexpected: " << a.expected;
   }
 }

@@ -532,6 +532,21 @@ void read_integrator(TableReader& in, CaseDescription& c) {
   const long max_steps = in.integer_or("max_steps", 1'000'000);
   if (max_steps < 1) in.fail("max_steps", "must be at least 1");
   c.integrator.max_steps = max_steps;
+  // Steps the run cannot take: a largest step so small that the run needs
+  // more steps than allowed, a first step beyond the run or below its
+  // resolution.
+  const double run = c.end_time - c.start_time;
+  if (c.integrator.max_step > 0.0 &&
+      !(run / c.integrator.max_step <= static_cast<double>(max_steps)))
+    in.fail("max_step", fmt::format("{:g} s would need {:.3g} steps for the {:g} s run, more than "
+                                    "max_steps = {}",
+                                    c.integrator.max_step, run / c.integrator.max_step, run,
+                                    max_steps));
+  if (c.integrator.initial_step > 0.0 &&
+      !(c.integrator.initial_step >= 1e-12 * run && c.integrator.initial_step <= run))
+    in.fail("initial_step", fmt::format("must be 0 (automatic) or lie in [1e-12, 1] times the run "
+                                        "({:g} s), got {:g} s",
+                                        run, c.integrator.initial_step));
   in.finish();
 }
 
@@ -769,12 +784,15 @@ CaseDescription detail::read_case_table(const toml::table& root, const std::stri
       const double tau =
           (c.fibre.mass_per_length + c.fluid.added_mass_coefficient * c.fluid.density * area) /
           c.fluid.coefficients.normal;
+      // ... and long against 1e-4 tau_n: shorter, the impact's rate would
+      // swamp the fibre's own relaxation in double precision.
       if (!(c.contact.impact_time >= 0.0 &&
-            (c.fibre.mass_per_length == 0.0 || c.contact.impact_time <= 0.1 * tau)))
-        in.fail(
-            "impact_time",
-            fmt::format("must be 0 (tau_n / 100) or lie in (0, tau_n / 10 = {:.3g} s], got {:g}",
-                        0.1 * tau, c.contact.impact_time));
+            (c.contact.impact_time == 0.0 || c.fibre.mass_per_length == 0.0 ||
+             (c.contact.impact_time >= 1e-4 * tau && c.contact.impact_time <= 0.1 * tau))))
+        in.fail("impact_time",
+                fmt::format("must be 0 (tau_n / 100) or lie in [tau_n / 10^4, tau_n / 10] = "
+                            "[{:.3g}, {:.3g}] s, got {:g}",
+                            1e-4 * tau, 0.1 * tau, c.contact.impact_time));
     }
     if (contact_in && !has_screen)
       in.fail_table(
