@@ -611,9 +611,37 @@ TEST(RodRestShape, RefusesWhatTheSegmentsCannotHold) {
   // joint adding up to half a turn, are refused (a message, not garbage
   // angles).
   const double L = 3e-3;
+  // An arc of 324 degrees: a quarter turn per segment needs 4 of them.
+  RestShapeSpec open_ring{L, 0.0, {{L, 1.8 * pi / L}}, {}, {}};
+  EXPECT_THROW(segment_rest_angles(open_ring, 3), std::invalid_argument);
+  EXPECT_NO_THROW(segment_rest_angles(open_ring, 8));
+  // Wound 32 times round, it crosses itself on any segments.
   RestShapeSpec spiral{L, 0.0, {{L, 64.0 * pi / L}}, {}, {}};
   EXPECT_THROW(segment_rest_angles(spiral, 32), std::invalid_argument);
-  EXPECT_NO_THROW(segment_rest_angles(spiral, 128));
+  try {
+    segment_rest_angles(spiral, 128);
+    ADD_FAILURE() << "a shape that crosses itself was accepted";
+  } catch (const std::invalid_argument& error) {
+    EXPECT_NE(std::string(error.what()).find("crosses itself"), std::string::npos);
+  }
+  // A traced zigzag of 110 degrees per joint, after resampling, and a
+  // traced figure 8 (it crosses itself).
+  RestShapeSpec zigzag{L, 0.0, {}, {}, {}};
+  for (int k = 0; k <= 8; ++k)
+    zigzag.polyline.emplace_back(k * std::cos(55.0 * pi / 180.0),
+                                 (k % 2) * std::sin(55.0 * pi / 180.0));
+  EXPECT_THROW(segment_rest_angles(zigzag, 8), std::invalid_argument);
+  RestShapeSpec eight{L, 0.0, {}, {}, {}};
+  for (int k = 0; k <= 200; ++k) {  // from one lobe's tip, round both lobes
+    const double t = 0.5 * pi + 1.9 * pi * k / 200.0;
+    eight.polyline.emplace_back(std::sin(t), std::sin(t) * std::cos(t));
+  }
+  try {
+    segment_rest_angles(eight, 64);
+    ADD_FAILURE() << "a traced figure 8 was accepted";
+  } catch (const std::invalid_argument& error) {
+    EXPECT_NE(std::string(error.what()).find("crosses itself"), std::string::npos) << error.what();
+  }
   RestShapeSpec folded{L, 0.0, {}, {{0.0, 0.6 * pi}, {0.01e-3, 0.6 * pi}}, {}};
   EXPECT_THROW(segment_rest_angles(folded, 16), std::invalid_argument);
 }

@@ -1,10 +1,13 @@
 #include "fibreflow/geometry/rest_shape.hpp"
 
+#include "fibreflow/geometry/walls.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 namespace fibreflow {
 
@@ -105,6 +108,15 @@ Eigen::VectorXd segment_rest_angles(const RestShapeSpec& shape, int segments) {
       if (k > 0) angle = previous + std::remainder(angle - previous, 2.0 * std::numbers::pi);
       theta(k) = previous = angle;
     }
+    // The same limit as an arc's after resampling: no joint turns by more
+    // than a quarter turn (the chords no longer stand for the curve).
+    for (int k = 1; k < segments; ++k)
+      if (std::abs(theta(k) - theta(k - 1)) > 0.5 * std::numbers::pi)
+        throw std::invalid_argument(
+            "rest shape: the traced shape turns by " +
+            std::to_string(std::lround(std::abs(theta(k) - theta(k - 1)) * 180.0 / std::numbers::pi)) +
+            " degrees at joint " + std::to_string(k) + " of " + std::to_string(segments) +
+            " segments (at most 90): use more segments or a smoother trace");
   } else {
     // A segment must not turn by more than a quarter turn of rest curvature:
     // its chord would no longer stand for the curve (and beyond half a turn
@@ -161,7 +173,28 @@ Eigen::VectorXd segment_rest_angles(const RestShapeSpec& shape, int segments) {
     for (int k = 0; k < segments; ++k) theta(k) += (accumulated += turn(k));
   }
   theta.array() -= theta.mean();
+  check_no_self_crossing(theta, h);
   return theta;
+}
+
+void check_no_self_crossing(const Eigen::VectorXd& theta, double h) {
+  // The chain of segments from the angles; any two that are not neighbours
+  // must not meet (a rest shape that crosses itself is no fibre).
+  const int n = static_cast<int>(theta.size());
+  std::vector<Eigen::Vector2d> nodes(n + 1, Eigen::Vector2d::Zero());
+  for (int k = 0; k < n; ++k)
+    nodes[k + 1] = nodes[k] + h * Eigen::Vector2d(std::cos(theta(k)), std::sin(theta(k)));
+  const double tolerance = 1e-9 * h;
+  for (int i = 0; i < n; ++i) {
+    for (int j = i + 2; j < n; ++j) {
+      // Boxes first: segments are h long, so farther starts cannot meet.
+      if ((nodes[i] - nodes[j]).cwiseAbs().maxCoeff() > 2.0 * h) continue;
+      if (segment_distance(nodes[i], nodes[i + 1], nodes[j], nodes[j + 1]) <= tolerance)
+        throw std::invalid_argument("rest shape: the fibre crosses itself (segment " +
+                                    std::to_string(i + 1) + " meets segment " +
+                                    std::to_string(j + 1) + " of " + std::to_string(n) + ")");
+    }
+  }
 }
 
 }  // namespace fibreflow

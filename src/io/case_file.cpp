@@ -149,6 +149,7 @@ void read_rod_shape(TableReader& in, FibreSpec& fibre, const std::filesystem::pa
   try {
     segment_rest_angles(shape, fibre.segments);
   } catch (const std::invalid_argument& error) {
+    if (!shape.polyline.empty()) in.fail("rest_shape_file", error.what());
     in.fail_table(error.what());
   }
 }

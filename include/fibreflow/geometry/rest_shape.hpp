@@ -66,7 +66,13 @@ struct RestShapeSpec {
 /// arc, its tangent at each segment's middle), less their mean, so that
 /// the body frame of a symmetric shape has its chord along +x; a kink turns
 /// the segments beyond the joint nearest to it. Throws
-/// std::invalid_argument for an inconsistent spec.
+/// std::invalid_argument for an inconsistent spec, a traced shape that
+/// turns by more than 90 degrees at a joint after resampling, or a shape
+/// that crosses itself.
 Eigen::VectorXd segment_rest_angles(const RestShapeSpec& shape, int segments);
+
+/// Throws std::invalid_argument when the chain of segments of length h
+/// at angles theta crosses or touches itself (neighbours excepted).
+void check_no_self_crossing(const Eigen::VectorXd& theta, double h);
 
 }  // namespace fibreflow
