@@ -68,6 +68,11 @@ cli_test(rod_odd_segments 2 "rod_odd_segments.toml:3: \\[fibre\\] segments: must
          run ${data}/rod_odd_segments.toml)
 cli_test(rod_traced_bad_row 2 "rod_traced_bad.csv:4: expected 'x,y'" run ${data}/rod_traced_bad.toml)
 cli_test(rod_traced_runs 0 "completed 'rod_traced'" run ${data}/rod_traced.toml -o out)
+cli_test(rod_traced_in_huge_units 0 "completed 'rod_traced_huge'" run ${data}/rod_traced_huge.toml -o out)
+cli_test(rod_traced_in_tiny_units 0 "completed 'rod_traced_tiny'" run ${data}/rod_traced_tiny.toml -o out)
+cli_test(rod_traced_file_named 2 "rod_traced_bad.toml:[0-9]+: \\[fibre\\] rest_shape_file: .*rod_traced_bad.csv:4:" run ${data}/rod_traced_bad.toml)
+cli_test(gridded_csv_bom_and_comments 0 "contact outcome: left-domain through x-max" run ${data}/gridded_bom.toml -o out)
+cli_test(reference_needs_start_height 1 "--reference requires --start-height" run ${data}/gridded_leaves.toml --reference lowest)
 cli_test(rod_kinked_slot_continued 0 "contact outcome: passes" run ${data}/rod_kinked_slot.toml -o out)
 cli_test(rod_population 0 "48 fibres" population ${data}/rod_population.toml -o out --threads 2)
 

@@ -139,6 +139,10 @@ TEST(Passage, BoundariesAndTheEdgeThatHoldsAFibre) {
   EXPECT_FALSE(monitor.across_the_edge(model->rest_state({higher.x(), higher.y(), 0.25 * M_PI})));
   // Flat on the wall beyond the slot: touching nothing in the slot.
   EXPECT_FALSE(monitor.across_the_edge(model->rest_state({w + 0.5e-3, r, 0.0})));
+  // Flat across the slot's mouth, resting on both edges: bridging, held.
+  EXPECT_TRUE(monitor.across_the_edge(model->rest_state({0.0, r, 0.0})));
+  // The same two radii higher: over the slot, touching neither edge.
+  EXPECT_FALSE(monitor.across_the_edge(model->rest_state({0.0, 3.0 * r, 0.0})));
   // Margins: all positive upstream; the entry margin closes wholly below.
   EXPECT_GT(monitor.margins(model->rest_state({-5e-3, 1e-3, 0.0})).minCoeff(), 0.0);
   EXPECT_LT(monitor.margins(model->rest_state({0.0, -1.2e-3, 0.5 * M_PI}))(0), 0.0);

@@ -2,6 +2,8 @@
 // flux weighting, Wilson intervals and the passage ratio's definition.
 #include <gtest/gtest.h>
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
@@ -199,6 +201,37 @@ TEST(Population, AFibreRowDoesNotDependOnTheOrderFibresAreRun) {
   for (long i = 0; i < 4; ++i) forward.push_back(population.run_fibre(i));
   for (long i = 3; i >= 0; --i) backward[static_cast<std::size_t>(i)] = population.run_fibre(i);
   EXPECT_EQ(forward, backward);
+}
+
+TEST(Distribution, ClassTablesTakeAByteOrderMarkAndRefuseAmbiguousColumns) {
+  // A spreadsheet's export: a UTF-8 byte-order mark before the header is
+  // read; two count columns, a repeated edge and negative lengths are
+  // refused with the file's line.
+  auto read = [](const std::string& table) {
+    const std::filesystem::path file = std::filesystem::temp_directory_path() / "classes.csv";
+    {
+      std::ofstream out(file, std::ios::binary);
+      out << table;
+    }
+    std::string text = feed_case;
+    text.replace(text.find("HEIGHTS"), 7, "flux");
+    text += "[population.length]\ndistribution = \"table\"\nfile = \"" + file.string() + "\"\n";
+    try {
+      const CaseDescription c = read_case_text(text, "classes.toml");
+      const PopulationSpec spec = read_population_spec(c);
+      return fmt::format("{} classes", spec.length.lower.size());
+    } catch (const InputError& error) {
+      return std::string(error.what());
+    }
+  };
+  EXPECT_EQ(read("\xEF\xBB\xBFlower_mm,upper_mm,count\n1,2,5\n2,3,5\n"), "2 classes");
+  EXPECT_NE(read("lower_mm,upper_mm,count,weight\n1,2,5,1\n").find("classes.csv:1: two columns "
+                                                                     "give the class's count"),
+            std::string::npos);
+  EXPECT_NE(read("lower_mm,upper_mm,lower_um,count\n1,2,1000,5\n").find("classes.csv:1: two columns"),
+            std::string::npos);
+  EXPECT_NE(read("lower_mm,upper_mm,count\n-1,2,5\n").find("classes.csv:2: a class of negative lengths"),
+            std::string::npos);
 }
 
 }  // namespace

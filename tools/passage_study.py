@@ -55,14 +55,53 @@ def kraft_stiffness(L):
     return 4.4e-12 * (L / 3.6e-3) ** 2
 
 
+def markdown_tables(rows):
+    """docs/passage.md's tables: one per velocity ratio, a row per L/W, a
+    column per (fibre, rule): P [95 %] / arriving P / captured fraction."""
+    out = []
+    for ratio in sorted({r["ratio"] for r in rows}):
+        sel = [r for r in rows if r["ratio"] == ratio]
+        lws = sorted({r["L_over_W"] for r in sel})
+        columns = [("rigid", "first-contact"), ("rigid", "continued"),
+                   ("flexible", "first-contact"), ("flexible", "continued")]
+        out.append(f"U_s/U_c = {ratio}:\n")
+        out.append("| L/W | model P | " + " | ".join(f"{k}, {r}" for k, r in columns) + " |")
+        out.append("| --- | --- |" + " --- |" * len(columns))
+        for lw in lws:
+            cells = []
+            model = None
+            for kind, rule in columns:
+                match = [r for r in sel if r["L_over_W"] == lw and r["kind"] == kind
+                         and r["rule"] == rule]
+                if not match:
+                    cells.append("not run")
+                    continue
+                r = match[0]
+                model = r["P_model"]
+                cells.append(f"{float(r['P']):.2f} [{float(r['P_low']):.2f}, {float(r['P_high']):.2f}]"
+                             f" / {float(r['P_arriving']):.2f} / {float(r['captured_of_arriving']):.2f}")
+            out.append(f"| {lw:g} | {float(model):.3f} | " + " | ".join(cells) + " |")
+        out.append("")
+    return "\n".join(out)
+
+
 def main():
     p = argparse.ArgumentParser()
-    p.add_argument("binary")
-    p.add_argument("out")
+    p.add_argument("binary", nargs="?")
+    p.add_argument("out", nargs="?")
     p.add_argument("--count", type=int, default=200)
     p.add_argument("--ratios", type=float, nargs="+", default=[0.3, 0.67, 1.5])
     p.add_argument("--lw", type=float, nargs="+", default=[0.1, 0.25, 0.5, 1, 2, 4, 8])
+    p.add_argument("--tables", metavar="CSV", help="only print the markdown tables of a study")
     a = p.parse_args()
+    if a.tables:
+        with open(a.tables) as f:
+            rows = list(csv.DictReader(f))
+        for r in rows:
+            r["ratio"] = float(r["ratio"])
+            r["L_over_W"] = float(r["L_over_W"])
+        print(markdown_tables(rows))
+        return
     os.makedirs(a.out, exist_ok=True)
     rows = []
     seed = 2027  # each point its own draws
@@ -134,6 +173,8 @@ def main():
         w = csv.DictWriter(f, fieldnames=list(rows[0].keys()))
         w.writeheader()
         w.writerows(rows)
+    with open(os.path.join(a.out, "passage_vs_length.md"), "w") as f:
+        f.write(markdown_tables(rows))
     fig, axes = plt.subplots(1, len(a.ratios), figsize=(5 * len(a.ratios), 4), sharey=True)
     if len(a.ratios) == 1:
         axes = [axes]

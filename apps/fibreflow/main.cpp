@@ -298,16 +298,18 @@ int main(int argc, char** argv) {
         return "'" + text + "' is not a finite number";
       },
       "FINITE");
-  run->add_option("--start-height", start_height,
-                  "Start with the reference point (--reference) this far above the slotted "
-                  "wall (m), for slot studies")
-      ->check(finite);
+  CLI::Option* start_height_option =
+      run->add_option("--start-height", start_height,
+                      "Start with the reference point (--reference) this far above the slotted "
+                      "wall (m), for slot studies")
+          ->check(finite);
   std::string reference, ends;
   const std::vector<std::string> references = {"midpoint", "lowest", "centroid", "leading-end"};
   run->add_option("--reference", reference,
                   "Starting height's reference point (default: the case's [contact] "
-                  "height_reference, midpoint)")
-      ->check(CLI::IsMember(references));
+                  "height_reference, midpoint); with --start-height")
+      ->check(CLI::IsMember(references))
+      ->needs(start_height_option);
   run->add_option("--ends", ends, "An arc's ends toward or away from the slotted wall")
       ->check(CLI::IsMember({"toward", "away"}));
 

@@ -599,7 +599,14 @@ bool ScreeningMonitor::across_the_edge(const Eigen::VectorXd& q) const {
   double distance = HUGE_VAL;
   for (Eigen::Index k = 0; k < points.cols(); ++k) {
     const Eigen::Vector2d p = points.col(k);
-    in_slot = in_slot || (p.x() < corner.x() && p.y() < screen_.entrance_y - radius_);
+    // Over the slot's mouth at the height of a fibre resting on the edges,
+    // or inside the slot: a fibre bridging the slot, pressed onto both
+    // edges by the suction, is held too.
+    const bool over_mouth =
+        p.x() < corner.x() - radius_ &&
+        (std::isnan(screen_.upstream_edge_x) || p.x() > screen_.upstream_edge_x);
+    in_slot = in_slot || (over_mouth && p.y() < screen_.entrance_y + 1.5 * radius_) ||
+              (p.x() < corner.x() && p.y() < screen_.entrance_y - radius_);
     beyond = beyond || p.x() > corner.x() + radius_;
     if (k + 1 < points.cols())
       distance = std::min(distance,

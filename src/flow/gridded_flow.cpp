@@ -67,9 +67,18 @@ GriddedFlowField::GriddedFlowField(NodalField field, std::string description)
   if (field_.solid.rows() != nx || field_.solid.cols() != ny)
     throw InputError(fmt::format("{}: solid mask is not {} x {}", where, nx, ny));
   bool any_fluid = false;
+  long moving_solid = 0;
+  double fastest_solid = 0.0;
   for (Eigen::Index j = 0; j < ny; ++j)
     for (Eigen::Index i = 0; i < nx; ++i) {
       if (field_.solid(i, j)) {
+        // Walls are at rest: a velocity at a solid node is set to zero, and
+        // said (a mislabelled node, or a moving wall this model lacks).
+        const double speed = std::hypot(field_.u(i, j), field_.v(i, j));
+        if (speed != 0.0) {
+          ++moving_solid;
+          fastest_solid = std::max(fastest_solid, std::isfinite(speed) ? speed : HUGE_VAL);
+        }
         field_.u(i, j) = field_.v(i, j) = 0.0;
         continue;
       }
@@ -80,6 +89,10 @@ GriddedFlowField::GriddedFlowField(NodalField field, std::string description)
                                      field_.v(i, j)));
     }
   if (!any_fluid) throw InputError(fmt::format("{}: every node is solid", where));
+  if (moving_solid > 0)
+    warn(fmt::format("{}: {} solid nodes carry a velocity (up to {:g} m/s); walls are at rest, "
+                     "so it is set to zero",
+                     where, moving_solid, fastest_solid));
   for (std::size_t i = 0; i + 1 < field_.x.size(); ++i)
     inverse_dx_.push_back(1.0 / (field_.x[i + 1] - field_.x[i]));
   for (std::size_t j = 0; j + 1 < field_.y.size(); ++j)
@@ -504,7 +517,18 @@ NodalField read_csv_field(const std::filesystem::path& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(fmt::format("{}: cannot open the flow file", file));
   std::string line;
-  if (!std::getline(in, line)) throw InputError(fmt::format("{}:1: empty file", file));
+  // Comment lines (#) and blank lines before the header are skipped, and a
+  // UTF-8 byte-order mark is not part of the first column's name.
+  int number = 0;
+  for (;;) {
+    if (!std::getline(in, line))
+      throw InputError(fmt::format("{}:{}: no header line (x, y, u, v)", file, number + 1));
+    ++number;
+    if (number == 1 && line.rfind("\xEF\xBB\xBF", 0) == 0) line.erase(0, 3);
+    const std::size_t first = line.find_first_not_of(" \t\r");
+    if (first != std::string::npos && line[first] != '#') break;
+  }
+  const int header_line = number;
   std::vector<std::string> header;
   {
     std::stringstream cells(line);
@@ -519,10 +543,13 @@ NodalField read_csv_field(const std::filesystem::path& path) {
     const auto at = std::find(header.begin(), header.end(), name);
     if (at == header.end()) {
       if (required)
-        throw InputError(
-            fmt::format("{}:1: no column '{}' in the header (need x, y, u, v)", file, name));
+        throw InputError(fmt::format("{}:{}: no column '{}' in the header (need x, y, u, v)",
+                                     file, header_line, name));
       return -1;
     }
+    if (std::find(at + 1, header.end(), name) != header.end())
+      throw InputError(
+          fmt::format("{}:{}: the column '{}' is named twice", file, header_line, name));
     return static_cast<int>(at - header.begin());
   };
   const int cx = column("x", true), cy = column("y", true), cu = column("u", true),
@@ -533,10 +560,10 @@ NodalField read_csv_field(const std::filesystem::path& path) {
     bool solid;
   };
   std::vector<Row> rows;
-  int number = 1;
   while (std::getline(in, line)) {
     ++number;
-    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+    const std::size_t first = line.find_first_not_of(" \t\r");
+    if (first == std::string::npos || line[first] == '#') continue;
     std::vector<std::string> cells;
     std::stringstream stream(line);
     std::string cell;

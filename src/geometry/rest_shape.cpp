@@ -88,18 +88,28 @@ Eigen::VectorXd segment_rest_angles(const RestShapeSpec& shape, int segments) {
   if (!shape.polyline.empty()) {
     if (shape.polyline.size() < 2)
       throw std::invalid_argument("rest shape: a polyline needs at least 2 points");
+    // Relative to its first point and its extent: the shape is scaled to
+    // the fibre's length anyway, and traced coordinates of 1e-300 or 1e300
+    // must neither underflow nor overflow.
+    std::vector<Eigen::Vector2d> line = shape.polyline;
+    double extent = 0.0;
+    for (const Eigen::Vector2d& p : line) extent = std::max(extent, (p - line.front()).cwiseAbs().maxCoeff());
+    if (!(extent > 0.0) || !std::isfinite(extent))
+      throw std::invalid_argument(extent > 0.0
+                                      ? "rest shape: the polyline's coordinates are not finite"
+                                      : "rest shape: the polyline's points all coincide");
+    for (Eigen::Vector2d& p : line) p = (p - shape.polyline.front()) / extent;
     double total = 0.0;
-    for (std::size_t i = 1; i < shape.polyline.size(); ++i)
-      total += (shape.polyline[i] - shape.polyline[i - 1]).norm();
+    for (std::size_t i = 1; i < line.size(); ++i) total += (line[i] - line[i - 1]).norm();
     if (!(total > 0.0) || !std::isfinite(total))
       throw std::invalid_argument("rest shape: the polyline has no length");
     std::vector<double> at(segments + 1);
     for (int k = 0; k <= segments; ++k) at[k] = k * h;
-    const std::vector<Eigen::Vector2d> nodes = polyline_points(shape.polyline, L, at);
+    const std::vector<Eigen::Vector2d> nodes = polyline_points(line, L, at);
     double previous = 0.0;
     for (int k = 0; k < segments; ++k) {
       const Eigen::Vector2d chord = nodes[k + 1] - nodes[k];
-      if (!(chord.norm() > 1e-9 * h))
+      if (!(chord.norm() > 1e-9 * total / segments))  // in the trace's own units
         throw std::invalid_argument(
             "rest shape: the polyline doubles back on itself within one segment: use more "
             "segments or a smoother polyline");

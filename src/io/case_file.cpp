@@ -116,7 +116,11 @@ void read_rod_shape(TableReader& in, FibreSpec& fibre, const std::filesystem::pa
     if (in.has("radius_of_curvature") || in.has("arc_angle_deg"))
       in.fail("rest_shape_file", "give either a rest_shape_file or a curvature, not both");
     fibre.rest_shape_file = base / file;
-    shape.polyline = read_rest_polyline(fibre.rest_shape_file);
+    try {
+      shape.polyline = read_rest_polyline(fibre.rest_shape_file);
+    } catch (const InputError& error) {
+      in.fail("rest_shape_file", error.what());  // the case's line, then the file's
+    }
   }
   const auto kink_positions = in.maybe_numbers("kink_positions");
   const auto kink_angles = in.maybe_numbers("kink_angles_deg");
@@ -437,6 +441,13 @@ InitialSpec read_initial(TableReader* in, const FibreSpec& fibre) {
         "give either midpoint/orientation_deg or centre_of_curvature/theta_deg, "
         "not both");
   if (centre_form) {
+    const bool other_shape = fibre.model == "rod" && (!fibre.rest_shape.arcs.empty() ||
+                                                      !fibre.rest_shape.kinks.empty() ||
+                                                      !fibre.rest_shape.polyline.empty());
+    if (other_shape)
+      in->fail_table(
+          "centre_of_curvature/theta_deg place a circular arc: use midpoint and "
+          "orientation_deg for this rest shape");
     if (fibre.curvature == 0.0)
       in->fail(in->has("centre_of_curvature") ? "centre_of_curvature" : "theta_deg",
                "a straight fibre has no centre of curvature: use midpoint and orientation_deg");

@@ -85,22 +85,31 @@ void read_class_table(Distribution& d, bool is_length) {
   while (std::getline(in, line)) {
     ++number;
     const std::string where = fmt::format("{}:{}", file, number);
-    if (line.find_first_not_of(" \t\r") == std::string::npos || line[0] == '#') continue;
+    // A UTF-8 byte-order mark (spreadsheet exports) is not part of the text.
+    if (number == 1 && line.rfind("\xEF\xBB\xBF", 0) == 0) line.erase(0, 3);
+    const std::size_t first = line.find_first_not_of(" \t\r");
+    if (first == std::string::npos || line[first] == '#') continue;
     const std::vector<std::string> fields = split(line);
     if (lower_column < 0) {  // the header
+      auto once = [&](int& column, int k, const std::string& what) {
+        if (column >= 0)
+          throw InputError(fmt::format("{}: two columns give the {} ('{}' and '{}'): keep one",
+                                       where, what, fields[column], fields[k]));
+        column = k;
+      };
       for (int k = 0; k < static_cast<int>(fields.size()); ++k) {
         const std::string& name = fields[k];
         auto suffix = [&](const std::string& stem) {
           return name.size() > stem.size() ? name.substr(stem.size() + 1) : std::string();
         };
         if (name.rfind("lower", 0) == 0) {
-          lower_column = k;
+          once(lower_column, k, "class's lower edge");
           lower_factor = unit_factor(suffix("lower"), is_length, where);
         } else if (name.rfind("upper", 0) == 0) {
-          upper_column = k;
+          once(upper_column, k, "class's upper edge");
           upper_factor = unit_factor(suffix("upper"), is_length, where);
         } else if (name == "count" || name == "weight" || name == "fraction") {
-          count_column = k;
+          once(count_column, k, "class's count");
         }
       }
       if (lower_column < 0 || upper_column < 0 || count_column < 0)
@@ -129,6 +138,8 @@ void read_class_table(Distribution& d, bool is_length) {
     const double upper = number_at(upper_column) * upper_factor;
     const double weight = number_at(count_column);
     if (!(upper > lower)) throw InputError(fmt::format("{}: need lower < upper", where));
+    if (is_length && !(lower >= 0.0))
+      throw InputError(fmt::format("{}: a class of negative lengths ({:g} m)", where, lower));
     if (!(weight >= 0.0)) throw InputError(fmt::format("{}: the count must be >= 0", where));
     if (!d.upper.empty() && lower < d.upper.back() - 1e-12 * std::abs(lower))
       throw InputError(fmt::format("{}: classes must be sorted and must not overlap", where));

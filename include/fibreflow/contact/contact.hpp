@@ -193,7 +193,9 @@ class ScreeningMonitor {
   Eigen::Vector3d margins(const Eigen::VectorXd& q) const;
   /// True when the fibre is held across the slot's downstream edge: within
   /// half its radius of the corner, with centreline points inside the slot
-  /// (upstream of the edge, below the entrance) and beyond the edge.
+  /// (upstream of the edge, below the entrance) or over its mouth at the
+  /// height of a fibre resting on the edges (bridging it), and beyond the
+  /// edge.
   bool across_the_edge(const Eigen::VectorXd& q) const;
   /// Records `stapled` at `time` when no decision was reached and the
   /// fibre `q` is across the edge (a run's end, a collapsed step).
