@@ -381,6 +381,10 @@ boundaryField
 
 
 def foam(case, *command, log):
+    import shutil
+    if shutil.which(command[0]) is None:
+        raise SystemExit(f"openfoam_slot: {command[0]} not found: install OpenFOAM "
+                         f"(apt-get install openfoam) and run this again")
     env = dict(os.environ)
     env.setdefault("WM_PROJECT_DIR", "/usr/share/openfoam")
     with open(os.path.join(case, log), "w") as out:

@@ -207,6 +207,8 @@ RunReport run_case(const CaseDescription& c, const fs::path& folder, const RunOp
   // taken one is refused before any work (a flow solve can take a while);
   // one made here is removed again if the case then proves unusable.
   OutputFolder claim(folder, options.overwrite);
+  // The whole run's wall time, the flow's solve or read included.
+  const auto started = Clock::now();
   std::unique_ptr<RunSetup> setup;
   try {
     setup = std::make_unique<RunSetup>(c);
@@ -218,7 +220,6 @@ RunReport run_case(const CaseDescription& c, const fs::path& folder, const RunOp
   FibreDynamics& dynamics = setup->dynamics;
   FibreOdeSystem system(dynamics);
   ContactWatch* contact = setup->watch.active() ? &setup->watch : nullptr;
-  const auto started = Clock::now();
 
   nlohmann::ordered_json summary;
   summary["tool"] = "fibreflow";

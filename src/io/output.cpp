@@ -79,9 +79,13 @@ OutputFolder::OutputFolder(const fs::path& folder, bool allow_existing, const st
     throw OutputError(fmt::format("{}: exists and is not a folder", folder.string()));
   if (!fs::exists(status)) {
     created_ = fs::create_directories(folder, ec);
-    if (ec && !fs::is_directory(folder, ec))
-      throw OutputError(
-          fmt::format("{}: cannot create output folder: {}", folder.string(), ec.message()));
+    // The creation's own error (a read-only or immutable parent: permission
+    // denied), not the one of the check that follows it.
+    const std::error_code created = ec;
+    std::error_code check;
+    if (created && !fs::is_directory(folder, check))
+      throw OutputError(fmt::format("{}: cannot create output folder: {}", folder.string(),
+                                    created.message()));
   }
   if (::access(folder.c_str(), W_OK | X_OK) != 0)
     throw OutputError(fmt::format("{}: output folder is not writable", folder.string()));

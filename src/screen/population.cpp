@@ -7,6 +7,7 @@
 #include <cmath>
 #include <fstream>
 #include <functional>
+#include <map>
 #include <numbers>
 #include <optional>
 #include <sstream>
@@ -335,8 +336,8 @@ PopulationSpec read_population_spec(const CaseDescription& c) {
   auto in = top.table("population", true, echo);
   const std::filesystem::path base = c.source.parent_path();
   const long count = in->integer_or("count", 100);
-  if (count < 1 || count > 10000000)
-    in->fail("count", fmt::format("must lie in [1, 1e7], got {}", count));
+  if (count < 1 || count > 1000000000000L)
+    in->fail("count", fmt::format("must lie in [1, 1e12], got {}", count));
   spec.count = count;
   const long seed = in->integer_or("seed", 1);
   if (seed < 0) in->fail("seed", fmt::format("must be >= 0, got {}", seed));
@@ -747,74 +748,39 @@ std::pair<double, double> wilson_interval(long k, long n, double z) {
 
 std::vector<PassageRow> passage_table(const std::vector<std::vector<std::string>>& rows,
                                       const PopulationSpec& spec, double flux_ratio) {
+  return passage_table(
+      [&](const RowVisitor& visit) {
+        for (const auto& row : rows) visit(row);
+      },
+      spec, flux_ratio);
+}
+
+std::vector<PassageRow> passage_table(const RowSource& source, const PopulationSpec& spec,
+                                      double flux_ratio,
+                                      std::map<std::string, long>* outcome_counts) {
   // Columns of csv_header().
   constexpr int length_col = 1, curl_col = 3, stiffness_col = 4, outcome_col = 10, wall_col = 12;
   auto value = [](const std::vector<std::string>& row, int col) { return std::stod(row[col]); };
-  auto make_row = [&](const std::string& group, double lower, double upper, const std::string& unit,
-                      auto&& member) {
-    PassageRow r;
-    r.group = group;
-    r.lower = lower;
-    r.upper = upper;
-    r.unit = unit;
-    for (const auto& row : rows) {
-      if (!member(row)) continue;
-      ++r.fed;
-      const std::string& outcome = row[outcome_col];
-      // A fibre that left through the slot's outlet was accepted.
-      if (outcome == "enters" || (outcome == "left-domain" && row[wall_col] == "slot-outlet")) {
-        ++r.entered;
-      } else if (outcome == "stapled") {
-        ++r.stapled;
-      } else if (outcome == "out-of-time" || outcome == "stalled" || outcome == "failed" ||
-                 outcome == "invalid-draw") {
-        ++r.undecided;
-      } else {
-        ++r.not_entered;
-      }
-    }
-    r.fraction = r.fed ? static_cast<double>(r.entered) / static_cast<double>(r.fed) : 0.0;
-    const auto [low, high] = wilson_interval(r.entered, r.fed);
-    r.ratio = r.fraction / flux_ratio;
-    r.ratio_low = low / flux_ratio;
-    r.ratio_high = high / flux_ratio;
-    return r;
+  // The groups and their class edges: given, a table's own, or automatic
+  // (8 classes over the drawn range, found in a first pass over the rows).
+  struct Group {
+    std::string name, unit;
+    int col;
+    std::vector<double> edges;
+    bool automatic = false;
+    double lo = HUGE_VAL, hi = -HUGE_VAL;
   };
-  std::vector<PassageRow> table;
-  if (rows.empty()) return table;
-  table.push_back(make_row("all", 0.0, 0.0, "", [](const auto&) { return true; }));
-  auto groups = [&](const std::string& group, int col, const std::string& unit,
-                    std::vector<double> edges, const Distribution& d, bool varies) {
+  std::vector<Group> groups;
+  auto add_group = [&](const std::string& name, int col, const std::string& unit,
+                       std::vector<double> edges, const Distribution& d, bool varies) {
     if (!varies) return;
     if (edges.empty() && d.kind == Distribution::Kind::table) {
       edges = d.lower;
       edges.push_back(d.upper.back());
     }
-    if (edges.empty()) {
-      double lo = HUGE_VAL, hi = -HUGE_VAL;
-      for (const auto& row : rows) {
-        lo = std::min(lo, value(row, col));
-        hi = std::max(hi, value(row, col));
-      }
-      if (!(hi > lo)) return;
-      // Stiffnesses span decades: their automatic classes are logarithmic.
-      const bool logarithmic = group == "stiffness" && lo > 0.0 && hi / lo > 10.0;
-      const int n = 8;
-      for (int k = 0; k <= n; ++k)
-        edges.push_back(logarithmic ? lo * std::pow(hi / lo, static_cast<double>(k) / n)
-                                    : lo + (hi - lo) * k / n);
-      edges.back() = hi;
-    }
-    for (std::size_t k = 0; k + 1 < edges.size(); ++k) {
-      const double a = edges[k], b = edges[k + 1];
-      const bool last = k + 2 == edges.size();
-      table.push_back(make_row(group, a, b, unit, [&](const auto& row) {
-        const double x = value(row, col);
-        return x >= a && (x < b || (last && x <= b));
-      }));
-    }
+    groups.push_back({name, unit, col, edges, edges.empty()});
   };
-  groups("length", length_col, "m", spec.length_classes, spec.length, spec.length.varies());
+  add_group("length", length_col, "m", spec.length_classes, spec.length, spec.length.varies());
   // A table's own classes serve only the quantity they are of: an arc-angle
   // table's edges become curl-index edges; a stiffness table's are of EI
   // before the tie to length, so tied stiffnesses get automatic classes.
@@ -824,13 +790,92 @@ std::vector<PassageRow> passage_table(const std::vector<std::vector<std::string>
     for (double edge : spec.shape.lower) curl_edges.push_back(curl_index_of_arc(edge * degree));
     curl_edges.push_back(curl_index_of_arc(spec.shape.upper.back() * degree));
   }
-  groups("curl", curl_col, "1", curl_edges, spec.shape, spec.shape.varies());
+  add_group("curl", curl_col, "1", curl_edges, spec.shape, spec.shape.varies());
   Distribution stiffness = spec.bending_stiffness;
   if (spec.stiffness_tied_to_length)
     stiffness.kind = Distribution::Kind::uniform;  // no table edges
-  groups(
+  add_group(
       "stiffness", stiffness_col, "N m^2", spec.stiffness_classes, stiffness,
       spec.bending_stiffness.varies() || (spec.stiffness_tied_to_length && spec.length.varies()));
+
+  long rows = 0;
+  source([&](const std::vector<std::string>& row) {
+    ++rows;
+    for (Group& g : groups)
+      if (g.automatic) {
+        g.lo = std::min(g.lo, value(row, g.col));
+        g.hi = std::max(g.hi, value(row, g.col));
+      }
+  });
+  std::vector<PassageRow> table;
+  if (rows == 0) return table;
+  for (Group& g : groups) {
+    if (!g.automatic) continue;
+    if (!(g.hi > g.lo)) continue;  // nothing drawn varies: no classes
+    // Stiffnesses span decades: their automatic classes are logarithmic.
+    const bool logarithmic = g.name == "stiffness" && g.lo > 0.0 && g.hi / g.lo > 10.0;
+    const int n = 8;
+    for (int k = 0; k <= n; ++k)
+      g.edges.push_back(logarithmic ? g.lo * std::pow(g.hi / g.lo, static_cast<double>(k) / n)
+                                    : g.lo + (g.hi - g.lo) * k / n);
+    g.edges.back() = g.hi;
+  }
+  // The table's rows: "all", then each group's classes; first[g] is the
+  // index of group g's first class.
+  auto empty_row = [](const std::string& group, double lower, double upper,
+                      const std::string& unit) {
+    PassageRow r;
+    r.group = group;
+    r.lower = lower;
+    r.upper = upper;
+    r.unit = unit;
+    return r;
+  };
+  table.push_back(empty_row("all", 0.0, 0.0, ""));
+  std::vector<std::size_t> first;
+  for (const Group& g : groups) {
+    first.push_back(table.size());
+    for (std::size_t k = 0; k + 1 < g.edges.size(); ++k)
+      table.push_back(empty_row(g.name, g.edges[k], g.edges[k + 1], g.unit));
+  }
+  auto count = [&](PassageRow& r, const std::vector<std::string>& row) {
+    ++r.fed;
+    const std::string& outcome = row[outcome_col];
+    // A fibre that left through the slot's outlet was accepted.
+    if (outcome == "enters" || (outcome == "left-domain" && row[wall_col] == "slot-outlet")) {
+      ++r.entered;
+    } else if (outcome == "stapled") {
+      ++r.stapled;
+    } else if (outcome == "out-of-time" || outcome == "stalled" || outcome == "failed" ||
+               outcome == "invalid-draw") {
+      ++r.undecided;
+    } else {
+      ++r.not_entered;
+    }
+  };
+  source([&](const std::vector<std::string>& row) {
+    count(table.front(), row);
+    if (outcome_counts) ++(*outcome_counts)[row[outcome_col]];
+    for (std::size_t gi = 0; gi < groups.size(); ++gi) {
+      const std::vector<double>& edges = groups[gi].edges;
+      if (edges.size() < 2) continue;
+      // Classes [a, b), the last closed: the class whose lower edge is the
+      // last one <= x.
+      const double x = value(row, groups[gi].col);
+      if (!(x >= edges.front() && x <= edges.back())) continue;
+      std::size_t k = static_cast<std::size_t>(
+          std::upper_bound(edges.begin(), edges.end(), x) - edges.begin());
+      k = std::min(k, edges.size() - 1);  // x == the last edge: the last class
+      count(table[first[gi] + k - 1], row);
+    }
+  });
+  for (PassageRow& r : table) {
+    r.fraction = r.fed ? static_cast<double>(r.entered) / static_cast<double>(r.fed) : 0.0;
+    const auto [low, high] = wilson_interval(r.entered, r.fed);
+    r.ratio = r.fraction / flux_ratio;
+    r.ratio_low = low / flux_ratio;
+    r.ratio_high = high / flux_ratio;
+  }
   return table;
 }
 

@@ -2,6 +2,9 @@
 // through the shared table run, then passage.csv and the summary's totals.
 #include <fmt/format.h>
 
+#include <fstream>
+#include <map>
+
 #include "fibreflow/base/errors.hpp"
 #include "fibreflow/base/parallel.hpp"
 #include "fibreflow/io/output.hpp"
@@ -13,6 +16,15 @@ namespace fs = std::filesystem;
 
 std::vector<std::vector<std::string>> read_fibre_rows(const fs::path& path) {
   return detail::read_table_rows(path);
+}
+
+void for_each_fibre_row(const fs::path& path, const RowVisitor& visit) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw OutputError(fmt::format("{}: cannot read", path.string()));
+  std::string line;
+  std::getline(in, line);  // header
+  while (std::getline(in, line))
+    if (!line.empty()) visit(detail::split_csv(line));
 }
 
 PopulationReport run_population(const CaseDescription& c, const fs::path& folder,
@@ -55,8 +67,11 @@ PopulationReport run_population(const CaseDescription& c, const fs::path& folder
     report.status = "completed";
     return report;
   }
-  const std::vector<std::vector<std::string>> rows = read_fibre_rows(run.table_path());
-  const std::vector<PassageRow> table = passage_table(rows, spec, flux_ratio);
+  // Two passes over fibres.csv, no row held: memory does not grow with count.
+  std::map<std::string, long> outcome_counts;
+  const std::vector<PassageRow> table = passage_table(
+      [&](const RowVisitor& visit) { for_each_fibre_row(run.table_path(), visit); }, spec,
+      flux_ratio, &outcome_counts);
   replace_file_atomically(folder / "passage.csv", [&](const fs::path& temporary) {
     LineFile out(temporary);
     out.write_line(
@@ -75,10 +90,7 @@ PopulationReport run_population(const CaseDescription& c, const fs::path& folder
     out.flush();
   });
   nlohmann::ordered_json outcomes = nlohmann::ordered_json::object();
-  for (const auto& row : rows) {
-    const std::string& outcome = row[10];
-    outcomes[outcome] = outcomes.value(outcome, 0) + 1;
-  }
+  for (const auto& [outcome, n] : outcome_counts) outcomes[outcome] = n;
   const PassageRow& all = table.front();
   report.entered = all.entered;
   report.undecided = all.undecided;

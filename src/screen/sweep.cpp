@@ -239,8 +239,11 @@ class Sweep {
                                        base_.source.string(), p.key, p.table));
       }
       value.visit([&](const auto& v) { table->insert_or_assign(p.key, v); });
-      assignments += fmt::format("{}{}{} = {}", assignments.empty() ? "" : ", ",
-                                 p.table.empty() ? "" : p.table + ".", p.key, p.printed[digits[k]]);
+      // Each value with the line of [sweep.values] it comes from.
+      const auto line = value.source().begin.line;
+      assignments += fmt::format("{}{}{} = {}{}", assignments.empty() ? "" : ", ",
+                                 p.table.empty() ? "" : p.table + ".", p.key, p.printed[digits[k]],
+                                 line > 0 ? fmt::format(" at {}:{}", source_, line) : "");
     }
     try {
       // Without its text: the points need only what was read.

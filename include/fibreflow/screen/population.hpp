@@ -14,6 +14,7 @@
 #include <filesystem>
 #include <functional>
 #include <limits>
+#include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -161,6 +162,15 @@ std::pair<double, double> wilson_interval(long k, long n, double z = 1.959963984
 /// passage.csv from the rows of fibres.csv (parsed back; numbers round-trip).
 std::vector<PassageRow> passage_table(const std::vector<std::vector<std::string>>& rows,
                                       const PopulationSpec& spec, double flux_ratio);
+/// The same from a source that visits every row, called twice (automatic
+/// class edges first, then the counts), so that no row is held: memory does
+/// not grow with the population. `outcome_counts`, if given, receives each
+/// outcome's count.
+using RowVisitor = std::function<void(const std::vector<std::string>&)>;
+using RowSource = std::function<void(const RowVisitor&)>;
+std::vector<PassageRow> passage_table(const RowSource& source, const PopulationSpec& spec,
+                                      double flux_ratio,
+                                      std::map<std::string, long>* outcome_counts = nullptr);
 
 }  // namespace fibreflow
 
@@ -198,5 +208,7 @@ PopulationReport run_population(const CaseDescription& description,
 
 /// fibres.csv's rows (without the header), for passage_table and tests.
 std::vector<std::vector<std::string>> read_fibre_rows(const std::filesystem::path& path);
+/// Visits fibres.csv's rows one at a time (without the header).
+void for_each_fibre_row(const std::filesystem::path& path, const RowVisitor& visit);
 
 }  // namespace fibreflow
