@@ -80,3 +80,7 @@ PY
 
 # Populations on 1 and 2 threads and 2 MPI ranks, side by side.
 /usr/bin/python3 "$root/bench/population_scaling.py" --fibreflow "$build/apps/fibreflow"
+
+# Population throughput: the nylon pulp and the example kraft pulp on 2
+# threads and 2 ranks (the 100,000-fibres-a-minute target).
+/usr/bin/python3 "$root/bench/population_throughput.py" --fibreflow "$build/apps/fibreflow"

@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
@@ -26,7 +27,7 @@ namespace {
 
 const Ranks* the_ranks = nullptr;
 constexpr long chunk = 8;
-constexpr int tag_result = 1, tag_done = 2, tag_error = 3;
+constexpr int tag_result = 1, tag_done = 2, tag_error = 3, tag_request = 4, tag_chunk = 5;
 
 [[maybe_unused]] bool launched_by_mpirun() {
   for (const char* name : {"OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_RANK", "PMI_RANK"})
@@ -34,26 +35,63 @@ constexpr int tag_result = 1, tag_done = 2, tag_error = 3;
   return false;
 }
 
-/// The items of one rank, computed by its threads; finished texts are
-/// collected under one lock for the rank's main thread to take.
+/// The items of one rank, computed by its threads. Items are supplied in
+/// chunks as they are handed out (all at once in one process; by rank 0,
+/// on request, under MPI), pulled one at a time by the threads; finished
+/// texts are collected under one lock for the rank's main thread to take.
 class RankWork {
  public:
-  RankWork(std::vector<long> items, int threads, const std::function<std::string(long)>& compute)
-      : items_(std::move(items)), compute_(compute) {
-    const int n = std::max(1, std::min<int>(threads, static_cast<int>(items_.size())));
+  RankWork(int threads, const std::function<std::string(long)>& compute) : compute_(compute) {
+    const int n = std::max(1, threads);
+    threads_ = n;
     running_ = n;
     try {
       for (int k = 0; k < n; ++k) workers_.emplace_back([this] { work(); });
     } catch (...) {
       // A thread the system would not start: stop and join those that did.
-      stop_ = true;
+      {
+        const std::lock_guard lock(mutex_);
+        stop_ = true;
+      }
+      wake_.notify_all();
       for (auto& worker : workers_) worker.join();
       throw;
     }
   }
   ~RankWork() {
-    stop_ = true;
+    {
+      const std::lock_guard lock(mutex_);
+      stop_ = true;
+    }
+    wake_.notify_all();
     for (auto& worker : workers_) worker.join();
+  }
+
+  int threads() const { return threads_; }
+  /// Adds items [begin, end) to the queue.
+  void supply(long begin, long end) {
+    {
+      const std::lock_guard lock(mutex_);
+      for (long i = begin; i < end; ++i) queue_.push_back(i);
+    }
+    wake_.notify_all();
+  }
+  /// No more items will come: the threads end when the queue is empty.
+  void finish_supply() {
+    {
+      const std::lock_guard lock(mutex_);
+      supply_finished_ = true;
+    }
+    wake_.notify_all();
+  }
+  bool supply_finished() const {
+    const std::lock_guard lock(mutex_);
+    return supply_finished_;
+  }
+  /// Items waiting for a thread.
+  std::size_t queued() const {
+    const std::lock_guard lock(mutex_);
+    return queue_.size() - head_;
   }
 
   /// Waits up to `timeout` for news; moves the finished items out. Returns
@@ -70,13 +108,20 @@ class RankWork {
  private:
   void work() {
     for (;;) {
-      if (stop_ || interrupt_signal() != 0) break;
-      const std::size_t k = next_.fetch_add(1);
-      if (k >= items_.size()) break;
+      long item = 0;
+      {
+        std::unique_lock lock(mutex_);
+        // Wait for an item, the supply's end or a stop; look at the
+        // interrupt flag now and then (a signal handler cannot notify).
+        while (!stop_ && head_ == queue_.size() && !supply_finished_ && interrupt_signal() == 0)
+          wake_.wait_for(lock, std::chrono::milliseconds(50));
+        if (stop_ || interrupt_signal() != 0 || head_ == queue_.size()) break;
+        item = queue_[head_++];
+      }
       try {
-        std::string text = compute_(items_[k]);
+        std::string text = compute_(item);
         const std::lock_guard lock(mutex_);
-        ready_.emplace(items_[k], std::move(text));
+        ready_.emplace(item, std::move(text));
       } catch (const Interrupted&) {
         break;  // this item is dropped; a resume computes it
       } catch (...) {
@@ -92,15 +137,17 @@ class RankWork {
     changed_.notify_one();
   }
 
-  std::vector<long> items_;
   const std::function<std::string(long)>& compute_;
-  std::atomic<std::size_t> next_{0};
-  std::atomic<bool> stop_{false};
-  std::mutex mutex_;
-  std::condition_variable changed_;
-  std::map<long, std::string> ready_;  // guarded by mutex_
-  std::exception_ptr error_;           // guarded by mutex_
-  int running_ = 0;                    // guarded by mutex_
+  int threads_ = 1;
+  mutable std::mutex mutex_;
+  std::condition_variable changed_, wake_;
+  std::vector<long> queue_;              // guarded by mutex_
+  std::size_t head_ = 0;                 // the next item to take, guarded by mutex_
+  bool supply_finished_ = false;         // guarded by mutex_
+  bool stop_ = false;                    // guarded by mutex_
+  std::map<long, std::string> ready_;    // guarded by mutex_
+  std::exception_ptr error_;             // guarded by mutex_
+  int running_ = 0;                      // guarded by mutex_
   std::vector<std::thread> workers_;
 };
 
@@ -163,13 +210,12 @@ long run_in_index_order(long first, long count, int threads, const Ranks* ranks,
                         const std::function<void(long, const std::string&)>& commit) {
   const int rank = ranks ? ranks->rank() : 0;
   const int size = ranks ? ranks->size() : 1;
-  std::vector<long> mine;
-  for (long i = first; i < count; ++i)
-    if ((i / chunk) % size == rank) mine.push_back(i);
+  // Threads beyond the items would only wait.
+  const int useful = static_cast<int>(std::clamp<long>(count - first, 1, std::max(1, threads)));
   std::optional<RankWork> work_or_none;
   std::string start_error;
   try {
-    work_or_none.emplace(std::move(mine), threads, compute);
+    work_or_none.emplace(useful, compute);
   } catch (const std::exception& error) {
     if (size == 1) throw;
     start_error = error.what();
@@ -185,6 +231,8 @@ long run_in_index_order(long first, long count, int threads, const Ranks* ranks,
   };
   if (size == 1) {
     RankWork& work = *work_or_none;
+    work.supply(first, count);
+    work.finish_supply();
     try {
       while (work.take(pending, std::chrono::milliseconds(100))) commit_ready();
     } catch (...) {
@@ -195,15 +243,42 @@ long run_in_index_order(long first, long count, int threads, const Ranks* ranks,
     return next - first;
   }
 #ifdef FIBREFLOW_HAVE_MPI
+  // Dynamic distribution: rank 0 hands out chunks of `chunk` items, to its
+  // own threads and to each rank that asks, as they run short; a rank asks
+  // again while it still has a chunk's work queued, so that no thread
+  // waits for the round trip.
+  auto keep_fed = [](RankWork& work) { return work.queued() < static_cast<std::size_t>(work.threads()) + chunk; };
   if (rank != 0) {
-    // Send each finished item to rank 0, then say this rank is done.
     std::string error = start_error;
     int error_status = start_error.empty() ? 0 : static_cast<int>(ExitStatus::internal_error);
     if (work_or_none) try {
         RankWork& work = *work_or_none;
         std::map<long, std::string> finished;
+        bool asked = false, exhausted = false;
         for (;;) {
-          const bool more = work.take(finished, std::chrono::milliseconds(20));
+          if (!exhausted && !asked && keep_fed(work)) {
+            if (interrupt_signal() != 0) {
+              exhausted = true;
+              work.finish_supply();
+            } else {
+              MPI_Send(nullptr, 0, MPI_BYTE, 0, tag_request, MPI_COMM_WORLD);
+              asked = true;
+            }
+          }
+          int flag = 0;
+          if (asked) MPI_Iprobe(0, tag_chunk, MPI_COMM_WORLD, &flag, MPI_STATUS_IGNORE);
+          if (flag) {
+            long range[2] = {0, 0};
+            MPI_Recv(range, 2, MPI_LONG, 0, tag_chunk, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
+            asked = false;
+            if (range[0] >= range[1]) {
+              exhausted = true;
+              work.finish_supply();
+            } else {
+              work.supply(range[0], range[1]);
+            }
+          }
+          const bool more = work.take(finished, std::chrono::milliseconds(asked ? 1 : 20));
           for (const auto& [index, text] : finished) {
             std::string message(sizeof(long), '\0');
             std::memcpy(message.data(), &index, sizeof(long));
@@ -212,7 +287,18 @@ long run_in_index_order(long first, long count, int threads, const Ranks* ranks,
                      MPI_COMM_WORLD);
           }
           finished.clear();
-          if (!more) break;
+          if (!more && exhausted) break;
+          if (!more && !exhausted && !asked) {
+            // The threads stopped (an error or an interrupt) before the
+            // supply ended: say so to rank 0 by asking no more.
+            break;
+          }
+        }
+        // A request still open is answered by rank 0; take the answer so
+        // that no message is left behind.
+        if (asked) {
+          long range[2] = {0, 0};
+          MPI_Recv(range, 2, MPI_LONG, 0, tag_chunk, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
         }
       } catch (const Error& e) {
         error = e.what();
@@ -234,17 +320,36 @@ long run_in_index_order(long first, long count, int threads, const Ranks* ranks,
     MPI_Send(nullptr, 0, MPI_BYTE, 0, tag_done, MPI_COMM_WORLD);
     return 0;
   }
-  // Rank 0: its own items and the others' messages, committed in order.
+  // Rank 0: hands out chunks, runs its own, and commits everyone's in order.
   int others = size - 1;
   std::string remote_error;
   int remote_status = 0;
   bool own_done = !work_or_none;
+  long handed = first;  // the next item not yet handed out
+  auto hand_out = [&]() -> std::pair<long, long> {
+    // Nothing more after an interrupt or an error: the run is ending.
+    if (interrupt_signal() != 0 || !remote_error.empty() || handed >= count) return {0, 0};
+    const long begin = handed;
+    handed = std::min(count, handed + chunk);
+    return {begin, handed};
+  };
   if (!start_error.empty()) {
     remote_error = "rank 0: " + start_error;
     remote_status = static_cast<int>(ExitStatus::internal_error);
   }
   while (others > 0 || !own_done) {
-    if (!own_done) own_done = !work_or_none->take(pending, std::chrono::milliseconds(2));
+    if (!own_done) {
+      RankWork& work = *work_or_none;
+      if (!work.supply_finished() && keep_fed(work)) {
+        const auto [begin, end] = hand_out();
+        if (begin < end) {
+          work.supply(begin, end);
+        } else {
+          work.finish_supply();
+        }
+      }
+      own_done = !work.take(pending, std::chrono::milliseconds(1));
+    }
     int flag = 1;
     while (flag) {
       MPI_Status status;
@@ -255,7 +360,11 @@ long run_in_index_order(long first, long count, int threads, const Ranks* ranks,
       std::string message(static_cast<std::size_t>(bytes), '\0');
       MPI_Recv(message.data(), bytes, MPI_BYTE, status.MPI_SOURCE, status.MPI_TAG, MPI_COMM_WORLD,
                MPI_STATUS_IGNORE);
-      if (status.MPI_TAG == tag_result) {
+      if (status.MPI_TAG == tag_request) {
+        const auto [begin, end] = hand_out();
+        long range[2] = {begin, end};
+        MPI_Send(range, 2, MPI_LONG, status.MPI_SOURCE, tag_chunk, MPI_COMM_WORLD);
+      } else if (status.MPI_TAG == tag_result) {
         long index = 0;
         std::memcpy(&index, message.data(), sizeof(long));
         pending.emplace(index, message.substr(sizeof(long)));

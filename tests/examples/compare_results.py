@@ -91,6 +91,8 @@ def trajectory_tolerance(key, scales):
         return atol, rtol, "trajectory angle"
     if name.endswith("over_length"):  # a length already over L
         return atol, rtol, "trajectory length / L"
+    if name.endswith("streamline"):  # a flux over the slot's, of a trajectory's point
+        return atol, rtol, "trajectory streamline"
     raise KeyError(f"{key}: no tolerance rule for this unit (add one in {__file__})")
 
 
@@ -117,7 +119,8 @@ RULES = [
     (r"^time_series\.csv\[|^summary\.json:(contact|largest_deflection|end_state|last_output)\.",
      trajectory_tolerance),
     # Columns of a population's or sweep's table that come from a trajectory.
-    (r"\.(decision_time_s|max_deflection_over_length|end_X_m|end_Y_m|end_phi_rad)$",
+    (r"\.(decision_time_s|max_deflection_over_length|end_X_m|end_Y_m|end_phi_rad|"
+     r"arrival_height_m|arrival_streamline)$",
      trajectory_tolerance),
     (r"", computed_tolerance),
 ]

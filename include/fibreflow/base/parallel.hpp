@@ -44,9 +44,10 @@ class Ranks {
 /// Threads to use by default: the machine's cores over the job's ranks on it.
 int default_threads(const Ranks* ranks);
 
-/// Computes items [first, count): item i on rank (i / 8) % ranks (chunks of
-/// eight, dealt round), each rank's items pulled one at a time by `threads`
-/// threads. `commit(i, text)` is called on rank 0's calling thread in index
+/// Computes items [first, count): rank 0 hands out chunks of eight items
+/// as ranks (its own threads included) run short, so that a rank with
+/// slower items takes fewer; each rank's items are pulled one at a time by
+/// `threads` threads. `commit(i, text)` is called on rank 0's calling thread in index
 /// order, as soon as every item before i is in. After SIGINT or SIGTERM no
 /// new item is started; items under way finish (or are dropped if they throw
 /// Interrupted), the contiguous run of finished items is committed, and the
