@@ -140,6 +140,89 @@ GriddedFlowField cubic_acceleration_field(int n) {
   return GriddedFlowField(std::move(f));
 }
 
+// A field on the same uneven grid, given by a function of (x, y) in mm.
+template <class Field>
+GriddedFlowField sampled_field(int n, GridInterpolation interpolation, Field&& field) {
+  NodalField f;
+  for (int k = 0; k < n; ++k) {
+    const double r = static_cast<double>(k) / (n - 1);
+    f.x.push_back(1e-3 * (0.5 + r + 0.05 * std::sin(3.0 * r)));
+    f.y.push_back(1e-3 * (0.5 + r * r * 0.5 + 0.5 * r));
+  }
+  f.u.resize(n, n);
+  f.v.resize(n, n);
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i < n; ++i) {
+      const Vec2 u = field(f.x[i] * 1e3, f.y[j] * 1e3);
+      f.u(i, j) = u.x();
+      f.v(i, j) = u.y();
+    }
+  return GriddedFlowField(std::move(f), "sampled", interpolation);
+}
+
+TEST(Flows, BicubicGriddedFieldIsExactForQuadraticsAndContinuouslyDifferentiable) {
+  // Hermite cells from three-point nodal slopes (exact for quadratics on an
+  // uneven grid) reproduce a quadratic field and its gradient to rounding;
+  // on a smooth field the gradient is continuous across cell edges, where
+  // the bilinear interpolant's jumps; and the velocity converges at third
+  // order or better (against the bilinear second order).
+  auto quadratic = [](double x, double y) {
+    return Vec2(x * x - 2 * x * y + 0.5 * y * y, 3 * x * y - y * y + x);
+  };
+  const GriddedFlowField q = sampled_field(9, GridInterpolation::bicubic, quadratic);
+  for (int k = 0; k < 50; ++k) {
+    const Vec2 p(1e-3 * (0.55 + 0.9 * ((k * 37) % 50) / 50.0),
+                 1e-3 * (0.55 + 0.9 * ((k * 13) % 50) / 50.0));
+    const double x = p.x() * 1e3, y = p.y() * 1e3;
+    const FlowSample sample = q.sample(p, 0.0);
+    EXPECT_LT((sample.velocity - quadratic(x, y)).norm(), 1e-12);
+    Mat2 exact;  // d/dx in 1/s: the field's x is in mm
+    exact << 2 * x - 2 * y, -2 * x + y, 3 * y + 1, 3 * x - 2 * y;
+    EXPECT_LT((sample.gradient - 1e3 * exact).norm(), 1e-8 * (1e3 * exact).norm());
+  }
+  auto smooth = [](double x, double y) {
+    return Vec2(std::sin(2 * x) * std::cos(y), -2 * std::cos(2 * x) * std::sin(y) * 0.5);
+  };
+  std::vector<double> cubic_errors, linear_errors;
+  for (const int n : {11, 21, 41}) {
+    for (const GridInterpolation mode : {GridInterpolation::bicubic, GridInterpolation::bilinear}) {
+      const GriddedFlowField field = sampled_field(n, mode, smooth);
+      double worst = 0.0;
+      for (int k = 0; k < 400; ++k) {
+        const Vec2 p(1e-3 * (0.6 + 0.8 * ((k * 37) % 400) / 400.0),
+                     1e-3 * (0.6 + 0.8 * ((k * 91) % 400) / 400.0));
+        worst = std::max(worst, (field.velocity(p, 0.0) - smooth(p.x() * 1e3, p.y() * 1e3)).norm());
+      }
+      (mode == GridInterpolation::bicubic ? cubic_errors : linear_errors).push_back(worst);
+      // Across a cell edge: the gradient from both sides.
+      const double edge = field.field().x[n / 2];
+      const Mat2 left = field.sample(Vec2(edge * (1 - 1e-12), 1.0e-3), 0.0).gradient;
+      const Mat2 right = field.sample(Vec2(edge * (1 + 1e-12), 1.0e-3), 0.0).gradient;
+      if (mode == GridInterpolation::bicubic)
+        EXPECT_LT((left - right).norm(), 1e-6 * left.norm()) << n;
+      else
+        EXPECT_GT((left - right).norm(), 1e-3 * left.norm()) << n;  // the bilinear jump
+    }
+    // The batched lookups are the pointwise ones.
+    const GriddedFlowField field = sampled_field(n, GridInterpolation::bicubic, smooth);
+    Eigen::Matrix2Xd points(2, 3), velocity;
+    Eigen::Matrix4Xd gradient;
+    points << 0.7e-3, 1.1e-3, 1.3e-3, 0.9e-3, 0.8e-3, 1.2e-3;
+    field.samples(points, 0.0, velocity, gradient);
+    for (int k = 0; k < 3; ++k) {
+      const FlowSample one = field.sample(points.col(k), 0.0);
+      EXPECT_EQ(Vec2(velocity.col(k)), one.velocity);
+      EXPECT_EQ(gradient(0, k), one.gradient(0, 0));
+      EXPECT_EQ(gradient(3, k), one.gradient(1, 1));
+    }
+  }
+  for (std::size_t i = 0; i + 1 < cubic_errors.size(); ++i) {
+    EXPECT_GT(std::log2(cubic_errors[i] / cubic_errors[i + 1]), 2.7)
+        << cubic_errors[i] << " then " << cubic_errors[i + 1];
+    EXPECT_LT(cubic_errors[i], linear_errors[i]);
+  }
+}
+
 TEST(Flows, AnalyticAccelerationIsGradUTimesU) {
   // The default DU/Dt = (grad U) U: planar extension, U = E (x, -y), gives
   // E^2 (x, y) exactly.

@@ -52,7 +52,8 @@ inline int cell_from(const std::vector<double>& axis, double v, int i) {
 
 }  // namespace
 
-GriddedFlowField::GriddedFlowField(NodalField field, std::string description)
+GriddedFlowField::GriddedFlowField(NodalField field, std::string description,
+                                   GridInterpolation interpolation)
     : field_(std::move(field)), description_(std::move(description)) {
   const std::string& where = description_;
   check_axis(field_.x, "x", where);
@@ -124,6 +125,68 @@ GriddedFlowField::GriddedFlowField(NodalField field, std::string description)
       }
       acceleration_nodes_.col(i + nx * j) = gradient * nodes_.col(i + nx * j);
     }
+  interpolation_ = interpolation;
+  if (interpolation_ == GridInterpolation::bicubic) {
+    // Nodal slopes for the Hermite cells: three-point differences at a
+    // fluid node (a solid neighbour is the wall at rest), one-sided toward
+    // the fluid at a solid node with a fluid neighbour (its other side is
+    // inside the wall), none inside a wall.
+    // One-sided three-point slope at k from k, k + step, k + 2 step (second
+    // order, exact for quadratics); two-point where only one neighbour is.
+    auto one_sided = [](const std::vector<double>& axis, Eigen::Index k, int step, bool third,
+                        const auto& value) {
+      const double h1 = axis[k + step] - axis[k];
+      if (!third) return (value(k + step) - value(k)) / h1;
+      const double h2 = axis[k + 2 * step] - axis[k + step];
+      return -(2 * h1 + h2) / (h1 * (h1 + h2)) * value(k) +
+             (h1 + h2) / (h1 * h2) * value(k + step) - h1 / (h2 * (h1 + h2)) * value(k + 2 * step);
+    };
+    auto slope = [&](const std::vector<double>& axis, Eigen::Index k, Eigen::Index n, bool solid,
+                     const auto& value, const auto& is_solid) {
+      if (n < 2) return 0.0;
+      const bool before = k > 0 && (solid ? !is_solid(k - 1) : true);
+      const bool after = k + 1 < n && (solid ? !is_solid(k + 1) : true);
+      if (solid && !before && !after) return 0.0;  // inside a wall
+      if (after && !before)
+        return one_sided(axis, k, 1, k + 2 < n && (!solid || !is_solid(k + 2)), value);
+      if (before && !after)
+        return one_sided(axis, k, -1, k >= 2 && (!solid || !is_solid(k - 2)), value);
+      return derivative(axis, k, n, value);
+    };
+    hermite_nodes_.setZero(8, nx * ny);
+    Eigen::ArrayXXd du_dx(nx, ny), dv_dx(nx, ny);
+    for (Eigen::Index j = 0; j < ny; ++j)
+      for (Eigen::Index i = 0; i < nx; ++i) {
+        const bool solid = field_.solid(i, j);
+        auto solid_x = [&](Eigen::Index k) { return field_.solid(k, j) != 0; };
+        auto solid_y = [&](Eigen::Index k) { return field_.solid(i, k) != 0; };
+        auto u_x = [&](Eigen::Index k) { return field_.u(k, j); };
+        auto v_x = [&](Eigen::Index k) { return field_.v(k, j); };
+        auto u_y = [&](Eigen::Index k) { return field_.u(i, k); };
+        auto v_y = [&](Eigen::Index k) { return field_.v(i, k); };
+        du_dx(i, j) = slope(field_.x, i, nx, solid, u_x, solid_x);
+        dv_dx(i, j) = slope(field_.x, i, nx, solid, v_x, solid_x);
+        auto& h = hermite_nodes_;
+        const Eigen::Index c = i + nx * j;
+        h(0, c) = field_.u(i, j);
+        h(1, c) = field_.v(i, j);
+        h(2, c) = du_dx(i, j);
+        h(3, c) = dv_dx(i, j);
+        h(4, c) = slope(field_.y, j, ny, solid, u_y, solid_y);
+        h(5, c) = slope(field_.y, j, ny, solid, v_y, solid_y);
+      }
+    // The cross slope: the y-slope of the x-slopes, by the same rule.
+    for (Eigen::Index j = 0; j < ny; ++j)
+      for (Eigen::Index i = 0; i < nx; ++i) {
+        const bool solid = field_.solid(i, j);
+        auto solid_y = [&](Eigen::Index k) { return field_.solid(i, k) != 0; };
+        const Eigen::Index c = i + nx * j;
+        hermite_nodes_(6, c) = slope(field_.y, j, ny, solid,
+                                     [&](Eigen::Index k) { return du_dx(i, k); }, solid_y);
+        hermite_nodes_(7, c) = slope(field_.y, j, ny, solid,
+                                     [&](Eigen::Index k) { return dv_dx(i, k); }, solid_y);
+      }
+  }
 }
 
 bool GriddedFlowField::locate(const Vec2& x, int& i, int& j, double& s, double& t) const {
@@ -159,10 +222,49 @@ Vec2 GriddedFlowField::interpolate(int i, int j, double s, double t) const {
          t * ((1 - s) * nodes_.col(base + nx) + s * nodes_.col(base + nx + 1));
 }
 
+void GriddedFlowField::hermite_in_cell(int i, int j, double s, double t, Vec2& velocity,
+                                       Mat2* gradient) const {
+  const Eigen::Index nx = static_cast<Eigen::Index>(field_.x.size());
+  const double hx = field_.x[i + 1] - field_.x[i], hy = field_.y[j + 1] - field_.y[j];
+  // Cubic Hermite bases on [0, 1]: values (H) and slopes (G) at 0 and 1,
+  // and their derivatives.
+  const double s2 = s * s, s3 = s2 * s, t2 = t * t, t3 = t2 * t;
+  const double Hs[2] = {1 - 3 * s2 + 2 * s3, 3 * s2 - 2 * s3};
+  const double Gs[2] = {(s - 2 * s2 + s3) * hx, (s3 - s2) * hx};
+  const double Ht[2] = {1 - 3 * t2 + 2 * t3, 3 * t2 - 2 * t3};
+  const double Gt[2] = {(t - 2 * t2 + t3) * hy, (t3 - t2) * hy};
+  const double dHs[2] = {(6 * s2 - 6 * s) / hx, (6 * s - 6 * s2) / hx};
+  const double dGs[2] = {1 - 4 * s + 3 * s2, 3 * s2 - 2 * s};
+  const double dHt[2] = {(6 * t2 - 6 * t) / hy, (6 * t - 6 * t2) / hy};
+  const double dGt[2] = {1 - 4 * t + 3 * t2, 3 * t2 - 2 * t};
+  velocity.setZero();
+  if (gradient) gradient->setZero();
+  for (int b = 0; b < 2; ++b)
+    for (int a = 0; a < 2; ++a) {
+      const double* n = hermite_nodes_.data() + 8 * ((i + a) + nx * (j + b));
+      for (int d = 0; d < 2; ++d) {
+        const double f = n[d], fx = n[2 + d], fy = n[4 + d], fxy = n[6 + d];
+        velocity(d) += f * Hs[a] * Ht[b] + fx * Gs[a] * Ht[b] + fy * Hs[a] * Gt[b] +
+                       fxy * Gs[a] * Gt[b];
+        if (gradient) {
+          (*gradient)(d, 0) += f * dHs[a] * Ht[b] + fx * dGs[a] * Ht[b] + fy * dHs[a] * Gt[b] +
+                               fxy * dGs[a] * Gt[b];
+          (*gradient)(d, 1) += f * Hs[a] * dHt[b] + fx * Gs[a] * dHt[b] + fy * Hs[a] * dGt[b] +
+                               fxy * Gs[a] * dGt[b];
+        }
+      }
+    }
+}
+
 Vec2 GriddedFlowField::velocity(const Vec2& x, double) const {
   int i = static_cast<int>(field_.x.size()) / 2, j = static_cast<int>(field_.y.size()) / 2;
   double s, t;
   if (!locate(x, i, j, s, t)) return Vec2::Zero();
+  if (interpolation_ == GridInterpolation::bicubic) {
+    Vec2 u;
+    hermite_in_cell(i, j, s, t, u, nullptr);
+    return u;
+  }
   return interpolate(i, j, s, t);
 }
 
@@ -184,6 +286,11 @@ FlowSample GriddedFlowField::sample(const Vec2& x, double) const {
   int i = static_cast<int>(field_.x.size()) / 2, j = static_cast<int>(field_.y.size()) / 2;
   double s, t;
   if (!locate(x, i, j, s, t)) return {};
+  if (interpolation_ == GridInterpolation::bicubic) {
+    FlowSample result;
+    hermite_in_cell(i, j, s, t, result.velocity, &result.gradient);
+    return result;
+  }
   return sample_in_cell(i, j, s, t);
 }
 
@@ -248,13 +355,25 @@ void interpolate_nodes(const NodalField& field, const Eigen::Matrix2Xd& nodes,
 
 void GriddedFlowField::velocities(const Eigen::Matrix2Xd& points, double,
                                   Eigen::Matrix2Xd& out) const {
+  if (interpolation_ == GridInterpolation::bicubic) {
+    out.resize(2, points.cols());
+    for_each_cell(
+        field_, nodes_, inverse_dx_, inverse_dy_, points,
+        [&](Eigen::Index k, const CellCorners& c) {
+          Vec2 u;
+          hermite_in_cell(c.i, c.j, c.s, c.t, u, nullptr);
+          out.col(k) = u;
+        },
+        [&](Eigen::Index k) { out.col(k).setZero(); });
+    return;
+  }
   interpolate_nodes(field_, nodes_, inverse_dx_, inverse_dy_, points, out);
 }
 
-void GriddedFlowField::accelerations(const Eigen::Matrix2Xd& points, double,
+void GriddedFlowField::accelerations(const Eigen::Matrix2Xd& points, double t,
                                      Eigen::Matrix2Xd& velocity,
                                      Eigen::Matrix2Xd& acceleration) const {
-  interpolate_nodes(field_, nodes_, inverse_dx_, inverse_dy_, points, velocity);
+  velocities(points, t, velocity);
   interpolate_nodes(field_, acceleration_nodes_, inverse_dx_, inverse_dy_, points, acceleration);
 }
 
@@ -263,6 +382,22 @@ void GriddedFlowField::samples(const Eigen::Matrix2Xd& points, double, Eigen::Ma
                                Eigen::Matrix4Xd& gradient) const {
   velocity.resize(2, points.cols());
   gradient.resize(4, points.cols());
+  if (interpolation_ == GridInterpolation::bicubic) {
+    for_each_cell(
+        field_, nodes_, inverse_dx_, inverse_dy_, points,
+        [&](Eigen::Index k, const CellCorners& c) {
+          Vec2 u;
+          Mat2 G;
+          hermite_in_cell(c.i, c.j, c.s, c.t, u, &G);
+          velocity.col(k) = u;
+          gradient.col(k) << G(0, 0), G(1, 0), G(0, 1), G(1, 1);
+        },
+        [&](Eigen::Index k) {
+          velocity.col(k).setZero();
+          gradient.col(k).setZero();
+        });
+    return;
+  }
   double* u = velocity.data();
   double* g = gradient.data();
   const double* inverse_dx = inverse_dx_.data();

@@ -361,6 +361,7 @@ FlowSpec read_flow(TableReader& in, const FibreSpec& fibre, const FluidSpec& flu
     if (steps < 0 || steps > 1000)
       in.fail("reynolds_steps", fmt::format("must lie in [0, 1000] (0: automatic), got {}", steps));
     slot.reynolds_steps = static_cast<int>(steps);
+    flow.interpolation = in.choice("interpolation", {"bilinear", "bicubic"}, "bilinear");
     // The accept chamber below the slot: deep enough for the fibre to lie
     // wholly in the slot, entry_depth below its entrance (docs/passage.md).
     slot.chamber_depth_given = in.has("chamber_depth");
@@ -405,6 +406,7 @@ FlowSpec read_flow(TableReader& in, const FibreSpec& fibre, const FluidSpec& flu
     flow.mask_name = in.string_or("mask", "solid");
     flow.length_unit = in.positive_or("length_unit", 1.0);
     flow.velocity_unit = in.positive_or("velocity_unit", 1.0);
+    flow.interpolation = in.choice("interpolation", {"bilinear", "bicubic"}, "bilinear");
   } else {  // validation
     flow.centre_height = in.number_or("centre_height", 0.0);
     flow.reference_length = in.positive_or("reference_length", fibre.length);
@@ -876,7 +878,9 @@ FlowPtr make_flow(const FlowSpec& spec) {
     flow = std::make_shared<ValidationFlow>(spec.peak_velocity, spec.centre_height,
                                             spec.reference_length);
   } else if (spec.type == "slot-channel") {
-    flow = std::make_shared<GriddedFlowField>(slot_channel_field(spec.slot, spec.cache_file));
+    flow = std::make_shared<GriddedFlowField>(slot_channel_field(
+        spec.slot, spec.cache_file,
+        spec.interpolation == "bicubic" ? GridInterpolation::bicubic : GridInterpolation::bilinear));
   } else if (spec.type == "gridded") {
     NodalField field = spec.field_format == "csv"
                            ? read_csv_field(spec.field_file)
@@ -891,8 +895,9 @@ FlowPtr make_flow(const FlowSpec& spec) {
           "{}: [flow] the field's largest speed is {:g} m/s (velocity_unit {:g}): at most {:g} "
           "m/s (beyond it the liquid is not incompressible); check velocity_unit",
           spec.field_file.string(), fastest, spec.velocity_unit, ranges::max_speed));
-    flow = std::make_shared<GriddedFlowField>(std::move(field),
-                                              "imported field " + spec.field_file.string());
+    flow = std::make_shared<GriddedFlowField>(
+        std::move(field), "imported field " + spec.field_file.string(),
+        spec.interpolation == "bicubic" ? GridInterpolation::bicubic : GridInterpolation::bilinear);
   } else {
     throw std::invalid_argument("make_flow: unknown flow type " + spec.type);
   }

@@ -373,10 +373,12 @@ NodalField with_accept_chamber(const NodalField& field, const SlotChannelSpec& s
 }
 
 GriddedFlowField slot_channel_field(const SlotChannelSpec& spec,
-                                    const std::filesystem::path& cache) {
+                                    const std::filesystem::path& cache,
+                                    GridInterpolation interpolation) {
   const GriddedFlowField solved = cached_slot_channel_field(spec, cache);
-  if (!(spec.chamber_depth > 0.0)) return solved;
-  return GriddedFlowField(with_accept_chamber(solved.field(), spec), solved.describe());
+  if (!(spec.chamber_depth > 0.0) && interpolation == GridInterpolation::bilinear) return solved;
+  return GriddedFlowField(with_accept_chamber(solved.field(), spec), solved.describe(),
+                          interpolation);
 }
 
 Walls slot_channel_walls(const SlotChannelSpec& s) {

@@ -32,10 +32,22 @@ struct NodalField {
   Eigen::Array<char, Eigen::Dynamic, Eigen::Dynamic> solid;  // nonzero: solid node
 };
 
+/// How the nodal velocities are interpolated inside a cell.
+enum class GridInterpolation {
+  bilinear,  // continuous; its gradient jumps across cell edges
+  bicubic,   // bicubic Hermite from nodal slopes: velocity and gradient continuous (C1)
+};
+
 class GriddedFlowField final : public FlowField {
  public:
   /// Throws InputError naming what is wrong: sizes, ordering, NaN, no fluid.
-  explicit GriddedFlowField(NodalField field, std::string description = "gridded flow");
+  /// `bicubic`: Hermite interpolation from nodal slopes made by three-point
+  /// differences on the uneven grid (second order, exact for quadratics),
+  /// one-sided toward the fluid at a solid node next to it; the gradient is
+  /// then continuous across cell edges.
+  explicit GriddedFlowField(NodalField field, std::string description = "gridded flow",
+                            GridInterpolation interpolation = GridInterpolation::bilinear);
+  GridInterpolation interpolation() const { return interpolation_; }
 
   Vec2 velocity(const Vec2& x, double t) const override;
   FlowSample sample(const Vec2& x, double t) const override;
@@ -61,7 +73,14 @@ class GriddedFlowField final : public FlowField {
   std::vector<double> inverse_dx_, inverse_dy_;  // 1 / cell widths
   Eigen::Matrix2Xd nodes_;                       // (u, v) of node (i, j) in column i + nx j
   Eigen::Matrix2Xd acceleration_nodes_;          // (U . grad) U there, 0 at solid nodes
+  /// Bicubic: at node i + nx j, (u, v, du/dx, dv/dx, du/dy, dv/dy,
+  /// d2u/dxdy, d2v/dxdy).
+  Eigen::Matrix<double, 8, Eigen::Dynamic> hermite_nodes_;
+  GridInterpolation interpolation_ = GridInterpolation::bilinear;
   std::string description_;
+  /// Bicubic value and gradient (columns d/dx, d/dy) in cell (i, j) at
+  /// local coordinates (s, t).
+  void hermite_in_cell(int i, int j, double s, double t, Vec2& velocity, Mat2* gradient) const;
 };
 
 /// VTK legacy (ASCII): RECTILINEAR_GRID with POINT_DATA VECTORS velocity

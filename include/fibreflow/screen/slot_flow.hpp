@@ -99,6 +99,7 @@ NodalField with_accept_chamber(const NodalField& field, const SlotChannelSpec& s
 
 /// The slot-channel flow a case sees: the cached (or solved) field with
 /// its accept chamber.
-GriddedFlowField slot_channel_field(const SlotChannelSpec& spec, const std::filesystem::path& cache);
+GriddedFlowField slot_channel_field(const SlotChannelSpec& spec, const std::filesystem::path& cache,
+                                    GridInterpolation interpolation = GridInterpolation::bilinear);
 
 }  // namespace fibreflow
