@@ -361,7 +361,7 @@ FlowSpec read_flow(TableReader& in, const FibreSpec& fibre, const FluidSpec& flu
     if (steps < 0 || steps > 1000)
       in.fail("reynolds_steps", fmt::format("must lie in [0, 1000] (0: automatic), got {}", steps));
     slot.reynolds_steps = static_cast<int>(steps);
-    flow.interpolation = in.choice("interpolation", {"bilinear", "bicubic"}, "bilinear");
+    flow.interpolation = in.choice("interpolation", {"bicubic", "bilinear"}, "bicubic");
     // The accept chamber below the slot: deep enough for the fibre to lie
     // wholly in the slot, entry_depth below its entrance (docs/passage.md).
     slot.chamber_depth_given = in.has("chamber_depth");
@@ -406,7 +406,7 @@ FlowSpec read_flow(TableReader& in, const FibreSpec& fibre, const FluidSpec& flu
     flow.mask_name = in.string_or("mask", "solid");
     flow.length_unit = in.positive_or("length_unit", 1.0);
     flow.velocity_unit = in.positive_or("velocity_unit", 1.0);
-    flow.interpolation = in.choice("interpolation", {"bilinear", "bicubic"}, "bilinear");
+    flow.interpolation = in.choice("interpolation", {"bicubic", "bilinear"}, "bicubic");
   } else {  // validation
     flow.centre_height = in.number_or("centre_height", 0.0);
     flow.reference_length = in.positive_or("reference_length", fibre.length);

@@ -67,8 +67,8 @@ struct FlowSpec {
   std::string mask_name = "solid";       // gridded: the solid-node mask's name
   double length_unit = 1.0;              // gridded: metres per file length unit
   double velocity_unit = 1.0;            // gridded: m/s per file velocity unit
-  /// slot-channel, gridded: "bilinear" (the default) or "bicubic" (C1).
-  std::string interpolation = "bilinear";
+  /// slot-channel, gridded: "bicubic" (the default: C1) or "bilinear".
+  std::string interpolation = "bicubic";
   double rotation = 0.0;                 // frame rotation of the whole flow (rad)
   Vec2 translation = Vec2::Zero();       // frame translation of the whole flow (m)
 };
