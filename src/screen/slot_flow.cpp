@@ -50,6 +50,18 @@ void validate(const SlotChannelSpec& s) {
   if (!(s.slot_velocity_ratio >= 0.0))
     throw InputError(fmt::format("slot channel: slot_velocity_ratio must be >= 0, got {:g}",
                                  s.slot_velocity_ratio));
+  // The slot cannot take more than the channel brings (the rest would have
+  // to come in through the outlet), nor at a speed the liquid could not
+  // keep incompressible.
+  if (!(s.slot_velocity_ratio * s.slot_width < s.channel_height))
+    throw InputError(fmt::format(
+        "slot channel: slot_velocity_ratio {:g} makes the slot take {:g} times the channel's "
+        "flux: it must take less than all of it (ratio below H / W = {:g})",
+        s.slot_velocity_ratio, s.slot_velocity_ratio * s.slot_width / s.channel_height,
+        s.channel_height / s.slot_width));
+  if (!(s.slot_velocity_ratio * s.mean_velocity <= 1e3))
+    throw InputError(fmt::format("slot channel: the slot's mean velocity {:g} m/s: at most 1000 m/s",
+                                 s.slot_velocity_ratio * s.mean_velocity));
   if (!(s.reynolds >= 0.0))
     throw InputError(
         fmt::format("slot channel: reynolds must be >= 0 (0: Stokes flow), got {:g}", s.reynolds));
