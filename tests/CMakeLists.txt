@@ -72,6 +72,8 @@ cli_test(rod_traced_in_huge_units 0 "completed 'rod_traced_huge'" run ${data}/ro
 cli_test(rod_traced_in_tiny_units 0 "completed 'rod_traced_tiny'" run ${data}/rod_traced_tiny.toml -o out)
 cli_test(rod_traced_file_named 2 "rod_traced_bad.toml:[0-9]+: \\[fibre\\] rest_shape_file: .*rod_traced_bad.csv:4:" run ${data}/rod_traced_bad.toml)
 cli_test(gridded_csv_bom_and_comments 0 "contact outcome: left-domain through x-max" run ${data}/gridded_bom.toml -o out)
+cli_test(sweep_value_line 2 "point 4 \\(fibre.arc_angle_deg = 300 at .*sweep_bad_value.toml:29" check ${data}/sweep_bad_value.toml)
+cli_test(rod_kinked_by_centre 2 "rod_kinked_centre.toml:13: \\[initial\\] centre_of_curvature/theta_deg place a circular arc" check ${data}/rod_kinked_centre.toml)
 cli_test(reference_needs_start_height 1 "--reference requires --start-height" run ${data}/gridded_leaves.toml --reference lowest)
 cli_test(rod_kinked_slot_continued 0 "contact outcome: passes" run ${data}/rod_kinked_slot.toml -o out)
 cli_test(rod_population 0 "48 fibres" population ${data}/rod_population.toml -o out --threads 2)
