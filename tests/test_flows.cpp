@@ -4,8 +4,10 @@
 #include <cmath>
 #include <memory>
 #include <numbers>
+#include <string>
 #include <vector>
 
+#include "fibreflow/base/errors.hpp"
 #include "fibreflow/flow/analytic_flows.hpp"
 #include "fibreflow/flow/gridded_flow.hpp"
 
@@ -221,6 +223,27 @@ TEST(Flows, BicubicGriddedFieldIsExactForQuadraticsAndContinuouslyDifferentiable
         << cubic_errors[i] << " then " << cubic_errors[i + 1];
     EXPECT_LT(cubic_errors[i], linear_errors[i]);
   }
+}
+
+TEST(Flows, SolidNodesWithAVelocityAreWarnedOfAndSetToRest) {
+  // Walls are at rest: an imported solid node that carries a velocity is a
+  // mislabelled node or a moving wall; it is set to zero, and said.
+  NodalField f;
+  f.x = {0.0, 1e-3, 2e-3};
+  f.y = {0.0, 1e-3};
+  f.u = Eigen::ArrayXXd::Constant(3, 2, 0.1);
+  f.v = Eigen::ArrayXXd::Zero(3, 2);
+  f.solid = Eigen::Array<char, Eigen::Dynamic, Eigen::Dynamic>::Zero(3, 2);
+  f.solid(0, 0) = 1;
+  std::vector<std::string> warnings;
+  const auto previous =
+      set_warning_handler([&](const std::string& message) { warnings.push_back(message); });
+  const GriddedFlowField field(std::move(f), "moving wall");
+  set_warning_handler(previous);
+  ASSERT_EQ(warnings.size(), 1u);
+  EXPECT_NE(warnings[0].find("1 solid nodes carry a velocity (up to 0.1 m/s)"), std::string::npos)
+      << warnings[0];
+  EXPECT_EQ(field.field().u(0, 0), 0.0);
 }
 
 TEST(Flows, AnalyticAccelerationIsGradUTimesU) {
