@@ -205,7 +205,8 @@ TEST(CaseFile, AbsurdButFinitePhysicsIsRefusedNamingTheKey) {
     std::string from, to, expected;
   };
   const std::vector<Absurd> cases = {
-      {"length = 3.0e-3", "length = 1.0e3", "case.toml:2: [fibre] length: must lie in [1e-06, 1] m"},
+      {"length = 3.0e-3", "length = 1.0e3",
+       "case.toml:2: [fibre] length: must lie in [1e-06, 1] m"},
       {"length = 3.0e-3\ndiameter = 3.0e-5", "length = 1.0e-9\ndiameter = 1.0e-10",
        "[fibre] length: must lie in"},
       {"diameter = 3.0e-5", "diameter = 1.0e-20", "[fibre] diameter: must lie in [1e-08, 0.01] m"},
@@ -241,7 +242,8 @@ TEST(CaseFile, AbsurdButFinitePhysicsIsRefusedNamingTheKey) {
       text = replace(replace(text, "modes = 3", "modes = 3\ndensity = 1500.0"),
                      "midpoint = [0.0, 1.0e-3]", "midpoint = [-10.25e-3, 1.0e-3]");
     const std::string message = error_of(text);
-    EXPECT_NE(message.find(a.expected), std::string::npos) << message << "\nexpected: " << a.expected;
+    EXPECT_NE(message.find(a.expected), std::string::npos)
+        << message << "\nexpected: " << a.expected;
   }
 }
 

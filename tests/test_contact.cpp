@@ -406,9 +406,9 @@ TEST(Walls, ImportedFieldWithItsWallsDecidesAsTheBuiltInSlot) {
                     w.start.x(), w.start.y(), w.end.x(), w.end.y(), role);
   }
   walls += "]\n";
-  const CaseDescription imported =
-      read_case_text(fibre + "[flow]\ntype = \"gridded\"\nfile = \"slot_chamber.vtk\"\n" + walls + rest,
-                     (folder / "b.toml").string());
+  const CaseDescription imported = read_case_text(
+      fibre + "[flow]\ntype = \"gridded\"\nfile = \"slot_chamber.vtk\"\n" + walls + rest,
+      (folder / "b.toml").string());
   const FlowPtr imported_flow = make_flow(imported.flow);
   for (const std::string rule : {"first-contact", "continued"}) {
     const TrialResult a = run_contact_trial(built_in, flow, 0.12e-3, rule);

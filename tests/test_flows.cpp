@@ -124,24 +124,6 @@ TEST(Flows, TransformedFlowIsTheRotatedAndTranslatedField) {
 
 // The divergence-free U = (x^2, -2 x y), (U . grad) U = (2 x^3, 2 x^2 y),
 // sampled on an uneven n x n grid over [0.5, 1.5]^2 (mm).
-GriddedFlowField cubic_acceleration_field(int n) {
-  NodalField f;
-  for (int k = 0; k < n; ++k) {
-    const double r = static_cast<double>(k) / (n - 1);
-    f.x.push_back(1e-3 * (0.5 + r + 0.05 * std::sin(3.0 * r)));
-    f.y.push_back(1e-3 * (0.5 + r * r * 0.5 + 0.5 * r));
-  }
-  f.u.resize(n, n);
-  f.v.resize(n, n);
-  for (int j = 0; j < n; ++j)
-    for (int i = 0; i < n; ++i) {
-      const double x = f.x[i] * 1e3, y = f.y[j] * 1e3;  // in mm, U in m/s
-      f.u(i, j) = x * x;
-      f.v(i, j) = -2.0 * x * y;
-    }
-  return GriddedFlowField(std::move(f));
-}
-
 // A field on the same uneven grid, given by a function of (x, y) in mm.
 template <class Field>
 GriddedFlowField sampled_field(int n, GridInterpolation interpolation, Field&& field) {
@@ -160,6 +142,11 @@ GriddedFlowField sampled_field(int n, GridInterpolation interpolation, Field&& f
       f.v(i, j) = u.y();
     }
   return GriddedFlowField(std::move(f), "sampled", interpolation);
+}
+
+GriddedFlowField cubic_acceleration_field(int n) {
+  return sampled_field(n, GridInterpolation::bilinear,
+                       [](double x, double y) { return Vec2(x * x, -2.0 * x * y); });
 }
 
 TEST(Flows, BicubicGriddedFieldIsExactForQuadraticsAndContinuouslyDifferentiable) {

@@ -25,8 +25,7 @@ std::string short_fibre_case(double length = 0.25e-3, const std::string& extra_f
          "\ndiameter = 3.0e-5\nbending_stiffness = 3.29e-10\nmodes = 0\n"
          "[flow]\ntype = \"slot-channel\"\nfine_spacing = 0.025e-3\ncoarse_spacing = 0.2e-3\n"
          "cache_file = \"\"\n" +
-         extra_flow +
-         "[initial]\nmidpoint = [-10.25e-3, 0.3e-3]\n[integrator]\nend_time = 0.1\n";
+         extra_flow + "[initial]\nmidpoint = [-10.25e-3, 0.3e-3]\n[integrator]\nend_time = 0.1\n";
 }
 
 TEST(Passage, AShortFibreCarriedIntoTheSlotEntersUnderBothRules) {
@@ -44,7 +43,7 @@ TEST(Passage, AShortFibreCarriedIntoTheSlotEntersUnderBothRules) {
     const auto model = make_fibre_model(c);
     for (double s : {-0.5, 0.0, 0.5}) {
       const Vec2 p = model->point(t.end_state, s * c.fibre.length);
-      EXPECT_LE(p.y(), -W + 1e-9) << rule;  // wholly the entry depth down
+      EXPECT_LE(p.y(), -W + 1e-9) << rule;          // wholly the entry depth down
       EXPECT_LT(std::abs(p.x()), 0.5 * W) << rule;  // inside the slot
     }
   }
@@ -62,8 +61,7 @@ TEST(Passage, AFibreCarriedPastTheSlotPassesByPosition) {
     const auto model = make_fibre_model(c);
     const Vec2 rear = model->point(t.end_state, -0.5 * c.fibre.length);
     const Vec2 front = model->point(t.end_state, 0.5 * c.fibre.length);
-    EXPECT_NEAR(std::min(rear.x(), front.x()), 0.5 * c.flow.slot.slot_width + c.fibre.length,
-                1e-8)
+    EXPECT_NEAR(std::min(rear.x(), front.x()), 0.5 * c.flow.slot.slot_width + c.fibre.length, 1e-8)
         << rule;
   }
 }
@@ -98,8 +96,8 @@ TEST(Passage, TheAcceptChamberContinuesTheSlotsOutletFlow) {
       downstream_wall_to_bottom = std::min(w.start.y(), w.end.y()) == bottom;
   EXPECT_TRUE(downstream_wall_to_bottom);
   // An entry depth that leaves the fibre no room is refused, naming the key.
-  const std::string text = short_fibre_case(1.0e-3, "chamber_depth = 0.5e-3\n") +
-                           "[contact]\nentry_depth = 1.0e-3\n";
+  const std::string text =
+      short_fibre_case(1.0e-3, "chamber_depth = 0.5e-3\n") + "[contact]\nentry_depth = 1.0e-3\n";
   try {
     read_case_text(text, "deep.toml");
     FAIL() << "accepted";

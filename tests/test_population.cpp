@@ -225,13 +225,16 @@ TEST(Distribution, ClassTablesTakeAByteOrderMarkAndRefuseAmbiguousColumns) {
     }
   };
   EXPECT_EQ(read("\xEF\xBB\xBFlower_mm,upper_mm,count\n1,2,5\n2,3,5\n"), "2 classes");
-  EXPECT_NE(read("lower_mm,upper_mm,count,weight\n1,2,5,1\n").find("classes.csv:1: two columns "
-                                                                     "give the class's count"),
+  EXPECT_NE(read("lower_mm,upper_mm,count,weight\n1,2,5,1\n")
+                .find("classes.csv:1: two columns "
+                      "give the class's count"),
             std::string::npos);
-  EXPECT_NE(read("lower_mm,upper_mm,lower_um,count\n1,2,1000,5\n").find("classes.csv:1: two columns"),
-            std::string::npos);
-  EXPECT_NE(read("lower_mm,upper_mm,count\n-1,2,5\n").find("classes.csv:2: a class of negative lengths"),
-            std::string::npos);
+  EXPECT_NE(
+      read("lower_mm,upper_mm,lower_um,count\n1,2,1000,5\n").find("classes.csv:1: two columns"),
+      std::string::npos);
+  EXPECT_NE(
+      read("lower_mm,upper_mm,count\n-1,2,5\n").find("classes.csv:2: a class of negative lengths"),
+      std::string::npos);
 }
 
 }  // namespace

@@ -47,8 +47,12 @@ namespace {
 thread_local int quiet_depth = 0;
 }  // namespace
 
-QuietWarnings::QuietWarnings() { ++quiet_depth; }
-QuietWarnings::~QuietWarnings() { --quiet_depth; }
+QuietWarnings::QuietWarnings() {
+  ++quiet_depth;
+}
+QuietWarnings::~QuietWarnings() {
+  --quiet_depth;
+}
 
 void warn(const std::string& message) {
   if (quiet_depth > 0) return;

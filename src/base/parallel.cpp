@@ -141,13 +141,13 @@ class RankWork {
   int threads_ = 1;
   mutable std::mutex mutex_;
   std::condition_variable changed_, wake_;
-  std::vector<long> queue_;              // guarded by mutex_
-  std::size_t head_ = 0;                 // the next item to take, guarded by mutex_
-  bool supply_finished_ = false;         // guarded by mutex_
-  bool stop_ = false;                    // guarded by mutex_
-  std::map<long, std::string> ready_;    // guarded by mutex_
-  std::exception_ptr error_;             // guarded by mutex_
-  int running_ = 0;                      // guarded by mutex_
+  std::vector<long> queue_;            // guarded by mutex_
+  std::size_t head_ = 0;               // the next item to take, guarded by mutex_
+  bool supply_finished_ = false;       // guarded by mutex_
+  bool stop_ = false;                  // guarded by mutex_
+  std::map<long, std::string> ready_;  // guarded by mutex_
+  std::exception_ptr error_;           // guarded by mutex_
+  int running_ = 0;                    // guarded by mutex_
   std::vector<std::thread> workers_;
 };
 
@@ -247,7 +247,9 @@ long run_in_index_order(long first, long count, int threads, const Ranks* ranks,
   // own threads and to each rank that asks, as they run short; a rank asks
   // again while it still has a chunk's work queued, so that no thread
   // waits for the round trip.
-  auto keep_fed = [](RankWork& work) { return work.queued() < static_cast<std::size_t>(work.threads()) + chunk; };
+  auto keep_fed = [](RankWork& work) {
+    return work.queued() < static_cast<std::size_t>(work.threads()) + chunk;
+  };
   if (rank != 0) {
     std::string error = start_error;
     int error_status = start_error.empty() ? 0 : static_cast<int>(ExitStatus::internal_error);

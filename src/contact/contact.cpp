@@ -511,8 +511,9 @@ DomainMonitor::DomainMonitor(std::shared_ptr<const FibreModel> model, const Wall
 double DomainMonitor::margin(const Eigen::VectorXd& q) const {
   Eigen::Matrix2Xd points;
   samples_.points(q, points);
-  return std::min({points.row(0).minCoeff() - box_.inlet_x, box_.outlet_x - points.row(0).maxCoeff(),
-                   points.row(1).minCoeff() - box_.bottom_y, box_.top_y - points.row(1).maxCoeff()});
+  return std::min(
+      {points.row(0).minCoeff() - box_.inlet_x, box_.outlet_x - points.row(0).maxCoeff(),
+       points.row(1).minCoeff() - box_.bottom_y, box_.top_y - points.row(1).maxCoeff()});
 }
 
 double DomainMonitor::locate(const StepInterpolant& step, const FibreOdeSystem& system) {
@@ -526,10 +527,9 @@ double DomainMonitor::locate(const StepInterpolant& step, const FibreOdeSystem& 
   step.state(hit, y);
   Eigen::Matrix2Xd points;
   samples_.points(system.to_physical(y), points);
-  const double margins[4] = {points.row(0).minCoeff() - box_.inlet_x,
-                             box_.outlet_x - points.row(0).maxCoeff(),
-                             points.row(1).minCoeff() - box_.bottom_y,
-                             box_.top_y - points.row(1).maxCoeff()};
+  const double margins[4] = {
+      points.row(0).minCoeff() - box_.inlet_x, box_.outlet_x - points.row(0).maxCoeff(),
+      points.row(1).minCoeff() - box_.bottom_y, box_.top_y - points.row(1).maxCoeff()};
   static const char* const names[4] = {"x-min", "x-max", "y-min", "y-max"};
   ContactEvent event;
   event.outcome = ContactOutcome::left_domain;
@@ -549,8 +549,8 @@ ScreeningMonitor::ScreeningMonitor(std::shared_ptr<const FibreModel> model, cons
       samples_(*model_, model_->contact_samples(33)),
       radius_(0.5 * model_->diameter()),
       time_tolerance_(time_tolerance) {
-  const double upstream_edge = std::isnan(screen_.upstream_edge_x) ? screen_.downstream_edge_x
-                                                                   : screen_.upstream_edge_x;
+  const double upstream_edge =
+      std::isnan(screen_.upstream_edge_x) ? screen_.downstream_edge_x : screen_.upstream_edge_x;
   arrival_x_ = upstream_edge - model_->length();
 }
 
@@ -602,9 +602,8 @@ bool ScreeningMonitor::across_the_edge(const Eigen::VectorXd& q) const {
     // Over the slot's mouth at the height of a fibre resting on the edges,
     // or inside the slot: a fibre bridging the slot, pressed onto both
     // edges by the suction, is held too.
-    const bool over_mouth =
-        p.x() < corner.x() - radius_ &&
-        (std::isnan(screen_.upstream_edge_x) || p.x() > screen_.upstream_edge_x);
+    const bool over_mouth = p.x() < corner.x() - radius_ && (std::isnan(screen_.upstream_edge_x) ||
+                                                             p.x() > screen_.upstream_edge_x);
     in_slot = in_slot || (over_mouth && p.y() < screen_.entrance_y + 1.5 * radius_) ||
               (p.x() < corner.x() && p.y() < screen_.entrance_y - radius_);
     beyond = beyond || p.x() > corner.x() + radius_;

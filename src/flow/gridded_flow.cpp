@@ -91,9 +91,10 @@ GriddedFlowField::GriddedFlowField(NodalField field, std::string description,
     }
   if (!any_fluid) throw InputError(fmt::format("{}: every node is solid", where));
   if (moving_solid > 0)
-    warn(fmt::format("{}: {} solid nodes carry a velocity (up to {:g} m/s); walls are at rest, "
-                     "so it is set to zero",
-                     where, moving_solid, fastest_solid));
+    warn(
+        fmt::format("{}: {} solid nodes carry a velocity (up to {:g} m/s); walls are at rest, "
+                    "so it is set to zero",
+                    where, moving_solid, fastest_solid));
   for (std::size_t i = 0; i + 1 < field_.x.size(); ++i)
     inverse_dx_.push_back(1.0 / (field_.x[i + 1] - field_.x[i]));
   for (std::size_t j = 0; j + 1 < field_.y.size(); ++j)
@@ -181,10 +182,10 @@ GriddedFlowField::GriddedFlowField(NodalField field, std::string description,
         const bool solid = field_.solid(i, j);
         auto solid_y = [&](Eigen::Index k) { return field_.solid(i, k) != 0; };
         const Eigen::Index c = i + nx * j;
-        hermite_nodes_(6, c) = slope(field_.y, j, ny, solid,
-                                     [&](Eigen::Index k) { return du_dx(i, k); }, solid_y);
-        hermite_nodes_(7, c) = slope(field_.y, j, ny, solid,
-                                     [&](Eigen::Index k) { return dv_dx(i, k); }, solid_y);
+        hermite_nodes_(6, c) = slope(
+            field_.y, j, ny, solid, [&](Eigen::Index k) { return du_dx(i, k); }, solid_y);
+        hermite_nodes_(7, c) = slope(
+            field_.y, j, ny, solid, [&](Eigen::Index k) { return dv_dx(i, k); }, solid_y);
       }
   }
 }
@@ -244,13 +245,13 @@ void GriddedFlowField::hermite_in_cell(int i, int j, double s, double t, Vec2& v
       const double* n = hermite_nodes_.data() + 8 * ((i + a) + nx * (j + b));
       for (int d = 0; d < 2; ++d) {
         const double f = n[d], fx = n[2 + d], fy = n[4 + d], fxy = n[6 + d];
-        velocity(d) += f * Hs[a] * Ht[b] + fx * Gs[a] * Ht[b] + fy * Hs[a] * Gt[b] +
-                       fxy * Gs[a] * Gt[b];
+        velocity(d) +=
+            f * Hs[a] * Ht[b] + fx * Gs[a] * Ht[b] + fy * Hs[a] * Gt[b] + fxy * Gs[a] * Gt[b];
         if (gradient) {
-          (*gradient)(d, 0) += f * dHs[a] * Ht[b] + fx * dGs[a] * Ht[b] + fy * dHs[a] * Gt[b] +
-                               fxy * dGs[a] * Gt[b];
-          (*gradient)(d, 1) += f * Hs[a] * dHt[b] + fx * Gs[a] * dHt[b] + fy * Hs[a] * dGt[b] +
-                               fxy * Gs[a] * dGt[b];
+          (*gradient)(d, 0) +=
+              f * dHs[a] * Ht[b] + fx * dGs[a] * Ht[b] + fy * dHs[a] * Gt[b] + fxy * dGs[a] * Gt[b];
+          (*gradient)(d, 1) +=
+              f * Hs[a] * dHt[b] + fx * Gs[a] * dHt[b] + fy * Hs[a] * dGt[b] + fxy * Gs[a] * dGt[b];
         }
       }
     }
@@ -678,8 +679,8 @@ NodalField read_csv_field(const std::filesystem::path& path) {
     const auto at = std::find(header.begin(), header.end(), name);
     if (at == header.end()) {
       if (required)
-        throw InputError(fmt::format("{}:{}: no column '{}' in the header (need x, y, u, v)",
-                                     file, header_line, name));
+        throw InputError(fmt::format("{}:{}: no column '{}' in the header (need x, y, u, v)", file,
+                                     header_line, name));
       return -1;
     }
     if (std::find(at + 1, header.end(), name) != header.end())

@@ -93,7 +93,8 @@ Eigen::VectorXd segment_rest_angles(const RestShapeSpec& shape, int segments) {
     // must neither underflow nor overflow.
     std::vector<Eigen::Vector2d> line = shape.polyline;
     double extent = 0.0;
-    for (const Eigen::Vector2d& p : line) extent = std::max(extent, (p - line.front()).cwiseAbs().maxCoeff());
+    for (const Eigen::Vector2d& p : line)
+      extent = std::max(extent, (p - line.front()).cwiseAbs().maxCoeff());
     if (!(extent > 0.0) || !std::isfinite(extent))
       throw std::invalid_argument(extent > 0.0
                                       ? "rest shape: the polyline's coordinates are not finite"
@@ -124,7 +125,8 @@ Eigen::VectorXd segment_rest_angles(const RestShapeSpec& shape, int segments) {
       if (std::abs(theta(k) - theta(k - 1)) > 0.5 * std::numbers::pi)
         throw std::invalid_argument(
             "rest shape: the traced shape turns by " +
-            std::to_string(std::lround(std::abs(theta(k) - theta(k - 1)) * 180.0 / std::numbers::pi)) +
+            std::to_string(
+                std::lround(std::abs(theta(k) - theta(k - 1)) * 180.0 / std::numbers::pi)) +
             " degrees at joint " + std::to_string(k) + " of " + std::to_string(segments) +
             " segments (at most 90): use more segments or a smoother trace");
   } else {

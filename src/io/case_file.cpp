@@ -175,10 +175,10 @@ FibreSpec read_fibre(TableReader& in, const std::filesystem::path& base) {
                                     "{:g} m",
                                     fibre.length, fibre.diameter));
   if (fibre.length < ranges::slender_aspect_ratio * fibre.diameter)
-    warn(fmt::format("{}: L/d = {:.3g} is below {:g}: the slender-body drag is only "
-                     "roughly right for so stubby a fibre",
-                     in.where("length"), fibre.length / fibre.diameter,
-                     ranges::slender_aspect_ratio));
+    warn(fmt::format(
+        "{}: L/d = {:.3g} is below {:g}: the slender-body drag is only "
+        "roughly right for so stubby a fibre",
+        in.where("length"), fibre.length / fibre.diameter, ranges::slender_aspect_ratio));
   fibre.bending_stiffness = in.positive("bending_stiffness", "EI in N m^2");
   {
     const double modulus = ranges::youngs_modulus(fibre.bending_stiffness, fibre.diameter);
@@ -266,9 +266,9 @@ FluidSpec read_fluid(TableReader& in, const FibreSpec& fibre) {
   FluidSpec fluid;
   fluid.viscosity = in.positive_or("viscosity", 1.0e-3);
   if (!(fluid.viscosity >= ranges::min_viscosity && fluid.viscosity <= ranges::max_viscosity))
-    in.fail("viscosity", fmt::format("must lie in [{:g}, {:g}] Pa s (a liquid), got {:g}",
-                                     ranges::min_viscosity, ranges::max_viscosity,
-                                     fluid.viscosity));
+    in.fail("viscosity",
+            fmt::format("must lie in [{:g}, {:g}] Pa s (a liquid), got {:g}", ranges::min_viscosity,
+                        ranges::max_viscosity, fluid.viscosity));
   fluid.resistance = in.choice("resistance", {"cox", "local-sbt", "given"}, "cox");
   if (fluid.resistance == "given") {
     fluid.coefficients.normal = in.positive("normal_resistance", "k_n in N s/m^2");
@@ -443,9 +443,9 @@ InitialSpec read_initial(TableReader* in, const FibreSpec& fibre) {
         "give either midpoint/orientation_deg or centre_of_curvature/theta_deg, "
         "not both");
   if (centre_form) {
-    const bool other_shape = fibre.model == "rod" && (!fibre.rest_shape.arcs.empty() ||
-                                                      !fibre.rest_shape.kinks.empty() ||
-                                                      !fibre.rest_shape.polyline.empty());
+    const bool other_shape = fibre.model == "rod" &&
+                             (!fibre.rest_shape.arcs.empty() || !fibre.rest_shape.kinks.empty() ||
+                              !fibre.rest_shape.polyline.empty());
     if (other_shape)
       in->fail_table(
           "centre_of_curvature/theta_deg place a circular arc: use midpoint and "
@@ -552,10 +552,10 @@ void read_integrator(TableReader& in, CaseDescription& c) {
   const double run = c.end_time - c.start_time;
   if (c.integrator.max_step > 0.0 &&
       !(run / c.integrator.max_step <= static_cast<double>(max_steps)))
-    in.fail("max_step", fmt::format("{:g} s would need {:.3g} steps for the {:g} s run, more than "
-                                    "max_steps = {}",
-                                    c.integrator.max_step, run / c.integrator.max_step, run,
-                                    max_steps));
+    in.fail("max_step",
+            fmt::format("{:g} s would need {:.3g} steps for the {:g} s run, more than "
+                        "max_steps = {}",
+                        c.integrator.max_step, run / c.integrator.max_step, run, max_steps));
   if (c.integrator.initial_step > 0.0 &&
       !(c.integrator.initial_step >= 1e-12 * run && c.integrator.initial_step <= run))
     in.fail("initial_step", fmt::format("must be 0 (automatic) or lie in [1e-12, 1] times the run "
@@ -878,9 +878,10 @@ FlowPtr make_flow(const FlowSpec& spec) {
     flow = std::make_shared<ValidationFlow>(spec.peak_velocity, spec.centre_height,
                                             spec.reference_length);
   } else if (spec.type == "slot-channel") {
-    flow = std::make_shared<GriddedFlowField>(slot_channel_field(
-        spec.slot, spec.cache_file,
-        spec.interpolation == "bicubic" ? GridInterpolation::bicubic : GridInterpolation::bilinear));
+    flow = std::make_shared<GriddedFlowField>(
+        slot_channel_field(spec.slot, spec.cache_file,
+                           spec.interpolation == "bicubic" ? GridInterpolation::bicubic
+                                                           : GridInterpolation::bilinear));
   } else if (spec.type == "gridded") {
     NodalField field = spec.field_format == "csv"
                            ? read_csv_field(spec.field_file)
@@ -929,7 +930,8 @@ Walls make_walls(const CaseDescription& c, const FlowField& flow) {
     // rule may let a fibre graze it), not an edge a fibre leaves through.
     const NodalField& grid = gridded->field();
     auto walled = [&](double level, bool horizontal) {
-      const double tolerance = 1e-9 * (grid.x.back() - grid.x.front() + grid.y.back() - grid.y.front());
+      const double tolerance =
+          1e-9 * (grid.x.back() - grid.x.front() + grid.y.back() - grid.y.front());
       return std::any_of(walls.segments.begin(), walls.segments.end(), [&](const WallSegment& w) {
         return horizontal ? std::abs(w.start.y() - level) <= tolerance &&
                                 std::abs(w.end.y() - level) <= tolerance

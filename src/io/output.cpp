@@ -84,8 +84,8 @@ OutputFolder::OutputFolder(const fs::path& folder, bool allow_existing, const st
     const std::error_code created = ec;
     std::error_code check;
     if (created && !fs::is_directory(folder, check))
-      throw OutputError(fmt::format("{}: cannot create output folder: {}", folder.string(),
-                                    created.message()));
+      throw OutputError(
+          fmt::format("{}: cannot create output folder: {}", folder.string(), created.message()));
   }
   if (::access(folder.c_str(), W_OK | X_OK) != 0)
     throw OutputError(fmt::format("{}: output folder is not writable", folder.string()));

@@ -3,8 +3,8 @@
 #include <fmt/format.h>
 
 #include <algorithm>
-#include <cstdlib>
 #include <cmath>
+#include <cstdlib>
 #include <fstream>
 #include <functional>
 #include <map>
@@ -702,10 +702,9 @@ std::string Population::check_row(long index, const std::vector<std::string>& ro
   // The draw columns must be this fibre's own redraw from (seed, index),
   // to the last digit: a row edited by hand, or of another population, is
   // not kept.
-  static const char* const names[] = {"index",      "length_m",        "arc_angle_deg",
-                                      "curl_index", "bending_stiffness_N_m2", "diameter_m",
-                                      "start_x_m",  "start_height_m",  "orientation_deg",
-                                      "placement_draws"};
+  static const char* const names[] = {
+      "index",      "length_m",  "arc_angle_deg",  "curl_index",      "bending_stiffness_N_m2",
+      "diameter_m", "start_x_m", "start_height_m", "orientation_deg", "placement_draws"};
   FibreDraw draw;
   bool valid = true;
   try {
@@ -719,8 +718,8 @@ std::string Population::check_row(long index, const std::vector<std::string>& ro
       return fmt::format("{} is {}, but fibre {}'s draw gives {}", names[k], row[k], index,
                          expected[k]);
   static const std::vector<std::string> outcomes = {
-      "enters",      "passes",      "corner",  "other-wall", "left-domain", "out-of-time",
-      "stalled",     "stapled",     "failed",  "invalid-draw"};
+      "enters",      "passes",  "corner",  "other-wall", "left-domain",
+      "out-of-time", "stalled", "stapled", "failed",     "invalid-draw"};
   const std::string& outcome = row[10];
   if (std::find(outcomes.begin(), outcomes.end(), outcome) == outcomes.end())
     return fmt::format("outcome '{}' is not one fibreflow writes", outcome);
@@ -863,8 +862,8 @@ std::vector<PassageRow> passage_table(const RowSource& source, const PopulationS
       // last one <= x.
       const double x = value(row, groups[gi].col);
       if (!(x >= edges.front() && x <= edges.back())) continue;
-      std::size_t k = static_cast<std::size_t>(
-          std::upper_bound(edges.begin(), edges.end(), x) - edges.begin());
+      std::size_t k =
+          static_cast<std::size_t>(std::upper_bound(edges.begin(), edges.end(), x) - edges.begin());
       k = std::min(k, edges.size() - 1);  // x == the last edge: the last class
       count(table[first[gi] + k - 1], row);
     }

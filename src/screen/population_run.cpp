@@ -49,8 +49,9 @@ PopulationReport run_population(const CaseDescription& c, const fs::path& folder
     throw;
   }
   // Kept rows are this population's own, as drawn (docs/population.md).
-  run.check_kept_rows(
-      [&](long index, const std::vector<std::string>& row) { return population->check_row(index, row); });
+  run.check_kept_rows([&](long index, const std::vector<std::string>& row) {
+    return population->check_row(index, row);
+  });
   const double flux_ratio = population->slot_flux() / population->band_flux();
   nlohmann::ordered_json& summary = run.summary();
   summary["flow"] = population->flow()->describe();
@@ -69,9 +70,9 @@ PopulationReport run_population(const CaseDescription& c, const fs::path& folder
   }
   // Two passes over fibres.csv, no row held: memory does not grow with count.
   std::map<std::string, long> outcome_counts;
-  const std::vector<PassageRow> table = passage_table(
-      [&](const RowVisitor& visit) { for_each_fibre_row(run.table_path(), visit); }, spec,
-      flux_ratio, &outcome_counts);
+  const std::vector<PassageRow> table =
+      passage_table([&](const RowVisitor& visit) { for_each_fibre_row(run.table_path(), visit); },
+                    spec, flux_ratio, &outcome_counts);
   replace_file_atomically(folder / "passage.csv", [&](const fs::path& temporary) {
     LineFile out(temporary);
     out.write_line(
@@ -80,12 +81,11 @@ PopulationReport run_population(const CaseDescription& c, const fs::path& folder
     for (const PassageRow& r : table) {
       // A class none of whose fibres was decided has no passage ratio.
       const std::string ratio =
-          r.fed > r.undecided ? fmt::format("{},{},{},{}", r.fraction, r.ratio, r.ratio_low,
-                                            r.ratio_high)
-                              : std::string(",,,");
-      out.write_line(fmt::format("{},{},{},{},{},{},{},{},{},{}", r.group, r.lower, r.upper,
-                                 r.unit, r.fed, r.entered, r.not_entered, r.stapled, r.undecided,
-                                 ratio));
+          r.fed > r.undecided
+              ? fmt::format("{},{},{},{}", r.fraction, r.ratio, r.ratio_low, r.ratio_high)
+              : std::string(",,,");
+      out.write_line(fmt::format("{},{},{},{},{},{},{},{},{},{}", r.group, r.lower, r.upper, r.unit,
+                                 r.fed, r.entered, r.not_entered, r.stapled, r.undecided, ratio));
     }
     out.flush();
   });

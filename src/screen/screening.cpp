@@ -103,12 +103,11 @@ ContactWatch::ContactWatch(const CaseDescription& c, std::shared_ptr<const Fibre
 }
 
 ScreenDecision screen_decision(const CaseDescription& c, const std::string& rule,
-                               const FlowField& flow,
-                               const FibreModel& model, const ScreenGeometry& screen,
-                               const Walls& walls) {
+                               const FlowField& flow, const FibreModel& model,
+                               const ScreenGeometry& screen, const Walls& walls) {
   ScreenDecision d;
   const double L = model.length();
-  d.entry_depth = c.contact.entry_depth > 0.0   ? c.contact.entry_depth
+  d.entry_depth = c.contact.entry_depth > 0.0     ? c.contact.entry_depth
                   : std::isfinite(screen.width()) ? screen.width()
                                                   : 0.5 * screen.depth;
   d.pass_distance = c.contact.pass_distance > 0.0 ? c.contact.pass_distance : L;
@@ -146,7 +145,8 @@ double ContactWatch::locate(const StepInterpolant& step, const FibreOdeSystem& s
 }
 
 std::optional<ContactEvent> ContactWatch::event() const {
-  if (decided_by_touch_ && first_contact_ && first_contact_->event()) return first_contact_->event();
+  if (decided_by_touch_ && first_contact_ && first_contact_->event())
+    return first_contact_->event();
   if (screening_ && screening_->event()) return screening_->event();
   if (domain_ && domain_->event()) return domain_->event();
   return std::nullopt;
@@ -415,9 +415,10 @@ TrialResult run_screening_trial(const CaseDescription& c, FlowPtr flow, Walls wa
     result.outcome = e->outcome;
     result.time = e->time;
     result.wall = e->outcome == ContactOutcome::left_domain ? e->boundary
-                  : e->outcome == ContactOutcome::stapled  ? "(held across the slot's downstream edge)"
-                  : watch.decided_by_touch()               ? wall_name(watch.walls(), e->clearance)
-                                                           : "(screen decided)";
+                  : e->outcome == ContactOutcome::stapled
+                      ? "(held across the slot's downstream edge)"
+                  : watch.decided_by_touch() ? wall_name(watch.walls(), e->clearance)
+                                             : "(screen decided)";
   }
   return result;
 }

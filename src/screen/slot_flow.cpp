@@ -60,8 +60,9 @@ void validate(const SlotChannelSpec& s) {
         s.slot_velocity_ratio, s.slot_velocity_ratio * s.slot_width / s.channel_height,
         s.channel_height / s.slot_width));
   if (!(s.slot_velocity_ratio * s.mean_velocity <= 1e3))
-    throw InputError(fmt::format("slot channel: the slot's mean velocity {:g} m/s: at most 1000 m/s",
-                                 s.slot_velocity_ratio * s.mean_velocity));
+    throw InputError(
+        fmt::format("slot channel: the slot's mean velocity {:g} m/s: at most 1000 m/s",
+                    s.slot_velocity_ratio * s.mean_velocity));
   if (!(s.reynolds >= 0.0))
     throw InputError(
         fmt::format("slot channel: reynolds must be >= 0 (0: Stokes flow), got {:g}", s.reynolds));
@@ -361,8 +362,8 @@ NodalField with_accept_chamber(const NodalField& field, const SlotChannelSpec& s
   const double outlet = field.y.front();
   // The flow in the chamber does not vary with y: a row every half slot
   // width is plenty (and keeps the cell search short).
-  const int rows = std::clamp(
-      static_cast<int>(std::ceil(spec.chamber_depth / (0.5 * spec.slot_width))), 1, 200);
+  const int rows =
+      std::clamp(static_cast<int>(std::ceil(spec.chamber_depth / (0.5 * spec.slot_width))), 1, 200);
   const Eigen::Index nx = static_cast<Eigen::Index>(field.x.size());
   const Eigen::Index ny = static_cast<Eigen::Index>(field.y.size());
   NodalField out;
@@ -384,8 +385,7 @@ NodalField with_accept_chamber(const NodalField& field, const SlotChannelSpec& s
   return out;
 }
 
-GriddedFlowField slot_channel_field(const SlotChannelSpec& spec,
-                                    const std::filesystem::path& cache,
+GriddedFlowField slot_channel_field(const SlotChannelSpec& spec, const std::filesystem::path& cache,
                                     GridInterpolation interpolation) {
   const GriddedFlowField solved = cached_slot_channel_field(spec, cache);
   if (!(spec.chamber_depth > 0.0) && interpolation == GridInterpolation::bilinear) return solved;

@@ -137,8 +137,9 @@ class Sweep {
     for (std::size_t k = 0; k < parameters_.size(); ++k) {
       const Parameter& p = parameters_[k];
       if (row[k + 1] != p.printed[digits[k]])
-        return fmt::format("{} is {}, but point {} has {}", p.table.empty() ? p.key : p.table + "." + p.key,
-                           row[k + 1], index, p.printed[digits[k]]);
+        return fmt::format("{} is {}, but point {} has {}",
+                           p.table.empty() ? p.key : p.table + "." + p.key, row[k + 1], index,
+                           p.printed[digits[k]]);
     }
     const std::size_t first = parameters_.size() + 1;
     auto number_or_empty = [&](std::size_t k) {
@@ -149,17 +150,19 @@ class Sweep {
     };
     if (mode_ == "hfcrit") {
       for (std::size_t k = first + 1; k < first + 4; ++k)
-        if (!number_or_empty(k)) return fmt::format("column {} holds '{}', not a number", k + 1, row[k]);
+        if (!number_or_empty(k))
+          return fmt::format("column {} holds '{}', not a number", k + 1, row[k]);
       return {};
     }
     static const std::vector<std::string> outcomes = {
-        "enters",  "passes",  "corner", "other-wall", "left-domain", "out-of-time",
-        "stalled", "stapled", "failed", "invalid-start"};
+        "enters",      "passes",  "corner",  "other-wall", "left-domain",
+        "out-of-time", "stalled", "stapled", "failed",     "invalid-start"};
     const std::string& outcome = row[first + 1];
     if (std::find(outcomes.begin(), outcomes.end(), outcome) == outcomes.end())
       return fmt::format("outcome '{}' is not one fibreflow writes", outcome);
     for (std::size_t k : {first, first + 2, first + 4, first + 5, first + 6, first + 7, first + 8})
-      if (!number_or_empty(k)) return fmt::format("column {} holds '{}', not a number", k + 1, row[k]);
+      if (!number_or_empty(k))
+        return fmt::format("column {} holds '{}', not a number", k + 1, row[k]);
     return {};
   }
 

@@ -103,8 +103,7 @@ TableRun::TableRun(const fs::path& folder, std::string table_name, std::string h
         const std::string theirs =
             previous.is_object() ? previous.value("command", std::string("run")) : std::string();
         if (previous.is_discarded() || !previous.is_object())
-          throw InputError(
-              fmt::format("{}: unreadable: cannot resume", summary_path.string()));
+          throw InputError(fmt::format("{}: unreadable: cannot resume", summary_path.string()));
         if (theirs != command)
           throw InputError(fmt::format(
               "{}: the folder holds the output of fibreflow {}, not of a {}: cannot resume it "

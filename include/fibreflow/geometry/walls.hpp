@@ -64,7 +64,7 @@ struct ScreenGeometry {
   /// The slot's upstream edge: the downstream-most point of the
   /// slot-upstream wall (NaN when the walls have none).
   double upstream_edge_x = std::numeric_limits<double>::quiet_NaN();
-  double depth = 0.0;              // the slot-downstream wall's height (m)
+  double depth = 0.0;  // the slot-downstream wall's height (m)
   double outlet_x = std::numeric_limits<double>::infinity();  // end of the domain (m)
   /// The slot's width, downstream_edge_x - upstream_edge_x (NaN without an
   /// upstream wall).

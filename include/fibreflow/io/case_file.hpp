@@ -69,8 +69,8 @@ struct FlowSpec {
   double velocity_unit = 1.0;            // gridded: m/s per file velocity unit
   /// slot-channel, gridded: "bicubic" (the default: C1) or "bilinear".
   std::string interpolation = "bicubic";
-  double rotation = 0.0;                 // frame rotation of the whole flow (rad)
-  Vec2 translation = Vec2::Zero();       // frame translation of the whole flow (m)
+  double rotation = 0.0;            // frame rotation of the whole flow (rad)
+  Vec2 translation = Vec2::Zero();  // frame translation of the whole flow (m)
 };
 
 struct InitialSpec {

@@ -74,9 +74,8 @@ class ContactWatch {
 /// travel at the channel's mean velocity, or at the flow's speed a fibre
 /// length beyond the corner).
 ScreenDecision screen_decision(const CaseDescription& description, const std::string& rule,
-                               const FlowField& flow,
-                               const FibreModel& model, const ScreenGeometry& screen,
-                               const Walls& walls);
+                               const FlowField& flow, const FibreModel& model,
+                               const ScreenGeometry& screen, const Walls& walls);
 
 /// The midpoint height Y that puts the case's fibre's `reference` point
 /// (ContactSpec::height_reference) `height` above the slotted wall at
