@@ -122,9 +122,8 @@ TEST(Flows, TransformedFlowIsTheRotatedAndTranslatedField) {
 
 // ---- the fluid's acceleration DU/Dt (docs/inertia.md) ------------------------
 
-// The divergence-free U = (x^2, -2 x y), (U . grad) U = (2 x^3, 2 x^2 y),
-// sampled on an uneven n x n grid over [0.5, 1.5]^2 (mm).
-// A field on the same uneven grid, given by a function of (x, y) in mm.
+// A field given by a function of (x, y) in mm, sampled on an uneven n x n
+// grid over [0.5, 1.5]^2 (mm).
 template <class Field>
 GriddedFlowField sampled_field(int n, GridInterpolation interpolation, Field&& field) {
   NodalField f;
@@ -144,6 +143,7 @@ GriddedFlowField sampled_field(int n, GridInterpolation interpolation, Field&& f
   return GriddedFlowField(std::move(f), "sampled", interpolation);
 }
 
+// The divergence-free U = (x^2, -2 x y), (U . grad) U = (2 x^3, 2 x^2 y).
 GriddedFlowField cubic_acceleration_field(int n) {
   return sampled_field(n, GridInterpolation::bilinear,
                        [](double x, double y) { return Vec2(x * x, -2.0 * x * y); });
