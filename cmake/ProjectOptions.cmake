@@ -16,7 +16,9 @@ if(FIBREFLOW_FUZZ)
     message(FATAL_ERROR "FIBREFLOW_FUZZ needs clang (use the 'fuzz' preset)")
   endif()
   set(FIBREFLOW_SANITIZERS "fuzzer-no-link,address,undefined")
-  target_compile_options(fibreflow_sanitizers INTERFACE -UNDEBUG)
+  # Coverage feedback only from the input readers (fuzz/coverage_allowlist.txt).
+  target_compile_options(fibreflow_sanitizers INTERFACE -UNDEBUG
+    "-fsanitize-coverage-allowlist=${PROJECT_SOURCE_DIR}/fuzz/coverage_allowlist.txt")
 endif()
 if(FIBREFLOW_SANITIZERS)
   target_compile_options(fibreflow_sanitizers INTERFACE

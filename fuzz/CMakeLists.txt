@@ -15,7 +15,7 @@ target_compile_options(fibreflow_fuzz_flags INTERFACE
   -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer -UNDEBUG)
 target_link_options(fibreflow_fuzz_flags INTERFACE -fsanitize=fuzzer,address,undefined)
 
-foreach(name IN ITEMS fuzz_case_file fuzz_flow_import)
+foreach(name IN ITEMS fuzz_case_file fuzz_flow_import fuzz_class_table fuzz_rest_shape)
   add_executable(${name} ${name}.cpp)
   target_link_libraries(${name} PRIVATE fibreflow::core fibreflow_warnings fibreflow_fuzz_flags)
 endforeach()

@@ -6,6 +6,8 @@
 // reader never reads or solves a flow (slot-channel and gridded cases only
 // record paths), so no flow solve happens here; the only file read is a
 // population's class table, which must be a regular file under 16 MiB.
+#include <toml++/toml.h>
+#include <algorithm>
 #include <cstddef>
 #include <cstdint>
 #include <cstdio>
@@ -44,9 +46,54 @@ void check(const fibreflow::CaseDescription& c) {
   if (dumped.empty()) broken("echo serialises");
 }
 
+// The points of a sweep (the product of its value arrays' lengths; 0 when
+// [sweep.values] is not a table of arrays). check_sweep reads every point's
+// case, so a sweep of 10^4 points costs 10^4 case reads: the harness checks
+// sweeps of up to 8 points, whose points go through the same code.
+long sweep_points(const std::string& text) {
+  toml::table parsed;
+  try {
+    parsed = toml::parse(text);  // the case was read: this parse succeeds
+  } catch (const toml::parse_error&) {
+    return 0;
+  }
+  const toml::table* values = parsed["sweep"]["values"].as_table();
+  if (!values) return 0;
+  long points = 1;
+  auto count = [&](const toml::node& node) {
+    const toml::array* array = node.as_array();
+    points *= array ? std::max<long>(1, static_cast<long>(array->size())) : 1;
+    points = std::min(points, 1000000L);
+  };
+  for (const auto& [key, node] : *values) {
+    if (const toml::table* inner = node.as_table()) {
+      for (const auto& [inner_key, value] : *inner) count(value);
+    } else {
+      count(node);
+    }
+  }
+  return points;
+}
+
+// Warnings are collected, not printed: a write to stderr per execution
+// would cost more than the parse. Each must say something.
+void install_warning_sink() {
+  static const bool installed = [] {
+    fibreflow::set_warning_handler([](const std::string& message) {
+      if (message.empty()) {
+        std::fprintf(stderr, "fuzz_case_file: an empty warning\n");
+        std::abort();
+      }
+    });
+    return true;
+  }();
+  (void)installed;
+}
+
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  install_warning_sink();
   const std::string text(reinterpret_cast<const char*>(data), size);
   try {
     const fibreflow::CaseDescription c = fibreflow::read_case_text(text, "fuzz/case.toml");
@@ -57,7 +104,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       if (spec.count < 1) broken("a population of at least one fibre");
       if (spec.echo.dump(2).empty()) broken("population echo serialises");
     }
-    if (c.has_sweep && fibreflow::check_sweep(c) < 1) broken("a sweep of at least one point");
+    if (c.has_sweep && sweep_points(text) <= 8 && fibreflow::check_sweep(c) < 1)
+      broken("a sweep of at least one point");
   } catch (const fibreflow::InputError&) {
     // Rejected with a message: the expected outcome for bad input.
   }

@@ -8,13 +8,8 @@
 //   bit 2: (VTK) mask_name "mask" instead of "solid"
 // so the seeds start with '0' (VTK defaults) or '1' (CSV).
 //
-// The readers take a path: the bytes go to a memfd (no disk, unique per
-// process, so parallel jobs do not collide) opened by its /proc/self/fd path.
+// The readers take a path: the bytes go to a memfd (memfd_input.hpp).
 // Only fibreflow::InputError may come out; anything else is a bug.
-#include <fcntl.h>
-#include <sys/mman.h>
-#include <unistd.h>
-
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -24,48 +19,9 @@
 
 #include "fibreflow/base/errors.hpp"
 #include "fibreflow/flow/gridded_flow.hpp"
+#include "memfd_input.hpp"
 
 namespace {
-
-[[noreturn]] void fatal(const char* what) {
-  std::perror(what);
-  std::abort();
-}
-
-// A file holding the current input; created once per process.
-class InputFile {
- public:
-  InputFile() {
-    fd_ = static_cast<int>(memfd_create("fibreflow-fuzz-flow", 0));
-    if (fd_ >= 0) {
-      path_ = "/proc/self/fd/" + std::to_string(fd_);
-    } else {  // no memfd: a per-process file in /tmp
-      path_ = "/tmp/fibreflow-fuzz-flow-" + std::to_string(getpid());
-      fd_ = open(path_.c_str(), O_RDWR | O_CREAT | O_TRUNC, 0600);
-      if (fd_ < 0) fatal("fuzz_flow_import: cannot create the input file");
-      unlink_ = true;
-    }
-  }
-  ~InputFile() {
-    close(fd_);
-    if (unlink_) unlink(path_.c_str());
-  }
-  const std::string& write(const std::uint8_t* data, std::size_t size) {
-    if (ftruncate(fd_, 0) != 0) fatal("fuzz_flow_import: ftruncate");
-    std::size_t done = 0;
-    while (done < size) {
-      const ssize_t n = pwrite(fd_, data + done, size - done, static_cast<off_t>(done));
-      if (n <= 0) fatal("fuzz_flow_import: pwrite");
-      done += static_cast<std::size_t>(n);
-    }
-    return path_;
-  }
-
- private:
-  int fd_ = -1;
-  bool unlink_ = false;
-  std::string path_;
-};
 
 void exercise(fibreflow::NodalField field) {
   using fibreflow::Vec2;
@@ -96,11 +52,27 @@ void exercise(fibreflow::NodalField field) {
   }
 }
 
+// Warnings are collected, not printed: a write to stderr per execution
+// would cost more than the parse. Each must say something.
+void install_warning_sink() {
+  static const bool installed = [] {
+    fibreflow::set_warning_handler([](const std::string& message) {
+      if (message.empty()) {
+        std::fprintf(stderr, "fuzz_flow_import: an empty warning\n");
+        std::abort();
+      }
+    });
+    return true;
+  }();
+  (void)installed;
+}
+
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  install_warning_sink();
   if (size < 1) return 0;
-  static InputFile file;
+  static fuzzing::InputFile file("fibreflow-fuzz-flow");
   const std::uint8_t selector = data[0];
   const std::string& path = file.write(data + 1, size - 1);
   try {

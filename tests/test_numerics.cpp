@@ -3,6 +3,8 @@
 
 #include <cmath>
 #include <numbers>
+#include <thread>
+#include <vector>
 
 #include "fibreflow/base/errors.hpp"
 #include "fibreflow/base/quadrature.hpp"
@@ -34,6 +36,31 @@ TEST(Quadrature, CompositeRuleIntegratesAKinkAtAPanelBoundaryExactly) {
   EXPECT_GT(std::abs(whole.weights.dot(whole.nodes.cwiseAbs()) - 1.0), 1e-3);
   EXPECT_THROW(gauss_legendre(0, 0.0, 1.0), std::invalid_argument);
   EXPECT_THROW(composite_gauss_legendre(4, 2, 1.0, 1.0), std::invalid_argument);
+}
+
+TEST(Quadrature, CompositeRuleIsTheRuleOfEachPanel) {
+  // The composite rule maps one rule on [-1, 1] to each panel, and rules are
+  // kept per order: the numbers must be those of a rule solved on each panel,
+  // bit for bit, from any thread, however often asked.
+  const QuadratureRule composite = composite_gauss_legendre(9, 3, -1.5e-3, 1.5e-3);
+  for (int p = 0; p < 3; ++p) {
+    const double left = -1.5e-3 + p * 1.0e-3;
+    const double right = p == 2 ? 1.5e-3 : left + 1.0e-3;
+    const QuadratureRule panel = gauss_legendre(9, left, right);
+    for (int k = 0; k < 9; ++k) {
+      EXPECT_EQ(composite.nodes(9 * p + k), panel.nodes(k));
+      EXPECT_EQ(composite.weights(9 * p + k), panel.weights(k));
+    }
+  }
+  // Exact for polynomials of degree 2n - 1 (here x^17 on [0, 1]).
+  const QuadratureRule rule = gauss_legendre(9, 0.0, 1.0);
+  EXPECT_NEAR(rule.weights.dot(rule.nodes.array().pow(17).matrix()), 1.0 / 18.0, 1e-15);
+  std::vector<std::thread> threads;
+  std::vector<QuadratureRule> rules(4);
+  for (int t = 0; t < 4; ++t)
+    threads.emplace_back([&rules, t] { rules[t] = gauss_legendre(37 + t % 2, -1.0, 1.0); });
+  for (std::thread& thread : threads) thread.join();
+  for (int t = 2; t < 4; ++t) EXPECT_EQ(rules[t].nodes, rules[t - 2].nodes);
 }
 
 /// y' = lambda y (stiff for large |lambda|) and the harmonic oscillator,

@@ -7,9 +7,12 @@
 # Environment:
 #   FUZZ_SECONDS   seconds per target (the argument wins)
 #   FUZZ_TARGETS   space-separated subset of: fuzz_case_file fuzz_flow_import
+#                  fuzz_class_table fuzz_rest_shape
 #   FUZZ_WORK      scratch folder (default: a fresh mktemp -d under /tmp); the
 #                  grown corpora, logs and any reproducers are left there
 #   FUZZ_JOBS      build parallelism (default: cmake's)
+#   FUZZ_WORKERS   fuzzing processes per target (default: the machine's cores,
+#                  at most 4); they share the target's scratch corpus
 #
 # Exits non-zero if any target crashes, hangs (-timeout=10), leaks, runs out
 # of memory (-rss_limit_mb=2048), trips a sanitizer, or if a saved
@@ -23,7 +26,7 @@ if ! [[ "$seconds" =~ ^[0-9]+$ ]] || [ "$seconds" -lt 1 ]; then
   echo "run-fuzz: seconds must be a positive integer, got '$seconds'" >&2
   exit 2
 fi
-targets="${FUZZ_TARGETS:-fuzz_case_file fuzz_flow_import}"
+targets="${FUZZ_TARGETS:-fuzz_case_file fuzz_flow_import fuzz_class_table fuzz_rest_shape}"
 work="${FUZZ_WORK:-$(mktemp -d /tmp/fibreflow-fuzz.XXXXXX)}"
 mkdir -p "$work"
 
@@ -36,11 +39,24 @@ cmake "${build_args[@]}" >"$work/build.log" 2>&1 || { tail -n 60 "$work/build.lo
 bin="$root/build/fuzz/fuzz"
 
 # ASan: leaks are findings; UBSan: stack traces, stop at the first report.
-export ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=1:strict_string_checks=1:detect_stack_use_after_return=1:check_initialization_order=1}"
+# The fuzzing loop runs without stack-use-after-return detection (its fake
+# stacks cost 40 % of the executions) and with a small quarantine and no
+# malloc fill (fuzz/README.md#throughput); the saved regressions and every
+# input the loop kept are then replayed once with it on (ASAN_FULL).
+asan_common="detect_leaks=1:strict_string_checks=1:check_initialization_order=1"
+export ASAN_OPTIONS="${ASAN_OPTIONS:-$asan_common:detect_stack_use_after_return=0:quarantine_size_mb=16:max_malloc_fill_size=0:malloc_context_size=8}"
+asan_full="${ASAN_FULL:-$asan_common:detect_stack_use_after_return=1}"
+workers="${FUZZ_WORKERS:-$(nproc 2>/dev/null || echo 1)}"
+[ "$workers" -gt 4 ] && workers=4
+[ "$workers" -lt 1 ] && workers=1
 export UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1:report_error_type=1}"
 
-corpus_of() { case "$1" in fuzz_case_file) echo case_file ;; fuzz_flow_import) echo flow_import ;; esac; }
-stat_of() { grep -m1 "^stat::$1:" "$2" 2>/dev/null | awk '{print $2}'; }
+corpus_of() {
+  case "$1" in
+    fuzz_case_file) echo case_file ;; fuzz_flow_import) echo flow_import ;;
+    fuzz_class_table) echo class_table ;; fuzz_rest_shape) echo rest_shape ;;
+  esac
+}
 
 failed=()
 summary=()
@@ -67,7 +83,8 @@ for target in $targets; do
   if [ -d "$regressions" ] && [ -n "$(find "$regressions" -type f ! -name '*.md' ! -name '*.txt' | head -n 1)" ]; then
     echo "== $target: regressions in fuzz/regressions/$target =="
     while IFS= read -r case_path; do
-      if ! "$exe" -timeout=10 -rss_limit_mb=2048 "$case_path" >"$work/$target.regression.log" 2>&1; then
+      if ! ASAN_OPTIONS="$asan_full" "$exe" -timeout=10 -rss_limit_mb=2048 "$case_path" \
+           >"$work/$target.regression.log" 2>&1; then
         echo "FAIL: $target regression ${case_path#"$root"/} still fails (log: $work/$target.regression.log)"
         grep -m5 -E "ERROR: |runtime error:|terminate called|what\(\)|#[0-9] " "$work/$target.regression.log" || true
         failed+=("$target (regression ${case_path#"$root"/})")
@@ -75,18 +92,39 @@ for target in $targets; do
     done < <(find "$regressions" -type f ! -name '*.md' ! -name '*.txt' | sort)
   fi
 
-  echo "== $target: ${seconds}s on $seeds seeds (copy in $corpus) =="
+  echo "== $target: ${seconds}s, $workers worker(s), on $seeds seeds (copy in $corpus) =="
   status=0
-  "$exe" "$corpus" "${dict[@]}" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 \
-    -artifact_prefix="$artifacts/" -print_final_stats=1 -print_pcs=0 >"$log" 2>&1 || status=$?
+  jobs_dir="$work/$target.jobs"
+  rm -rf "$jobs_dir"
+  mkdir -p "$jobs_dir"
+  # -jobs/-workers: independent processes on one shared corpus, each logging
+  # to fuzz-<k>.log in the current folder; -reload picks up the others' finds.
+  (cd "$jobs_dir" && "$exe" "$corpus" "${dict[@]}" -max_total_time="$seconds" -timeout=10 \
+     -rss_limit_mb=2048 -artifact_prefix="$artifacts/" -print_final_stats=1 -print_pcs=0 \
+     -jobs="$workers" -workers="$workers" -reload=1 >"$log" 2>&1) || status=$?
+  cat "$jobs_dir"/fuzz-*.log >>"$log" 2>/dev/null || true
+  if grep -qE "==ERROR|runtime error:|invariant broken|ERROR: libFuzzer" "$jobs_dir"/fuzz-*.log 2>/dev/null; then
+    [ "$status" -eq 0 ] && status=1
+  fi
 
   grown=$(find "$corpus" -type f | wc -l)
-  execs=$(stat_of number_of_executed_units "$log")
-  rate=$(stat_of average_exec_per_sec "$log")
-  added=$(stat_of new_units_added "$log")
-  rss=$(stat_of peak_rss_mb "$log")
-  cov=$(grep -E "^#[0-9]+" "$log" | tail -n 1 | grep -oE "cov: [0-9]+ ft: [0-9]+" || true)
-  line="$target: exit $status, ${execs:-?} execs, ${rate:-?} exec/s, corpus $seeds -> $grown files (+${added:-?} new units), ${cov:-cov ?}, peak RSS ${rss:-?} MB"
+  sum_stat() { grep -h "^stat::$1:" "$jobs_dir"/fuzz-*.log 2>/dev/null | awk '{s += $2} END {printf "%d", s}'; }
+  max_stat() { grep -h "^stat::$1:" "$jobs_dir"/fuzz-*.log 2>/dev/null | awk '$2 > m {m = $2} END {printf "%d", m}'; }
+  execs=$(sum_stat number_of_executed_units)
+  rate=$(( execs / seconds ))
+  added=$(sum_stat new_units_added)
+  rss=$(max_stat peak_rss_mb)
+  cov=$(grep -hE "^#[0-9]+" "$jobs_dir"/fuzz-*.log 2>/dev/null | grep -oE "cov: [0-9]+ ft: [0-9]+" | sort -t' ' -k2n | tail -n 1 || true)
+  line="$target: exit $status, ${execs:-?} execs in ${seconds}s ($rate/s, $workers workers), corpus $seeds -> $grown files (+${added:-?} new units), ${cov:-cov ?}, peak RSS ${rss:-?} MB"
+
+  # Every input the loop kept, replayed once with the full ASan checks.
+  if ! ASAN_OPTIONS="$asan_full" "$exe" "$corpus" -runs=0 -timeout=10 -rss_limit_mb=2048 \
+       -artifact_prefix="$artifacts/" >"$work/$target.replay.log" 2>&1; then
+    echo "FAIL: $target: the kept corpus fails under the full ASan checks (log: $work/$target.replay.log)"
+    [ "$status" -eq 0 ] && status=1
+  else
+    line="$line, corpus replayed with stack-use-after-return"
+  fi
   summary+=("$line")
   echo "$line"
 

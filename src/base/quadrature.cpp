@@ -1,17 +1,19 @@
 #include "fibreflow/base/quadrature.hpp"
 
 #include <cmath>
+#include <map>
+#include <mutex>
 #include <numbers>
 #include <stdexcept>
 
 namespace fibreflow {
 
+namespace {
+
 // Newton iteration on P_n from the Chebyshev-like initial guess
 // x_k = cos(pi (k - 1/4) / (n + 1/2)); converges to machine precision in a
 // few iterations for every n used here (n <= a few hundred).
-QuadratureRule gauss_legendre(int n, double a, double b) {
-  if (n < 1) throw std::invalid_argument("gauss_legendre: need at least one node");
-  if (!(a < b)) throw std::invalid_argument("gauss_legendre: need a < b");
+QuadratureRule solve_gauss_legendre(int n, double a, double b) {
   QuadratureRule rule{Eigen::VectorXd(n), Eigen::VectorXd(n)};
   const double half_width = 0.5 * (b - a);
   const double centre = 0.5 * (a + b);
@@ -42,17 +44,52 @@ QuadratureRule gauss_legendre(int n, double a, double b) {
   return rule;
 }
 
+// The rule on [-1, 1], solved once per n and kept (every fibre model of a
+// population asks for the same few rules). Mapping it to [a, b] as
+// centre + half width x node, half width x weight gives the same numbers
+// as solving on [a, b].
+const QuadratureRule& reference_rule(int n) {
+  static std::mutex mutex;
+  static std::map<int, QuadratureRule> rules;
+  const std::lock_guard<std::mutex> lock(mutex);
+  auto found = rules.find(n);
+  if (found == rules.end()) found = rules.emplace(n, solve_gauss_legendre(n, -1.0, 1.0)).first;
+  return found->second;  // map nodes never move
+}
+
+}  // namespace
+
+QuadratureRule gauss_legendre(int n, double a, double b) {
+  if (n < 1) throw std::invalid_argument("gauss_legendre: need at least one node");
+  if (!(a < b)) throw std::invalid_argument("gauss_legendre: need a < b");
+  if (n > 4096) return solve_gauss_legendre(n, a, b);
+  const QuadratureRule& reference = reference_rule(n);
+  const double half_width = 0.5 * (b - a);
+  const double centre = 0.5 * (a + b);
+  QuadratureRule rule{Eigen::VectorXd(n), Eigen::VectorXd(n)};
+  for (int k = 0; k < n; ++k) {
+    rule.nodes(k) = centre + half_width * reference.nodes(k);
+    rule.weights(k) = half_width * reference.weights(k);
+  }
+  return rule;
+}
+
 QuadratureRule composite_gauss_legendre(int n, int panels, double a, double b) {
   if (panels < 1) throw std::invalid_argument("composite_gauss_legendre: need at least one panel");
   if (!(a < b)) throw std::invalid_argument("composite_gauss_legendre: need a < b");
+  // The rule on [-1, 1], mapped to each panel as gauss_legendre maps it.
+  const QuadratureRule reference = gauss_legendre(n, -1.0, 1.0);
   QuadratureRule rule{Eigen::VectorXd(n * panels), Eigen::VectorXd(n * panels)};
   const double width = (b - a) / panels;
   for (int p = 0; p < panels; ++p) {
     const double left = a + p * width;
     const double right = (p + 1 == panels) ? b : left + width;
-    const QuadratureRule panel = gauss_legendre(n, left, right);
-    rule.nodes.segment(p * n, n) = panel.nodes;
-    rule.weights.segment(p * n, n) = panel.weights;
+    const double half_width = 0.5 * (right - left);
+    const double centre = 0.5 * (left + right);
+    for (int k = 0; k < n; ++k) {
+      rule.nodes(p * n + k) = centre + half_width * reference.nodes(k);
+      rule.weights(p * n + k) = half_width * reference.weights(k);
+    }
   }
   return rule;
 }

@@ -107,31 +107,29 @@ ModalArcModel::ModalArcModel(FibreProperties properties, ResistanceCoefficients 
   tangential_sigma_.resize(N);
   frame_sign_.resize(N);
   frame_sign_weights_.resize(N);
-  rigid_block_0_.setZero();
-  rigid_linear_.setZero(3, m);
-  rigid_quadratic_.setZero(m, m);
-  coupling_body_.setZero(3, m);
+  // The node-wise arms a_k = (nu, rho_perp . nu) and b0_k = (tau,
+  // rho_perp . tau), then the sums over nodes as matrix products.
+  Eigen::Matrix3Xd arm_a(3, N), arm_b0(3, N);
+  Eigen::VectorXd sigma_squared_weights(N);
   for (int k = 0; k < N; ++k) {
     const Vec2 rho = rest_positions_.col(k), nu = rest_normals_.col(k), tau = rest_tangents_.col(k);
     const Vec2 rho_perp(-rho.y(), rho.x());
     const double sigma = -nu.y() * tau.x() + nu.x() * tau.y();  // perp(nu).tau
-    const Eigen::Vector3d a(nu.x(), nu.y(), rho_perp.dot(nu));
-    const Eigen::Vector3d b0(tau.x(), tau.y(), rho_perp.dot(tau));
-    normal_arm_(k) = normal_weights_(k) * a(2);
-    tangential_arm_(k) = tangential_weights_(k) * b0(2);
+    arm_a.col(k) << nu.x(), nu.y(), rho_perp.dot(nu);
+    arm_b0.col(k) << tau.x(), tau.y(), rho_perp.dot(tau);
+    normal_arm_(k) = normal_weights_(k) * arm_a(2, k);
+    tangential_arm_(k) = tangential_weights_(k) * arm_b0(2, k);
     tangential_sigma_(k) = tangential_weights_(k) * sigma;
+    sigma_squared_weights(k) = tangential_sigma_(k) * sigma;
     // The rest frame is orthonormal, so sigma = +-1 (perp(nu) = sigma tau).
     frame_sign_(k) = sigma > 0.0 ? 1.0 : -1.0;
     frame_sign_weights_(k) = frame_sign_(k) * (normal_weights_(k) - tangential_weights_(k));
-    rigid_block_0_ +=
-        normal_weights_(k) * a * a.transpose() + tangential_weights_(k) * b0 * b0.transpose();
-    for (int i = 0; i < m; ++i) {
-      rigid_linear_.col(i) += tangential_sigma_(k) * basis_(i, k) * b0;
-      coupling_body_.col(i) += normal_weights_(k) * basis_(i, k) * a;
-      for (int j = 0; j < m; ++j)
-        rigid_quadratic_(i, j) += tangential_sigma_(k) * sigma * basis_(i, k) * basis_(j, k);
-    }
   }
+  rigid_block_0_ = arm_a * normal_weights_.asDiagonal() * arm_a.transpose() +
+                   arm_b0 * tangential_weights_.asDiagonal() * arm_b0.transpose();
+  rigid_linear_ = arm_b0 * tangential_sigma_.asDiagonal() * basis_.transpose();
+  coupling_body_ = arm_a * normal_weights_.asDiagonal() * basis_.transpose();
+  rigid_quadratic_ = basis_ * sigma_squared_weights.asDiagonal() * basis_.transpose();
 
   if (m > 0) {
     const Eigen::LLT<Eigen::MatrixXd> modal_cholesky(modal_block_);

@@ -31,8 +31,8 @@ using detail::pi;
 using detail::TableReader;
 using detail::type_name;
 
-// A polyline rest shape: "x,y" per line in m (a header line and lines
-// starting with '#' are skipped). Errors name the file and line.
+}  // namespace
+
 std::vector<Vec2> read_rest_polyline(const std::filesystem::path& path) {
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec))
@@ -69,6 +69,8 @@ std::vector<Vec2> read_rest_polyline(const std::filesystem::path& path) {
                                  points.size()));
   return points;
 }
+
+namespace {
 
 void read_rod_shape(TableReader& in, FibreSpec& fibre, const std::filesystem::path& base) {
   for (const char* key : {"modes", "quadrature_points", "quadrature_panels"})
@@ -592,7 +594,10 @@ std::vector<double> time_grid(TableReader& in, const std::string& list_key,
     if ((end - start) / interval > 1e7) in.fail(interval_key, "would write more than 10^7 rows");
   }
   const long count = std::lround(std::floor((end - start) / interval * (1.0 + 1e-12)));
-  for (long k = 0; k <= count; ++k) times.push_back(start + static_cast<double>(k) * interval);
+  times.reserve(static_cast<std::size_t>(count) + 2);
+  times.resize(static_cast<std::size_t>(count) + 1);
+  for (std::size_t k = 0; k < times.size(); ++k)
+    times[k] = start + static_cast<double>(k) * interval;
   if (end - times.back() > 1e-12 * (end - start)) {
     times.push_back(end);
   } else {

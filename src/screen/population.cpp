@@ -57,9 +57,12 @@ double unit_factor(const std::string& suffix, bool is_length, const std::string&
                                is_length ? "m, mm or um" : "the quantity's own unit"));
 }
 
-/// A measured distribution, as a fibre analyser exports it: CSV with
-/// columns lower_<unit>, upper_<unit> and count (or weight), one class a row.
-void read_class_table(Distribution& d, bool is_length) {
+}  // namespace
+
+Distribution read_class_table(const std::filesystem::path& path, bool is_length) {
+  Distribution d;
+  d.kind = Distribution::Kind::table;
+  d.file = path;
   const std::string file = d.file.string();
   std::error_code ec;
   if (!std::filesystem::is_regular_file(d.file, ec))
@@ -157,7 +160,10 @@ void read_class_table(Distribution& d, bool is_length) {
   for (double& w : d.weight) w /= largest;
   d.min = d.lower.front();
   d.max = d.upper.back();
+  return d;
 }
+
+namespace {
 
 /// [population.<name>]: a distribution; absent, the fixed `fallback`.
 Distribution read_distribution(TableReader& population, const std::string& name, double fallback,
@@ -200,13 +206,12 @@ Distribution read_distribution(TableReader& population, const std::string& name,
     if (!(d.max > d.min)) table->fail("max", "must exceed min");
     if (is_length && !(d.min >= 0.0)) table->fail("min", "must be >= 0");
   } else {
-    d.kind = Distribution::Kind::table;
     const toml::node& node = table->require("file", "the class table (CSV)");
     if (!node.is_string()) table->fail("file", "expected a string (a path)");
-    d.file = base / node.as_string()->get();
-    table->echo("file", d.file.string());
+    const std::filesystem::path file = base / node.as_string()->get();
+    table->echo("file", file.string());
     try {
-      read_class_table(d, is_length);
+      d = read_class_table(file, is_length);
     } catch (const InputError& error) {
       table->fail("file", error.what());
     }

@@ -146,6 +146,11 @@ CaseDescription read_case_file(const std::filesystem::path& path);
 /// Same from TOML text; `source_name` names it in messages.
 CaseDescription read_case_text(const std::string& text, const std::string& source_name);
 
+/// A traced rest shape's polyline: "x,y" per line in any unit (a header line
+/// and lines starting with '#' are skipped). Throws InputError naming the
+/// file and line.
+std::vector<Vec2> read_rest_polyline(const std::filesystem::path& path);
+
 /// The case's walls: the slot-channel outline, or [walls] checked against
 /// the flow (a gridded field's walls must close its fluid region). Throws
 /// InputError naming the wall.

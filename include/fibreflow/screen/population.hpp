@@ -50,6 +50,13 @@ struct Distribution {
 
 /// Curl index (L / l_end_to_end - 1) of a circular arc of angle alpha (rad),
 /// and its inverse (alpha in [0, pi]; curl index in [0, pi/2 - 1]).
+/// A measured distribution, as a fibre analyser exports it: CSV with columns
+/// lower_<unit>, upper_<unit> and count (or weight, or fraction), one class a
+/// row; units m, mm or um for lengths (`is_length`), else the quantity's own.
+/// Weights come back relative to the largest. Throws InputError naming the
+/// file and line.
+Distribution read_class_table(const std::filesystem::path& file, bool is_length);
+
 double curl_index_of_arc(double arc_angle);
 double arc_angle_of_curl_index(double curl_index);
 
