@@ -211,14 +211,28 @@ example_test(population/kraft_pulp.toml population --set population count 24)
 example_test(sweep/straight_hfcrit_length_stiffness.toml sweep
              --set sweep.values fibre.length "[2.0e-3, 4.0e-3]"
              --set sweep.values fibre.bending_stiffness "[1.0e-12, 1.0e-9]")
-# The comparison itself: a reference passes against itself and values moved by
-# half their tolerance, and fails when one moves by twice its tolerance.
 # The tracer limit of slot passage against the concentration-profile model
 # (docs/passage.md).
 add_test(NAME passage.tracer_limit
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/passage/tracer_limit.py
                  $<TARGET_FILE:fibreflow> ${work}/passage.tracer_limit)
 
+# tools/openfoam_slot.py says what is wrong rather than ending in a traceback:
+# a Reynolds number OpenFOAM cannot take, and OpenFOAM not installed (PATH
+# without it).
+add_test(NAME tools.openfoam_slot_messages
+         COMMAND bash -c "set -u
+           out=$(/usr/bin/python3 \"$0\" --reynolds 0 2>&1); [ $? -eq 2 ] || exit 1
+           echo \"$out\" | grep -q 'reynolds must be positive' || exit 1
+           out=$(PATH=/nonexistent /usr/bin/python3 \"$0\" --fibreflow \"$1\" --work \"$2\" 2>&1)
+           [ $? -eq 1 ] || exit 1
+           echo \"$out\" | grep -q 'blockMesh not found: install OpenFOAM' || { echo \"$out\"; exit 1; }
+           ! echo \"$out\" | grep -q Traceback"
+           ${PROJECT_SOURCE_DIR}/tools/openfoam_slot.py $<TARGET_FILE:fibreflow>
+           ${work}/tools.openfoam_slot_messages)
+
+# The comparison itself: a reference passes against itself and values moved by
+# half their tolerance, and fails when one moves by twice its tolerance.
 add_test(NAME examples.compare_results
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/examples/test_compare_results.py
                  ${data}/examples/slot/kraft_straight.run.json)

@@ -226,6 +226,9 @@ TEST(CaseFile, AbsurdButFinitePhysicsIsRefusedNamingTheKey) {
       {"type = \"simple-shear\"\nshear_rate = 100.0",
        "type = \"slot-channel\"\nslot_velocity_ratio = 1e300\ncache_file = \"\"",
        "slot_velocity_ratio 1e+300 makes the slot take"},
+      {"type = \"simple-shear\"\nshear_rate = 100.0",
+       "type = \"slot-channel\"\nreynolds = 1e300\ncache_file = \"\"",
+       "slot channel: reynolds 1e+300: at most 10^4"},
       {"end_time = 0.01", "end_time = 0.01\nmax_step = 1e-300",
        "[integrator] max_step: 1e-300 s would need 1e+298 steps"},
       {"end_time = 0.01", "end_time = 0.01\ninitial_step = 1e-300",
@@ -245,6 +248,37 @@ TEST(CaseFile, AbsurdButFinitePhysicsIsRefusedNamingTheKey) {
     EXPECT_NE(message.find(a.expected), std::string::npos)
         << message << "\nexpected: " << a.expected;
   }
+}
+
+TEST(CaseFile, AFibreRelaxingFasterThanTheRunCanStepIsWarnedOf) {
+  // The integrators' smallest step is 1e-13 of the run. Mode 3 of a 10 um
+  // fibre of EI 4.9e-16 N m^2 in a liquid of 1e-6 Pa s relaxes in
+  // zeta_n / (EI k_3^4) = 6.2e-15 s (docs/case-file.md#ranges): valid, but
+  // likely to end in a step-size underflow, so said with the key's line.
+  // A kraft fibre (tau_3 of a few microseconds in a 0.01 s run) is not.
+  auto warnings_of = [](const std::string& text) {
+    std::vector<std::string> warnings;
+    const auto previous =
+        set_warning_handler([&](const std::string& message) { warnings.push_back(message); });
+    (void)read_case_text(text, "case.toml");
+    set_warning_handler(previous);
+    return warnings;
+  };
+  EXPECT_TRUE(warnings_of(valid_case).empty());
+  const std::string fast =
+      replace(replace(replace(valid_case, "length = 3.0e-3\ndiameter = 3.0e-5",
+                              "length = 1.0e-5\ndiameter = 1.0e-7"),
+                      "bending_stiffness = 1.0e-11", "bending_stiffness = 4.9e-16"),
+              "[flow]", "[fluid]\nviscosity = 1.0e-6\n[flow]");
+  const std::vector<std::string> warnings =
+      warnings_of(replace(fast, "end_time = 0.01", "end_time = 1.0"));
+  ASSERT_EQ(warnings.size(), 1u);
+  EXPECT_NE(warnings[0].find("[fibre] bending_stiffness: the fibre relaxes in 6."),
+            std::string::npos)
+      << warnings[0];
+  EXPECT_NE(warnings[0].find("(bending mode 3)"), std::string::npos) << warnings[0];
+  // A run short enough to step through the relaxation is not warned of.
+  EXPECT_TRUE(warnings_of(replace(fast, "end_time = 0.01", "end_time = 1.0e-5")).empty());
 }
 
 TEST(CaseFile, CentreOfCurvatureNeedsACurvedFibre) {

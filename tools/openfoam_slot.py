@@ -756,6 +756,15 @@ def main(argv=None):
     ap.add_argument("--from-rest", action="store_true",
                     help="start each OpenFOAM run from rest, not from the previous level's field")
     args = ap.parse_args(argv)
+    bad = [r for r in args.reynolds if not (r > 0.0 and math.isfinite(r))]
+    if bad:
+        ap.error(f"--reynolds must be positive and finite (OpenFOAM's nu = U_c H / Re; "
+                 f"0.01 stands for Stokes flow), got {bad[0]:g}")
+    if min(args.levels + args.builtin_levels) < 1:
+        ap.error("--levels and --builtin-levels must be >= 1")
+    if not os.access(args.fibreflow, os.X_OK):
+        raise SystemExit(f"openfoam_slot: {args.fibreflow} is not an executable fibreflow "
+                         f"(build it, or give --fibreflow)")
     os.makedirs(args.work, exist_ok=True)
     lines = []
     say = lambda text="": (print(text), lines.append(text))

@@ -351,6 +351,11 @@ FlowSpec read_flow(TableReader& in, const FibreSpec& fibre, const FluidSpec& flu
     speed_in_range(in, "mean_velocity", slot.mean_velocity);
     slot.slot_velocity_ratio = in.number_or("slot_velocity_ratio", slot.slot_velocity_ratio);
     slot.reynolds = in.number_or("reynolds", slot.reynolds);
+    if (slot.reynolds > 2000.0 && slot.reynolds <= 1e4)
+      warn(
+          fmt::format("{}: reynolds {:g} is beyond the laminar range of a plane channel "
+                      "(about 2000): the steady flow computed may not be the one a screen has",
+                      in.where("reynolds"), slot.reynolds));
     slot.inflow = in.choice("inflow", {"developed", "plug"}, slot.inflow);
     slot.fine_spacing = in.positive_or("fine_spacing", slot.fine_spacing);
     slot.coarse_spacing = in.positive_or("coarse_spacing", slot.coarse_spacing);
@@ -664,6 +669,46 @@ WallsSpec read_walls(TableReader& in, const std::string& file) {
   return walls;
 }
 
+// The fibre's fastest relaxation against the run's smallest step (the
+// integrators' floor, 1e-13 of the run): much faster, its transient cannot
+// be followed and the run ends in a step-size underflow. Valid input, so a
+// warning naming both times and what helps.
+void warn_of_fast_relaxation(const CaseDescription& c, const std::string& where) {
+  const double drag = c.fluid.coefficients.normal;  // N s / m^2
+  const double EI = c.fibre.bending_stiffness;
+  double tau = HUGE_VAL;
+  std::string what;
+  if (c.fibre.model == "rod") {
+    // The discrete rod's stiffest bending mode: 16 EI / (zeta_n h^4).
+    const double h = c.fibre.length / c.fibre.segments;
+    tau = drag * h * h * h * h / (16.0 * EI);
+    what = fmt::format("the rod's segment bending, {} segments", c.fibre.segments);
+  } else if (c.fibre.modes > 0) {
+    // Mode m: EI (k_m^2 - kappa^2)^2 / zeta_n, k_m = m pi / L.
+    const double k = c.fibre.modes * pi / c.fibre.length;
+    const double factor = k * k - c.fibre.curvature * c.fibre.curvature;
+    tau = drag / (EI * factor * factor);
+    what = fmt::format("bending mode {}", c.fibre.modes);
+  }
+  if (c.fibre.mass_given && c.fibre.mass_per_length > 0.0) {
+    const double area = pi * c.fibre.diameter * c.fibre.diameter / 4.0;
+    const double inertial =
+        (c.fibre.mass_per_length + c.fluid.added_mass_coefficient * c.fluid.density * area) / drag;
+    if (inertial < tau) {
+      tau = inertial;
+      what = "the fibre's inertia, tau_n = m / zeta_n";
+    }
+  }
+  const double span = c.end_time - c.start_time;
+  const double floor = 1e-13 * std::max({span, std::abs(c.start_time), std::abs(c.end_time)});
+  if (tau < 100.0 * floor)
+    warn(fmt::format(
+        "{}: the fibre relaxes in {:.3g} s ({}), within 100 of the run's smallest steps "
+        "({:.3g} s, 1e-13 of the run): the run may end in a step-size underflow; "
+        "shorten the run (end_time), or use fewer modes or segments",
+        where, tau, what, floor));
+}
+
 }  // namespace
 
 namespace detail {
@@ -826,6 +871,7 @@ CaseDescription detail::read_case_table(const toml::table& root, const std::stri
   output_echo["time_rows"] = c.output.times.size();
   output_echo["shape_count"] = c.output.shape_times.size();
   echo["output"] = output_echo;
+  warn_of_fast_relaxation(c, fibre_in->where("bending_stiffness"));
   // Read by their own modules (population.hpp, sweep.hpp) from c.text.
   c.has_population = top.has("population");
   c.has_sweep = top.has("sweep");

@@ -66,6 +66,13 @@ void validate(const SlotChannelSpec& s) {
   if (!(s.reynolds >= 0.0))
     throw InputError(
         fmt::format("slot channel: reynolds must be >= 0 (0: Stokes flow), got {:g}", s.reynolds));
+  // The solver finds the steady laminar flow; a plane channel has none to
+  // find far beyond transition (rho U_c H / mu of a few thousand).
+  if (!(s.reynolds <= 1e4))
+    throw InputError(fmt::format(
+        "slot channel: reynolds {:g}: at most 10^4 (the flow is computed steady and laminar; "
+        "a plane channel is turbulent beyond a few thousand)",
+        s.reynolds));
   if (s.upstream_length <= 0.5 * s.slot_width || s.downstream_length <= 0.5 * s.slot_width)
     throw InputError("slot channel: upstream and downstream lengths must reach beyond the slot");
   if (s.coarse_spacing < s.fine_spacing)

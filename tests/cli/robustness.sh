@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # robustness.sh FIBREFLOW EXAMPLES DATA WORKDIR
-# Issue 4: (1) identical inputs give identical output bytes, run after run
-# (the summary's wall time aside); (2) a run killed with SIGKILL mid-way
-# leaves a CSV of whole rows and a summary saying it did not finish.
+# (1) identical inputs give identical output bytes, run after run (the
+# summary's wall time aside); (2) a run killed with SIGKILL mid-way leaves a
+# CSV of whole rows and a summary saying it did not finish; (3) the summary's
+# wall time includes the flow's solve.
 set -euo pipefail
 fibreflow=$1 examples=$2 data=$3 work=$4
 case "$work" in /*/cli-work/*) ;; *) echo "robustness.sh: refusing work folder $work" >&2; exit 90 ;; esac
@@ -49,4 +50,45 @@ summary = json.load(open(f"{folder}/summary.json"))
 assert summary["status"] == "running", summary["status"]  # not "completed"
 print(f"killed run: {len(rows) - 1} whole rows, summary status '{summary['status']}'")
 PY
+# ---- wall time covers the flow's solve ---------------------------------------
+# docs/outputs.md: statistics.wall_time_s is the whole run, the flow's solve
+# included. On a finer grid the solve costs about 60 times the integration
+# and its outputs; a wall time that left it out would be near their sum.
+sed 's/fine_spacing = 0.05e-3/fine_spacing = 0.025e-3/; s/coarse_spacing = 0.2e-3/coarse_spacing = 0.1e-3/' \
+  "$data/slot_coarse.toml" > solved.toml
+start=$(date +%s.%N)
+"$fibreflow" run solved.toml -o solved --force -q
+end=$(date +%s.%N)
+python3 - solved/summary.json "$start" "$end" <<'PY'
+import json, sys
+s = json.load(open(sys.argv[1]))["statistics"]
+elapsed = float(sys.argv[3]) - float(sys.argv[2])
+parts = s["integration_wall_time_s"] + s["output_wall_time_s"]
+assert s["wall_time_s"] > 10 * parts, (s["wall_time_s"], parts)
+assert s["wall_time_s"] <= elapsed, (s["wall_time_s"], elapsed)
+print(f"wall time {s['wall_time_s']:.3f} s (integration and outputs {parts:.4f} s, process {elapsed:.3f} s)")
+PY
+
+# ---- an output folder that cannot be made -----------------------------------
+# An immutable (root) or read-only (other users) parent is named with the
+# system's reason, status 4, never "No such file or directory".
+mkdir -p locked
+undo=""
+if chattr +i locked 2>/dev/null; then
+  undo="chattr -i locked"
+elif [ "$(id -u)" -ne 0 ]; then
+  chmod 555 locked && undo="chmod 755 locked"
+fi
+if [ -n "$undo" ]; then
+  status=0
+  message=$("$fibreflow" run "$examples/shear_rigid_straight.toml" -o locked/out -q 2>&1) || status=$?
+  $undo
+  [ "$status" -eq 4 ] || fail "a locked parent: exit $status, expected 4 ($message)"
+  echo "$message" | grep -Eq "locked/out: cannot create output folder: (Operation not permitted|Permission denied)" ||
+    fail "a locked parent: $message"
+  echo "locked parent: $message"
+else
+  echo "locked parent: skipped (root without chattr)"
+fi
+
 echo "robustness.sh: all checks passed"
