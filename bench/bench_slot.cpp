@@ -99,6 +99,9 @@ void BM_PeerShearTrajectory(benchmark::State& state) {
 void BM_PeerSlotTrajectory(benchmark::State& state) {
   peer_trajectory(state, "slot_trajectory");
 }
+void BM_PeerLongShearTrajectory(benchmark::State& state) {
+  peer_trajectory(state, "shear_long_m4");
+}
 void peer_methods(benchmark::internal::Benchmark* b) {
   for (auto method :
        {IntegrationMethod::cash_karp54, IntegrationMethod::dopri5, IntegrationMethod::rosenbrock4,
@@ -108,6 +111,7 @@ void peer_methods(benchmark::internal::Benchmark* b) {
 }
 BENCHMARK(BM_PeerShearTrajectory)->Apply(peer_methods);
 BENCHMARK(BM_PeerSlotTrajectory)->Apply(peer_methods);
+BENCHMARK(BM_PeerLongShearTrajectory)->Apply(peer_methods);
 
 // One lookup in the gridded slot field (the cached default field):
 // velocity alone, and velocity with its gradient, at 4096 points spread

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 
@@ -76,6 +77,57 @@ TEST(SlotFlow, GridConvergesNearTheSlot) {
     EXPECT_LT(second, 0.02 * std::abs((*values)[2]));
   }
   EXPECT_NEAR(upstream_values[2], 1.5, 0.01);  // developed channel flow
+}
+
+TEST(SlotFlow, BicubicFieldIsCloserToTheFinerGridAndAsNearlySolenoidal) {
+  // The slot flow on a grid and on one twice as fine (Stokes, the default
+  // geometry): at points spread over the fluid near the slot, the bicubic
+  // field is closer to the finer grid's than the bilinear one (its error is
+  // the grid's own, not the interpolant's), and its divergence, which no
+  // interpolant of a discrete field makes zero, is small against its
+  // gradient. docs/performance.md#the-smooth-gridded-field tables the
+  // figures printed here.
+  SlotChannelSpec coarse;
+  coarse.fine_spacing = 0.05e-3;
+  coarse.coarse_spacing = 0.2e-3;
+  SlotChannelSpec fine = coarse;
+  fine.fine_spacing = 0.025e-3;
+  fine.coarse_spacing = 0.1e-3;
+  const NodalField coarse_nodes = solve_slot_channel(coarse).field;
+  const GriddedFlowField bilinear(coarse_nodes, "coarse", GridInterpolation::bilinear);
+  const GriddedFlowField bicubic(coarse_nodes, "coarse", GridInterpolation::bicubic);
+  const GriddedFlowField reference(solve_slot_channel(fine).field, "fine",
+                                   GridInterpolation::bicubic);
+  double error[2] = {0, 0}, divergence[2] = {0, 0}, gradient[2] = {0, 0};
+  int count = 0;
+  for (int k = 0; k < 4000; ++k) {
+    const Vec2 x(-3e-3 + 6e-3 * ((k * 37) % 4000) / 4000.0,
+                 -0.4e-3 + 2.3e-3 * ((k * 91) % 4000) / 4000.0);
+    if (!bilinear.in_fluid(x) || !reference.in_fluid(x)) continue;
+    ++count;
+    const Vec2 u_ref = reference.velocity(x, 0.0);
+    int m = 0;
+    for (const GriddedFlowField* field : {&bilinear, &bicubic}) {
+      const FlowSample s = field->sample(x, 0.0);
+      error[m] += (s.velocity - u_ref).squaredNorm();
+      divergence[m] += std::pow(s.gradient.trace(), 2);
+      gradient[m] += s.gradient.squaredNorm();
+      ++m;
+    }
+  }
+  ASSERT_GT(count, 2000);
+  const double U = coarse.mean_velocity;
+  double rms_error[2], relative_divergence[2];
+  for (int m = 0; m < 2; ++m) {
+    rms_error[m] = std::sqrt(error[m] / count) / U;
+    relative_divergence[m] = std::sqrt(divergence[m] / gradient[m]);
+  }
+  std::printf(
+      "bilinear: RMS error %.3g U_c, RMS div / RMS |grad u| %.3g\n"
+      "bicubic:  RMS error %.3g U_c, RMS div / RMS |grad u| %.3g\n",
+      rms_error[0], relative_divergence[0], rms_error[1], relative_divergence[1]);
+  EXPECT_LT(rms_error[1], rms_error[0]);
+  EXPECT_LT(relative_divergence[1], 0.05);
 }
 
 TEST(SlotFlow, NoSlipOnTheWallsAndFlowIntoTheSlot) {

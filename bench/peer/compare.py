@@ -20,7 +20,9 @@ initial state to the case's end time at the case's tolerances:
   per round.
 
 Two pairings are tabled: "explicit" (Cash-Karp 5(4) against RK45, the like
-for like) and "best" (the fastest C++ method against the fastest SciPy one).
+for like) and "best" (the fastest C++ method against the fastest SciPy one,
+each among the methods whose answer is within the agreement bound of the
+tight reference).
 
 Agreement. Differences are measured on the scaled state both integrators
 control, y = q / (L, L, 1, L, ..., L), in units of the per-step error weight
@@ -51,9 +53,11 @@ import fibre_scipy
 
 HERE = pathlib.Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
-DEFAULT_CASES = [HERE / "cases" / "shear_curled_m3.toml", HERE / "cases" / "slot_trajectory.toml"]
+DEFAULT_CASES = [HERE / "cases" / "shear_curled_m3.toml", HERE / "cases" / "slot_trajectory.toml",
+                 HERE / "cases" / "shear_long_m4.toml"]
 CPP_METHODS = ("cash-karp54", "dopri5", "rosenbrock4", "rodas4", "ros4", "cvode-bdf")
-BENCHMARKS = {"shear_curled_m3": "BM_PeerShearTrajectory", "slot_trajectory": "BM_PeerSlotTrajectory"}
+BENCHMARKS = {"shear_curled_m3": "BM_PeerShearTrajectory", "slot_trajectory": "BM_PeerSlotTrajectory",
+              "shear_long_m4": "BM_PeerLongShearTrajectory"}
 PEER_METHODS = ("RK45", "LSODA", "BDF", "Radau")
 TIGHT = {"rtol": 1e-10, "atol": 1e-13}
 CPP_TIGHT_METHOD, PEER_TIGHT_METHOD = "rodas4", "Radau"
@@ -206,8 +210,16 @@ def compare_case(case_path, args):
                        f"{wall / rhs * 1e6:8.2f} us/RHS  "
                        f"error vs q_ref d = {difference(result.q, reference, scale, rtol, atol):.3g}")
 
-    best_cpp = min(cpp, key=lambda method: cpp[method][1])
-    best_peer = min(peer, key=lambda method: peer[method].wall_time_s)
+    # "best": the fastest method of each side whose answer is right, within
+    # the agreement bound of the tight reference (a fast method that drifts
+    # off, as BDF methods do over long stiff runs at rtol 1e-6, is no answer);
+    # the fastest of all when none is.
+    def fastest_right(methods, wall, state):
+        right = [m for m in methods
+                 if difference(state(m), reference, scale, rtol, atol) <= args.agreement]
+        return min(right or list(methods), key=wall)
+    best_cpp = fastest_right(cpp, lambda m: cpp[m][1], lambda m: cpp[m][0])
+    best_peer = fastest_right(peer, lambda m: peer[m].wall_time_s, lambda m: peer[m].q)
     rows = []
     for pairing, cpp_method, peer_method in (("explicit", "cash-karp54", "RK45"),
                                              ("best", best_cpp, best_peer)):
@@ -233,7 +245,7 @@ def print_table(header, rows):
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("cases", nargs="*", type=pathlib.Path, default=DEFAULT_CASES,
-                        help="case files (default: the two cases in cases/)")
+                        help="case files (default: the three cases in cases/)")
     parser.add_argument("--fibreflow", type=pathlib.Path,
                         default=ROOT / "build" / "release" / "apps" / "fibreflow",
                         help="the C++ tool (default: build/release/apps/fibreflow)")

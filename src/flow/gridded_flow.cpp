@@ -234,27 +234,39 @@ void GriddedFlowField::hermite_in_cell(int i, int j, double s, double t, Vec2& v
   const double Gs[2] = {(s - 2 * s2 + s3) * hx, (s3 - s2) * hx};
   const double Ht[2] = {1 - 3 * t2 + 2 * t3, 3 * t2 - 2 * t3};
   const double Gt[2] = {(t - 2 * t2 + t3) * hy, (t3 - t2) * hy};
+  // The tensor product, summed over x first: along row b of the cell,
+  //   A_b = sum_a Hs_a f + Gs_a f_x,   B_b = sum_a Hs_a f_y + Gs_a f_xy,
+  // then u = sum_b Ht_b A_b + Gt_b B_b (and d/dy with the t-derivatives,
+  // d/dx with the s-derivatives in A_b, B_b).
+  double A[2][2], B[2][2];  // [b][component]
+  for (int b = 0; b < 2; ++b) {
+    const double* n0 = hermite_nodes_.data() + 8 * (i + nx * (j + b));
+    const double* n1 = n0 + 8;
+    for (int d = 0; d < 2; ++d) {
+      A[b][d] = Hs[0] * n0[d] + Gs[0] * n0[2 + d] + Hs[1] * n1[d] + Gs[1] * n1[2 + d];
+      B[b][d] = Hs[0] * n0[4 + d] + Gs[0] * n0[6 + d] + Hs[1] * n1[4 + d] + Gs[1] * n1[6 + d];
+    }
+  }
+  for (int d = 0; d < 2; ++d)
+    velocity(d) = Ht[0] * A[0][d] + Gt[0] * B[0][d] + Ht[1] * A[1][d] + Gt[1] * B[1][d];
+  if (!gradient) return;
   const double dHs[2] = {(6 * s2 - 6 * s) / hx, (6 * s - 6 * s2) / hx};
   const double dGs[2] = {1 - 4 * s + 3 * s2, 3 * s2 - 2 * s};
   const double dHt[2] = {(6 * t2 - 6 * t) / hy, (6 * t - 6 * t2) / hy};
   const double dGt[2] = {1 - 4 * t + 3 * t2, 3 * t2 - 2 * t};
-  velocity.setZero();
-  if (gradient) gradient->setZero();
-  for (int b = 0; b < 2; ++b)
-    for (int a = 0; a < 2; ++a) {
-      const double* n = hermite_nodes_.data() + 8 * ((i + a) + nx * (j + b));
-      for (int d = 0; d < 2; ++d) {
-        const double f = n[d], fx = n[2 + d], fy = n[4 + d], fxy = n[6 + d];
-        velocity(d) +=
-            f * Hs[a] * Ht[b] + fx * Gs[a] * Ht[b] + fy * Hs[a] * Gt[b] + fxy * Gs[a] * Gt[b];
-        if (gradient) {
-          (*gradient)(d, 0) +=
-              f * dHs[a] * Ht[b] + fx * dGs[a] * Ht[b] + fy * dHs[a] * Gt[b] + fxy * dGs[a] * Gt[b];
-          (*gradient)(d, 1) +=
-              f * Hs[a] * dHt[b] + fx * Gs[a] * dHt[b] + fy * Hs[a] * dGt[b] + fxy * Gs[a] * dGt[b];
-        }
-      }
+  for (int d = 0; d < 2; ++d) {
+    double ux = 0.0;
+    for (int b = 0; b < 2; ++b) {
+      const double* n0 = hermite_nodes_.data() + 8 * (i + nx * (j + b));
+      const double* n1 = n0 + 8;
+      const double Ax = dHs[0] * n0[d] + dGs[0] * n0[2 + d] + dHs[1] * n1[d] + dGs[1] * n1[2 + d];
+      const double Bx =
+          dHs[0] * n0[4 + d] + dGs[0] * n0[6 + d] + dHs[1] * n1[4 + d] + dGs[1] * n1[6 + d];
+      ux += Ht[b] * Ax + Gt[b] * Bx;
     }
+    (*gradient)(d, 0) = ux;
+    (*gradient)(d, 1) = dHt[0] * A[0][d] + dGt[0] * B[0][d] + dHt[1] * A[1][d] + dGt[1] * B[1][d];
+  }
 }
 
 Vec2 GriddedFlowField::velocity(const Vec2& x, double) const {
