@@ -14,6 +14,7 @@ option(FIBREFLOW_FUZZ "Build the libFuzzer targets in fuzz/ (clang only; see fuz
 set(FIBREFLOW_SANITIZERS "" CACHE STRING "Comma-separated -fsanitize= list (e.g. address,undefined)")
 
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
+include(GNUInstallDirs)
 include(ProjectOptions)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
@@ -34,6 +35,7 @@ endif()
 
 add_subdirectory(src)
 add_subdirectory(apps)
+include(Install)
 
 if(FIBREFLOW_BUILD_TESTS)
   enable_testing()

@@ -32,14 +32,19 @@ add_library(fibreflow_core
   driver/simulation.cpp
 )
 add_library(fibreflow::core ALIAS fibreflow_core)
+add_library(fibreflow::fibreflow ALIAS fibreflow_core)  # the installed package's name
+set_target_properties(fibreflow_core PROPERTIES EXPORT_NAME fibreflow)
 configure_file(${PROJECT_SOURCE_DIR}/include/fibreflow/version.hpp.in
                ${PROJECT_BINARY_DIR}/generated/fibreflow/version.hpp @ONLY)
-target_include_directories(fibreflow_core PUBLIC ${PROJECT_SOURCE_DIR}/include
-                           ${PROJECT_BINARY_DIR}/generated)
+target_include_directories(fibreflow_core PUBLIC
+  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+  $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/generated>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(fibreflow_core
   PUBLIC Eigen3::Eigen fmt::fmt
   PUBLIC nlohmann_json::nlohmann_json
-  PRIVATE Boost::headers tomlplusplus::tomlplusplus fibreflow_warnings fibreflow_sanitizers
+  PRIVATE Boost::headers tomlplusplus::tomlplusplus
+          $<BUILD_INTERFACE:fibreflow_warnings> $<BUILD_INTERFACE:fibreflow_sanitizers>
           SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared SUNDIALS::sunmatrixdense_shared
           SUNDIALS::sunlinsoldense_shared)
 target_compile_features(fibreflow_core PUBLIC cxx_std_20)

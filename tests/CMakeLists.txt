@@ -237,3 +237,10 @@ add_test(NAME examples.compare_results
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/examples/test_compare_results.py
                  ${data}/examples/slot/kraft_straight.run.json)
 set_tests_properties(examples.compare_results PROPERTIES LABELS examples)
+
+# cmake --install and a project built against the installed package alone
+# (docs/library.md). The build must be complete first: it installs what was
+# built.
+add_test(NAME install.consumer
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install/consumer.sh ${PROJECT_BINARY_DIR}
+                 ${PROJECT_SOURCE_DIR} ${work}/install.consumer "${FIBREFLOW_SANITIZERS}")
