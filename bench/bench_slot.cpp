@@ -11,7 +11,7 @@
 #include "fibreflow/integrate/integrator.hpp"
 #include "fibreflow/io/case_file.hpp"
 #include "fibreflow/screen/screening.hpp"
-#include "fibreflow/screen/slot_flow.hpp"
+#include "fibreflow/flow/slot_flow.hpp"
 
 namespace {
 

@@ -19,7 +19,7 @@
 #include "fibreflow/dynamics/fibre_dynamics.hpp"
 #include "fibreflow/fibre/modal_arc_model.hpp"
 #include "fibreflow/integrate/integrator.hpp"
-#include "fibreflow/screen/slot_flow.hpp"
+#include "fibreflow/flow/slot_flow.hpp"
 
 namespace {
 

@@ -244,3 +244,9 @@ set_tests_properties(examples.compare_results PROPERTIES LABELS examples)
 add_test(NAME install.consumer
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install/consumer.sh ${PROJECT_BINARY_DIR}
                  ${PROJECT_SOURCE_DIR} ${work}/install.consumer "${FIBREFLOW_SANITIZERS}")
+
+# The layers are enforced by the build: an include of a higher layer's
+# header does not compile in a lower layer (src/CMakeLists.txt).
+add_test(NAME architecture.upward_include_fails
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/architecture/upward_include.sh ${CMAKE_CXX_COMPILER}
+                 ${PROJECT_BINARY_DIR}/layers ${work}/architecture.upward_include_fails)

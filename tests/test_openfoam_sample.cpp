@@ -11,7 +11,7 @@
 #include <string>
 
 #include "fibreflow/flow/gridded_flow.hpp"
-#include "fibreflow/screen/slot_flow.hpp"
+#include "fibreflow/flow/slot_flow.hpp"
 
 namespace fibreflow {
 namespace {

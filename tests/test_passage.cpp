@@ -12,7 +12,7 @@
 #include "fibreflow/io/case_file.hpp"
 #include "fibreflow/screen/population.hpp"
 #include "fibreflow/screen/screening.hpp"
-#include "fibreflow/screen/slot_flow.hpp"
+#include "fibreflow/flow/slot_flow.hpp"
 #include "test_support.hpp"
 
 namespace fibreflow {

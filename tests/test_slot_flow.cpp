@@ -8,7 +8,7 @@
 
 #include "fibreflow/base/errors.hpp"
 #include "fibreflow/flow/gridded_flow.hpp"
-#include "fibreflow/screen/slot_flow.hpp"
+#include "fibreflow/flow/slot_flow.hpp"
 
 namespace fibreflow {
 namespace {

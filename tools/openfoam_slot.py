@@ -28,6 +28,7 @@ import json
 import math
 import os
 import re
+import shutil
 import subprocess
 import sys
 import time
@@ -37,7 +38,7 @@ import numpy as np
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 
-# SlotChannelSpec's defaults (include/fibreflow/screen/slot_flow.hpp), SI.
+# SlotChannelSpec's defaults (include/fibreflow/flow/slot_flow.hpp), SI.
 H, W, D = 2.0e-3, 0.5e-3, 1.0e-3
 L_UP, L_DOWN = 15.0e-3, 10.0e-3
 U_C, RATIO = 1.0, 0.67
@@ -381,7 +382,7 @@ boundaryField
 
 
 def foam(case, *command, log):
-    import shutil
+
     if shutil.which(command[0]) is None:
         raise SystemExit(f"openfoam_slot: {command[0]} not found: install OpenFOAM "
                          f"(apt-get install openfoam) and run this again")
@@ -399,7 +400,7 @@ def run_openfoam(work, reynolds, level, rerun=False, initial=None, iterations=20
     if os.path.exists(result) and not rerun:
         return dict(np.load(result, allow_pickle=True))
     if os.path.exists(case):
-        subprocess.run(["rm", "-rf", case], check=True)
+        shutil.rmtree(case, ignore_errors=True)
     start = time.time()
     layout = write_case(case, reynolds, fine, coarse, iterations)
     foam(case, "blockMesh", log="log.blockMesh")

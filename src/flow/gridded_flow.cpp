@@ -9,7 +9,7 @@
 #include <sstream>
 
 #include "fibreflow/base/errors.hpp"
-#include "fibreflow/io/output.hpp"
+#include "fibreflow/base/files.hpp"
 
 namespace fibreflow {
 namespace {
@@ -445,7 +445,7 @@ void write_vtk_rectilinear(const std::filesystem::path& path, const NodalField& 
   auto axis = [&](const char* name, const std::vector<double>& values) {
     file.write_line(fmt::format("{} {} double", name, values.size()));
     std::string line;
-    for (double v : values) line += format_number(v) + " ";
+    for (double v : values) line += fmt::format("{} ", v);  // shortest round trip
     file.write_line(line);
   };
   axis("X_COORDINATES", f.x);

@@ -20,7 +20,7 @@
 #include "fibreflow/fibre/rod_model.hpp"
 #include "fibreflow/flow/analytic_flows.hpp"
 #include "fibreflow/flow/gridded_flow.hpp"
-#include "io/toml_reader.hpp"
+#include "fibreflow/io/toml_reader.hpp"
 
 namespace fibreflow {
 namespace {

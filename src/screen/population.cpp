@@ -17,7 +17,7 @@
 #include "fibreflow/flow/gridded_flow.hpp"
 #include "fibreflow/io/output.hpp"
 #include "fibreflow/io/ranges.hpp"
-#include "io/toml_reader.hpp"
+#include "fibreflow/io/toml_reader.hpp"
 #include "screen/table_run.hpp"
 
 namespace fibreflow {

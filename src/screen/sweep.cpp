@@ -12,7 +12,7 @@
 #include "fibreflow/base/parallel.hpp"
 #include "fibreflow/io/output.hpp"
 #include "fibreflow/screen/screening.hpp"
-#include "io/toml_reader.hpp"
+#include "fibreflow/io/toml_reader.hpp"
 #include "screen/table_run.hpp"
 
 namespace fibreflow {

@@ -17,7 +17,7 @@
 #include "fibreflow/geometry/rest_shape.hpp"
 #include "fibreflow/geometry/walls.hpp"
 #include "fibreflow/integrate/integrator.hpp"
-#include "fibreflow/screen/slot_flow.hpp"
+#include "fibreflow/flow/slot_flow.hpp"
 
 namespace fibreflow {
 

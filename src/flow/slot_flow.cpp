@@ -1,4 +1,4 @@
-#include "fibreflow/screen/slot_flow.hpp"
+#include "fibreflow/flow/slot_flow.hpp"
 
 #include <fmt/format.h>
 
@@ -7,7 +7,7 @@
 #include <fstream>
 
 #include "fibreflow/base/errors.hpp"
-#include "fibreflow/io/output.hpp"
+#include "fibreflow/base/files.hpp"
 
 namespace fibreflow {
 

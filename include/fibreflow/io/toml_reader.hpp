@@ -1,7 +1,8 @@
 // The TOML reading shared by the case file and the tables that build on it
 // ([population], [sweep]): a table reader that names file, line, table and
 // key in every message, remembers which keys were read (so that any other is
-// reported as unknown) and echoes what it returns. Internal to the library.
+// reported as unknown) and echoes what it returns. For the layers that read
+// case tables (io, screen); not a stable interface.
 #pragma once
 
 #include <fmt/format.h>
