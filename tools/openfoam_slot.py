@@ -382,7 +382,6 @@ boundaryField
 
 
 def foam(case, *command, log):
-
     if shutil.which(command[0]) is None:
         raise SystemExit(f"openfoam_slot: {command[0]} not found: install OpenFOAM "
                          f"(apt-get install openfoam) and run this again")
