@@ -8,10 +8,10 @@
 #include <vector>
 
 #include "fibreflow/dynamics/fibre_dynamics.hpp"
+#include "fibreflow/flow/slot_flow.hpp"
 #include "fibreflow/integrate/integrator.hpp"
 #include "fibreflow/io/case_file.hpp"
 #include "fibreflow/screen/screening.hpp"
-#include "fibreflow/flow/slot_flow.hpp"
 
 namespace {
 

@@ -18,8 +18,8 @@
 
 #include "fibreflow/dynamics/fibre_dynamics.hpp"
 #include "fibreflow/fibre/modal_arc_model.hpp"
-#include "fibreflow/integrate/integrator.hpp"
 #include "fibreflow/flow/slot_flow.hpp"
+#include "fibreflow/integrate/integrator.hpp"
 
 namespace {
 

@@ -18,6 +18,7 @@
 #include "fibreflow/io/case_file.hpp"
 #include "fibreflow/screen/population.hpp"
 #include "fibreflow/screen/sweep.hpp"
+#include "fuzz_support.hpp"
 
 namespace {
 
@@ -75,25 +76,10 @@ long sweep_points(const std::string& text) {
   return points;
 }
 
-// Warnings are collected, not printed: a write to stderr per execution
-// would cost more than the parse. Each must say something.
-void install_warning_sink() {
-  static const bool installed = [] {
-    fibreflow::set_warning_handler([](const std::string& message) {
-      if (message.empty()) {
-        std::fprintf(stderr, "fuzz_case_file: an empty warning\n");
-        std::abort();
-      }
-    });
-    return true;
-  }();
-  (void)installed;
-}
-
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-  install_warning_sink();
+  fuzzing::install_warning_sink("fuzz_case_file");
   const std::string text(reinterpret_cast<const char*>(data), size);
   try {
     const fibreflow::CaseDescription c = fibreflow::read_case_text(text, "fuzz/case.toml");

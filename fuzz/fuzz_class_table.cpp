@@ -1,7 +1,7 @@
 // libFuzzer target: a population's measured class table (fuzz/README.md).
 //
 // The input is the CSV a fibre analyser exports (lower_<unit>, upper_<unit>,
-// count or weight), written to a memfd (memfd_input.hpp) and read by
+// count or weight), written to a memfd (fuzz_support.hpp) and read by
 // read_class_table as a length table, as [population.length] with
 // distribution = "table" reads it. Only fibreflow::InputError may come out. A table that is read
 // must keep its promises: classes sorted, non-overlapping, of non-negative lengths, weights finite
@@ -16,7 +16,7 @@
 #include "fibreflow/base/errors.hpp"
 #include "fibreflow/base/random.hpp"
 #include "fibreflow/screen/population.hpp"
-#include "memfd_input.hpp"
+#include "fuzz_support.hpp"
 
 namespace {
 
@@ -46,25 +46,10 @@ void check(const fibreflow::Distribution& d) {
   }
 }
 
-// Warnings are collected, not printed: a write to stderr per execution
-// would cost more than the parse. Each must say something.
-void install_warning_sink() {
-  static const bool installed = [] {
-    fibreflow::set_warning_handler([](const std::string& message) {
-      if (message.empty()) {
-        std::fprintf(stderr, "fuzz_class_table: an empty warning\n");
-        std::abort();
-      }
-    });
-    return true;
-  }();
-  (void)installed;
-}
-
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-  install_warning_sink();
+  fuzzing::install_warning_sink("fuzz_class_table");
   static fuzzing::InputFile file("fibreflow-fuzz-classes");
   const std::string& path = file.write(data, size);
   try {

@@ -8,7 +8,7 @@
 //   bit 2: (VTK) mask_name "mask" instead of "solid"
 // so the seeds start with '0' (VTK defaults) or '1' (CSV).
 //
-// The readers take a path: the bytes go to a memfd (memfd_input.hpp).
+// The readers take a path: the bytes go to a memfd (fuzz_support.hpp).
 // Only fibreflow::InputError may come out; anything else is a bug.
 #include <cmath>
 #include <cstddef>
@@ -19,7 +19,7 @@
 
 #include "fibreflow/base/errors.hpp"
 #include "fibreflow/flow/gridded_flow.hpp"
-#include "memfd_input.hpp"
+#include "fuzz_support.hpp"
 
 namespace {
 
@@ -52,25 +52,10 @@ void exercise(fibreflow::NodalField field) {
   }
 }
 
-// Warnings are collected, not printed: a write to stderr per execution
-// would cost more than the parse. Each must say something.
-void install_warning_sink() {
-  static const bool installed = [] {
-    fibreflow::set_warning_handler([](const std::string& message) {
-      if (message.empty()) {
-        std::fprintf(stderr, "fuzz_flow_import: an empty warning\n");
-        std::abort();
-      }
-    });
-    return true;
-  }();
-  (void)installed;
-}
-
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-  install_warning_sink();
+  fuzzing::install_warning_sink("fuzz_flow_import");
   if (size < 1) return 0;
   static fuzzing::InputFile file("fibreflow-fuzz-flow");
   const std::uint8_t selector = data[0];

@@ -1,7 +1,7 @@
 // libFuzzer target: a traced rest shape (fuzz/README.md).
 //
 // The input is a rest_shape_file (x,y columns, any unit, scaled to the
-// fibre's length), written to a memfd (memfd_input.hpp). A fixed, valid rod
+// fibre's length), written to a memfd (fuzz_support.hpp). A fixed, valid rod
 // case is read once; each input is read as its polyline, resampled to the
 // rod's segments and checked (turn per joint, no self-crossing) as
 // read_case_text does, and the rod model built from it. Only
@@ -21,7 +21,7 @@
 #include "fibreflow/fibre/fibre_model.hpp"
 #include "fibreflow/geometry/rest_shape.hpp"
 #include "fibreflow/io/case_file.hpp"
-#include "memfd_input.hpp"
+#include "fuzz_support.hpp"
 
 namespace {
 
@@ -49,25 +49,10 @@ end_time = 0.01
 )";
 }
 
-// Warnings are collected, not printed: a write to stderr per execution
-// would cost more than the parse. Each must say something.
-void install_warning_sink() {
-  static const bool installed = [] {
-    fibreflow::set_warning_handler([](const std::string& message) {
-      if (message.empty()) {
-        std::fprintf(stderr, "fuzz_rest_shape: an empty warning\n");
-        std::abort();
-      }
-    });
-    return true;
-  }();
-  (void)installed;
-}
-
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-  install_warning_sink();
+  fuzzing::install_warning_sink("fuzz_rest_shape");
   static fuzzing::InputFile file("fibreflow-fuzz-shape");
   // The case, read once from a valid seed shape; each input replaces its
   // polyline and goes through what read_case_text does with a traced file.

@@ -9,10 +9,10 @@
 #include "fibreflow/base/errors.hpp"
 #include "fibreflow/contact/contact.hpp"
 #include "fibreflow/flow/gridded_flow.hpp"
+#include "fibreflow/flow/slot_flow.hpp"
 #include "fibreflow/io/case_file.hpp"
 #include "fibreflow/screen/population.hpp"
 #include "fibreflow/screen/screening.hpp"
-#include "fibreflow/flow/slot_flow.hpp"
 #include "test_support.hpp"
 
 namespace fibreflow {

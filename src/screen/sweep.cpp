@@ -11,8 +11,8 @@
 #include "fibreflow/base/errors.hpp"
 #include "fibreflow/base/parallel.hpp"
 #include "fibreflow/io/output.hpp"
-#include "fibreflow/screen/screening.hpp"
 #include "fibreflow/io/toml_reader.hpp"
+#include "fibreflow/screen/screening.hpp"
 #include "screen/table_run.hpp"
 
 namespace fibreflow {

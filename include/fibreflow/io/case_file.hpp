@@ -14,10 +14,10 @@
 #include "fibreflow/fibre/fibre_model.hpp"
 #include "fibreflow/fibre/modal_arc_model.hpp"
 #include "fibreflow/flow/flow.hpp"
+#include "fibreflow/flow/slot_flow.hpp"
 #include "fibreflow/geometry/rest_shape.hpp"
 #include "fibreflow/geometry/walls.hpp"
 #include "fibreflow/integrate/integrator.hpp"
-#include "fibreflow/flow/slot_flow.hpp"
 
 namespace fibreflow {
 

@@ -1,7 +1,13 @@
-// The fuzz input as a file (fuzz/README.md): the readers under test take a
-// path, so each execution's bytes go to a memfd (no disk, private to the
-// process, so parallel jobs never collide), opened by its /proc/self/fd path.
-// Without memfd, a per-process file in /tmp, removed at exit.
+// What the fuzz targets share (fuzz/README.md).
+//
+// InputFile: the readers under test take a path, so each execution's bytes
+// go to a memfd (no disk, private to the process, so parallel jobs never
+// collide), opened by its /proc/self/fd path. Without memfd, a per-process
+// file in /tmp, removed at exit.
+//
+// install_warning_sink: warnings are collected, not printed (a write to
+// stderr per execution would cost more than the parse); each must say
+// something.
 #pragma once
 
 #include <fcntl.h>
@@ -13,6 +19,8 @@
 #include <cstdio>
 #include <cstdlib>
 #include <string>
+
+#include "fibreflow/base/errors.hpp"
 
 namespace fuzzing {
 
@@ -58,5 +66,19 @@ class InputFile {
   bool unlink_ = false;
   std::string path_;
 };
+
+/// Once per process: warnings go to a handler that aborts on an empty one.
+inline void install_warning_sink(const char* target) {
+  static const bool installed = [target] {
+    fibreflow::set_warning_handler([target](const std::string& message) {
+      if (message.empty()) {
+        std::fprintf(stderr, "%s: an empty warning\n", target);
+        std::abort();
+      }
+    });
+    return true;
+  }();
+  (void)installed;
+}
 
 }  // namespace fuzzing
