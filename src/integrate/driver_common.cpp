@@ -80,7 +80,7 @@ Driver::Driver(const Problem& problem)
   t_end_ = outputs_.back();
   span_ = t_end_ - t0_;
   if (span_ > 0.0) counting_.time_scale = span_;
-  min_step_ = 1e-13 * std::max({span_, std::abs(t0_), std::abs(t_end_)});
+  min_step_ = minimum_step(t0_, t_end_);
 }
 
 IntegrationStats Driver::run() {

@@ -669,6 +669,13 @@ WallsSpec read_walls(TableReader& in, const std::string& file) {
   return walls;
 }
 
+// A massive fibre's normal relaxation time tau_n = (m + C_a rho A) / zeta_n.
+double normal_relaxation_time(const CaseDescription& c) {
+  const double area = pi * c.fibre.diameter * c.fibre.diameter / 4.0;
+  return (c.fibre.mass_per_length + c.fluid.added_mass_coefficient * c.fluid.density * area) /
+         c.fluid.coefficients.normal;
+}
+
 // The fibre's fastest relaxation against the run's smallest step (the
 // integrators' floor, 1e-13 of the run): much faster, its transient cannot
 // be followed and the run ends in a step-size underflow. Valid input, so a
@@ -691,16 +698,13 @@ void warn_of_fast_relaxation(const CaseDescription& c, const std::string& where)
     what = fmt::format("bending mode {}", c.fibre.modes);
   }
   if (c.fibre.mass_given && c.fibre.mass_per_length > 0.0) {
-    const double area = pi * c.fibre.diameter * c.fibre.diameter / 4.0;
-    const double inertial =
-        (c.fibre.mass_per_length + c.fluid.added_mass_coefficient * c.fluid.density * area) / drag;
+    const double inertial = normal_relaxation_time(c);
     if (inertial < tau) {
       tau = inertial;
       what = "the fibre's inertia, tau_n = m / zeta_n";
     }
   }
-  const double span = c.end_time - c.start_time;
-  const double floor = 1e-13 * std::max({span, std::abs(c.start_time), std::abs(c.end_time)});
+  const double floor = minimum_step(c.start_time, c.end_time);
   if (tau < 100.0 * floor)
     warn(fmt::format(
         "{}: the fibre relaxes in {:.3g} s ({}), within 100 of the run's smallest steps "
@@ -844,10 +848,7 @@ CaseDescription detail::read_case_table(const toml::table& root, const std::stri
       // An impact must be short against the fibre's own relaxation: at
       // most tau_n / 10 (a fibre meeting the wall at v_n travels v_n t_c
       // while it stops).
-      const double area = pi * c.fibre.diameter * c.fibre.diameter / 4.0;
-      const double tau =
-          (c.fibre.mass_per_length + c.fluid.added_mass_coefficient * c.fluid.density * area) /
-          c.fluid.coefficients.normal;
+      const double tau = normal_relaxation_time(c);
       // ... and long against 1e-4 tau_n: shorter, the impact's rate would
       // swamp the fibre's own relaxation in double precision.
       if (!(c.contact.impact_time >= 0.0 &&

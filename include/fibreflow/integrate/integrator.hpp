@@ -21,6 +21,9 @@
 // otherwise.
 #pragma once
 
+#include <algorithm>
+#include <cmath>
+
 #include <string>
 #include <vector>
 
@@ -93,6 +96,13 @@ class IntegrationObserver {
   /// to go on.
   virtual double locate_event(const StepInterpolant& /*step*/) { return -1.0; }
 };
+
+/// The smallest step any driver takes on a run from t0 to t_end: 1e-13 of
+/// the run (or of its times' magnitude), below which it fails with a
+/// step-size underflow.
+inline double minimum_step(double t0, double t_end) {
+  return 1e-13 * std::max({t_end - t0, std::abs(t0), std::abs(t_end)});
+}
 
 /// Integrates from t0 through every time in `output_times` (sorted,
 /// >= t0; the last is the end time), calling the observer at each one.
