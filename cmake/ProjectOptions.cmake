@@ -16,9 +16,12 @@ if(FIBREFLOW_FUZZ)
     message(FATAL_ERROR "FIBREFLOW_FUZZ needs clang (use the 'fuzz' preset)")
   endif()
   set(FIBREFLOW_SANITIZERS "fuzzer-no-link,address,undefined")
-  # Coverage feedback only from the input readers (fuzz/coverage_allowlist.txt).
+  # Coverage feedback only from the input readers' own code
+  # (fuzz/coverage_allowlist.txt, less the inlined library code in
+  # fuzz/coverage_ignorelist.txt).
   target_compile_options(fibreflow_sanitizers INTERFACE -UNDEBUG
-    "-fsanitize-coverage-allowlist=${PROJECT_SOURCE_DIR}/fuzz/coverage_allowlist.txt")
+    "-fsanitize-coverage-allowlist=${PROJECT_SOURCE_DIR}/fuzz/coverage_allowlist.txt"
+    "-fsanitize-coverage-ignorelist=${PROJECT_SOURCE_DIR}/fuzz/coverage_ignorelist.txt")
 endif()
 if(FIBREFLOW_SANITIZERS)
   target_compile_options(fibreflow_sanitizers INTERFACE

@@ -12,7 +12,8 @@ endif()
 
 add_library(fibreflow_fuzz_flags INTERFACE)
 target_compile_options(fibreflow_fuzz_flags INTERFACE
-  -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer -UNDEBUG)
+  -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer -UNDEBUG
+  "-fsanitize-coverage-ignorelist=${PROJECT_SOURCE_DIR}/fuzz/coverage_ignorelist.txt")
 target_link_options(fibreflow_fuzz_flags INTERFACE -fsanitize=fuzzer,address,undefined)
 
 foreach(name IN ITEMS fuzz_case_file fuzz_flow_import fuzz_class_table fuzz_rest_shape)

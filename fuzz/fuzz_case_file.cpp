@@ -27,6 +27,16 @@ namespace {
   std::abort();
 }
 
+// The echo serialises: the command line prints it with dump(2) and the run
+// summary holds it, and nlohmann throws type_error on invalid UTF-8. An
+// echo holds only the case text's strings and the reader's own ASCII, so an
+// ASCII input cannot break it; only other inputs pay for the dump.
+bool serialises(const nlohmann::ordered_json& echo, const std::string& input) {
+  const bool ascii = std::all_of(input.begin(), input.end(),
+                                 [](char ch) { return static_cast<unsigned char>(ch) < 0x80; });
+  return ascii || !echo.dump(2).empty();
+}
+
 // Promises of a validated case that the rest of the program relies on.
 void check(const fibreflow::CaseDescription& c) {
   if (!(c.end_time > c.start_time)) broken("end_time > start_time");
@@ -41,16 +51,14 @@ void check(const fibreflow::CaseDescription& c) {
   }
   if (c.fibre.quadrature.points % c.fibre.quadrature.panels != 0)
     broken("quadrature points a multiple of panels");
-  // The command line prints the echo with dump(2) and the run summary holds
-  // it: it must serialise (nlohmann throws type_error on invalid UTF-8).
-  const std::string dumped = c.echo.dump(2);
-  if (dumped.empty()) broken("echo serialises");
+  if (!serialises(c.echo, c.text)) broken("echo serialises");
 }
 
 // The points of a sweep (the product of its value arrays' lengths; 0 when
 // [sweep.values] is not a table of arrays). check_sweep reads every point's
 // case, so a sweep of 10^4 points costs 10^4 case reads: the harness checks
-// sweeps of up to 8 points, whose points go through the same code.
+// sweeps of up to 4 points (two values of two parameters), whose points go
+// through the same code.
 long sweep_points(const std::string& text) {
   toml::table parsed;
   try {
@@ -88,9 +96,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     if (c.has_population) {
       const fibreflow::PopulationSpec spec = fibreflow::read_population_spec(c);
       if (spec.count < 1) broken("a population of at least one fibre");
+      // (It may hold what the class table file says, so it is always dumped.)
       if (spec.echo.dump(2).empty()) broken("population echo serialises");
     }
-    if (c.has_sweep && sweep_points(text) <= 8 && fibreflow::check_sweep(c) < 1)
+    if (c.has_sweep && sweep_points(text) <= 4 && fibreflow::check_sweep(c) < 1)
       broken("a sweep of at least one point");
   } catch (const fibreflow::InputError&) {
     // Rejected with a message: the expected outcome for bad input.

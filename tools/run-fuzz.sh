@@ -40,11 +40,13 @@ bin="$root/build/fuzz/fuzz"
 
 # ASan: leaks are findings; UBSan: stack traces, stop at the first report.
 # The fuzzing loop runs without stack-use-after-return detection (its fake
-# stacks cost 40 % of the executions) and with a small quarantine and no
-# malloc fill (fuzz/README.md#throughput); the saved regressions and every
-# input the loop kept are then replayed once with it on (ASAN_FULL).
+# stacks cost 40 % of the executions), with a small quarantine, no malloc
+# fill and no allocation stacks (recording one per malloc cost a fifth;
+# a report still names the access) (fuzz/README.md#throughput); the saved
+# regressions and every input the loop kept are then replayed once with all
+# of them on (ASAN_FULL).
 asan_common="detect_leaks=1:strict_string_checks=1:check_initialization_order=1"
-export ASAN_OPTIONS="${ASAN_OPTIONS:-$asan_common:detect_stack_use_after_return=0:quarantine_size_mb=16:max_malloc_fill_size=0:malloc_context_size=8}"
+export ASAN_OPTIONS="${ASAN_OPTIONS:-$asan_common:detect_stack_use_after_return=0:quarantine_size_mb=16:max_malloc_fill_size=0:malloc_context_size=0}"
 asan_full="${ASAN_FULL:-$asan_common:detect_stack_use_after_return=1}"
 workers="${FUZZ_WORKERS:-$(nproc 2>/dev/null || echo 1)}"
 [ "$workers" -gt 4 ] && workers=4

@@ -55,17 +55,61 @@ QuadratureSpec ModalArcModel::default_quadrature(int modes) {
   return {std::max(32, 4 * modes + 16), 2};
 }
 
+namespace {
+
+void check_parameters(const FibreProperties& properties, const ResistanceCoefficients& resistance,
+                      QuadratureSpec quadrature) {
+  if (properties.modes < 0) throw std::invalid_argument("number of modes must be >= 0");
+  require_fibre_material(properties.bending_stiffness, properties.diameter, resistance);
+  if (quadrature.panels < 1 || quadrature.points < quadrature.panels ||
+      quadrature.points % quadrature.panels != 0)
+    throw std::invalid_argument("quadrature points must be a positive multiple of the panels");
+}
+
+QuadratureRule rule_on_fibre(QuadratureSpec quadrature, double L) {
+  return composite_gauss_legendre(quadrature.points / quadrature.panels, quadrature.panels,
+                                  -0.5 * L, 0.5 * L);
+}
+
+// The modes sin(i pi (s + L/2) / L), i = 1..m, at the nodes: m x N.
+Eigen::MatrixXd mode_basis(int m, double L, const Eigen::VectorXd& nodes) {
+  Eigen::MatrixXd basis(m, nodes.size());
+  for (Eigen::Index k = 0; k < nodes.size(); ++k)
+    for (int i = 1; i <= m; ++i) basis(i - 1, k) = std::sin(i * pi * (nodes(k) + 0.5 * L) / L);
+  return basis;
+}
+
+// The modes' Cholesky factor of the quadrature's Gram matrix B W B^T
+// (weights zeta_n w_k); not positive definite when the rule cannot
+// resolve the modes.
+Eigen::LLT<Eigen::MatrixXd> modal_cholesky(const Eigen::MatrixXd& modal_block) {
+  Eigen::LLT<Eigen::MatrixXd> cholesky(modal_block);
+  if (cholesky.info() != Eigen::Success)
+    throw std::invalid_argument("too few quadrature points to resolve the modes");
+  return cholesky;
+}
+
+}  // namespace
+
+void ModalArcModel::check(const FibreProperties& properties,
+                          const ResistanceCoefficients& resistance, QuadratureSpec quadrature) {
+  check_parameters(properties, resistance, quadrature);
+  const int m = properties.modes;
+  if (m == 0) return;
+  const double L = properties.rest_shape.length();
+  const QuadratureRule rule = rule_on_fibre(quadrature, L);
+  const Eigen::MatrixXd basis = mode_basis(m, L, rule.nodes);
+  const Eigen::VectorXd weights = resistance.normal * rule.weights;
+  modal_cholesky(basis * weights.asDiagonal() * basis.transpose());
+}
+
 ModalArcModel::ModalArcModel(FibreProperties properties, ResistanceCoefficients resistance,
                              QuadratureSpec quadrature)
     : properties_(std::move(properties)), resistance_(resistance), quadrature_(quadrature) {
   const double L = properties_.rest_shape.length();
   const double kappa = properties_.rest_shape.curvature();
   const int m = properties_.modes;
-  if (m < 0) throw std::invalid_argument("number of modes must be >= 0");
-  require_fibre_material(properties_.bending_stiffness, properties_.diameter, resistance_);
-  if (quadrature.panels < 1 || quadrature.points < quadrature.panels ||
-      quadrature.points % quadrature.panels != 0)
-    throw std::invalid_argument("quadrature points must be a positive multiple of the panels");
+  check_parameters(properties_, resistance_, quadrature);
 
   modal_stiffness_.resize(m);
   for (int i = 1; i <= m; ++i) {
@@ -74,21 +118,19 @@ ModalArcModel::ModalArcModel(FibreProperties properties, ResistanceCoefficients 
     modal_stiffness_(i - 1) = properties_.bending_stiffness * 0.5 * L * factor * factor;
   }
 
-  const QuadratureRule rule = composite_gauss_legendre(quadrature.points / quadrature.panels,
-                                                       quadrature.panels, -0.5 * L, 0.5 * L);
+  const QuadratureRule rule = rule_on_fibre(quadrature, L);
   nodes_ = rule.nodes;
   weights_ = rule.weights;
   const int N = quadrature.points;
   rest_positions_.resize(2, N);
   rest_tangents_.resize(2, N);
   rest_normals_.resize(2, N);
-  basis_.resize(m, N);
+  basis_ = mode_basis(m, L, nodes_);
   for (int k = 0; k < N; ++k) {
     const double s = nodes_(k);
     rest_positions_.col(k) = properties_.rest_shape.position(s);
     rest_tangents_.col(k) = properties_.rest_shape.tangent(s);
     rest_normals_.col(k) = properties_.rest_shape.normal(s);
-    if (m > 0) basis_.col(k) = mode_shapes(s);
   }
   normal_weights_ = resistance_.normal * weights_;
   tangential_weights_ = resistance_.tangential * weights_;
@@ -131,12 +173,8 @@ ModalArcModel::ModalArcModel(FibreProperties properties, ResistanceCoefficients 
   coupling_body_ = arm_a * normal_weights_.asDiagonal() * basis_.transpose();
   rigid_quadratic_ = basis_ * sigma_squared_weights.asDiagonal() * basis_.transpose();
 
-  if (m > 0) {
-    const Eigen::LLT<Eigen::MatrixXd> modal_cholesky(modal_block_);
-    if (modal_cholesky.info() != Eigen::Success)
-      throw std::invalid_argument("too few quadrature points to resolve the modes");
-    modal_block_inverse_ = modal_cholesky.solve(Eigen::MatrixXd::Identity(m, m));
-  }
+  if (m > 0)
+    modal_block_inverse_ = modal_cholesky(modal_block_).solve(Eigen::MatrixXd::Identity(m, m));
   // The arc's box: for kappa L <= pi its x grows monotonically and its y
   // is smallest at the midpoint, largest at the ends.
   const CircularArc& arc = properties_.rest_shape;

@@ -713,6 +713,20 @@ void warn_of_fast_relaxation(const CaseDescription& c, const std::string& where)
         where, tau, what, floor));
 }
 
+FibreProperties modal_properties(const CaseDescription& c) {
+  return {CircularArc(c.fibre.length, c.fibre.curvature), c.fibre.diameter,
+          c.fibre.bending_stiffness, c.fibre.modes};
+}
+
+// The model's own checks, without building the modal model's tables.
+void check_fibre_model(const CaseDescription& c) {
+  if (c.fibre.model == "rod") {
+    make_fibre_model(c);
+  } else {
+    ModalArcModel::check(modal_properties(c), c.fluid.coefficients, c.fibre.quadrature);
+  }
+}
+
 }  // namespace
 
 namespace detail {
@@ -772,7 +786,7 @@ CaseDescription detail::read_case_table(const toml::table& root, const std::stri
   try {
     // The model's own checks (for the modal model: that the quadrature
     // resolves the modes).
-    make_fibre_model(c);
+    check_fibre_model(c);
   } catch (const std::invalid_argument& error) {
     if (c.fibre.model == "rod") fibre_in->fail_table(error.what());
     fibre_in->fail(
@@ -910,9 +924,8 @@ std::shared_ptr<FibreModel> make_fibre_model(const CaseDescription& c) {
       properties.rest_shape.curvature = c.fibre.curvature;
     return std::make_shared<RodModel>(properties, c.fluid.coefficients);
   }
-  FibreProperties properties{CircularArc(c.fibre.length, c.fibre.curvature), c.fibre.diameter,
-                             c.fibre.bending_stiffness, c.fibre.modes};
-  return std::make_shared<ModalArcModel>(properties, c.fluid.coefficients, c.fibre.quadrature);
+  return std::make_shared<ModalArcModel>(modal_properties(c), c.fluid.coefficients,
+                                         c.fibre.quadrature);
 }
 
 FlowPtr make_flow(const FlowSpec& spec) {

@@ -73,6 +73,13 @@ class ModalArcModel final : public FibreModel {
   /// deflection converged there).
   static QuadratureSpec default_quadrature(int modes);
 
+  /// The constructor's checks alone, without building the model's tables
+  /// (a case reader validates with it): throws std::invalid_argument as
+  /// the constructor would, among them when the quadrature cannot resolve
+  /// the modes (their Gram matrix on the nodes is not positive definite).
+  static void check(const FibreProperties& properties, const ResistanceCoefficients& resistance,
+                    QuadratureSpec quadrature);
+
   // ---- FibreModel ------------------------------------------------------
   std::string kind() const override { return "modal"; }
   int dof() const override { return 3 + properties_.modes; }
