@@ -491,5 +491,38 @@ TEST(Failures, NonFiniteFlowIsANumericalFailureWithTimeAndState) {
   }
 }
 
+// ModalArcModel::check is what the case reader validates with instead of
+// building the model: it must refuse exactly what the constructor refuses.
+// Over modes 0-40, a range of points and panels: whether the constructor
+// throws (a quadrature too coarse for the modes, a point count not a
+// multiple of the panels) decides whether check throws.
+TEST(Assembly, ModalCheckRefusesWhatTheConstructorRefuses) {
+  const ResistanceCoefficients coefficients = cox_coefficients(1e-3, 3e-3, 3e-5);
+  int refused = 0, accepted = 0;
+  for (int modes : {0, 1, 3, 8, 20, 40})
+    for (int points : {1, 2, 3, 4, 6, 8, 12, 24, 44, 64, 176})
+      for (int panels : {1, 2, 3, 4}) {
+        const FibreProperties properties{CircularArc(3e-3, 200.0), 3e-5, 4.4e-12, modes};
+        const QuadratureSpec quadrature{points, panels};
+        bool constructor_throws = false, check_throws = false;
+        try {
+          ModalArcModel(properties, coefficients, quadrature);
+        } catch (const std::invalid_argument&) {
+          constructor_throws = true;
+        }
+        try {
+          ModalArcModel::check(properties, coefficients, quadrature);
+        } catch (const std::invalid_argument&) {
+          check_throws = true;
+        }
+        EXPECT_EQ(check_throws, constructor_throws)
+            << modes << " modes, " << points << " points in " << panels << " panels";
+        (constructor_throws ? refused : accepted) += 1;
+      }
+  // Both outcomes occur, so the comparison tests something.
+  EXPECT_GT(refused, 20);
+  EXPECT_GT(accepted, 20);
+}
+
 }  // namespace
 }  // namespace fibreflow
