@@ -8,6 +8,7 @@ packages=(
   libgtest-dev libbenchmark-dev clang libclang-rt-14-dev
   librandom123-dev libopenmpi-dev openmpi-bin
   python3 python3-matplotlib python3-numpy python3-scipy
+  pybind11-dev python3-dev python3-pytest python3-pandas
 )
 missing=()
 for package in "${packages[@]}"; do

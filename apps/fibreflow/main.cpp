@@ -37,14 +37,6 @@ int report_error(const fibreflow::Error& error) {
   return static_cast<int>(error.status());
 }
 
-/// The slotted wall's level of a case with a screen (0 without one).
-double entrance_level(const fibreflow::CaseDescription& c) {
-  if (c.flow.type == "slot-channel" || c.walls.segments.empty()) return 0.0;
-  const auto screen = fibreflow::screen_geometry(
-      fibreflow::walls_from_segments(c.walls.segments, c.walls.outlet_x));
-  return screen ? screen->entrance_y : 0.0;
-}
-
 /// The command line's conventions put into the case: the starting height's
 /// reference point and which way an arc's ends face.
 void apply_conventions(fibreflow::CaseDescription& c, const std::string& reference,
@@ -71,8 +63,8 @@ int run_command(const std::string& case_path, std::string output, bool force, bo
     // H_f studies: the same case released from another height, of the
     // reference point above the slotted wall.
     const double y =
-        fibreflow::midpoint_y_for_height(description, entrance_level(description), *start_height,
-                                         description.contact.height_reference);
+        fibreflow::midpoint_y_for_height(description, fibreflow::entrance_level(description),
+                                         *start_height, description.contact.height_reference);
     description.initial.placement(1) = y;
     description.echo["initial"]["placement"][1] = y;
     description.echo["initial"]["start_height_override"] = *start_height;
@@ -115,9 +107,7 @@ int hfcrit_command(const std::string& case_path, std::optional<double> low_given
     low = *low_given;
   } else {
     flow = fibreflow::make_flow(description.flow);
-    low =
-        fibreflow::lowest_fitting_height(description, *flow, description.contact.height_reference) +
-        0.01 * description.fibre.diameter;
+    low = fibreflow::default_search_low(description, *flow);
   }
   fibreflow::check_critical_height_search(low, high, tolerance, scan_points);
   // Claim the output folder before the search, not after it: an unwritable

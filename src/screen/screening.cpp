@@ -490,4 +490,14 @@ CriticalHeight find_critical_height(const CaseDescription& c, double low, double
   return result;
 }
 
+double entrance_level(const CaseDescription& c) {
+  if (c.flow.type == "slot-channel" || c.walls.segments.empty()) return 0.0;
+  const auto screen = screen_geometry(walls_from_segments(c.walls.segments, c.walls.outlet_x));
+  return screen ? screen->entrance_y : 0.0;
+}
+
+double default_search_low(const CaseDescription& c, const FlowField& flow) {
+  return lowest_fitting_height(c, flow, c.contact.height_reference) + 0.01 * c.fibre.diameter;
+}
+
 }  // namespace fibreflow

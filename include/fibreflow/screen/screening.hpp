@@ -180,4 +180,13 @@ CriticalHeight find_critical_height(const CaseDescription& description, double l
                                     const std::string& rule = "first-contact",
                                     FlowPtr flow = nullptr);
 
+/// The slotted wall's level of a case with a screen (0 for a slot-channel
+/// flow, whose entrance is y = 0, and for a case without walls).
+double entrance_level(const CaseDescription& description);
+
+/// hfcrit's default low end of the search: the lowest height at which the
+/// fibre fits (its radius included) for the case's height reference, plus
+/// 1 % of its diameter.
+double default_search_low(const CaseDescription& description, const FlowField& flow);
+
 }  // namespace fibreflow

@@ -1,0 +1,323 @@
+// fibreflow's Python module, _fibreflow (docs/python.md): the library's
+// run, hfcrit, population and sweep on a case given as TOML text, with the
+// GIL released while they work and SIGINT turned into KeyboardInterrupt.
+// The Python package fibreflow (python/fibreflow/__init__.py) wraps it:
+// cases from files and dicts, NumPy arrays and pandas tables of the files
+// these write.
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <toml++/toml.h>
+
+#include <csignal>
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <sstream>
+#include <string>
+
+#include "fibreflow/base/errors.hpp"
+#include "fibreflow/base/interrupt.hpp"
+#include "fibreflow/driver/simulation.hpp"
+#include "fibreflow/io/case_file.hpp"
+#include "fibreflow/screen/population.hpp"
+#include "fibreflow/screen/screening.hpp"
+#include "fibreflow/screen/sweep.hpp"
+#include "fibreflow/version.hpp"
+
+namespace py = pybind11;
+namespace ff = fibreflow;
+
+namespace {
+
+// ---- cases from Python values -------------------------------------------
+
+toml::table to_table(const py::dict& dict, const std::string& where);
+
+// One TOML value from a Python one; `where` names its key in messages.
+void insert(toml::table& table, const std::string& key, const py::handle& value,
+            const std::string& where);
+
+toml::array to_array(const py::handle& sequence, const std::string& where) {
+  toml::array array;
+  long index = 0;
+  for (const py::handle item : sequence) {
+    const std::string at = where + "[" + std::to_string(index++) + "]";
+    if (py::isinstance<py::bool_>(item)) {
+      array.push_back(item.cast<bool>());
+    } else if (py::isinstance<py::int_>(item) || py::hasattr(item, "__index__")) {
+      array.push_back(py::cast<std::int64_t>(py::int_(py::reinterpret_borrow<py::object>(item))));
+    } else if (py::isinstance<py::float_>(item)) {
+      array.push_back(item.cast<double>());
+    } else if (py::isinstance<py::str>(item)) {
+      array.push_back(item.cast<std::string>());
+    } else if (py::isinstance<py::dict>(item)) {
+      array.push_back(to_table(py::reinterpret_borrow<py::dict>(item), at));
+    } else if (py::isinstance<py::list>(item) || py::isinstance<py::tuple>(item)) {
+      array.push_back(to_array(item, at));
+    } else {
+      throw ff::InputError(at +
+                           ": a case value must be a bool, number, string, list or dict, got " +
+                           std::string(py::str(py::type::of(item).attr("__name__"))));
+    }
+  }
+  return array;
+}
+
+void insert(toml::table& table, const std::string& key, const py::handle& value,
+            const std::string& where) {
+  if (py::isinstance<py::bool_>(value)) {
+    table.insert_or_assign(key, value.cast<bool>());
+  } else if (py::isinstance<py::float_>(value)) {
+    table.insert_or_assign(key, value.cast<double>());
+  } else if (py::isinstance<py::int_>(value) || py::hasattr(value, "__index__")) {
+    table.insert_or_assign(
+        key, py::cast<std::int64_t>(py::int_(py::reinterpret_borrow<py::object>(value))));
+  } else if (py::isinstance<py::str>(value)) {
+    table.insert_or_assign(key, value.cast<std::string>());
+  } else if (py::isinstance<py::dict>(value)) {
+    table.insert_or_assign(key, to_table(py::reinterpret_borrow<py::dict>(value), where));
+  } else if (py::isinstance<py::list>(value) || py::isinstance<py::tuple>(value)) {
+    table.insert_or_assign(key, to_array(value, where));
+  } else if (py::hasattr(value, "tolist")) {  // a NumPy array or scalar
+    const py::object plain = value.attr("tolist")();
+    insert(table, key, plain, where);
+  } else {
+    throw ff::InputError(where +
+                         ": a case value must be a bool, number, string, list or dict, got " +
+                         std::string(py::str(py::type::of(value).attr("__name__"))));
+  }
+}
+
+toml::table to_table(const py::dict& dict, const std::string& where) {
+  toml::table table;
+  for (const auto& [key, value] : dict) {
+    if (!py::isinstance<py::str>(key)) throw ff::InputError(where + ": table keys must be strings");
+    const std::string name = key.cast<std::string>();
+    insert(table, name, value, where.empty() ? name : where + "." + name);
+  }
+  return table;
+}
+
+/// The TOML text of a case given as nested dicts.
+std::string toml_text(const py::dict& dict) {
+  std::ostringstream out;
+  out << to_table(dict, "");
+  return out.str();
+}
+
+// ---- running ------------------------------------------------------------
+
+// SIGINT and SIGTERM recorded for the library (interrupt.hpp) while a call
+// works without the GIL; Python's own handlers are put back afterwards.
+// Only the main thread installs them (Python delivers signals there).
+class SignalScope {
+ public:
+  SignalScope() {
+    ff::reset_interrupt();
+    active_ = py::module_::import("threading")
+                  .attr("current_thread")()
+                  .is(py::module_::import("threading").attr("main_thread")());
+    if (!active_) return;
+    struct sigaction action {};
+    action.sa_handler = [](int signal_number) { ff::request_interrupt(signal_number); };
+    sigemptyset(&action.sa_mask);
+    sigaction(SIGINT, &action, &old_int_);
+    sigaction(SIGTERM, &action, &old_term_);
+  }
+  ~SignalScope() {
+    if (active_) {
+      sigaction(SIGINT, &old_int_, nullptr);
+      sigaction(SIGTERM, &old_term_, nullptr);
+    }
+    ff::reset_interrupt();
+  }
+  SignalScope(const SignalScope&) = delete;
+  SignalScope& operator=(const SignalScope&) = delete;
+
+ private:
+  bool active_ = false;
+  struct sigaction old_int_ {};
+  struct sigaction old_term_ {};
+};
+
+/// Runs `work` without the GIL, with the signal scope around it.
+template <class Work>
+auto without_gil(Work&& work) {
+  SignalScope signals;
+  py::gil_scoped_release release;
+  return work();
+}
+
+ff::CaseDescription read_case(const std::string& text, const std::string& source) {
+  return ff::read_case_text(text, source);
+}
+
+py::dict run(const std::string& text, const std::string& source, const std::string& folder,
+             bool overwrite, std::optional<double> start_height, const std::string& reference) {
+  ff::CaseDescription c = read_case(text, source);
+  if (!reference.empty()) {
+    c.contact.height_reference = reference;
+    c.echo["contact"]["height_reference"] = reference;
+  }
+  if (start_height) {
+    const double y = ff::midpoint_y_for_height(c, ff::entrance_level(c), *start_height,
+                                               c.contact.height_reference);
+    c.initial.placement(1) = y;
+    c.echo["initial"]["placement"][1] = y;
+    c.echo["initial"]["start_height_override"] = *start_height;
+    c.echo["initial"]["start_height_reference"] = c.contact.height_reference;
+  }
+  ff::RunOptions options;
+  options.overwrite = overwrite;
+  const ff::RunReport report = without_gil([&] { return ff::run_case(c, folder, options); });
+  py::dict out;
+  out["status"] = report.status;
+  out["contact_outcome"] = report.contact_outcome;
+  out["accepted_steps"] = report.stats.accepted_steps;
+  out["rejected_steps"] = report.stats.rejected_steps;
+  out["rhs_evaluations"] = report.stats.rhs_evaluations;
+  out["end_time"] = report.stats.end_time;
+  out["wall_time"] = report.wall_time;
+  out["folder"] = report.output_folder.string();
+  return out;
+}
+
+py::dict hfcrit(const std::string& text, const std::string& source, std::optional<double> low,
+                double high, double tolerance, int scan_points, std::string rule) {
+  const ff::CaseDescription c = read_case(text, source);
+  if (rule.empty()) rule = c.contact.rule;
+  const ff::FlowPtr flow = without_gil([&] { return ff::make_flow(c.flow); });
+  const double from = low ? *low : ff::default_search_low(c, *flow);
+  ff::check_critical_height_search(from, high, tolerance, scan_points);
+  const ff::CriticalHeight result = without_gil([&] {
+    return ff::find_critical_height(c, from, high, tolerance, scan_points, {}, rule, flow);
+  });
+  py::list trials;
+  for (const ff::TrialResult& t : result.trials) {
+    py::dict trial;
+    trial["height_m"] = t.height;
+    trial["outcome"] = ff::to_string(t.outcome);
+    trial["time_s"] = t.time;
+    trial["wall"] = t.wall;
+    trial["rhs_evaluations"] = t.rhs_evaluations;
+    trial["max_deflection_over_length"] = t.max_deflection_over_length;
+    trials.append(trial);
+  }
+  py::dict out;
+  out["case"] = c.name;
+  out["rule"] = rule;
+  out["height_reference"] = c.contact.height_reference;
+  out["low_m"] = from;
+  out["high_m"] = high;
+  out["tolerance_m"] = tolerance;
+  out["scan_points"] = scan_points;
+  out["critical_height_m"] = result.critical_height;
+  out["lowest_passing_height_m"] = result.lowest_passing;
+  out["trials"] = trials;
+  return out;
+}
+
+py::dict population(const std::string& text, const std::string& source, const std::string& folder,
+                    int threads, bool resume) {
+  const ff::CaseDescription c = read_case(text, source);
+  if (!c.has_population)
+    throw ff::InputError(source + ": no [population] table: see docs/population.md");
+  if (threads < 0 || threads > 1024)
+    throw ff::InputError("threads must lie in [0, 1024] (0: all cores)");
+  ff::PopulationOptions options;
+  options.threads = threads;
+  options.resume = resume;
+  const ff::PopulationReport report =
+      without_gil([&] { return ff::run_population(c, folder, options, nullptr); });
+  py::dict out;
+  out["status"] = report.status;
+  out["fibres"] = report.fibres;
+  out["run_now"] = report.run_now;
+  out["resumed_from"] = report.resumed_from;
+  out["entered"] = report.entered;
+  out["undecided"] = report.undecided;
+  out["passage_ratio"] = report.passage_ratio;
+  out["wall_time"] = report.wall_time;
+  out["threads"] = report.threads;
+  return out;
+}
+
+py::dict sweep(const std::string& text, const std::string& source, const std::string& folder,
+               int threads, bool resume) {
+  const ff::CaseDescription c = read_case(text, source);
+  if (!c.has_sweep)
+    throw ff::InputError(source + ": no [sweep] table: see docs/population.md#sweeps");
+  if (threads < 0 || threads > 1024)
+    throw ff::InputError("threads must lie in [0, 1024] (0: all cores)");
+  ff::SweepOptions options;
+  options.threads = threads;
+  options.resume = resume;
+  const ff::SweepReport report =
+      without_gil([&] { return ff::run_sweep(c, folder, options, nullptr); });
+  py::dict out;
+  out["status"] = report.status;
+  out["points"] = report.points;
+  out["run_now"] = report.run_now;
+  out["resumed_from"] = report.resumed_from;
+  out["wall_time"] = report.wall_time;
+  out["threads"] = report.threads;
+  return out;
+}
+
+std::string check(const std::string& text, const std::string& source) {
+  ff::CaseDescription c = read_case(text, source);
+  if (c.has_population) c.echo["population"] = ff::read_population_spec(c).echo;
+  if (c.has_sweep) c.echo["sweep_points"] = ff::check_sweep(c);
+  return c.echo.dump();
+}
+
+}  // namespace
+
+PYBIND11_MODULE(_fibreflow, m) {
+  m.doc() = "fibreflow's library calls (use the fibreflow package: docs/python.md)";
+  m.attr("__version__") = ff::version;
+
+  // The exit-status classes of docs/cli.md as exceptions; each carries
+  // .status, the command line's exit status for the same failure.
+  static py::exception<ff::Error> error(m, "Error", PyExc_RuntimeError);
+  static py::exception<ff::InputError> input_error(m, "InputError", error.ptr());
+  static py::exception<ff::OutputError> output_error(m, "OutputError", error.ptr());
+  static py::exception<ff::NumericalFailure> numerical(m, "NumericalFailure", error.ptr());
+  static py::exception<ff::SolverFailure> solver(m, "SolverFailure", error.ptr());
+  py::register_exception_translator([](std::exception_ptr p) {
+    auto raise = [](PyObject* type, const ff::Error& e) {
+      py::object instance =
+          py::reinterpret_steal<py::object>(PyObject_CallFunction(type, "s", e.what()));
+      instance.attr("status") = static_cast<int>(e.status());
+      PyErr_SetObject(type, instance.ptr());
+    };
+    try {
+      if (p) std::rethrow_exception(p);
+    } catch (const ff::Interrupted& e) {
+      PyErr_SetString(PyExc_KeyboardInterrupt, e.what());
+    } catch (const ff::InputError& e) {
+      raise(input_error.ptr(), e);
+    } catch (const ff::OutputError& e) {
+      raise(output_error.ptr(), e);
+    } catch (const ff::NumericalFailure& e) {
+      raise(numerical.ptr(), e);
+    } catch (const ff::SolverFailure& e) {
+      raise(solver.ptr(), e);
+    } catch (const ff::Error& e) {
+      raise(error.ptr(), e);
+    }
+  });
+
+  m.def("toml_text", &toml_text, py::arg("case"), "The TOML text of a case given as nested dicts");
+  m.def("check", &check, py::arg("text"), py::arg("source"),
+        "Reads and validates a case; returns its echo (JSON text)");
+  m.def("run", &run, py::arg("text"), py::arg("source"), py::arg("folder"), py::arg("overwrite"),
+        py::arg("start_height") = py::none(), py::arg("reference") = "");
+  m.def("hfcrit", &hfcrit, py::arg("text"), py::arg("source"), py::arg("low") = py::none(),
+        py::arg("high"), py::arg("tolerance"), py::arg("scan_points"), py::arg("rule") = "");
+  m.def("population", &population, py::arg("text"), py::arg("source"), py::arg("folder"),
+        py::arg("threads"), py::arg("resume"));
+  m.def("sweep", &sweep, py::arg("text"), py::arg("source"), py::arg("folder"), py::arg("threads"),
+        py::arg("resume"));
+}

@@ -1,0 +1,168 @@
+"""The Python module against the command line (docs/python.md).
+
+Run by ctest (python.pytest) with PYTHONPATH at the build's package,
+FIBREFLOW_COMMAND the built command and FIBREFLOW_SOURCE_DIR the checkout.
+What the command writes is the reference: the same case run from Python
+must write the same bytes (wall-clock fields aside) and return them as
+arrays and tables.
+"""
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import fibreflow
+
+SOURCE = Path(os.environ.get("FIBREFLOW_SOURCE_DIR", Path(__file__).resolve().parents[2]))
+COMMAND = os.environ.get("FIBREFLOW_COMMAND", "fibreflow")
+DATA = SOURCE / "tests" / "data"
+
+
+def cli(*args, check=True):
+    return subprocess.run([COMMAND, *map(str, args)], capture_output=True, text=True, check=check)
+
+
+def without_clock(summary: dict) -> dict:
+    """summary.json less what depends on the wall clock or the folder."""
+    drop = {"wall_time_s", "integration_wall_time_s", "started", "finished", "output_folder",
+            "threads", "host"}
+    out = {}
+    for key, value in summary.items():
+        if key in drop or key.endswith("wall_time_s") or key.endswith("_utc"):
+            continue
+        out[key] = without_clock(value) if isinstance(value, dict) else value
+    return out
+
+
+def test_run_writes_and_returns_what_the_command_writes(tmp_path):
+    case_file = SOURCE / "examples" / "slot" / "kraft_straight.toml"
+    cli("run", case_file, "-o", tmp_path / "cli", "--quiet")
+    result = fibreflow.run(fibreflow.load(case_file), tmp_path / "py")
+    for name in ("time_series.csv", "shapes.csv"):
+        assert (tmp_path / "py" / name).read_bytes() == (tmp_path / "cli" / name).read_bytes(), name
+    # The arrays are the command's CSV, value for value (round-trip decimal).
+    reference = pd.read_csv(tmp_path / "cli" / "time_series.csv", float_precision="round_trip")
+    assert list(result.time_series) == list(reference.columns)
+    for column in reference.columns:
+        assert np.array_equal(result.time_series[column], reference[column].to_numpy()), column
+    shapes = pd.read_csv(tmp_path / "cli" / "shapes.csv", float_precision="round_trip")
+    assert np.array_equal(result.shapes["y_m"], shapes["y_m"].to_numpy())
+    cli_summary = json.loads((tmp_path / "cli" / "summary.json").read_text())
+    assert without_clock(result.summary) == without_clock(cli_summary)
+    assert result.report["status"] == "completed"
+    assert result.report["contact_outcome"] == cli_summary.get("contact", {}).get(
+        "outcome", result.report["contact_outcome"])
+    t, x, y = result.shape_at(0)
+    assert t == 0.0 and len(x) == len(y) > 2
+
+
+def test_a_case_from_a_dict_runs_as_its_file(tmp_path):
+    case_file = SOURCE / "examples" / "slot" / "kraft_straight.toml"
+    from_file = fibreflow.run(case_file, tmp_path / "file")
+    tables = fibreflow.load(case_file).tables
+    from_dict = fibreflow.run(fibreflow.from_dict(tables, case_file), tmp_path / "dict")
+    assert (tmp_path / "file" / "time_series.csv").read_bytes() == (
+        tmp_path / "dict" / "time_series.csv").read_bytes()
+    assert from_dict.summary["status"] == from_file.summary["status"]
+
+
+def test_with_changes_a_key_and_leaves_the_case_alone():
+    case = fibreflow.load(SOURCE / "examples" / "slot" / "kraft_straight.toml")
+    longer = case.with_(fibre={"length": 2.4e-3}, contact={"rule": "continued"})
+    assert longer.check()["fibre"]["length"] == pytest.approx(2.4e-3)
+    assert longer.check()["contact"]["rule"] == "continued"
+    assert case.check()["fibre"]["length"] == pytest.approx(case.tables["fibre"]["length"])
+    assert longer.tables["fibre"]["diameter"] == case.tables["fibre"]["diameter"]
+    # None removes a key: its default comes back.
+    assert "modes" in case.tables["fibre"]
+    assert longer.with_(fibre={"modes": None}).check()["fibre"]["modes"] >= 0
+
+
+def test_bad_input_raises_with_the_key_and_the_exit_status(tmp_path):
+    case = fibreflow.load(SOURCE / "examples" / "slot" / "kraft_straight.toml")
+    with pytest.raises(fibreflow.InputError) as raised:
+        fibreflow.run(case.with_(fibre={"length": -1.0}), tmp_path / "out")
+    assert raised.value.status == 2
+    assert "[fibre] length" in str(raised.value)
+    assert isinstance(raised.value, fibreflow.Error)
+    # The command refuses the same case with the same status.
+    bad = tmp_path / "bad.toml"
+    bad.write_text(case.with_(fibre={"length": -1.0}).text)
+    assert cli("run", bad, "-o", tmp_path / "cli", check=False).returncode == 2
+    # A file's own errors name its line.
+    with pytest.raises(fibreflow.InputError, match=r"negative_stiffness.toml:\d+"):
+        fibreflow.load(DATA / "negative_stiffness.toml").check()
+    with pytest.raises(fibreflow.InputError, match="fibre.length"):
+        fibreflow.from_dict({"fibre": {"length": object()}}).check()
+    with pytest.raises(fibreflow.InputError, match="TOML syntax"):
+        fibreflow.load(DATA / "malformed.toml")
+    with pytest.raises(fibreflow.InputError, match="no .population. table"):
+        fibreflow.population(case, tmp_path / "pop")
+
+
+def test_an_existing_folder_is_refused_as_by_the_command(tmp_path):
+    case = SOURCE / "examples" / "slot" / "kraft_straight.toml"
+    fibreflow.run(case, tmp_path / "out")
+    with pytest.raises(fibreflow.OutputError) as raised:
+        fibreflow.run(case, tmp_path / "out")
+    assert raised.value.status == 4
+    fibreflow.run(case, tmp_path / "out", overwrite=True)
+
+
+def test_a_population_from_python_equals_the_commands(tmp_path):
+    case_file = DATA / "population_small.toml"
+    case = fibreflow.load(case_file).with_(population={"count": 12})
+    result = fibreflow.population(case, tmp_path / "py", threads=2)
+    # The command reads the same text, its class table beside it.
+    text_file = tmp_path / "cli.toml"
+    text_file.write_text(case.text)
+    shutil.copy(DATA / "population_lengths.csv", tmp_path)
+    cli("population", text_file, "-o", tmp_path / "cli", "--threads", 1, "--quiet")
+    assert (tmp_path / "py" / "fibres.csv").read_bytes() == (tmp_path / "cli" /
+                                                             "fibres.csv").read_bytes()
+    assert (tmp_path / "py" / "passage.csv").read_bytes() == (tmp_path / "cli" /
+                                                              "passage.csv").read_bytes()
+    reference = pd.read_csv(tmp_path / "cli" / "fibres.csv", float_precision="round_trip")
+    pd.testing.assert_frame_equal(result.rows, reference)
+    assert len(result.rows) == 12 and result.report["fibres"] == 12
+    assert result.summary["status"] == "completed"
+    assert 0.0 <= result.report["passage_ratio"]
+
+
+def test_hfcrit_finds_what_the_command_finds(tmp_path):
+    case_file = DATA / "slot_coarse.toml"
+    search = fibreflow.hfcrit(case_file, high=1e-3, tolerance=2e-5, scan_points=6)
+    cli("hfcrit", case_file, "--high", 1e-3, "--tolerance", 2e-5, "--scan", 6,
+        "-o", tmp_path / "cli")
+    reference = json.loads((tmp_path / "cli" / "hfcrit.json").read_text())
+    assert search["critical_height_m"] == reference["critical_height_m"]
+    assert search["lowest_passing_height_m"] == reference["lowest_passing_height_m"]
+    assert [t["outcome"] for t in search["trials"]] == [t["outcome"] for t in reference["trials"]]
+    assert search["critical_height_m"] < search["lowest_passing_height_m"]
+    assert search["lowest_passing_height_m"] - search["critical_height_m"] <= 2e-5
+
+
+def test_ctrl_c_interrupts_a_population_and_keeps_what_it_wrote(tmp_path):
+    case = fibreflow.load(DATA / "population_small.toml").with_(population={"count": 4000})
+    timer = threading.Timer(1.0, os.kill, (os.getpid(), signal.SIGINT))
+    started = time.monotonic()
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            fibreflow.population(case, tmp_path / "pop", threads=2)
+    finally:
+        timer.cancel()
+    assert time.monotonic() - started < 60.0
+    summary = json.loads((tmp_path / "pop" / "summary.json").read_text())
+    assert summary["status"] == "interrupted"
+    # Python's own handler is back: a later Ctrl-C is Python's again.
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
