@@ -49,4 +49,13 @@ if(FIBREFLOW_BUILD_TESTS)
                    ${CMAKE_CURRENT_SOURCE_DIR}/tests)
   set_tests_properties(python.pytest PROPERTIES
     ENVIRONMENT "${python_test_environment}" LABELS python TIMEOUT 900)
+  # The package as cmake --install puts it, imported from the prefix alone.
+  add_test(NAME python.installed
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/installed.sh ${PROJECT_BINARY_DIR}
+                   ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/work/python.installed
+                   ${FIBREFLOW_PYTHON_INSTALL_DIR} ${Python_EXECUTABLE})
+  list(FILTER python_test_environment EXCLUDE REGEX "^PYTHONPATH=")
+  set_tests_properties(python.installed PROPERTIES
+    ENVIRONMENT "${python_test_environment}"
+    LABELS python)
 endif()

@@ -166,3 +166,31 @@ def test_ctrl_c_interrupts_a_population_and_keeps_what_it_wrote(tmp_path):
     assert summary["status"] == "interrupted"
     # Python's own handler is back: a later Ctrl-C is Python's again.
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def test_the_thesis_example_gives_the_analytic_deflections(tmp_path, capsys):
+    """examples/python/thesis_modes.py (Figure 7.1.3-5): at 3 ms the fibre
+    is at its static deflection. One mode gives the one-mode Galerkin value
+    2 (8 - 2 pi) F L^4 / (pi^6 EI), within 0.5 % (the arc is nearly
+    straight: r = 343.8 mm against L = 3 mm); three modes the exact beam,
+    7 F L^4 / (1920 EI), within 0.5 %; no mode, no deflection."""
+    import importlib.util
+    import math
+
+    spec = importlib.util.spec_from_file_location(
+        "thesis_modes", SOURCE / "examples" / "python" / "thesis_modes.py")
+    example = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(example)
+    assert example.main(["thesis_modes", str(tmp_path / "modes.png")]) == 0
+    rows = {}
+    for line in capsys.readouterr().out.splitlines():
+        fields = line.split()
+        if len(fields) == 3 and fields[0].isdigit():
+            rows[int(fields[0])] = float(fields[1]) * 1e-3
+    length = fibreflow.load(example.CASE).check()["fibre"]["length"]
+    beam = example.beam_deflection(length)
+    one_mode = 2.0 * (8.0 - 2.0 * math.pi) * example.F_MAX * length**4 / (math.pi**6 * example.EI)
+    assert rows[0] == 0.0
+    assert rows[1] == pytest.approx(one_mode, rel=5e-3)
+    assert rows[3] == pytest.approx(beam, rel=5e-3)
+    assert (tmp_path / "modes.png").stat().st_size > 1000
