@@ -31,7 +31,7 @@ void check_axis(const std::vector<double>& axis, const char* name, const std::st
 // The cell [axis[i], axis[i+1]) holding v, found by walking from `i` (the
 // previous point's cell: fibre nodes are close together), with the last
 // cell closed. Same answer as upper_bound - 1, clamped.
-inline int cell_from(const std::vector<double>& axis, double v, int i) {
+int cell_walk(const std::vector<double>& axis, double v, int i) {
   const int last = static_cast<int>(axis.size()) - 2;
   i = std::clamp(i, 0, last);
   for (int walk = 0; walk < 2; ++walk) {
@@ -48,6 +48,15 @@ inline int cell_from(const std::vector<double>& axis, double v, int i) {
         static_cast<int>(std::upper_bound(axis.begin(), axis.end(), v) - axis.begin()) - 1, 0,
         last);
   return i;
+}
+
+// The same, with the common case (still in the previous point's cell)
+// inline in the lookup loops: a call per axis and point was an eighth of a
+// population's instructions.
+[[gnu::always_inline]] inline int cell_from(const std::vector<double>& axis, double v, int i) {
+  if (i >= 0 && static_cast<std::size_t>(i) + 1 < axis.size() && v >= axis[i] && v < axis[i + 1])
+    return i;
+  return cell_walk(axis, v, i);
 }
 
 }  // namespace
@@ -223,8 +232,11 @@ Vec2 GriddedFlowField::interpolate(int i, int j, double s, double t) const {
          t * ((1 - s) * nodes_.col(base + nx) + s * nodes_.col(base + nx + 1));
 }
 
-void GriddedFlowField::hermite_in_cell(int i, int j, double s, double t, Vec2& velocity,
-                                       Mat2* gradient) const {
+// Inlined into the lookups (all in this file): the call and its arguments
+// cost half as much as the interpolation.
+[[gnu::always_inline]] inline void GriddedFlowField::hermite_in_cell(int i, int j, double s,
+                                                                     double t, Vec2& velocity,
+                                                                     Mat2* gradient) const {
   const Eigen::Index nx = static_cast<Eigen::Index>(field_.x.size());
   const double hx = field_.x[i + 1] - field_.x[i], hy = field_.y[j + 1] - field_.y[j];
   // Cubic Hermite bases on [0, 1]: values (H) and slopes (G) at 0 and 1,
