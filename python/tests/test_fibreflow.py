@@ -194,3 +194,40 @@ def test_the_thesis_example_gives_the_analytic_deflections(tmp_path, capsys):
     assert rows[1] == pytest.approx(one_mode, rel=5e-3)
     assert rows[3] == pytest.approx(beam, rel=5e-3)
     assert (tmp_path / "modes.png").stat().st_size > 1000
+
+
+def test_a_sweep_from_python_equals_the_commands(tmp_path):
+    case_file = DATA / "sweep_small.toml"
+    result = fibreflow.sweep(case_file, tmp_path / "py", threads=2)
+    cli("sweep", case_file, "-o", tmp_path / "cli", "--threads", 1, "--quiet")
+    assert (tmp_path / "py" / "sweep.csv").read_bytes() == (tmp_path / "cli" /
+                                                            "sweep.csv").read_bytes()
+    assert len(result.rows) == 6 == result.report["points"]
+    assert set(result.rows["fibre.arc_angle_deg"]) == {0.0, 15.0, 30.0}
+    assert result.passage is None
+
+
+def test_other_python_threads_run_while_a_population_works(tmp_path):
+    """The GIL is released: a Python thread counts while the call works."""
+    case = fibreflow.load(DATA / "population_small.toml").with_(population={"count": 200})
+    ticks = []
+    done = threading.Event()
+
+    def count():
+        while not done.is_set():
+            ticks.append(time.monotonic())
+            time.sleep(0.005)
+
+    counter = threading.Thread(target=count)
+    counter.start()
+    started = time.monotonic()
+    try:
+        fibreflow.population(case, tmp_path / "pop", threads=1)
+    finally:
+        finished = time.monotonic()
+        done.set()
+        counter.join()
+    during = [t for t in ticks if started < t < finished]
+    # At 5 ms a tick, a call that held the GIL would leave no tick inside it.
+    assert finished - started > 0.1
+    assert len(during) >= 0.25 * (finished - started) / 0.005
