@@ -1,4 +1,4 @@
-// Physics checks of the fibre model (model.md section 7): analytic limits,
+// Physics checks of the fibre model (docs/model.md section 7): analytic limits,
 // equivalences, balance laws and invariances, each with its tolerance.
 #include <gtest/gtest.h>
 
@@ -34,7 +34,7 @@ double cot(double angle) {
   return std::cos(angle) / std::sin(angle);
 }
 
-// ---- rigid rotation in simple shear (model.md 7.3) -----------------------
+// ---- rigid rotation in simple shear (docs/model.md 7.3) -----------------------
 
 class RigidShear : public ::testing::TestWithParam<IntegrationMethod> {};
 
@@ -78,7 +78,7 @@ INSTANTIATE_TEST_SUITE_P(Methods, RigidShear,
 
 TEST(FlexibleShear, StraightFibreDoesNotBendInSimpleShear) {
   // In linear shear the normal load left after rigid rotation is linear in s
-  // with zero mean and moment: nothing loads the modes (model.md 7.3).
+  // with zero mean and moment: nothing loads the modes (docs/model.md 7.3).
   auto model = make_model(validation_length, 0.0, 4);
   auto flow = std::make_shared<SimpleShearFlow>(100.0, 0.0);
   Eigen::VectorXd q0 = Eigen::VectorXd::Zero(model->dof());
@@ -171,7 +171,7 @@ TEST(CurvedConvergence, ThesisArcsApproachTheStraightFibre) {
   EXPECT_LT(previous, 1e-6);
 }
 
-// ---- the two coordinate forms (model.md 7.4) -------------------------------
+// ---- the two coordinate forms (docs/model.md 7.4) -------------------------------
 
 TEST(CoordinateForms, CentreAndMidpointFormsGiveTheSamePoints) {
   // The thesis's R = R0 + (r + u)(cos(alpha + theta), sin(alpha + theta)),
@@ -350,7 +350,7 @@ TEST(Assembly, PointForceDoesTheVirtualWorkOfItsGeneralizedForce) {
   }
 }
 
-// ---- power balance (model.md 7.5) ------------------------------------------
+// ---- power balance (docs/model.md 7.5) ------------------------------------------
 
 double simpson(const std::vector<double>& values, double h) {
   double sum = values.front() + values.back();
@@ -413,7 +413,7 @@ TEST(PowerBalance, ElasticEnergyOnlyDecreasesInQuiescentFluid) {
   EXPECT_LT(previous, 1e-6 * initial);
 }
 
-// ---- frame invariance (model.md 7.6) ---------------------------------------
+// ---- frame invariance (docs/model.md 7.6) ---------------------------------------
 
 TEST(FrameInvariance, RotatedAndTranslatedCaseGivesRotatedAndTranslatedAnswer) {
   // Rotating the flow and the fibre by beta and translating by c must rotate

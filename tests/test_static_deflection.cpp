@@ -1,4 +1,4 @@
-// Static deflection in the validation flow (model.md 7.1, thesis 7.1.1).
+// Static deflection in the validation flow (docs/model.md 7.1, thesis 7.1.1).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -45,7 +45,7 @@ double midpoint_deflection(int modes) {
 }
 
 TEST(StaticDeflection, ClosedFormNumbersAreTheSpecifiedOnes) {
-  // model.md quotes 0.2835 mm and 0.2777 mm: guards the constants above.
+  // docs/model.md quotes 0.2835 mm and 0.2777 mm: guards the constants above.
   EXPECT_NEAR(exact_deflection, 0.2835e-3, 0.00005e-3);
   EXPECT_NEAR(one_mode_deflection, 0.2777e-3, 0.00005e-3);
 }

@@ -12,7 +12,7 @@
 
 namespace fibreflow::testing {
 
-/// The thesis's validation fibre (model.md 7.1): L = 3 mm, EI = 1e-11 N m^2,
+/// The thesis's validation fibre (docs/model.md 7.1): L = 3 mm, EI = 1e-11 N m^2,
 /// d = 30 um, Cox coefficients in water. A QuadratureSpec with points <= 0
 /// selects the default rule.
 inline constexpr double validation_length = 3.0e-3;

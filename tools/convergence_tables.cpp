@@ -99,7 +99,7 @@ int main(int argc, char** argv) {
                  "# Convergence tables\n\n"
                  "Written by `tools/convergence_tables` (built with the project; run it as\n"
                  "`build/release/tools/convergence_tables docs/convergence.md`). Case: the static\n"
-                 "deflection of model.md 7.1 (straight fibre, L = 3 mm, EI = 1e-11 N m^2,\n"
+                 "deflection of docs/model.md 7.1 (straight fibre, L = 3 mm, EI = 1e-11 N m^2,\n"
                  "k_n U* = 9.6e-3 N/m, Cox coefficients, d = 30 um), relaxed for 20 ms.\n"
                  "Exact beam-theory deflection 7 F L^4/(1920 EI) = {:.6f} mm.\n\n",
                  beam_theory * 1e3);

@@ -13,7 +13,7 @@ import fibreflow_plot as fp  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-THESIS = {  # model.md 8: H_fcrit reported by the thesis (mm)
+THESIS = {  # docs/model.md 8: H_fcrit reported by the thesis (mm)
     "nylon_straight": 0.20, "kraft_straight": 0.29, "nylon_arc30": 0.36, "kraft_arc30": 0.39}
 LABELS = {"nylon_straight": "nylon, straight", "nylon_arc30": "nylon, 30 deg arc",
           "kraft_straight": "kraft, straight", "kraft_arc30": "kraft, 30 deg arc"}

@@ -32,7 +32,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 HERE = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-FIBRES = {  # thesis 7.2 (model.md 8): length (m), EI (N m^2), arc radius (m), H_fcrit (mm)
+FIBRES = {  # thesis 7.2 (docs/model.md 8): length (m), EI (N m^2), arc radius (m), H_fcrit (mm)
     "nylon_straight": (3.0e-3, 3.29e-10, 0.0, 0.20),
     "kraft_straight": (3.6e-3, 4.4e-12, 0.0, 0.29),
     "nylon_arc30": (3.0e-3, 3.29e-10, 5.730e-3, 0.36),

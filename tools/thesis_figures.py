@@ -12,12 +12,12 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import fibreflow_plot as fp  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
 
-F_MAX = 9.6e-3  # N/m, k_n U* (model.md 7.1)
+F_MAX = 9.6e-3  # N/m, k_n U* (docs/model.md 7.1)
 EI = 1.0e-11    # N m^2
 
 
 def beam_deflection(length):
-    """Exact static midpoint deflection of the free straight beam (model.md 7.1)."""
+    """Exact static midpoint deflection of the free straight beam (docs/model.md 7.1)."""
     return 7.0 * F_MAX * length**4 / (1920.0 * EI)
 
 

@@ -226,7 +226,7 @@ class FibreModel:
         self.scale[2] = 1.0
 
     def velocity(self, q, t, flow):
-        """qdot = M(q)^-1 (F(q, t) - G q), model.md section 5."""
+        """qdot = M(q)^-1 (F(q, t) - G q), docs/model.md section 5."""
         c, s = math.cos(q[2]), math.sin(q[2])
         rotation = np.array([[c, -s], [s, c]])
         deflection = q[3:] @ self.basis
@@ -270,7 +270,7 @@ class Case:
 
 
 def resistance_coefficients(fluid, length, diameter):
-    """(k_n, k_t) from [fluid], default Cox (model.md section 3)."""
+    """(k_n, k_t) from [fluid], default Cox (docs/model.md section 3)."""
     viscosity = fluid.get("viscosity", 1.0e-3)
     choice = fluid.get("resistance", "cox")
     if choice == "given":

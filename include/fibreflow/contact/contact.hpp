@@ -110,7 +110,7 @@ double first_zero(const StepInterpolant& step, const std::function<double(double
                   double tolerance, int pieces = 8);
 
 /// Frictionless, non-penetrating wall contact (the continued-contact rule,
-/// model.md 5): point forces P_c = lambda_c n_c, n_c the wall's normal at
+/// docs/model.md 5): point forces P_c = lambda_c n_c, n_c the wall's normal at
 /// contact c, with lambda_c >= 0 and g_c . qdot >= -k gap_c, complementary
 /// (a linear complementarity problem solved by projected Gauss-Seidel),
 /// g_c = J(s_c)^T n_c. The fibre may slide along a wall and pivot on a

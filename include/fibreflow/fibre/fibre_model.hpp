@@ -66,7 +66,7 @@ class FibreWorkspace {
 };
 
 /// The motion of the fibre at the nodes of its drag quadrature, for the
-/// full (inertial) equations of motion (model.md 5; docs/inertia.md):
+/// full (inertial) equations of motion (docs/model.md 5; docs/inertia.md):
 /// int f(s) ds is sum_g weights(g) f(s_g) with the same nodes, weights
 /// and directions the model's M and F use, so that sum_g w_g J_g^T
 /// K_g (U_g - J_g qdot) is exactly F - M qdot.

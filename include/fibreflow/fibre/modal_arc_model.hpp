@@ -1,6 +1,6 @@
 // The modal arc model (a FibreModel, fibre_model.hpp): the curved flexible
 // fibre of the thesis, small deflections of a circular arc: kinematics, resistive fluid force,
-// elastic energy and the inertialess equations of motion (model.md sections 1-5, derivation notes
+// elastic energy and the inertialess equations of motion (docs/model.md sections 1-5, derivation notes
 // in docs/model-notes.md).
 //
 // Generalized coordinates q = (X, Y, phi, eta_1..eta_m), n = 3 + m:
@@ -127,7 +127,7 @@ class ModalArcModel final : public FibreModel {
 
   // ---- equations of motion ----------------------------------------------
   /// Resistance matrix M(q) (n x n, symmetric positive definite) and
-  /// generalized fluid force F(q, t) (n), model.md section 5.
+  /// generalized fluid force F(q, t) (n), docs/model.md section 5.
   void assemble(const Eigen::VectorXd& q, double t, const FlowField& flow,
                 AssemblyWorkspace& workspace, Eigen::MatrixXd& resistance_matrix,
                 Eigen::VectorXd& fluid_force) const;

@@ -77,7 +77,7 @@ class PoiseuilleChannelFlow final : public FlowField {
   double centre_height_;
 };
 
-/// The static-deflection validation flow of model.md 7.1:
+/// The static-deflection validation flow of docs/model.md 7.1:
 /// U = (U* (4 |y - yc| / Lref - 1), 0). Its gradient is discontinuous at
 /// y = yc; sample() returns the one-sided value from above there.
 class ValidationFlow final : public FlowField {

@@ -1,4 +1,4 @@
-// The screen-slot flow (model.md 8): a channel of height H over a slot of
+// The screen-slot flow (docs/model.md 8): a channel of height H over a slot of
 // width W and depth D in its lower wall, computed by the steady flow solver
 // (docs/flow-solver.md).
 //
@@ -85,7 +85,7 @@ GriddedFlowField cached_slot_channel_field(const SlotChannelSpec& spec,
                                            const std::filesystem::path& cache,
                                            bool* reused = nullptr);
 
-/// The channel-and-slot outline of model.md 8 (coordinates above), the
+/// The channel-and-slot outline of docs/model.md 8 (coordinates above), the
 /// slot's walls continued through the accept chamber to y = -(D +
 /// chamber_depth), the domain's bottom (the accepted fibres' outlet).
 Walls slot_channel_walls(const SlotChannelSpec& spec);

@@ -1,4 +1,4 @@
-// Rest shapes of the fibre: the circular arc of the modal model (model.md
+// Rest shapes of the fibre: the circular arc of the modal model (docs/model.md
 // section 1) and any planar shape for the rod model.
 #pragma once
 
