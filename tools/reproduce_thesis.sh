@@ -13,4 +13,11 @@ for case_file in "$here"/examples/thesis/*.toml; do
   "$binary" run "$case_file" -o "$out/runs/$name" --force
 done
 /usr/bin/python3 "$here/tools/thesis_figures.py" "$out/runs" "$out"
+# Figure 7.1.3-5 again, from Python (docs/python.md), when the build has
+# the module.
+package="$(dirname "$(dirname "$binary")")/python"
+if [ -d "$package/fibreflow" ]; then
+  PYTHONPATH="$package" /usr/bin/python3 "$here/examples/python/thesis_modes.py" \
+    "$out/python_thesis_modes.png" > "$out/python_thesis_modes.txt"
+fi
 echo "reproduce_thesis: figures and deflection_table.md in $out"
