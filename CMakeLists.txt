@@ -11,6 +11,7 @@ option(FIBREFLOW_WARNINGS_AS_ERRORS "Treat compiler warnings as errors" OFF)
 option(FIBREFLOW_BUILD_TESTS "Build the test suite" ON)
 option(FIBREFLOW_BUILD_BENCHMARKS "Build the benchmarks" ON)
 option(FIBREFLOW_FUZZ "Build the libFuzzer targets in fuzz/ (clang only; see fuzz/README.md)" OFF)
+option(FIBREFLOW_CONTRACTS "Check interface preconditions (FIBREFLOW_EXPECTS, contracts.hpp)" OFF)
 set(FIBREFLOW_SANITIZERS "" CACHE STRING "Comma-separated -fsanitize= list (e.g. address,undefined)")
 
 # The Python module (python/): for Debian's interpreter, whose numpy,

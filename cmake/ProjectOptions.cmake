@@ -28,3 +28,9 @@ if(FIBREFLOW_SANITIZERS)
     -fsanitize=${FIBREFLOW_SANITIZERS} -fno-omit-frame-pointer -fno-sanitize-recover=all)
   target_link_options(fibreflow_sanitizers INTERFACE -fsanitize=${FIBREFLOW_SANITIZERS})
 endif()
+
+# Interface preconditions (include/fibreflow/base/contracts.hpp): checked
+# in the ci, asan and dev presets, compiled out elsewhere.
+if(FIBREFLOW_CONTRACTS)
+  target_compile_definitions(fibreflow_sanitizers INTERFACE FIBREFLOW_CHECK_CONTRACTS)
+endif()

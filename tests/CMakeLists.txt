@@ -16,6 +16,7 @@ add_executable(fibreflow_unit_tests
   test_openfoam_sample.cpp
   test_rod.cpp
   test_inertia.cpp
+  test_contracts.cpp
 )
 target_link_libraries(fibreflow_unit_tests PRIVATE fibreflow::core GTest::gtest_main
                       fibreflow_warnings fibreflow_sanitizers)

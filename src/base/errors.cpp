@@ -1,10 +1,12 @@
 #include "fibreflow/base/errors.hpp"
+#include "fibreflow/base/contracts.hpp"
 
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 
 #include <csignal>
 #include <cstdio>
+#include <cstdlib>
 #include <mutex>
 
 namespace fibreflow {
@@ -69,6 +71,14 @@ std::function<void(const std::string&)> set_warning_handler(
   const std::lock_guard lock(warning_mutex);
   std::swap(handler, warning_handler);
   return handler;
+}
+
+void detail::contract_broken(const char* condition, const char* what, const char* file,
+                             int line) noexcept {
+  std::fprintf(stderr, "fibreflow: internal error: broken contract at %s:%d: %s (%s)\n", file, line,
+               what, condition);
+  std::fflush(stderr);
+  std::abort();
 }
 
 }  // namespace fibreflow

@@ -1,4 +1,5 @@
 #include "fibreflow/fibre/modal_arc_model.hpp"
+#include "fibreflow/base/contracts.hpp"
 
 #include <Eigen/LU>
 #include <cmath>
@@ -620,6 +621,9 @@ class ModalArcWorkspace final : public FibreWorkspace {
   void solve(const double* b, double* x) const override;
   void residual_jacobian(const Eigen::VectorXd& q, const Eigen::VectorXd& qdot, double t,
                          const FlowField& flow, Eigen::MatrixXd& B) override {
+    FIBREFLOW_EXPECTS(assembled_, "residual_jacobian needs assemble() first");
+    FIBREFLOW_EXPECTS(q.size() == model_.dof() && qdot.size() == model_.dof(),
+                      "residual_jacobian: q and qdot have the model's dof() entries");
     model_.residual_jacobian(q, qdot, t, flow, assembly_, B);
   }
   Eigen::MatrixXd resistance_matrix() const override { return model_.resistance_matrix(body_); }
@@ -630,9 +634,12 @@ class ModalArcWorkspace final : public FibreWorkspace {
   BodyFrameSystem body_;
   Eigen::Matrix3d schur_inverse_;
   Eigen::VectorXd fluid_force_, elastic_force_;
+  bool assembled_ = false;  // a state is assembled and factored
 };
 
 void ModalArcWorkspace::assemble(const Eigen::VectorXd& q, double t, const FlowField& flow) {
+  FIBREFLOW_EXPECTS(q.size() == model_.dof(), "assemble: q has the model's dof() entries");
+  assembled_ = false;
   model_.assemble_body(q, t, flow, assembly_, body_);
   const double c = body_.cos_phi, s = body_.sin_phi;
   const int m = model_.modes();
@@ -652,12 +659,15 @@ void ModalArcWorkspace::assemble(const Eigen::VectorXd& q, double t, const FlowF
     throw NumericalFailure("resistance matrix is not positive definite (singular)", t,
                            std::vector<double>(q.data(), q.data() + q.size()));
   schur_inverse_ = schur.inverse();
+  assembled_ = true;
 }
 
 // x = M^{-1} b = T M_body^{-1} T^T b with M_body = [R C; C^T D]:
 //   S x_r = b_r - C D^{-1} b_m,  x_m = D^{-1} b_m - (C D^{-1})^T x_r,
 // S = R - C D^{-1} C^T factored by assemble(), C D^{-1} and D^{-1} constant.
 void ModalArcWorkspace::solve(const double* b, double* x) const {
+  FIBREFLOW_EXPECTS(assembled_, "solve needs assemble() first");
+  FIBREFLOW_EXPECTS(detail::disjoint(b, x, model_.dof()), "solve: b and x may not alias");
   const int m = model_.modes();
   const double c = body_.cos_phi, s = body_.sin_phi;
   const double* coupling_inverse = model_.coupling_times_modal_inverse().data();  // 3 x m

@@ -1,4 +1,5 @@
 #include "fibreflow/fibre/rod_model.hpp"
+#include "fibreflow/base/contracts.hpp"
 
 #include <Eigen/Dense>
 #include <cmath>
@@ -62,6 +63,7 @@ class RodWorkspace final : public FibreWorkspace {
   std::vector<Mat2> sum_a_, in1_a_, in2_a_, out_a_, c_;
   Eigen::Matrix2Xd sum_f_, in1_f_, out_f_, sum_e_, in1_e_;
   std::vector<Mat2> out_c_, p_a_, p_c_;
+  bool assembled_ = false;  // a state is assembled and S factored
 
   void geometry(const Eigen::VectorXd& q);
   Vec2 t(int k) const { return {cos_(k), sin_(k)}; }
@@ -127,6 +129,8 @@ void RodWorkspace::geometry(const Eigen::VectorXd& q) {
 }
 
 void RodWorkspace::assemble(const Eigen::VectorXd& q, double time, const FlowField& flow) {
+  FIBREFLOW_EXPECTS(q.size() == model_.dof(), "assemble: q has the model's dof() entries");
+  assembled_ = false;
   geometry(q);
   flow.velocities(gauss_points_, time, velocities_);
   // F = J^T f with f_g = w K_k U_g: F_X = sum f, F_theta_j = n_j . Phi_j,
@@ -187,9 +191,12 @@ void RodWorkspace::assemble(const Eigen::VectorXd& q, double time, const FlowFie
     previous_inverse = pivot.inverse();
     pivot_inverse_[i - 1] = previous_inverse;
   }
+  assembled_ = true;
 }
 
 void RodWorkspace::solve(const double* b, double* x) const {
+  FIBREFLOW_EXPECTS(assembled_, "solve needs assemble() first");
+  FIBREFLOW_EXPECTS(detail::disjoint(b, x, model_.dof()), "solve: b and x may not alias");
   // The wrench of b, then each segment's free velocity D^{-1} w.
   for (int k = 0; k < N_; ++k) {
     Vec2 force = Vec2::Zero();
@@ -279,6 +286,8 @@ Eigen::MatrixXd RodWorkspace::resistance_matrix() const {
 // likewise, and S_jj = h^2 (outward sum) + sum_{g in j} a_gj^2 X_g.
 void RodWorkspace::residual_jacobian(const Eigen::VectorXd& q, const Eigen::VectorXd& qdot,
                                      double time, const FlowField& flow, Eigen::MatrixXd& B) {
+  FIBREFLOW_EXPECTS(q.size() == model_.dof() && qdot.size() == model_.dof(),
+                    "residual_jacobian: q and qdot have the model's dof() entries");
   geometry(q);
   flow.samples(gauss_points_, time, velocities_, gradients_);
   const double w = gauss_weight * h_;

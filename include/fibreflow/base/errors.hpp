@@ -3,7 +3,8 @@
 // Three mechanisms, three kinds of failure:
 //   - bad user input       -> InputError (names the key, file and line)
 //   - numerical failure    -> NumericalFailure (carries time and state)
-//   - broken internal contract -> assert() in debug builds
+//   - broken internal contract -> FIBREFLOW_EXPECTS (contracts.hpp), checked
+//     in the ci, asan and dev builds
 #pragma once
 
 #include <functional>
