@@ -32,12 +32,16 @@ def cli(*args, check=True):
 
 
 def without_clock(summary: dict) -> dict:
-    """summary.json less what depends on the wall clock or the folder."""
+    """summary.json less what depends on the wall clock or the folder, and
+    the flow's description, which says whether the field was solved or read
+    from the cache the first of the two runs wrote."""
     drop = {"wall_time_s", "integration_wall_time_s", "started", "finished", "output_folder",
             "threads", "host"}
     out = {}
     for key, value in summary.items():
         if key in drop or key.endswith("wall_time_s") or key.endswith("_utc"):
+            continue
+        if key == "flow" and isinstance(value, str):  # the description, not the [flow] table
             continue
         out[key] = without_clock(value) if isinstance(value, dict) else value
     return out
