@@ -1,7 +1,7 @@
 // The modal arc model (a FibreModel, fibre_model.hpp): the curved flexible
 // fibre of the thesis, small deflections of a circular arc: kinematics, resistive fluid force,
-// elastic energy and the inertialess equations of motion (docs/model.md sections 1-5, derivation notes
-// in docs/model-notes.md).
+// elastic energy and the inertialess equations of motion (docs/model.md sections 1-5, derivation
+// notes in docs/model-notes.md).
 //
 // Generalized coordinates q = (X, Y, phi, eta_1..eta_m), n = 3 + m:
 // midpoint (X, Y) of the undeflected arc (m), its rotation phi (rad), and
