@@ -17,6 +17,7 @@ add_executable(fibreflow_unit_tests
   test_rod.cpp
   test_inertia.cpp
   test_contracts.cpp
+  test_input_errors.cpp
 )
 target_link_libraries(fibreflow_unit_tests PRIVATE fibreflow::core GTest::gtest_main
                       fibreflow_warnings fibreflow_sanitizers)

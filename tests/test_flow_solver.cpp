@@ -5,6 +5,7 @@
 #include <cmath>
 #include <vector>
 
+#include "fibreflow/base/errors.hpp"
 #include "fibreflow/flow/stokes_ns_solver.hpp"
 
 namespace fibreflow {
@@ -217,13 +218,13 @@ TEST(FlowSolver, LidDrivenCavityMatchesGhiaAndSpectralAtRe1000) {
 TEST(FlowSolver, RejectsInconsistentProblems) {
   FlowProblem p = channel(4, 4, 1.0, true);
   p.fluid.pop_back();
-  EXPECT_THROW(solve_steady_flow(p, {}), std::invalid_argument);
+  EXPECT_THROW(solve_steady_flow(p, {}), InputError);
   p = channel(4, 4, 1.0, true);
   p.grid.x[2] = p.grid.x[1];
-  EXPECT_THROW(solve_steady_flow(p, {}), std::invalid_argument);
+  EXPECT_THROW(solve_steady_flow(p, {}), InputError);
   p = channel(4, 4, 1.0, true);
   p.fluid.assign(16, 0);
-  EXPECT_THROW(solve_steady_flow(p, {}), std::invalid_argument);
+  EXPECT_THROW(solve_steady_flow(p, {}), InputError);
 }
 
 }  // namespace

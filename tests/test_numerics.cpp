@@ -34,8 +34,8 @@ TEST(Quadrature, CompositeRuleIntegratesAKinkAtAPanelBoundaryExactly) {
   const QuadratureRule whole = gauss_legendre(8, -1.0, 1.0);
   EXPECT_NEAR(split.weights.dot(split.nodes.cwiseAbs()), 1.0, 1e-15);
   EXPECT_GT(std::abs(whole.weights.dot(whole.nodes.cwiseAbs()) - 1.0), 1e-3);
-  EXPECT_THROW(gauss_legendre(0, 0.0, 1.0), std::invalid_argument);
-  EXPECT_THROW(composite_gauss_legendre(4, 2, 1.0, 1.0), std::invalid_argument);
+  EXPECT_THROW(gauss_legendre(0, 0.0, 1.0), InputError);
+  EXPECT_THROW(composite_gauss_legendre(4, 2, 1.0, 1.0), InputError);
 }
 
 TEST(Quadrature, CompositeRuleIsTheRuleOfEachPanel) {
@@ -274,7 +274,7 @@ TEST(Integrator, RosenbrockMethodsConvergeAtFourthOrder) {
   try {
     integrate(system, y, 0.0, {0.0, 2.0}, settings, collector);
     FAIL() << "rosenbrock4 accepted a time-dependent system";
-  } catch (const std::invalid_argument& error) {
+  } catch (const InputError& error) {
     EXPECT_NE(std::string(error.what()).find("rodas4"), std::string::npos) << error.what();
   }
 }
@@ -321,12 +321,12 @@ TEST(Integrator, RejectsMeaninglessSettings) {
   std::vector<double> y = {1.0, 0.0, 1.0};
   Collector collector;
   IntegratorSettings settings;
-  EXPECT_THROW(integrate(system, y, 0.0, {}, settings, collector), std::invalid_argument);
-  EXPECT_THROW(integrate(system, y, 1.0, {0.5, 2.0}, settings, collector), std::invalid_argument);
-  EXPECT_THROW(integrate(system, y, 0.0, {2.0, 1.0}, settings, collector), std::invalid_argument);
+  EXPECT_THROW(integrate(system, y, 0.0, {}, settings, collector), InputError);
+  EXPECT_THROW(integrate(system, y, 1.0, {0.5, 2.0}, settings, collector), InputError);
+  EXPECT_THROW(integrate(system, y, 0.0, {2.0, 1.0}, settings, collector), InputError);
   settings.relative_tolerance = 0.0;
-  EXPECT_THROW(integrate(system, y, 0.0, {1.0}, settings, collector), std::invalid_argument);
-  EXPECT_THROW(integration_method_from_string("euler"), std::invalid_argument);
+  EXPECT_THROW(integrate(system, y, 0.0, {1.0}, settings, collector), InputError);
+  EXPECT_THROW(integration_method_from_string("euler"), InputError);
 }
 
 }  // namespace

@@ -507,12 +507,12 @@ TEST(Assembly, ModalCheckRefusesWhatTheConstructorRefuses) {
         bool constructor_throws = false, check_throws = false;
         try {
           ModalArcModel(properties, coefficients, quadrature);
-        } catch (const std::invalid_argument&) {
+        } catch (const InputError&) {
           constructor_throws = true;
         }
         try {
           ModalArcModel::check(properties, coefficients, quadrature);
-        } catch (const std::invalid_argument&) {
+        } catch (const InputError&) {
           check_throws = true;
         }
         EXPECT_EQ(check_throws, constructor_throws)

@@ -13,6 +13,7 @@
 #include <numbers>
 #include <string>
 
+#include "fibreflow/base/errors.hpp"
 #include "fibreflow/dynamics/fibre_dynamics.hpp"
 #include "fibreflow/fibre/rod_model.hpp"
 #include "fibreflow/flow/analytic_flows.hpp"
@@ -613,15 +614,15 @@ TEST(RodRestShape, RefusesWhatTheSegmentsCannotHold) {
   const double L = 3e-3;
   // An arc of 324 degrees: a quarter turn per segment needs 4 of them.
   RestShapeSpec open_ring{L, 0.0, {{L, 1.8 * pi / L}}, {}, {}};
-  EXPECT_THROW(segment_rest_angles(open_ring, 3), std::invalid_argument);
+  EXPECT_THROW(segment_rest_angles(open_ring, 3), InputError);
   EXPECT_NO_THROW(segment_rest_angles(open_ring, 8));
   // Wound 32 times round, it crosses itself on any segments.
   RestShapeSpec spiral{L, 0.0, {{L, 64.0 * pi / L}}, {}, {}};
-  EXPECT_THROW(segment_rest_angles(spiral, 32), std::invalid_argument);
+  EXPECT_THROW(segment_rest_angles(spiral, 32), InputError);
   try {
     segment_rest_angles(spiral, 128);
     ADD_FAILURE() << "a shape that crosses itself was accepted";
-  } catch (const std::invalid_argument& error) {
+  } catch (const InputError& error) {
     EXPECT_NE(std::string(error.what()).find("crosses itself"), std::string::npos);
   }
   // A traced zigzag of 110 degrees per joint, after resampling, and a
@@ -630,7 +631,7 @@ TEST(RodRestShape, RefusesWhatTheSegmentsCannotHold) {
   for (int k = 0; k <= 8; ++k)
     zigzag.polyline.emplace_back(k * std::cos(55.0 * pi / 180.0),
                                  (k % 2) * std::sin(55.0 * pi / 180.0));
-  EXPECT_THROW(segment_rest_angles(zigzag, 8), std::invalid_argument);
+  EXPECT_THROW(segment_rest_angles(zigzag, 8), InputError);
   RestShapeSpec eight{L, 0.0, {}, {}, {}};
   for (int k = 0; k <= 200; ++k) {  // from one lobe's tip, round both lobes
     const double t = 0.5 * pi + 1.9 * pi * k / 200.0;
@@ -639,11 +640,11 @@ TEST(RodRestShape, RefusesWhatTheSegmentsCannotHold) {
   try {
     segment_rest_angles(eight, 64);
     ADD_FAILURE() << "a traced figure 8 was accepted";
-  } catch (const std::invalid_argument& error) {
+  } catch (const InputError& error) {
     EXPECT_NE(std::string(error.what()).find("crosses itself"), std::string::npos) << error.what();
   }
   RestShapeSpec folded{L, 0.0, {}, {{0.0, 0.6 * pi}, {0.01e-3, 0.6 * pi}}, {}};
-  EXPECT_THROW(segment_rest_angles(folded, 16), std::invalid_argument);
+  EXPECT_THROW(segment_rest_angles(folded, 16), InputError);
 }
 
 }  // namespace

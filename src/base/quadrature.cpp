@@ -1,4 +1,5 @@
 #include "fibreflow/base/quadrature.hpp"
+#include "fibreflow/base/errors.hpp"
 
 #include <cmath>
 #include <map>
@@ -60,8 +61,8 @@ const QuadratureRule& reference_rule(int n) {
 }  // namespace
 
 QuadratureRule gauss_legendre(int n, double a, double b) {
-  if (n < 1) throw std::invalid_argument("gauss_legendre: need at least one node");
-  if (!(a < b)) throw std::invalid_argument("gauss_legendre: need a < b");
+  if (n < 1) throw InputError("gauss_legendre: need at least one node");
+  if (!(a < b)) throw InputError("gauss_legendre: need a < b");
   if (n > 4096) return solve_gauss_legendre(n, a, b);
   const QuadratureRule& reference = reference_rule(n);
   const double half_width = 0.5 * (b - a);
@@ -75,8 +76,8 @@ QuadratureRule gauss_legendre(int n, double a, double b) {
 }
 
 QuadratureRule composite_gauss_legendre(int n, int panels, double a, double b) {
-  if (panels < 1) throw std::invalid_argument("composite_gauss_legendre: need at least one panel");
-  if (!(a < b)) throw std::invalid_argument("composite_gauss_legendre: need a < b");
+  if (panels < 1) throw InputError("composite_gauss_legendre: need at least one panel");
+  if (!(a < b)) throw InputError("composite_gauss_legendre: need a < b");
   // The rule on [-1, 1], mapped to each panel as gauss_legendre maps it.
   const QuadratureRule reference = gauss_legendre(n, -1.0, 1.0);
   QuadratureRule rule{Eigen::VectorXd(n * panels), Eigen::VectorXd(n * panels)};

@@ -19,7 +19,7 @@ void FibreDynamics::set_inertia(const FibreInertia& inertia) {
   for (const double value : {inertia.mass_per_length, inertia.displaced_mass_per_length,
                              inertia.added_mass_per_length, inertia.impact_time})
     if (!(value >= 0.0) || !std::isfinite(value))
-      throw std::invalid_argument("fibre inertia: masses and the impact time must be >= 0");
+      throw InputError("fibre inertia: masses and the impact time must be >= 0");
   inertia_ = inertia;
   if (!inertia_.active()) {
     mass_model_.reset();

@@ -1,4 +1,5 @@
 #include "fibreflow/fibre/fibre_model.hpp"
+#include "fibreflow/base/errors.hpp"
 
 #include <fmt/format.h>
 
@@ -11,9 +12,9 @@ namespace {
 
 void require_slender_log(double length, double diameter) {
   if (!(diameter > 0.0) || !(length > 0.0))
-    throw std::invalid_argument("resistance coefficients need L > 0 and d > 0");
+    throw InputError("resistance coefficients need L > 0 and d > 0");
   if (!(2.0 * length / diameter > std::exp(0.5)))
-    throw std::invalid_argument("fibre is not slender: need ln(2L/d) > 1/2");
+    throw InputError("fibre is not slender: need ln(2L/d) > 1/2");
 }
 
 }  // namespace
@@ -42,12 +43,11 @@ std::string small_deflection_warning(double deflection_over_length, double time)
 void require_fibre_material(double bending_stiffness, double diameter,
                             const ResistanceCoefficients& resistance) {
   if (!(bending_stiffness > 0.0) || !std::isfinite(bending_stiffness))
-    throw std::invalid_argument("bending stiffness must be positive");
-  if (!(diameter > 0.0) || !std::isfinite(diameter))
-    throw std::invalid_argument("diameter must be positive");
+    throw InputError("bending stiffness must be positive");
+  if (!(diameter > 0.0) || !std::isfinite(diameter)) throw InputError("diameter must be positive");
   if (!(resistance.normal > 0.0) || !(resistance.tangential > 0.0) ||
       !std::isfinite(resistance.normal) || !std::isfinite(resistance.tangential))
-    throw std::invalid_argument("resistance coefficients must be positive");
+    throw InputError("resistance coefficients must be positive");
 }
 
 double FibreModel::chord_angle(const Eigen::VectorXd& q) const {

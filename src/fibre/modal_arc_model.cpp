@@ -44,8 +44,7 @@ double perp_dot(const Vec2& a, const Vec2& b) {
 
 Eigen::Vector3d placement_from_centre_of_curvature(const CircularArc& shape, const Vec2& centre,
                                                    double theta) {
-  if (shape.curvature() == 0.0)
-    throw std::invalid_argument("a straight fibre has no centre of curvature");
+  if (shape.curvature() == 0.0) throw InputError("a straight fibre has no centre of curvature");
   const double radius = 1.0 / shape.curvature();
   const double mid_angle = theta + 0.5 * shape.arc_angle();
   return {centre.x() + radius * std::cos(mid_angle), centre.y() + radius * std::sin(mid_angle),
@@ -60,11 +59,11 @@ namespace {
 
 void check_parameters(const FibreProperties& properties, const ResistanceCoefficients& resistance,
                       QuadratureSpec quadrature) {
-  if (properties.modes < 0) throw std::invalid_argument("number of modes must be >= 0");
+  if (properties.modes < 0) throw InputError("number of modes must be >= 0");
   require_fibre_material(properties.bending_stiffness, properties.diameter, resistance);
   if (quadrature.panels < 1 || quadrature.points < quadrature.panels ||
       quadrature.points % quadrature.panels != 0)
-    throw std::invalid_argument("quadrature points must be a positive multiple of the panels");
+    throw InputError("quadrature points must be a positive multiple of the panels");
 }
 
 QuadratureRule rule_on_fibre(QuadratureSpec quadrature, double L) {
@@ -86,7 +85,7 @@ Eigen::MatrixXd mode_basis(int m, double L, const Eigen::VectorXd& nodes) {
 Eigen::LLT<Eigen::MatrixXd> modal_cholesky(const Eigen::MatrixXd& modal_block) {
   Eigen::LLT<Eigen::MatrixXd> cholesky(modal_block);
   if (cholesky.info() != Eigen::Success)
-    throw std::invalid_argument("too few quadrature points to resolve the modes");
+    throw InputError("too few quadrature points to resolve the modes");
   return cholesky;
 }
 

@@ -458,9 +458,9 @@ RodModel::RodModel(RodProperties properties, ResistanceCoefficients resistance)
       length_(properties_.rest_shape.length),
       segments_(properties_.segments) {
   if (segments_ < 2 || segments_ % 2 != 0 || segments_ > 4096)
-    throw std::invalid_argument("the rod needs an even number of segments in [2, 4096]");
+    throw InputError("the rod needs an even number of segments in [2, 4096]");
   if (!(length_ > 0.0) || !std::isfinite(length_))
-    throw std::invalid_argument("fibre length must be positive");
+    throw InputError("fibre length must be positive");
   require_fibre_material(properties_.bending_stiffness, properties_.diameter, resistance_);
   h_ = length_ / segments_;
   rest_angles_ = segment_rest_angles(properties_.rest_shape, segments_);

@@ -1,4 +1,5 @@
 #include "fibreflow/flow/analytic_flows.hpp"
+#include "fibreflow/base/errors.hpp"
 
 #include <fmt/format.h>
 
@@ -163,7 +164,7 @@ PoiseuilleChannelFlow::PoiseuilleChannelFlow(double centreline_velocity, double 
     : centreline_velocity_(centreline_velocity),
       half_height_(half_height),
       centre_height_(centre_height) {
-  if (!(half_height > 0.0)) throw std::invalid_argument("Poiseuille half height must be > 0");
+  if (!(half_height > 0.0)) throw InputError("Poiseuille half height must be > 0");
 }
 Vec2 PoiseuilleChannelFlow::velocity(const Vec2& x, double) const {
   const double eta = (x.y() - centre_height_) / half_height_;
@@ -185,8 +186,7 @@ ValidationFlow::ValidationFlow(double peak_velocity, double centre_height, doubl
     : peak_velocity_(peak_velocity),
       centre_height_(centre_height),
       reference_length_(reference_length) {
-  if (!(reference_length > 0.0))
-    throw std::invalid_argument("validation flow reference length must be > 0");
+  if (!(reference_length > 0.0)) throw InputError("validation flow reference length must be > 0");
   slope_ = 4.0 * peak_velocity / reference_length;
 }
 FlowSample ValidationFlow::sample(const Vec2& x, double t) const {

@@ -16,7 +16,7 @@ namespace fibreflow {
 std::vector<double> graded_edges(double a, double b, double fine, double coarse, double growth,
                                  bool refine_at_a, bool refine_at_b) {
   if (!(b > a) || !(fine > 0.0) || !(coarse >= fine) || !(growth >= 1.0))
-    throw std::invalid_argument("graded_edges: need a < b, 0 < fine <= coarse, growth >= 1");
+    throw InputError("graded_edges: need a < b, 0 < fine <= coarse, growth >= 1");
   // Spacing at distance r from a refined end: min(coarse, fine * growth^(r/fine)),
   // approximated cell by cell; marched from both ends toward the middle.
   auto spacing = [&](double position) {
@@ -122,16 +122,14 @@ class Discretisation {
  public:
   explicit Discretisation(const FlowProblem& problem) : p_(problem) {
     const int nx = grid().nx(), ny = grid().ny();
-    if (nx < 1 || ny < 1) throw std::invalid_argument("flow solver: grid needs cells");
+    if (nx < 1 || ny < 1) throw InputError("flow solver: grid needs cells");
     for (int i = 0; i < nx; ++i)
-      if (!(grid().x[i + 1] > grid().x[i]))
-        throw std::invalid_argument("flow solver: x edges not increasing");
+      if (!(grid().x[i + 1] > grid().x[i])) throw InputError("flow solver: x edges not increasing");
     for (int j = 0; j < ny; ++j)
-      if (!(grid().y[j + 1] > grid().y[j]))
-        throw std::invalid_argument("flow solver: y edges not increasing");
+      if (!(grid().y[j + 1] > grid().y[j])) throw InputError("flow solver: y edges not increasing");
     if (static_cast<int>(problem.fluid.size()) != nx * ny)
-      throw std::invalid_argument("flow solver: mask size does not match the grid");
-    if (!problem.boundary) throw std::invalid_argument("flow solver: no boundary function");
+      throw InputError("flow solver: mask size does not match the grid");
+    if (!problem.boundary) throw InputError("flow solver: no boundary function");
     classify();
   }
 
@@ -189,7 +187,7 @@ class Discretisation {
       for (int k = 0; k < nx * ny && pin_row_ < 0; ++k)
         if (pressure_index_[k] >= 0) pin_row_ = pressure_index_[k];
     }
-    if (count_ == 0) throw std::invalid_argument("flow solver: no fluid cells");
+    if (count_ == 0) throw InputError("flow solver: no fluid cells");
   }
 
   // Local indexing for component d: (k along d, l across) <-> global (i, j).

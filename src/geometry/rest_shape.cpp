@@ -1,4 +1,5 @@
 #include "fibreflow/geometry/rest_shape.hpp"
+#include "fibreflow/base/errors.hpp"
 
 #include "fibreflow/geometry/walls.hpp"
 
@@ -13,9 +14,9 @@ namespace fibreflow {
 
 CircularArc::CircularArc(double length, double curvature) : length_(length), curvature_(curvature) {
   if (!(length > 0.0) || !std::isfinite(length))
-    throw std::invalid_argument("arc length must be positive and finite");
+    throw InputError("arc length must be positive and finite");
   if (!(curvature >= 0.0) || !(curvature * length <= std::numbers::pi * (1.0 + 1e-12)))
-    throw std::invalid_argument("arc angle kappa L must lie in [0, pi]");
+    throw InputError("arc angle kappa L must lie in [0, pi]");
 }
 
 Eigen::Vector2d CircularArc::position(double s) const {
@@ -80,14 +81,13 @@ std::vector<Eigen::Vector2d> polyline_points(const std::vector<Eigen::Vector2d>&
 
 Eigen::VectorXd segment_rest_angles(const RestShapeSpec& shape, int segments) {
   const double L = shape.length;
-  if (!(L > 0.0) || !std::isfinite(L))
-    throw std::invalid_argument("rest shape: length must be positive");
-  if (segments < 2) throw std::invalid_argument("rest shape: at least 2 segments");
+  if (!(L > 0.0) || !std::isfinite(L)) throw InputError("rest shape: length must be positive");
+  if (segments < 2) throw InputError("rest shape: at least 2 segments");
   const double h = L / segments;
   Eigen::VectorXd theta(segments);
   if (!shape.polyline.empty()) {
     if (shape.polyline.size() < 2)
-      throw std::invalid_argument("rest shape: a polyline needs at least 2 points");
+      throw InputError("rest shape: a polyline needs at least 2 points");
     // Relative to its first point and its extent: the shape is scaled to
     // the fibre's length anyway, and traced coordinates of 1e-300 or 1e300
     // must neither underflow nor overflow.
@@ -96,14 +96,13 @@ Eigen::VectorXd segment_rest_angles(const RestShapeSpec& shape, int segments) {
     for (const Eigen::Vector2d& p : line)
       extent = std::max(extent, (p - line.front()).cwiseAbs().maxCoeff());
     if (!(extent > 0.0) || !std::isfinite(extent))
-      throw std::invalid_argument(extent > 0.0
-                                      ? "rest shape: the polyline's coordinates are not finite"
-                                      : "rest shape: the polyline's points all coincide");
+      throw InputError(extent > 0.0 ? "rest shape: the polyline's coordinates are not finite"
+                                    : "rest shape: the polyline's points all coincide");
     for (Eigen::Vector2d& p : line) p = (p - shape.polyline.front()) / extent;
     double total = 0.0;
     for (std::size_t i = 1; i < line.size(); ++i) total += (line[i] - line[i - 1]).norm();
     if (!(total > 0.0) || !std::isfinite(total))
-      throw std::invalid_argument("rest shape: the polyline has no length");
+      throw InputError("rest shape: the polyline has no length");
     std::vector<double> at(segments + 1);
     for (int k = 0; k <= segments; ++k) at[k] = k * h;
     const std::vector<Eigen::Vector2d> nodes = polyline_points(line, L, at);
@@ -111,7 +110,7 @@ Eigen::VectorXd segment_rest_angles(const RestShapeSpec& shape, int segments) {
     for (int k = 0; k < segments; ++k) {
       const Eigen::Vector2d chord = nodes[k + 1] - nodes[k];
       if (!(chord.norm() > 1e-9 * total / segments))  // in the trace's own units
-        throw std::invalid_argument(
+        throw InputError(
             "rest shape: the polyline doubles back on itself within one segment: use more "
             "segments or a smoother polyline");
       double angle = std::atan2(chord.y(), chord.x());
@@ -123,12 +122,12 @@ Eigen::VectorXd segment_rest_angles(const RestShapeSpec& shape, int segments) {
     // than a quarter turn (the chords no longer stand for the curve).
     for (int k = 1; k < segments; ++k)
       if (std::abs(theta(k) - theta(k - 1)) > 0.5 * std::numbers::pi)
-        throw std::invalid_argument(
-            "rest shape: the traced shape turns by " +
-            std::to_string(
-                std::lround(std::abs(theta(k) - theta(k - 1)) * 180.0 / std::numbers::pi)) +
-            " degrees at joint " + std::to_string(k) + " of " + std::to_string(segments) +
-            " segments (at most 90): use more segments or a smoother trace");
+        throw InputError("rest shape: the traced shape turns by " +
+                         std::to_string(std::lround(std::abs(theta(k) - theta(k - 1)) * 180.0 /
+                                                    std::numbers::pi)) +
+                         " degrees at joint " + std::to_string(k) + " of " +
+                         std::to_string(segments) +
+                         " segments (at most 90): use more segments or a smoother trace");
   } else {
     // A segment must not turn by more than a quarter turn of rest curvature:
     // its chord would no longer stand for the curve (and beyond half a turn
@@ -137,7 +136,7 @@ Eigen::VectorXd segment_rest_angles(const RestShapeSpec& shape, int segments) {
     for (const RestShapeSpec::Arc& arc : shape.arcs)
       sharpest = std::max(sharpest, std::abs(arc.curvature));
     if (sharpest * h > 0.5 * std::numbers::pi)
-      throw std::invalid_argument(
+      throw InputError(
           "rest shape: the curvature turns a segment by more than 90 degrees: use more segments "
           "(at least " +
           std::to_string(static_cast<long>(std::ceil(2.0 * sharpest * L / std::numbers::pi))) +
@@ -146,13 +145,11 @@ Eigen::VectorXd segment_rest_angles(const RestShapeSpec& shape, int segments) {
       double total = 0.0;
       for (const RestShapeSpec::Arc& arc : shape.arcs) {
         if (!(arc.length > 0.0) || !std::isfinite(arc.curvature))
-          throw std::invalid_argument(
-              "rest shape: each arc needs a positive length and a finite curvature");
+          throw InputError("rest shape: each arc needs a positive length and a finite curvature");
         total += arc.length;
       }
       if (std::abs(total - L) > 1e-9 * L)
-        throw std::invalid_argument(
-            "rest shape: the arcs' lengths must add up to the fibre length");
+        throw InputError("rest shape: the arcs' lengths must add up to the fibre length");
     }
     for (int k = 0; k < segments; ++k) {
       // The segment's direction is that of the chord int_a^b (cos theta0,
@@ -174,13 +171,12 @@ Eigen::VectorXd segment_rest_angles(const RestShapeSpec& shape, int segments) {
     Eigen::VectorXd turn = Eigen::VectorXd::Zero(segments);
     for (const RestShapeSpec::Kink& kink : shape.kinks) {
       if (!(std::abs(kink.arc_length) < 0.5 * L) || !std::isfinite(kink.angle))
-        throw std::invalid_argument("rest shape: a kink must lie inside the fibre");
+        throw InputError("rest shape: a kink must lie inside the fibre");
       const long joint = std::lround((kink.arc_length + 0.5 * L) / h);
       turn(std::clamp(joint, 1L, static_cast<long>(segments) - 1)) += kink.angle;
     }
     if (turn.cwiseAbs().maxCoeff() >= std::numbers::pi)
-      throw std::invalid_argument(
-          "rest shape: kinks at one joint turn the fibre by 180 degrees or more");
+      throw InputError("rest shape: kinks at one joint turn the fibre by 180 degrees or more");
     double accumulated = 0.0;
     for (int k = 0; k < segments; ++k) theta(k) += (accumulated += turn(k));
   }
@@ -202,9 +198,9 @@ void check_no_self_crossing(const Eigen::VectorXd& theta, double h) {
       // Boxes first: segments are h long, so farther starts cannot meet.
       if ((nodes[i] - nodes[j]).cwiseAbs().maxCoeff() > 2.0 * h) continue;
       if (segment_distance(nodes[i], nodes[i + 1], nodes[j], nodes[j + 1]) <= tolerance)
-        throw std::invalid_argument("rest shape: the fibre crosses itself (segment " +
-                                    std::to_string(i + 1) + " meets segment " +
-                                    std::to_string(j + 1) + " of " + std::to_string(n) + ")");
+        throw InputError("rest shape: the fibre crosses itself (segment " + std::to_string(i + 1) +
+                         " meets segment " + std::to_string(j + 1) + " of " + std::to_string(n) +
+                         ")");
     }
   }
 }

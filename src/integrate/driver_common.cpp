@@ -72,11 +72,11 @@ Driver::Driver(const Problem& problem)
       y_out_(problem.y.size()) {
   if (static_cast<int>(y_.size()) != system_.size())
     throw std::invalid_argument("integrate: state size does not match the system");
-  if (outputs_.empty()) throw std::invalid_argument("integrate: no output times");
+  if (outputs_.empty()) throw InputError("integrate: no output times");
   if (!std::is_sorted(outputs_.begin(), outputs_.end()) || outputs_.front() < t0_)
-    throw std::invalid_argument("integrate: output times must be sorted and >= t0");
+    throw InputError("integrate: output times must be sorted and >= t0");
   if (!(settings_.relative_tolerance > 0.0) || !(settings_.absolute_tolerance > 0.0))
-    throw std::invalid_argument("integrate: tolerances must be positive");
+    throw InputError("integrate: tolerances must be positive");
   t_end_ = outputs_.back();
   span_ = t_end_ - t0_;
   if (span_ > 0.0) counting_.time_scale = span_;

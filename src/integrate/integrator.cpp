@@ -1,6 +1,7 @@
 // integrate() (integrator.hpp): the method's name, and the choice of the
 // driver for its family (driver_common.hpp).
 #include "fibreflow/integrate/integrator.hpp"
+#include "fibreflow/base/errors.hpp"
 
 #include <fmt/format.h>
 
@@ -36,7 +37,7 @@ IntegrationMethod integration_method_from_string(const std::string& name) {
   if (name == "rodas4") return IntegrationMethod::rodas4;
   if (name == "ros4") return IntegrationMethod::ros4;
   if (name == "cvode-bdf") return IntegrationMethod::cvode_bdf;
-  throw std::invalid_argument(
+  throw InputError(
       fmt::format("unknown integration method '{}' (expected rodas4, ros4, cvode-bdf, "
                   "rosenbrock4, cash-karp54 or dopri5)",
                   name));

@@ -10,6 +10,7 @@
 #include <stdexcept>
 #include <utility>
 
+#include "fibreflow/base/errors.hpp"
 #include "integrate/driver_common.hpp"
 
 namespace fibreflow::detail {
@@ -26,7 +27,7 @@ class OdeintDriver final : public Driver {
   explicit OdeintDriver(const Problem& problem)
       : Driver(problem), jacobian_(static_cast<std::size_t>(counting_.size()) * counting_.size()) {
     if (settings_.method == IntegrationMethod::rosenbrock4 && !system_.is_autonomous())
-      throw std::invalid_argument(
+      throw InputError(
           "integrate: rosenbrock4 (Odeint's RODAS4) is first order when f depends on t (one "
           "time-derivative coefficient of Boost.Odeint's table has the wrong sign); use rodas4");
   }

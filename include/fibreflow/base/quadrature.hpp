@@ -12,7 +12,7 @@ struct QuadratureRule {
   Eigen::VectorXd weights;
 };
 
-/// Throws std::invalid_argument for n < 1 or a >= b.
+/// Throws InputError for n < 1 or a >= b.
 QuadratureRule gauss_legendre(int n, double a, double b);
 
 /// Composite rule: [a, b] split into `panels` equal panels of `n` Gauss

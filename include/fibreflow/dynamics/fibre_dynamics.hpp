@@ -79,7 +79,7 @@ class FibreDynamics {
   FlowPtr flow_pointer() const { return flow_; }
 
   /// Gives the fibre mass (an inactive `inertia` takes it away). Throws
-  /// std::invalid_argument for a negative or non-finite mass.
+  /// InputError for a negative or non-finite mass.
   void set_inertia(const FibreInertia& inertia);
   const FibreInertia& inertia() const { return inertia_; }
   bool inertial() const { return inertia_.active(); }

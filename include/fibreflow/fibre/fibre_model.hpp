@@ -38,7 +38,7 @@ ResistanceCoefficients cox_coefficients(double viscosity, double length, double 
 ResistanceCoefficients local_sbt_coefficients(double viscosity, double length, double diameter);
 
 /// What every model requires of its material: EI, d, k_n and k_t finite
-/// and positive. Throws std::invalid_argument naming the first that is not.
+/// and positive. Throws InputError naming the first that is not.
 void require_fibre_material(double bending_stiffness, double diameter,
                             const ResistanceCoefficients& resistance);
 

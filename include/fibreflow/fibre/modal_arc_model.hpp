@@ -29,7 +29,7 @@ struct FibreProperties {
 /// Rigid placement (X, Y, phi) from the thesis's centre-of-curvature form
 /// R = R0 + (r + u)(cos(alpha + theta), sin(alpha + theta)), alpha in [0, alpha0]:
 /// X = R0 + r (cos(theta + alpha0/2), sin(theta + alpha0/2)), phi = theta + alpha0/2 + pi/2.
-/// Throws std::invalid_argument for a straight fibre (no centre of curvature).
+/// Throws InputError for a straight fibre (no centre of curvature).
 Eigen::Vector3d placement_from_centre_of_curvature(const CircularArc& shape, const Vec2& centre,
                                                    double theta);
 
@@ -64,7 +64,7 @@ struct QuadratureSpec {
 
 class ModalArcModel final : public FibreModel {
  public:
-  /// Throws std::invalid_argument for non-physical properties.
+  /// Throws InputError for non-physical properties.
   ModalArcModel(FibreProperties properties, ResistanceCoefficients resistance,
                 QuadratureSpec quadrature);
 
@@ -74,7 +74,7 @@ class ModalArcModel final : public FibreModel {
   static QuadratureSpec default_quadrature(int modes);
 
   /// The constructor's checks alone, without building the model's tables
-  /// (a case reader validates with it): throws std::invalid_argument as
+  /// (a case reader validates with it): throws InputError as
   /// the constructor would, among them when the quadrature cannot resolve
   /// the modes (their Gram matrix on the nodes is not positive definite).
   static void check(const FibreProperties& properties, const ResistanceCoefficients& resistance,

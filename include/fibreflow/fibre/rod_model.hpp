@@ -36,7 +36,7 @@ struct RodProperties {
 
 class RodModel final : public FibreModel {
  public:
-  /// Throws std::invalid_argument for non-physical properties.
+  /// Throws InputError for non-physical properties.
   RodModel(RodProperties properties, ResistanceCoefficients resistance);
 
   std::string kind() const override { return "rod"; }

@@ -77,7 +77,7 @@ struct FlowSolution {
   long unknowns = 0;
 };
 
-/// Solves the problem. Throws std::invalid_argument for an inconsistent
+/// Solves the problem. Throws InputError for an inconsistent
 /// problem (mask size, grid) and std::runtime_error when Newton's method
 /// does not converge or the linear system is singular.
 FlowSolution solve_steady_flow(const FlowProblem& problem, const SolverSettings& settings);

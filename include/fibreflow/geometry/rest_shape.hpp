@@ -18,7 +18,7 @@ namespace fibreflow {
 /// kappa = 0 is exact: both expressions are evaluated without cancellation.
 class CircularArc {
  public:
-  /// Throws std::invalid_argument unless L > 0 and 0 <= kappa L <= pi.
+  /// Throws InputError unless L > 0 and 0 <= kappa L <= pi.
   CircularArc(double length, double curvature);
   static CircularArc straight(double length) { return {length, 0.0}; }
   static CircularArc from_arc_angle(double length, double arc_angle) {
@@ -66,12 +66,12 @@ struct RestShapeSpec {
 /// arc, its tangent at each segment's middle), less their mean, so that
 /// the body frame of a symmetric shape has its chord along +x; a kink turns
 /// the segments beyond the joint nearest to it. Throws
-/// std::invalid_argument for an inconsistent spec, a traced shape that
+/// InputError for an inconsistent spec, a traced shape that
 /// turns by more than 90 degrees at a joint after resampling, or a shape
 /// that crosses itself.
 Eigen::VectorXd segment_rest_angles(const RestShapeSpec& shape, int segments);
 
-/// Throws std::invalid_argument when the chain of segments of length h
+/// Throws InputError when the chain of segments of length h
 /// at angles theta crosses or touches itself (neighbours excepted).
 void check_no_self_crossing(const Eigen::VectorXd& theta, double h);
 
