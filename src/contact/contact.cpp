@@ -175,6 +175,7 @@ double ContactMonitor::locate(const StepInterpolant& step, const FibreOdeSystem&
   // the step's end exceeds twice the largest displacement of a fibre point
   // over the step, skip the scan (the motion within one accepted step is
   // close to its chord).
+  double displacement = 0.0;  // the largest chord of a fibre point over the step
   {
     // The step's two end states; its start is the last step's end.
     const bool continues = have_last_ && last_time_ == step.t_begin();
@@ -205,30 +206,65 @@ double ContactMonitor::locate(const StepInterpolant& step, const FibreOdeSystem&
     }
     samples_.points(last_q_, end_points_);
     have_last_points_ = true;
-    const double displacement = (end_points_ - start_points_).colwise().norm().maxCoeff();
+    displacement = (end_points_ - start_points_).colwise().norm().maxCoeff();
     const double reach = 2.0 * displacement + radius_;
     if (clearance_lower_bound(end_points_) > reach || clearance_of(end_points_).value > reach)
       return -1.0;
   }
+  // The clearance is a distance to finite walls, unsigned: a point could
+  // pass through a wall between two samples. It changes no faster than a
+  // point moves, at most twice the chord's rate (as above).
+  const double speed = 2.0 * displacement / (step.t_end() - step.t_begin());
   const double hit = first_zero(
-      step, [&](double t) { return clearance_at(t).value; }, time_tolerance_);
+      step, [&](double t) { return clearance_at(t).value; }, time_tolerance_, 8, speed);
   if (hit < 0.0) return -1.0;
   event_ = classify(hit, clearance_at(hit));
   return hit;
 }
 
+namespace {
+
+// The first sample time in (a, b] where g <= 0, halving every piece over
+// which g, changing at most `speed`, could reach zero and come back (g > 0
+// at a); -1 when none. `lo` is left at the last sample with g > 0 before it.
+double first_nonpositive(const std::function<double(double)>& g, double a, double ga, double b,
+                         double gb, double speed, double tolerance, double& lo, int depth = 0) {
+  if (gb > 0.0 && speed * (b - a) >= ga + gb && b - a > tolerance && depth < 48) {
+    const double mid = 0.5 * (a + b);
+    const double gm = g(mid);
+    if (gm <= 0.0) return mid;
+    const double hit = first_nonpositive(g, a, ga, mid, gm, speed, tolerance, lo, depth + 1);
+    if (hit >= 0.0) return hit;
+    lo = mid;
+    return first_nonpositive(g, mid, gm, b, gb, speed, tolerance, lo, depth + 1);
+  }
+  return gb <= 0.0 ? b : -1.0;
+}
+
+}  // namespace
+
 double first_zero(const StepInterpolant& step, const std::function<double(double)>& g,
-                  double tolerance, int pieces) {
+                  double tolerance, int pieces, double speed) {
   // Scan so that a brief excursion inside the step is not missed.
   double lo = step.t_begin();
   double hi = -1.0;
+  double g_lo = speed > 0.0 ? g(lo) : 0.0;
   for (int k = 1; k <= pieces; ++k) {
     const double t = step.t_begin() + (step.t_end() - step.t_begin()) * k / pieces;
-    if (g(t) <= 0.0) {
+    const double gt = g(t);
+    if (speed > 0.0) {
+      double last_positive = lo;
+      hi = first_nonpositive(g, lo, g_lo, t, gt, speed, tolerance, last_positive);
+      if (hi >= 0.0) {
+        lo = last_positive;
+        break;
+      }
+    } else if (gt <= 0.0) {
       hi = t;
       break;
     }
     lo = t;
+    g_lo = gt;
   }
   if (hi < 0.0) return -1.0;
   while (hi - lo > tolerance) {  // g > 0 at lo, <= 0 at hi

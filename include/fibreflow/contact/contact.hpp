@@ -106,8 +106,14 @@ class ContactMonitor {
 
 /// First time in the step where g(t) <= 0 (g > 0 at its start): the step
 /// scanned in `pieces`, then bisection to `tolerance`; -1 when none.
+///
+/// An unsigned g (a distance to finite walls) can go to zero and back
+/// between two samples: a point passing through a wall. With `speed`, a
+/// bound on |dg/dt| over the step, every piece [a, b] over which g could
+/// reach zero (speed (b - a) >= g(a) + g(b)) is halved until it could not
+/// or is shorter than `tolerance`, so no such crossing is missed.
 double first_zero(const StepInterpolant& step, const std::function<double(double)>& g,
-                  double tolerance, int pieces = 8);
+                  double tolerance, int pieces = 8, double speed = 0.0);
 
 /// Frictionless, non-penetrating wall contact (the continued-contact rule,
 /// docs/model.md 5): point forces P_c = lambda_c n_c, n_c the wall's normal at
