@@ -154,7 +154,7 @@ void read_rod_shape(TableReader& in, FibreSpec& fibre, const std::filesystem::pa
   }
   try {
     segment_rest_angles(shape, fibre.segments);
-  } catch (const std::invalid_argument& error) {
+  } catch (const InputError& error) {
     if (!shape.polyline.empty()) in.fail("rest_shape_file", error.what());
     in.fail_table(error.what());
   }
@@ -544,8 +544,10 @@ void read_integrator(TableReader& in, CaseDescription& c) {
       c.end_time - c.start_time < 1e-12 * std::abs(c.start_time))
     in.fail("end_time", fmt::format("the run from {:g} s to {:g} s is too short to resolve",
                                     c.start_time, c.end_time));
-  c.integrator.relative_tolerance = in.positive_or("relative_tolerance", 1e-6);
-  c.integrator.absolute_tolerance = in.positive_or("absolute_tolerance", 1e-9);
+  c.integrator.relative_tolerance =
+      in.positive_or("relative_tolerance", default_relative_tolerance);
+  c.integrator.absolute_tolerance =
+      in.positive_or("absolute_tolerance", default_absolute_tolerance);
   c.integrator.initial_step = in.number_or("initial_step", 0.0);
   if (c.integrator.initial_step < 0.0) in.fail("initial_step", "must be >= 0 (0: automatic)");
   c.integrator.max_step = in.number_or("max_step", 0.0);
@@ -787,7 +789,7 @@ CaseDescription detail::read_case_table(const toml::table& root, const std::stri
     // The model's own checks (for the modal model: that the quadrature
     // resolves the modes).
     check_fibre_model(c);
-  } catch (const std::invalid_argument& error) {
+  } catch (const InputError& error) {
     if (c.fibre.model == "rod") fibre_in->fail_table(error.what());
     fibre_in->fail(
         "quadrature_points",

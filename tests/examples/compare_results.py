@@ -46,7 +46,7 @@ import sys
 # (GLIBC_TUNABLES=glibc.cpu.hwcaps=-AVX2,-FMA: a machine without AVX2), and
 # the ci preset's build (-O2 under ASan and UBSan, which inlines and
 # contracts differently). The thesis cases (relative_tolerance 1e-8,
-# absolute 1e-11) agree to 1e-14 L. The slot cases (1e-6, 1e-9), whose
+# absolute 1e-11) agree to 1e-14 L. The slot cases (measured at 1e-6, 1e-9), whose
 # fibres slide along a wall before they touch it, differ by up to 8.4 times
 # the per-step bound (eta_1 of slot/nylon_straight just before its contact).
 # The pulp's fibres, followed for up to 2000 steps to their decision, differ
@@ -55,7 +55,8 @@ import sys
 # leaves the domain, and differs there by 12 and 28 times. No outcome
 # changed. A factor of 300 on the bound leaves a margin of 10 over the worst
 # of them; it allows about 3e-7 L on the thesis deflections and
-# 3e-7 L + 3e-4 |y| on the slot trajectories, below any change of the
+# 3e-5 L + 3e-4 |y| on the slot trajectories at the default tolerances
+# (1e-6, 1e-7; docs/numerics.md#default-tolerances), below any change of the
 # physics worth a test (a changed law, flow or model moves them by 1e-3 and
 # more; the slot flow itself is checked to 1e-9 by the population's fluxes).
 INTEGRATOR_FACTOR = 300.0

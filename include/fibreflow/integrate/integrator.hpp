@@ -32,7 +32,7 @@ namespace fibreflow {
 enum class IntegrationMethod { cash_karp54, dopri5, rosenbrock4, rodas4, cvode_bdf, ros4 };
 
 std::string to_string(IntegrationMethod method);
-/// Throws std::invalid_argument for an unknown name.
+/// Throws InputError for an unknown name.
 IntegrationMethod integration_method_from_string(const std::string& name);
 
 /// A first-order system y' = f(y, t) of fixed size.
@@ -50,10 +50,19 @@ class OdeSystem {
   virtual std::vector<double> physical_state(const double* y) const { return {y, y + size()}; }
 };
 
+/// The default tolerances (docs/numerics.md#default-tolerances). The
+/// absolute one bounds each step's error on the scaled state (lengths in
+/// fibre lengths, angles in radians): 1e-7 keeps the four thesis slot
+/// trajectories within 1e-5 L of a run at 1e-12 and 1e-10, well inside the
+/// gridded flow's own error, with H_fcrit and population outcomes as at
+/// tighter settings.
+inline constexpr double default_relative_tolerance = 1e-6;
+inline constexpr double default_absolute_tolerance = 1e-7;
+
 struct IntegratorSettings {
   IntegrationMethod method = IntegrationMethod::rodas4;
-  double relative_tolerance = 1e-6;
-  double absolute_tolerance = 1e-9;
+  double relative_tolerance = default_relative_tolerance;
+  double absolute_tolerance = default_absolute_tolerance;
   double initial_step = 0.0;  // s; 0 chooses one from the tolerances
   double max_step = 0.0;      // s; 0 leaves the step unlimited
   long max_steps = 1'000'000;
@@ -109,7 +118,7 @@ inline double minimum_step(double t0, double t_end) {
 /// `y` holds the initial state and, on return, the state at the end time.
 /// Throws NumericalFailure (step size underflow, non-finite state, step
 /// budget exhausted, failure inside the system) with the time and state,
-/// std::invalid_argument for settings or times that make no sense.
+/// InputError for settings or times that make no sense.
 /// `so_far`: if given, receives the statistics up to a failure or an
 /// exception from the observer (an interrupt) before it propagates.
 IntegrationStats integrate(OdeSystem& system, std::vector<double>& y, double t0,
