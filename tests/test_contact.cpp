@@ -126,6 +126,35 @@ INSTANTIATE_TEST_SUITE_P(Methods, ContactMethods,
                            return name;
                          });
 
+// A step over [0, 1] along which a point passes through a thin wall at
+// x = 0.5: the unsigned distance |x - 0.5| is zero once, between two of
+// the eight samples of a plain scan (x = t / 8 + 0.43, passing 0.5 at
+// t = 0.56). With its speed bound (|dg/dt| = 1/8) first_zero finds it, to
+// the tolerance, in fewer evaluations than the scan has samples when the
+// wall is far.
+TEST(Contact, FirstZeroFindsACrossingBetweenSamples) {
+  struct Line final : StepInterpolant {
+    double t_begin() const override { return 0.0; }
+    double t_end() const override { return 1.0; }
+    void state(double t, std::vector<double>& y) const override { y.assign(1, t / 8 + 0.43); }
+  } step;
+  int evaluations = 0;
+  auto distance = [&](double wall) {
+    return [&, wall](double t) {
+      std::vector<double> y;
+      step.state(t, y);
+      ++evaluations;
+      return std::abs(y[0] - wall);
+    };
+  };
+  EXPECT_LT(first_zero(step, distance(0.5), 1e-12), 0.0) << "the plain scan misses it";
+  const double hit = first_zero(step, distance(0.5), 1e-12, 8, 1.0 / 8);
+  EXPECT_NEAR(hit, 0.56, 1e-11);
+  evaluations = 0;
+  EXPECT_LT(first_zero(step, distance(2.0), 1e-12, 8, 1.0 / 8), 0.0);
+  EXPECT_LE(evaluations, 2) << "far from the wall: one sample decides";
+}
+
 TEST(Contact, OutcomesFollowTheWallTouched) {
   Walls walls;
   walls.segments = {{Vec2(0.0, -1e-3), Vec2(0.0, 0.0), WallRole::slot_downstream},

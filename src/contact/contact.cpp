@@ -245,26 +245,38 @@ double first_nonpositive(const std::function<double(double)>& g, double a, doubl
 
 double first_zero(const StepInterpolant& step, const std::function<double(double)>& g,
                   double tolerance, int pieces, double speed) {
-  // Scan so that a brief excursion inside the step is not missed.
   double lo = step.t_begin();
   double hi = -1.0;
-  double g_lo = speed > 0.0 ? g(lo) : 0.0;
-  for (int k = 1; k <= pieces; ++k) {
-    const double t = step.t_begin() + (step.t_end() - step.t_begin()) * k / pieces;
-    const double gt = g(t);
-    if (speed > 0.0) {
-      double last_positive = lo;
-      hi = first_nonpositive(g, lo, g_lo, t, gt, speed, tolerance, last_positive);
+  if (speed > 0.0) {
+    // Conservative advancement: g cannot reach zero before t + g(t) / speed,
+    // so the next sample goes there (at least a `pieces`-th of the step on),
+    // and a piece over which g could still dip to zero and back is halved.
+    const double end = step.t_end(), shortest = (end - lo) / pieces;
+    double t = lo, gt = g(t);
+    while (t < end) {
+      const double reach = t + gt / speed;
+      if (reach >= end) return -1.0;
+      const double next = std::min(end, std::max(reach, t + shortest));
+      const double gn = g(next);
+      double last_positive = t;
+      hi = first_nonpositive(g, t, gt, next, gn, speed, tolerance, last_positive);
       if (hi >= 0.0) {
         lo = last_positive;
         break;
       }
-    } else if (gt <= 0.0) {
-      hi = t;
-      break;
+      t = next;
+      gt = gn;
     }
-    lo = t;
-    g_lo = gt;
+  } else {
+    // Scan so that a brief excursion inside the step is not missed.
+    for (int k = 1; k <= pieces; ++k) {
+      const double t = step.t_begin() + (step.t_end() - step.t_begin()) * k / pieces;
+      if (g(t) <= 0.0) {
+        hi = t;
+        break;
+      }
+      lo = t;
+    }
   }
   if (hi < 0.0) return -1.0;
   while (hi - lo > tolerance) {  // g > 0 at lo, <= 0 at hi

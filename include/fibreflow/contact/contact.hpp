@@ -109,9 +109,11 @@ class ContactMonitor {
 ///
 /// An unsigned g (a distance to finite walls) can go to zero and back
 /// between two samples: a point passing through a wall. With `speed`, a
-/// bound on |dg/dt| over the step, every piece [a, b] over which g could
-/// reach zero (speed (b - a) >= g(a) + g(b)) is halved until it could not
-/// or is shorter than `tolerance`, so no such crossing is missed.
+/// bound on |dg/dt| over the step, the samples advance conservatively
+/// instead (the next at t + g(t) / speed, no zero being possible before
+/// it), and every piece [a, b] over which g could reach zero
+/// (speed (b - a) >= g(a) + g(b)) is halved until it could not or is
+/// shorter than `tolerance`, so no such crossing is missed.
 double first_zero(const StepInterpolant& step, const std::function<double(double)>& g,
                   double tolerance, int pieces = 8, double speed = 0.0);
 
