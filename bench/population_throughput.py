@@ -8,7 +8,8 @@ ranks of one thread each, side by side in one run.
   the whole channel, orientations uniform;
 - kraft: the example pulp (examples/population/kraft_pulp.toml) as it is.
 
-Each configuration runs COUNT fibres (default 20000 nylon, 5000 kraft);
+Each configuration runs COUNT fibres (default 20000 of each, so that
+mpirun's start, about 0.5 s, is a small part of the time);
 the rows of the thread and rank runs must be byte-identical. Prints a
 table with fibres per second, the time 100,000 nylon (50,000 kraft) fibres
 would take at that rate, and the ranks' rate over the threads'.
@@ -52,7 +53,7 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--fibreflow", default=os.path.join(HERE, "build/release/apps/fibreflow"))
     parser.add_argument("--nylon", type=int, default=20000)
-    parser.add_argument("--kraft", type=int, default=5000)
+    parser.add_argument("--kraft", type=int, default=20000)
     args = parser.parse_args()
     work = tempfile.mkdtemp()
     cache = os.path.join(HERE, "examples/slot/slot_flow.flow.vtk")

@@ -8,6 +8,7 @@
 #include <condition_variable>
 #include <cstdlib>
 #include <cstring>
+#include <deque>
 #include <exception>
 #include <map>
 #include <mutex>
@@ -205,6 +206,52 @@ int default_threads(const Ranks* ranks) {
   return std::max(1, cores / std::max(1, local));
 }
 
+#ifdef FIBREFLOW_HAVE_MPI
+namespace {
+
+// Results on their way to rank 0, sent without blocking: a blocking send
+// waits, spinning in MPI's progress loop, until rank 0's main thread takes
+// the message, and on a machine with as many busy threads as cores that
+// spin took a fifth of a rank's worker's time. Each message is kept until
+// its send completes; MPI delivers them in the order they were posted.
+class Outgoing {
+ public:
+  Outgoing() = default;
+  Outgoing(const Outgoing&) = delete;
+  Outgoing& operator=(const Outgoing&) = delete;
+  ~Outgoing() { wait_all(); }
+
+  void send(std::string message, int tag) {
+    pending_.push_back({std::move(message), MPI_REQUEST_NULL});
+    Pending& last = pending_.back();
+    MPI_Isend(last.message.data(), static_cast<int>(last.message.size()), MPI_BYTE, 0, tag,
+              MPI_COMM_WORLD, &last.request);
+  }
+  /// Frees the messages whose sends have completed, oldest first.
+  void collect() {
+    while (!pending_.empty()) {
+      int done = 0;
+      MPI_Test(&pending_.front().request, &done, MPI_STATUS_IGNORE);
+      if (!done) break;
+      pending_.pop_front();
+    }
+  }
+  void wait_all() {
+    for (Pending& p : pending_) MPI_Wait(&p.request, MPI_STATUS_IGNORE);
+    pending_.clear();
+  }
+
+ private:
+  struct Pending {
+    std::string message;
+    MPI_Request request;
+  };
+  std::deque<Pending> pending_;  // a deque: elements stay where they are
+};
+
+}  // namespace
+#endif
+
 long run_in_index_order(long first, long count, int threads, const Ranks* ranks,
                         const std::function<std::string(long)>& compute,
                         const std::function<void(long, const std::string&)>& commit) {
@@ -256,6 +303,7 @@ long run_in_index_order(long first, long count, int threads, const Ranks* ranks,
     if (work_or_none) try {
         RankWork& work = *work_or_none;
         std::map<long, std::string> finished;
+        Outgoing outgoing;
         bool asked = false, exhausted = false;
         for (;;) {
           if (!exhausted && !asked && keep_fed(work)) {
@@ -285,10 +333,10 @@ long run_in_index_order(long first, long count, int threads, const Ranks* ranks,
             std::string message(sizeof(long), '\0');
             std::memcpy(message.data(), &index, sizeof(long));
             message += text;
-            MPI_Send(message.data(), static_cast<int>(message.size()), MPI_BYTE, 0, tag_result,
-                     MPI_COMM_WORLD);
+            outgoing.send(std::move(message), tag_result);
           }
           finished.clear();
+          outgoing.collect();
           if (!more && exhausted) break;
           if (!more && !exhausted && !asked) {
             // The threads stopped (an error or an interrupt) before the
@@ -296,6 +344,7 @@ long run_in_index_order(long first, long count, int threads, const Ranks* ranks,
             break;
           }
         }
+        outgoing.wait_all();
         // A request still open is answered by rank 0; take the answer so
         // that no message is left behind.
         if (asked) {
