@@ -408,5 +408,44 @@ TEST(Inertia, AFibrePressedOnAWallDoesNotSinkIntoIt) {
   }
 }
 
+// The inertial Jacobian (FibreDynamics::acceleration_jacobian) holds the
+// drag and the bending stiffness exactly and leaves out the terms of size
+// tau_n |qdot| / L. A curled rod at its rest shape moving with a uniform
+// flow has no acceleration, no slip and no rotation, so every term left
+// out vanishes there: the Jacobian equals the differenced one (to the
+// differences' own error, sqrt(eps) relative). Away from that state it is
+// an approximation, which cvode-bdf's Newton iterations take and the
+// Rosenbrock methods do not (OdeSystem::jacobian_is_exact).
+TEST(Inertia, TheJacobianIsExactWhereTheInertialTermsVanish) {
+  for (const bool fluid : {false, true}) {
+    const auto rod = make_rod(3e-3, (pi / 3.0) / 3e-3, 16, 1e-11);
+    const Vec2 U(0.2, -0.05);
+    FibreDynamics dynamics(rod, std::make_shared<UniformFlow>(U));
+    dynamics.set_inertia(inertia_of(1500.0 * area, fluid ? 1000.0 : 0.0));
+    FibreOdeSystem system(dynamics);
+    const Eigen::VectorXd q = rod->rest_state({1e-3, 2e-3, 0.4});
+    const Eigen::VectorXd qdot = dynamics.rigid_velocity(q, U, 0.0);
+    const std::vector<double> y = system.to_scaled(q, qdot);
+    const int n = system.size();
+    ASSERT_FALSE(system.jacobian_is_exact());
+    Eigen::MatrixXd analytic(n, n), differenced(n, n);
+    ASSERT_TRUE(system.jacobian(y.data(), 0.0, analytic.data()));
+    std::vector<double> f0(n), f1(n), shifted = y;
+    system.rhs(y.data(), 0.0, f0.data());
+    for (int j = 0; j < n; ++j) {
+      const double h = 1e-7 * std::max(1.0, std::abs(y[j]));
+      shifted[j] = y[j] + h;
+      system.rhs(shifted.data(), 0.0, f1.data());
+      shifted[j] = y[j];
+      for (int i = 0; i < n; ++i) differenced(i, j) = (f1[i] - f0[i]) / h;
+    }
+    const double size = differenced.cwiseAbs().maxCoeff();
+    EXPECT_LT((analytic - differenced).cwiseAbs().maxCoeff(), 1e-5 * size)
+        << (fluid ? "with" : "without") << " the fluid's inertia";
+    // Not vacuous: the stiff blocks are there.
+    EXPECT_GT(analytic.bottomRightCorner(n / 2, n / 2).cwiseAbs().maxCoeff(), 1.0);
+  }
+}
+
 }  // namespace
 }  // namespace fibreflow

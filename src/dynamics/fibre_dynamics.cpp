@@ -218,6 +218,31 @@ bool FibreDynamics::velocity_jacobian(const Eigen::VectorXd& q, double t,
   return true;
 }
 
+bool FibreDynamics::acceleration_jacobian(const Eigen::VectorXd& q, const Eigen::VectorXd& qdot,
+                                          double t, Eigen::MatrixXd& by_q,
+                                          Eigen::MatrixXd& by_qdot) {
+  if (!inertial()) throw std::logic_error("FibreDynamics::acceleration_jacobian needs inertia");
+  if (constraint_ || !force_sources_.empty()) return false;
+  workspace_->assemble(q, t, *flow_);
+  have_last_ = false;  // the workspace now holds this state, not velocity()'s
+  workspace_->residual_jacobian(q, qdot, t, *flow_, residual_jacobian_);
+  const Eigen::MatrixXd resistance = workspace_->resistance_matrix();
+  assemble_mass(q, t);
+  const Eigen::Index n = q.size();
+  by_q.resize(n, n);
+  by_qdot.resize(n, n);
+  Eigen::VectorXd column(n);
+  for (Eigen::Index j = 0; j < n; ++j) {
+    mass_workspace_->solve(residual_jacobian_.col(j).data(), by_q.col(j).data());
+    column = -resistance.col(j);
+    mass_workspace_->solve(column.data(), by_qdot.col(j).data());
+  }
+  if (!by_q.allFinite() || !by_qdot.allFinite())
+    throw NumericalFailure("non-finite Jacobian (check the flow field's gradient at the fibre)", t,
+                           std::vector<double>(q.data(), q.data() + q.size()));
+  return true;
+}
+
 FibreOdeSystem::FibreOdeSystem(FibreDynamics& dynamics)
     : dynamics_(dynamics),
       dof_(dynamics.model().dof()),
@@ -250,7 +275,23 @@ void FibreOdeSystem::rhs(const double* y, double t, double* dydt) {
 }
 
 bool FibreOdeSystem::jacobian(const double* y, double t, double* dfdy) {
-  if (inertial()) return false;  // differenced (docs/inertia.md#numerics)
+  if (inertial()) {
+    const int n = dof_, N = size();
+    q_ = Eigen::Map<const Eigen::VectorXd>(y, n).cwiseProduct(scale_.head(n));
+    qdot_ = Eigen::Map<const Eigen::VectorXd>(y + n, n).cwiseProduct(scale_.tail(n));
+    if (!dynamics_.acceleration_jacobian(q_, qdot_, t, jacobian_, velocity_jacobian_)) return false;
+    // f = (qdot, qddot) in y: df_i/dy_j = (df_i/dx_j) scale_j / scale_i.
+    std::fill(dfdy, dfdy + static_cast<std::ptrdiff_t>(N) * N, 0.0);
+    for (int j = 0; j < n; ++j) {
+      dfdy[j + N * (n + j)] = scale_(n + j) * inverse_scale_(j);
+      for (int i = 0; i < n; ++i) {
+        dfdy[(n + i) + N * j] = jacobian_(i, j) * scale_(j) * inverse_scale_(n + i);
+        dfdy[(n + i) + N * (n + j)] =
+            velocity_jacobian_(i, j) * scale_(n + j) * inverse_scale_(n + i);
+      }
+    }
+    return true;
+  }
   q_ = Eigen::Map<const Eigen::VectorXd>(y, size()).cwiseProduct(scale_);
   if (!dynamics_.velocity_jacobian(q_, t, jacobian_)) return false;
   // y = q / scale: df_i/dy_j = (dqdot_i/dq_j) scale_j / scale_i.

@@ -66,8 +66,9 @@ class CvodeDriver final : public Driver {
                             N_Vector, N_Vector) {
     auto& driver = *static_cast<CvodeDriver*>(data);
     try {
+      // Newton's iterations converge with an approximate Jacobian too.
       driver.counting_.jacobian(N_VGetArrayPointer(y), t, N_VGetArrayPointer(fy),
-                                SUNDenseMatrix_Data(J));
+                                SUNDenseMatrix_Data(J), /*exact=*/false);
       return 0;
     } catch (...) {
       driver.callback_failure_ = std::current_exception();

@@ -11,9 +11,9 @@
 
 namespace fibreflow::detail {
 
-void CountingSystem::jacobian(const double* y, double t, const double* f0, double* J) {
+void CountingSystem::jacobian(const double* y, double t, const double* f0, double* J, bool exact) {
   ++stats.jacobian_evaluations;
-  if (system_.jacobian(y, t, J)) {
+  if ((!exact || system_.jacobian_is_exact()) && system_.jacobian(y, t, J)) {
     ++stats.analytic_jacobians;
     return;
   }

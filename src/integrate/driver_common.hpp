@@ -46,8 +46,10 @@ class CountingSystem {
   /// J = df/dy at (y, t) (column-major), with f0 = f(y, t) given: the
   /// system's own Jacobian, or forward differences with
   /// h_j = sqrt(eps) max(|y_j|, 1) (the state is scaled to O(1), fibre
-  /// lengths, so 1 is its natural size).
-  void jacobian(const double* y, double t, const double* f0, double* J);
+  /// lengths, so 1 is its natural size). With `exact`, a system's
+  /// approximate Jacobian (OdeSystem::jacobian_is_exact) is differenced
+  /// instead.
+  void jacobian(const double* y, double t, const double* f0, double* J, bool exact = true);
 
   /// df/dt at (y, t), with f0 = f(y, t) given, by a forward difference in
   /// t of sqrt(eps) times the larger of |t| and the run's span (near t = 0

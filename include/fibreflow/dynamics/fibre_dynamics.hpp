@@ -106,6 +106,18 @@ class FibreDynamics {
   /// regularised; docs/inertia.md).
   void acceleration(const Eigen::VectorXd& q, const Eigen::VectorXd& qdot, double t,
                     Eigen::VectorXd& qddot);
+  /// The Jacobian of qddot(q, qdot, t) (inertial runs), n x n each:
+  ///   d qddot / d qdot = -A^{-1} M(q),  d qddot / dq = A^{-1} B(q, qdot),
+  /// M the resistance matrix and B = d/dq [F - M qdot - dE/dq] at fixed
+  /// qdot (FibreWorkspace::residual_jacobian): the drag and the bending
+  /// stiffness, which make the equations stiff (rates k / lambda and the
+  /// bending modes' frequencies), exactly. Left out: the q-dependence of A
+  /// and the derivatives of the convective and fluid-acceleration terms,
+  /// of relative size tau_n |qdot| / L; the step's error control accounts
+  /// for them (docs/inertia.md#numerics). Returns false, leaving both
+  /// untouched, when a constraint or an extra force source is installed.
+  bool acceleration_jacobian(const Eigen::VectorXd& q, const Eigen::VectorXd& qdot, double t,
+                             Eigen::MatrixXd& by_q, Eigen::MatrixXd& by_qdot);
   /// The fibre's own kinetic energy T = (1/2) int lambda |V|^2 ds (J).
   double kinetic_energy(const Eigen::VectorXd& q, const Eigen::VectorXd& qdot);
   /// (1/L) int V ds (m/s).
@@ -169,6 +181,9 @@ class FibreOdeSystem final : public OdeSystem {
   bool inertial() const { return size() > dof_; }
   void rhs(const double* y, double t, double* dydt) override;
   bool jacobian(const double* y, double t, double* dfdy) override;
+  /// With inertia the Jacobian leaves out the non-stiff inertial terms
+  /// (FibreDynamics::acceleration_jacobian).
+  bool jacobian_is_exact() const override { return !inertial(); }
   bool is_autonomous() const override { return dynamics_.flow().is_steady(); }
   const FibreModel& model() const { return dynamics_.model(); }
   std::vector<double> physical_state(const double* y) const override;
@@ -188,7 +203,8 @@ class FibreOdeSystem final : public OdeSystem {
   int dof_;
   Eigen::VectorXd scale_, inverse_scale_;
   Eigen::VectorXd q_, qdot_, qddot_;
-  Eigen::MatrixXd jacobian_;
+  Eigen::MatrixXd jacobian_;           // d qdot/dq, or with inertia d qddot/dq
+  Eigen::MatrixXd velocity_jacobian_;  // with inertia: d qddot/d qdot
 };
 
 }  // namespace fibreflow

@@ -44,6 +44,11 @@ class OdeSystem {
   /// df/dy at (y, t) into `dfdy` (n x n, column-major) when the system can
   /// compute it directly; false leaves it to finite differences of rhs().
   virtual bool jacobian(const double* /*y*/, double /*t*/, double* /*dfdy*/) { return false; }
+  /// False when jacobian() gives an approximation: good for the Newton
+  /// iterations of a BDF method (cvode-bdf uses it), which only converge
+  /// more slowly, but not for a Rosenbrock method, whose order conditions
+  /// assume the exact Jacobian (those difference rhs() instead).
+  virtual bool jacobian_is_exact() const { return true; }
   /// True when f does not depend on t explicitly.
   virtual bool is_autonomous() const { return false; }
   /// y expressed in the user's variables, for failure reports.
