@@ -18,6 +18,7 @@ add_executable(fibreflow_unit_tests
   test_inertia.cpp
   test_contracts.cpp
   test_input_errors.cpp
+  test_pulse.cpp
 )
 target_link_libraries(fibreflow_unit_tests PRIVATE fibreflow::core GTest::gtest_main
                       fibreflow_warnings fibreflow_sanitizers)

@@ -317,6 +317,59 @@ void rate_in_range(TableReader& in, const std::string& key, double rate) {
     in.fail(key, fmt::format("{:g} 1/s: at most {:g} 1/s", rate, ranges::max_rate));
 }
 
+// [flow.pulse] of a slot-channel flow (docs/pulsation.md).
+SlotPulse read_pulse(TableReader& flow_in, const SlotChannelSpec& slot) {
+  SlotPulse pulse;
+  nlohmann::ordered_json echo;
+  auto in = flow_in.table("pulse", false, echo);
+  if (!in) return pulse;
+  const std::string kind =
+      in->choice("kind", {"steady", "sinusoid", "foil", "table"}, std::nullopt);
+  if (kind == "steady") {
+    in->finish();
+    flow_in.echo("pulse", echo);
+    return pulse;
+  }
+  if (slot.reynolds > 0.0)
+    in->fail_table(fmt::format(
+        "a pulsating slot flow is the Stokes superposition of two steady fields (Re = 0); "
+        "[flow] reynolds = {:g}: the unsteady Navier-Stokes flow of a pulse is not implemented",
+        slot.reynolds));
+  if (!(slot.slot_velocity_ratio > 0.0))
+    in->fail_table(
+        "a pulse scales the mean flow through the slot: [flow] slot_velocity_ratio "
+        "must be > 0");
+  if (kind == "sinusoid" || kind == "foil") {
+    pulse.period = in->positive("period", "the pulse's period in s");
+    pulse.phase = in->number_or("phase_deg", 0.0) * std::numbers::pi / 180.0;
+  }
+  if (kind == "sinusoid") {
+    pulse.kind = SlotPulse::Kind::sinusoid;
+    pulse.amplitude = in->number("amplitude", "of the slot velocity, over its mean");
+  } else if (kind == "foil") {
+    pulse.kind = SlotPulse::Kind::foil;
+    pulse.pulse_width = in->positive("pulse_width", "the pulse's duration in s");
+    pulse.peak_suction = in->number("peak_suction", "the highest slot velocity over its mean");
+    pulse.backflush_fraction = in->number_or("backflush_fraction", 0.0);
+  } else {
+    pulse.kind = SlotPulse::Kind::table;
+    auto row_values = [&](const char* key, const char* what) {
+      return in->numbers(key, in->require(key, what));
+    };
+    pulse.times = row_values("times", "the rows' times in s, one period");
+    pulse.ratios = row_values("slot_velocity_ratios", "U_s / U_c at each time");
+    pulse.channel_velocities = row_values("mean_velocities", "U_c in m/s at each time");
+  }
+  try {
+    validate(pulse);
+  } catch (const InputError& error) {
+    in->fail_table(error.what());
+  }
+  in->finish();
+  flow_in.echo("pulse", echo);
+  return pulse;
+}
+
 FlowSpec read_flow(TableReader& in, const FibreSpec& fibre, const FluidSpec& fluid,
                    const std::filesystem::path& base, const std::string& stem) {
   FlowSpec flow;
@@ -395,6 +448,16 @@ FlowSpec read_flow(TableReader& in, const FibreSpec& fibre, const FluidSpec& flu
                             "with \"fibreflow slot-channel \"); refusing to replace it: name "
                             "another file",
                             flow.cache_file.string()));
+    }
+    flow.pulse = read_pulse(in, slot);
+    if (flow.pulse.kind != SlotPulse::Kind::steady && !cache.empty()) {
+      const std::filesystem::path closed = closed_slot_cache(flow.cache_file);
+      std::error_code closed_ec;
+      if (std::filesystem::exists(closed, closed_ec) && !is_replaceable_flow_cache(closed))
+        in.fail("cache_file",
+                fmt::format("{} (the closed-slot field of the pulse) is not a fibreflow flow "
+                            "cache; refusing to replace it: name another cache_file",
+                            closed.string()));
     }
   } else if (flow.type == "gridded") {
     const toml::node& node = in.require("file", "path of the flow field file");
@@ -930,6 +993,13 @@ std::shared_ptr<FibreModel> make_fibre_model(const CaseDescription& c) {
                                          c.fibre.quadrature);
 }
 
+std::filesystem::path closed_slot_cache(const std::filesystem::path& cache) {
+  std::filesystem::path closed = cache;
+  closed.replace_extension();
+  closed += ".closed-slot.vtk";
+  return closed;
+}
+
 FlowPtr make_flow(const FlowSpec& spec) {
   FlowPtr flow;
   if (spec.type == "uniform") {
@@ -945,10 +1015,23 @@ FlowPtr make_flow(const FlowSpec& spec) {
     flow = std::make_shared<ValidationFlow>(spec.peak_velocity, spec.centre_height,
                                             spec.reference_length);
   } else if (spec.type == "slot-channel") {
-    flow = std::make_shared<GriddedFlowField>(
-        slot_channel_field(spec.slot, spec.cache_file,
-                           spec.interpolation == "bicubic" ? GridInterpolation::bicubic
-                                                           : GridInterpolation::bilinear));
+    const GridInterpolation interpolation =
+        spec.interpolation == "bicubic" ? GridInterpolation::bicubic : GridInterpolation::bilinear;
+    GriddedFlowField steady = slot_channel_field(spec.slot, spec.cache_file, interpolation);
+    if (spec.pulse.kind == SlotPulse::Kind::steady) {
+      flow = std::make_shared<GriddedFlowField>(std::move(steady));
+    } else {
+      // The same channel with the slot closed to through-flow: the second
+      // field of the superposition (docs/pulsation.md).
+      SlotChannelSpec closed = spec.slot;
+      closed.slot_velocity_ratio = 0.0;
+      GriddedFlowField no_slot = slot_channel_field(
+          closed, spec.cache_file.empty() ? spec.cache_file : closed_slot_cache(spec.cache_file),
+          interpolation);
+      flow = std::make_shared<PulsedSlotFlow>(
+          std::move(steady), std::move(no_slot), spec.slot.mean_velocity,
+          spec.slot.slot_velocity_ratio * spec.slot.mean_velocity, spec.pulse);
+    }
   } else if (spec.type == "gridded") {
     NodalField field = spec.field_format == "csv"
                            ? read_csv_field(spec.field_file)

@@ -15,6 +15,7 @@
 #include "fibreflow/base/errors.hpp"
 #include "fibreflow/contact/contact.hpp"
 #include "fibreflow/flow/gridded_flow.hpp"
+#include "fibreflow/flow/slot_pulse.hpp"
 #include "fibreflow/io/output.hpp"
 #include "fibreflow/io/ranges.hpp"
 #include "fibreflow/io/toml_reader.hpp"
@@ -600,7 +601,7 @@ CaseDescription Population::fibre_case(long index, FibreDraw& draw) const {
   // would cut a wall is what depletes the feed near it).
   auto model = make_fibre_model(c);
   const ContactMonitor all_walls(model, walls_);
-  const auto* gridded = dynamic_cast<const GriddedFlowField*>(flow_.get());
+  const auto* gridded = gridded_geometry(*flow_);
   Eigen::VectorXd q = initial_state(c, *model);
   for (std::uint32_t attempt = 0;; ++attempt) {
     if (static_cast<int>(attempt) >= spec_.max_placement_draws)

@@ -10,6 +10,7 @@
 #include "fibreflow/base/interrupt.hpp"
 #include "fibreflow/dynamics/fibre_dynamics.hpp"
 #include "fibreflow/flow/gridded_flow.hpp"
+#include "fibreflow/flow/slot_pulse.hpp"
 
 namespace fibreflow {
 namespace {
@@ -48,7 +49,7 @@ ContactWatch::ContactWatch(const CaseDescription& c, std::shared_ptr<const Fibre
         fmt::format("{}: the screening rule must be first-contact or continued, got '{}'",
                     c.source.string(), rule));
   // A gridded field's fibre must start in the fluid, walls or not.
-  if (const auto* gridded = dynamic_cast<const GriddedFlowField*>(&flow)) {
+  if (const auto* gridded = gridded_geometry(flow)) {
     for (int k = 0; k <= 64; ++k) {
       const double s = model->length() * (k / 64.0 - 0.5);
       const Vec2 point = model->point(q0, s);

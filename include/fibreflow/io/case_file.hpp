@@ -15,6 +15,7 @@
 #include "fibreflow/fibre/modal_arc_model.hpp"
 #include "fibreflow/flow/flow.hpp"
 #include "fibreflow/flow/slot_flow.hpp"
+#include "fibreflow/flow/slot_pulse.hpp"
 #include "fibreflow/geometry/rest_shape.hpp"
 #include "fibreflow/geometry/walls.hpp"
 #include "fibreflow/integrate/integrator.hpp"
@@ -60,6 +61,7 @@ struct FlowSpec {
   double peak_velocity = 0.0;            // validation U* (m/s)
   double reference_length = 0.0;         // validation L_ref (m)
   SlotChannelSpec slot;                  // slot-channel
+  SlotPulse pulse;                       // slot-channel: [flow.pulse], steady without it
   std::filesystem::path cache_file;      // slot-channel: where the field is kept
   std::filesystem::path field_file;      // gridded: the imported field
   std::string field_format;              // gridded: "vtk" or "csv"
@@ -155,6 +157,10 @@ std::vector<Vec2> read_rest_polyline(const std::filesystem::path& path);
 /// the flow (a gridded field's walls must close its fluid region). Throws
 /// InputError naming the wall.
 Walls make_walls(const CaseDescription& description, const FlowField& flow);
+
+/// Where a pulsating slot flow keeps its closed-slot field, beside the
+/// steady field's cache: slot_flow.flow.vtk -> slot_flow.flow.closed-slot.vtk.
+std::filesystem::path closed_slot_cache(const std::filesystem::path& cache);
 
 /// The model, flow and initial state a validated case describes.
 std::shared_ptr<FibreModel> make_fibre_model(const CaseDescription& description);

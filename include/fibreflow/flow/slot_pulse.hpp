@@ -1,0 +1,101 @@
+// The rotor's pulse (docs/pulsation.md): a slot-channel flow whose slot
+// through-flow, and channel flow, vary in time. In Stokes flow the field is
+// linear in its boundary data, so the pulsating field is exactly
+//   U(x, t) = (U_c(t) / U_c) F_0(x) + (U_s(t) / U_s) (F_1(x) - F_0(x)),
+// F_1 the steady field at the mean channel velocity U_c and mean slot
+// velocity U_s, F_0 the field at U_c with the slot closed to through-flow:
+// two steady solves on one grid.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "fibreflow/flow/flow.hpp"
+#include "fibreflow/flow/gridded_flow.hpp"
+
+namespace fibreflow {
+
+/// How the slot's mean through-flow velocity U_s(t) and the channel's mean
+/// velocity U_c(t) vary. All kinds are periodic; `steady` is no pulse.
+struct SlotPulse {
+  enum class Kind { steady, sinusoid, foil, table };
+  Kind kind = Kind::steady;
+  /// s: sinusoid and foil; a table's is the span of its times.
+  double period = 0.0;
+  /// sinusoid: U_s(t) = U_s (1 + amplitude sin(2 pi t / period + phase));
+  /// above 1 the slot's flow reverses for part of each period.
+  double amplitude = 0.0;
+  double phase = 0.0;  // rad (sinusoid; foil: the pulse starts at t = phase period / (2 pi))
+  /// foil: each period, a pulse of this duration (s, at most the period):
+  /// a suction lobe up to peak_suction U_s, then a backflush lobe down to
+  /// base - backflush_fraction (peak - base), both sin^2-shaped halves of
+  /// the pulse; the base level between pulses makes the period's mean U_s.
+  double pulse_width = 0.0;
+  double peak_suction = 0.0;  // the pulse's highest U_s(t) over the mean U_s (> 1)
+  double backflush_fraction = 0.0;
+  /// table: times (s, increasing; the last row repeats the first one
+  /// period on), U_s / U_c and U_c (m/s) at each; periodic cubic Hermite
+  /// (Catmull-Rom) between rows, so U and dU/dt are continuous.
+  std::vector<double> times, ratios, channel_velocities;
+
+  struct State {
+    double channel = 0.0;       // U_c(t) (m/s)
+    double channel_rate = 0.0;  // dU_c/dt (m/s^2)
+    double slot = 0.0;          // U_s(t) (m/s)
+    double slot_rate = 0.0;     // dU_s/dt (m/s^2)
+  };
+  /// The channel and slot velocities at t, given the steady means.
+  State at(double t, double mean_channel, double mean_slot) const;
+  /// The period's mean of U_s(t) / mean_slot and of U_c(t) / mean_channel
+  /// (1 for the sinusoid and the foil by construction), by 4096-point
+  /// midpoint sums.
+  double mean_slot_factor(double mean_channel, double mean_slot) const;
+  double base_level() const;  // foil: U_s between pulses over the mean U_s
+};
+
+std::string to_string(SlotPulse::Kind kind);
+/// Throws InputError naming the first value out of its range.
+void validate(const SlotPulse& pulse);
+
+/// The pulsating slot-channel flow. Both fields share one grid (and its
+/// solid mask) and interpolation.
+class PulsedSlotFlow final : public FlowField {
+ public:
+  /// `steady`: the field at the means (U_c, U_s > 0); `no_slot`: at U_c
+  /// with no flow through the slot. Throws InputError for unusable means
+  /// or an invalid pulse, and when the grids differ.
+  PulsedSlotFlow(GriddedFlowField steady, GriddedFlowField no_slot, double mean_channel,
+                 double mean_slot, SlotPulse pulse);
+
+  Vec2 velocity(const Vec2& x, double t) const override;
+  FlowSample sample(const Vec2& x, double t) const override;
+  void velocities(const Eigen::Matrix2Xd& points, double t, Eigen::Matrix2Xd& out) const override;
+  void samples(const Eigen::Matrix2Xd& points, double t, Eigen::Matrix2Xd& velocity,
+               Eigen::Matrix4Xd& gradient) const override;
+  /// DU/Dt = dU/dt + (U . grad) U, dU/dt exact from the pulse's rates and
+  /// the convective term from the interpolant's own gradient.
+  void accelerations(const Eigen::Matrix2Xd& points, double t, Eigen::Matrix2Xd& velocity,
+                     Eigen::Matrix2Xd& acceleration) const override;
+  /// dU/dt at x (m/s^2).
+  Vec2 time_derivative(const Vec2& x, double t) const;
+  bool is_steady() const override { return false; }
+  std::string describe() const override;
+
+  /// The steady field at the means: the grid, its fluid and the geometry.
+  const GriddedFlowField& steady_field() const { return steady_; }
+  const SlotPulse& pulse() const { return pulse_; }
+  /// (a, b): U = a F_0 + b (F_1 - F_0), and their rates.
+  SlotPulse::State weights(double t) const;
+
+ private:
+  GriddedFlowField steady_, no_slot_;
+  double mean_channel_, mean_slot_;
+  SlotPulse pulse_;
+};
+
+/// The gridded field behind `flow` when it has one (a gridded field, or a
+/// pulsating one's steady field), for its fluid mask and grid; else null.
+const GriddedFlowField* gridded_geometry(const FlowField& flow);
+
+}  // namespace fibreflow

@@ -1,0 +1,327 @@
+#include "fibreflow/flow/slot_pulse.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include "fibreflow/base/errors.hpp"
+
+namespace fibreflow {
+
+namespace {
+
+constexpr double two_pi = 2.0 * std::numbers::pi;
+
+// The position in the period, in [0, 1), of time t shifted by `offset`.
+double fraction_of_period(double t, double period, double offset) {
+  const double p = (t - offset) / period;
+  return p - std::floor(p);
+}
+
+// The foil pulse's shape over the pulse, tau in [0, 1): a suction lobe
+// sin^2(2 pi tau) on the first half, a backflush lobe -beta sin^2 on the
+// second; its mean over the pulse is (1 - beta) / 4. With its derivative
+// in tau.
+void foil_shape(double tau, double beta, double& g, double& dg) {
+  if (tau < 0.5) {
+    const double s = std::sin(two_pi * tau);
+    g = s * s;
+    dg = two_pi * std::sin(2.0 * two_pi * tau);
+  } else {
+    const double s = std::sin(two_pi * (tau - 0.5));
+    g = -beta * s * s;
+    dg = -beta * two_pi * std::sin(2.0 * two_pi * (tau - 0.5));
+  }
+}
+
+// The foil pulse's lobe height A and base level B (over the mean): peak
+// B + A = P and period mean B + A w (1 - beta) / 4 = 1.
+void foil_levels(const SlotPulse& p, double& height, double& base) {
+  const double w = p.pulse_width / p.period;
+  height = (p.peak_suction - 1.0) / (1.0 - 0.25 * w * (1.0 - p.backflush_fraction));
+  base = p.peak_suction - height;
+}
+
+// Periodic cubic Hermite (Catmull-Rom slopes) through (times, values),
+// the last row one period after the first; value and derivative at t.
+void periodic_hermite(const std::vector<double>& times, const std::vector<double>& values, double t,
+                      double& value, double& rate) {
+  const std::size_t n = times.size();
+  const double t0 = times.front(), period = times.back() - t0;
+  const double local = t0 + period * fraction_of_period(t, period, t0);
+  std::size_t k =
+      static_cast<std::size_t>(std::upper_bound(times.begin(), times.end(), local) - times.begin());
+  k = std::clamp<std::size_t>(k, 1, n - 1) - 1;  // times[k] <= local < times[k + 1]
+  // Slopes at rows i and i + 1, the neighbours wrapped one period round.
+  auto slope = [&](std::size_t i) {
+    const std::size_t last = n - 1;
+    const std::size_t at = i == last ? 0 : i;
+    const double t_prev = at == 0 ? times[last - 1] - period : times[at - 1];
+    const double f_prev = at == 0 ? values[last - 1] : values[at - 1];
+    return (values[at + 1] - f_prev) / (times[at + 1] - t_prev);
+  };
+  const double h = times[k + 1] - times[k], s = (local - times[k]) / h;
+  const double m0 = slope(k) * h, m1 = slope(k + 1) * h;
+  const double f0 = values[k], f1 = values[k + 1];
+  const double s2 = s * s, s3 = s2 * s;
+  value = (2 * s3 - 3 * s2 + 1) * f0 + (s3 - 2 * s2 + s) * m0 + (-2 * s3 + 3 * s2) * f1 +
+          (s3 - s2) * m1;
+  rate = ((6 * s2 - 6 * s) * f0 + (3 * s2 - 4 * s + 1) * m0 + (-6 * s2 + 6 * s) * f1 +
+          (3 * s2 - 2 * s) * m1) /
+         h;
+}
+
+bool same_grid(const NodalField& a, const NodalField& b) {
+  return a.x == b.x && a.y == b.y && a.solid.rows() == b.solid.rows() &&
+         a.solid.cols() == b.solid.cols() && (a.solid == b.solid).all();
+}
+
+// Scratch of the batched lookups, one set per thread (a flow is shared).
+struct Scratch {
+  Eigen::Matrix2Xd u0, u1;
+  Eigen::Matrix4Xd g0, g1;
+};
+Scratch& scratch() {
+  thread_local Scratch s;
+  return s;
+}
+
+}  // namespace
+
+std::string to_string(SlotPulse::Kind kind) {
+  switch (kind) {
+    case SlotPulse::Kind::steady:
+      return "steady";
+    case SlotPulse::Kind::sinusoid:
+      return "sinusoid";
+    case SlotPulse::Kind::foil:
+      return "foil";
+    case SlotPulse::Kind::table:
+      return "table";
+  }
+  return "steady";
+}
+
+void validate(const SlotPulse& p) {
+  auto fail = [](const std::string& message) { throw InputError("slot pulse: " + message); };
+  if (p.kind == SlotPulse::Kind::steady) return;
+  if (p.kind != SlotPulse::Kind::table) {
+    if (!(p.period >= 1e-6 && p.period <= 100.0))
+      fail(fmt::format("period must lie in [1e-6, 100] s, got {:g}", p.period));
+    if (!std::isfinite(p.phase)) fail("phase must be finite");
+  }
+  if (p.kind == SlotPulse::Kind::sinusoid) {
+    if (!(p.amplitude >= 0.0 && p.amplitude <= 10.0))
+      fail(fmt::format("amplitude must lie in [0, 10] (of the mean slot velocity), got {:g}",
+                       p.amplitude));
+  } else if (p.kind == SlotPulse::Kind::foil) {
+    if (!(p.pulse_width > 0.0 && p.pulse_width <= p.period))
+      fail(fmt::format("pulse_width must lie in (0, period = {:g}] s, got {:g}", p.period,
+                       p.pulse_width));
+    if (!(p.peak_suction > 1.0 && p.peak_suction <= 100.0))
+      fail(fmt::format("peak_suction must lie in (1, 100] (of the mean slot velocity), got {:g}",
+                       p.peak_suction));
+    if (!(p.backflush_fraction >= 0.0 && p.backflush_fraction <= 10.0))
+      fail(fmt::format("backflush_fraction must lie in [0, 10], got {:g}", p.backflush_fraction));
+  } else if (p.kind == SlotPulse::Kind::table) {
+    const std::size_t n = p.times.size();
+    if (n < 3) fail(fmt::format("a table needs at least 3 rows (one period), got {}", n));
+    if (p.ratios.size() != n || p.channel_velocities.size() != n)
+      fail("times, ratios and channel velocities must have one value per row");
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!std::isfinite(p.times[i])) fail(fmt::format("row {}: the time is not finite", i + 1));
+      if (i > 0 && !(p.times[i] > p.times[i - 1]))
+        fail(fmt::format("row {}: times must increase ({:g} after {:g})", i + 1, p.times[i],
+                         p.times[i - 1]));
+      if (!(std::abs(p.ratios[i]) <= 10.0))
+        fail(fmt::format("row {}: U_s / U_c must lie in [-10, 10], got {:g}", i + 1, p.ratios[i]));
+      if (!(p.channel_velocities[i] > 0.0 && p.channel_velocities[i] <= 100.0))
+        fail(fmt::format("row {}: U_c must lie in (0, 100] m/s, got {:g}", i + 1,
+                         p.channel_velocities[i]));
+    }
+    const double span = p.times.back() - p.times.front();
+    if (!(span >= 1e-6 && span <= 100.0))
+      fail(fmt::format("the table's period (last time - first) must lie in [1e-6, 100] s, got {:g}",
+                       span));
+    auto periodic = [](double a, double b) {
+      return std::abs(a - b) <= 1e-9 * std::max({1.0, std::abs(a), std::abs(b)});
+    };
+    if (!periodic(p.ratios.front(), p.ratios.back()) ||
+        !periodic(p.channel_velocities.front(), p.channel_velocities.back()))
+      fail(
+          fmt::format("the last row (t = {:g} s) must repeat the first (t = {:g} s): the table "
+                      "is one period of a periodic pulse",
+                      p.times.back(), p.times.front()));
+  }
+}
+
+double SlotPulse::base_level() const {
+  double height = 0.0, base = 1.0;
+  if (kind == Kind::foil) foil_levels(*this, height, base);
+  return base;
+}
+
+SlotPulse::State SlotPulse::at(double t, double mean_channel, double mean_slot) const {
+  State s{mean_channel, 0.0, mean_slot, 0.0};
+  switch (kind) {
+    case Kind::steady:
+      break;
+    case Kind::sinusoid: {
+      const double omega = two_pi / period;
+      s.slot = mean_slot * (1.0 + amplitude * std::sin(omega * t + phase));
+      s.slot_rate = mean_slot * amplitude * omega * std::cos(omega * t + phase);
+      break;
+    }
+    case Kind::foil: {
+      double height = 0.0, base = 1.0;
+      foil_levels(*this, height, base);
+      const double w = pulse_width / period;
+      const double p = fraction_of_period(t, period, phase / two_pi * period);
+      double factor = base, rate = 0.0;
+      if (p < w) {
+        double g = 0.0, dg = 0.0;
+        foil_shape(p / w, backflush_fraction, g, dg);
+        factor += height * g;
+        rate = height * dg / pulse_width;
+      }
+      s.slot = mean_slot * factor;
+      s.slot_rate = mean_slot * rate;
+      break;
+    }
+    case Kind::table: {
+      double ratio = 0.0, ratio_rate = 0.0;
+      periodic_hermite(times, ratios, t, ratio, ratio_rate);
+      periodic_hermite(times, channel_velocities, t, s.channel, s.channel_rate);
+      s.slot = ratio * s.channel;
+      s.slot_rate = ratio_rate * s.channel + ratio * s.channel_rate;
+      break;
+    }
+  }
+  return s;
+}
+
+double SlotPulse::mean_slot_factor(double mean_channel, double mean_slot) const {
+  if (kind == Kind::steady) return 1.0;
+  const double span = kind == Kind::table ? times.back() - times.front() : period;
+  const double start = kind == Kind::table ? times.front() : 0.0;
+  const int n = 4096;
+  double sum = 0.0;
+  for (int k = 0; k < n; ++k) sum += at(start + span * (k + 0.5) / n, mean_channel, mean_slot).slot;
+  return sum / n / mean_slot;
+}
+
+PulsedSlotFlow::PulsedSlotFlow(GriddedFlowField steady, GriddedFlowField no_slot,
+                               double mean_channel, double mean_slot, SlotPulse pulse)
+    : steady_(std::move(steady)),
+      no_slot_(std::move(no_slot)),
+      mean_channel_(mean_channel),
+      mean_slot_(mean_slot),
+      pulse_(std::move(pulse)) {
+  if (!(mean_channel_ > 0.0) || !(mean_slot_ > 0.0))
+    throw InputError(fmt::format(
+        "slot pulse: the steady means must be positive (U_c = {:g} m/s, U_s = {:g} m/s): a "
+        "pulse needs a mean slot_velocity_ratio > 0",
+        mean_channel_, mean_slot_));
+  validate(pulse_);
+  if (!same_grid(steady_.field(), no_slot_.field()))
+    throw InputError("slot pulse: the steady and the closed-slot fields lie on different grids");
+}
+
+SlotPulse::State PulsedSlotFlow::weights(double t) const {
+  const SlotPulse::State s = pulse_.at(t, mean_channel_, mean_slot_);
+  return {s.channel / mean_channel_, s.channel_rate / mean_channel_, s.slot / mean_slot_,
+          s.slot_rate / mean_slot_};
+}
+
+// U = a F_0 + b (F_1 - F_0) = (a - b) F_0 + b F_1.
+Vec2 PulsedSlotFlow::velocity(const Vec2& x, double t) const {
+  const SlotPulse::State w = weights(t);
+  return (w.channel - w.slot) * no_slot_.velocity(x, t) + w.slot * steady_.velocity(x, t);
+}
+
+Vec2 PulsedSlotFlow::time_derivative(const Vec2& x, double t) const {
+  const SlotPulse::State w = weights(t);
+  return (w.channel_rate - w.slot_rate) * no_slot_.velocity(x, t) +
+         w.slot_rate * steady_.velocity(x, t);
+}
+
+FlowSample PulsedSlotFlow::sample(const Vec2& x, double t) const {
+  const SlotPulse::State w = weights(t);
+  const FlowSample a = no_slot_.sample(x, t), b = steady_.sample(x, t);
+  FlowSample s;
+  s.velocity = (w.channel - w.slot) * a.velocity + w.slot * b.velocity;
+  s.gradient = (w.channel - w.slot) * a.gradient + w.slot * b.gradient;
+  return s;
+}
+
+void PulsedSlotFlow::velocities(const Eigen::Matrix2Xd& points, double t,
+                                Eigen::Matrix2Xd& out) const {
+  const SlotPulse::State w = weights(t);
+  Scratch& s = scratch();
+  no_slot_.velocities(points, t, s.u0);
+  steady_.velocities(points, t, s.u1);
+  out.noalias() = (w.channel - w.slot) * s.u0 + w.slot * s.u1;
+}
+
+void PulsedSlotFlow::samples(const Eigen::Matrix2Xd& points, double t, Eigen::Matrix2Xd& velocity,
+                             Eigen::Matrix4Xd& gradient) const {
+  const SlotPulse::State w = weights(t);
+  Scratch& s = scratch();
+  no_slot_.samples(points, t, s.u0, s.g0);
+  steady_.samples(points, t, s.u1, s.g1);
+  velocity.noalias() = (w.channel - w.slot) * s.u0 + w.slot * s.u1;
+  gradient.noalias() = (w.channel - w.slot) * s.g0 + w.slot * s.g1;
+}
+
+void PulsedSlotFlow::accelerations(const Eigen::Matrix2Xd& points, double t,
+                                   Eigen::Matrix2Xd& velocity,
+                                   Eigen::Matrix2Xd& acceleration) const {
+  const SlotPulse::State w = weights(t);
+  Scratch& s = scratch();
+  no_slot_.samples(points, t, s.u0, s.g0);
+  steady_.samples(points, t, s.u1, s.g1);
+  velocity.noalias() = (w.channel - w.slot) * s.u0 + w.slot * s.u1;
+  acceleration.resize(2, points.cols());
+  for (Eigen::Index k = 0; k < points.cols(); ++k) {
+    const Eigen::Vector4d g = (w.channel - w.slot) * s.g0.col(k) + w.slot * s.g1.col(k);
+    const Vec2 u = velocity.col(k);
+    // G = [g0 g2; g1 g3] (column by column); (U . grad) U = G U.
+    const Vec2 convective(g(0) * u.x() + g(2) * u.y(), g(1) * u.x() + g(3) * u.y());
+    acceleration.col(k) =
+        (w.channel_rate - w.slot_rate) * s.u0.col(k) + w.slot_rate * s.u1.col(k) + convective;
+  }
+}
+
+std::string PulsedSlotFlow::describe() const {
+  std::string pulse;
+  switch (pulse_.kind) {
+    case SlotPulse::Kind::steady:
+      pulse = "steady";
+      break;
+    case SlotPulse::Kind::sinusoid:
+      pulse =
+          fmt::format("sinusoid, period {:g} s, amplitude {:g}", pulse_.period, pulse_.amplitude);
+      break;
+    case SlotPulse::Kind::foil:
+      pulse = fmt::format("foil pulse, period {:g} s, width {:g} s, peak {:g}, backflush {:g}",
+                          pulse_.period, pulse_.pulse_width, pulse_.peak_suction,
+                          pulse_.backflush_fraction);
+      break;
+    case SlotPulse::Kind::table:
+      pulse = fmt::format("table of {} rows over {:g} s", pulse_.times.size(),
+                          pulse_.times.back() - pulse_.times.front());
+      break;
+  }
+  return fmt::format("pulsating slot flow ({}) over {}", pulse, steady_.describe());
+}
+
+const GriddedFlowField* gridded_geometry(const FlowField& flow) {
+  if (const auto* gridded = dynamic_cast<const GriddedFlowField*>(&flow)) return gridded;
+  if (const auto* pulsed = dynamic_cast<const PulsedSlotFlow*>(&flow))
+    return &pulsed->steady_field();
+  return nullptr;
+}
+
+}  // namespace fibreflow

@@ -1,0 +1,264 @@
+// The rotor's pulse (docs/pulsation.md): the pulsating slot flow as the
+// Stokes superposition of two steady fields, checked against what is known
+// without it: a constant pulse is the steady field, the superposition at
+// another slot velocity is the direct solve there, dU/dt is the time
+// derivative of U, the foil pulse has the mean and peak it was given, and a
+// tracer-like fibre moves by the integral of the local velocity.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <memory>
+#include <numbers>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "fibreflow/base/errors.hpp"
+#include "fibreflow/flow/slot_flow.hpp"
+#include "fibreflow/flow/slot_pulse.hpp"
+#include "fibreflow/io/case_file.hpp"
+#include "test_support.hpp"
+
+namespace fibreflow {
+namespace {
+
+constexpr double pi = std::numbers::pi;
+
+SlotChannelSpec coarse_spec(double ratio) {
+  SlotChannelSpec spec;
+  spec.fine_spacing = 0.05e-3;
+  spec.coarse_spacing = 0.2e-3;
+  spec.slot_velocity_ratio = ratio;
+  spec.chamber_depth = spec.slot_width;
+  return spec;
+}
+
+GriddedFlowField field_at(double ratio) {
+  return slot_channel_field(coarse_spec(ratio), {}, GridInterpolation::bicubic);
+}
+
+// The two steady fields, solved once for all the tests.
+struct Fields {
+  GriddedFlowField steady = field_at(0.67);
+  GriddedFlowField closed = field_at(0.0);
+};
+const Fields& fields() {
+  static const Fields f;
+  return f;
+}
+
+PulsedSlotFlow pulsed(const SlotPulse& pulse) {
+  const SlotChannelSpec spec = coarse_spec(0.67);
+  return PulsedSlotFlow(fields().steady, fields().closed, spec.mean_velocity,
+                        spec.slot_velocity_ratio * spec.mean_velocity, pulse);
+}
+
+// Points over the fluid near the slot (channel and slot).
+std::vector<Vec2> fluid_points(int count) {
+  std::mt19937 random(11);
+  std::uniform_real_distribution<double> x(-2e-3, 2e-3), y(-1.2e-3, 1.9e-3);
+  std::vector<Vec2> points;
+  while (static_cast<int>(points.size()) < count) {
+    const Vec2 p(x(random), y(random));
+    if (fields().steady.in_fluid(p)) points.push_back(p);
+  }
+  return points;
+}
+
+SlotPulse sinusoid(double period, double amplitude) {
+  SlotPulse p;
+  p.kind = SlotPulse::Kind::sinusoid;
+  p.period = period;
+  p.amplitude = amplitude;
+  return p;
+}
+
+SlotPulse foil() {
+  SlotPulse p;
+  p.kind = SlotPulse::Kind::foil;
+  p.period = 0.02;
+  p.pulse_width = 0.004;
+  p.peak_suction = 3.0;
+  p.backflush_fraction = 0.6;
+  p.phase = 0.3;
+  return p;
+}
+
+SlotPulse table() {
+  SlotPulse p;
+  p.kind = SlotPulse::Kind::table;
+  p.times = {0.0, 0.002, 0.005, 0.007, 0.01};
+  p.ratios = {0.67, 1.2, -0.3, 0.5, 0.67};
+  p.channel_velocities = {1.0, 1.1, 0.9, 1.0, 1.0};
+  return p;
+}
+
+TEST(Pulse, AConstantPulseIsTheSteadyField) {
+  // Amplitude 0: U = 0 F_0 + 1 F_1, the steady field itself, bitwise.
+  const PulsedSlotFlow flow = pulsed(sinusoid(0.01, 0.0));
+  for (const Vec2& p : fluid_points(500)) {
+    for (const double t : {0.0, 0.0037}) {
+      EXPECT_EQ(flow.velocity(p, t), fields().steady.velocity(p, t));
+      const FlowSample a = flow.sample(p, t), b = fields().steady.sample(p, t);
+      EXPECT_EQ(a.gradient, b.gradient);
+    }
+  }
+}
+
+TEST(Pulse, TheSuperpositionIsTheDirectSolveAtAnotherSlotVelocity) {
+  // Stokes flow is linear in its boundary data: at the moment the
+  // sinusoid's slot velocity is 1.3 U_c (amplitude 0.3 / 0.67 at a quarter
+  // period) the superposed field is the steady field solved at U_s / U_c =
+  // 1.3, to the solver's tolerance (its residual is 1e-10 of U_c's scale;
+  // a linear solve, so in practice to rounding).
+  const double amplitude = 1.3 / 0.67 - 1.0, period = 0.01;
+  const PulsedSlotFlow flow = pulsed(sinusoid(period, amplitude));
+  const GriddedFlowField direct = field_at(1.3);
+  double worst = 0.0;
+  for (const Vec2& p : fluid_points(2000))
+    worst = std::max(worst, (flow.velocity(p, 0.25 * period) - direct.velocity(p, 0.0)).norm());
+  EXPECT_LT(worst, 1e-11) << "m/s, with U_c = 1 m/s (measured 5.6e-14)";
+  // And the closed slot at three quarters of a period of amplitude 1.
+  const PulsedSlotFlow closing = pulsed(sinusoid(period, 1.0));
+  worst = 0.0;
+  for (const Vec2& p : fluid_points(2000))
+    worst = std::max(
+        worst, (closing.velocity(p, 0.75 * period) - fields().closed.velocity(p, 0.0)).norm());
+  EXPECT_LT(worst, 1e-12);
+}
+
+TEST(Pulse, TheTimeDerivativeIsThatOfTheVelocity) {
+  // dU/dt from the pulse's rates against central differences of U in t
+  // (step 1e-7 of the period: truncation ~1e-14 relative, rounding ~1e-9).
+  for (const SlotPulse& pulse : {sinusoid(0.01, 0.8), foil(), table()}) {
+    const PulsedSlotFlow flow = pulsed(pulse);
+    const double period = pulse.kind == SlotPulse::Kind::table ? 0.01 : pulse.period;
+    const double h = 1e-7 * period;
+    for (const Vec2& p : fluid_points(50)) {
+      for (int k = 0; k < 40; ++k) {
+        const double t = period * (k + 0.37) / 40.0;
+        const Vec2 analytic = flow.time_derivative(p, t);
+        const Vec2 differenced = (flow.velocity(p, t + h) - flow.velocity(p, t - h)) / (2 * h);
+        const double scale = 1.0 / period;  // m/s^2: U_c = 1 m/s changes over a period
+        EXPECT_LT((analytic - differenced).norm(), 1e-5 * scale)
+            << to_string(pulse.kind) << " at t = " << t;
+      }
+    }
+    // DU/Dt = dU/dt + (U . grad) U at a batch of points.
+    const std::vector<Vec2> points = fluid_points(30);
+    Eigen::Matrix2Xd at(2, static_cast<Eigen::Index>(points.size())), u, a;
+    for (std::size_t k = 0; k < points.size(); ++k)
+      at.col(static_cast<Eigen::Index>(k)) = points[k];
+    const double t = 0.41 * period;
+    flow.accelerations(at, t, u, a);
+    for (std::size_t k = 0; k < points.size(); ++k) {
+      const FlowSample s = flow.sample(points[k], t);
+      const Vec2 expected = flow.time_derivative(points[k], t) + s.gradient * s.velocity;
+      EXPECT_LT((a.col(static_cast<Eigen::Index>(k)) - expected).norm(),
+                1e-12 * (1.0 + expected.norm()));
+    }
+  }
+}
+
+TEST(Pulse, TheFoilPulseHasItsMeanPeakAndBackflush) {
+  const SlotPulse p = foil();
+  EXPECT_NEAR(p.mean_slot_factor(1.0, 0.67), 1.0, 1e-6);  // 4096-point sum of a C1 pulse
+  double highest = -1e300, lowest = 1e300;
+  for (int k = 0; k < 20000; ++k) {
+    const double factor = p.at(p.period * k / 20000.0, 1.0, 0.67).slot / 0.67;
+    highest = std::max(highest, factor);
+    lowest = std::min(lowest, factor);
+  }
+  EXPECT_NEAR(highest, p.peak_suction, 1e-6);
+  const double base = p.base_level(), height = p.peak_suction - base;
+  EXPECT_NEAR(lowest, base - p.backflush_fraction * height, 1e-6);
+  EXPECT_LT(lowest, 0.0) << "this pulse reverses the slot's flow";
+  // The sinusoid's mean is its mean.
+  EXPECT_NEAR(sinusoid(0.01, 0.8).mean_slot_factor(1.0, 0.67), 1.0, 1e-12);
+}
+
+TEST(Pulse, ATracerLikeFibreMovesByTheIntegralOfTheLocalVelocity) {
+  // A short rigid fibre (2 um thick) 0.9 mm above the slotted wall, carried
+  // over the slot for one period of a strong sinusoid: its centroid's
+  // displacement against the tracer path dx/dt = U(x, t) from the same
+  // point (RK4, 4000 steps a period). A rigid rod's centroid moves at the
+  // mean of U over its length, U + O(L^2 grad^2 U): measured 2.4e-5 of the
+  // 3.5 mm displacement at L = 40 um (1e-4 allowed), 4.0 times less at 20
+  // um (more than 3 asked). Paths that pass closer to the slot (0.6 mm and
+  // below) go by the dividing streamline, where a difference grows faster
+  // than the displacement; the check stays above them.
+  const double period = 0.004;
+  auto flow = std::make_shared<PulsedSlotFlow>(pulsed(sinusoid(period, 0.9)));
+  const Vec2 start(-0.6e-3, 0.9e-3);
+  IntegratorSettings settings;
+  settings.relative_tolerance = 1e-9;
+  settings.absolute_tolerance = 1e-11;
+  Vec2 x = start;
+  const int steps = 4000;
+  const double h = period / steps;
+  for (int k = 0; k < steps; ++k) {
+    const double t = k * h;
+    const Vec2 k1 = flow->velocity(x, t), k2 = flow->velocity(x + 0.5 * h * k1, t + 0.5 * h);
+    const Vec2 k3 = flow->velocity(x + 0.5 * h * k2, t + 0.5 * h);
+    const Vec2 k4 = flow->velocity(x + h * k3, t + h);
+    x += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+  }
+  const Vec2 tracer_move = x - start;
+  ASSERT_GT(tracer_move.norm(), 1e-3) << "the tracer moves over the period";
+  std::vector<double> differences;
+  for (const double L : {40e-6, 20e-6}) {
+    const double d = 2e-6;
+    const auto model = std::make_shared<ModalArcModel>(
+        FibreProperties{CircularArc(L, 0.0), d, 1e-12, 0}, cox_coefficients(1e-3, L, d),
+        ModalArcModel::default_quadrature(0));
+    const Eigen::VectorXd q0 = model->rest_state({start.x(), start.y(), 0.0});
+    ASSERT_LT((model->centroid(q0) - start).norm(), 1e-15);
+    const testing::Trajectory fibre = testing::simulate(model, flow, q0, {period}, settings);
+    const Vec2 fibre_move = model->centroid(fibre.states.back()) - start;
+    differences.push_back((fibre_move - tracer_move).norm() / tracer_move.norm());
+  }
+  EXPECT_LT(differences[0], 1e-4);
+  EXPECT_LT(differences[1], differences[0] / 3.0)
+      << "L = 40 um: " << differences[0] << ", L = 20 um: " << differences[1];
+}
+
+std::string pulse_case(const std::string& pulse_table, double reynolds = 0.0) {
+  return "[fibre]\nlength = 1e-3\ndiameter = 3e-5\nbending_stiffness = 1e-10\n"
+         "[flow]\ntype = \"slot-channel\"\ncache_file = \"\"\nreynolds = " +
+         std::to_string(reynolds) + "\n" + pulse_table +
+         "[initial]\nmidpoint = [-5e-3, 0.5e-3]\n[integrator]\nend_time = 0.02\n";
+}
+
+TEST(Pulse, TheCaseFileRefusesAnUnusablePulse) {
+  auto refused = [](const std::string& text, const std::string& words) {
+    try {
+      read_case_text(text, "pulse.toml");
+      ADD_FAILURE() << "accepted: " << text;
+    } catch (const InputError& error) {
+      const std::string message = error.what();
+      EXPECT_NE(message.find("pulse.toml:"), std::string::npos) << message;
+      EXPECT_NE(message.find(words), std::string::npos) << message;
+    }
+  };
+  refused(pulse_case("[flow.pulse]\nkind = \"sinusoid\"\nperiod = -1\namplitude = 0.5\n"),
+          "period");
+  refused(pulse_case("[flow.pulse]\nkind = \"foil\"\nperiod = 0.01\npulse_width = 0.02\n"
+                     "peak_suction = 2\n"),
+          "pulse_width");
+  refused(pulse_case("[flow.pulse]\nkind = \"table\"\ntimes = [0, 0.001, 0.002]\n"
+                     "slot_velocity_ratios = [0.5, 0.8, 0.6]\nmean_velocities = [1, 1, 1]\n"),
+          "repeat the first");
+  refused(pulse_case("[flow.pulse]\nkind = \"sinusoid\"\nperiod = 0.01\namplitude = 0.5\n", 10.0),
+          "not implemented");
+  refused(pulse_case("[flow.pulse]\nkind = \"sinusoid\"\nperiod = 0.01\namplitud = 0.5\n"),
+          "amplitude");
+  // Accepted, with the pulse in the description.
+  const CaseDescription c = read_case_text(
+      pulse_case("[flow.pulse]\nkind = \"sinusoid\"\nperiod = 0.01\namplitude = 0.5\n"),
+      "pulse.toml");
+  EXPECT_EQ(c.flow.pulse.kind, SlotPulse::Kind::sinusoid);
+  EXPECT_DOUBLE_EQ(c.flow.pulse.amplitude, 0.5);
+}
+
+}  // namespace
+}  // namespace fibreflow
