@@ -206,6 +206,8 @@ example_test(rod/kinked_slot.toml run)
 example_test(rod/kinked_slot.toml hfcrit)
 # Fibre inertia: the heavy kraft fibre over the slot (a run to its contact).
 example_test(inertia/kraft_straight_heavy.toml run)
+
+example_test(pulse/kraft_straight_foil.toml run)
 # The pulp's 2000 fibres take 20 s: checked as committed, run with its first 24
 # (fibre i depends on the seed and i only, so these are the full run's first 24).
 example_test(population/kraft_pulp.toml population --set population count 24)

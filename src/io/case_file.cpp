@@ -994,9 +994,13 @@ std::shared_ptr<FibreModel> make_fibre_model(const CaseDescription& c) {
 }
 
 std::filesystem::path closed_slot_cache(const std::filesystem::path& cache) {
+  const std::string name = cache.filename().string(), suffix = ".flow.vtk";
   std::filesystem::path closed = cache;
-  closed.replace_extension();
-  closed += ".closed-slot.vtk";
+  if (name.size() > suffix.size() && name.ends_with(suffix)) {
+    closed.replace_filename(name.substr(0, name.size() - suffix.size()) + ".closed-slot" + suffix);
+  } else {
+    closed.replace_filename(cache.stem().string() + ".closed-slot" + cache.extension().string());
+  }
   return closed;
 }
 

@@ -159,7 +159,8 @@ std::vector<Vec2> read_rest_polyline(const std::filesystem::path& path);
 Walls make_walls(const CaseDescription& description, const FlowField& flow);
 
 /// Where a pulsating slot flow keeps its closed-slot field, beside the
-/// steady field's cache: slot_flow.flow.vtk -> slot_flow.flow.closed-slot.vtk.
+/// steady field's cache: slot_flow.flow.vtk -> slot_flow.closed-slot.flow.vtk
+/// (other names: field.vtk -> field.closed-slot.vtk).
 std::filesystem::path closed_slot_cache(const std::filesystem::path& cache);
 
 /// The model, flow and initial state a validated case describes.
