@@ -153,12 +153,15 @@ TEST(Passage, TheSlotOutletCountsAsEnteringAndStapledFibresApart) {
   // stapled, 80 not entered, none undecided.
   std::vector<std::vector<std::string>> rows;
   for (int i = 0; i < 100; ++i) {
-    std::vector<std::string> row(16, "0");
-    row[1] = "0.002";
-    row[3] = "0.01";
-    row[4] = "1e-12";
-    row[10] = i < 10 ? "enters" : i < 20 ? "left-domain" : i < 25 ? "stapled" : "passes";
-    row[12] = i < 15 ? "slot-outlet" : "channel-outlet";
+    std::vector<std::string> row(fibre_column::count, "0");
+    row[fibre_column::length] = "0.002";
+    row[fibre_column::curl_index] = "0.01";
+    row[fibre_column::bending_stiffness] = "1e-12";
+    row[fibre_column::outcome] = i < 10   ? "enters"
+                                 : i < 20 ? "left-domain"
+                                 : i < 25 ? "stapled"
+                                          : "passes";
+    row[fibre_column::wall] = i < 15 ? "slot-outlet" : "channel-outlet";
     rows.push_back(row);
   }
   PopulationSpec spec;

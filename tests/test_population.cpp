@@ -124,11 +124,11 @@ TEST(Passage, RatioIsTheEnteringFractionOverTheFluxFraction) {
   // 100 fed, 20 enter, the slot takes 20 % of the band's flux: P = 1.
   std::vector<std::vector<std::string>> rows;
   for (int i = 0; i < 100; ++i) {
-    std::vector<std::string> row(16, "0");
-    row[1] = "0.002";
-    row[3] = "0.01";
-    row[4] = "1e-12";
-    row[10] = i < 20 ? "enters" : (i < 90 ? "passes" : "out-of-time");
+    std::vector<std::string> row(fibre_column::count, "0");
+    row[fibre_column::length] = "0.002";
+    row[fibre_column::curl_index] = "0.01";
+    row[fibre_column::bending_stiffness] = "1e-12";
+    row[fibre_column::outcome] = i < 20 ? "enters" : (i < 90 ? "passes" : "out-of-time");
     rows.push_back(row);
   }
   PopulationSpec spec;
@@ -201,6 +201,54 @@ TEST(Population, AFibreRowDoesNotDependOnTheOrderFibresAreRun) {
   for (long i = 0; i < 4; ++i) forward.push_back(population.run_fibre(i));
   for (long i = 3; i >= 0; --i) backward[static_cast<std::size_t>(i)] = population.run_fibre(i);
   EXPECT_EQ(forward, backward);
+}
+
+TEST(Population, TheNamedColumnsAreTheHeaders) {
+  const std::string header = Population::csv_header();
+  std::vector<std::string> names;
+  std::size_t from = 0;
+  for (std::size_t comma; (comma = header.find(',', from)) != std::string::npos; from = comma + 1)
+    names.push_back(header.substr(from, comma - from));
+  names.push_back(header.substr(from));
+  ASSERT_EQ(static_cast<int>(names.size()), fibre_column::count);
+  EXPECT_EQ(names[fibre_column::length], "length_m");
+  EXPECT_EQ(names[fibre_column::curl_index], "curl_index");
+  EXPECT_EQ(names[fibre_column::bending_stiffness], "bending_stiffness_N_m2");
+  EXPECT_EQ(names[fibre_column::outcome], "outcome");
+  EXPECT_EQ(names[fibre_column::decision_time], "decision_time_s");
+  EXPECT_EQ(names[fibre_column::wall], "wall");
+  EXPECT_EQ(names[fibre_column::rhs_evaluations], "rhs_evaluations");
+  EXPECT_EQ(names[fibre_column::deflection], "max_deflection_over_length");
+}
+
+TEST(Population, InAPulsatingFlowTheStartPhaseIsUniformOverThePeriod) {
+  // A foil pulse of period 20 ms: each fibre starts at a phase drawn from
+  // its own stream, uniform over [0, T) (2000 draws: each quarter holds
+  // 500 +- 4.4 standard deviations of 19.4), its run as long as the
+  // case's; in steady flow every fibre starts at the case's start time.
+  std::string text = feed_case;
+  text.replace(text.find("HEIGHTS"), 7, "flux");
+  const CaseDescription steady = read_case_text(text, "feed.toml");
+  text.replace(text.find("[initial]"), 9,
+               "[flow.pulse]\nkind = \"foil\"\nperiod = 0.02\npulse_width = 0.004\n"
+               "peak_suction = 3\nbackflush_fraction = 0.5\n[initial]");
+  const CaseDescription pulsed = read_case_text(text, "pulse.toml");
+  const Population population(pulsed, read_population_spec(pulsed));
+  int quarters[4] = {0, 0, 0, 0};
+  for (long i = 0; i < 2000; ++i) {
+    FibreDraw draw;
+    const CaseDescription c = population.fibre_case(i, draw);
+    ASSERT_GE(draw.start_time, 0.0);
+    ASSERT_LT(draw.start_time, 0.02);
+    EXPECT_EQ(c.start_time, draw.start_time);
+    EXPECT_NEAR(c.end_time - c.start_time, pulsed.end_time - pulsed.start_time, 1e-15);
+    ++quarters[static_cast<int>(draw.start_time / 0.005)];
+  }
+  for (const int q : quarters) EXPECT_NEAR(q, 500, 85);
+  const Population still(steady, read_population_spec(steady));
+  FibreDraw draw;
+  still.fibre_case(7, draw);
+  EXPECT_EQ(draw.start_time, steady.start_time);
 }
 
 TEST(Distribution, ClassTablesTakeAByteOrderMarkAndRefuseAmbiguousColumns) {

@@ -227,6 +227,36 @@ PulsedSlotFlow::PulsedSlotFlow(GriddedFlowField steady, GriddedFlowField no_slot
   validate(pulse_);
   if (!same_grid(steady_.field(), no_slot_.field()))
     throw InputError("slot pulse: the steady and the closed-slot fields lie on different grids");
+  const double start = pulse_.kind == SlotPulse::Kind::table ? pulse_.times.front() : 0.0;
+  const int n = 4096;
+  double sum_a = 0.0, sum_b = 0.0;
+  for (int k = 0; k < n; ++k) {
+    const SlotPulse::State w = weights(start + period() * (k + 0.5) / n);
+    sum_a += w.channel;
+    sum_b += w.slot;
+  }
+  mean_a_ = sum_a / n;
+  mean_b_ = sum_b / n;
+}
+
+double PulsedSlotFlow::period() const {
+  return pulse_.kind == SlotPulse::Kind::table ? pulse_.times.back() - pulse_.times.front()
+                                               : pulse_.period;
+}
+
+Vec2 PulsedSlotFlow::mean_velocity(const Vec2& x) const {
+  return (mean_a_ - mean_b_) * no_slot_.velocity(x, 0.0) + mean_b_ * steady_.velocity(x, 0.0);
+}
+
+Vec2 period_mean_velocity(const FlowField& flow, const Vec2& x, double t) {
+  if (const auto* pulsed = dynamic_cast<const PulsedSlotFlow*>(&flow))
+    return pulsed->mean_velocity(x);
+  return flow.velocity(x, t);
+}
+
+double pulse_period(const FlowField& flow) {
+  const auto* pulsed = dynamic_cast<const PulsedSlotFlow*>(&flow);
+  return pulsed ? pulsed->period() : 0.0;
 }
 
 SlotPulse::State PulsedSlotFlow::weights(double t) const {

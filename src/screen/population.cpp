@@ -41,7 +41,8 @@ enum Stream : std::uint32_t {
   stiffness_stream,
   diameter_stream,
   height_stream,
-  orientation_stream
+  orientation_stream,
+  phase_stream
 };
 
 /// The suffix of a table column (lower_mm) as a factor to the quantity's unit.
@@ -494,8 +495,9 @@ Population::Population(CaseDescription description, PopulationSpec spec)
   for (int k = 0; k < n; ++k) {
     height_table_[k] = spec_.band_low + (spec_.band_high - spec_.band_low) * k / (n - 1);
     u[k] = std::max(
-        0.0,
-        flow_->velocity(Vec2(spec_.start_x, entrance_y_ + height_table_[k]), base_.start_time).x());
+        0.0, period_mean_velocity(*flow_, Vec2(spec_.start_x, entrance_y_ + height_table_[k]),
+                                  base_.start_time)
+                 .x());
     if (k > 0)
       cumulative_flux_[k] = cumulative_flux_[k - 1] +
                             0.5 * (u[k] + u[k - 1]) * (height_table_[k] - height_table_[k - 1]);
@@ -522,7 +524,7 @@ Population::Population(CaseDescription description, PopulationSpec spec)
   for (int k = 0; k < m; ++k) {
     const double x = upstream_edge + (screen->downstream_edge_x - upstream_edge) * k / (m - 1);
     const double weight = (k == 0 || k == m - 1) ? 0.5 : 1.0;
-    slot_flux_ -= weight * flow_->velocity(Vec2(x, entrance_y_), base_.start_time).y();
+    slot_flux_ -= weight * period_mean_velocity(*flow_, Vec2(x, entrance_y_), base_.start_time).y();
   }
   slot_flux_ *= (screen->downstream_edge_x - upstream_edge) / (m - 1);
   upstream_edge_ = upstream_edge;
@@ -570,6 +572,10 @@ CaseDescription Population::fibre_case(long index, FibreDraw& draw) const {
   draw.arc_angle = spec_.shape_by_curl_index ? arc_angle_of_curl_index(shape) : shape * degree;
   draw.arc_angle = std::clamp(draw.arc_angle, 0.0, pi);
   draw.curl_index = curl_index_of_arc(draw.arc_angle);
+  // In a pulsating flow the fibre starts at a phase drawn uniformly over
+  // the period, so that it arrives at the slot at every phase alike.
+  const double period = pulse_period(*flow_);
+  draw.start_time = base_.start_time + period * random.uniform(phase_stream, 0);
 
   // The case with this fibre: [fibre] and [initial] replaced, read again so
   // that everything derived from the fibre (k_n, k_t, quadrature) follows.
@@ -596,6 +602,8 @@ CaseDescription Population::fibre_case(long index, FibreDraw& draw) const {
         error.what()));
   }
   c.text = base_.text;
+  c.start_time = draw.start_time;
+  c.end_time = base_.end_time + (draw.start_time - base_.start_time);
 
   // The start: redrawn until the fibre clears every wall (a placement that
   // would cut a wall is what depletes the feed near it).
@@ -640,14 +648,15 @@ double Population::arrival_streamline(double length, double height) const {
   double psi = 0.0;
   for (int k = 0; k <= n; ++k) {
     const double y = entrance_y_ + height * k / n;
-    psi += (k == 0 || k == n ? 0.5 : 1.0) * flow_->velocity(Vec2(x, y), base_.start_time).x();
+    psi += (k == 0 || k == n ? 0.5 : 1.0) *
+           period_mean_velocity(*flow_, Vec2(x, y), base_.start_time).x();
   }
   return psi * height / n / slot_flux_;
 }
 
 std::string Population::csv_header() {
   return "index,length_m,arc_angle_deg,curl_index,bending_stiffness_N_m2,diameter_m,start_x_m,"
-         "start_height_m,orientation_deg,placement_draws,outcome,decision_time_s,wall,"
+         "start_height_m,orientation_deg,placement_draws,start_time_s,outcome,decision_time_s,wall,"
          "rhs_evaluations,max_deflection_over_length,arrival_height_m,arrival_streamline,warnings";
 }
 
@@ -698,10 +707,10 @@ std::string Population::run_fibre(long index) const {
 }
 
 std::string Population::draw_fields(const FibreDraw& draw) {
-  return fmt::format("{},{},{},{},{},{},{},{},{},{}", draw.index, draw.length,
+  return fmt::format("{},{},{},{},{},{},{},{},{},{},{}", draw.index, draw.length,
                      draw.arc_angle / degree, draw.curl_index, draw.bending_stiffness,
                      draw.diameter, draw.start_x, draw.start_height, draw.orientation / degree,
-                     draw.placement_draws);
+                     draw.placement_draws, draw.start_time);
 }
 
 std::string Population::check_row(long index, const std::vector<std::string>& row) const {
@@ -709,8 +718,9 @@ std::string Population::check_row(long index, const std::vector<std::string>& ro
   // to the last digit: a row edited by hand, or of another population, is
   // not kept.
   static const char* const names[] = {
-      "index",      "length_m",  "arc_angle_deg",  "curl_index",      "bending_stiffness_N_m2",
-      "diameter_m", "start_x_m", "start_height_m", "orientation_deg", "placement_draws"};
+      "index",       "length_m",  "arc_angle_deg",  "curl_index",      "bending_stiffness_N_m2",
+      "diameter_m",  "start_x_m", "start_height_m", "orientation_deg", "placement_draws",
+      "start_time_s"};
   FibreDraw draw;
   bool valid = true;
   try {
@@ -726,13 +736,14 @@ std::string Population::check_row(long index, const std::vector<std::string>& ro
   static const std::vector<std::string> outcomes = {
       "enters",      "passes",  "corner",  "other-wall", "left-domain",
       "out-of-time", "stalled", "stapled", "failed",     "invalid-draw"};
-  const std::string& outcome = row[10];
+  const std::string& outcome = row[fibre_column::outcome];
   if (std::find(outcomes.begin(), outcomes.end(), outcome) == outcomes.end())
     return fmt::format("outcome '{}' is not one fibreflow writes", outcome);
   if ((outcome == "invalid-draw") == valid)
     return fmt::format("outcome '{}' does not match fibre {}'s draw, which is {}", outcome, index,
                        valid ? "valid" : "invalid");
-  for (const int k : {11, 13, 14}) {
+  for (const int k :
+       {fibre_column::decision_time, fibre_column::rhs_evaluations, fibre_column::deflection}) {
     char* end = nullptr;
     const double value = std::strtod(row[k].c_str(), &end);
     if (row[k].empty() || *end != '\0' || !std::isfinite(value) || value < 0.0)
@@ -764,7 +775,9 @@ std::vector<PassageRow> passage_table(const RowSource& source, const PopulationS
                                       double flux_ratio,
                                       std::map<std::string, long>* outcome_counts) {
   // Columns of csv_header().
-  constexpr int length_col = 1, curl_col = 3, stiffness_col = 4, outcome_col = 10, wall_col = 12;
+  constexpr int length_col = fibre_column::length, curl_col = fibre_column::curl_index,
+                stiffness_col = fibre_column::bending_stiffness,
+                outcome_col = fibre_column::outcome, wall_col = fibre_column::wall;
   auto value = [](const std::vector<std::string>& row, int col) { return std::stod(row[col]); };
   // The groups and their class edges: given, a table's own, or automatic
   // (8 classes over the drawn range, found in a first pass over the rows).

@@ -87,12 +87,25 @@ class PulsedSlotFlow final : public FlowField {
   const SlotPulse& pulse() const { return pulse_; }
   /// (a, b): U = a F_0 + b (F_1 - F_0), and their rates.
   SlotPulse::State weights(double t) const;
+  /// The pulse's period (s): a table's is the span of its times.
+  double period() const;
+  /// The period's mean of U at x: the weights' means (4096-point midpoint
+  /// sums) on the two fields. For the sinusoid and the foil pulse it is the
+  /// steady field F_1 (to the sums' accuracy).
+  Vec2 mean_velocity(const Vec2& x) const;
 
  private:
   GriddedFlowField steady_, no_slot_;
   double mean_channel_, mean_slot_;
   SlotPulse pulse_;
+  double mean_a_ = 1.0, mean_b_ = 1.0;  // the period's means of the weights
 };
+
+/// U at x averaged over a pulsating flow's period, or U(x, t) of any other
+/// flow: what a population's feed and flux ratio are measured on.
+Vec2 period_mean_velocity(const FlowField& flow, const Vec2& x, double t);
+/// A pulsating flow's period (s); 0 for any other flow.
+double pulse_period(const FlowField& flow);
 
 /// The gridded field behind `flow` when it has one (a gridded field, or a
 /// pulsating one's steady field), for its fluid mask and grid; else null.

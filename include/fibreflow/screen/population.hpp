@@ -94,6 +94,14 @@ struct PopulationSpec {
 PopulationSpec read_population_spec(const CaseDescription& description);
 
 /// One fibre's draw: parameters and start.
+/// The columns of fibres.csv (Population::csv_header()) read back: by the
+/// passage table and the resume's row check.
+namespace fibre_column {
+inline constexpr int length = 1, curl_index = 3, bending_stiffness = 4, outcome = 11,
+                     decision_time = 12, wall = 13, rhs_evaluations = 14, deflection = 15;
+inline constexpr int count = 19;
+}  // namespace fibre_column
+
 struct FibreDraw {
   long index = 0;
   double length = 0.0, diameter = 0.0, bending_stiffness = 0.0;
@@ -102,6 +110,7 @@ struct FibreDraw {
   double start_x = 0.0, start_height = 0.0;  // m (height above the slotted wall)
   double orientation = 0.0;                  // rad
   int placement_draws = 0;                   // placements drawn until one cleared every wall
+  double start_time = 0.0;  // s: the case's, or in a pulsating flow a phase drawn over the period
 };
 
 /// The population's shared, read-only state: the case, its flow (solved or
