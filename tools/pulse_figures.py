@@ -1,0 +1,130 @@
+#!/usr/bin/python3
+"""Tables and figures of the rotor's pulse (docs/pulsation.md), from the
+outputs of tools/reproduce_pulse.sh.
+
+    pulse_figures.py OUTPUT_DIR
+
+Writes OUTPUT_DIR/pulse_shapes.png (U_s(t) / U_s of the two pulses, from
+the formulas of docs/pulsation.md), trajectories_pulse.png (the kraft fibre
+steady and in the foil pulse), hfcrit_phase.png and hfcrit_phase.md
+(H_fcrit against the sinusoid's phase) and passage_pulse.md (the example
+pulp's passage ratio steady and in two pulses).
+"""
+import json
+import math
+import os
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import fibreflow_plot as fp  # noqa: E402
+import matplotlib.pyplot as plt  # noqa: E402
+
+PHASES = [0, 45, 90, 135, 180, 225, 270, 315]
+
+
+def foil(t, period=0.02, width=0.004, peak=3.0, beta=0.6, phase_deg=180.0):
+    """U_s(t) / U_s of the foil pulse (docs/pulsation.md)."""
+    w = width / period
+    height = (peak - 1.0) / (1.0 - 0.25 * w * (1.0 - beta))
+    base = peak - height
+    p = (t - phase_deg / 360.0 * period) / period
+    p -= math.floor(p)
+    if p >= w:
+        return base
+    tau = p / w
+    if tau < 0.5:
+        return base + height * math.sin(2 * math.pi * tau) ** 2
+    return base - beta * height * math.sin(2 * math.pi * (tau - 0.5)) ** 2
+
+
+def sinusoid(t, period=0.02, amplitude=0.8):
+    return 1.0 + amplitude * math.sin(2 * math.pi * t / period)
+
+
+def load(path):
+    with open(path) as handle:
+        return json.load(handle)
+
+
+def main():
+    out = sys.argv[1]
+    runs = os.path.join(out, "runs")
+    # The pulse shapes over one period, and their means (1 by construction).
+    times = [0.02 * k / 2000 for k in range(2001)]
+    figure, axes = plt.subplots(figsize=(6, 3.2))
+    axes.plot([t * 1e3 for t in times], [foil(t) for t in times], label="foil pulse")
+    axes.plot([t * 1e3 for t in times], [sinusoid(t) for t in times], label="sinusoid")
+    axes.axhline(0.0, color="grey", lw=0.5)
+    axes.axhline(1.0, color="grey", lw=0.5, ls=":")
+    axes.set_xlabel("t (ms)")
+    axes.set_ylabel("U_s(t) / U_s")
+    axes.legend()
+    figure.tight_layout()
+    figure.savefig(os.path.join(out, "pulse_shapes.png"), dpi=120)
+    plt.close(figure)
+    for name, shape in (("foil", foil), ("sinusoid", sinusoid)):
+        mean = sum(shape(0.02 * (k + 0.5) / 4096) for k in range(4096)) / 4096
+        if abs(mean - 1.0) > 1e-6:
+            raise SystemExit(f"pulse_figures: the {name} pulse's mean is {mean}, not 1")
+    # Trajectories: the centroid, steady and in the foil pulse.
+    figure, axes = plt.subplots(figsize=(7, 3.2))
+    for name, label in (("steady", "steady"), ("foil", "foil pulse")):
+        series = fp.read_series(os.path.join(runs, name))
+        summary = fp.read_summary(os.path.join(runs, name))
+        outcome = summary.get("contact", {}).get("outcome", "none")
+        line, = axes.plot([x * 1e3 for x in series["centroid_x_m"]],
+                          [y * 1e3 for y in series["centroid_y_m"]], label=f"{label}: {outcome}")
+        # The fibre itself at its last written shape (the contact's moment).
+        shapes = fp.read_shapes(os.path.join(runs, name))
+        x, y = shapes[max(shapes)]
+        axes.plot([v * 1e3 for v in x], [v * 1e3 for v in y], color=line.get_color(), lw=2.5,
+                  alpha=0.6)
+    w = 0.25
+    axes.plot([-3, -w, -w], [0, 0, -1], color="black")
+    axes.plot([w, w, 3], [-1, 0, 0], color="black")
+    axes.set_xlim(-3, 3)
+    axes.set_ylim(-1, 1)
+    axes.set_aspect("equal")
+    axes.set_xlabel("x (mm)")
+    axes.set_ylabel("y (mm): centroid paths, fibres at contact")
+    axes.legend(fontsize=8)
+    figure.tight_layout()
+    figure.savefig(os.path.join(out, "trajectories_pulse.png"), dpi=120)
+    plt.close(figure)
+    # H_fcrit against the phase.
+    steady = load(os.path.join(runs, "hfcrit_steady", "hfcrit.json"))["critical_height_m"]
+    phases, values = [], []
+    for p in PHASES:  # a phase from which no scanned height entered has no hfcrit.json
+        path = os.path.join(runs, f"hfcrit_{p}", "hfcrit.json")
+        if os.path.exists(path):
+            phases.append(p)
+            values.append(load(path)["critical_height_m"])
+    with open(os.path.join(out, "hfcrit_phase.md"), "w") as handle:
+        handle.write("| pulse | H_fcrit (um) |\n| --- | --- |\n")
+        handle.write(f"| steady | {steady * 1e6:.1f} |\n")
+        for p, v in zip(phases, values):
+            handle.write(f"| sinusoid, phase {p} deg | {v * 1e6:.1f} |\n")
+        if values:
+            handle.write(f"| mean over the {len(values)} phases | "
+                         f"{sum(values) / len(values) * 1e6:.1f} |\n")
+    figure, axes = plt.subplots(figsize=(5, 3.2))
+    axes.plot(phases, [v * 1e6 for v in values], "o-", label="sinusoid, T = 5 ms, a = 0.8")
+    axes.axhline(steady * 1e6, color="grey", ls="--", label="steady")
+    axes.set_xlabel("pulse phase at the fibre's start (deg)")
+    axes.set_ylabel("H_fcrit (um)")
+    axes.legend(fontsize=8)
+    figure.tight_layout()
+    figure.savefig(os.path.join(out, "hfcrit_phase.png"), dpi=120)
+    plt.close(figure)
+    # The pulp's passage ratio.
+    with open(os.path.join(out, "passage_pulse.md"), "w") as handle:
+        handle.write("| flow | fed | entered | P | 95 % interval |\n| --- | --- | --- | --- | --- |\n")
+        for flow in ("steady", "foil", "sinusoid"):
+            summary = load(os.path.join(out, "populations", flow, "summary.json"))
+            p = summary["passage_ratio"]
+            handle.write(f"| {flow} | {p['fed']} | {p['entered']} | {p['value']:.3f} | "
+                         f"[{p['ci95'][0]:.3f}, {p['ci95'][1]:.3f}] |\n")
+
+
+if __name__ == "__main__":
+    main()

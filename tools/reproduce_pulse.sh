@@ -1,0 +1,69 @@
+#!/usr/bin/env bash
+# The rotor's pulse (docs/pulsation.md): the kraft straight fibre of
+# examples/slot over the slot in steady flow and in a foil pulse, its
+# H_fcrit against the phase of a sinusoidal pulse, and the example pulp's
+# passage ratio steady and in two pulses, with figures and tables.
+#   tools/reproduce_pulse.sh [FIBREFLOW_BINARY] [OUTPUT_DIR] [--count N]
+# About half a minute on 2 cores with 2000 fibres per population.
+set -euo pipefail
+here=$(cd "$(dirname "$0")/.." && pwd)
+binary=${1:-$here/build/release/apps/fibreflow}
+out=${2:-$here/out/pulse}
+count=2000
+[ "${3:-}" = --count ] && count=${4:?--count needs a number}
+[ -x "$binary" ] || { echo "reproduce_pulse: no fibreflow binary at $binary (build first)" >&2; exit 2; }
+rm -rf "$out/cases" "$out/runs" "$out/populations"
+mkdir -p "$out/cases" "$out/runs" "$out/populations"
+cache="$here/examples/slot/slot_flow.flow.vtk"
+# before_initial CASE PULSE_FILE: CASE with PULSE_FILE's lines put before [initial].
+before_initial() {
+  awk -v pulse="$2" '/^\[initial\]/ { while ((getline line < pulse) > 0) print line; close(pulse) }
+    { print }' "$1"
+}
+cat > "$out/cases/foil_pulse.txt" <<'PULSE'
+[flow.pulse]
+kind = "foil"
+period = 0.02
+pulse_width = 0.004
+peak_suction = 3.0
+backflush_fraction = 0.6
+phase_deg = 180.0
+
+PULSE
+cat > "$out/cases/sinusoid_pulse.txt" <<'PULSE'
+[flow.pulse]
+kind = "sinusoid"
+period = 0.02
+amplitude = 0.8
+
+PULSE
+# The fibre, steady and in the foil pulse (examples/pulse).
+sed -e "s#^cache_file = .*#cache_file = \"$cache\"#" "$here/examples/slot/kraft_straight.toml" \
+  > "$out/cases/steady.toml"
+sed -e "s#^cache_file = .*#cache_file = \"$cache\"#" "$here/examples/pulse/kraft_straight_foil.toml" \
+  > "$out/cases/foil.toml"
+"$binary" run "$out/cases/steady.toml" -o "$out/runs/steady" -q
+"$binary" run "$out/cases/foil.toml" -o "$out/runs/foil" -q
+# H_fcrit against the phase of a sinusoid (period 5 ms, amplitude 0.8).
+for phase in 0 45 90 135 180 225 270 315; do
+  case_file="$out/cases/sinusoid_$phase.toml"
+  printf '[flow.pulse]\nkind = "sinusoid"\nperiod = 0.005\namplitude = 0.8\nphase_deg = %s\n\n' \
+    "$phase" > "$out/cases/phase_$phase.txt"
+  before_initial "$out/cases/steady.toml" "$out/cases/phase_$phase.txt" > "$case_file"
+  # Scanned finely: at some phases the heights that enter form a narrow
+  # window. A phase from which no scanned height enters is left out.
+  "$binary" hfcrit "$case_file" --scan 48 -o "$out/runs/hfcrit_$phase" > "$out/runs/hfcrit_$phase.log" 2>&1 ||
+    echo "reproduce_pulse: phase $phase deg: $(tail -1 "$out/runs/hfcrit_$phase.log")" >&2
+done
+"$binary" hfcrit "$out/cases/steady.toml" --scan 48 -o "$out/runs/hfcrit_steady" > /dev/null
+# The example pulp: steady, the foil pulse, a sinusoid of period 20 ms.
+sed -e "s#^cache_file = .*#cache_file = \"$cache\"#" -e "s#^count = .*#count = $count#" \
+  "$here/examples/population/kraft_pulp.toml" > "$out/cases/pulp_steady.toml"
+before_initial "$out/cases/pulp_steady.toml" "$out/cases/foil_pulse.txt" > "$out/cases/pulp_foil.toml"
+before_initial "$out/cases/pulp_steady.toml" "$out/cases/sinusoid_pulse.txt" \
+  > "$out/cases/pulp_sinusoid.toml"
+for flow in steady foil sinusoid; do
+  "$binary" population "$out/cases/pulp_$flow.toml" -o "$out/populations/$flow" -q
+done
+/usr/bin/python3 "$here/tools/pulse_figures.py" "$out"
+echo "reproduce_pulse: tables and figures in $out"
