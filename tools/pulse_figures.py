@@ -7,9 +7,11 @@ outputs of tools/reproduce_pulse.sh.
 Writes OUTPUT_DIR/pulse_shapes.png (U_s(t) / U_s of the two pulses, from
 the formulas of docs/pulsation.md), trajectories_pulse.png (the kraft fibre
 steady and in the foil pulse), hfcrit_phase.png and hfcrit_phase.md
-(H_fcrit against the sinusoid's phase) and passage_pulse.md (the example
-pulp's passage ratio steady and in two pulses).
+(H_fcrit against the sinusoid's phase), passage_pulse.md and
+passage_pulse.png (the example pulp's passage ratio steady and in two
+pulses, overall and against length; and against the sinusoid's frequency).
 """
+import csv
 import json
 import math
 import os
@@ -116,14 +118,45 @@ def main():
     figure.tight_layout()
     figure.savefig(os.path.join(out, "hfcrit_phase.png"), dpi=120)
     plt.close(figure)
-    # The pulp's passage ratio.
+    # The pulp's passage ratio: overall, against length, against frequency.
+    flows = [("steady", "steady"), ("foil", "foil pulse, 50 Hz"), ("sinusoid", "sinusoid, 50 Hz")]
+    frequencies = [10, 25, 50, 100, 250]
+    def passage(flow):
+        return load(os.path.join(out, "populations", flow, "summary.json"))["passage_ratio"]
     with open(os.path.join(out, "passage_pulse.md"), "w") as handle:
         handle.write("| flow | fed | entered | P | 95 % interval |\n| --- | --- | --- | --- | --- |\n")
-        for flow in ("steady", "foil", "sinusoid"):
-            summary = load(os.path.join(out, "populations", flow, "summary.json"))
-            p = summary["passage_ratio"]
-            handle.write(f"| {flow} | {p['fed']} | {p['entered']} | {p['value']:.3f} | "
+        for flow, label in flows + [(f"f{f}", f"sinusoid, {f} Hz") for f in frequencies if f != 50]:
+            p = passage(flow)
+            handle.write(f"| {label} | {p['fed']} | {p['entered']} | {p['value']:.3f} | "
                          f"[{p['ci95'][0]:.3f}, {p['ci95'][1]:.3f}] |\n")
+    figure, (by_length, by_frequency) = plt.subplots(1, 2, figsize=(10, 3.6))
+    for k, (flow, label) in enumerate(flows):
+        with open(os.path.join(out, "populations", flow, "passage.csv"), newline="") as handle:
+            rows = [r for r in csv.DictReader(handle) if r["group"] == "length"]
+        middle = [0.5 * (float(r["lower"]) + float(r["upper"])) * 1e3 + 0.04 * (k - 1) for r in rows]
+        value = [float(r["passage_ratio"]) for r in rows]
+        low = [v - float(r["passage_ratio_ci95_low"]) for v, r in zip(value, rows)]
+        high = [float(r["passage_ratio_ci95_high"]) - v for v, r in zip(value, rows)]
+        by_length.errorbar(middle, value, yerr=[low, high], fmt="o-", capsize=2, label=label)
+    by_length.set_xlabel("fibre length class (mm)")
+    by_length.set_ylabel("passage ratio P (95 %)")
+    by_length.legend(fontsize=8)
+    ratios = [passage("sinusoid" if f == 50 else f"f{f}") for f in frequencies]
+    by_frequency.errorbar(frequencies, [p["value"] for p in ratios],
+                          yerr=[[p["value"] - p["ci95"][0] for p in ratios],
+                                [p["ci95"][1] - p["value"] for p in ratios]],
+                          fmt="o-", capsize=2, label="sinusoid, amplitude 0.8")
+    steady_p = passage("steady")
+    by_frequency.axhspan(steady_p["ci95"][0], steady_p["ci95"][1], color="grey", alpha=0.2,
+                         label="steady (95 %)")
+    by_frequency.axhline(steady_p["value"], color="grey")
+    by_frequency.set_xscale("log")
+    by_frequency.set_xlabel("pulse frequency (Hz), the same mean slot velocity")
+    by_frequency.set_ylabel("passage ratio P (95 %)")
+    by_frequency.legend(fontsize=8)
+    figure.tight_layout()
+    figure.savefig(os.path.join(out, "passage_pulse.png"), dpi=120)
+    plt.close(figure)
 
 
 if __name__ == "__main__":

@@ -2,9 +2,10 @@
 # The rotor's pulse (docs/pulsation.md): the kraft straight fibre of
 # examples/slot over the slot in steady flow and in a foil pulse, its
 # H_fcrit against the phase of a sinusoidal pulse, and the example pulp's
-# passage ratio steady and in two pulses, with figures and tables.
+# passage ratio steady and in two pulses (against length, and against the
+# pulse's frequency), with figures and tables.
 #   tools/reproduce_pulse.sh [FIBREFLOW_BINARY] [OUTPUT_DIR] [--count N]
-# About half a minute on 2 cores with 2000 fibres per population.
+# About 40 s on 2 cores with 2000 fibres per population.
 set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
 binary=${1:-$here/build/release/apps/fibreflow}
@@ -64,6 +65,15 @@ before_initial "$out/cases/pulp_steady.toml" "$out/cases/sinusoid_pulse.txt" \
   > "$out/cases/pulp_sinusoid.toml"
 for flow in steady foil sinusoid; do
   "$binary" population "$out/cases/pulp_$flow.toml" -o "$out/populations/$flow" -q
+done
+# The pulp against the sinusoid's frequency (amplitude 0.8, the same mean).
+for frequency in 10 25 100 250; do
+  period=$(/usr/bin/python3 -c "print(1.0 / $frequency)")
+  printf '[flow.pulse]\nkind = "sinusoid"\nperiod = %s\namplitude = 0.8\n\n' "$period" \
+    > "$out/cases/frequency_$frequency.txt"
+  before_initial "$out/cases/pulp_steady.toml" "$out/cases/frequency_$frequency.txt" \
+    > "$out/cases/pulp_f$frequency.toml"
+  "$binary" population "$out/cases/pulp_f$frequency.toml" -o "$out/populations/f$frequency" -q
 done
 /usr/bin/python3 "$here/tools/pulse_figures.py" "$out"
 echo "reproduce_pulse: tables and figures in $out"
