@@ -184,9 +184,10 @@ py::dict run(const std::string& text, const std::string& source, const std::stri
 }
 
 py::dict hfcrit(const std::string& text, const std::string& source, std::optional<double> low,
-                double high, double tolerance, int scan_points, std::string rule) {
+                double high, double tolerance, std::optional<int> scan_given, std::string rule) {
   const ff::CaseDescription c = read_case(text, source);
   if (rule.empty()) rule = c.contact.rule;
+  const int scan_points = scan_given ? *scan_given : ff::default_scan_points(c);
   const ff::FlowPtr flow = without_gil([&] { return ff::make_flow(c.flow); });
   const double from = low ? *low : ff::default_search_low(c, *flow);
   ff::check_critical_height_search(from, high, tolerance, scan_points);

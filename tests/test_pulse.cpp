@@ -17,6 +17,7 @@
 #include "fibreflow/flow/slot_flow.hpp"
 #include "fibreflow/flow/slot_pulse.hpp"
 #include "fibreflow/io/case_file.hpp"
+#include "fibreflow/screen/screening.hpp"
 #include "test_support.hpp"
 
 namespace fibreflow {
@@ -258,6 +259,11 @@ TEST(Pulse, TheCaseFileRefusesAnUnusablePulse) {
       "pulse.toml");
   EXPECT_EQ(c.flow.pulse.kind, SlotPulse::Kind::sinusoid);
   EXPECT_DOUBLE_EQ(c.flow.pulse.amplitude, 0.5);
+  // In a pulse the heights that enter need not form one interval:
+  // H_fcrit's search scans 48 heights unless told otherwise, 12 in steady
+  // flow (docs/pulsation.md).
+  EXPECT_EQ(default_scan_points(c), 48);
+  EXPECT_EQ(default_scan_points(read_case_text(pulse_case(""), "steady.toml")), 12);
 }
 
 }  // namespace

@@ -51,9 +51,9 @@ for phase in 0 45 90 135 180 225 270 315; do
   printf '[flow.pulse]\nkind = "sinusoid"\nperiod = 0.005\namplitude = 0.8\nphase_deg = %s\n\n' \
     "$phase" > "$out/cases/phase_$phase.txt"
   before_initial "$out/cases/steady.toml" "$out/cases/phase_$phase.txt" > "$case_file"
-  # Scanned finely: at some phases the heights that enter form a narrow
-  # window. A phase from which no scanned height enters is left out.
-  "$binary" hfcrit "$case_file" --scan 48 -o "$out/runs/hfcrit_$phase" > "$out/runs/hfcrit_$phase.log" 2>&1 ||
+  # hfcrit scans 48 heights in a pulse (the heights that enter can form
+  # several windows). A phase from which no scanned height enters is left out.
+  "$binary" hfcrit "$case_file" -o "$out/runs/hfcrit_$phase" > "$out/runs/hfcrit_$phase.log" 2>&1 ||
     echo "reproduce_pulse: phase $phase deg: $(tail -1 "$out/runs/hfcrit_$phase.log")" >&2
 done
 "$binary" hfcrit "$out/cases/steady.toml" --scan 48 -o "$out/runs/hfcrit_steady" > /dev/null

@@ -94,10 +94,12 @@ int run_command(const std::string& case_path, std::string output, bool force, bo
 }
 
 int hfcrit_command(const std::string& case_path, std::optional<double> low_given, double high,
-                   double tolerance, int scan_points, std::string rule, const std::string& output,
-                   const std::string& reference, const std::string& ends) {
+                   double tolerance, std::optional<int> scan_given, std::string rule,
+                   const std::string& output, const std::string& reference,
+                   const std::string& ends) {
   fibreflow::CaseDescription description = fibreflow::read_case_file(case_path);
   apply_conventions(description, reference, ends);
+  const int scan_points = scan_given ? *scan_given : fibreflow::default_scan_points(description);
   if (rule.empty()) rule = description.contact.rule;
   // The default low end: the lowest height at which the fibre fits (radius
   // included), whatever the reference point, plus 1 % of its diameter.
@@ -305,7 +307,7 @@ int main(int argc, char** argv) {
 
   std::optional<double> low;
   double high = 1.0e-3, tolerance = 1e-6;
-  int scan_points = 12;
+  std::optional<int> scan_points;
   std::string hfcrit_output;
   CLI::App* hfcrit =
       app.add_subcommand("hfcrit", "Critical starting height H_fcrit of a slot case");
@@ -318,8 +320,8 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   hfcrit->add_option("--tolerance", tolerance, "Bisection tolerance on H_f (m)")
       ->capture_default_str();
-  hfcrit->add_option("--scan", scan_points, "Heights scanned before bisection")
-      ->capture_default_str();
+  hfcrit->add_option("--scan", scan_points,
+                     "Heights scanned before bisection (default 12; 48 in a pulsating flow)");
   std::string rule;
   hfcrit
       ->add_option("--rule", rule,

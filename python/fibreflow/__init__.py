@@ -197,11 +197,13 @@ def run(case: Case | str | os.PathLike | Mapping[str, Any], output: str | os.Pat
 
 
 def hfcrit(case: Case | str | os.PathLike | Mapping[str, Any], *, high: float = 3e-3,
-           tolerance: float = 1e-6, scan_points: int = 12, low: float | None = None,
+           tolerance: float = 1e-6, scan_points: int | None = None, low: float | None = None,
            rule: str = "") -> dict:
     """H_fcrit (as `fibreflow hfcrit`): the largest starting height from
     which the fibre enters the slot. Returns the search as a dict:
-    critical_height_m, lowest_passing_height_m and its trials."""
+    critical_height_m, lowest_passing_height_m and its trials. scan_points:
+    the heights scanned before bisecting, by default 12 (48 in a pulsating
+    flow)."""
     case = _as_case(case)
     return _fibreflow.hfcrit(case.text, case.source, low, high, tolerance, scan_points, rule)
 

@@ -424,6 +424,10 @@ TrialResult run_screening_trial(const CaseDescription& c, FlowPtr flow, Walls wa
   return result;
 }
 
+int default_scan_points(const CaseDescription& description) {
+  return description.flow.pulse.kind == SlotPulse::Kind::steady ? 12 : 48;
+}
+
 void check_critical_height_search(double low, double high, double tolerance, int scan_points) {
   if (!(low < high))
     throw InputError(fmt::format("hfcrit: need low < high, got {:g} and {:g} m", low, high));

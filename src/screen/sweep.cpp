@@ -47,7 +47,7 @@ class Sweep {
       if (!low_) in->echo("low", "lowest fitting height");
       if (!high_) in->echo("high", "min(1 mm, channel_height / 2)");
       tolerance_ = in->positive_or("tolerance", 1e-6);
-      const long scan = in->integer_or("scan", 12);
+      const long scan = in->integer_or("scan", default_scan_points(c));
       if (scan < 2 || scan > 100000)
         in->fail("scan", fmt::format("must lie in [2, 100000], got {}", scan));
       scan_ = static_cast<int>(scan);

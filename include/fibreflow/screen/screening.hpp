@@ -160,6 +160,11 @@ struct CriticalHeight {
   std::vector<TrialResult> trials;
 };
 
+/// The heights H_fcrit's search scans before it bisects, when the user
+/// gives none: 12, or 48 in a pulsating slot flow, where the heights that
+/// enter need not form one interval (docs/pulsation.md).
+int default_scan_points(const CaseDescription& description);
+
 /// Throws InputError if [low, high], the tolerance or the scan cannot make
 /// a search: low >= high, non-finite values, a tolerance below the spacing
 /// of doubles at the bracket (bisection would stall), fewer than 2 heights.
