@@ -20,7 +20,7 @@ CaseDescription heavy_kraft_arc(int segments, double density) {
   CaseDescription c = read_case_file(std::filesystem::path(FIBREFLOW_SOURCE_DIR) / "examples" /
                                      "slot" / "kraft_arc30.toml");
   if (segments > 0) {
-    c.fibre.model = "rod";
+    c.fibre.model = FibreModelKind::rod;
     c.fibre.segments = segments;
     c.fibre.modes = 0;
   }
@@ -56,11 +56,10 @@ BENCHMARK(BM_InertiaRightHandSide)
 void BM_InertiaSlotTrajectory(benchmark::State& state) {
   const CaseDescription c =
       heavy_kraft_arc(static_cast<int>(state.range(0)), static_cast<double>(state.range(1)));
-  const FlowPtr flow = make_flow(c.flow);
-  const Walls walls = make_walls(c, *flow);
+  const Scenario scenario(c);
   long rhs = 0;
   for (auto _ : state) {
-    const TrialResult trial = run_screening_trial(c, flow, walls, "first-contact");
+    const TrialResult trial = run_screening_trial(scenario, ContactRule::first_contact);
     rhs = trial.rhs_evaluations;
     benchmark::DoNotOptimize(trial.time);
   }

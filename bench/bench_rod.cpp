@@ -21,7 +21,7 @@ CaseDescription kraft_arc(int segments) {
   CaseDescription c = read_case_file(std::filesystem::path(FIBREFLOW_SOURCE_DIR) / "examples" /
                                      "slot" / "kraft_arc30.toml");
   if (segments > 0) {
-    c.fibre.model = "rod";
+    c.fibre.model = FibreModelKind::rod;
     c.fibre.segments = segments;
     c.fibre.modes = 0;
   }
@@ -61,11 +61,10 @@ BENCHMARK(BM_Jacobian)->Arg(0)->Arg(32)->Arg(64)->Unit(benchmark::kMicrosecond);
 // One first-contact trial over the slot (rodas4, the case's tolerances).
 void BM_SlotTrajectory(benchmark::State& state) {
   const CaseDescription c = kraft_arc(static_cast<int>(state.range(0)));
-  const FlowPtr flow = make_flow(c.flow);
-  const Walls walls = make_walls(c, *flow);
+  const Scenario scenario(c);
   long rhs = 0;
   for (auto _ : state) {
-    const TrialResult trial = run_screening_trial(c, flow, walls, "first-contact");
+    const TrialResult trial = run_screening_trial(scenario, ContactRule::first_contact);
     rhs = trial.rhs_evaluations;
     benchmark::DoNotOptimize(trial.time);
   }

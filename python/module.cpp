@@ -4,6 +4,7 @@
 // The Python package fibreflow (python/fibreflow/__init__.py) wraps it:
 // cases from files and dicts, NumPy arrays and pandas tables of the files
 // these write.
+#include <fmt/format.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
@@ -153,21 +154,23 @@ ff::CaseDescription read_case(const std::string& text, const std::string& source
   return ff::read_case_text(text, source);
 }
 
+/// An enumeration's value from its name, or an InputError naming the
+/// argument and the names it takes.
+template <class E, std::size_t N>
+E named(const std::array<ff::EnumName<E>, N>& names, const std::string& name,
+        const char* argument) {
+  if (const std::optional<E> value = ff::value_named(names, name)) return *value;
+  std::string allowed;
+  for (const std::string& n : ff::names_of(names)) allowed += (allowed.empty() ? "" : ", ") + n;
+  throw ff::InputError(fmt::format("{} = '{}': expected one of {}", argument, name, allowed));
+}
+
 py::dict run(const std::string& text, const std::string& source, const std::string& folder,
              bool overwrite, std::optional<double> start_height, const std::string& reference) {
   ff::CaseDescription c = read_case(text, source);
-  if (!reference.empty()) {
-    c.contact.height_reference = reference;
-    c.echo["contact"]["height_reference"] = reference;
-  }
-  if (start_height) {
-    const double y = ff::midpoint_y_for_height(c, ff::entrance_level(c), *start_height,
-                                               c.contact.height_reference);
-    c.initial.placement(1) = y;
-    c.echo["initial"]["placement"][1] = y;
-    c.echo["initial"]["start_height_override"] = *start_height;
-    c.echo["initial"]["start_height_reference"] = c.contact.height_reference;
-  }
+  if (!reference.empty())
+    ff::set_height_reference(c, named(ff::height_reference_names, reference, "reference"));
+  if (start_height) ff::set_start_height(c, *start_height);
   ff::RunOptions options;
   options.overwrite = overwrite;
   const ff::RunReport report = without_gil([&] { return ff::run_case(c, folder, options); });
@@ -184,15 +187,17 @@ py::dict run(const std::string& text, const std::string& source, const std::stri
 }
 
 py::dict hfcrit(const std::string& text, const std::string& source, std::optional<double> low,
-                double high, double tolerance, std::optional<int> scan_given, std::string rule) {
+                double high, double tolerance, std::optional<int> scan_given,
+                const std::string& rule_given) {
   const ff::CaseDescription c = read_case(text, source);
-  if (rule.empty()) rule = c.contact.rule;
+  const ff::ContactRule rule =
+      rule_given.empty() ? c.contact.rule : named(ff::contact_rule_names, rule_given, "rule");
   const int scan_points = scan_given ? *scan_given : ff::default_scan_points(c);
-  const ff::FlowPtr flow = without_gil([&] { return ff::make_flow(c.flow); });
-  const double from = low ? *low : ff::default_search_low(c, *flow);
+  const ff::Scenario scenario = without_gil([&] { return ff::Scenario(c); });
+  const double from = low ? *low : ff::default_search_low(scenario);
   ff::check_critical_height_search(from, high, tolerance, scan_points);
   const ff::CriticalHeight result = without_gil([&] {
-    return ff::find_critical_height(c, from, high, tolerance, scan_points, {}, rule, flow);
+    return ff::find_critical_height(scenario, from, high, tolerance, scan_points, {}, rule);
   });
   py::list trials;
   for (const ff::TrialResult& t : result.trials) {
@@ -207,8 +212,8 @@ py::dict hfcrit(const std::string& text, const std::string& source, std::optiona
   }
   py::dict out;
   out["case"] = c.name;
-  out["rule"] = rule;
-  out["height_reference"] = c.contact.height_reference;
+  out["rule"] = ff::to_string(rule);
+  out["height_reference"] = ff::to_string(c.contact.height_reference);
   out["low_m"] = from;
   out["high_m"] = high;
   out["tolerance_m"] = tolerance;

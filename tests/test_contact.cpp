@@ -238,10 +238,10 @@ TEST(CriticalHeight, ContinuedRuleDecidesLikeTheFirstContactForAStiffStraightFib
   const FlowPtr flow = make_flow(c.flow);
   for (const auto& [height, expected] :
        {std::pair{0.12e-3, ContactOutcome::enters}, std::pair{0.45e-3, ContactOutcome::passes}}) {
-    EXPECT_EQ(to_string(run_contact_trial(c, flow, height, "first-contact").outcome),
+    EXPECT_EQ(to_string(run_contact_trial(c, flow, height, ContactRule::first_contact).outcome),
               to_string(expected))
         << height;
-    EXPECT_EQ(to_string(run_contact_trial(c, flow, height, "continued").outcome),
+    EXPECT_EQ(to_string(run_contact_trial(c, flow, height, ContactRule::continued).outcome),
               to_string(expected))
         << height;
   }
@@ -256,15 +256,18 @@ TEST(CriticalHeight, ReferencePointsFollowTheArcsGeometry) {
   const double centroid_drop = r * (1.0 - std::sin(half) / half);
   const CaseDescription c = read_case_text(slot_case(L, 4.4e-12, r), "curled.toml");
   const double H = 0.4e-3;
-  EXPECT_NEAR(midpoint_y_for_height(c, 0.0, H, "midpoint"), H, 1e-15);
-  EXPECT_NEAR(midpoint_y_for_height(c, 0.0, H, "lowest"), H + sagitta, 1e-12);
-  EXPECT_NEAR(midpoint_y_for_height(c, 0.0, H, "leading-end"), H + sagitta, 1e-12);
-  EXPECT_NEAR(midpoint_y_for_height(c, 0.0, H, "centroid"), H + centroid_drop, 1e-12);
+  EXPECT_NEAR(midpoint_y_for_height(c, 0.0, H, HeightReference::midpoint), H, 1e-15);
+  EXPECT_NEAR(midpoint_y_for_height(c, 0.0, H, HeightReference::lowest), H + sagitta, 1e-12);
+  EXPECT_NEAR(midpoint_y_for_height(c, 0.0, H, HeightReference::leading_end), H + sagitta, 1e-12);
+  EXPECT_NEAR(midpoint_y_for_height(c, 0.0, H, HeightReference::centroid), H + centroid_drop,
+              1e-12);
   // hfcrit's default low end: the lowest height at which the fibre, radius
   // included, clears the slotted wall: d/2 above it for its lowest point.
-  const FlowPtr flow = make_flow(c.flow);
-  EXPECT_NEAR(lowest_fitting_height(c, *flow, "lowest"), 0.5 * c.fibre.diameter, 1e-9);
-  EXPECT_NEAR(lowest_fitting_height(c, *flow, "midpoint"), sagitta + 0.5 * c.fibre.diameter, 1e-9);
+  const Scenario scenario(c);
+  EXPECT_NEAR(lowest_fitting_height(scenario, HeightReference::lowest), 0.5 * c.fibre.diameter,
+              1e-9);
+  EXPECT_NEAR(lowest_fitting_height(scenario, HeightReference::midpoint),
+              sagitta + 0.5 * c.fibre.diameter, 1e-9);
 }
 
 TEST(CriticalHeight, ShorterOrMoreFlexibleStraightFibresEnterFromHigher) {
@@ -439,12 +442,12 @@ TEST(Walls, ImportedFieldWithItsWallsDecidesAsTheBuiltInSlot) {
       fibre + "[flow]\ntype = \"gridded\"\nfile = \"slot_chamber.vtk\"\n" + walls + rest,
       (folder / "b.toml").string());
   const FlowPtr imported_flow = make_flow(imported.flow);
-  for (const std::string rule : {"first-contact", "continued"}) {
+  for (const ContactRule rule : {ContactRule::first_contact, ContactRule::continued}) {
     const TrialResult a = run_contact_trial(built_in, flow, 0.12e-3, rule);
     const TrialResult b = run_contact_trial(imported, imported_flow, 0.12e-3, rule);
-    EXPECT_EQ(to_string(a.outcome), to_string(b.outcome)) << rule;
-    EXPECT_NEAR(a.time, b.time, 1e-12) << rule;
-    EXPECT_EQ(a.outcome, ContactOutcome::enters) << rule;
+    EXPECT_EQ(to_string(a.outcome), to_string(b.outcome)) << to_string(rule);
+    EXPECT_NEAR(a.time, b.time, 1e-12) << to_string(rule);
+    EXPECT_EQ(a.outcome, ContactOutcome::enters) << to_string(rule);
   }
   fs::remove_all(folder);
 }

@@ -36,15 +36,15 @@ TEST(Passage, AShortFibreCarriedIntoTheSlotEntersUnderBothRules) {
   const CaseDescription c = read_case_text(short_fibre_case(), "short.toml");
   const FlowPtr flow = make_flow(c.flow);
   const double W = c.flow.slot.slot_width;
-  for (const std::string rule : {"first-contact", "continued"}) {
+  for (const ContactRule rule : {ContactRule::first_contact, ContactRule::continued}) {
     const TrialResult t = run_contact_trial(c, flow, 0.3e-3, rule);
-    EXPECT_EQ(to_string(t.outcome), "enters") << rule;
-    EXPECT_EQ(t.wall, "(screen decided)") << rule;
+    EXPECT_EQ(to_string(t.outcome), "enters") << to_string(rule);
+    EXPECT_EQ(t.wall, "(screen decided)") << to_string(rule);
     const auto model = make_fibre_model(c);
     for (double s : {-0.5, 0.0, 0.5}) {
       const Vec2 p = model->point(t.end_state, s * c.fibre.length);
-      EXPECT_LE(p.y(), -W + 1e-9) << rule;          // wholly the entry depth down
-      EXPECT_LT(std::abs(p.x()), 0.5 * W) << rule;  // inside the slot
+      EXPECT_LE(p.y(), -W + 1e-9) << to_string(rule);          // wholly the entry depth down
+      EXPECT_LT(std::abs(p.x()), 0.5 * W) << to_string(rule);  // inside the slot
     }
   }
 }
@@ -55,14 +55,14 @@ TEST(Passage, AFibreCarriedPastTheSlotPassesByPosition) {
   // travelling on to the outlet.
   const CaseDescription c = read_case_text(short_fibre_case(), "short.toml");
   const FlowPtr flow = make_flow(c.flow);
-  for (const std::string rule : {"first-contact", "continued"}) {
+  for (const ContactRule rule : {ContactRule::first_contact, ContactRule::continued}) {
     const TrialResult t = run_contact_trial(c, flow, 0.9e-3, rule);
-    EXPECT_EQ(to_string(t.outcome), "passes") << rule;
+    EXPECT_EQ(to_string(t.outcome), "passes") << to_string(rule);
     const auto model = make_fibre_model(c);
     const Vec2 rear = model->point(t.end_state, -0.5 * c.fibre.length);
     const Vec2 front = model->point(t.end_state, 0.5 * c.fibre.length);
     EXPECT_NEAR(std::min(rear.x(), front.x()), 0.5 * c.flow.slot.slot_width + c.fibre.length, 1e-8)
-        << rule;
+        << to_string(rule);
   }
 }
 

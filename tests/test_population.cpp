@@ -237,7 +237,7 @@ TEST(Population, InAPulsatingFlowTheStartPhaseIsUniformOverThePeriod) {
   int quarters[4] = {0, 0, 0, 0};
   for (long i = 0; i < 2000; ++i) {
     FibreDraw draw;
-    const CaseDescription c = population.fibre_case(i, draw);
+    const CaseDescription c = population.fibre_case(i, draw).description();
     ASSERT_GE(draw.start_time, 0.0);
     ASSERT_LT(draw.start_time, 0.02);
     EXPECT_EQ(c.start_time, draw.start_time);

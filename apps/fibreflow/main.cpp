@@ -41,10 +41,9 @@ int report_error(const fibreflow::Error& error) {
 /// reference point and which way an arc's ends face.
 void apply_conventions(fibreflow::CaseDescription& c, const std::string& reference,
                        const std::string& ends) {
-  if (!reference.empty()) {
-    c.contact.height_reference = reference;
-    c.echo["contact"]["height_reference"] = reference;
-  }
+  if (!reference.empty())
+    fibreflow::set_height_reference(
+        c, *fibreflow::value_named(fibreflow::height_reference_names, reference));
   if (!ends.empty()) {
     // The arc horizontal, its centre of curvature below the midpoint (ends
     // toward the slotted wall, phi = 180 deg) or above it (away, phi = 0).
@@ -59,17 +58,9 @@ int run_command(const std::string& case_path, std::string output, bool force, bo
                 const std::string& ends) {
   fibreflow::CaseDescription description = fibreflow::read_case_file(case_path);
   apply_conventions(description, reference, ends);
-  if (start_height) {
-    // H_f studies: the same case released from another height, of the
-    // reference point above the slotted wall.
-    const double y =
-        fibreflow::midpoint_y_for_height(description, fibreflow::entrance_level(description),
-                                         *start_height, description.contact.height_reference);
-    description.initial.placement(1) = y;
-    description.echo["initial"]["placement"][1] = y;
-    description.echo["initial"]["start_height_override"] = *start_height;
-    description.echo["initial"]["start_height_reference"] = description.contact.height_reference;
-  }
+  // H_f studies: the same case released from another height, of the
+  // reference point above the slotted wall.
+  if (start_height) fibreflow::set_start_height(description, *start_height);
   if (output.empty()) output = fs::path(case_path).stem().string() + ".out";
   fibreflow::RunOptions options;
   options.overwrite = force;
@@ -94,23 +85,19 @@ int run_command(const std::string& case_path, std::string output, bool force, bo
 }
 
 int hfcrit_command(const std::string& case_path, std::optional<double> low_given, double high,
-                   double tolerance, std::optional<int> scan_given, std::string rule,
+                   double tolerance, std::optional<int> scan_given, const std::string& rule_given,
                    const std::string& output, const std::string& reference,
                    const std::string& ends) {
   fibreflow::CaseDescription description = fibreflow::read_case_file(case_path);
   apply_conventions(description, reference, ends);
   const int scan_points = scan_given ? *scan_given : fibreflow::default_scan_points(description);
-  if (rule.empty()) rule = description.contact.rule;
+  const fibreflow::ContactRule rule =
+      rule_given.empty() ? description.contact.rule
+                         : *fibreflow::value_named(fibreflow::contact_rule_names, rule_given);
+  const fibreflow::Scenario scenario(description);
   // The default low end: the lowest height at which the fibre fits (radius
   // included), whatever the reference point, plus 1 % of its diameter.
-  fibreflow::FlowPtr flow;
-  double low = 0.0;
-  if (low_given) {
-    low = *low_given;
-  } else {
-    flow = fibreflow::make_flow(description.flow);
-    low = fibreflow::default_search_low(description, *flow);
-  }
+  const double low = low_given ? *low_given : fibreflow::default_search_low(scenario);
   fibreflow::check_critical_height_search(low, high, tolerance, scan_points);
   // Claim the output folder before the search, not after it: an unwritable
   // one, or one another run holds, is refused before any trial.
@@ -119,30 +106,26 @@ int hfcrit_command(const std::string& case_path, std::optional<double> low_given
   fmt::print(
       "fibreflow: H_fcrit of '{}': scan of {} heights in [{:g}, {:g}] m, then bisection to {:g} m "
       "({} rule; height of the {} above the slotted wall)\n",
-      description.name, scan_points, low, high, tolerance, rule,
-      description.contact.height_reference);
+      description.name, scan_points, low, high, tolerance, fibreflow::to_string(rule),
+      fibreflow::to_string(description.contact.height_reference));
   fmt::print("{:>6} {:>14} {:>12} {:>14} {:>26}\n", "trial", "H_f (m)", "outcome", "time (s)",
              "wall");
   // hfcrit.json is rewritten after every trial ("running"), so a search
   // that is killed or interrupted keeps every finished trial.
   nlohmann::ordered_json json;
   json["case"] = description.name;
-  json["rule"] = rule;
-  json["height_reference"] = description.contact.height_reference;
+  json["rule"] = fibreflow::to_string(rule);
+  json["height_reference"] = fibreflow::to_string(description.contact.height_reference);
   json["orientation_deg"] = description.initial.placement(2) * 180.0 / std::numbers::pi;
   json["status"] = "running";
   json["low_m"] = low;
   json["high_m"] = high;
   json["tolerance_m"] = tolerance;
   json["scan_points"] = scan_points;
-  {
-    // The fibre's mass and Stokes numbers (docs/inertia.md), at the case's
-    // own start.
-    if (!flow) flow = fibreflow::make_flow(description.flow);
-    const auto model = fibreflow::make_fibre_model(description);
-    json["inertia"] = fibreflow::inertia_json(description, *flow, *model,
-                                              fibreflow::initial_state(description, *model));
-  }
+  // The fibre's mass and Stokes numbers (docs/inertia.md), at the case's
+  // own start.
+  json["inertia"] = fibreflow::inertia_json(description, *scenario.flow(), *scenario.model(),
+                                            scenario.initial_state());
   json["trials"] = nlohmann::ordered_json::array();
   auto save = [&]() {
     if (claim) fibreflow::write_json_atomically(claim->path() / "hfcrit.json", json);
@@ -153,7 +136,7 @@ int hfcrit_command(const std::string& case_path, std::optional<double> low_given
   fibreflow::CriticalHeight result;
   try {
     result = fibreflow::find_critical_height(
-        description, low, high, tolerance, scan_points,
+        scenario, low, high, tolerance, scan_points,
         [&](const fibreflow::TrialResult& t) {
           fmt::print("{:>6} {:>14.9f} {:>12} {:>14.6g} {:>26}\n", ++number, t.height,
                      fibreflow::to_string(t.outcome), t.time, t.wall);
@@ -170,7 +153,7 @@ int hfcrit_command(const std::string& case_path, std::optional<double> low_given
           }
           save();
         },
-        rule, flow);
+        rule);
   } catch (const fibreflow::Interrupted& interrupt) {
     json["status"] = "interrupted";
     json["reason"] = interrupt.what();
@@ -184,7 +167,8 @@ int hfcrit_command(const std::string& case_path, std::optional<double> low_given
   }
   fmt::print("fibreflow: H_fcrit = {:.6f} mm (enters at {:.9g} m, passes at {:.9g} m)\n",
              result.critical_height * 1e3, result.critical_height, result.lowest_passing);
-  if (description.fibre.model == "modal" && most_deflected > fibreflow::small_deflection_limit)
+  if (description.fibre.model == fibreflow::FibreModelKind::modal &&
+      most_deflected > fibreflow::small_deflection_limit)
     fibreflow::warn("hfcrit: a trial's " +
                     fibreflow::small_deflection_warning(most_deflected, most_deflected_time));
   json["status"] = "completed";

@@ -162,7 +162,7 @@ void read_rod_shape(TableReader& in, FibreSpec& fibre, const std::filesystem::pa
 
 FibreSpec read_fibre(TableReader& in, const std::filesystem::path& base) {
   FibreSpec fibre;
-  fibre.model = in.choice("model", {"modal", "rod"}, "modal");
+  fibre.model = in.choice("model", fibre_model_names, FibreModelKind::modal);
   fibre.length = in.positive("length", "fibre length L in m");
   if (!(fibre.length >= ranges::min_length && fibre.length <= ranges::max_length))
     in.fail("length", fmt::format("must lie in [{:g}, {:g}] m (a fibre, from a micrometre to a "
@@ -233,7 +233,7 @@ FibreSpec read_fibre(TableReader& in, const std::filesystem::path& base) {
                           fibre.diameter, fibre.mass_per_length, density));
   }
   fibre.mass_given = in.has("density") || in.has("mass_per_length");
-  if (fibre.model == "rod") {
+  if (fibre.model == FibreModelKind::rod) {
     read_rod_shape(in, fibre, base);
     in.finish();
     return fibre;
@@ -373,27 +373,25 @@ SlotPulse read_pulse(TableReader& flow_in, const SlotChannelSpec& slot) {
 FlowSpec read_flow(TableReader& in, const FibreSpec& fibre, const FluidSpec& fluid,
                    const std::filesystem::path& base, const std::string& stem) {
   FlowSpec flow;
-  flow.type = in.choice("type",
-                        {"uniform", "simple-shear", "planar-extension", "poiseuille", "validation",
-                         "slot-channel", "gridded"},
-                        std::nullopt);
-  if (flow.type == "uniform") {
+  flow.type =
+      *value_named(flow_kind_names, in.choice("type", names_of(flow_kind_names), std::nullopt));
+  if (flow.type == FlowKind::uniform) {
     flow.velocity = in.vector2("velocity", "[Ux, Uy] in m/s");
     speed_in_range(in, "velocity", flow.velocity.norm());
-  } else if (flow.type == "simple-shear") {
+  } else if (flow.type == FlowKind::simple_shear) {
     flow.shear_rate = in.number("shear_rate", "G in 1/s");
     rate_in_range(in, "shear_rate", flow.shear_rate);
     flow.centre_height = in.number_or("reference_height", 0.0);
-  } else if (flow.type == "planar-extension") {
+  } else if (flow.type == FlowKind::planar_extension) {
     flow.strain_rate = in.number("strain_rate", "E in 1/s");
     rate_in_range(in, "strain_rate", flow.strain_rate);
     flow.stagnation_point = in.vector2_or("stagnation_point", Vec2::Zero());
-  } else if (flow.type == "poiseuille") {
+  } else if (flow.type == FlowKind::poiseuille) {
     flow.centreline_velocity = in.number("centreline_velocity", "Umax in m/s");
     speed_in_range(in, "centreline_velocity", flow.centreline_velocity);
     flow.half_height = in.positive("half_height", "h in m");
     flow.centre_height = in.number_or("centre_height", 0.0);
-  } else if (flow.type == "slot-channel") {
+  } else if (flow.type == FlowKind::slot_channel) {
     SlotChannelSpec& slot = flow.slot;
     slot.channel_height = in.positive_or("channel_height", slot.channel_height);
     slot.slot_width = in.positive_or("slot_width", slot.slot_width);
@@ -459,7 +457,7 @@ FlowSpec read_flow(TableReader& in, const FibreSpec& fibre, const FluidSpec& flu
                             "cache; refusing to replace it: name another cache_file",
                             closed.string()));
     }
-  } else if (flow.type == "gridded") {
+  } else if (flow.type == FlowKind::gridded) {
     const toml::node& node = in.require("file", "path of the flow field file");
     if (!node.is_string()) in.fail("file", "expected a string (a path)");
     flow.field_file = base / node.as_string()->get();
@@ -513,7 +511,7 @@ InitialSpec read_initial(TableReader* in, const FibreSpec& fibre) {
         "give either midpoint/orientation_deg or centre_of_curvature/theta_deg, "
         "not both");
   if (centre_form) {
-    const bool other_shape = fibre.model == "rod" &&
+    const bool other_shape = fibre.model == FibreModelKind::rod &&
                              (!fibre.rest_shape.arcs.empty() || !fibre.rest_shape.kinks.empty() ||
                               !fibre.rest_shape.polyline.empty());
     if (other_shape)
@@ -539,9 +537,9 @@ InitialSpec read_initial(TableReader* in, const FibreSpec& fibre) {
       in->fail(centre_form ? "centre_of_curvature" : "midpoint",
                fmt::format("a fibre {:g} m from the origin: positions must lie within {:g} m",
                            std::abs(initial.placement(k)), ranges::max_position));
-  if (fibre.model == "rod" && in->has("modal_amplitudes"))
+  if (fibre.model == FibreModelKind::rod && in->has("modal_amplitudes"))
     in->fail("modal_amplitudes", "are the modal model's; a rod starts in its rest shape");
-  if (centre_form && fibre.model == "rod" &&
+  if (centre_form && fibre.model == FibreModelKind::rod &&
       (!fibre.rest_shape.arcs.empty() || !fibre.rest_shape.kinks.empty() ||
        !fibre.rest_shape.polyline.empty()))
     in->fail_table(
@@ -566,9 +564,11 @@ InitialSpec read_initial(TableReader* in, const FibreSpec& fibre) {
     if (!fibre.mass_given)
       in->fail("velocity", "is for a fibre with mass: set [fibre] density or mass_per_length");
     if (velocity->is_string()) {
-      initial.velocity = in->choice("velocity", {"inertialess", "rest"}, "inertialess");
+      initial.velocity = in->choice("velocity", {"inertialess", "rest"}, "inertialess") == "rest"
+                             ? StartVelocity::rest
+                             : StartVelocity::inertialess;
     } else if (velocity->is_array()) {
-      initial.velocity = "given";
+      initial.velocity = StartVelocity::given;
       initial.centroid_velocity = in->vector2("velocity", "[u, v] of the centroid in m/s");
       if (!(initial.centroid_velocity.norm() <= 1e3))
         in->fail("velocity", fmt::format("|[u, v]| = {:g} m/s: at most 1000 m/s",
@@ -578,7 +578,7 @@ InitialSpec read_initial(TableReader* in, const FibreSpec& fibre) {
     }
   }
   if (in->has("angular_velocity")) {
-    if (initial.velocity != "given")
+    if (initial.velocity != StartVelocity::given)
       in->fail("angular_velocity", "goes with a given velocity = [u, v]");
     initial.angular_velocity = in->number("angular_velocity", "rad/s");
     if (!(std::abs(initial.angular_velocity) <= 1e7))
@@ -750,7 +750,7 @@ void warn_of_fast_relaxation(const CaseDescription& c, const std::string& where)
   const double EI = c.fibre.bending_stiffness;
   double tau = HUGE_VAL;
   std::string what;
-  if (c.fibre.model == "rod") {
+  if (c.fibre.model == FibreModelKind::rod) {
     // The discrete rod's stiffest bending mode: 16 EI / (zeta_n h^4).
     const double h = c.fibre.length / c.fibre.segments;
     tau = drag * h * h * h * h / (16.0 * EI);
@@ -785,7 +785,7 @@ FibreProperties modal_properties(const CaseDescription& c) {
 
 // The model's own checks, without building the modal model's tables.
 void check_fibre_model(const CaseDescription& c) {
-  if (c.fibre.model == "rod") {
+  if (c.fibre.model == FibreModelKind::rod) {
     make_fibre_model(c);
   } else {
     ModalArcModel::check(modal_properties(c), c.fluid.coefficients, c.fibre.quadrature);
@@ -853,7 +853,7 @@ CaseDescription detail::read_case_table(const toml::table& root, const std::stri
     // resolves the modes).
     check_fibre_model(c);
   } catch (const InputError& error) {
-    if (c.fibre.model == "rod") fibre_in->fail_table(error.what());
+    if (c.fibre.model == FibreModelKind::rod) fibre_in->fail_table(error.what());
     fibre_in->fail(
         "quadrature_points",
         fmt::format("{} ({} points in {} panels for {} modes): add points or panels", error.what(),
@@ -879,13 +879,13 @@ CaseDescription detail::read_case_table(const toml::table& root, const std::stri
   echo["integrator"] = integrator_echo;
   nlohmann::ordered_json walls_echo;
   if (auto walls_in = top.table("walls", false, walls_echo)) {
-    if (c.flow.type == "slot-channel")
+    if (c.flow.type == FlowKind::slot_channel)
       walls_in->fail_table("the slot-channel flow makes its own walls: remove [walls]");
     c.walls = read_walls(*walls_in, source_name);
     echo["walls"] = walls_echo;
   }
   const bool has_screen =
-      c.flow.type == "slot-channel" ||
+      c.flow.type == FlowKind::slot_channel ||
       std::any_of(c.walls.segments.begin(), c.walls.segments.end(),
                   [](const WallSegment& w) { return w.role == WallRole::slot_downstream; });
   nlohmann::ordered_json contact_echo;
@@ -894,10 +894,10 @@ CaseDescription detail::read_case_table(const toml::table& root, const std::stri
     static const toml::table empty;
     TableReader defaults(empty, "contact", source_name, contact_echo);
     TableReader& in = contact_in ? *contact_in : defaults;
-    c.contact.rule = in.choice("rule", {"first-contact", "continued"}, "first-contact");
-    c.contact.height_reference = in.choice(
-        "height_reference", {"midpoint", "lowest", "centroid", "leading-end"}, "midpoint");
-    if (c.flow.type == "slot-channel") {
+    c.contact.rule = in.choice("rule", contact_rule_names, ContactRule::first_contact);
+    c.contact.height_reference =
+        in.choice("height_reference", height_reference_names, HeightReference::midpoint);
+    if (c.flow.type == FlowKind::slot_channel) {
       // The fibre must fit wholly below the entry depth, inside the slot
       // and its accept chamber.
       const SlotChannelSpec& slot = c.flow.slot;
@@ -913,7 +913,10 @@ CaseDescription detail::read_case_table(const toml::table& root, const std::stri
     } else if (in.has("entry_depth")) {
       c.contact.entry_depth = in.positive_or("entry_depth", 0.0);
     }
-    c.contact.pass_distance = in.positive_or("pass_distance", c.fibre.length);
+    // Kept 0 unless given: the default follows the fibre (its length),
+    // whichever fibre a study puts in (set_fibre).
+    const double pass_distance = in.positive_or("pass_distance", c.fibre.length);
+    c.contact.pass_distance = in.has("pass_distance") ? pass_distance : 0.0;
     if (in.has("staple_time")) {
       c.contact.staple_time = in.positive_or("staple_time", 0.0);
     }
@@ -922,7 +925,7 @@ CaseDescription detail::read_case_table(const toml::table& root, const std::stri
       c.contact.impact_time = in.number("impact_time", "s");
       if (!c.fibre.mass_given)
         in.fail("impact_time", "is for a fibre with mass: set [fibre] density or mass_per_length");
-      if (c.contact.rule != "continued")
+      if (c.contact.rule != ContactRule::continued)
         in.fail("impact_time", "is for the continued-contact rule (rule = \"continued\")");
       // An impact must be short against the fibre's own relaxation: at
       // most tau_n / 10 (a fibre meeting the wall at v_n travels v_n t_c
@@ -980,8 +983,69 @@ CaseDescription read_case_file(const std::filesystem::path& path) {
   return read_case_text(text.str(), path.string());
 }
 
+void set_fibre(CaseDescription& c, FibreSpec fibre) {
+  const auto fail = [](const char* key, double value, const std::string& what) {
+    throw InputError(fmt::format("[fibre] {} = {:g}: {}", key, value, what));
+  };
+  if (!(fibre.length >= ranges::min_length && fibre.length <= ranges::max_length))
+    fail("length", fibre.length,
+         fmt::format("must lie in [{:g}, {:g}] m", ranges::min_length, ranges::max_length));
+  if (!(fibre.diameter >= ranges::min_diameter && fibre.diameter <= ranges::max_diameter))
+    fail("diameter", fibre.diameter,
+         fmt::format("must lie in [{:g}, {:g}] m", ranges::min_diameter, ranges::max_diameter));
+  if (!(fibre.diameter < fibre.length))
+    fail("diameter", fibre.diameter,
+         fmt::format("must be smaller than the length {:g} m (a slender fibre)", fibre.length));
+  const double modulus = ranges::youngs_modulus(fibre.bending_stiffness, fibre.diameter);
+  if (!(fibre.bending_stiffness > 0.0) ||
+      !(modulus >= ranges::min_modulus && modulus <= ranges::max_modulus))
+    fail("bending_stiffness", fibre.bending_stiffness,
+         fmt::format("means a Young's modulus of {:.3g} Pa at d = {:g} m, outside [{:g}, {:g}] Pa",
+                     modulus, fibre.diameter, ranges::min_modulus, ranges::max_modulus));
+  if (!(fibre.curvature >= 0.0 && fibre.curvature * fibre.length <= pi * (1.0 + 1e-12)))
+    fail("curvature", fibre.curvature,
+         fmt::format("an arc angle of {:g} deg, outside [0, 180] deg",
+                     fibre.curvature * fibre.length / degree));
+  // What the reader derives from the fibre: the mass of a given density,
+  // the local drag law's coefficients, the rod's segment angles.
+  const double area = pi * fibre.diameter * fibre.diameter / 4.0;
+  if (fibre.density > 0.0) fibre.mass_per_length = fibre.density * area;
+  if (c.fluid.resistance != "given") {
+    if (!(2.0 * fibre.length / fibre.diameter > std::exp(0.5)))
+      fail("length", fibre.length, "slender-body coefficients need ln(2L/d) > 1/2 (L/d > 0.83)");
+    c.fluid.coefficients =
+        c.fluid.resistance == "cox"
+            ? cox_coefficients(c.fluid.viscosity, fibre.length, fibre.diameter)
+            : local_sbt_coefficients(c.fluid.viscosity, fibre.length, fibre.diameter);
+  }
+  if (fibre.model == FibreModelKind::rod) {
+    fibre.rest_shape.length = fibre.length;
+    fibre.rest_shape.curvature = fibre.curvature;
+    segment_rest_angles(fibre.rest_shape, fibre.segments);  // throws for an unusable shape
+  }
+  c.fibre = std::move(fibre);
+  check_fibre_model(c);
+}
+
+FibreSpec scaled_fibre(const FibreSpec& fibre, double length) {
+  FibreSpec scaled = fibre;
+  const double scale = length / fibre.length;
+  scaled.length = length;
+  scaled.curvature = fibre.curvature / scale;
+  RestShapeSpec& shape = scaled.rest_shape;
+  shape.length = length;
+  shape.curvature = scaled.curvature;
+  for (RestShapeSpec::Arc& arc : shape.arcs) {
+    arc.length *= scale;
+    arc.curvature /= scale;
+  }
+  for (RestShapeSpec::Kink& kink : shape.kinks) kink.arc_length *= scale;
+  // A polyline is scaled to the fibre's length wherever it is used.
+  return scaled;
+}
+
 std::shared_ptr<FibreModel> make_fibre_model(const CaseDescription& c) {
-  if (c.fibre.model == "rod") {
+  if (c.fibre.model == FibreModelKind::rod) {
     RodProperties properties{c.fibre.rest_shape, c.fibre.diameter, c.fibre.bending_stiffness,
                              c.fibre.segments};
     properties.rest_shape.length = c.fibre.length;
@@ -1006,19 +1070,19 @@ std::filesystem::path closed_slot_cache(const std::filesystem::path& cache) {
 
 FlowPtr make_flow(const FlowSpec& spec) {
   FlowPtr flow;
-  if (spec.type == "uniform") {
+  if (spec.type == FlowKind::uniform) {
     flow = std::make_shared<UniformFlow>(spec.velocity);
-  } else if (spec.type == "simple-shear") {
+  } else if (spec.type == FlowKind::simple_shear) {
     flow = std::make_shared<SimpleShearFlow>(spec.shear_rate, spec.centre_height);
-  } else if (spec.type == "planar-extension") {
+  } else if (spec.type == FlowKind::planar_extension) {
     flow = std::make_shared<PlanarExtensionFlow>(spec.strain_rate, spec.stagnation_point);
-  } else if (spec.type == "poiseuille") {
+  } else if (spec.type == FlowKind::poiseuille) {
     flow = std::make_shared<PoiseuilleChannelFlow>(spec.centreline_velocity, spec.half_height,
                                                    spec.centre_height);
-  } else if (spec.type == "validation") {
+  } else if (spec.type == FlowKind::validation) {
     flow = std::make_shared<ValidationFlow>(spec.peak_velocity, spec.centre_height,
                                             spec.reference_length);
-  } else if (spec.type == "slot-channel") {
+  } else if (spec.type == FlowKind::slot_channel) {
     const GridInterpolation interpolation =
         spec.interpolation == "bicubic" ? GridInterpolation::bicubic : GridInterpolation::bilinear;
     GriddedFlowField steady = slot_channel_field(spec.slot, spec.cache_file, interpolation);
@@ -1036,7 +1100,7 @@ FlowPtr make_flow(const FlowSpec& spec) {
           std::move(steady), std::move(no_slot), spec.slot.mean_velocity,
           spec.slot.slot_velocity_ratio * spec.slot.mean_velocity, spec.pulse);
     }
-  } else if (spec.type == "gridded") {
+  } else if (spec.type == FlowKind::gridded) {
     NodalField field = spec.field_format == "csv"
                            ? read_csv_field(spec.field_file)
                            : read_vtk_legacy(spec.field_file, spec.vector_name, spec.mask_name);
@@ -1054,7 +1118,7 @@ FlowPtr make_flow(const FlowSpec& spec) {
         std::move(field), "imported field " + spec.field_file.string(),
         spec.interpolation == "bicubic" ? GridInterpolation::bicubic : GridInterpolation::bilinear);
   } else {
-    throw std::invalid_argument("make_flow: unknown flow type " + spec.type);
+    throw std::invalid_argument("make_flow: unknown flow type " + to_string(spec.type));
   }
   if (spec.rotation != 0.0 || spec.translation != Vec2::Zero())
     flow = std::make_shared<TransformedFlow>(flow, spec.rotation, spec.translation);
@@ -1062,7 +1126,7 @@ FlowPtr make_flow(const FlowSpec& spec) {
 }
 
 Walls make_walls(const CaseDescription& c, const FlowField& flow) {
-  if (c.flow.type == "slot-channel") return slot_channel_walls(c.flow.slot);
+  if (c.flow.type == FlowKind::slot_channel) return slot_channel_walls(c.flow.slot);
   const auto* gridded = dynamic_cast<const GriddedFlowField*>(&flow);
   if (c.walls.segments.empty()) {
     // No walls: an imported grid's edges still bound the domain.
@@ -1109,7 +1173,7 @@ Eigen::VectorXd initial_state(const CaseDescription& c) {
 
 Eigen::VectorXd initial_state(const CaseDescription& c, const FibreModel& model) {
   Eigen::VectorXd q = model.rest_state(c.initial.placement);
-  if (model.kind() == "modal")
+  if (c.fibre.model == FibreModelKind::modal)
     for (int i = 0; i < c.fibre.modes; ++i) q(3 + i) = c.initial.modal_amplitudes[i];
   return q;
 }

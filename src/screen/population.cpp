@@ -23,11 +23,6 @@
 
 namespace fibreflow {
 
-/// The case file parsed once; each fibre's case is a copy with its values.
-struct Population::Template {
-  toml::table root;
-};
-
 namespace {
 
 using detail::degree;
@@ -349,13 +344,14 @@ PopulationSpec read_population_spec(const CaseDescription& c) {
   const long seed = in->integer_or("seed", 1);
   if (seed < 0) in->fail("seed", fmt::format("must be >= 0, got {}", seed));
   spec.seed = static_cast<std::uint64_t>(seed);
-  spec.rule = in->choice("rule", {"first-contact", "continued"}, c.contact.rule);
+  spec.rule = in->choice("rule", contact_rule_names, c.contact.rule);
 
   spec.length = read_distribution(*in, "length", c.fibre.length, true, base, echo);
   spec.diameter = read_distribution(*in, "diameter", c.fibre.diameter, true, base, echo);
   if (in->has("arc_angle_deg") && in->has("curl_index"))
     in->fail("curl_index", "give the rest shape as arc_angle_deg or curl_index, not both");
   spec.shape_by_curl_index = in->has("curl_index");
+  spec.shape_given = in->has("curl_index") || in->has("arc_angle_deg");
   const double case_angle = c.fibre.curvature * c.fibre.length / degree;
   if (spec.shape_by_curl_index) {
     spec.shape = read_distribution(*in, "curl_index", curl_index_of_arc(case_angle * degree), false,
@@ -394,7 +390,7 @@ PopulationSpec read_population_spec(const CaseDescription& c) {
   static const toml::table empty;
   TableReader defaults(empty, "population.feed", source, feed_echo);
   TableReader& f = feed ? *feed : defaults;
-  const bool slot = c.flow.type == "slot-channel";
+  const bool slot = c.flow.type == FlowKind::slot_channel;
   if (!slot && !f.has("band"))
     (feed ? f.fail_table("give band = [low, high]: midpoint heights above the slotted wall (m)")
           : in->fail_table("give [population.feed] band = [low, high] (m) for a flow without "
@@ -457,7 +453,7 @@ Population::Population(CaseDescription description, PopulationSpec spec)
   // The domain must hold the longest fibre wholly inside the slot, below
   // the entry depth (docs/passage.md#the-domain).
   const double longest = longest_length(spec_.length);
-  if (base_.flow.type == "slot-channel") {
+  if (base_.flow.type == FlowKind::slot_channel) {
     SlotChannelSpec& slot = base_.flow.slot;
     const double needed = longest + base_.contact.entry_depth - slot.slot_depth;
     if (!slot.chamber_depth_given) {
@@ -480,7 +476,7 @@ Population::Population(CaseDescription description, PopulationSpec spec)
         "wall",
         base_.source.string()));
   entrance_y_ = screen->entrance_y;
-  if (base_.flow.type != "slot-channel" &&
+  if (base_.flow.type != FlowKind::slot_channel &&
       !(longest < walls_.top_y - walls_.bottom_y && longest < walls_.outlet_x - spec_.start_x))
     throw InputError(fmt::format(
         "{}: the population's longest fibre ({:g} m) does not fit the flow's domain ({:g} m high, "
@@ -514,12 +510,12 @@ Population::Population(CaseDescription description, PopulationSpec spec)
   for (const WallSegment& w : walls_.segments)
     if (w.role == WallRole::slot_upstream)
       upstream_edge = std::max({upstream_edge, w.start.x(), w.end.x()});
-  if (!std::isfinite(upstream_edge) && base_.flow.type != "slot-channel")
+  if (!std::isfinite(upstream_edge) && base_.flow.type != FlowKind::slot_channel)
     throw InputError(fmt::format(
         "{}: a population needs the slot's upstream wall ([walls] role slot-upstream) to "
         "measure the slot's flux",
         base_.source.string()));
-  if (base_.flow.type == "slot-channel") upstream_edge = -0.5 * base_.flow.slot.slot_width;
+  if (base_.flow.type == FlowKind::slot_channel) upstream_edge = -0.5 * base_.flow.slot.slot_width;
   const int m = 801;
   for (int k = 0; k < m; ++k) {
     const double x = upstream_edge + (screen->downstream_edge_x - upstream_edge) * k / (m - 1);
@@ -543,8 +539,11 @@ Population::Population(CaseDescription description, PopulationSpec spec)
   if (!(slot_flux_ > 0.0))
     throw InputError(fmt::format("{}: no fluid flows into the slot (its flux is {:g} m^2/s)",
                                  base_.source.string(), slot_flux_));
-  template_ = std::make_shared<const Template>(
-      Template{detail::parse_case_text(base_.text, base_.source.string())});
+  // The fibres' scenarios need neither the case's text nor its echo.
+  CaseDescription built = base_;
+  built.text.clear();
+  built.echo = nlohmann::ordered_json();
+  scenario_ = std::make_shared<const Scenario>(std::move(built), flow_);
 }
 
 double Population::sample_height(const CounterRandom& random, std::uint32_t attempt) const {
@@ -559,7 +558,18 @@ double Population::sample_height(const CounterRandom& random, std::uint32_t atte
   return height_table_[k - 1] + w * (height_table_[k] - height_table_[k - 1]);
 }
 
-CaseDescription Population::fibre_case(long index, FibreDraw& draw) const {
+namespace {
+
+/// L / (end-to-end distance) - 1 of a model's rest shape.
+double rest_curl_index(const FibreModel& model) {
+  const Eigen::VectorXd rest = model.rest_state(Eigen::Vector3d::Zero());
+  const double L = model.length();
+  return L / (model.point(rest, 0.5 * L) - model.point(rest, -0.5 * L)).norm() - 1.0;
+}
+
+}  // namespace
+
+Scenario Population::fibre_case(long index, FibreDraw& draw) const {
   const CounterRandom random(spec_.seed, static_cast<std::uint64_t>(index));
   draw.index = index;
   draw.length = spec_.length.sample(random, length_stream);
@@ -569,48 +579,58 @@ CaseDescription Population::fibre_case(long index, FibreDraw& draw) const {
     draw.bending_stiffness *=
         std::pow(draw.length / spec_.stiffness_reference_length, spec_.stiffness_exponent);
   const double shape = spec_.shape.sample(random, shape_stream);
-  draw.arc_angle = spec_.shape_by_curl_index ? arc_angle_of_curl_index(shape) : shape * degree;
-  draw.arc_angle = std::clamp(draw.arc_angle, 0.0, pi);
-  draw.curl_index = curl_index_of_arc(draw.arc_angle);
   // In a pulsating flow the fibre starts at a phase drawn uniformly over
   // the period, so that it arrives at the slot at every phase alike.
   const double period = pulse_period(*flow_);
   draw.start_time = base_.start_time + period * random.uniform(phase_stream, 0);
 
-  // The case with this fibre: [fibre] and [initial] replaced, read again so
-  // that everything derived from the fibre (k_n, k_t, quadrature) follows.
-  toml::table root = template_->root;
-  toml::table& fibre = *root["fibre"].as_table();
-  fibre.insert_or_assign("length", draw.length);
-  fibre.insert_or_assign("diameter", draw.diameter);
-  fibre.insert_or_assign("bending_stiffness", draw.bending_stiffness);
-  fibre.erase("radius_of_curvature");
-  fibre.insert_or_assign("arc_angle_deg", draw.arc_angle / degree);
-  if (!root.contains("initial")) root.insert("initial", toml::table{});
-  if (toml::table* initial = root["initial"].as_table()) {
-    for (const char* key : {"centre_of_curvature", "theta_deg", "midpoint", "orientation_deg"})
-      initial->erase(key);
+  // The fibre: drawn as a circular arc, or the case's own rest shape (arcs,
+  // kinks, a traced shape) scaled to the drawn length.
+  const FibreSpec& base_fibre = base_.fibre;
+  const bool plain_arc = base_fibre.rest_shape.arcs.empty() &&
+                         base_fibre.rest_shape.kinks.empty() &&
+                         base_fibre.rest_shape.polyline.empty();
+  const bool arc = spec_.shape_given || plain_arc;
+  FibreSpec fibre = scaled_fibre(base_fibre, draw.length);
+  if (arc) {
+    draw.arc_angle = spec_.shape_by_curl_index ? arc_angle_of_curl_index(shape) : shape * degree;
+    draw.arc_angle = std::clamp(draw.arc_angle, 0.0, pi);
+    // The angle as fibres.csv writes it (degrees), so that a row read back
+    // makes the same fibre to the last bit.
+    fibre.curvature = (draw.arc_angle / degree) * degree / draw.length;
+    fibre.rest_shape.arcs.clear();
+    fibre.rest_shape.kinks.clear();
+    fibre.rest_shape.polyline.clear();
+    fibre.rest_shape_file.clear();
   }
-  CaseDescription c;
+  fibre.diameter = draw.diameter;
+  fibre.bending_stiffness = draw.bending_stiffness;
+  const auto described = [&] {
+    return fmt::format("[population] fibre {} (length {:g} m, diameter {:g} m, EI {:g} N m^2{})",
+                       index, draw.length, draw.diameter, draw.bending_stiffness,
+                       arc ? fmt::format(", arc {:g} deg", draw.arc_angle / degree) : "");
+  };
+  std::optional<Scenario> drawn;
   try {
-    const QuietWarnings quiet;  // the base case said them once
-    c = detail::read_case_table(root, base_.source.string());
+    drawn.emplace(scenario_->with_fibre(fibre));
   } catch (const InputError& error) {
-    throw InputError(fmt::format(
-        "[population] fibre {} (length {:g} m, diameter {:g} m, EI {:g} N m^2, arc {:g} deg): {}",
-        index, draw.length, draw.diameter, draw.bending_stiffness, draw.arc_angle / degree,
-        error.what()));
+    throw InputError(fmt::format("{}: {}", described(), error.what()));
   }
-  c.text = base_.text;
-  c.start_time = draw.start_time;
-  c.end_time = base_.end_time + (draw.start_time - base_.start_time);
+  const auto& model = drawn->model();
+  if (arc) {
+    draw.curl_index = curl_index_of_arc(draw.arc_angle);
+  } else {
+    // Another rest shape: its own curl index, and the arc of that index.
+    draw.curl_index = rest_curl_index(*model);
+    draw.arc_angle = arc_angle_of_curl_index(std::min(draw.curl_index, curl_index_of_arc(pi)));
+  }
+  if (draw.start_time != base_.start_time) drawn.emplace(drawn->with_start_time(draw.start_time));
 
   // The start: redrawn until the fibre clears every wall (a placement that
   // would cut a wall is what depletes the feed near it).
-  auto model = make_fibre_model(c);
   const ContactMonitor all_walls(model, walls_);
   const auto* gridded = gridded_geometry(*flow_);
-  Eigen::VectorXd q = initial_state(c, *model);
+  Eigen::VectorXd q = drawn->initial_state();
   for (std::uint32_t attempt = 0;; ++attempt) {
     if (static_cast<int>(attempt) >= spec_.max_placement_draws)
       throw InputError(fmt::format(
@@ -625,7 +645,7 @@ CaseDescription Population::fibre_case(long index, FibreDraw& draw) const {
     q = model->placed(q, {draw.start_x, 0.0, draw.orientation});
     // The drawn height is the reference point's (ContactSpec::height_reference).
     q(1) = entrance_y_ + draw.start_height -
-           reference_height(*model, q, 0.0, c.contact.height_reference);
+           reference_height(*model, q, 0.0, drawn->height_reference());
     draw.placement_draws = static_cast<int>(attempt) + 1;
     if (!(all_walls.clearance(q).value > 0.0)) continue;
     if (gridded) {
@@ -636,8 +656,7 @@ CaseDescription Population::fibre_case(long index, FibreDraw& draw) const {
     }
     break;
   }
-  c.initial.placement = model->placement(q);
-  return c;
+  return drawn->with_placement(model->placement(q));
 }
 
 double Population::arrival_streamline(double length, double height) const {
@@ -666,7 +685,7 @@ std::string Population::run_fibre(long index) const {
   double time = 0.0, deflection = 0.0;
   double arrival = std::numeric_limits<double>::quiet_NaN();
   long rhs = 0;
-  std::optional<CaseDescription> drawn;
+  std::optional<Scenario> drawn;
   try {
     drawn.emplace(fibre_case(index, draw));
   } catch (const InputError& error) {
@@ -678,8 +697,7 @@ std::string Population::run_fibre(long index) const {
     warnings = detail::csv_field(error.what());
   }
   if (drawn) try {
-      const CaseDescription& c = *drawn;
-      const TrialResult trial = run_screening_trial(c, flow_, walls_, spec_.rule);
+      const TrialResult trial = run_screening_trial(*drawn, spec_.rule);
       outcome = to_string(trial.outcome);
       time = trial.time;
       wall = trial.wall;
@@ -687,7 +705,7 @@ std::string Population::run_fibre(long index) const {
       deflection = trial.max_deflection_over_length;
       arrival = trial.arrival_height;
       if (trial.outcome == ContactOutcome::out_of_time) warnings = "undecided-at-end-time";
-      if (deflection > small_deflection_limit && c.fibre.model == "modal")
+      if (deflection > small_deflection_limit && drawn->model_kind() == FibreModelKind::modal)
         warnings += std::string(warnings.empty() ? "" : ";") + "large-deflection";
     } catch (const NumericalFailure& failure) {
       // One fibre's failure is its outcome, not the population's end.

@@ -36,18 +36,14 @@ std::string wall_name(const Walls& walls, const Clearance& clearance) {
 }  // namespace
 
 ContactWatch::ContactWatch(const CaseDescription& c, std::shared_ptr<const FibreModel> model,
-                           const FlowField& flow, const Eigen::VectorXd& q0,
-                           const std::string& rule, bool deciding_walls_only)
+                           const FlowField& flow, const Eigen::VectorXd& q0, ContactRule rule,
+                           bool deciding_walls_only)
     : ContactWatch(c, std::move(model), flow, make_walls(c, flow), q0, rule, deciding_walls_only) {}
 
 ContactWatch::ContactWatch(const CaseDescription& c, std::shared_ptr<const FibreModel> model,
                            const FlowField& flow, Walls walls, const Eigen::VectorXd& q0,
-                           const std::string& rule, bool deciding_walls_only)
+                           ContactRule rule, bool deciding_walls_only)
     : rule_(rule), walls_(std::move(walls)) {
-  if (rule != "first-contact" && rule != "continued")
-    throw InputError(
-        fmt::format("{}: the screening rule must be first-contact or continued, got '{}'",
-                    c.source.string(), rule));
   // A gridded field's fibre must start in the fluid, walls or not.
   if (const auto* gridded = gridded_geometry(flow)) {
     for (int k = 0; k <= 64; ++k) {
@@ -78,7 +74,7 @@ ContactWatch::ContactWatch(const CaseDescription& c, std::shared_ptr<const Fibre
           start.fibre_point.y()));
   }
   const std::optional<ScreenGeometry> screen = screen_geometry(walls_);
-  if (rule == "first-contact") {
+  if (rule == ContactRule::first_contact) {
     first_contact_ = std::make_unique<ContactMonitor>(model, walls_);
     // The thesis's first-contact rule: only the walls that decide screening
     // are watched; the fibre may graze the others (it has no contact forces).
@@ -103,23 +99,23 @@ ContactWatch::ContactWatch(const CaseDescription& c, std::shared_ptr<const Fibre
   }
 }
 
-ScreenDecision screen_decision(const CaseDescription& c, const std::string& rule,
-                               const FlowField& flow, const FibreModel& model,
-                               const ScreenGeometry& screen, const Walls& walls) {
+ScreenDecision screen_decision(const CaseDescription& c, ContactRule rule, const FlowField& flow,
+                               const FibreModel& model, const ScreenGeometry& screen,
+                               const Walls& walls) {
   ScreenDecision d;
   const double L = model.length();
   d.entry_depth = c.contact.entry_depth > 0.0     ? c.contact.entry_depth
                   : std::isfinite(screen.width()) ? screen.width()
                                                   : 0.5 * screen.depth;
   d.pass_distance = c.contact.pass_distance > 0.0 ? c.contact.pass_distance : L;
-  if (rule != "continued") return d;  // without contact forces nothing holds a fibre
+  if (rule != ContactRule::continued) return d;  // without contact forces nothing holds a fibre
   if (c.contact.staple_time > 0.0) {
     d.staple_time = c.contact.staple_time;
     return d;
   }
   // 20 times the time the channel flow takes to carry the fibre its length.
   double speed = 0.0;
-  if (c.flow.type == "slot-channel") {
+  if (c.flow.type == FlowKind::slot_channel) {
     speed = c.flow.slot.mean_velocity;
   } else if (walls.has_corner) {
     const double above = std::min(0.5 * L, 0.5 * (walls.top_y - screen.entrance_y));
@@ -163,7 +159,7 @@ void ContactWatch::finish(double time, const Eigen::VectorXd& q) {
 
 nlohmann::ordered_json ContactWatch::to_json(double end_time) const {
   nlohmann::ordered_json json;
-  json["rule"] = rule_;
+  json["rule"] = to_string(rule_);
   const std::optional<ContactEvent> e = event();
   if (!e) {
     json["outcome"] = to_string(ContactOutcome::out_of_time);
@@ -187,61 +183,75 @@ nlohmann::ordered_json ContactWatch::to_json(double end_time) const {
 namespace {
 
 double reference_offset(const FibreModel& model, const Eigen::VectorXd& q,
-                        const std::string& reference) {
-  if (reference == "midpoint") return q(1);
-  if (reference == "centroid") return model.centroid(q).y();
+                        HeightReference reference) {
+  if (reference == HeightReference::midpoint) return q(1);
+  if (reference == HeightReference::centroid) return model.centroid(q).y();
   const double L = model.length();
-  if (reference == "leading-end") {
+  if (reference == HeightReference::leading_end) {
     const Vec2 a = model.point(q, -0.5 * L), b = model.point(q, 0.5 * L);
     return a.x() >= b.x() ? a.y() : b.y();
   }
-  if (reference == "lowest") {
-    double lowest = HUGE_VAL;
-    for (int k = 0; k <= 256; ++k)
-      lowest = std::min(lowest, model.point(q, L * (k / 256.0 - 0.5)).y());
-    return lowest;
-  }
-  throw InputError(
-      fmt::format("unknown starting-height reference '{}' (expected midpoint, lowest, centroid or "
-                  "leading-end)",
-                  reference));
+
+  double lowest = HUGE_VAL;  // HeightReference::lowest
+  for (int k = 0; k <= 256; ++k)
+    lowest = std::min(lowest, model.point(q, L * (k / 256.0 - 0.5)).y());
+  return lowest;
 }
 
 }  // namespace
 
 double reference_height(const FibreModel& model, const Eigen::VectorXd& q, double entrance_y,
-                        const std::string& reference) {
+                        HeightReference reference) {
   return reference_offset(model, q, reference) - entrance_y;
 }
 
 double midpoint_y_for_height(const CaseDescription& c, double entrance_y, double height,
-                             const std::string& reference) {
+                             HeightReference reference) {
   const auto model = make_fibre_model(c);
-  const Eigen::Vector3d placement = model->placement(initial_state(c, *model));
-  const Eigen::VectorXd q = model->rest_state({placement(0), 0.0, placement(2)});  // undeflected
-  return entrance_y + height - reference_offset(*model, q, reference);
+  return midpoint_y_for_height(*model, initial_state(c, *model), entrance_y, height, reference);
 }
 
-double lowest_fitting_height(const CaseDescription& c, const FlowField& flow,
-                             const std::string& reference) {
-  const Walls walls = make_walls(c, flow);
-  const std::optional<ScreenGeometry> screen = screen_geometry(walls);
+void set_height_reference(CaseDescription& c, HeightReference reference) {
+  c.contact.height_reference = reference;
+  c.echo["contact"]["height_reference"] = to_string(reference);
+}
+
+void set_start_height(CaseDescription& c, double height) {
+  const double y = midpoint_y_for_height(c, entrance_level(c), height, c.contact.height_reference);
+  c.initial.placement(1) = y;
+  c.echo["initial"]["placement"][1] = y;
+  c.echo["initial"]["start_height_override"] = height;
+  c.echo["initial"]["start_height_reference"] = to_string(c.contact.height_reference);
+}
+
+double midpoint_y_for_height(const FibreModel& model, const Eigen::VectorXd& q0, double entrance_y,
+                             double height, HeightReference reference) {
+  const Eigen::Vector3d placement = model.placement(q0);
+  const Eigen::VectorXd q = model.rest_state({placement(0), 0.0, placement(2)});  // undeflected
+  return entrance_y + height - reference_offset(model, q, reference);
+}
+
+double lowest_fitting_height(const Scenario& scenario, HeightReference reference) {
+  const CaseDescription& c = scenario.description();
+  const std::optional<ScreenGeometry>& screen = scenario.screen();
   if (!screen)
     throw InputError(fmt::format("{}: starting heights need a screen", c.source.string()));
-  const auto model = make_fibre_model(c);
-  const ContactMonitor monitor(model, walls);
-  Eigen::VectorXd q = initial_state(c, *model);
+  const FibreModel& model = *scenario.model();
+  const ContactMonitor monitor(scenario.model(), scenario.walls());
+  Eigen::VectorXd q = scenario.initial_state();
+  const Eigen::VectorXd q0 = q;
   const double top =
-      c.flow.type == "slot-channel" ? c.flow.slot.channel_height : 10.0 * c.fibre.length;
+      c.flow.type == FlowKind::slot_channel ? c.flow.slot.channel_height : 10.0 * c.fibre.length;
   auto clear = [&](double height) {
-    q(1) = midpoint_y_for_height(c, screen->entrance_y, height, reference);
+    q(1) = midpoint_y_for_height(model, q0, screen->entrance_y, height, reference);
     return monitor.clearance(q).value > 0.0;
   };
   // With its lowest point on the slotted wall's level the fibre touches it;
   // somewhat higher it clears every wall: bisection between the two.
-  const Eigen::Vector3d placement = model->placement(q);
-  const Eigen::VectorXd rest = model->rest_state({placement(0), 0.0, placement(2)});
-  double low = reference_offset(*model, rest, reference) - reference_offset(*model, rest, "lowest");
+  const Eigen::Vector3d placement = model.placement(q);
+  const Eigen::VectorXd rest = model.rest_state({placement(0), 0.0, placement(2)});
+  double low = reference_offset(model, rest, reference) -
+               reference_offset(model, rest, HeightReference::lowest);
   double high = low + 0.5 * c.fibre.diameter * (1.0 + 1e-6);
   while (!clear(high)) {
     high += std::max(high - low, 1e-9);
@@ -274,9 +284,9 @@ std::vector<double> initial_ode_state(const CaseDescription& c, FibreOdeSystem& 
   if (!system.inertial()) return system.to_scaled(q0);
   FibreDynamics& dynamics = system.dynamics();
   Eigen::VectorXd qdot;
-  if (c.initial.velocity == "rest") {
+  if (c.initial.velocity == StartVelocity::rest) {
     qdot = Eigen::VectorXd::Zero(q0.size());
-  } else if (c.initial.velocity == "given") {
+  } else if (c.initial.velocity == StartVelocity::given) {
     qdot = dynamics.rigid_velocity(q0, c.initial.centroid_velocity, c.initial.angular_velocity);
   } else {
     dynamics.velocity(q0, c.start_time, qdot);
@@ -290,15 +300,17 @@ FlowTimeScale flow_time_scale(const CaseDescription& c, const FlowField& flow,
   auto over = [](double length, double speed) {
     return speed > 0.0 ? length / speed : std::numeric_limits<double>::infinity();
   };
-  if (f.type == "simple-shear") return {over(1.0, std::abs(f.shear_rate)), "1 / shear rate"};
-  if (f.type == "planar-extension") return {over(1.0, std::abs(f.strain_rate)), "1 / strain rate"};
-  if (f.type == "poiseuille")
+  if (f.type == FlowKind::simple_shear)
+    return {over(1.0, std::abs(f.shear_rate)), "1 / shear rate"};
+  if (f.type == FlowKind::planar_extension)
+    return {over(1.0, std::abs(f.strain_rate)), "1 / strain rate"};
+  if (f.type == FlowKind::poiseuille)
     return {over(f.half_height, std::abs(f.centreline_velocity)),
             "half height / centreline velocity"};
-  if (f.type == "validation")
+  if (f.type == FlowKind::validation)
     return {over(f.reference_length, std::abs(f.peak_velocity)),
             "reference length / peak velocity"};
-  if (f.type == "slot-channel")
+  if (f.type == FlowKind::slot_channel)
     return {over(f.slot.slot_width, f.slot.mean_velocity), "slot width / mean channel velocity"};
   const double speed = flow.velocity(model.centroid(q0), c.start_time).norm();
   return {over(model.length(), speed), "fibre length / flow speed at the fibre's start"};
@@ -322,7 +334,7 @@ nlohmann::ordered_json inertia_json(const CaseDescription& c, const FlowField& f
   json["normal_relaxation_time_s"] = tau;
   json["tangential_relaxation_time_s"] = inertia.tangential_relaxation_time(k);
   json["initial_velocity"] = c.initial.velocity;
-  if (c.contact.rule == "continued") json["impact_time_s"] = inertia.contact_time(k);
+  if (c.contact.rule == ContactRule::continued) json["impact_time_s"] = inertia.contact_time(k);
   json["flow_time_s"] = std::isfinite(scale.seconds) ? nlohmann::ordered_json(scale.seconds)
                                                      : nlohmann::ordered_json(nullptr);
   json["flow_time_basis"] = scale.basis;
@@ -338,21 +350,14 @@ nlohmann::ordered_json inertia_json(const CaseDescription& c, const FlowField& f
   return json;
 }
 
-TrialResult run_contact_trial(const CaseDescription& description, FlowPtr flow, double height,
-                              const std::string& rule) {
-  CaseDescription c = description;
-  // The walls once per trial: make_walls checks a gridded field's closure.
-  Walls walls = make_walls(c, *flow);
-  const std::optional<ScreenGeometry> screen = screen_geometry(walls);
-  if (!screen)
+TrialResult run_contact_trial(const Scenario& scenario, double height, ContactRule rule) {
+  if (!scenario.screen())
     throw InputError(
         fmt::format("{}: critical heights need a screen: a slot-channel flow, or [walls] with a "
                     "slot-downstream wall",
-                    description.source.string()));
-  c.initial.placement(1) =
-      midpoint_y_for_height(c, screen->entrance_y, height, c.contact.height_reference);
+                    scenario.description().source.string()));
   try {
-    TrialResult result = run_screening_trial(c, std::move(flow), std::move(walls), rule);
+    TrialResult result = run_screening_trial(scenario.with_start_height(height), rule);
     result.height = height;
     return result;
   } catch (const InputError& error) {
@@ -360,25 +365,35 @@ TrialResult run_contact_trial(const CaseDescription& description, FlowPtr flow, 
   }
 }
 
-TrialResult run_screening_trial(const CaseDescription& c, FlowPtr flow, Walls walls,
-                                const std::string& rule) {
-  auto model = make_fibre_model(c);
+TrialResult run_contact_trial(const CaseDescription& description, FlowPtr flow, double height,
+                              ContactRule rule) {
+  return run_contact_trial(Scenario(description, std::move(flow)), height, rule);
+}
+
+TrialResult run_screening_trial(const Scenario& scenario) {
+  return run_screening_trial(scenario, scenario.rule());
+}
+
+TrialResult run_screening_trial(const Scenario& scenario, ContactRule rule) {
+  const CaseDescription& c = scenario.description();
+  const std::shared_ptr<const FibreModel>& model = scenario.model();
+  const FlowPtr& flow = scenario.flow();
   FibreDynamics dynamics(model, flow);
-  dynamics.set_inertia(fibre_inertia(c));
+  dynamics.set_inertia(scenario.inertia());
   FibreOdeSystem system(dynamics);
-  const Eigen::VectorXd start_state = initial_state(c, *model);
-  ContactWatch watch(c, model, *flow, std::move(walls), start_state, rule,
+  const Eigen::VectorXd& start_state = scenario.initial_state();
+  ContactWatch watch(c, model, *flow, scenario.walls(), start_state, rule,
                      /*deciding_walls_only=*/true);
   watch.install(dynamics);
   std::vector<double> y = initial_ode_state(c, system, start_state);
   WatchOnly observer(watch, system);
   TrialResult result;
-  if (const std::optional<ScreenGeometry> screen = screen_geometry(watch.walls()))
+  if (const std::optional<ScreenGeometry>& screen = scenario.screen())
     result.height =
-        reference_height(*model, start_state, screen->entrance_y, c.contact.height_reference);
+        reference_height(*model, start_state, screen->entrance_y, scenario.height_reference());
   IntegrationStats stats;
   auto max_deflection = [&]() { return model->deflection_over_length(system.to_physical(y), 33); };
-  if (rule == "continued") {
+  if (rule == ContactRule::continued) {
     // Contact switching at a corner can make the steps collapse: a trial
     // that needs more than 100 000 steps is called stalled (not entered).
     IntegratorSettings settings = c.integrator;
@@ -451,12 +466,20 @@ void check_critical_height_search(double low, double high, double tolerance, int
 CriticalHeight find_critical_height(const CaseDescription& c, double low, double high,
                                     double tolerance, int scan_points,
                                     const std::function<void(const TrialResult&)>& on_trial,
-                                    const std::string& rule, FlowPtr given_flow) {
+                                    ContactRule rule, FlowPtr given_flow) {
   check_critical_height_search(low, high, tolerance, scan_points);
-  const FlowPtr flow = given_flow ? std::move(given_flow) : make_flow(c.flow);
+  return find_critical_height(Scenario(c, std::move(given_flow)), low, high, tolerance, scan_points,
+                              on_trial, rule);
+}
+
+CriticalHeight find_critical_height(const Scenario& scenario, double low, double high,
+                                    double tolerance, int scan_points,
+                                    const std::function<void(const TrialResult&)>& on_trial,
+                                    ContactRule rule) {
+  check_critical_height_search(low, high, tolerance, scan_points);
   CriticalHeight result;
   auto trial = [&](double height) {
-    TrialResult t = run_contact_trial(c, flow, height, rule);
+    TrialResult t = run_contact_trial(scenario, height, rule);
     result.trials.push_back(t);
     if (on_trial) on_trial(t);
     return t.outcome == ContactOutcome::enters;
@@ -496,13 +519,14 @@ CriticalHeight find_critical_height(const CaseDescription& c, double low, double
 }
 
 double entrance_level(const CaseDescription& c) {
-  if (c.flow.type == "slot-channel" || c.walls.segments.empty()) return 0.0;
+  if (c.flow.type == FlowKind::slot_channel || c.walls.segments.empty()) return 0.0;
   const auto screen = screen_geometry(walls_from_segments(c.walls.segments, c.walls.outlet_x));
   return screen ? screen->entrance_y : 0.0;
 }
 
-double default_search_low(const CaseDescription& c, const FlowField& flow) {
-  return lowest_fitting_height(c, flow, c.contact.height_reference) + 0.01 * c.fibre.diameter;
+double default_search_low(const Scenario& scenario) {
+  return lowest_fitting_height(scenario, scenario.height_reference()) +
+         0.01 * scenario.description().fibre.diameter;
 }
 
 }  // namespace fibreflow

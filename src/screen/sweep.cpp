@@ -38,7 +38,7 @@ class Sweep {
     TableReader top(root_, "top level", source_, top_echo);
     auto in = top.table("sweep", true, echo_);
     mode_ = in->choice("mode", {"trajectory", "hfcrit"}, "trajectory");
-    rule_ = in->choice("rule", {"first-contact", "continued"}, c.contact.rule);
+    rule_ = in->choice("rule", contact_rule_names, c.contact.rule);
     if (mode_ == "hfcrit") {
       // Absent: per point, the lowest height at which the fibre fits, and
       // 1 mm or half the channel, whichever is lower.
@@ -173,32 +173,33 @@ class Sweep {
     const std::vector<std::size_t> digits = value_indices(index);
     for (std::size_t k = 0; k < parameters_.size(); ++k)
       row += "," + parameters_[k].printed[digits[k]];
+    // The point's scenario: its walls are made here, outside the trials'
+    // error handling (a gridded field whose walls do not close it ends the
+    // sweep, as in a run).
+    const Scenario scenario(c, flow);
     if (mode_ == "hfcrit") {
       try {
-        const double low = low_ ? *low_
-                                : lowest_fitting_height(c, *flow, c.contact.height_reference) +
-                                      0.01 * c.fibre.diameter;
+        const double low = low_ ? *low_ : default_search_low(scenario);
         const double high = high_ ? *high_
-                                  : std::min(1.0e-3, c.flow.type == "slot-channel"
+                                  : std::min(1.0e-3, c.flow.type == FlowKind::slot_channel
                                                          ? 0.5 * c.flow.slot.channel_height
                                                          : 1.0e-3);
         const CriticalHeight h =
-            find_critical_height(c, low, high, tolerance_, scan_, {}, rule_, flow);
-        return row + fmt::format(",{},{},{},{},", c.contact.height_reference, h.critical_height,
-                                 h.lowest_passing, h.trials.size());
+            find_critical_height(scenario, low, high, tolerance_, scan_, {}, rule_);
+        return row + fmt::format(",{},{},{},{},", to_string(c.contact.height_reference),
+                                 h.critical_height, h.lowest_passing, h.trials.size());
       } catch (const Error& error) {
         // No bracket at this point (enters from nowhere, or from everywhere),
         // or a trial whose integration failed: a result of the sweep, not
         // its end (interrupts still end it).
         if (dynamic_cast<const Interrupted*>(&error)) throw;
         const std::string note = detail::csv_field(error.what());
-        return row + "," + c.contact.height_reference + ",,,," + note;
+        return row + "," + to_string(c.contact.height_reference) + ",,,," + note;
       }
     }
-    const Walls walls = make_walls(c, *flow);
     TrialResult t;
     try {
-      t = run_screening_trial(c, flow, walls, rule_);
+      t = run_screening_trial(scenario, rule_);
     } catch (const InputError& error) {
       // The fibre cannot start here (touching a wall, outside the fluid).
       const std::string note = detail::csv_field(error.what());
@@ -260,7 +261,8 @@ class Sweep {
   std::string source_;
   toml::table root_;
   nlohmann::ordered_json echo_;
-  std::string mode_, rule_;
+  std::string mode_;
+  ContactRule rule_ = ContactRule::first_contact;
   std::optional<double> low_, high_;
   double tolerance_ = 0.0;
   int scan_ = 12;

@@ -5,11 +5,13 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <array>
 #include <functional>
 #include <limits>
 #include <optional>
 #include <string>
 
+#include "fibreflow/base/names.hpp"
 #include "fibreflow/dynamics/fibre_dynamics.hpp"
 #include "fibreflow/geometry/walls.hpp"
 #include "fibreflow/integrate/integrator.hpp"
@@ -32,6 +34,29 @@ enum class ContactOutcome {
   stapled
 };
 std::string to_string(ContactOutcome outcome);
+
+/// How a run over the slot ends (docs/slot.md#contact): at the first touch
+/// of a deciding wall (the thesis's rule), or with contact forces keeping
+/// the fibre out of the walls until the screen decides.
+enum class ContactRule { first_contact, continued };
+inline constexpr std::array<EnumName<ContactRule>, 2> contact_rule_names{
+    {{ContactRule::first_contact, "first-contact"}, {ContactRule::continued, "continued"}}};
+inline std::string to_string(ContactRule rule) {
+  return name_of(contact_rule_names, rule);
+}
+
+/// The fibre point whose height above the slotted wall is a starting
+/// height H_f: the undeflected arc's midpoint, the lowest centreline point,
+/// the centroid, or the downstream end.
+enum class HeightReference { midpoint, lowest, centroid, leading_end };
+inline constexpr std::array<EnumName<HeightReference>, 4> height_reference_names{
+    {{HeightReference::midpoint, "midpoint"},
+     {HeightReference::lowest, "lowest"},
+     {HeightReference::centroid, "centroid"},
+     {HeightReference::leading_end, "leading-end"}}};
+inline std::string to_string(HeightReference reference) {
+  return name_of(height_reference_names, reference);
+}
 
 struct Clearance {
   double value = 0.0;      // smallest wall distance minus d/2 (m); or outlet margin

@@ -16,6 +16,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <array>
 #include <memory>
 #include <string>
 #include <vector>
@@ -23,6 +24,15 @@
 #include "fibreflow/flow/flow.hpp"
 
 namespace fibreflow {
+
+/// The fibre models ([fibre] model): the modal arc model (small deflection
+/// of a circular arc) and the rod model (exact, any rest shape).
+enum class FibreModelKind { modal, rod };
+inline constexpr std::array<EnumName<FibreModelKind>, 2> fibre_model_names{
+    {{FibreModelKind::modal, "modal"}, {FibreModelKind::rod, "rod"}}};
+inline std::string to_string(FibreModelKind kind) {
+  return name_of(fibre_model_names, kind);
+}
 
 /// Resistance coefficients of local resistive-force theory (N s/m^2):
 /// force per length f = k_n (U_n - V_n) n + k_t (U_t - V_t) t.

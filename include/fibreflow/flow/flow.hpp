@@ -5,10 +5,35 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <array>
 #include <memory>
 #include <string>
 
+#include "fibreflow/base/names.hpp"
+
 namespace fibreflow {
+
+/// The flows a case can name ([flow] type).
+enum class FlowKind {
+  uniform,
+  simple_shear,
+  planar_extension,
+  poiseuille,
+  validation,
+  slot_channel,
+  gridded
+};
+inline constexpr std::array<EnumName<FlowKind>, 7> flow_kind_names{
+    {{FlowKind::uniform, "uniform"},
+     {FlowKind::simple_shear, "simple-shear"},
+     {FlowKind::planar_extension, "planar-extension"},
+     {FlowKind::poiseuille, "poiseuille"},
+     {FlowKind::validation, "validation"},
+     {FlowKind::slot_channel, "slot-channel"},
+     {FlowKind::gridded, "gridded"}}};
+inline std::string to_string(FlowKind kind) {
+  return name_of(flow_kind_names, kind);
+}
 
 using Vec2 = Eigen::Vector2d;
 using Mat2 = Eigen::Matrix2d;

@@ -11,6 +11,8 @@
 #include <string>
 #include <vector>
 
+#include "fibreflow/base/names.hpp"
+#include "fibreflow/contact/contact.hpp"
 #include "fibreflow/fibre/fibre_model.hpp"
 #include "fibreflow/fibre/modal_arc_model.hpp"
 #include "fibreflow/flow/flow.hpp"
@@ -23,7 +25,7 @@
 namespace fibreflow {
 
 struct FibreSpec {
-  std::string model = "modal";            // "modal" (ModalArcModel) or "rod" (RodModel)
+  FibreModelKind model = FibreModelKind::modal;
   double length = 0.0;                    // m
   double diameter = 0.0;                  // m
   double bending_stiffness = 0.0;         // N m^2
@@ -48,9 +50,7 @@ struct FluidSpec {
 };
 
 struct FlowSpec {
-  // uniform | simple-shear | planar-extension | poiseuille | validation |
-  // slot-channel | gridded
-  std::string type;
+  FlowKind type = FlowKind::uniform;
   Vec2 velocity = Vec2::Zero();          // uniform (m/s)
   double shear_rate = 0.0;               // simple-shear (1/s)
   double strain_rate = 0.0;              // planar-extension (1/s)
@@ -75,12 +75,22 @@ struct FlowSpec {
   Vec2 translation = Vec2::Zero();  // frame translation of the whole flow (m)
 };
 
+/// A fibre with inertia's velocity at the start ([initial] velocity).
+enum class StartVelocity { inertialess, rest, given };
+inline constexpr std::array<EnumName<StartVelocity>, 3> start_velocity_names{
+    {{StartVelocity::inertialess, "inertialess"},
+     {StartVelocity::rest, "rest"},
+     {StartVelocity::given, "given"}}};
+inline std::string to_string(StartVelocity velocity) {
+  return name_of(start_velocity_names, velocity);
+}
+
 struct InitialSpec {
   Eigen::Vector3d placement = Eigen::Vector3d::Zero();  // X (m), Y (m), phi (rad)
   std::vector<double> modal_amplitudes;                 // eta_i (m), size m
-  /// With inertia, the velocity at the start: "inertialess" (the
-  /// inertialess velocity there), "rest", or "given" (a rigid motion).
-  std::string velocity = "inertialess";
+  /// With inertia, the velocity at the start: the inertialess velocity
+  /// there, rest, or a given rigid motion.
+  StartVelocity velocity = StartVelocity::inertialess;
   Vec2 centroid_velocity = Vec2::Zero();  // given (m/s)
   double angular_velocity = 0.0;          // given (rad/s)
 };
@@ -94,7 +104,7 @@ struct OutputSpec {
 
 /// How a run over the slot ends (docs/slot.md#contact).
 struct ContactSpec {
-  std::string rule = "first-contact";  // or "continued"
+  ContactRule rule = ContactRule::first_contact;
   /// The screen's positional decision, under either rule (docs/passage.md):
   /// the whole fibre this far below the slot entrance enters (m; 0: the
   /// slot's width); its rearmost point this far beyond the slot passes (m;
@@ -106,10 +116,8 @@ struct ContactSpec {
   double approach_rate = 2.0e4;  // continued: k in g . qdot >= -k gap (1/s)
   double impact_time = 0.0;      // continued, with inertia (s); 0: tau_n / 100
   /// The point whose height above the slotted wall is the starting height
-  /// H_f (hfcrit, run --start-height, populations, sweeps): "midpoint" (of
-  /// the undeflected arc), "lowest" (the fibre's lowest centreline point),
-  /// "centroid" or "leading-end" (the downstream end).
-  std::string height_reference = "midpoint";
+  /// H_f (hfcrit, run --start-height, populations, sweeps).
+  HeightReference height_reference = HeightReference::midpoint;
 };
 
 /// Walls given in the case ([walls]): for imported or analytic flows; the
@@ -147,6 +155,22 @@ struct CaseDescription {
 CaseDescription read_case_file(const std::filesystem::path& path);
 /// Same from TOML text; `source_name` names it in messages.
 CaseDescription read_case_text(const std::string& text, const std::string& source_name);
+
+/// Puts another fibre into a validated case, as if [fibre] had described
+/// it: `fibre`'s model settings, length, diameter, stiffness and rest shape
+/// (its curvature, or the rod's arcs, kinks or polyline for its length),
+/// with what follows from the fibre derived again as the reader derives it
+/// (the cox or local-SBT resistance coefficients, the mass per length of a
+/// given density, the rod's segment angles) and checked as the reader
+/// checks it. The flow, walls, placement and every other table stay. Throws
+/// InputError naming the quantity ("[fibre] length = ...: ...").
+void set_fibre(CaseDescription& description, FibreSpec fibre);
+
+/// The same rest shape for a fibre of `length`: a rod's arcs, kinks and
+/// traced polyline scaled by length / fibre.length (curvatures divided by
+/// it, turn angles kept), a circular arc's curvature divided by it (its arc
+/// angle kept).
+FibreSpec scaled_fibre(const FibreSpec& fibre, double length);
 
 /// A traced rest shape's polyline: "x,y" per line in any unit (a header line
 /// and lines starting with '#' are skipped). Throws InputError naming the

@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "fibreflow/base/errors.hpp"
+#include "fibreflow/base/names.hpp"
 #include "fibreflow/io/case_file.hpp"
 
 namespace fibreflow::detail {
@@ -166,6 +167,11 @@ class TableReader {
     }
     echo_[key] = value;
     return value;
+  }
+  /// The same for an enumeration, by its table of names (names.hpp).
+  template <class E, std::size_t N>
+  E choice(const std::string& key, const std::array<EnumName<E>, N>& names, E fallback) {
+    return *value_named(names, choice(key, names_of(names), name_of(names, fallback)));
   }
   std::string string_or(const std::string& key, const std::string& fallback) {
     const toml::node* node = find(key);

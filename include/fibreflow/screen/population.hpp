@@ -63,12 +63,16 @@ double arc_angle_of_curl_index(double curl_index);
 struct PopulationSpec {
   long count = 0;
   std::uint64_t seed = 1;
-  std::string rule = "first-contact";
+  ContactRule rule = ContactRule::first_contact;
   Distribution length;             // m
   Distribution diameter;           // m
   Distribution bending_stiffness;  // N m^2 (before the tie to length)
   bool shape_by_curl_index = false;
   Distribution shape;  // arc angle (deg), or curl index
+  /// [population] gives arc_angle_deg or curl_index: every fibre is a
+  /// circular arc drawn so. Without them a fibre keeps the case's rest
+  /// shape (a rod's arcs, kinks or traced shape too), scaled to its length.
+  bool shape_given = false;
   /// EI = drawn EI (L / reference_length)^exponent when tied to length.
   bool stiffness_tied_to_length = false;
   double stiffness_exponent = 0.0;
@@ -120,9 +124,9 @@ class Population {
   Population(CaseDescription description, PopulationSpec spec);
   const PopulationSpec& spec() const { return spec_; }
   const CaseDescription& base_case() const { return base_; }
-  /// The case of fibre i, with its parameters and placement (the placement
-  /// redrawn until it clears every wall).
-  CaseDescription fibre_case(long index, FibreDraw& draw) const;
+  /// The scenario of fibre i: the base scenario with its drawn fibre,
+  /// start time and placement (redrawn until it clears every wall).
+  Scenario fibre_case(long index, FibreDraw& draw) const;
   /// Draws and runs fibre i: its fibres.csv row. Thread-safe.
   std::string run_fibre(long index) const;
   /// Fluid fluxes (m^2/s per unit depth): into the slot, and through the
@@ -147,9 +151,9 @@ class Population {
  private:
   double sample_height(const CounterRandom& random, std::uint32_t attempt) const;
 
-  struct Template;
-  std::shared_ptr<const Template> template_;
   CaseDescription base_;
+  /// The base case built once (flow and walls shared by every fibre).
+  std::shared_ptr<const Scenario> scenario_;
   PopulationSpec spec_;
   FlowPtr flow_;
   Walls walls_;

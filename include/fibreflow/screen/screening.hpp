@@ -13,6 +13,7 @@
 #include "fibreflow/contact/contact.hpp"
 #include "fibreflow/dynamics/fibre_dynamics.hpp"
 #include "fibreflow/io/case_file.hpp"
+#include "fibreflow/screen/scenario.hpp"
 
 namespace fibreflow {
 
@@ -27,17 +28,17 @@ class ContactWatch {
   /// `deciding_walls_only` watches, under the first-contact rule, only the
   /// walls that decide screening (the thesis's rule, used by hfcrit).
   ContactWatch(const CaseDescription& description, std::shared_ptr<const FibreModel> model,
-               const FlowField& flow, const Eigen::VectorXd& q0, const std::string& rule,
+               const FlowField& flow, const Eigen::VectorXd& q0, ContactRule rule,
                bool deciding_walls_only);
   /// The same with the case's walls already made (make_walls).
   ContactWatch(const CaseDescription& description, std::shared_ptr<const FibreModel> model,
-               const FlowField& flow, Walls walls, const Eigen::VectorXd& q0,
-               const std::string& rule, bool deciding_walls_only);
+               const FlowField& flow, Walls walls, const Eigen::VectorXd& q0, ContactRule rule,
+               bool deciding_walls_only);
 
   /// False when the case has no walls and an unbounded domain (nothing to
   /// watch).
   bool active() const { return !walls_.segments.empty() || domain_ != nullptr; }
-  const std::string& rule() const { return rule_; }
+  ContactRule rule() const { return rule_; }
   const Walls& walls() const { return walls_; }
   /// Installs the contact forces (continued rule) in the dynamics.
   void install(FibreDynamics& dynamics) const;
@@ -57,7 +58,7 @@ class ContactWatch {
   nlohmann::ordered_json to_json(double end_time) const;
 
  private:
-  std::string rule_;
+  ContactRule rule_;
   Walls walls_;
   ScreenDecision decision_;
   bool decided_by_touch_ = false;
@@ -73,7 +74,7 @@ class ContactWatch {
 /// under the continued rule, the staple time (default 20 fibre lengths'
 /// travel at the channel's mean velocity, or at the flow's speed a fibre
 /// length beyond the corner).
-ScreenDecision screen_decision(const CaseDescription& description, const std::string& rule,
+ScreenDecision screen_decision(const CaseDescription& description, ContactRule rule,
                                const FlowField& flow, const FibreModel& model,
                                const ScreenGeometry& screen, const Walls& walls);
 
@@ -81,16 +82,26 @@ ScreenDecision screen_decision(const CaseDescription& description, const std::st
 /// (ContactSpec::height_reference) `height` above the slotted wall at
 /// `entrance_y`, the fibre undeflected at its initial orientation.
 double midpoint_y_for_height(const CaseDescription& description, double entrance_y, double height,
-                             const std::string& reference);
+                             HeightReference reference);
+/// The same for a model already made and its state q0 (placement and
+/// orientation kept, deflection ignored).
+double midpoint_y_for_height(const FibreModel& model, const Eigen::VectorXd& q0, double entrance_y,
+                             double height, HeightReference reference);
+/// The case's start height reference replaced (its summary's echo too):
+/// the command's and Python's --reference.
+void set_height_reference(CaseDescription& description, HeightReference reference);
+/// The case's fibre released with its height reference point `height`
+/// above the slotted wall (the summary's echo records the override): the
+/// command's --start-height and Python's start_height.
+void set_start_height(CaseDescription& description, double height);
 /// The reference point's height above `entrance_y` of a placed fibre.
 double reference_height(const FibreModel& model, const Eigen::VectorXd& q, double entrance_y,
-                        const std::string& reference);
-/// The lowest starting height (of the reference point) at which the case's
-/// fibre, radius included, clears every wall at its initial x and
-/// orientation: hfcrit's default low end. Throws InputError if none below
-/// the channel's top does.
-double lowest_fitting_height(const CaseDescription& description, const FlowField& flow,
-                             const std::string& reference);
+                        HeightReference reference);
+/// The lowest starting height (of the reference point) at which the
+/// scenario's fibre, radius included, clears every wall at its initial x
+/// and orientation: hfcrit's default low end. Throws InputError if none
+/// below the channel's top does, or without a screen.
+double lowest_fitting_height(const Scenario& scenario, HeightReference reference);
 
 /// The fibre's mass and the fluid's inertia a case describes (inactive
 /// when [fibre] gives no density or mass_per_length; docs/inertia.md).
@@ -134,25 +145,26 @@ struct TrialResult {
   double arrival_height = std::numeric_limits<double>::quiet_NaN();
 };
 
-/// Runs the case's fibre from the case's own initial placement until the
-/// screen decides or the end time, writing nothing; `walls` are the case's
-/// (make_walls), passed in so that many trials share them, like the flow.
-/// Throws InputError if the fibre starts outside the fluid or touching a
-/// wall, NumericalFailure if the run fails (the continued rule's collapsed
-/// steps are the outcome `stalled` instead).
-TrialResult run_screening_trial(const CaseDescription& description, FlowPtr flow, Walls walls,
-                                const std::string& rule = "first-contact");
+/// Runs the scenario's fibre from its initial placement until the screen
+/// decides or the end time, writing nothing, under the scenario's contact
+/// rule or `rule`. Throws InputError if the fibre starts outside the fluid
+/// or touching a wall, NumericalFailure if the run fails (the continued
+/// rule's collapsed steps are the outcome `stalled` instead).
+TrialResult run_screening_trial(const Scenario& scenario);
+TrialResult run_screening_trial(const Scenario& scenario, ContactRule rule);
 
-/// Runs the case's fibre from its initial placement with the midpoint
-/// height replaced by `height`, until first contact or the end time; writes
-/// nothing. The flow is passed in so that many trials share one field.
-/// Throws InputError if the fibre would start outside the fluid or touching
-/// a wall, NumericalFailure if the run fails.
-/// `rule` is "first-contact" (the thesis's: deciding walls watched, no
-/// contact forces) or "continued" (contact forces keep the fibre out of
-/// every wall until the screen decides, docs/slot.md).
+/// Runs the scenario's fibre released from starting height `height` (of
+/// its height reference point above the slotted wall), until the screen
+/// decides or the end time; writes nothing. `rule`: first-contact (the
+/// thesis's: deciding walls watched, no contact forces) or continued
+/// (contact forces keep the fibre out of every wall until the screen
+/// decides, docs/slot.md). Throws as run_screening_trial, and InputError
+/// without a screen.
+TrialResult run_contact_trial(const Scenario& scenario, double height,
+                              ContactRule rule = ContactRule::first_contact);
+/// The same for a case, its flow made or given.
 TrialResult run_contact_trial(const CaseDescription& description, FlowPtr flow, double height,
-                              const std::string& rule = "first-contact");
+                              ContactRule rule = ContactRule::first_contact);
 
 struct CriticalHeight {
   double critical_height = 0.0;  // largest height found to enter (m)
@@ -179,10 +191,14 @@ void check_critical_height_search(double low, double high, double tolerance, int
 /// wall; a corner touch does not count; other walls are not watched.
 /// Throws InputError when no scanned height enters, or the highest does.
 /// `flow`: the case's flow if already made (else made here).
+CriticalHeight find_critical_height(const Scenario& scenario, double low, double high,
+                                    double tolerance, int scan_points = 12,
+                                    const std::function<void(const TrialResult&)>& on_trial = {},
+                                    ContactRule rule = ContactRule::first_contact);
 CriticalHeight find_critical_height(const CaseDescription& description, double low, double high,
                                     double tolerance, int scan_points = 12,
                                     const std::function<void(const TrialResult&)>& on_trial = {},
-                                    const std::string& rule = "first-contact",
+                                    ContactRule rule = ContactRule::first_contact,
                                     FlowPtr flow = nullptr);
 
 /// The slotted wall's level of a case with a screen (0 for a slot-channel
@@ -192,6 +208,6 @@ double entrance_level(const CaseDescription& description);
 /// hfcrit's default low end of the search: the lowest height at which the
 /// fibre fits (its radius included) for the case's height reference, plus
 /// 1 % of its diameter.
-double default_search_low(const CaseDescription& description, const FlowField& flow);
+double default_search_low(const Scenario& scenario);
 
 }  // namespace fibreflow
