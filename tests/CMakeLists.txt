@@ -13,6 +13,7 @@ add_executable(fibreflow_unit_tests
   test_contact.cpp
   test_passage.cpp
   test_population.cpp
+  test_scenario.cpp
   test_openfoam_sample.cpp
   test_rod.cpp
   test_inertia.cpp

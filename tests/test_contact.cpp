@@ -29,6 +29,17 @@ TEST(Walls, SegmentDistances) {
   segment_distance(V(0, 0), V(2, 0), V(1, 0.5), V(1, 3), &on_p, &on_q);
   EXPECT_TRUE(on_p.isApprox(V(1, 0)));
   EXPECT_TRUE(on_q.isApprox(V(1, 0.5)));
+  // Pieces of one straight line a gap apart, at angles where the nodes'
+  // rounding leaves the cross product a few ulps from 0 (a straight rod's
+  // segments): the gap, not a crossing (found by a kinked rod of a drawn
+  // length that was refused as crossing itself).
+  for (int k = 1; k <= 2000; ++k) {
+    const double angle = -0.5235987755982988 + 1e-4 * k, h = 1.39826e-3 / 16 * (1 + 1e-3 * k);
+    const V t(std::cos(angle), std::sin(angle));
+    std::vector<V> nodes(6, V::Zero());
+    for (int i = 0; i < 5; ++i) nodes[i + 1] = nodes[i] + h * t;
+    ASSERT_NEAR(segment_distance(nodes[2], nodes[3], nodes[4], nodes[5]), h, 1e-9 * h) << k;
+  }
 }
 
 class Watch final : public IntegrationObserver {

@@ -98,7 +98,11 @@ double segment_distance(const Eigen::Vector2d& p0, const Eigen::Vector2d& p1,
   };
   const Eigen::Vector2d r = p1 - p0, s = q1 - q0;
   const double denominator = cross(r, s);
-  if (denominator != 0.0) {
+  // Parallel to rounding (collinear pieces of one straight line, say): t
+  // and u would be rounding noise over rounding noise, and could call two
+  // segments a gap apart crossed. Such segments meet only end-on, which
+  // the end points below find.
+  if (std::abs(denominator) > 1e-12 * r.norm() * s.norm()) {
     const double t = cross(q0 - p0, s) / denominator;
     const double u = cross(q0 - p0, r) / denominator;
     if (t >= 0.0 && t <= 1.0 && u >= 0.0 && u <= 1.0) {
