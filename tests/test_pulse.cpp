@@ -95,14 +95,25 @@ SlotPulse table() {
 }
 
 TEST(Pulse, AConstantPulseIsTheSteadyField) {
-  // Amplitude 0: U = 0 F_0 + 1 F_1, the steady field itself, bitwise.
+  // Amplitude 0: U = 0 F_0 + 1 F_1, the steady field itself, bitwise, and
+  // so is its acceleration DU/Dt (dU/dt = 0, the convective term the
+  // steady field's own).
   const PulsedSlotFlow flow = pulsed(sinusoid(0.01, 0.0));
-  for (const Vec2& p : fluid_points(500)) {
-    for (const double t : {0.0, 0.0037}) {
+  const std::vector<Vec2> points = fluid_points(500);
+  Eigen::Matrix2Xd at(2, static_cast<Eigen::Index>(points.size()));
+  for (std::size_t k = 0; k < points.size(); ++k)
+    at.col(static_cast<Eigen::Index>(k)) = points[k];
+  for (const double t : {0.0, 0.0037}) {
+    for (const Vec2& p : points) {
       EXPECT_EQ(flow.velocity(p, t), fields().steady.velocity(p, t));
       const FlowSample a = flow.sample(p, t), b = fields().steady.sample(p, t);
       EXPECT_EQ(a.gradient, b.gradient);
     }
+    Eigen::Matrix2Xd u1, a1, u2, a2;
+    flow.accelerations(at, t, u1, a1);
+    fields().steady.accelerations(at, t, u2, a2);
+    EXPECT_EQ(u1, u2);
+    EXPECT_EQ(a1, a2);
   }
 }
 
@@ -145,18 +156,28 @@ TEST(Pulse, TheTimeDerivativeIsThatOfTheVelocity) {
             << to_string(pulse.kind) << " at t = " << t;
       }
     }
-    // DU/Dt = dU/dt + (U . grad) U at a batch of points.
+    // DU/Dt = dU/dt + (U . grad) U at a batch of points: the convective
+    // term is that of the steady gridded field whose nodes hold U(t) =
+    // a F_0 + b F_1 (the nodal differences are linear, so the quadratic
+    // superposition of the nodal terms is that field's own, to rounding).
     const std::vector<Vec2> points = fluid_points(30);
-    Eigen::Matrix2Xd at(2, static_cast<Eigen::Index>(points.size())), u, a;
+    Eigen::Matrix2Xd at(2, static_cast<Eigen::Index>(points.size())), u, a, u_direct, a_direct;
     for (std::size_t k = 0; k < points.size(); ++k)
       at.col(static_cast<Eigen::Index>(k)) = points[k];
     const double t = 0.41 * period;
     flow.accelerations(at, t, u, a);
+    const SlotPulse::State w = flow.weights(t);
+    NodalField nodes = fields().steady.field();
+    const NodalField& closed = fields().closed.field();
+    nodes.u = (w.channel - w.slot) * closed.u + w.slot * nodes.u;
+    nodes.v = (w.channel - w.slot) * closed.v + w.slot * nodes.v;
+    const GriddedFlowField direct(nodes, "U(t)", GridInterpolation::bicubic);
+    direct.accelerations(at, t, u_direct, a_direct);
     for (std::size_t k = 0; k < points.size(); ++k) {
-      const FlowSample s = flow.sample(points[k], t);
-      const Vec2 expected = flow.time_derivative(points[k], t) + s.gradient * s.velocity;
-      EXPECT_LT((a.col(static_cast<Eigen::Index>(k)) - expected).norm(),
-                1e-12 * (1.0 + expected.norm()));
+      const auto column = static_cast<Eigen::Index>(k);
+      const Vec2 expected = flow.time_derivative(points[k], t) + a_direct.col(column);
+      EXPECT_LT((a.col(column) - expected).norm(), 1e-10 * (1.0 + expected.norm()));
+      EXPECT_LT((u.col(column) - u_direct.col(column)).norm(), 1e-12);
     }
   }
 }
@@ -264,6 +285,54 @@ TEST(Pulse, TheCaseFileRefusesAnUnusablePulse) {
   // flow (docs/pulsation.md).
   EXPECT_EQ(default_scan_points(c), 48);
   EXPECT_EQ(default_scan_points(read_case_text(pulse_case(""), "steady.toml")), 12);
+}
+
+}  // namespace
+}  // namespace fibreflow
+
+namespace fibreflow {
+namespace {
+
+TEST(Pulse, BothModelsBothRulesAndInertiaRunInAPulseAsInSteadyFlow) {
+  // The same trial in the steady field and in a pulse of amplitude 0 (the
+  // steady field to rounding, dU/dt = 0) must decide alike at the same time
+  // for each model, rule and inertia: every path that reads the flow (the
+  // drag, the contact forces, the inertial terms' DU/Dt) takes the pulsed
+  // field as it takes the steady one. Then in the foil pulse every one of
+  // them runs to a decision (none fails or runs out of time).
+  struct Combination {
+    const char* fibre;
+    ContactRule rule;
+  };
+  const std::string common = "diameter = 3e-5\nbending_stiffness = 1e-11\nlength = 0.4e-3\n";
+  const Combination combinations[] = {
+      {"", ContactRule::first_contact},
+      {"model = \"rod\"\nsegments = 8\n", ContactRule::continued},
+      {"density = 1500\n", ContactRule::continued},
+      {"model = \"rod\"\nsegments = 8\ndensity = 1500\n", ContactRule::first_contact},
+  };
+  const FlowPtr steady = std::make_shared<GriddedFlowField>(fields().steady);
+  const FlowPtr constant = std::make_shared<PulsedSlotFlow>(pulsed(sinusoid(0.01, 0.0)));
+  const FlowPtr foil_pulse = std::make_shared<PulsedSlotFlow>(pulsed(foil()));
+  for (const Combination& k : combinations) {
+    const std::string text = "[fibre]\n" + common + k.fibre +
+                             "[flow]\ntype = \"slot-channel\"\ncache_file = \"\"\n"
+                             "fine_spacing = 0.05e-3\ncoarse_spacing = 0.2e-3\n"
+                             "chamber_depth = 0.5e-3\n"
+                             "[initial]\nmidpoint = [-3e-3, 0.15e-3]\n[integrator]\nend_time = "
+                             "0.05\n";
+    const CaseDescription c = read_case_text(text, "combination.toml");
+    SCOPED_TRACE(to_string(c.fibre.model) + " " + to_string(k.rule) +
+                 (c.fibre.mass_per_length > 0.0 ? " with inertia" : ""));
+    const TrialResult a = run_screening_trial(Scenario(c, steady), k.rule);
+    const TrialResult b = run_screening_trial(Scenario(c, constant), k.rule);
+    EXPECT_EQ(to_string(a.outcome), to_string(b.outcome));
+    EXPECT_NE(a.outcome, ContactOutcome::out_of_time);
+    EXPECT_NEAR(a.time, b.time, 1e-9 * a.time);
+    const TrialResult f = run_screening_trial(Scenario(c, foil_pulse), k.rule);
+    EXPECT_NE(f.outcome, ContactOutcome::out_of_time) << to_string(f.outcome);
+    EXPECT_NE(f.outcome, ContactOutcome::stalled);
+  }
 }
 
 }  // namespace

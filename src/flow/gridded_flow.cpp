@@ -124,6 +124,7 @@ GriddedFlowField::GriddedFlowField(NodalField field, std::string description,
            (h1 * h2 * (h1 + h2));
   };
   acceleration_nodes_.setZero(2, nx * ny);
+  gradient_nodes_.setZero(4, nx * ny);
   for (Eigen::Index j = 0; j < ny; ++j)
     for (Eigen::Index i = 0; i < nx; ++i) {
       if (field_.solid(i, j)) continue;
@@ -134,6 +135,7 @@ GriddedFlowField::GriddedFlowField(NodalField field, std::string description,
         gradient(d, 1) = derivative(field_.y, j, ny, [&](Eigen::Index k) { return f(i, k); });
       }
       acceleration_nodes_.col(i + nx * j) = gradient * nodes_.col(i + nx * j);
+      gradient_nodes_.col(i + nx * j) = gradient.reshaped();
     }
   interpolation_ = interpolation;
   if (interpolation_ == GridInterpolation::bicubic) {
@@ -400,6 +402,25 @@ void GriddedFlowField::accelerations(const Eigen::Matrix2Xd& points, double t,
                                      Eigen::Matrix2Xd& acceleration) const {
   velocities(points, t, velocity);
   interpolate_nodes(field_, acceleration_nodes_, inverse_dx_, inverse_dy_, points, acceleration);
+}
+
+Eigen::Matrix2Xd GriddedFlowField::cross_convection_nodes(const GriddedFlowField& other) const {
+  if (other.nodes_.cols() != nodes_.cols() || other.field_.x != field_.x ||
+      other.field_.y != field_.y)
+    throw std::invalid_argument("cross_convection_nodes: the fields' grids differ");
+  Eigen::Matrix2Xd cross(2, nodes_.cols());
+  for (Eigen::Index k = 0; k < nodes_.cols(); ++k) {
+    const Mat2 a = gradient_nodes_.col(k).reshaped(2, 2),
+               b = other.gradient_nodes_.col(k).reshaped(2, 2);
+    cross.col(k) = a * other.nodes_.col(k) + b * nodes_.col(k);
+  }
+  return cross;
+}
+
+void GriddedFlowField::interpolate_node_values(const Eigen::Matrix2Xd& node_values,
+                                               const Eigen::Matrix2Xd& points,
+                                               Eigen::Matrix2Xd& out) const {
+  interpolate_nodes(field_, node_values, inverse_dx_, inverse_dy_, points, out);
 }
 
 // As velocities(), with sample_in_cell()'s gradient of the interpolant.

@@ -82,6 +82,7 @@ bool same_grid(const NodalField& a, const NodalField& b) {
 struct Scratch {
   Eigen::Matrix2Xd u0, u1;
   Eigen::Matrix4Xd g0, g1;
+  Eigen::Matrix2Xd c00, c01, c11;  // the convective terms at the points
 };
 Scratch& scratch() {
   thread_local Scratch s;
@@ -237,6 +238,7 @@ PulsedSlotFlow::PulsedSlotFlow(GriddedFlowField steady, GriddedFlowField no_slot
   }
   mean_a_ = sum_a / n;
   mean_b_ = sum_b / n;
+  cross_convection_ = no_slot_.cross_convection_nodes(steady_);
 }
 
 double PulsedSlotFlow::period() const {
@@ -308,20 +310,21 @@ void PulsedSlotFlow::samples(const Eigen::Matrix2Xd& points, double t, Eigen::Ma
 void PulsedSlotFlow::accelerations(const Eigen::Matrix2Xd& points, double t,
                                    Eigen::Matrix2Xd& velocity,
                                    Eigen::Matrix2Xd& acceleration) const {
+  // U = a F_0 + b F_1 (a = U_c(t)/U_c - U_s(t)/U_s, b = U_s(t)/U_s):
+  // (U . grad) U = a^2 (F_0 . grad) F_0 + a b [(F_0 . grad) F_1 +
+  // (F_1 . grad) F_0] + b^2 (F_1 . grad) F_1, each term's nodal values
+  // interpolated as the steady field interpolates its own.
   const SlotPulse::State w = weights(t);
+  const double a = w.channel - w.slot, b = w.slot;
   Scratch& s = scratch();
-  no_slot_.samples(points, t, s.u0, s.g0);
-  steady_.samples(points, t, s.u1, s.g1);
-  velocity.noalias() = (w.channel - w.slot) * s.u0 + w.slot * s.u1;
-  acceleration.resize(2, points.cols());
-  for (Eigen::Index k = 0; k < points.cols(); ++k) {
-    const Eigen::Vector4d g = (w.channel - w.slot) * s.g0.col(k) + w.slot * s.g1.col(k);
-    const Vec2 u = velocity.col(k);
-    // G = [g0 g2; g1 g3] (column by column); (U . grad) U = G U.
-    const Vec2 convective(g(0) * u.x() + g(2) * u.y(), g(1) * u.x() + g(3) * u.y());
-    acceleration.col(k) =
-        (w.channel_rate - w.slot_rate) * s.u0.col(k) + w.slot_rate * s.u1.col(k) + convective;
-  }
+  no_slot_.velocities(points, t, s.u0);
+  steady_.velocities(points, t, s.u1);
+  no_slot_.interpolate_node_values(no_slot_.convection_nodes(), points, s.c00);
+  no_slot_.interpolate_node_values(cross_convection_, points, s.c01);
+  steady_.interpolate_node_values(steady_.convection_nodes(), points, s.c11);
+  velocity.noalias() = a * s.u0 + b * s.u1;
+  acceleration.noalias() = (w.channel_rate - w.slot_rate) * s.u0 + w.slot_rate * s.u1 +
+                           (a * a) * s.c00 + (a * b) * s.c01 + (b * b) * s.c11;
 }
 
 std::string PulsedSlotFlow::describe() const {

@@ -58,6 +58,18 @@ class GriddedFlowField final : public FlowField {
                      Eigen::Matrix2Xd& acceleration) const override;
   std::string describe() const override { return description_; }
 
+  /// (U . grad) U at the nodes (three-point differences; 0 at solid
+  /// nodes): what accelerations() interpolates.
+  const Eigen::Matrix2Xd& convection_nodes() const { return acceleration_nodes_; }
+  /// (A . grad) B + (B . grad) A at the nodes, A this field and B `other`
+  /// on the same grid: the cross term of a superposition's (U . grad) U.
+  /// Throws std::invalid_argument when the grids differ.
+  Eigen::Matrix2Xd cross_convection_nodes(const GriddedFlowField& other) const;
+  /// Values at the nodes (2 x nodes, node i + nx j) at `points`, as
+  /// accelerations() interpolates (U . grad) U (bilinearly: continuous).
+  void interpolate_node_values(const Eigen::Matrix2Xd& node_values, const Eigen::Matrix2Xd& points,
+                               Eigen::Matrix2Xd& out) const;
+
   bool contains(const Vec2& x) const;
   /// True when every node of the cell holding x is fluid.
   bool in_fluid(const Vec2& x) const;
@@ -73,6 +85,7 @@ class GriddedFlowField final : public FlowField {
   std::vector<double> inverse_dx_, inverse_dy_;  // 1 / cell widths
   Eigen::Matrix2Xd nodes_;                       // (u, v) of node (i, j) in column i + nx j
   Eigen::Matrix2Xd acceleration_nodes_;          // (U . grad) U there, 0 at solid nodes
+  Eigen::Matrix4Xd gradient_nodes_;  // grad U there (column by column), 0 at solid nodes
   /// Bicubic: at node i + nx j, (u, v, du/dx, dv/dx, du/dy, dv/dy,
   /// d2u/dxdy, d2v/dxdy).
   Eigen::Matrix<double, 8, Eigen::Dynamic> hermite_nodes_;

@@ -74,7 +74,10 @@ class PulsedSlotFlow final : public FlowField {
   void samples(const Eigen::Matrix2Xd& points, double t, Eigen::Matrix2Xd& velocity,
                Eigen::Matrix4Xd& gradient) const override;
   /// DU/Dt = dU/dt + (U . grad) U, dU/dt exact from the pulse's rates and
-  /// the convective term from the interpolant's own gradient.
+  /// the convective term, quadratic in the weights, from the nodal
+  /// convective terms of the two fields and their cross term, interpolated
+  /// as a steady gridded field interpolates its own (continuous; at the
+  /// means it is the steady field's to rounding).
   void accelerations(const Eigen::Matrix2Xd& points, double t, Eigen::Matrix2Xd& velocity,
                      Eigen::Matrix2Xd& acceleration) const override;
   /// dU/dt at x (m/s^2).
@@ -99,6 +102,7 @@ class PulsedSlotFlow final : public FlowField {
   double mean_channel_, mean_slot_;
   SlotPulse pulse_;
   double mean_a_ = 1.0, mean_b_ = 1.0;  // the period's means of the weights
+  Eigen::Matrix2Xd cross_convection_;   // (F_0 . grad) F_1 + (F_1 . grad) F_0 at the nodes
 };
 
 /// U at x averaged over a pulsating flow's period, or U(x, t) of any other
