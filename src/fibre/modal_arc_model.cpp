@@ -1,6 +1,7 @@
 #include "fibreflow/fibre/modal_arc_model.hpp"
 #include "fibreflow/base/contracts.hpp"
 
+#include <fmt/format.h>
 #include <Eigen/LU>
 #include <cmath>
 #include <numbers>
@@ -711,6 +712,16 @@ std::vector<std::string> ModalArcModel::state_names() const {
 Eigen::VectorXd ModalArcModel::rest_state(const Eigen::Vector3d& placement) const {
   Eigen::VectorXd q = Eigen::VectorXd::Zero(dof());
   q.head<3>() = placement;
+  return q;
+}
+
+Eigen::VectorXd ModalArcModel::state(const Eigen::Vector3d& placement,
+                                     const std::vector<double>& amplitudes) const {
+  if (static_cast<int>(amplitudes.size()) != modes())
+    throw InputError(fmt::format("modal amplitudes: expected {} (one per mode), got {}", modes(),
+                                 amplitudes.size()));
+  Eigen::VectorXd q = rest_state(placement);
+  q.tail(modes()) = Eigen::Map<const Eigen::VectorXd>(amplitudes.data(), modes());
   return q;
 }
 

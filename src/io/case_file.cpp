@@ -1172,10 +1172,9 @@ Eigen::VectorXd initial_state(const CaseDescription& c) {
 }
 
 Eigen::VectorXd initial_state(const CaseDescription& c, const FibreModel& model) {
-  Eigen::VectorXd q = model.rest_state(c.initial.placement);
-  if (c.fibre.model == FibreModelKind::modal)
-    for (int i = 0; i < c.fibre.modes; ++i) q(3 + i) = c.initial.modal_amplitudes[i];
-  return q;
+  if (const auto* modal = dynamic_cast<const ModalArcModel*>(&model))
+    return modal->state(c.initial.placement, c.initial.modal_amplitudes);
+  return model.rest_state(c.initial.placement);
 }
 
 }  // namespace fibreflow

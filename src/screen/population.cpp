@@ -644,8 +644,11 @@ Scenario Population::fibre_case(long index, FibreDraw& draw) const {
     draw.start_x = spec_.start_x;
     q = model->placed(q, {draw.start_x, 0.0, draw.orientation});
     // The drawn height is the reference point's (ContactSpec::height_reference).
-    q(1) = entrance_y_ + draw.start_height -
-           reference_height(*model, q, 0.0, drawn->height_reference());
+    const Eigen::Vector3d at = model->placement(q);
+    q = model->placed(q, {at(0),
+                          entrance_y_ + draw.start_height -
+                              reference_height(*model, q, 0.0, drawn->height_reference()),
+                          at(2)});
     draw.placement_draws = static_cast<int>(attempt) + 1;
     if (!(all_walls.clearance(q).value > 0.0)) continue;
     if (gridded) {

@@ -184,7 +184,7 @@ namespace {
 
 double reference_offset(const FibreModel& model, const Eigen::VectorXd& q,
                         HeightReference reference) {
-  if (reference == HeightReference::midpoint) return q(1);
+  if (reference == HeightReference::midpoint) return model.placement(q)(1);
   if (reference == HeightReference::centroid) return model.centroid(q).y();
   const double L = model.length();
   if (reference == HeightReference::leading_end) {
@@ -243,7 +243,10 @@ double lowest_fitting_height(const Scenario& scenario, HeightReference reference
   const double top =
       c.flow.type == FlowKind::slot_channel ? c.flow.slot.channel_height : 10.0 * c.fibre.length;
   auto clear = [&](double height) {
-    q(1) = midpoint_y_for_height(model, q0, screen->entrance_y, height, reference);
+    const Eigen::Vector3d at = model.placement(q0);
+    q = model.placed(
+        q0,
+        {at(0), midpoint_y_for_height(model, q0, screen->entrance_y, height, reference), at(2)});
     return monitor.clearance(q).value > 0.0;
   };
   // With its lowest point on the slotted wall's level the fibre touches it;

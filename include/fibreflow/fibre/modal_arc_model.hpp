@@ -91,6 +91,10 @@ class ModalArcModel final : public FibreModel {
   /// X_m, Y_m, phi_rad, eta_1_m, ..., eta_m_m.
   std::vector<std::string> state_names() const override;
   Eigen::VectorXd rest_state(const Eigen::Vector3d& placement) const override;
+  /// The fibre placed at (X, Y, phi) and deflected by the modal
+  /// amplitudes eta_1..eta_m (m); throws InputError for another count.
+  Eigen::VectorXd state(const Eigen::Vector3d& placement,
+                        const std::vector<double>& amplitudes) const;
   Eigen::Vector3d placement(const Eigen::VectorXd& q) const override { return q.head<3>(); }
   Eigen::VectorXd placed(const Eigen::VectorXd& q, const Eigen::Vector3d& placement) const override;
   std::unique_ptr<PointSampler> make_sampler(const Eigen::VectorXd& arc_lengths) const override;
