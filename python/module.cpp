@@ -21,6 +21,7 @@
 #include "fibreflow/base/interrupt.hpp"
 #include "fibreflow/driver/simulation.hpp"
 #include "fibreflow/io/case_file.hpp"
+#include "fibreflow/screen/hfcrit.hpp"
 #include "fibreflow/screen/population.hpp"
 #include "fibreflow/screen/screening.hpp"
 #include "fibreflow/screen/sweep.hpp"
@@ -188,40 +189,21 @@ py::dict run(const std::string& text, const std::string& source, const std::stri
 
 py::dict hfcrit(const std::string& text, const std::string& source, std::optional<double> low,
                 double high, double tolerance, std::optional<int> scan_given,
-                const std::string& rule_given) {
+                const std::string& rule_given, const std::string& folder) {
   const ff::CaseDescription c = read_case(text, source);
-  const ff::ContactRule rule =
-      rule_given.empty() ? c.contact.rule : named(ff::contact_rule_names, rule_given, "rule");
-  const int scan_points = scan_given ? *scan_given : ff::default_scan_points(c);
-  const ff::Scenario scenario = without_gil([&] { return ff::Scenario(c); });
-  const double from = low ? *low : ff::default_search_low(scenario);
-  ff::check_critical_height_search(from, high, tolerance, scan_points);
-  const ff::CriticalHeight result = without_gil([&] {
-    return ff::find_critical_height(scenario, from, high, tolerance, scan_points, {}, rule);
+  ff::HfcritRequest request;
+  request.low = low;
+  request.high = high;
+  request.tolerance = tolerance;
+  request.scan_points = scan_given;
+  if (!rule_given.empty()) request.rule = named(ff::contact_rule_names, rule_given, "rule");
+  // The command's search (screen/hfcrit.hpp): the result is hfcrit.json's
+  // content, written into `folder` too when one is given.
+  const ff::HfcritReport report = without_gil([&] {
+    const ff::Scenario scenario(c);
+    return ff::run_hfcrit(scenario, ff::plan_hfcrit(scenario, request), folder);
   });
-  py::list trials;
-  for (const ff::TrialResult& t : result.trials) {
-    py::dict trial;
-    trial["height_m"] = t.height;
-    trial["outcome"] = ff::to_string(t.outcome);
-    trial["time_s"] = t.time;
-    trial["wall"] = t.wall;
-    trial["rhs_evaluations"] = t.rhs_evaluations;
-    trial["max_deflection_over_length"] = t.max_deflection_over_length;
-    trials.append(trial);
-  }
-  py::dict out;
-  out["case"] = c.name;
-  out["rule"] = ff::to_string(rule);
-  out["height_reference"] = ff::to_string(c.contact.height_reference);
-  out["low_m"] = from;
-  out["high_m"] = high;
-  out["tolerance_m"] = tolerance;
-  out["scan_points"] = scan_points;
-  out["critical_height_m"] = result.critical_height;
-  out["lowest_passing_height_m"] = result.lowest_passing;
-  out["trials"] = trials;
-  return out;
+  return py::module_::import("json").attr("loads")(report.json.dump());
 }
 
 py::dict population(const std::string& text, const std::string& source, const std::string& folder,
@@ -321,7 +303,8 @@ PYBIND11_MODULE(_fibreflow, m) {
   m.def("run", &run, py::arg("text"), py::arg("source"), py::arg("folder"), py::arg("overwrite"),
         py::arg("start_height") = py::none(), py::arg("reference") = "");
   m.def("hfcrit", &hfcrit, py::arg("text"), py::arg("source"), py::arg("low") = py::none(),
-        py::arg("high"), py::arg("tolerance"), py::arg("scan_points"), py::arg("rule") = "");
+        py::arg("high"), py::arg("tolerance"), py::arg("scan_points"), py::arg("rule") = "",
+        py::arg("folder") = "");
   m.def("population", &population, py::arg("text"), py::arg("source"), py::arg("folder"),
         py::arg("threads"), py::arg("resume"));
   m.def("sweep", &sweep, py::arg("text"), py::arg("source"), py::arg("folder"), py::arg("threads"),

@@ -23,7 +23,7 @@ set(FIBREFLOW_LAYER_SOURCES_dynamics dynamics/fibre_dynamics.cpp)
 set(FIBREFLOW_LAYER_SOURCES_contact contact/contact.cpp)
 set(FIBREFLOW_LAYER_SOURCES_io io/case_file.cpp io/output.cpp)
 set(FIBREFLOW_LAYER_SOURCES_screen
-    screen/scenario.cpp screen/screening.cpp screen/population.cpp screen/population_run.cpp screen/table_run.cpp
+    screen/scenario.cpp screen/screening.cpp screen/hfcrit.cpp screen/population.cpp screen/population_run.cpp screen/table_run.cpp
     screen/sweep.cpp)
 set(FIBREFLOW_LAYER_SOURCES_driver driver/simulation.cpp)
 

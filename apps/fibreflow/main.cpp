@@ -22,6 +22,7 @@
 #include "fibreflow/geometry/walls.hpp"
 #include "fibreflow/io/case_file.hpp"
 #include "fibreflow/io/output.hpp"
+#include "fibreflow/screen/hfcrit.hpp"
 #include "fibreflow/screen/population.hpp"
 #include "fibreflow/screen/screening.hpp"
 #include "fibreflow/screen/sweep.hpp"
@@ -90,91 +91,32 @@ int hfcrit_command(const std::string& case_path, std::optional<double> low_given
                    const std::string& ends) {
   fibreflow::CaseDescription description = fibreflow::read_case_file(case_path);
   apply_conventions(description, reference, ends);
-  const int scan_points = scan_given ? *scan_given : fibreflow::default_scan_points(description);
-  const fibreflow::ContactRule rule =
-      rule_given.empty() ? description.contact.rule
-                         : *fibreflow::value_named(fibreflow::contact_rule_names, rule_given);
   const fibreflow::Scenario scenario(description);
-  // The default low end: the lowest height at which the fibre fits (radius
-  // included), whatever the reference point, plus 1 % of its diameter.
-  const double low = low_given ? *low_given : fibreflow::default_search_low(scenario);
-  fibreflow::check_critical_height_search(low, high, tolerance, scan_points);
-  // Claim the output folder before the search, not after it: an unwritable
-  // one, or one another run holds, is refused before any trial.
-  std::optional<fibreflow::OutputFolder> claim;
-  if (!output.empty()) claim.emplace(output, /*allow_existing=*/true);
+  fibreflow::HfcritRequest request;
+  request.low = low_given;
+  request.high = high;
+  request.tolerance = tolerance;
+  request.scan_points = scan_given;
+  if (!rule_given.empty())
+    request.rule = *fibreflow::value_named(fibreflow::contact_rule_names, rule_given);
+  const fibreflow::HfcritPlan plan = fibreflow::plan_hfcrit(scenario, request);
   fmt::print(
       "fibreflow: H_fcrit of '{}': scan of {} heights in [{:g}, {:g}] m, then bisection to {:g} m "
       "({} rule; height of the {} above the slotted wall)\n",
-      description.name, scan_points, low, high, tolerance, fibreflow::to_string(rule),
-      fibreflow::to_string(description.contact.height_reference));
+      description.name, plan.scan_points, plan.low, plan.high, plan.tolerance,
+      fibreflow::to_string(plan.rule), fibreflow::to_string(description.contact.height_reference));
   fmt::print("{:>6} {:>14} {:>12} {:>14} {:>26}\n", "trial", "H_f (m)", "outcome", "time (s)",
              "wall");
-  // hfcrit.json is rewritten after every trial ("running"), so a search
-  // that is killed or interrupted keeps every finished trial.
-  nlohmann::ordered_json json;
-  json["case"] = description.name;
-  json["rule"] = fibreflow::to_string(rule);
-  json["height_reference"] = fibreflow::to_string(description.contact.height_reference);
-  json["orientation_deg"] = description.initial.placement(2) * 180.0 / std::numbers::pi;
-  json["status"] = "running";
-  json["low_m"] = low;
-  json["high_m"] = high;
-  json["tolerance_m"] = tolerance;
-  json["scan_points"] = scan_points;
-  // The fibre's mass and Stokes numbers (docs/inertia.md), at the case's
-  // own start.
-  json["inertia"] = fibreflow::inertia_json(description, *scenario.flow(), *scenario.model(),
-                                            scenario.initial_state());
-  json["trials"] = nlohmann::ordered_json::array();
-  auto save = [&]() {
-    if (claim) fibreflow::write_json_atomically(claim->path() / "hfcrit.json", json);
-  };
-  save();
   int number = 0;
-  double most_deflected = 0.0, most_deflected_time = 0.0;
-  fibreflow::CriticalHeight result;
-  try {
-    result = fibreflow::find_critical_height(
-        scenario, low, high, tolerance, scan_points,
-        [&](const fibreflow::TrialResult& t) {
-          fmt::print("{:>6} {:>14.9f} {:>12} {:>14.6g} {:>26}\n", ++number, t.height,
-                     fibreflow::to_string(t.outcome), t.time, t.wall);
-          std::fflush(stdout);
-          json["trials"].push_back({{"height_m", t.height},
-                                    {"outcome", fibreflow::to_string(t.outcome)},
-                                    {"time_s", t.time},
-                                    {"wall", t.wall},
-                                    {"rhs_evaluations", t.rhs_evaluations},
-                                    {"max_deflection_over_length", t.max_deflection_over_length}});
-          if (t.max_deflection_over_length > most_deflected) {
-            most_deflected = t.max_deflection_over_length;
-            most_deflected_time = t.time;
-          }
-          save();
-        },
-        rule);
-  } catch (const fibreflow::Interrupted& interrupt) {
-    json["status"] = "interrupted";
-    json["reason"] = interrupt.what();
-    save();
-    throw;
-  } catch (const fibreflow::Error& error) {
-    json["status"] = "failed";
-    json["reason"] = error.what();
-    save();
-    throw;
-  }
+  const fibreflow::HfcritReport report =
+      fibreflow::run_hfcrit(scenario, plan, output, [&](const fibreflow::TrialResult& t) {
+        fmt::print("{:>6} {:>14.9f} {:>12} {:>14.6g} {:>26}\n", ++number, t.height,
+                   fibreflow::to_string(t.outcome), t.time, t.wall);
+        std::fflush(stdout);
+      });
   fmt::print("fibreflow: H_fcrit = {:.6f} mm (enters at {:.9g} m, passes at {:.9g} m)\n",
-             result.critical_height * 1e3, result.critical_height, result.lowest_passing);
-  if (description.fibre.model == fibreflow::FibreModelKind::modal &&
-      most_deflected > fibreflow::small_deflection_limit)
-    fibreflow::warn("hfcrit: a trial's " +
-                    fibreflow::small_deflection_warning(most_deflected, most_deflected_time));
-  json["status"] = "completed";
-  json["critical_height_m"] = result.critical_height;
-  json["lowest_passing_height_m"] = result.lowest_passing;
-  save();
+             report.result.critical_height * 1e3, report.result.critical_height,
+             report.result.lowest_passing);
   return 0;
 }
 

@@ -198,14 +198,17 @@ def run(case: Case | str | os.PathLike | Mapping[str, Any], output: str | os.Pat
 
 def hfcrit(case: Case | str | os.PathLike | Mapping[str, Any], *, high: float = 3e-3,
            tolerance: float = 1e-6, scan_points: int | None = None, low: float | None = None,
-           rule: str = "") -> dict:
+           rule: str = "", output: str | os.PathLike | None = None) -> dict:
     """H_fcrit (as `fibreflow hfcrit`): the largest starting height from
-    which the fibre enters the slot. Returns the search as a dict:
-    critical_height_m, lowest_passing_height_m and its trials. scan_points:
-    the heights scanned before bisecting, by default 12 (48 in a pulsating
-    flow)."""
+    which the fibre enters the slot. Returns the search as a dict, the
+    content of the command's hfcrit.json: critical_height_m,
+    lowest_passing_height_m, the search, the fibre's inertia and its trials.
+    scan_points: the heights scanned before bisecting, by default 12 (48 in
+    a pulsating flow). output: a folder to write hfcrit.json into, as the
+    command's -o does."""
     case = _as_case(case)
-    return _fibreflow.hfcrit(case.text, case.source, low, high, tolerance, scan_points, rule)
+    return _fibreflow.hfcrit(case.text, case.source, low, high, tolerance, scan_points, rule,
+                             "" if output is None else os.fspath(output))
 
 
 @dataclass

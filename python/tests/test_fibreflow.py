@@ -144,10 +144,16 @@ def test_a_population_from_python_equals_the_commands(tmp_path):
 
 def test_hfcrit_finds_what_the_command_finds(tmp_path):
     case_file = DATA / "slot_coarse.toml"
-    search = fibreflow.hfcrit(case_file, high=1e-3, tolerance=2e-5, scan_points=6)
+    search = fibreflow.hfcrit(case_file, high=1e-3, tolerance=2e-5, scan_points=6,
+                              output=tmp_path / "python")
+    assert "inertia" in search and len(search["trials"]) > 6
     cli("hfcrit", case_file, "--high", 1e-3, "--tolerance", 2e-5, "--scan", 6,
         "-o", tmp_path / "cli")
     reference = json.loads((tmp_path / "cli" / "hfcrit.json").read_text())
+    # One search behind both: the dict is hfcrit.json, and output= writes it.
+    assert search == reference
+    assert json.loads((tmp_path / "python" / "hfcrit.json").read_text()) == reference
+    assert search["status"] == "completed"
     assert search["critical_height_m"] == reference["critical_height_m"]
     assert search["lowest_passing_height_m"] == reference["lowest_passing_height_m"]
     assert [t["outcome"] for t in search["trials"]] == [t["outcome"] for t in reference["trials"]]
