@@ -682,49 +682,59 @@ std::string Population::csv_header() {
          "rhs_evaluations,max_deflection_over_length,arrival_height_m,arrival_streamline,warnings";
 }
 
-std::string Population::run_fibre(long index) const {
-  FibreDraw draw;
-  std::string outcome, wall, warnings;
-  double time = 0.0, deflection = 0.0;
-  double arrival = std::numeric_limits<double>::quiet_NaN();
-  long rhs = 0;
+FibreRow Population::run(long index) const {
+  FibreRow row;
   std::optional<Scenario> drawn;
   try {
-    drawn.emplace(fibre_case(index, draw));
+    drawn.emplace(fibre_case(index, row.draw));
   } catch (const InputError& error) {
     // A draw that makes no valid fibre or placement (diameter above length,
     // no placement clear of the walls, a truncation never met): this
     // fibre's outcome, so that the population can still finish; counted as
     // fed and undecided.
-    outcome = "invalid-draw";
-    warnings = detail::csv_field(error.what());
+    row.outcome = "invalid-draw";
+    row.warnings = error.what();
   }
   if (drawn) try {
       const TrialResult trial = run_screening_trial(*drawn, spec_.rule);
-      outcome = to_string(trial.outcome);
-      time = trial.time;
-      wall = trial.wall;
-      rhs = trial.rhs_evaluations;
-      deflection = trial.max_deflection_over_length;
-      arrival = trial.arrival_height;
-      if (trial.outcome == ContactOutcome::out_of_time) warnings = "undecided-at-end-time";
-      if (deflection > small_deflection_limit && drawn->model_kind() == FibreModelKind::modal)
-        warnings += std::string(warnings.empty() ? "" : ";") + "large-deflection";
+      row.outcome = to_string(trial.outcome);
+      row.time = trial.time;
+      row.wall = trial.wall;
+      row.rhs_evaluations = trial.rhs_evaluations;
+      row.max_deflection_over_length = trial.max_deflection_over_length;
+      row.arrival_height = trial.arrival_height;
+      if (!std::isnan(row.arrival_height))
+        row.arrival_streamline = arrival_streamline(row.draw.length, row.arrival_height);
+      if (trial.outcome == ContactOutcome::out_of_time) row.warnings = "undecided-at-end-time";
+      if (row.max_deflection_over_length > small_deflection_limit &&
+          drawn->model_kind() == FibreModelKind::modal)
+        row.warnings += std::string(row.warnings.empty() ? "" : ";") + "large-deflection";
     } catch (const NumericalFailure& failure) {
       // One fibre's failure is its outcome, not the population's end.
-      outcome = "failed";
-      time = failure.time();
-      warnings = detail::csv_field(failure.reason());
+      row.outcome = "failed";
+      row.time = failure.time();
+      row.warnings = failure.reason();
     }
+  return row;
+}
+
+std::string Population::format_row(const FibreRow& row) {
   // The arrival height is empty for a fibre that never reached the slot.
   std::string arrival_text, streamline_text;
-  if (!std::isnan(arrival)) {
-    arrival_text = fmt::format("{}", arrival);
-    streamline_text = fmt::format("{}", arrival_streamline(draw.length, arrival));
+  if (!std::isnan(row.arrival_height)) {
+    arrival_text = fmt::format("{}", row.arrival_height);
+    streamline_text = fmt::format("{}", row.arrival_streamline);
   }
-  return fmt::format("{},{},{},{},{},{},{},{},{}", draw_fields(draw), outcome, time,
-                     detail::csv_field(wall), rhs, deflection, arrival_text, streamline_text,
-                     warnings);
+  return fmt::format("{},{},{},{},{},{},{},{},{}", draw_fields(row.draw), row.outcome, row.time,
+                     detail::csv_field(row.wall), row.rhs_evaluations,
+                     row.max_deflection_over_length, arrival_text, streamline_text,
+                     row.outcome == "invalid-draw" || row.outcome == "failed"
+                         ? detail::csv_field(row.warnings)
+                         : row.warnings);
+}
+
+std::string Population::run_fibre(long index) const {
+  return format_row(run(index));
 }
 
 std::string Population::draw_fields(const FibreDraw& draw) {

@@ -117,6 +117,25 @@ struct FibreDraw {
   double start_time = 0.0;  // s: the case's, or in a pulsating flow a phase drawn over the period
 };
 
+/// One fibre's fibres.csv row: its draw and what the screen decided.
+struct FibreRow {
+  FibreDraw draw;
+  /// A ContactOutcome's name, or "invalid-draw" (no valid fibre or
+  /// placement) or "failed" (the integration failed).
+  std::string outcome;
+  double time = 0.0;  // the decision's (or end, or failure) time (s)
+  std::string wall;
+  long rhs_evaluations = 0;
+  double max_deflection_over_length = 0.0;
+  /// The centroid's height above the entrance when it reached the slot,
+  /// and the streamline it arrived on (Population::arrival_streamline);
+  /// NaN when it never did.
+  double arrival_height = std::numeric_limits<double>::quiet_NaN();
+  double arrival_streamline = std::numeric_limits<double>::quiet_NaN();
+  /// ";"-separated flags, or the reason of an invalid draw or a failure.
+  std::string warnings;
+};
+
 /// The population's shared, read-only state: the case, its flow (solved or
 /// read once), walls, screen, and the feed's flux table.
 class Population {
@@ -127,7 +146,11 @@ class Population {
   /// The scenario of fibre i: the base scenario with its drawn fibre,
   /// start time and placement (redrawn until it clears every wall).
   Scenario fibre_case(long index, FibreDraw& draw) const;
-  /// Draws and runs fibre i: its fibres.csv row. Thread-safe.
+  /// Draws and runs fibre i. Thread-safe.
+  FibreRow run(long index) const;
+  /// A row as fibres.csv holds it (csv_header's columns).
+  static std::string format_row(const FibreRow& row);
+  /// format_row(run(index)).
   std::string run_fibre(long index) const;
   /// Fluid fluxes (m^2/s per unit depth): into the slot, and through the
   /// feed band at start_x.
