@@ -195,7 +195,7 @@ TEST(CaseFile, IntegersBeyondTwoToThe53AreNumbers) {
             std::string::npos);
   const CaseDescription c = read_case_text(
       replace(valid_case, "shear_rate = 100.0", "shear_rate = 9007199"), "case.toml");
-  EXPECT_EQ(c.flow.shear_rate, 9007199.0);
+  EXPECT_EQ(c.flow.as<SimpleShearFlowSpec>()->shear_rate, 9007199.0);
 }
 
 TEST(CaseFile, AbsurdButFinitePhysicsIsRefusedNamingTheKey) {

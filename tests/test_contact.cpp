@@ -441,7 +441,7 @@ TEST(Walls, ImportedFieldWithItsWallsDecidesAsTheBuiltInSlot) {
   ASSERT_NE(field, nullptr);
   write_vtk_rectilinear(folder / "slot_chamber.vtk", field->field(), "the slot with its chamber");
   std::string walls = "[walls]\nsegments = [\n";
-  for (const WallSegment& w : slot_channel_walls(built_in.flow.slot).segments) {
+  for (const WallSegment& w : slot_channel_walls(built_in.flow.slot()).segments) {
     std::string role = to_string(w.role);
     role = role.substr(0, role.size() - 5);
     walls +=

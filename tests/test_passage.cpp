@@ -35,7 +35,7 @@ TEST(Passage, AShortFibreCarriedIntoTheSlotEntersUnderBothRules) {
   // point is the slot's width below the entrance, inside the slot.
   const CaseDescription c = read_case_text(short_fibre_case(), "short.toml");
   const FlowPtr flow = make_flow(c.flow);
-  const double W = c.flow.slot.slot_width;
+  const double W = c.flow.slot().slot_width;
   for (const ContactRule rule : {ContactRule::first_contact, ContactRule::continued}) {
     const TrialResult t = run_contact_trial(c, flow, 0.3e-3, rule);
     EXPECT_EQ(to_string(t.outcome), "enters") << to_string(rule);
@@ -61,7 +61,8 @@ TEST(Passage, AFibreCarriedPastTheSlotPassesByPosition) {
     const auto model = make_fibre_model(c);
     const Vec2 rear = model->point(t.end_state, -0.5 * c.fibre.length);
     const Vec2 front = model->point(t.end_state, 0.5 * c.fibre.length);
-    EXPECT_NEAR(std::min(rear.x(), front.x()), 0.5 * c.flow.slot.slot_width + c.fibre.length, 1e-8)
+    EXPECT_NEAR(std::min(rear.x(), front.x()), 0.5 * c.flow.slot().slot_width + c.fibre.length,
+                1e-8)
         << to_string(rule);
   }
 }
@@ -72,7 +73,7 @@ TEST(Passage, TheAcceptChamberContinuesTheSlotsOutletFlow) {
   // not change along a straight slot), solid beside the slot; the slot's
   // walls run down to the chamber's bottom, the domain's bottom.
   const CaseDescription c = read_case_text(short_fibre_case(1.0e-3), "chamber.toml");
-  const SlotChannelSpec& s = c.flow.slot;
+  const SlotChannelSpec& s = c.flow.slot();
   EXPECT_DOUBLE_EQ(s.chamber_depth, 1.0e-3 + s.slot_width);
   const FlowPtr flow = make_flow(c.flow);
   const auto* gridded = dynamic_cast<const GriddedFlowField*>(flow.get());
@@ -190,7 +191,7 @@ TEST(Passage, APopulationWhoseLongestFibreCannotFitIsRefused) {
   const auto* gridded = dynamic_cast<const GriddedFlowField*>(p.flow().get());
   ASSERT_NE(gridded, nullptr);
   EXPECT_DOUBLE_EQ(gridded->field().y.front(),
-                   -(automatic.flow.slot.slot_depth + 4.0e-3 + automatic.flow.slot.slot_width));
+                   -(automatic.flow.slot().slot_depth + 4.0e-3 + automatic.flow.slot().slot_width));
 }
 
 }  // namespace

@@ -101,8 +101,7 @@ TEST(Pulse, AConstantPulseIsTheSteadyField) {
   const PulsedSlotFlow flow = pulsed(sinusoid(0.01, 0.0));
   const std::vector<Vec2> points = fluid_points(500);
   Eigen::Matrix2Xd at(2, static_cast<Eigen::Index>(points.size()));
-  for (std::size_t k = 0; k < points.size(); ++k)
-    at.col(static_cast<Eigen::Index>(k)) = points[k];
+  for (std::size_t k = 0; k < points.size(); ++k) at.col(static_cast<Eigen::Index>(k)) = points[k];
   for (const double t : {0.0, 0.0037}) {
     for (const Vec2& p : points) {
       EXPECT_EQ(flow.velocity(p, t), fields().steady.velocity(p, t));
@@ -278,8 +277,8 @@ TEST(Pulse, TheCaseFileRefusesAnUnusablePulse) {
   const CaseDescription c = read_case_text(
       pulse_case("[flow.pulse]\nkind = \"sinusoid\"\nperiod = 0.01\namplitude = 0.5\n"),
       "pulse.toml");
-  EXPECT_EQ(c.flow.pulse.kind, SlotPulse::Kind::sinusoid);
-  EXPECT_DOUBLE_EQ(c.flow.pulse.amplitude, 0.5);
+  EXPECT_EQ(c.flow.as<SlotChannelFlowSpec>()->pulse.kind, SlotPulse::Kind::sinusoid);
+  EXPECT_DOUBLE_EQ(c.flow.as<SlotChannelFlowSpec>()->pulse.amplitude, 0.5);
   // In a pulse the heights that enter need not form one interval:
   // H_fcrit's search scans 48 heights unless told otherwise, 12 in steady
   // flow (docs/pulsation.md).

@@ -372,26 +372,40 @@ SlotPulse read_pulse(TableReader& flow_in, const SlotChannelSpec& slot) {
 
 FlowSpec read_flow(TableReader& in, const FibreSpec& fibre, const FluidSpec& fluid,
                    const std::filesystem::path& base, const std::string& stem) {
-  FlowSpec flow;
-  flow.type =
+  FlowSpec spec;
+  const FlowKind type =
       *value_named(flow_kind_names, in.choice("type", names_of(flow_kind_names), std::nullopt));
-  if (flow.type == FlowKind::uniform) {
+  auto interpolation = [&in]() {
+    return in.choice("interpolation", {"bicubic", "bilinear"}, "bicubic") == "bicubic"
+               ? GridInterpolation::bicubic
+               : GridInterpolation::bilinear;
+  };
+  if (type == FlowKind::uniform) {
+    UniformFlowSpec flow;
     flow.velocity = in.vector2("velocity", "[Ux, Uy] in m/s");
     speed_in_range(in, "velocity", flow.velocity.norm());
-  } else if (flow.type == FlowKind::simple_shear) {
+    spec.kind = flow;
+  } else if (type == FlowKind::simple_shear) {
+    SimpleShearFlowSpec flow;
     flow.shear_rate = in.number("shear_rate", "G in 1/s");
     rate_in_range(in, "shear_rate", flow.shear_rate);
-    flow.centre_height = in.number_or("reference_height", 0.0);
-  } else if (flow.type == FlowKind::planar_extension) {
+    flow.reference_height = in.number_or("reference_height", 0.0);
+    spec.kind = flow;
+  } else if (type == FlowKind::planar_extension) {
+    PlanarExtensionFlowSpec flow;
     flow.strain_rate = in.number("strain_rate", "E in 1/s");
     rate_in_range(in, "strain_rate", flow.strain_rate);
     flow.stagnation_point = in.vector2_or("stagnation_point", Vec2::Zero());
-  } else if (flow.type == FlowKind::poiseuille) {
+    spec.kind = flow;
+  } else if (type == FlowKind::poiseuille) {
+    PoiseuilleFlowSpec flow;
     flow.centreline_velocity = in.number("centreline_velocity", "Umax in m/s");
     speed_in_range(in, "centreline_velocity", flow.centreline_velocity);
     flow.half_height = in.positive("half_height", "h in m");
     flow.centre_height = in.number_or("centre_height", 0.0);
-  } else if (flow.type == FlowKind::slot_channel) {
+    spec.kind = flow;
+  } else if (type == FlowKind::slot_channel) {
+    SlotChannelFlowSpec flow;
     SlotChannelSpec& slot = flow.slot;
     slot.channel_height = in.positive_or("channel_height", slot.channel_height);
     slot.slot_width = in.positive_or("slot_width", slot.slot_width);
@@ -419,7 +433,7 @@ FlowSpec read_flow(TableReader& in, const FibreSpec& fibre, const FluidSpec& flu
     if (steps < 0 || steps > 1000)
       in.fail("reynolds_steps", fmt::format("must lie in [0, 1000] (0: automatic), got {}", steps));
     slot.reynolds_steps = static_cast<int>(steps);
-    flow.interpolation = in.choice("interpolation", {"bicubic", "bilinear"}, "bicubic");
+    flow.interpolation = interpolation();
     // The accept chamber below the slot: deep enough for the fibre to lie
     // wholly in the slot, entry_depth below its entrance (docs/passage.md).
     slot.chamber_depth_given = in.has("chamber_depth");
@@ -457,7 +471,9 @@ FlowSpec read_flow(TableReader& in, const FibreSpec& fibre, const FluidSpec& flu
                             "cache; refusing to replace it: name another cache_file",
                             closed.string()));
     }
-  } else if (flow.type == FlowKind::gridded) {
+    spec.kind = flow;
+  } else if (type == FlowKind::gridded) {
+    GriddedFlowSpec flow;
     const toml::node& node = in.require("file", "path of the flow field file");
     if (!node.is_string()) in.fail("file", "expected a string (a path)");
     flow.field_file = base / node.as_string()->get();
@@ -469,13 +485,15 @@ FlowSpec read_flow(TableReader& in, const FibreSpec& fibre, const FluidSpec& flu
     }
     in.echo("file", flow.field_file.string());
     const std::string extension = flow.field_file.extension().string();
-    flow.field_format = in.choice("format", {"vtk", "csv"}, extension == ".csv" ? "csv" : "vtk");
+    flow.format = in.choice("format", {"vtk", "csv"}, extension == ".csv" ? "csv" : "vtk");
     flow.vector_name = in.string_or("vector", "");
     flow.mask_name = in.string_or("mask", "solid");
     flow.length_unit = in.positive_or("length_unit", 1.0);
     flow.velocity_unit = in.positive_or("velocity_unit", 1.0);
-    flow.interpolation = in.choice("interpolation", {"bicubic", "bilinear"}, "bicubic");
+    flow.interpolation = interpolation();
+    spec.kind = flow;
   } else {  // validation
+    ValidationFlowSpec flow;
     flow.centre_height = in.number_or("centre_height", 0.0);
     flow.reference_length = in.positive_or("reference_length", fibre.length);
     const bool by_velocity = in.has("peak_velocity");
@@ -493,11 +511,12 @@ FlowSpec read_flow(TableReader& in, const FibreSpec& fibre, const FluidSpec& flu
       speed_in_range(in, "peak_normal_load", flow.peak_velocity);
       in.echo("peak_velocity", flow.peak_velocity);
     }
+    spec.kind = flow;
   }
-  flow.rotation = in.number_or("rotation_deg", 0.0) * degree;
-  flow.translation = in.vector2_or("translation", Vec2::Zero());
+  spec.rotation = in.number_or("rotation_deg", 0.0) * degree;
+  spec.translation = in.vector2_or("translation", Vec2::Zero());
   in.finish();
-  return flow;
+  return spec;
 }
 
 InitialSpec read_initial(TableReader* in, const FibreSpec& fibre) {
@@ -879,13 +898,13 @@ CaseDescription detail::read_case_table(const toml::table& root, const std::stri
   echo["integrator"] = integrator_echo;
   nlohmann::ordered_json walls_echo;
   if (auto walls_in = top.table("walls", false, walls_echo)) {
-    if (c.flow.type == FlowKind::slot_channel)
+    if (c.flow.type() == FlowKind::slot_channel)
       walls_in->fail_table("the slot-channel flow makes its own walls: remove [walls]");
     c.walls = read_walls(*walls_in, source_name);
     echo["walls"] = walls_echo;
   }
   const bool has_screen =
-      c.flow.type == FlowKind::slot_channel ||
+      c.flow.type() == FlowKind::slot_channel ||
       std::any_of(c.walls.segments.begin(), c.walls.segments.end(),
                   [](const WallSegment& w) { return w.role == WallRole::slot_downstream; });
   nlohmann::ordered_json contact_echo;
@@ -897,10 +916,10 @@ CaseDescription detail::read_case_table(const toml::table& root, const std::stri
     c.contact.rule = in.choice("rule", contact_rule_names, ContactRule::first_contact);
     c.contact.height_reference =
         in.choice("height_reference", height_reference_names, HeightReference::midpoint);
-    if (c.flow.type == FlowKind::slot_channel) {
+    if (c.flow.type() == FlowKind::slot_channel) {
       // The fibre must fit wholly below the entry depth, inside the slot
       // and its accept chamber.
-      const SlotChannelSpec& slot = c.flow.slot;
+      const SlotChannelSpec& slot = c.flow.slot();
       c.contact.entry_depth = in.positive_or("entry_depth", slot.slot_width);
       const double room = slot.slot_depth + slot.chamber_depth - c.fibre.length;
       if (!(c.contact.entry_depth < room))
@@ -1068,65 +1087,67 @@ std::filesystem::path closed_slot_cache(const std::filesystem::path& cache) {
   return closed;
 }
 
+namespace {
+
+FlowPtr make_field(const UniformFlowSpec& f) {
+  return std::make_shared<UniformFlow>(f.velocity);
+}
+FlowPtr make_field(const SimpleShearFlowSpec& f) {
+  return std::make_shared<SimpleShearFlow>(f.shear_rate, f.reference_height);
+}
+FlowPtr make_field(const PlanarExtensionFlowSpec& f) {
+  return std::make_shared<PlanarExtensionFlow>(f.strain_rate, f.stagnation_point);
+}
+FlowPtr make_field(const PoiseuilleFlowSpec& f) {
+  return std::make_shared<PoiseuilleChannelFlow>(f.centreline_velocity, f.half_height,
+                                                 f.centre_height);
+}
+FlowPtr make_field(const ValidationFlowSpec& f) {
+  return std::make_shared<ValidationFlow>(f.peak_velocity, f.centre_height, f.reference_length);
+}
+FlowPtr make_field(const SlotChannelFlowSpec& f) {
+  GriddedFlowField steady = slot_channel_field(f.slot, f.cache_file, f.interpolation);
+  if (f.pulse.kind == SlotPulse::Kind::steady)
+    return std::make_shared<GriddedFlowField>(std::move(steady));
+  // The same channel with the slot closed to through-flow: the second
+  // field of the superposition (docs/pulsation.md).
+  SlotChannelSpec closed = f.slot;
+  closed.slot_velocity_ratio = 0.0;
+  GriddedFlowField no_slot = slot_channel_field(
+      closed, f.cache_file.empty() ? f.cache_file : closed_slot_cache(f.cache_file),
+      f.interpolation);
+  return std::make_shared<PulsedSlotFlow>(
+      std::move(steady), std::move(no_slot), f.slot.mean_velocity,
+      f.slot.slot_velocity_ratio * f.slot.mean_velocity, f.pulse);
+}
+FlowPtr make_field(const GriddedFlowSpec& f) {
+  NodalField field = f.format == "csv" ? read_csv_field(f.field_file)
+                                       : read_vtk_legacy(f.field_file, f.vector_name, f.mask_name);
+  for (double& x : field.x) x *= f.length_unit;
+  for (double& y : field.y) y *= f.length_unit;
+  field.u *= f.velocity_unit;
+  field.v *= f.velocity_unit;
+  const double fastest = std::sqrt((field.u.square() + field.v.square()).maxCoeff());
+  if (!(fastest <= ranges::max_speed))
+    throw InputError(fmt::format(
+        "{}: [flow] the field's largest speed is {:g} m/s (velocity_unit {:g}): at most {:g} "
+        "m/s (beyond it the liquid is not incompressible); check velocity_unit",
+        f.field_file.string(), fastest, f.velocity_unit, ranges::max_speed));
+  return std::make_shared<GriddedFlowField>(
+      std::move(field), "imported field " + f.field_file.string(), f.interpolation);
+}
+
+}  // namespace
+
 FlowPtr make_flow(const FlowSpec& spec) {
-  FlowPtr flow;
-  if (spec.type == FlowKind::uniform) {
-    flow = std::make_shared<UniformFlow>(spec.velocity);
-  } else if (spec.type == FlowKind::simple_shear) {
-    flow = std::make_shared<SimpleShearFlow>(spec.shear_rate, spec.centre_height);
-  } else if (spec.type == FlowKind::planar_extension) {
-    flow = std::make_shared<PlanarExtensionFlow>(spec.strain_rate, spec.stagnation_point);
-  } else if (spec.type == FlowKind::poiseuille) {
-    flow = std::make_shared<PoiseuilleChannelFlow>(spec.centreline_velocity, spec.half_height,
-                                                   spec.centre_height);
-  } else if (spec.type == FlowKind::validation) {
-    flow = std::make_shared<ValidationFlow>(spec.peak_velocity, spec.centre_height,
-                                            spec.reference_length);
-  } else if (spec.type == FlowKind::slot_channel) {
-    const GridInterpolation interpolation =
-        spec.interpolation == "bicubic" ? GridInterpolation::bicubic : GridInterpolation::bilinear;
-    GriddedFlowField steady = slot_channel_field(spec.slot, spec.cache_file, interpolation);
-    if (spec.pulse.kind == SlotPulse::Kind::steady) {
-      flow = std::make_shared<GriddedFlowField>(std::move(steady));
-    } else {
-      // The same channel with the slot closed to through-flow: the second
-      // field of the superposition (docs/pulsation.md).
-      SlotChannelSpec closed = spec.slot;
-      closed.slot_velocity_ratio = 0.0;
-      GriddedFlowField no_slot = slot_channel_field(
-          closed, spec.cache_file.empty() ? spec.cache_file : closed_slot_cache(spec.cache_file),
-          interpolation);
-      flow = std::make_shared<PulsedSlotFlow>(
-          std::move(steady), std::move(no_slot), spec.slot.mean_velocity,
-          spec.slot.slot_velocity_ratio * spec.slot.mean_velocity, spec.pulse);
-    }
-  } else if (spec.type == FlowKind::gridded) {
-    NodalField field = spec.field_format == "csv"
-                           ? read_csv_field(spec.field_file)
-                           : read_vtk_legacy(spec.field_file, spec.vector_name, spec.mask_name);
-    for (double& x : field.x) x *= spec.length_unit;
-    for (double& y : field.y) y *= spec.length_unit;
-    field.u *= spec.velocity_unit;
-    field.v *= spec.velocity_unit;
-    const double fastest = std::sqrt((field.u.square() + field.v.square()).maxCoeff());
-    if (!(fastest <= ranges::max_speed))
-      throw InputError(fmt::format(
-          "{}: [flow] the field's largest speed is {:g} m/s (velocity_unit {:g}): at most {:g} "
-          "m/s (beyond it the liquid is not incompressible); check velocity_unit",
-          spec.field_file.string(), fastest, spec.velocity_unit, ranges::max_speed));
-    flow = std::make_shared<GriddedFlowField>(
-        std::move(field), "imported field " + spec.field_file.string(),
-        spec.interpolation == "bicubic" ? GridInterpolation::bicubic : GridInterpolation::bilinear);
-  } else {
-    throw std::invalid_argument("make_flow: unknown flow type " + to_string(spec.type));
-  }
+  FlowPtr flow = std::visit([](const auto& f) { return make_field(f); }, spec.kind);
   if (spec.rotation != 0.0 || spec.translation != Vec2::Zero())
     flow = std::make_shared<TransformedFlow>(flow, spec.rotation, spec.translation);
   return flow;
 }
 
 Walls make_walls(const CaseDescription& c, const FlowField& flow) {
-  if (c.flow.type == FlowKind::slot_channel) return slot_channel_walls(c.flow.slot);
+  if (const auto* slot = c.flow.as<SlotChannelFlowSpec>()) return slot->walls();
   const auto* gridded = dynamic_cast<const GriddedFlowField*>(&flow);
   if (c.walls.segments.empty()) {
     // No walls: an imported grid's edges still bound the domain.

@@ -390,12 +390,12 @@ PopulationSpec read_population_spec(const CaseDescription& c) {
   static const toml::table empty;
   TableReader defaults(empty, "population.feed", source, feed_echo);
   TableReader& f = feed ? *feed : defaults;
-  const bool slot = c.flow.type == FlowKind::slot_channel;
+  const bool slot = c.flow.type() == FlowKind::slot_channel;
   if (!slot && !f.has("band"))
     (feed ? f.fail_table("give band = [low, high]: midpoint heights above the slotted wall (m)")
           : in->fail_table("give [population.feed] band = [low, high] (m) for a flow without "
                            "a slot-channel geometry"));
-  const Vec2 band = f.vector2_or("band", Vec2(0.0, slot ? c.flow.slot.channel_height : 0.0));
+  const Vec2 band = f.vector2_or("band", Vec2(0.0, slot ? c.flow.slot().channel_height : 0.0));
   if (!(band.y() > band.x())) f.fail("band", "need low < high");
   spec.band_low = band.x();
   spec.band_high = band.y();
@@ -453,8 +453,8 @@ Population::Population(CaseDescription description, PopulationSpec spec)
   // The domain must hold the longest fibre wholly inside the slot, below
   // the entry depth (docs/passage.md#the-domain).
   const double longest = longest_length(spec_.length);
-  if (base_.flow.type == FlowKind::slot_channel) {
-    SlotChannelSpec& slot = base_.flow.slot;
+  if (base_.flow.type() == FlowKind::slot_channel) {
+    SlotChannelSpec& slot = base_.flow.slot();
     const double needed = longest + base_.contact.entry_depth - slot.slot_depth;
     if (!slot.chamber_depth_given) {
       slot.chamber_depth = std::max(slot.chamber_depth, longest + slot.slot_width);
@@ -476,7 +476,7 @@ Population::Population(CaseDescription description, PopulationSpec spec)
         "wall",
         base_.source.string()));
   entrance_y_ = screen->entrance_y;
-  if (base_.flow.type != FlowKind::slot_channel &&
+  if (base_.flow.type() != FlowKind::slot_channel &&
       !(longest < walls_.top_y - walls_.bottom_y && longest < walls_.outlet_x - spec_.start_x))
     throw InputError(fmt::format(
         "{}: the population's longest fibre ({:g} m) does not fit the flow's domain ({:g} m high, "
@@ -510,12 +510,13 @@ Population::Population(CaseDescription description, PopulationSpec spec)
   for (const WallSegment& w : walls_.segments)
     if (w.role == WallRole::slot_upstream)
       upstream_edge = std::max({upstream_edge, w.start.x(), w.end.x()});
-  if (!std::isfinite(upstream_edge) && base_.flow.type != FlowKind::slot_channel)
+  if (!std::isfinite(upstream_edge) && base_.flow.type() != FlowKind::slot_channel)
     throw InputError(fmt::format(
         "{}: a population needs the slot's upstream wall ([walls] role slot-upstream) to "
         "measure the slot's flux",
         base_.source.string()));
-  if (base_.flow.type == FlowKind::slot_channel) upstream_edge = -0.5 * base_.flow.slot.slot_width;
+  if (base_.flow.type() == FlowKind::slot_channel)
+    upstream_edge = -0.5 * base_.flow.slot().slot_width;
   const int m = 801;
   for (int k = 0; k < m; ++k) {
     const double x = upstream_edge + (screen->downstream_edge_x - upstream_edge) * k / (m - 1);

@@ -115,8 +115,8 @@ ScreenDecision screen_decision(const CaseDescription& c, ContactRule rule, const
   }
   // 20 times the time the channel flow takes to carry the fibre its length.
   double speed = 0.0;
-  if (c.flow.type == FlowKind::slot_channel) {
-    speed = c.flow.slot.mean_velocity;
+  if (c.flow.type() == FlowKind::slot_channel) {
+    speed = c.flow.slot().mean_velocity;
   } else if (walls.has_corner) {
     const double above = std::min(0.5 * L, 0.5 * (walls.top_y - screen.entrance_y));
     speed = flow.velocity(walls.corner + Vec2(L, above), c.start_time).norm();
@@ -240,8 +240,8 @@ double lowest_fitting_height(const Scenario& scenario, HeightReference reference
   const ContactMonitor monitor(scenario.model(), scenario.walls());
   Eigen::VectorXd q = scenario.initial_state();
   const Eigen::VectorXd q0 = q;
-  const double top =
-      c.flow.type == FlowKind::slot_channel ? c.flow.slot.channel_height : 10.0 * c.fibre.length;
+  const double top = c.flow.type() == FlowKind::slot_channel ? c.flow.slot().channel_height
+                                                             : 10.0 * c.fibre.length;
   auto clear = [&](double height) {
     const Eigen::Vector3d at = model.placement(q0);
     q = model.placed(
@@ -299,22 +299,12 @@ std::vector<double> initial_ode_state(const CaseDescription& c, FibreOdeSystem& 
 
 FlowTimeScale flow_time_scale(const CaseDescription& c, const FlowField& flow,
                               const FibreModel& model, const Eigen::VectorXd& q0) {
-  const FlowSpec& f = c.flow;
+  // The flow's own scale if it has one; a uniform or imported flow's
+  // follows the fibre.
+  if (std::optional<FlowTimeScale> own = c.flow.time_scale()) return *own;
   auto over = [](double length, double speed) {
     return speed > 0.0 ? length / speed : std::numeric_limits<double>::infinity();
   };
-  if (f.type == FlowKind::simple_shear)
-    return {over(1.0, std::abs(f.shear_rate)), "1 / shear rate"};
-  if (f.type == FlowKind::planar_extension)
-    return {over(1.0, std::abs(f.strain_rate)), "1 / strain rate"};
-  if (f.type == FlowKind::poiseuille)
-    return {over(f.half_height, std::abs(f.centreline_velocity)),
-            "half height / centreline velocity"};
-  if (f.type == FlowKind::validation)
-    return {over(f.reference_length, std::abs(f.peak_velocity)),
-            "reference length / peak velocity"};
-  if (f.type == FlowKind::slot_channel)
-    return {over(f.slot.slot_width, f.slot.mean_velocity), "slot width / mean channel velocity"};
   const double speed = flow.velocity(model.centroid(q0), c.start_time).norm();
   return {over(model.length(), speed), "fibre length / flow speed at the fibre's start"};
 }
@@ -443,7 +433,7 @@ TrialResult run_screening_trial(const Scenario& scenario, ContactRule rule) {
 }
 
 int default_scan_points(const CaseDescription& description) {
-  return description.flow.pulse.kind == SlotPulse::Kind::steady ? 12 : 48;
+  return description.flow.pulsating() ? 48 : 12;
 }
 
 void check_critical_height_search(double low, double high, double tolerance, int scan_points) {
@@ -522,7 +512,7 @@ CriticalHeight find_critical_height(const Scenario& scenario, double low, double
 }
 
 double entrance_level(const CaseDescription& c) {
-  if (c.flow.type == FlowKind::slot_channel || c.walls.segments.empty()) return 0.0;
+  if (c.flow.type() == FlowKind::slot_channel || c.walls.segments.empty()) return 0.0;
   const auto screen = screen_geometry(walls_from_segments(c.walls.segments, c.walls.outlet_x));
   return screen ? screen->entrance_y : 0.0;
 }

@@ -181,8 +181,8 @@ class Sweep {
       try {
         const double low = low_ ? *low_ : default_search_low(scenario);
         const double high = high_ ? *high_
-                                  : std::min(1.0e-3, c.flow.type == FlowKind::slot_channel
-                                                         ? 0.5 * c.flow.slot.channel_height
+                                  : std::min(1.0e-3, c.flow.type() == FlowKind::slot_channel
+                                                         ? 0.5 * c.flow.slot().channel_height
                                                          : 1.0e-3);
         const CriticalHeight h =
             find_critical_height(scenario, low, high, tolerance_, scan_, {}, rule_);

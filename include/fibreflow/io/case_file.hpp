@@ -16,6 +16,7 @@
 #include "fibreflow/fibre/fibre_model.hpp"
 #include "fibreflow/fibre/modal_arc_model.hpp"
 #include "fibreflow/flow/flow.hpp"
+#include "fibreflow/flow/flow_spec.hpp"
 #include "fibreflow/flow/slot_flow.hpp"
 #include "fibreflow/flow/slot_pulse.hpp"
 #include "fibreflow/geometry/rest_shape.hpp"
@@ -47,32 +48,6 @@ struct FluidSpec {
   ResistanceCoefficients coefficients;  // resolved k_n, k_t (N s/m^2)
   double density = 1000.0;              // rho_fluid (kg/m^3): with fibre inertia only
   double added_mass_coefficient = 1.0;  // C_a of normal motion (1: a circular cylinder)
-};
-
-struct FlowSpec {
-  FlowKind type = FlowKind::uniform;
-  Vec2 velocity = Vec2::Zero();          // uniform (m/s)
-  double shear_rate = 0.0;               // simple-shear (1/s)
-  double strain_rate = 0.0;              // planar-extension (1/s)
-  Vec2 stagnation_point = Vec2::Zero();  // planar-extension (m)
-  double centreline_velocity = 0.0;      // poiseuille (m/s)
-  double half_height = 0.0;              // poiseuille (m)
-  double centre_height = 0.0;            // poiseuille, validation, simple-shear y0 (m)
-  double peak_velocity = 0.0;            // validation U* (m/s)
-  double reference_length = 0.0;         // validation L_ref (m)
-  SlotChannelSpec slot;                  // slot-channel
-  SlotPulse pulse;                       // slot-channel: [flow.pulse], steady without it
-  std::filesystem::path cache_file;      // slot-channel: where the field is kept
-  std::filesystem::path field_file;      // gridded: the imported field
-  std::string field_format;              // gridded: "vtk" or "csv"
-  std::string vector_name;               // gridded, vtk: the VECTORS to use ("" first)
-  std::string mask_name = "solid";       // gridded: the solid-node mask's name
-  double length_unit = 1.0;              // gridded: metres per file length unit
-  double velocity_unit = 1.0;            // gridded: m/s per file velocity unit
-  /// slot-channel, gridded: "bicubic" (the default: C1) or "bilinear".
-  std::string interpolation = "bicubic";
-  double rotation = 0.0;            // frame rotation of the whole flow (rad)
-  Vec2 translation = Vec2::Zero();  // frame translation of the whole flow (m)
 };
 
 /// A fibre with inertia's velocity at the start ([initial] velocity).

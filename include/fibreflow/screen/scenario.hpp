@@ -44,7 +44,7 @@ class Scenario {
   const Eigen::VectorXd& initial_state() const { return q0_; }
 
   FibreModelKind model_kind() const { return description_->fibre.model; }
-  FlowKind flow_kind() const { return description_->flow.type; }
+  FlowKind flow_kind() const { return description_->flow.type(); }
   ContactRule rule() const { return description_->contact.rule; }
   HeightReference height_reference() const { return description_->contact.height_reference; }
   const IntegratorSettings& integrator() const { return description_->integrator; }

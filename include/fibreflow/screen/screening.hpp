@@ -115,10 +115,6 @@ std::vector<double> initial_ode_state(const CaseDescription& description, FibreO
 
 /// The time over which the flow changes along a fibre's path, and what it
 /// is made of: the Stokes number of a run is tau_n / this.
-struct FlowTimeScale {
-  double seconds = 0.0;  // infinite for a flow at rest
-  std::string basis;
-};
 FlowTimeScale flow_time_scale(const CaseDescription& description, const FlowField& flow,
                               const FibreModel& model, const Eigen::VectorXd& q0);
 
