@@ -20,9 +20,9 @@ CaseDescription heavy_kraft_arc(int segments, double density) {
   CaseDescription c = read_case_file(std::filesystem::path(FIBREFLOW_SOURCE_DIR) / "examples" /
                                      "slot" / "kraft_arc30.toml");
   if (segments > 0) {
-    c.fibre.model = FibreModelKind::rod;
-    c.fibre.segments = segments;
-    c.fibre.modes = 0;
+    RodFibreSpec rod;
+    rod.segments = segments;
+    c.fibre.model_spec = rod;
   }
   c.fibre.density = density;
   c.fibre.mass_per_length =

@@ -21,9 +21,9 @@ CaseDescription kraft_arc(int segments) {
   CaseDescription c = read_case_file(std::filesystem::path(FIBREFLOW_SOURCE_DIR) / "examples" /
                                      "slot" / "kraft_arc30.toml");
   if (segments > 0) {
-    c.fibre.model = FibreModelKind::rod;
-    c.fibre.segments = segments;
-    c.fibre.modes = 0;
+    RodFibreSpec rod;
+    rod.segments = segments;
+    c.fibre.model_spec = rod;
   }
   c.initial.placement(1) = 0.7e-3;
   return c;

@@ -55,8 +55,8 @@ TEST(CaseFile, ValidCaseIsReadWithDefaults) {
   const CaseDescription c = read_case_text(valid_case, "case.toml");
   EXPECT_DOUBLE_EQ(c.fibre.length, 3e-3);
   EXPECT_NEAR(c.fibre.curvature, (30.0 * std::numbers::pi / 180.0) / 3e-3, 1e-12);
-  EXPECT_EQ(c.fibre.modes, 3);
-  EXPECT_EQ(c.fibre.quadrature.points, 32);
+  EXPECT_EQ(c.fibre.modes(), 3);
+  EXPECT_EQ(c.fibre.modal()->quadrature.points, 32);
   EXPECT_EQ(c.fluid.resistance, "cox");
   EXPECT_DOUBLE_EQ(c.fluid.viscosity, 1e-3);
   EXPECT_EQ(c.integrator.method, IntegrationMethod::rodas4);

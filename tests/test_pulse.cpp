@@ -321,7 +321,7 @@ TEST(Pulse, BothModelsBothRulesAndInertiaRunInAPulseAsInSteadyFlow) {
                              "[initial]\nmidpoint = [-3e-3, 0.15e-3]\n[integrator]\nend_time = "
                              "0.05\n";
     const CaseDescription c = read_case_text(text, "combination.toml");
-    SCOPED_TRACE(to_string(c.fibre.model) + " " + to_string(k.rule) +
+    SCOPED_TRACE(to_string(c.fibre.model()) + " " + to_string(k.rule) +
                  (c.fibre.mass_per_length > 0.0 ? " with inertia" : ""));
     const TrialResult a = run_screening_trial(Scenario(c, steady), k.rule);
     const TrialResult b = run_screening_trial(Scenario(c, constant), k.rule);

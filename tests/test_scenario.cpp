@@ -98,7 +98,7 @@ TEST(Scenario, APopulationOfKinkedRodsKeepsTheKinkAtEveryLength) {
   for (long i = 0; i < 20; ++i) {
     FibreDraw draw;
     const Scenario fibre = population.fibre_case(i, draw);
-    EXPECT_EQ(fibre.description().fibre.rest_shape.kinks.size(), 1u);
+    EXPECT_EQ(fibre.description().fibre.rod()->rest_shape.kinks.size(), 1u);
     EXPECT_NEAR(fibre.model()->length(), draw.length, 1e-18);
     EXPECT_NEAR(draw.curl_index, expected, 1e-12) << "fibre " << i;
   }
@@ -110,7 +110,7 @@ TEST(Scenario, APopulationOfKinkedRodsKeepsTheKinkAtEveryLength) {
   const Population arcs(as_arcs, read_population_spec(as_arcs));
   FibreDraw draw;
   const Scenario fibre = arcs.fibre_case(3, draw);
-  EXPECT_TRUE(fibre.description().fibre.rest_shape.kinks.empty());
+  EXPECT_TRUE(fibre.description().fibre.rod()->rest_shape.kinks.empty());
   EXPECT_NEAR(draw.curl_index, curl_index_of_arc(40.0 * std::numbers::pi / 180.0), 1e-12);
 }
 

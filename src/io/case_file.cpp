@@ -73,14 +73,14 @@ std::vector<Vec2> read_rest_polyline(const std::filesystem::path& path) {
 namespace {
 
 void read_rod_shape(TableReader& in, FibreSpec& fibre, const std::filesystem::path& base) {
+  RodFibreSpec& rod = fibre.model_spec.emplace<RodFibreSpec>();
   for (const char* key : {"modes", "quadrature_points", "quadrature_panels"})
     if (in.has(key)) in.fail(key, "is the modal model's; the rod model is resolved by `segments`");
   const long segments = in.integer_or("segments", 32);
   if (segments < 2 || segments > 4096 || segments % 2 != 0)
     in.fail("segments", fmt::format("must be even and lie in [2, 4096], got {}", segments));
-  fibre.segments = static_cast<int>(segments);
-  fibre.modes = 0;
-  RestShapeSpec& shape = fibre.rest_shape;
+  rod.segments = static_cast<int>(segments);
+  RestShapeSpec& shape = rod.rest_shape;
   shape.length = fibre.length;
   shape.curvature = fibre.curvature;
   const auto arc_lengths = in.maybe_numbers("arc_lengths");
@@ -117,9 +117,9 @@ void read_rod_shape(TableReader& in, FibreSpec& fibre, const std::filesystem::pa
   if (!file.empty()) {
     if (in.has("radius_of_curvature") || in.has("arc_angle_deg"))
       in.fail("rest_shape_file", "give either a rest_shape_file or a curvature, not both");
-    fibre.rest_shape_file = base / file;
+    rod.rest_shape_file = base / file;
     try {
-      shape.polyline = read_rest_polyline(fibre.rest_shape_file);
+      shape.polyline = read_rest_polyline(rod.rest_shape_file);
     } catch (const InputError& error) {
       in.fail("rest_shape_file", error.what());  // the case's line, then the file's
     }
@@ -131,13 +131,13 @@ void read_rod_shape(TableReader& in, FibreSpec& fibre, const std::filesystem::pa
             "give kink_positions and kink_angles_deg together");
   if (kink_positions) {
     if (!file.empty()) in.fail("kink_positions", "a traced rest shape carries its own kinks");
-    if (kink_positions->size() > static_cast<std::size_t>(fibre.segments - 1))
+    if (kink_positions->size() > static_cast<std::size_t>(rod.segments - 1))
       in.fail("kink_positions", fmt::format("at most one kink per joint ({}), got {}",
-                                            fibre.segments - 1, kink_positions->size()));
+                                            rod.segments - 1, kink_positions->size()));
     if (kink_positions->size() != kink_angles->size())
       in.fail("kink_angles_deg", fmt::format("expected one angle per kink position, got {} and {}",
                                              kink_angles->size(), kink_positions->size()));
-    const double h = fibre.length / fibre.segments;
+    const double h = fibre.length / rod.segments;
     for (std::size_t i = 0; i < kink_positions->size(); ++i) {
       const double s = (*kink_positions)[i], angle = (*kink_angles)[i];
       if (!(std::abs(s) < 0.5 * fibre.length - 0.5 * h))
@@ -153,7 +153,7 @@ void read_rod_shape(TableReader& in, FibreSpec& fibre, const std::filesystem::pa
     }
   }
   try {
-    segment_rest_angles(shape, fibre.segments);
+    segment_rest_angles(shape, rod.segments);
   } catch (const InputError& error) {
     if (!shape.polyline.empty()) in.fail("rest_shape_file", error.what());
     in.fail_table(error.what());
@@ -162,7 +162,7 @@ void read_rod_shape(TableReader& in, FibreSpec& fibre, const std::filesystem::pa
 
 FibreSpec read_fibre(TableReader& in, const std::filesystem::path& base) {
   FibreSpec fibre;
-  fibre.model = in.choice("model", fibre_model_names, FibreModelKind::modal);
+  const FibreModelKind model = in.choice("model", fibre_model_names, FibreModelKind::modal);
   fibre.length = in.positive("length", "fibre length L in m");
   if (!(fibre.length >= ranges::min_length && fibre.length <= ranges::max_length))
     in.fail("length", fmt::format("must lie in [{:g}, {:g}] m (a fibre, from a micrometre to a "
@@ -233,7 +233,7 @@ FibreSpec read_fibre(TableReader& in, const std::filesystem::path& base) {
                           fibre.diameter, fibre.mass_per_length, density));
   }
   fibre.mass_given = in.has("density") || in.has("mass_per_length");
-  if (fibre.model == FibreModelKind::rod) {
+  if (model == FibreModelKind::rod) {
     read_rod_shape(in, fibre, base);
     in.finish();
     return fibre;
@@ -247,19 +247,20 @@ FibreSpec read_fibre(TableReader& in, const std::filesystem::path& base) {
   const long modes = in.integer_or("modes", 3);
   if (modes < 0) in.fail("modes", fmt::format("must be >= 0, got {}", modes));
   if (modes > 64) in.fail("modes", fmt::format("at most 64 modes are supported, got {}", modes));
-  fibre.modes = static_cast<int>(modes);
-  const QuadratureSpec fallback = ModalArcModel::default_quadrature(fibre.modes);
+  ModalFibreSpec& modal = fibre.model_spec.emplace<ModalFibreSpec>();
+  modal.modes = static_cast<int>(modes);
+  const QuadratureSpec fallback = ModalArcModel::default_quadrature(modal.modes);
   const long panels = in.integer_or("quadrature_panels", fallback.panels);
   if (panels < 1 || panels > 64)
     in.fail("quadrature_panels", fmt::format("must lie in [1, 64], got {}", panels));
   const long points = in.integer_or("quadrature_points", fallback.points);
-  if (points < fibre.modes + 3 || points > 4096)
+  if (points < modal.modes + 3 || points > 4096)
     in.fail("quadrature_points",
-            fmt::format("must lie in [m + 3, 4096] = [{}, 4096], got {}", fibre.modes + 3, points));
+            fmt::format("must lie in [m + 3, 4096] = [{}, 4096], got {}", modal.modes + 3, points));
   if (points % panels != 0)
     in.fail("quadrature_points",
             fmt::format("must be a multiple of quadrature_panels = {}, got {}", panels, points));
-  fibre.quadrature = {static_cast<int>(points), static_cast<int>(panels)};
+  modal.quadrature = {static_cast<int>(points), static_cast<int>(panels)};
   in.finish();
   return fibre;
 }
@@ -521,7 +522,7 @@ FlowSpec read_flow(TableReader& in, const FibreSpec& fibre, const FluidSpec& flu
 
 InitialSpec read_initial(TableReader* in, const FibreSpec& fibre) {
   InitialSpec initial;
-  initial.modal_amplitudes.assign(fibre.modes, 0.0);
+  initial.modal_amplitudes.assign(fibre.modes(), 0.0);
   if (!in) return initial;
   const bool centre_form = in->has("centre_of_curvature") || in->has("theta_deg");
   const bool midpoint_form = in->has("midpoint") || in->has("orientation_deg");
@@ -530,9 +531,7 @@ InitialSpec read_initial(TableReader* in, const FibreSpec& fibre) {
         "give either midpoint/orientation_deg or centre_of_curvature/theta_deg, "
         "not both");
   if (centre_form) {
-    const bool other_shape = fibre.model == FibreModelKind::rod &&
-                             (!fibre.rest_shape.arcs.empty() || !fibre.rest_shape.kinks.empty() ||
-                              !fibre.rest_shape.polyline.empty());
+    const bool other_shape = fibre.shaped_rod();
     if (other_shape)
       in->fail_table(
           "centre_of_curvature/theta_deg place a circular arc: use midpoint and "
@@ -556,18 +555,16 @@ InitialSpec read_initial(TableReader* in, const FibreSpec& fibre) {
       in->fail(centre_form ? "centre_of_curvature" : "midpoint",
                fmt::format("a fibre {:g} m from the origin: positions must lie within {:g} m",
                            std::abs(initial.placement(k)), ranges::max_position));
-  if (fibre.model == FibreModelKind::rod && in->has("modal_amplitudes"))
+  if (fibre.rod() && in->has("modal_amplitudes"))
     in->fail("modal_amplitudes", "are the modal model's; a rod starts in its rest shape");
-  if (centre_form && fibre.model == FibreModelKind::rod &&
-      (!fibre.rest_shape.arcs.empty() || !fibre.rest_shape.kinks.empty() ||
-       !fibre.rest_shape.polyline.empty()))
+  if (centre_form && fibre.shaped_rod())
     in->fail_table(
         "centre_of_curvature/theta_deg place a circular arc: use midpoint and "
         "orientation_deg for this rest shape");
   if (auto amplitudes = in->maybe_numbers("modal_amplitudes")) {
-    if (static_cast<int>(amplitudes->size()) != fibre.modes)
+    if (static_cast<int>(amplitudes->size()) != fibre.modes())
       in->fail("modal_amplitudes", fmt::format("expected {} amplitudes (one per mode), got {}",
-                                               fibre.modes, amplitudes->size()));
+                                               fibre.modes(), amplitudes->size()));
     initial.modal_amplitudes = *amplitudes;
     // A deflection as large as the fibre is beyond any model of it.
     for (double a : initial.modal_amplitudes)
@@ -769,17 +766,17 @@ void warn_of_fast_relaxation(const CaseDescription& c, const std::string& where)
   const double EI = c.fibre.bending_stiffness;
   double tau = HUGE_VAL;
   std::string what;
-  if (c.fibre.model == FibreModelKind::rod) {
+  if (const RodFibreSpec* rod = c.fibre.rod()) {
     // The discrete rod's stiffest bending mode: 16 EI / (zeta_n h^4).
-    const double h = c.fibre.length / c.fibre.segments;
+    const double h = c.fibre.length / rod->segments;
     tau = drag * h * h * h * h / (16.0 * EI);
-    what = fmt::format("the rod's segment bending, {} segments", c.fibre.segments);
-  } else if (c.fibre.modes > 0) {
+    what = fmt::format("the rod's segment bending, {} segments", rod->segments);
+  } else if (c.fibre.modes() > 0) {
     // Mode m: EI (k_m^2 - kappa^2)^2 / zeta_n, k_m = m pi / L.
-    const double k = c.fibre.modes * pi / c.fibre.length;
+    const double k = c.fibre.modes() * pi / c.fibre.length;
     const double factor = k * k - c.fibre.curvature * c.fibre.curvature;
     tau = drag / (EI * factor * factor);
-    what = fmt::format("bending mode {}", c.fibre.modes);
+    what = fmt::format("bending mode {}", c.fibre.modes());
   }
   if (c.fibre.mass_given && c.fibre.mass_per_length > 0.0) {
     const double inertial = normal_relaxation_time(c);
@@ -799,15 +796,15 @@ void warn_of_fast_relaxation(const CaseDescription& c, const std::string& where)
 
 FibreProperties modal_properties(const CaseDescription& c) {
   return {CircularArc(c.fibre.length, c.fibre.curvature), c.fibre.diameter,
-          c.fibre.bending_stiffness, c.fibre.modes};
+          c.fibre.bending_stiffness, c.fibre.modes()};
 }
 
 // The model's own checks, without building the modal model's tables.
 void check_fibre_model(const CaseDescription& c) {
-  if (c.fibre.model == FibreModelKind::rod) {
+  if (c.fibre.rod()) {
     make_fibre_model(c);
   } else {
-    ModalArcModel::check(modal_properties(c), c.fluid.coefficients, c.fibre.quadrature);
+    ModalArcModel::check(modal_properties(c), c.fluid.coefficients, c.fibre.modal()->quadrature);
   }
 }
 
@@ -872,11 +869,11 @@ CaseDescription detail::read_case_table(const toml::table& root, const std::stri
     // resolves the modes).
     check_fibre_model(c);
   } catch (const InputError& error) {
-    if (c.fibre.model == FibreModelKind::rod) fibre_in->fail_table(error.what());
-    fibre_in->fail(
-        "quadrature_points",
-        fmt::format("{} ({} points in {} panels for {} modes): add points or panels", error.what(),
-                    c.fibre.quadrature.points, c.fibre.quadrature.panels, c.fibre.modes));
+    if (c.fibre.rod()) fibre_in->fail_table(error.what());
+    fibre_in->fail("quadrature_points",
+                   fmt::format("{} ({} points in {} panels for {} modes): add points or panels",
+                               error.what(), c.fibre.modal()->quadrature.points,
+                               c.fibre.modal()->quadrature.panels, c.fibre.modes()));
   }
   nlohmann::ordered_json flow_echo;
   auto flow_in = top.table("flow", true, flow_echo);
@@ -1037,10 +1034,10 @@ void set_fibre(CaseDescription& c, FibreSpec fibre) {
             ? cox_coefficients(c.fluid.viscosity, fibre.length, fibre.diameter)
             : local_sbt_coefficients(c.fluid.viscosity, fibre.length, fibre.diameter);
   }
-  if (fibre.model == FibreModelKind::rod) {
-    fibre.rest_shape.length = fibre.length;
-    fibre.rest_shape.curvature = fibre.curvature;
-    segment_rest_angles(fibre.rest_shape, fibre.segments);  // throws for an unusable shape
+  if (RodFibreSpec* rod = fibre.rod()) {
+    rod->rest_shape.length = fibre.length;
+    rod->rest_shape.curvature = fibre.curvature;
+    segment_rest_angles(rod->rest_shape, rod->segments);  // throws for an unusable shape
   }
   c.fibre = std::move(fibre);
   check_fibre_model(c);
@@ -1051,29 +1048,39 @@ FibreSpec scaled_fibre(const FibreSpec& fibre, double length) {
   const double scale = length / fibre.length;
   scaled.length = length;
   scaled.curvature = fibre.curvature / scale;
-  RestShapeSpec& shape = scaled.rest_shape;
-  shape.length = length;
-  shape.curvature = scaled.curvature;
-  for (RestShapeSpec::Arc& arc : shape.arcs) {
-    arc.length *= scale;
-    arc.curvature /= scale;
+  if (RodFibreSpec* rod = scaled.rod()) {
+    RestShapeSpec& shape = rod->rest_shape;
+    shape.length = length;
+    shape.curvature = scaled.curvature;
+    for (RestShapeSpec::Arc& arc : shape.arcs) {
+      arc.length *= scale;
+      arc.curvature /= scale;
+    }
+    for (RestShapeSpec::Kink& kink : shape.kinks) kink.arc_length *= scale;
+    // A polyline is scaled to the fibre's length wherever it is used.
   }
-  for (RestShapeSpec::Kink& kink : shape.kinks) kink.arc_length *= scale;
-  // A polyline is scaled to the fibre's length wherever it is used.
   return scaled;
 }
 
-std::shared_ptr<FibreModel> make_fibre_model(const CaseDescription& c) {
-  if (c.fibre.model == FibreModelKind::rod) {
-    RodProperties properties{c.fibre.rest_shape, c.fibre.diameter, c.fibre.bending_stiffness,
-                             c.fibre.segments};
-    properties.rest_shape.length = c.fibre.length;
+std::shared_ptr<FibreModel> make_fibre_model(const FibreSpec& fibre,
+                                             const ResistanceCoefficients& coefficients) {
+  if (const RodFibreSpec* rod = fibre.rod()) {
+    RodProperties properties{rod->rest_shape, fibre.diameter, fibre.bending_stiffness,
+                             rod->segments};
+    properties.rest_shape.length = fibre.length;
     if (properties.rest_shape.arcs.empty() && properties.rest_shape.polyline.empty())
-      properties.rest_shape.curvature = c.fibre.curvature;
-    return std::make_shared<RodModel>(properties, c.fluid.coefficients);
+      properties.rest_shape.curvature = fibre.curvature;
+    return std::make_shared<RodModel>(properties, coefficients);
   }
-  return std::make_shared<ModalArcModel>(modal_properties(c), c.fluid.coefficients,
-                                         c.fibre.quadrature);
+  const ModalFibreSpec& modal = *fibre.modal();
+  return std::make_shared<ModalArcModel>(
+      FibreProperties{CircularArc(fibre.length, fibre.curvature), fibre.diameter,
+                      fibre.bending_stiffness, modal.modes},
+      coefficients, modal.quadrature);
+}
+
+std::shared_ptr<FibreModel> make_fibre_model(const CaseDescription& c) {
+  return make_fibre_model(c.fibre, c.fluid.coefficients);
 }
 
 std::filesystem::path closed_slot_cache(const std::filesystem::path& cache) {

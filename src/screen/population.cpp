@@ -588,9 +588,7 @@ Scenario Population::fibre_case(long index, FibreDraw& draw) const {
   // The fibre: drawn as a circular arc, or the case's own rest shape (arcs,
   // kinks, a traced shape) scaled to the drawn length.
   const FibreSpec& base_fibre = base_.fibre;
-  const bool plain_arc = base_fibre.rest_shape.arcs.empty() &&
-                         base_fibre.rest_shape.kinks.empty() &&
-                         base_fibre.rest_shape.polyline.empty();
+  const bool plain_arc = !base_fibre.shaped_rod();
   const bool arc = spec_.shape_given || plain_arc;
   FibreSpec fibre = scaled_fibre(base_fibre, draw.length);
   if (arc) {
@@ -599,10 +597,10 @@ Scenario Population::fibre_case(long index, FibreDraw& draw) const {
     // The angle as fibres.csv writes it (degrees), so that a row read back
     // makes the same fibre to the last bit.
     fibre.curvature = (draw.arc_angle / degree) * degree / draw.length;
-    fibre.rest_shape.arcs.clear();
-    fibre.rest_shape.kinks.clear();
-    fibre.rest_shape.polyline.clear();
-    fibre.rest_shape_file.clear();
+    if (RodFibreSpec* rod = fibre.rod()) {
+      rod->rest_shape = RestShapeSpec{};
+      rod->rest_shape_file.clear();
+    }
   }
   fibre.diameter = draw.diameter;
   fibre.bending_stiffness = draw.bending_stiffness;

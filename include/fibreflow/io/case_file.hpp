@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <variant>
 #include <vector>
 
 #include "fibreflow/base/names.hpp"
@@ -25,21 +26,47 @@
 
 namespace fibreflow {
 
+/// The modal arc model's own settings ([fibre] model = "modal").
+struct ModalFibreSpec {
+  int modes = 3;              // m
+  QuadratureSpec quadrature;  // the drag integrals' Gauss-Legendre panels
+};
+
+/// The rod model's own settings ([fibre] model = "rod").
+struct RodFibreSpec {
+  int segments = 32;                      // N
+  RestShapeSpec rest_shape;               // arcs, kinks or a traced polyline
+  std::filesystem::path rest_shape_file;  // where the polyline came from
+};
+
+/// One alternative per FibreModelKind, in its order.
+using FibreModelSpec = std::variant<ModalFibreSpec, RodFibreSpec>;
+
 struct FibreSpec {
-  FibreModelKind model = FibreModelKind::modal;
-  double length = 0.0;                    // m
-  double diameter = 0.0;                  // m
-  double bending_stiffness = 0.0;         // N m^2
-  double curvature = 0.0;                 // 1/m (0: straight)
-  int modes = 3;                          // modal
-  QuadratureSpec quadrature;              // modal
-  int segments = 32;                      // rod
-  RestShapeSpec rest_shape;               // rod: arcs, kinks or a traced polyline
-  std::filesystem::path rest_shape_file;  // rod: where the polyline came from
+  /// The model and its own settings.
+  FibreModelSpec model_spec;
+  double length = 0.0;             // m
+  double diameter = 0.0;           // m
+  double bending_stiffness = 0.0;  // N m^2
+  double curvature = 0.0;          // 1/m (0: straight)
   // Inertia (docs/inertia.md): both 0 is the inertialess limit.
   double density = 0.0;          // rho_fibre (kg/m^3), if given
   double mass_per_length = 0.0;  // lambda (kg/m): given, or rho_fibre pi d^2 / 4
   bool mass_given = false;       // density or mass_per_length was set (0 included)
+
+  FibreModelKind model() const { return static_cast<FibreModelKind>(model_spec.index()); }
+  const ModalFibreSpec* modal() const { return std::get_if<ModalFibreSpec>(&model_spec); }
+  ModalFibreSpec* modal() { return std::get_if<ModalFibreSpec>(&model_spec); }
+  const RodFibreSpec* rod() const { return std::get_if<RodFibreSpec>(&model_spec); }
+  RodFibreSpec* rod() { return std::get_if<RodFibreSpec>(&model_spec); }
+  /// The modal model's mode count (0 for the rod).
+  int modes() const { return modal() ? modal()->modes : 0; }
+  /// A rod whose rest shape is not one circular arc (arcs, kinks, traced).
+  bool shaped_rod() const {
+    const RodFibreSpec* r = rod();
+    return r && (!r->rest_shape.arcs.empty() || !r->rest_shape.kinks.empty() ||
+                 !r->rest_shape.polyline.empty());
+  }
 };
 
 struct FluidSpec {
@@ -164,6 +191,10 @@ std::filesystem::path closed_slot_cache(const std::filesystem::path& cache);
 
 /// The model, flow and initial state a validated case describes.
 std::shared_ptr<FibreModel> make_fibre_model(const CaseDescription& description);
+/// The model a fibre's spec describes (its own settings: a ModalFibreSpec
+/// or a RodFibreSpec), with the local drag law's coefficients.
+std::shared_ptr<FibreModel> make_fibre_model(const FibreSpec& fibre,
+                                             const ResistanceCoefficients& coefficients);
 FlowPtr make_flow(const FlowSpec& spec);
 Eigen::VectorXd initial_state(const CaseDescription& description);
 /// The same for a model already made from the description.

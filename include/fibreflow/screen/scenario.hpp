@@ -43,7 +43,7 @@ class Scenario {
   /// The case's initial state q0 for its model.
   const Eigen::VectorXd& initial_state() const { return q0_; }
 
-  FibreModelKind model_kind() const { return description_->fibre.model; }
+  FibreModelKind model_kind() const { return description_->fibre.model(); }
   FlowKind flow_kind() const { return description_->flow.type(); }
   ContactRule rule() const { return description_->contact.rule; }
   HeightReference height_reference() const { return description_->contact.height_reference; }
