@@ -336,3 +336,65 @@ TEST(Pulse, BothModelsBothRulesAndInertiaRunInAPulseAsInSteadyFlow) {
 
 }  // namespace
 }  // namespace fibreflow
+
+namespace fibreflow {
+namespace {
+
+// The developed inflow u = 6 U_c eta (1 - eta) carries U_c H (3 eta^2 -
+// 2 eta^3) below eta = y / H: the exit layer of an intake q is the root.
+double developed_exit_layer(double intake_over_channel_flux) {
+  if (!(intake_over_channel_flux > 0.0)) return 0.0;
+  double low = 0.0, high = 1.0;
+  for (int k = 0; k < 100; ++k) {
+    const double mid = 0.5 * (low + high);
+    (3 * mid * mid - 2 * mid * mid * mid < intake_over_channel_flux ? low : high) = mid;
+  }
+  return 0.5 * (low + high);
+}
+
+TEST(Pulse, TheExitLayerFollowsTheSlotsIntakeThroughThePeriod) {
+  // Both fields carry the developed inflow at the inlet, scaled by U_c(t);
+  // the slot takes in U_s(t) W. So H_EL(t) is the developed profile's
+  // exit layer of U_s(t) W / (U_c(t) H), and 0 during a backflush.
+  const SlotChannelSpec spec = coarse_spec(0.67);
+  const double H = spec.channel_height, W = spec.slot_width;
+  const double steady = exit_layer_height(fields().steady, spec, 0.0);
+  // The steady field against the prescribed intake 0.67 W U_c: within 1 %
+  // of H, the interpolated nodal field's intake across the entrance being
+  // 4 % below the solver's flux on this 0.05 mm grid (its edge cells).
+  EXPECT_NEAR(steady, H * developed_exit_layer(0.67 * W / H), 1e-2 * H);
+  // Through the period against the same scaling of the field's own steady
+  // intake q1 (so that only the pulse is tested): to 5e-3 H, the inlet
+  // column's trapezoid sums on its 0.2 mm cells (h = H / 10: the parabola's
+  // cumulative flux off by up to (h/H)^2 eta / 2 of U_c H, 3e-3 H in
+  // height at eta = 0.45).
+  const double eta = steady / H, q1 = 3 * eta * eta - 2 * eta * eta * eta;
+  for (const SlotPulse& pulse : {sinusoid(0.01, 0.8), foil()}) {
+    const PulsedSlotFlow flow = pulsed(pulse);
+    double analytic_mean = 0.0;
+    int backflush = 0;
+    const int phases = 64;
+    for (int k = 0; k < phases; ++k) {
+      const double t = flow.period() * (k + 0.5) / phases;
+      const SlotPulse::State w = pulse.at(t, spec.mean_velocity, 0.67 * spec.mean_velocity);
+      const double ratio =
+          (w.slot / (0.67 * spec.mean_velocity)) / (w.channel / spec.mean_velocity);
+      const double expected = H * developed_exit_layer(q1 * ratio);
+      if (w.slot < 0.0) ++backflush;
+      EXPECT_NEAR(exit_layer_height(flow, spec, t), expected, 5e-3 * H)
+          << to_string(pulse.kind) << " at t = " << t;
+      analytic_mean += expected / phases;
+    }
+    if (pulse.kind == SlotPulse::Kind::foil) EXPECT_GT(backflush, 0);
+    const ExitLayer layer = pulse_exit_layer(flow, spec, phases);
+    EXPECT_NEAR(layer.mean, analytic_mean, 5e-3 * H) << to_string(pulse.kind);
+    EXPECT_EQ(layer.steady, steady);
+    EXPECT_LE(layer.least, layer.mean);
+    EXPECT_GE(layer.largest, layer.mean);
+    RecordProperty(to_string(pulse.kind) + "_mean_over_steady",
+                   std::to_string(layer.mean / layer.steady));
+  }
+}
+
+}  // namespace
+}  // namespace fibreflow

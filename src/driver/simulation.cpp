@@ -12,6 +12,7 @@
 #include "fibreflow/base/interrupt.hpp"
 #include "fibreflow/dynamics/fibre_dynamics.hpp"
 #include "fibreflow/flow/gridded_flow.hpp"
+#include "fibreflow/flow/slot_pulse.hpp"
 #include "fibreflow/io/output.hpp"
 #include "fibreflow/screen/screening.hpp"
 #include "fibreflow/version.hpp"
@@ -233,6 +234,20 @@ RunReport run_case(const CaseDescription& c, const fs::path& folder, const RunOp
                            {"relative_tolerance", c.integrator.relative_tolerance},
                            {"absolute_tolerance", c.integrator.absolute_tolerance}};
   summary["inertia"] = inertia_json(c, dynamics.flow(), *model, initial_state(c, *model));
+  // The slot's exit layer (docs/pulsation.md): the height below which the
+  // inflow enters the slot, steady or over the pulse's period.
+  const auto* slot = c.flow.as<SlotChannelFlowSpec>();
+  if (slot && c.flow.rotation == 0.0 && c.flow.translation == Vec2::Zero()) {
+    if (const auto* pulsed = dynamic_cast<const PulsedSlotFlow*>(&dynamics.flow())) {
+      const ExitLayer layer = pulse_exit_layer(*pulsed, slot->slot);
+      summary["exit_layer"] = {{"steady_m", layer.steady},
+                               {"period_mean_m", layer.mean},
+                               {"least_m", layer.least},
+                               {"largest_m", layer.largest}};
+    } else {
+      summary["exit_layer"] = {{"steady_m", exit_layer_height(dynamics.flow(), slot->slot, 0.0)}};
+    }
+  }
   summary["files"] = {"time_series.csv", "shapes.csv", "shapes.pvd", "shapes/"};
   const fs::path summary_path = folder / "summary.json";
   write_json_atomically(summary_path, summary);  // early and small: see write_summary

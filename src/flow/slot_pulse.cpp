@@ -327,6 +327,61 @@ void PulsedSlotFlow::accelerations(const Eigen::Matrix2Xd& points, double t,
                            (a * a) * s.c00 + (a * b) * s.c01 + (b * b) * s.c11;
 }
 
+double exit_layer_height(const FlowField& flow, const SlotChannelSpec& slot, double t) {
+  // The slot's intake: -v across its entrance y = 0, between its edges.
+  const int m = 801;
+  const double half = 0.5 * slot.slot_width;
+  double intake = 0.0;
+  for (int k = 0; k < m; ++k) {
+    const double x = -half + slot.slot_width * k / (m - 1);
+    intake -= (k == 0 || k == m - 1 ? 0.5 : 1.0) * flow.velocity(Vec2(x, 0.0), t).y();
+  }
+  intake *= slot.slot_width / (m - 1);
+  if (!(intake > 0.0)) return 0.0;
+  // The inflow's cumulative flux up the inlet column, by the field's own
+  // nodes where it has them (exact for its piecewise interpolant's nodes).
+  const double x_in = -slot.upstream_length;
+  std::vector<double> heights;
+  if (const GriddedFlowField* gridded = gridded_geometry(flow)) {
+    for (double y : gridded->field().y)
+      if (y >= 0.0 && y <= slot.channel_height) heights.push_back(y);
+  }
+  if (heights.size() < 2) {
+    heights.clear();
+    for (int k = 0; k <= 400; ++k) heights.push_back(slot.channel_height * k / 400.0);
+  }
+  double cumulative = 0.0;
+  double below = flow.velocity(Vec2(x_in, heights[0]), t).x();
+  for (std::size_t j = 1; j < heights.size(); ++j) {
+    const double above = flow.velocity(Vec2(x_in, heights[j]), t).x();
+    const double dy = heights[j] - heights[j - 1];
+    const double cell = 0.5 * (below + above) * dy;
+    if (cumulative + cell >= intake && cell > 0.0)
+      return heights[j - 1] + dy * (intake - cumulative) / cell;
+    cumulative += cell;
+    below = above;
+  }
+  return slot.channel_height;
+}
+
+ExitLayer pulse_exit_layer(const PulsedSlotFlow& flow, const SlotChannelSpec& slot, int phases) {
+  ExitLayer layer;
+  layer.steady = exit_layer_height(flow.steady_field(), slot, 0.0);
+  const double start =
+      flow.pulse().kind == SlotPulse::Kind::table ? flow.pulse().times.front() : 0.0;
+  layer.least = HUGE_VAL;
+  layer.largest = -HUGE_VAL;
+  double sum = 0.0;
+  for (int k = 0; k < phases; ++k) {
+    const double h = exit_layer_height(flow, slot, start + flow.period() * (k + 0.5) / phases);
+    sum += h;
+    layer.least = std::min(layer.least, h);
+    layer.largest = std::max(layer.largest, h);
+  }
+  layer.mean = sum / phases;
+  return layer;
+}
+
 std::string PulsedSlotFlow::describe() const {
   std::string pulse;
   switch (pulse_.kind) {

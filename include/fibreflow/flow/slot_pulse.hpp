@@ -13,6 +13,7 @@
 
 #include "fibreflow/flow/flow.hpp"
 #include "fibreflow/flow/gridded_flow.hpp"
+#include "fibreflow/flow/slot_flow.hpp"
 
 namespace fibreflow {
 
@@ -104,6 +105,23 @@ class PulsedSlotFlow final : public FlowField {
   double mean_a_ = 1.0, mean_b_ = 1.0;  // the period's means of the weights
   Eigen::Matrix2Xd cross_convection_;   // (F_0 . grad) F_1 + (F_1 . grad) F_0 at the nodes
 };
+
+/// The exit layer of a slot-channel flow at time t (docs/pulsation.md): the
+/// height H_EL(t) below which the channel's inflow at the inlet, x = -L_up,
+/// carries the fluid the slot takes in at that moment, int_0^H_EL u dy =
+/// Q_slot(t) = -int v dx across the slot's entrance (trapezoid sums on 801
+/// points; the inlet column by the field's nodes). 0 while the slot flows
+/// backward (a backflush takes no channel fluid in). For a steady field it
+/// is the steady H_EL.
+double exit_layer_height(const FlowField& flow, const SlotChannelSpec& slot, double t);
+
+/// H_EL(t) over a pulse's period: its mean, least and largest over `phases`
+/// equally spaced times, beside the steady H_EL of the mean flow.
+struct ExitLayer {
+  double steady = 0.0, mean = 0.0, least = 0.0, largest = 0.0;  // m
+};
+ExitLayer pulse_exit_layer(const PulsedSlotFlow& flow, const SlotChannelSpec& slot,
+                           int phases = 256);
 
 /// U at x averaged over a pulsating flow's period, or U(x, t) of any other
 /// flow: what a population's feed and flux ratio are measured on.
