@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <fstream>
 #include <memory>
 #include <numbers>
 #include <random>
@@ -18,6 +19,7 @@
 #include "fibreflow/flow/slot_pulse.hpp"
 #include "fibreflow/io/case_file.hpp"
 #include "fibreflow/screen/screening.hpp"
+#include "fibreflow/screen/sweep.hpp"
 #include "test_support.hpp"
 
 namespace fibreflow {
@@ -394,6 +396,51 @@ TEST(Pulse, TheExitLayerFollowsTheSlotsIntakeThroughThePeriod) {
     RecordProperty(to_string(pulse.kind) + "_mean_over_steady",
                    std::to_string(layer.mean / layer.steady));
   }
+}
+
+}  // namespace
+}  // namespace fibreflow
+
+namespace fibreflow {
+namespace {
+
+TEST(Pulse, ASweepVariesThePulsesKeys) {
+  // [sweep.values] reaches keys at any depth: flow.pulse.period and
+  // flow.pulse.amplitude make 2 x 2 points, each read as a case (a bad
+  // value refused with its line before any work), sweep.csv naming them.
+  const std::string base =
+      "[fibre]\nlength = 1e-3\ndiameter = 3e-5\nbending_stiffness = 1e-10\n"
+      "[flow]\ntype = \"slot-channel\"\ncache_file = \"\"\nfine_spacing = 0.05e-3\n"
+      "coarse_spacing = 0.2e-3\n[flow.pulse]\nkind = \"sinusoid\"\nperiod = 0.01\n"
+      "amplitude = 0.5\n[initial]\nmidpoint = [-4e-3, 0.3e-3]\n[integrator]\nend_time = 0.02\n"
+      "[sweep]\n[sweep.values]\n";
+  const CaseDescription c =
+      read_case_text(base + "flow.pulse.period = [0.01, 0.02]\nflow.pulse.amplitude = [0.2, 0.8]\n",
+                     "pulse_sweep.toml");
+  EXPECT_EQ(check_sweep(c), 4);
+  const CaseDescription bad =
+      read_case_text(base + "flow.pulse.period = [0.01, -0.02]\n", "bad_sweep.toml");
+  try {
+    check_sweep(bad);
+    FAIL() << "a negative period was swept";
+  } catch (const InputError& error) {
+    EXPECT_NE(std::string(error.what()).find("period"), std::string::npos) << error.what();
+  }
+  const std::filesystem::path folder =
+      std::filesystem::temp_directory_path() / "fibreflow-pulse-sweep";
+  std::filesystem::remove_all(folder);
+  SweepOptions options;
+  options.threads = 2;
+  const SweepReport report = run_sweep(c, folder, options, nullptr);
+  EXPECT_EQ(report.status, "completed");
+  std::ifstream csv(folder / "sweep.csv");
+  std::string header;
+  std::getline(csv, header);
+  EXPECT_EQ(header.rfind("index,flow.pulse.amplitude,flow.pulse.period,", 0), 0u) << header;
+  int rows = 0;
+  for (std::string line; std::getline(csv, line);) rows += !line.empty();
+  EXPECT_EQ(rows, 4);
+  std::filesystem::remove_all(folder);
 }
 
 }  // namespace

@@ -1,6 +1,7 @@
 #include "fibreflow/screen/sweep.hpp"
 
 #include <fmt/format.h>
+#include <functional>
 
 #include <algorithm>
 #include <cmath>
@@ -67,7 +68,8 @@ class Sweep {
       const toml::array* array = node.as_array();
       if (!array || array->empty())
         throw InputError(where + ": expected a non-empty array of values");
-      if (table == "sweep" || table == "population" || key == "sweep")
+      const std::string top = table.substr(0, table.find('.'));
+      if (top == "sweep" || top == "population" || key == "sweep")
         throw InputError(where + ": only case settings can be swept");
       Parameter p{table, key, {}, {}};
       for (const toml::node& v : *array) {
@@ -84,14 +86,20 @@ class Sweep {
       }
       parameters_.push_back(std::move(p));
     };
-    for (const auto& [table_key, node] : *values) {
-      const std::string table(table_key.str());
-      if (const toml::table* inner = node.as_table()) {
-        for (const auto& [key, value] : *inner) add(table, std::string(key.str()), value);
-      } else {
-        add("", table, node);
-      }
-    }
+    // Keys at any depth: fibre.length, flow.pulse.period (the table path
+    // dotted, then the key).
+    std::function<void(const std::string&, const toml::table&)> walk =
+        [&](const std::string& path, const toml::table& table) {
+          for (const auto& [key, node] : table) {
+            const std::string name(key.str());
+            if (const toml::table* inner = node.as_table()) {
+              walk(path.empty() ? name : path + "." + name, *inner);
+            } else {
+              add(path, name, node);
+            }
+          }
+        };
+    walk("", *values);
     if (parameters_.empty()) in->fail("values", "name at least one key to sweep");
     points_ = 1;
     for (const Parameter& p : parameters_) {
@@ -234,13 +242,21 @@ class Sweep {
     for (std::size_t k = 0; k < parameters_.size(); ++k) {
       const Parameter& p = parameters_[k];
       const toml::node& value = *p.values[digits[k]].node();
+      // Down the table path (flow.pulse: [flow] then its [flow.pulse]),
+      // making the tables the case leaves out.
       toml::table* table = &root;
-      if (!p.table.empty()) {
-        if (!root.contains(p.table)) root.insert(p.table, toml::table{});
-        table = root[p.table].as_table();
+      std::size_t from = 0;
+      while (!p.table.empty() && from <= p.table.size()) {
+        const std::size_t dot = p.table.find('.', from);
+        const std::string part =
+            p.table.substr(from, dot == std::string::npos ? std::string::npos : dot - from);
+        if (!table->contains(part)) table->insert(part, toml::table{});
+        table = (*table)[part].as_table();
         if (!table)
           throw InputError(fmt::format("{}: [sweep.values] {}: [{}] is not a table",
                                        base_.source.string(), p.key, p.table));
+        if (dot == std::string::npos) break;
+        from = dot + 1;
       }
       value.visit([&](const auto& v) { table->insert_or_assign(p.key, v); });
       // Each value with the line of [sweep.values] it comes from.
