@@ -387,7 +387,9 @@ TEST(Pulse, TheExitLayerFollowsTheSlotsIntakeThroughThePeriod) {
           << to_string(pulse.kind) << " at t = " << t;
       analytic_mean += expected / phases;
     }
-    if (pulse.kind == SlotPulse::Kind::foil) EXPECT_GT(backflush, 0);
+    if (pulse.kind == SlotPulse::Kind::foil) {
+      EXPECT_GT(backflush, 0);
+    }
     const ExitLayer layer = pulse_exit_layer(flow, spec, phases);
     EXPECT_NEAR(layer.mean, analytic_mean, 5e-3 * H) << to_string(pulse.kind);
     EXPECT_EQ(layer.steady, steady);

@@ -68,8 +68,8 @@ class Sweep {
       const toml::array* array = node.as_array();
       if (!array || array->empty())
         throw InputError(where + ": expected a non-empty array of values");
-      const std::string top = table.substr(0, table.find('.'));
-      if (top == "sweep" || top == "population" || key == "sweep")
+      const std::string first_table = table.substr(0, table.find('.'));
+      if (first_table == "sweep" || first_table == "population" || key == "sweep")
         throw InputError(where + ": only case settings can be swept");
       Parameter p{table, key, {}, {}};
       for (const toml::node& v : *array) {
