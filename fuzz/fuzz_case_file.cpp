@@ -40,7 +40,7 @@ bool serialises(const nlohmann::ordered_json& echo, const std::string& input) {
 // Promises of a validated case that the rest of the program relies on.
 void check(const fibreflow::CaseDescription& c) {
   if (!(c.end_time > c.start_time)) broken("end_time > start_time");
-  if (c.initial.modal_amplitudes.size() != static_cast<std::size_t>(c.fibre.modes))
+  if (c.initial.modal_amplitudes.size() != static_cast<std::size_t>(c.fibre.modes()))
     broken("one modal amplitude per mode");
   for (const auto* times : {&c.output.times, &c.output.shape_times}) {
     if (times->empty()) broken("output times not empty");
@@ -49,8 +49,9 @@ void check(const fibreflow::CaseDescription& c) {
     if (times->front() < c.start_time || times->back() > c.end_time)
       broken("output times within [start_time, end_time]");
   }
-  if (c.fibre.quadrature.points % c.fibre.quadrature.panels != 0)
-    broken("quadrature points a multiple of panels");
+  if (const fibreflow::ModalFibreSpec* modal = c.fibre.modal())
+    if (modal->quadrature.points % modal->quadrature.panels != 0)
+      broken("quadrature points a multiple of panels");
   if (!serialises(c.echo, c.text)) broken("echo serialises");
 }
 

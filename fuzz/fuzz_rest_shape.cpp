@@ -63,9 +63,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   }();
   file.write(data, size);
   try {
-    c.fibre.rest_shape.polyline = fibreflow::read_rest_polyline(file.path());
+    fibreflow::RodFibreSpec& rod = *c.fibre.rod();
+    rod.rest_shape.polyline = fibreflow::read_rest_polyline(file.path());
     try {
-      (void)fibreflow::segment_rest_angles(c.fibre.rest_shape, c.fibre.segments);
+      (void)fibreflow::segment_rest_angles(rod.rest_shape, rod.segments);
     } catch (const std::invalid_argument&) {
       return 0;  // read_case_text reports these as InputError on rest_shape_file
     }
