@@ -28,6 +28,8 @@ CaseDescription heavy_kraft_arc(int segments, double density) {
   c.fibre.mass_per_length =
       density * 0.25 * 3.141592653589793 * c.fibre.diameter * c.fibre.diameter;
   c.initial.placement(1) = 0.7e-3;
+  // The reader's default method for a fibre with mass.
+  if (density > 0.0) c.integrator.method = IntegrationMethod::cvode_bdf;
   return c;
 }
 

@@ -335,6 +335,94 @@ TEST(Inertia, ModalAndRodModelsAgreeAtSmallDeflection) {
   EXPECT_LT(with, 2e-3);
 }
 
+// ---- the start: settled in the flow --------------------------------------------
+
+/// The kraft fibre of examples/inertia as a rod of N segments, 1500 kg/m^3
+/// in water, in shear G = 500 1/s: St = tau_n G = 0.39.
+struct HeavyRodInShear {
+  explicit HeavyRodInShear(int segments)
+      : rod(make_rod(3.6e-3, 1.0 / 6.875e-3, segments, 4.4e-12)),
+        flow(std::make_shared<SimpleShearFlow>(500.0, 0.0)),
+        dynamics(rod, flow) {
+    dynamics.set_inertia(inertia_of(1500.0 * area, 1000.0));
+  }
+  double tau() const { return dynamics.inertia().normal_relaxation_time(rod->resistance()); }
+  std::shared_ptr<RodModel> rod;
+  FlowPtr flow;
+  FibreDynamics dynamics;
+};
+
+TEST(Inertia, TheFastestBendingModeIsTheRodsShortestWave) {
+  // omega tau_n of the fastest bending mode, measured from the massless
+  // equations' fastest relaxation rate r as sqrt(r tau_n): it must grow as
+  // N^2 (16 to 32 segments: 4 within 5 %) and lie between the continuum's
+  // wave of length 2h, (pi N / L)^2 sqrt(EI / lambda_n) tau_n, and the
+  // discrete chain's zigzag, (2 N / L)^2 sqrt(EI / lambda_n) tau_n.
+  double quality[2];
+  for (int i = 0; i < 2; ++i) {
+    const int N = 16 << i;
+    HeavyRodInShear heavy(N);
+    FibreOdeSystem system(heavy.dynamics);
+    quality[i] = system.measure_fastest_mode(heavy.rod->rest_state({0.0, 0.0, 0.3}), 0.0);
+    const double omega_scale =
+        std::sqrt(4.4e-12 / heavy.dynamics.inertia().normal_mass()) * heavy.tau();
+    const double L = 3.6e-3;
+    EXPECT_GT(quality[i], (2.0 * N / L) * (2.0 * N / L) * omega_scale) << "N " << N;
+    EXPECT_LT(quality[i], (pi * N / L) * (pi * N / L) * omega_scale) << "N " << N;
+    EXPECT_TRUE(system.has_stiff_oscillations()) << "N " << N;
+    RecordProperty("quality_N" + std::to_string(N), sci(quality[i]));
+  }
+  EXPECT_NEAR(quality[1] / quality[0], 4.0, 0.2);
+  // Eight segments ring less (omega tau_n about 40): BDF keeps its orders.
+  HeavyRodInShear coarse(8);
+  FibreOdeSystem coarse_system(coarse.dynamics);
+  coarse_system.measure_fastest_mode(coarse.rod->rest_state({0.0, 0.0, 0.3}), 0.0);
+  EXPECT_FALSE(coarse_system.has_stiff_oscillations());
+}
+
+TEST(Inertia, ASettledStartDoesNotSetTheBendingModesRinging) {
+  // The rod of 32 segments released in its rest shape at the massless
+  // velocity rings (its bending modes have omega tau_n about 660 and decay
+  // over tau_n), and cvode-bdf follows the ringing step by step; settled
+  // (FibreOdeSystem::settled_state) it starts on its slow motion. Over
+  // 4 ms (5 tau_n): the settled run must take a fifth of the steps or
+  // fewer, keep the placement it was given, and match a run at tolerances
+  // 1e-10 / 1e-12 from the same start to 1e-5 L (the massless default
+  // runs' accuracy, docs/numerics.md#default-tolerances).
+  HeavyRodInShear heavy(32);
+  FibreOdeSystem system(heavy.dynamics);
+  const Eigen::VectorXd q0 = heavy.rod->rest_state({0.0, 0.0, 0.3});
+  Eigen::VectorXd qdot0;
+  heavy.dynamics.velocity(q0, 0.0, qdot0);
+  const std::vector<double> ringing = system.to_scaled(q0, qdot0);
+  const std::vector<double> settled = system.settled_state(q0, 0.0);
+  const Eigen::Vector3d placed = heavy.rod->placement(system.to_physical(settled));
+  EXPECT_LT((placed - heavy.rod->placement(q0)).norm(), 1e-12);
+  IntegratorSettings settings;
+  settings.method = IntegrationMethod::cvode_bdf;
+  const std::vector<double> times = {0.0, 0.004};
+  auto run = [&](std::vector<double> y, const IntegratorSettings& s, Eigen::VectorXd& end) {
+    MotionRecorder recorder(system);
+    const long steps = integrate(system, y, 0.0, times, s, recorder).accepted_steps;
+    end = recorder.q.back();
+    return steps;
+  };
+  Eigen::VectorXd end_ringing, end_settled, end_reference;
+  const long steps_ringing = run(ringing, settings, end_ringing);
+  const long steps_settled = run(settled, settings, end_settled);
+  IntegratorSettings reference = tight();
+  reference.method = IntegrationMethod::cvode_bdf;
+  run(settled, reference, end_reference);
+  const double L = 3.6e-3;
+  const double error =
+      (heavy.rod->centroid(end_settled) - heavy.rod->centroid(end_reference)).norm() / L;
+  RecordProperty("steps_ringing", std::to_string(steps_ringing));
+  RecordProperty("steps_settled", std::to_string(steps_settled));
+  RecordProperty("settled_error_over_L", sci(error));
+  EXPECT_LT(5 * steps_settled, steps_ringing);
+  EXPECT_LT(error, 1e-5);
+}
+
 // ---- contact: a perfectly inelastic impact --------------------------------------
 
 TEST(Inertia, WallImpactIsPerfectlyInelasticAndFrictionless) {

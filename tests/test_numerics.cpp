@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <numbers>
+#include <string>
 #include <thread>
 #include <vector>
 
@@ -162,6 +163,82 @@ TEST(Integrator, RosenbrockTakesFarFewerStepsOnAStiffProblem) {
     steps[index++] = integrate(system, y, 0.0, outputs, settings, collector).accepted_steps;
   }
   EXPECT_GT(steps[0], 50 * steps[1]);
+}
+
+/// A slow decay x' = -x driving M lightly damped oscillators, u_k'' +
+/// 2 zeta omega_k u_k' + omega_k^2 (u_k - x) = 0 in (u_k, v_k = u_k' /
+/// omega_k), omega_k spread evenly in log over [omega_1, omega_M], started
+/// on their slow manifold (u_k = x, v_k = -x / omega_k): the shape of an
+/// inertial rod's bending modes (docs/inertia.md#numerics).
+class DrivenOscillators final : public OdeSystem {
+ public:
+  DrivenOscillators(double lowest, double highest, int count, double zeta, bool declared)
+      : zeta_(zeta), declared_(declared) {
+    for (int k = 0; k < count; ++k)
+      omega_.push_back(lowest * std::pow(highest / lowest, k / (count - 1.0)));
+  }
+  int size() const override { return 1 + 2 * static_cast<int>(omega_.size()); }
+  std::vector<double> slow_start() const {
+    std::vector<double> y = {1.0};
+    for (double omega : omega_) {
+      y.push_back(1.0);
+      y.push_back(-1.0 / omega);
+    }
+    return y;
+  }
+  void rhs(const double* y, double, double* dydt) override {
+    dydt[0] = -y[0];
+    for (std::size_t k = 0; k < omega_.size(); ++k) {
+      const double w = omega_[k], u = y[1 + 2 * k], v = y[2 + 2 * k];
+      dydt[1 + 2 * k] = w * v;
+      dydt[2 + 2 * k] = -w * (u - y[0]) - 2.0 * zeta_ * w * v;
+    }
+  }
+  bool jacobian(const double*, double, double* dfdy) override {
+    const int n = size();
+    Eigen::Map<Eigen::MatrixXd> J(dfdy, n, n);
+    J.setZero();
+    J(0, 0) = -1.0;
+    for (std::size_t k = 0; k < omega_.size(); ++k) {
+      const auto u = static_cast<Eigen::Index>(1 + 2 * k), v = u + 1;
+      const double w = omega_[k];
+      J(u, v) = w;
+      J(v, 0) = w;
+      J(v, u) = -w;
+      J(v, v) = -2.0 * zeta_ * w;
+    }
+    return true;
+  }
+  bool is_autonomous() const override { return true; }
+  bool has_stiff_oscillations() const override { return declared_; }
+
+ private:
+  std::vector<double> omega_;
+  double zeta_;
+  bool declared_;
+};
+
+TEST(Integrator, CvodeBdfKeepsToOrderTwoOnStiffOscillations) {
+  // Eight oscillators from 1e2 to 1e5 rad/s, zeta = 1e-3, over t = 1: BDF
+  // of order 3 to 5 is unstable in a band near the imaginary axis around
+  // |h omega| of order one, and with frequencies spread over decades some
+  // mode is in it at every step size; orders 1 and 2 are A-stable and
+  // follow the slow decay alone. Both runs must meet x(1) = 1/e to 5e-5
+  // (an order-2 method's global error at the default tolerances over the
+  // decay); declared, the run must take a fifth of the steps or fewer.
+  long steps[2];
+  for (int declared = 0; declared < 2; ++declared) {
+    DrivenOscillators system(1e2, 1e5, 8, 1e-3, declared == 1);
+    std::vector<double> y = system.slow_start();
+    IntegratorSettings settings;
+    settings.method = IntegrationMethod::cvode_bdf;
+    Collector collector;
+    steps[declared] = integrate(system, y, 0.0, {0.0, 1.0}, settings, collector).accepted_steps;
+    EXPECT_NEAR(collector.states.back()[0], std::exp(-1.0), 5e-5) << "declared " << declared;
+  }
+  RecordProperty("steps_orders_1_to_5", std::to_string(steps[0]));
+  RecordProperty("steps_orders_1_and_2", std::to_string(steps[1]));
+  EXPECT_LT(5 * steps[1], steps[0]) << steps[1] << " against " << steps[0];
 }
 
 TEST(Integrator, RosenbrockMethodsTakeTheSystemsJacobian) {

@@ -1,5 +1,7 @@
 #include "fibreflow/dynamics/fibre_dynamics.hpp"
 
+#include <Eigen/LU>
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
@@ -299,6 +301,149 @@ bool FibreOdeSystem::jacobian(const double* y, double t, double* dfdy) {
   for (int j = 0; j < n; ++j)
     for (int i = 0; i < n; ++i) dfdy[i + n * j] = jacobian_(i, j) * scale_(j) * inverse_scale_(i);
   return true;
+}
+
+namespace {
+
+/// Solves g(x) = x - x0 - h f(x) = 0 by Newton's method from x0, with
+/// `jacobian(x, J)` giving df/dx (exact or not: the iteration is stopped
+/// when the step is below `tolerance` in the max norm, after at most 12
+/// iterations). One backward-Euler step of x' = f(x).
+template <class F, class Jacobian>
+Eigen::VectorXd backward_euler(const Eigen::VectorXd& x0, double h, F&& f, Jacobian&& jacobian,
+                               double tolerance) {
+  const Eigen::Index n = x0.size();
+  Eigen::VectorXd x = x0, fx(n);
+  Eigen::MatrixXd J(n, n);
+  for (int iteration = 0; iteration < 12; ++iteration) {
+    f(x, fx);
+    if (iteration % 4 == 0) {
+      jacobian(x, fx, J);
+      J = Eigen::MatrixXd::Identity(n, n) - h * J;
+    }
+    const Eigen::VectorXd step = J.partialPivLu().solve(x - x0 - h * fx);
+    x -= step;
+    if (!step.allFinite()) break;
+    if (step.lpNorm<Eigen::Infinity>() < tolerance) break;
+  }
+  return x;
+}
+
+/// Forward differences of f at x (f(x) = fx given), steps of sqrt(eps)
+/// max(|x_j|, 1): x is scaled to O(1).
+template <class F>
+void differenced(const Eigen::VectorXd& x, const Eigen::VectorXd& fx, F&& f, Eigen::MatrixXd& J) {
+  const Eigen::Index n = x.size();
+  Eigen::VectorXd shifted = x, f_shifted(n);
+  for (Eigen::Index j = 0; j < n; ++j) {
+    const double d = 1.4901161193847656e-08 * std::max(std::abs(x(j)), 1.0);
+    shifted(j) = x(j) + d;
+    f(shifted, f_shifted);
+    J.col(j) = (f_shifted - fx) / d;
+    shifted(j) = x(j);
+  }
+}
+
+/// The spectral radius of J, by 40 power iterations from a vector that
+/// alternates in sign (rich in the fastest modes of a chain of segments).
+double spectral_radius(const Eigen::MatrixXd& J) {
+  Eigen::VectorXd v(J.cols());
+  for (Eigen::Index i = 0; i < v.size(); ++i)
+    v(i) = (i % 2 == 0 ? 1.0 : -1.0) + 1e-3 * static_cast<double>(i);
+  double radius = 0.0;
+  for (int k = 0; k < 40; ++k) {
+    const double norm = v.norm();
+    if (!(norm > 0.0) || !std::isfinite(norm)) break;
+    v /= norm;
+    Eigen::VectorXd w = J * v;
+    w = J * w;  // J^2: real eigenvalues of either sign converge alike
+    radius = std::sqrt(w.norm());
+    v = w;
+  }
+  return radius;
+}
+
+}  // namespace
+
+void FibreOdeSystem::massless_jacobian(const Eigen::VectorXd& y, const Eigen::VectorXd& f,
+                                       Eigen::MatrixXd& J) {
+  const int n = dof_;
+  const Eigen::VectorXd scale = scale_.head(n);
+  q_ = y.cwiseProduct(scale);
+  if (dynamics_.velocity_jacobian(q_, t_frozen_, jacobian_)) {
+    J = scale.cwiseInverse().asDiagonal() * jacobian_ * scale.asDiagonal();
+    return;
+  }
+  J.resize(n, n);
+  differenced(
+      y, f,
+      [&](const Eigen::VectorXd& x, Eigen::VectorXd& fx) {
+        q_ = x.cwiseProduct(scale);
+        dynamics_.velocity(q_, t_frozen_, qdot_);
+        fx = qdot_.cwiseQuotient(scale);
+      },
+      J);
+}
+
+double FibreOdeSystem::measure_fastest_mode(const Eigen::VectorXd& q, double t) {
+  if (!inertial()) return 0.0;
+  const double tau = dynamics_.inertia().normal_relaxation_time(dynamics_.model().resistance());
+  const Eigen::VectorXd scale = scale_.head(dof_);
+  t_frozen_ = t;
+  Eigen::VectorXd f(dof_);
+  dynamics_.velocity(q, t, f);
+  Eigen::MatrixXd J;
+  massless_jacobian(q.cwiseQuotient(scale), f.cwiseQuotient(scale), J);
+  // A massless relaxation rate r is, with the mass, an oscillation of
+  // omega = sqrt(r / tau_n) damped at about 1 / (2 tau_n): its quality
+  // omega tau_n = sqrt(r tau_n).
+  fastest_mode_quality_ = std::sqrt(spectral_radius(J) * tau);
+  return fastest_mode_quality_;
+}
+
+std::vector<double> FibreOdeSystem::settled_state(const Eigen::VectorXd& q0, double t) {
+  if (!inertial()) throw std::logic_error("FibreOdeSystem::settled_state: for inertial runs");
+  const FibreModel& model = dynamics_.model();
+  const double tau = dynamics_.inertia().normal_relaxation_time(model.resistance());
+  const Eigen::Vector3d placement = model.placement(q0);
+  const int n = dof_;
+  const Eigen::VectorXd scale = scale_.head(n);
+  t_frozen_ = t;
+  // 1. The massless fibre's equations in y = q / scale, over tau / 10.
+  auto velocity = [&](const Eigen::VectorXd& y, Eigen::VectorXd& f) {
+    q_ = y.cwiseProduct(scale);
+    dynamics_.velocity(q_, t, qdot_);
+    f = qdot_.cwiseQuotient(scale);
+  };
+  const Eigen::VectorXd y0 = q0.cwiseQuotient(scale);
+  auto velocity_jacobian = [&](const Eigen::VectorXd& y, const Eigen::VectorXd& f,
+                               Eigen::MatrixXd& J) { massless_jacobian(y, f, J); };
+  const Eigen::VectorXd y = backward_euler(y0, 0.1 * tau, velocity, velocity_jacobian, 1e-12);
+  Eigen::VectorXd q = model.placed(y.cwiseProduct(scale), placement);
+  measure_fastest_mode(q, t);
+  Eigen::VectorXd qdot(n);
+  dynamics_.velocity(q, t, qdot);
+  // 2. Three steps of tau / 20 of the equations with mass.
+  const std::vector<double> start = to_scaled(q, qdot);
+  Eigen::VectorXd Y = Eigen::Map<const Eigen::VectorXd>(start.data(), size());
+  auto acceleration = [&](const Eigen::VectorXd& x, Eigen::VectorXd& f) {
+    f.resize(size());
+    rhs(x.data(), t, f.data());
+  };
+  auto acceleration_jacobian = [&](const Eigen::VectorXd& x, const Eigen::VectorXd& f,
+                                   Eigen::MatrixXd& J) {
+    J.resize(size(), size());
+    if (!jacobian(x.data(), t, J.data())) differenced(x, f, acceleration, J);
+  };
+  for (int step = 0; step < 3; ++step)
+    Y = backward_euler(Y, 0.05 * tau, acceleration, acceleration_jacobian, 1e-12);
+  const std::vector<double> settled(Y.data(), Y.data() + Y.size());
+  q = model.placed(to_physical(settled), placement);
+  qdot = velocity_of(settled);
+  if (!q.allFinite() || !qdot.allFinite())
+    throw NumericalFailure("the fibre's start could not be settled in the flow", t,
+                           std::vector<double>(q0.data(), q0.data() + q0.size()));
+  return to_scaled(q, qdot);
 }
 
 std::vector<double> FibreOdeSystem::physical_state(const double* y) const {

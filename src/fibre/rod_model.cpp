@@ -626,33 +626,50 @@ void RodModel::node_kinematics(const Eigen::VectorXd& q, const Eigen::VectorXd& 
   joints(q, joint);
   Eigen::Matrix2Xd tangents(2, N);
   for (int j = 0; j < N; ++j) tangents.col(j) = Vec2(std::cos(q(2 + j)), std::sin(q(2 + j)));
-  auto tangent = [&](int j) { return Vec2(tangents.col(j)); };
-  auto normal = [&](int j) { return Vec2(-tangents(1, j), tangents(0, j)); };
   // Each segment's share of the points beyond it (away from s = 0): the
   // columns J_theta_j = a_j n_j and the centripetal -a_j thetadot_j^2 t_j.
+  // The points of segment k take the columns h n_j of the segments j
+  // between the middle joint and it (-h n_j inward of the middle), with
+  // the centripetal terms summed in increasing j.
+  Eigen::Matrix2Xd columns(2, N);      // +-h n_j
+  Eigen::Matrix2Xd centripetal(2, N);  // h thetadot_j^2 t_j
+  for (int j = 0; j < N; ++j) {
+    const double sign = j >= mid ? 1.0 : -1.0;
+    columns(0, j) = -sign * h_ * tangents(1, j);
+    columns(1, j) = sign * h_ * tangents(0, j);
+    const double w = h_ * qdot(2 + j) * qdot(2 + j);
+    centripetal(0, j) = w * tangents(0, j);
+    centripetal(1, j) = w * tangents(1, j);
+  }
+  Vec2 outward = Vec2::Zero();  // -(sum over j in [mid, k) of h thetadot_j^2 t_j)
   for (int k = 0; k < N; ++k) {
+    int first = k + 1, last = mid;  // the columns j in [first, last)
     Vec2 convective = Vec2::Zero();
-    Eigen::Matrix2Xd columns = Eigen::Matrix2Xd::Zero(2, N);
-    auto add = [&](int j, double a) {
-      columns.col(j) = a * normal(j);
-      convective -= a * qdot(2 + j) * qdot(2 + j) * tangent(j);
-    };
     if (k >= mid) {
-      for (int j = mid; j < k; ++j) add(j, h_);
+      first = mid;
+      last = k;
+      if (k > mid) outward -= centripetal.col(k - 1);
+      convective = outward;
     } else {
-      for (int j = k + 1; j < mid; ++j) add(j, -h_);
+      for (int j = k + 1; j < mid; ++j) convective += centripetal.col(j);
     }
+    const Vec2 t_k = tangents.col(k);
+    const Vec2 n_k(-t_k.y(), t_k.x());
     for (int p = 0; p < 2; ++p) {
       const int g = 2 * k + p;
       const double offset = (p == 0 ? gauss_low : gauss_high) * h_;
       const double a = k >= mid ? offset : offset - h_;
-      out.points.col(g) = joint.col(k) + offset * tangent(k);
-      out.tangents.col(g) = tangent(k);
+      out.points.col(g) = joint.col(k) + offset * t_k;
+      out.tangents.col(g) = t_k;
       out.jacobian(2 * g, 0) = 1.0;
       out.jacobian(2 * g + 1, 1) = 1.0;
-      out.jacobian.block(2 * g, 2, 2, N) = columns;
-      out.jacobian.block<2, 1>(2 * g, 2 + k) = a * normal(k);
-      out.convective.col(g) = convective - a * qdot(2 + k) * qdot(2 + k) * tangent(k);
+      for (int j = first; j < last; ++j) {
+        out.jacobian(2 * g, 2 + j) = columns(0, j);
+        out.jacobian(2 * g + 1, 2 + j) = columns(1, j);
+      }
+      out.jacobian(2 * g, 2 + k) = a * n_k.x();
+      out.jacobian(2 * g + 1, 2 + k) = a * n_k.y();
+      out.convective.col(g) = convective - a * qdot(2 + k) * qdot(2 + k) * t_k;
     }
   }
 }

@@ -1,7 +1,9 @@
 // SUNDIALS CVODE's BDF method (integrator.hpp, cvode-bdf): variable-order
-// (1-5), variable-step BDF with a modified Newton iteration on a dense LU of
-// I - gamma J, the Jacobian (the system's own, or forward differences) and
-// its factorisation reused over many steps; error in the weighted RMS norm
+// (1-5; 1-2 for a system with stiff oscillations, for which only these are
+// A-stable), variable-step BDF with a modified Newton iteration on a dense
+// LU of I - gamma J (Eigen's, EigenLu below), the Jacobian (the system's
+// own, or forward differences) and its factorisation reused over many
+// steps; error in the weighted RMS norm
 // with weights 1 / (rtol |y_i| + atol). One step at a time (CV_ONE_STEP) up
 // to the end time (a stop time: never beyond it); outputs and events from
 // its interpolating polynomial (CVodeGetDky).
@@ -9,8 +11,10 @@
 #include <fmt/format.h>
 #include <nvector/nvector_serial.h>
 #include <sundials/sundials_context.h>
-#include <sunlinsol/sunlinsol_dense.h>
+#include <sundials/sundials_linearsolver.h>
 #include <sunmatrix/sunmatrix_dense.h>
+#include <Eigen/Core>
+#include <Eigen/LU>
 
 #include <algorithm>
 #include <exception>
@@ -39,6 +43,51 @@ struct Cvode {
     if (y_dense) N_VDestroy(y_dense);
     if (y) N_VDestroy(y);
     if (context) SUNContext_Free(&context);
+  }
+};
+
+/// A direct linear solver for CVODE on its dense matrix, by Eigen's LU with
+/// partial pivoting: SUNDIALS's own dense LU and its solve are unblocked
+/// loops, which took a quarter of an inertial rod's trajectory at 32
+/// segments (70 unknowns), several times Eigen's time.
+struct EigenLu {
+  Eigen::PartialPivLU<Eigen::MatrixXd> lu;
+
+  static SUNLinearSolver make(SUNContext context) {
+    SUNLinearSolver solver = SUNLinSolNewEmpty(context);
+    if (!solver) return nullptr;
+    solver->content = new EigenLu;
+    solver->ops->gettype = [](SUNLinearSolver) { return SUNLINEARSOLVER_DIRECT; };
+    solver->ops->getid = [](SUNLinearSolver) { return SUNLINEARSOLVER_CUSTOM; };
+    solver->ops->setup = &setup;
+    solver->ops->solve = &solve;
+    solver->ops->free = &free;
+    return solver;
+  }
+
+ private:
+  static EigenLu& of(SUNLinearSolver solver) { return *static_cast<EigenLu*>(solver->content); }
+  // A zero pivot is a recoverable failure (positive): CVODE retries with
+  // a smaller step, as with its own dense solver.
+  static int setup(SUNLinearSolver solver, SUNMatrix A) {
+    const auto n = static_cast<Eigen::Index>(SUNDenseMatrix_Rows(A));
+    EigenLu& self = of(solver);
+    self.lu.compute(Eigen::Map<const Eigen::MatrixXd>(SUNDenseMatrix_Data(A), n, n));
+    const auto pivots = self.lu.matrixLU().diagonal().cwiseAbs();
+    return pivots.minCoeff() > 0.0 && pivots.allFinite() ? SUNLS_SUCCESS : SUNLS_LUFACT_FAIL;
+  }
+  static int solve(SUNLinearSolver solver, SUNMatrix, N_Vector x, N_Vector b, double) {
+    const auto n = static_cast<Eigen::Index>(N_VGetLength(b));
+    Eigen::Map<Eigen::VectorXd>(N_VGetArrayPointer(x), n) =
+        of(solver).lu.solve(Eigen::Map<const Eigen::VectorXd>(N_VGetArrayPointer(b), n));
+    return SUNLS_SUCCESS;
+  }
+  static int free(SUNLinearSolver solver) {
+    if (!solver) return SUNLS_SUCCESS;
+    delete static_cast<EigenLu*>(solver->content);
+    solver->content = nullptr;
+    SUNLinSolFreeEmpty(solver);
+    return SUNLS_SUCCESS;
   }
 };
 
@@ -100,12 +149,14 @@ class CvodeDriver final : public Driver {
     check(CVodeSStolerances(cv.memory, settings_.relative_tolerance, settings_.absolute_tolerance),
           "tolerances");
     cv.matrix = SUNDenseMatrix(n, n, cv.context);
-    cv.solver = SUNLinSol_Dense(cv.y, cv.matrix, cv.context);
+    cv.solver = EigenLu::make(cv.context);
+    if (!cv.solver) fail("CVODE's linear solver could not be created", t0_, y_);
     check(CVodeSetLinearSolver(cv.memory, cv.solver, cv.matrix), "linear solver");
     check(CVodeSetJacFn(cv.memory, cvode_jacobian), "Jacobian");
     check(CVodeSetInitStep(cv.memory, dt), "initial step");
     if (settings_.max_step > 0.0) check(CVodeSetMaxStep(cv.memory, settings_.max_step), "max step");
     check(CVodeSetStopTime(cv.memory, t_end_), "stop time");
+    if (system_.has_stiff_oscillations()) check(CVodeSetMaxOrd(cv.memory, 2), "order");
 
     double t = t0_;
     failure_time_ = t;

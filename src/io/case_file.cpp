@@ -607,8 +607,12 @@ InitialSpec read_initial(TableReader* in, const FibreSpec& fibre) {
 }
 
 void read_integrator(TableReader& in, CaseDescription& c) {
-  c.integrator.method = integration_method_from_string(in.choice(
-      "method", {"rodas4", "ros4", "cvode-bdf", "rosenbrock4", "cash-karp54", "dopri5"}, "rodas4"));
+  // A fibre with mass defaults to cvode-bdf: the Rosenbrock methods take
+  // a differenced Jacobian there (docs/inertia.md#numerics).
+  const char* default_method = c.fibre.mass_per_length > 0.0 ? "cvode-bdf" : "rodas4";
+  c.integrator.method = integration_method_from_string(
+      in.choice("method", {"rodas4", "ros4", "cvode-bdf", "rosenbrock4", "cash-karp54", "dopri5"},
+                default_method));
   c.start_time = in.number_or("start_time", 0.0);
   c.end_time = in.number("end_time", "end of the run in s");
   if (!(c.end_time > c.start_time))

@@ -292,8 +292,9 @@ std::vector<double> initial_ode_state(const CaseDescription& c, FibreOdeSystem& 
   } else if (c.initial.velocity == StartVelocity::given) {
     qdot = dynamics.rigid_velocity(q0, c.initial.centroid_velocity, c.initial.angular_velocity);
   } else {
-    dynamics.velocity(q0, c.start_time, qdot);
+    return system.settled_state(q0, c.start_time);
   }
+  system.measure_fastest_mode(q0, c.start_time);
   return system.to_scaled(q0, qdot);
 }
 

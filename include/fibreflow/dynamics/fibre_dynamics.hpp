@@ -192,6 +192,26 @@ class FibreOdeSystem final : public OdeSystem {
   /// qdot (with inertia: qdot must then be given).
   std::vector<double> to_scaled(const Eigen::VectorXd& q,
                                 const Eigen::VectorXd& qdot = Eigen::VectorXd()) const;
+  /// The scaled state of q0 settled in the flow frozen at t, as the
+  /// fibre would be that had been carried by the flow (inertial runs;
+  /// docs/inertia.md#the-start): its shape's fast modes relaxed by one
+  /// backward-Euler step of the massless equations over tau_n / 10, then
+  /// three of tau_n / 20 of the equations with mass (each damps an
+  /// oscillation of omega by about 1 / (omega tau_n / 20)), the placement
+  /// q0's after each. Without it an inertial rod's bending modes, lightly
+  /// damped (omega tau_n up to about 1000 at 32 segments), ring from the
+  /// start for many tau_n. Also measures the fastest mode's quality
+  /// (has_stiff_oscillations). Throws NumericalFailure if it cannot.
+  std::vector<double> settled_state(const Eigen::VectorXd& q0, double t);
+  /// Measures omega tau_n of the fastest bending mode at (q, t) from the
+  /// massless equations' fastest relaxation rate (settled_state does it
+  /// too) and returns it; 0 without inertia.
+  double measure_fastest_mode(const Eigen::VectorXd& q, double t);
+  /// The last measured omega tau_n of the fastest bending mode (0 before).
+  double fastest_mode_quality() const { return fastest_mode_quality_; }
+  /// Bending modes with omega tau_n above 100: lightly damped stiff
+  /// oscillations (OdeSystem::has_stiff_oscillations).
+  bool has_stiff_oscillations() const override { return fastest_mode_quality_ > 100.0; }
   /// The configuration q of a scaled state.
   Eigen::VectorXd to_physical(const std::vector<double>& y) const;
   /// Its generalized velocity qdot (with inertia; empty otherwise).
@@ -205,6 +225,11 @@ class FibreOdeSystem final : public OdeSystem {
   Eigen::VectorXd q_, qdot_, qddot_;
   Eigen::MatrixXd jacobian_;           // d qdot/dq, or with inertia d qddot/dq
   Eigen::MatrixXd velocity_jacobian_;  // with inertia: d qddot/d qdot
+  double fastest_mode_quality_ = 0.0;
+  double t_frozen_ = 0.0;  // settled_state's and measure_fastest_mode's time
+  /// d f/dy of the massless equations in y = q / scale at t_frozen_
+  /// (f = f(y) given): analytic, or differenced where a constraint is on.
+  void massless_jacobian(const Eigen::VectorXd& y, const Eigen::VectorXd& f, Eigen::MatrixXd& J);
 };
 
 }  // namespace fibreflow

@@ -49,6 +49,11 @@ class OdeSystem {
   /// more slowly, but not for a Rosenbrock method, whose order conditions
   /// assume the exact Jacobian (those difference rhs() instead).
   virtual bool jacobian_is_exact() const { return true; }
+  /// True when df/dy has stiff, lightly damped oscillations (eigenvalues
+  /// far out close to the imaginary axis): BDF above order 2 is not
+  /// A-stable there and holds h omega below about one whatever the
+  /// tolerance, so cvode-bdf keeps to orders 1 and 2.
+  virtual bool has_stiff_oscillations() const { return false; }
   /// True when f does not depend on t explicitly.
   virtual bool is_autonomous() const { return false; }
   /// y expressed in the user's variables, for failure reports.

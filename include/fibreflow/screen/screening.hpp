@@ -108,8 +108,10 @@ double lowest_fitting_height(const Scenario& scenario, HeightReference reference
 FibreInertia fibre_inertia(const CaseDescription& description);
 
 /// The integrator's initial state for q0: with inertia, moving at the
-/// case's [initial] velocity (the inertialess velocity at the start, rest,
-/// or a given rigid motion). Install constraints on the dynamics first.
+/// case's [initial] velocity (inertialess: q0 settled in the flow,
+/// FibreOdeSystem::settled_state; at rest; or a given rigid motion), the
+/// fastest bending mode measured. Install constraints on the dynamics
+/// first.
 std::vector<double> initial_ode_state(const CaseDescription& description, FibreOdeSystem& system,
                                       const Eigen::VectorXd& q0);
 
