@@ -6,7 +6,7 @@
 # mass, and trajectories of heavy and massless fibres from the same height,
 # with figures and tables.
 #   tools/reproduce_inertia.sh [FIBREFLOW_BINARY] [OUTPUT_DIR] [--count N]
-# About six minutes on 2 cores with the example pulp's 2000 fibres per
+# About half a minute on 2 cores with the example pulp's 2000 fibres per
 # population (--count N: fewer, for a quicker look).
 set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
