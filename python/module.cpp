@@ -5,6 +5,7 @@
 // cases from files and dicts, NumPy arrays and pandas tables of the files
 // these write.
 #include <fmt/format.h>
+#include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
@@ -166,6 +167,30 @@ E named(const std::array<ff::EnumName<E>, N>& names, const std::string& name,
   throw ff::InputError(fmt::format("{} = '{}': expected one of {}", argument, name, allowed));
 }
 
+/// A table kept by the run (RunOptions::trajectory) as column name ->
+/// NumPy array: float64, the "point" index int64 as pandas reads it from
+/// the CSV.
+py::dict table_arrays(const ff::NumericTable& table) {
+  py::dict out;
+  const std::size_t rows = table.rows(), width = table.columns.size();
+  for (std::size_t c = 0; c < width; ++c) {
+    if (table.columns[c] == "point") {
+      py::array_t<std::int64_t> column(static_cast<py::ssize_t>(rows));
+      auto view = column.mutable_unchecked<1>();
+      for (std::size_t r = 0; r < rows; ++r)
+        view(static_cast<py::ssize_t>(r)) = static_cast<std::int64_t>(table.values[r * width + c]);
+      out[py::str(table.columns[c])] = column;
+    } else {
+      py::array_t<double> column(static_cast<py::ssize_t>(rows));
+      auto view = column.mutable_unchecked<1>();
+      for (std::size_t r = 0; r < rows; ++r)
+        view(static_cast<py::ssize_t>(r)) = table.values[r * width + c];
+      out[py::str(table.columns[c])] = column;
+    }
+  }
+  return out;
+}
+
 py::dict run(const std::string& text, const std::string& source, const std::string& folder,
              bool overwrite, std::optional<double> start_height, const std::string& reference) {
   ff::CaseDescription c = read_case(text, source);
@@ -174,8 +199,12 @@ py::dict run(const std::string& text, const std::string& source, const std::stri
   if (start_height) ff::set_start_height(c, *start_height);
   ff::RunOptions options;
   options.overwrite = overwrite;
+  ff::Trajectory trajectory;
+  options.trajectory = &trajectory;
   const ff::RunReport report = without_gil([&] { return ff::run_case(c, folder, options); });
   py::dict out;
+  out["time_series"] = table_arrays(trajectory.time_series);
+  out["shapes"] = table_arrays(trajectory.shapes);
   out["status"] = report.status;
   out["contact_outcome"] = report.contact_outcome;
   out["accepted_steps"] = report.stats.accepted_steps;

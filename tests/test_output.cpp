@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include <csignal>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -112,6 +113,35 @@ TEST_F(OutputTest, RunWritesSeriesShapesVtkAndSummary) {
   for (const auto& entry : fs::directory_iterator(folder_))
     EXPECT_EQ(entry.path().string().find(".tmp"), std::string::npos) << entry.path();
   EXPECT_FALSE(fs::exists(folder_ / ".fibreflow.lock"));
+}
+
+TEST_F(OutputTest, ATrajectoryKeptInMemoryIsTheCsvValueForValue) {
+  // RunOptions::trajectory: the time series and shapes as the run wrote
+  // them, the same columns and every value the double its CSV decimal reads
+  // back to (shortest round-trip formatting), bitwise.
+  const CaseDescription c = read_case_text(small_case, "small.toml");
+  Trajectory trajectory;
+  RunOptions options;
+  options.trajectory = &trajectory;
+  ASSERT_EQ(run_case(c, folder_, options).status, "completed");
+  auto check = [](const NumericTable& table, const fs::path& file) {
+    const std::vector<std::string> lines = lines_of(file);
+    ASSERT_EQ(table.rows() + 1, lines.size()) << file;
+    std::string header;
+    for (const std::string& name : table.columns) header += (header.empty() ? "" : ",") + name;
+    EXPECT_EQ(header, lines[0]) << file;
+    for (std::size_t r = 0; r < table.rows(); ++r) {
+      std::stringstream row(lines[r + 1]);
+      std::string cell;
+      for (std::size_t k = 0; std::getline(row, cell, ','); ++k)
+        EXPECT_EQ(std::strtod(cell.c_str(), nullptr), table.values[r * table.columns.size() + k])
+            << file << " row " << r << " column " << table.columns[k];
+    }
+  };
+  check(trajectory.time_series, folder_ / "time_series.csv");
+  check(trajectory.shapes, folder_ / "shapes.csv");
+  EXPECT_EQ(trajectory.time_series.rows(), 5u);
+  EXPECT_EQ(trajectory.shapes.rows(), 15u);
 }
 
 TEST_F(OutputTest, ExistingOutputFolderIsRefusedUnlessOverwriting) {

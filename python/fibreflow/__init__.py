@@ -145,16 +145,6 @@ class _Folder:
             self.path = Path(folder)
 
 
-def _read_csv_columns(path: Path) -> dict[str, np.ndarray]:
-    # Column by column, as float64 where every value is a number; the
-    # command writes round-trip decimal (17 significant digits), so the
-    # arrays hold the doubles it computed.
-    import pandas as pd
-
-    frame = pd.read_csv(path, float_precision="round_trip")
-    return {name: frame[name].to_numpy() for name in frame.columns}
-
-
 @dataclass
 class RunResult:
     """One run: time_series (column name -> array, time_series.csv),
@@ -187,10 +177,11 @@ def run(case: Case | str | os.PathLike | Mapping[str, Any], output: str | os.Pat
     folder = _Folder(output, result)
     report = _fibreflow.run(case.text, case.source, str(folder.path), overwrite or output is None,
                             start_height, reference)
+    # The arrays come from the run itself (the library keeps its rows in
+    # memory as it writes them), equal to the files' values.
+    time_series, shapes = report.pop("time_series"), report.pop("shapes")
     RunResult.__init__(
-        result, folder=folder.path, report=report,
-        time_series=_read_csv_columns(folder.path / "time_series.csv"),
-        shapes=_read_csv_columns(folder.path / "shapes.csv"),
+        result, folder=folder.path, report=report, time_series=time_series, shapes=shapes,
         summary=json.loads((folder.path / "summary.json").read_text()))
     result._folder = folder
     return result

@@ -53,13 +53,15 @@ def test_run_writes_and_returns_what_the_command_writes(tmp_path):
     result = fibreflow.run(fibreflow.load(case_file), tmp_path / "py")
     for name in ("time_series.csv", "shapes.csv"):
         assert (tmp_path / "py" / name).read_bytes() == (tmp_path / "cli" / name).read_bytes(), name
-    # The arrays are the command's CSV, value for value (round-trip decimal).
-    reference = pd.read_csv(tmp_path / "cli" / "time_series.csv", float_precision="round_trip")
-    assert list(result.time_series) == list(reference.columns)
-    for column in reference.columns:
-        assert np.array_equal(result.time_series[column], reference[column].to_numpy()), column
-    shapes = pd.read_csv(tmp_path / "cli" / "shapes.csv", float_precision="round_trip")
-    assert np.array_equal(result.shapes["y_m"], shapes["y_m"].to_numpy())
+    # The arrays are the run's own, kept in memory as it wrote its rows, and
+    # the command's CSV value for value (round-trip decimal), dtypes too.
+    for name, arrays in (("time_series.csv", result.time_series), ("shapes.csv", result.shapes)):
+        reference = pd.read_csv(tmp_path / "cli" / name, float_precision="round_trip")
+        assert list(arrays) == list(reference.columns), name
+        for column in reference.columns:
+            expected = reference[column].to_numpy()
+            assert arrays[column].dtype == expected.dtype, (name, column)
+            assert np.array_equal(arrays[column], expected), (name, column)
     cli_summary = json.loads((tmp_path / "cli" / "summary.json").read_text())
     assert without_clock(result.summary) == without_clock(cli_summary)
     assert result.report["status"] == "completed"

@@ -268,6 +268,11 @@ RunReport run_case(const CaseDescription& c, const fs::path& folder, const RunOp
   }
   TimeSeriesWriter& series = *series_or_none;
   ShapeWriter& shapes = *shapes_or_none;
+  if (options.trajectory) {
+    *options.trajectory = Trajectory{};
+    series.mirror_into(&options.trajectory->time_series);
+    shapes.mirror_into(&options.trajectory->shapes);
+  }
   OutputObserver observer(c, system, series, shapes, options, contact);
 
   RunReport report;

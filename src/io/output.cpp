@@ -100,13 +100,22 @@ void OutputFolder::abandon() {
 TimeSeriesWriter::TimeSeriesWriter(const fs::path& path, const FibreModel& model,
                                    const std::vector<std::string>& extra_columns)
     : model_(model), file_(path) {
-  std::string header = "time_s";
-  for (const std::string& name : model.state_names()) header += "," + name;
-  header += ",midpoint_deflection_m,centroid_x_m,centroid_y_m,orientation_rad,elastic_energy_J";
-  for (const std::string& name : extra_columns) header += "," + name;
-  header += ",step_size_s";
+  columns_ = {"time_s"};
+  for (const std::string& name : model.state_names()) columns_.push_back(name);
+  for (const char* name : {"midpoint_deflection_m", "centroid_x_m", "centroid_y_m",
+                           "orientation_rad", "elastic_energy_J"})
+    columns_.emplace_back(name);
+  for (const std::string& name : extra_columns) columns_.push_back(name);
+  columns_.emplace_back("step_size_s");
+  std::string header;
+  for (const std::string& name : columns_) header += (header.empty() ? "" : ",") + name;
   file_.write_line(header);
   file_.flush();
+}
+
+void TimeSeriesWriter::mirror_into(NumericTable* table) {
+  mirror_ = table;
+  if (mirror_) mirror_->columns = columns_;
 }
 
 void TimeSeriesWriter::write(double t, const Eigen::VectorXd& q, double step_size,
@@ -122,6 +131,15 @@ void TimeSeriesWriter::write(double t, const Eigen::VectorXd& q, double step_siz
   file_.write_line(fmt::to_string(row));
   file_.flush();
   ++rows_;
+  if (mirror_) {
+    std::vector<double>& v = mirror_->values;
+    v.push_back(t);
+    v.insert(v.end(), q.data(), q.data() + q.size());
+    v.insert(v.end(), {model_.midpoint_deflection(q), centroid.x(), centroid.y(),
+                       model_.chord_angle(q), model_.elastic_energy(q)});
+    v.insert(v.end(), extra.begin(), extra.end());
+    v.push_back(step_size);
+  }
 }
 
 ShapeWriter::ShapeWriter(const fs::path& folder, const FibreModel& model, int points)
@@ -148,6 +166,11 @@ void ShapeWriter::write(double t, const Eigen::VectorXd& q) {
                                   positions[k].y(), deflections[k]));
   }
   table_.flush();
+  if (mirror_)
+    for (Eigen::Index k = 0; k < points; ++k)
+      mirror_->values.insert(mirror_->values.end(),
+                             {t, static_cast<double>(k), arc_lengths_(k), positions[k].x(),
+                              positions[k].y(), deflections[k]});
 
   const std::string name = fmt::format("shapes/shape_{:05d}.vtp", entries_.size());
   {
@@ -190,6 +213,11 @@ void ShapeWriter::write(double t, const Eigen::VectorXd& q) {
   if (entries_.size() <= 64 ||
       std::chrono::steady_clock::now() - last_listed_ > std::chrono::milliseconds(500))
     write_collection();
+}
+
+void ShapeWriter::mirror_into(NumericTable* table) {
+  mirror_ = table;
+  if (mirror_) mirror_->columns = {"time_s", "point", "s_m", "x_m", "y_m", "deflection_m"};
 }
 
 void ShapeWriter::write_collection() {

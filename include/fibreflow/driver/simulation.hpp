@@ -8,6 +8,7 @@
 
 #include "fibreflow/integrate/integrator.hpp"
 #include "fibreflow/io/case_file.hpp"
+#include "fibreflow/io/output.hpp"
 
 namespace fibreflow {
 
@@ -16,6 +17,10 @@ struct RunOptions {
   /// Called now and then with (t, fraction done); empty for silence.
   std::function<void(double, double)> progress;
   double progress_interval = 1.0;  // s of wall time between progress calls
+  /// When given, the run also keeps its time series and shapes here, row
+  /// for row and value for value as time_series.csv and shapes.csv hold
+  /// them (what the Python module returns).
+  Trajectory* trajectory = nullptr;
 };
 
 struct RunReport {

@@ -59,6 +59,28 @@ class OutputFolder {
 /// eta_<i>_m for the modal model; X_m, Y_m, theta_<k>_rad for the rod),
 /// midpoint_deflection_m, centroid_x_m, centroid_y_m, orientation_rad,
 /// elastic_energy_J, step_size_s.
+/// Numbers in rows under named columns, row after row: what a CSV writer
+/// wrote, kept in memory value for value (the files hold each double's
+/// shortest round-trip decimal, so reading them back gives these).
+struct NumericTable {
+  std::vector<std::string> columns;
+  std::vector<double> values;  // row-major
+  std::size_t rows() const { return columns.empty() ? 0 : values.size() / columns.size(); }
+  /// Column `c` of every row.
+  std::vector<double> column(std::size_t c) const {
+    std::vector<double> out;
+    out.reserve(rows());
+    for (std::size_t r = 0; r < rows(); ++r) out.push_back(values[r * columns.size() + c]);
+    return out;
+  }
+};
+
+/// A run's time series and shapes in memory (RunOptions::trajectory).
+struct Trajectory {
+  NumericTable time_series;  // time_series.csv
+  NumericTable shapes;       // shapes.csv
+};
+
 class TimeSeriesWriter {
  public:
   /// `extra_columns`: further columns (before step_size_s), whose values
@@ -69,10 +91,15 @@ class TimeSeriesWriter {
              const std::vector<double>& extra = {});
   void flush() { file_.flush(); }
   long rows() const { return rows_; }
+  /// From now on every row written is also appended to `table` (its
+  /// columns set to the file's); null stops it.
+  void mirror_into(NumericTable* table);
 
  private:
   const FibreModel& model_;
   LineFile file_;
+  std::vector<std::string> columns_;
+  NumericTable* mirror_ = nullptr;
   long rows_ = 0;
 };
 
@@ -87,9 +114,12 @@ class ShapeWriter {
   /// at once for the first 64, then at most every half second, so that many
   /// shapes do not cost a rewrite each).
   void close() { write_collection(); }
+  /// As TimeSeriesWriter::mirror_into, for shapes.csv's rows.
+  void mirror_into(NumericTable* table);
 
  private:
   void write_collection();
+  NumericTable* mirror_ = nullptr;
   const FibreModel& model_;
   std::filesystem::path folder_;
   Eigen::VectorXd arc_lengths_;
