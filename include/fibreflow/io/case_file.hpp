@@ -90,8 +90,9 @@ inline std::string to_string(StartVelocity velocity) {
 struct InitialSpec {
   Eigen::Vector3d placement = Eigen::Vector3d::Zero();  // X (m), Y (m), phi (rad)
   std::vector<double> modal_amplitudes;                 // eta_i (m), size m
-  /// With inertia, the velocity at the start: the inertialess velocity
-  /// there, rest, or a given rigid motion.
+  /// With inertia, the start: settled in the flow at the inertialess
+  /// velocity (FibreOdeSystem::settled_state), at rest, or a given rigid
+  /// motion.
   StartVelocity velocity = StartVelocity::inertialess;
   Vec2 centroid_velocity = Vec2::Zero();  // given (m/s)
   double angular_velocity = 0.0;          // given (rad/s)
