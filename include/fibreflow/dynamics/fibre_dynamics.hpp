@@ -86,6 +86,8 @@ class FibreDynamics {
 
   void add_force_source(std::shared_ptr<const GeneralizedForceSource> source);
   void set_constraint(std::shared_ptr<const VelocityConstraint> constraint);
+  /// Whether a velocity constraint (a wall contact) is installed.
+  bool constrained() const { return constraint_ != nullptr; }
 
   /// qdot at (q, t): the model's workspace assembles and factors M, and
   /// solves M qdot = F - dE/dq + Q. Throws NumericalFailure for a singular
@@ -210,8 +212,14 @@ class FibreOdeSystem final : public OdeSystem {
   /// The last measured omega tau_n of the fastest bending mode (0 before).
   double fastest_mode_quality() const { return fastest_mode_quality_; }
   /// Bending modes with omega tau_n above 100: lightly damped stiff
-  /// oscillations (OdeSystem::has_stiff_oscillations).
-  bool has_stiff_oscillations() const override { return fastest_mode_quality_ > 100.0; }
+  /// oscillations (OdeSystem::has_stiff_oscillations), declared only
+  /// without a wall constraint: with one (the continued rule) a contact's
+  /// projection over t_c adds fast damped rates, on which BDF of orders
+  /// 3-5 is stable and more accurate (the heavy rod sliding on the slot's
+  /// wall: 39,935 steps at orders 1-5 against 139,885 at 1-2).
+  bool has_stiff_oscillations() const override {
+    return fastest_mode_quality_ > 100.0 && !dynamics_.constrained();
+  }
   /// The configuration q of a scaled state.
   Eigen::VectorXd to_physical(const std::vector<double>& y) const;
   /// Its generalized velocity qdot (with inertia; empty otherwise).
