@@ -376,13 +376,14 @@ void FibreOdeSystem::massless_jacobian(const Eigen::VectorXd& y, const Eigen::Ve
   }
   J.resize(n, n);
   differenced(
-      y, f,
-      [&](const Eigen::VectorXd& x, Eigen::VectorXd& fx) {
-        q_ = x.cwiseProduct(scale);
-        dynamics_.velocity(q_, t_frozen_, qdot_);
-        fx = qdot_.cwiseQuotient(scale);
-      },
-      J);
+      y, f, [&](const Eigen::VectorXd& x, Eigen::VectorXd& fx) { massless_velocity(x, fx); }, J);
+}
+
+void FibreOdeSystem::massless_velocity(const Eigen::VectorXd& y, Eigen::VectorXd& f) {
+  const Eigen::VectorXd scale = scale_.head(dof_);
+  q_ = y.cwiseProduct(scale);
+  dynamics_.velocity(q_, t_frozen_, qdot_);
+  f = qdot_.cwiseQuotient(scale);
 }
 
 double FibreOdeSystem::measure_fastest_mode(const Eigen::VectorXd& q, double t) {
@@ -410,11 +411,7 @@ std::vector<double> FibreOdeSystem::settled_state(const Eigen::VectorXd& q0, dou
   const Eigen::VectorXd scale = scale_.head(n);
   t_frozen_ = t;
   // 1. The massless fibre's equations in y = q / scale, over tau / 10.
-  auto velocity = [&](const Eigen::VectorXd& y, Eigen::VectorXd& f) {
-    q_ = y.cwiseProduct(scale);
-    dynamics_.velocity(q_, t, qdot_);
-    f = qdot_.cwiseQuotient(scale);
-  };
+  auto velocity = [&](const Eigen::VectorXd& y, Eigen::VectorXd& f) { massless_velocity(y, f); };
   const Eigen::VectorXd y0 = q0.cwiseQuotient(scale);
   auto velocity_jacobian = [&](const Eigen::VectorXd& y, const Eigen::VectorXd& f,
                                Eigen::MatrixXd& J) { massless_jacobian(y, f, J); };

@@ -238,6 +238,8 @@ class FibreOdeSystem final : public OdeSystem {
   /// d f/dy of the massless equations in y = q / scale at t_frozen_
   /// (f = f(y) given): analytic, or differenced where a constraint is on.
   void massless_jacobian(const Eigen::VectorXd& y, const Eigen::VectorXd& f, Eigen::MatrixXd& J);
+  /// The massless equations f(y) in y = q / scale, at t_frozen_.
+  void massless_velocity(const Eigen::VectorXd& y, Eigen::VectorXd& f);
 };
 
 }  // namespace fibreflow
