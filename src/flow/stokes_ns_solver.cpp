@@ -130,7 +130,52 @@ class Discretisation {
     if (static_cast<int>(problem.fluid.size()) != nx * ny)
       throw InputError("flow solver: mask size does not match the grid");
     if (!problem.boundary) throw InputError("flow solver: no boundary function");
+    boundary_ = problem.boundary;
     classify();
+  }
+
+  /// New boundary data (a time-dependent problem's at the next time):
+  /// every boundary face must keep the kind it was classified with.
+  void set_boundary(BoundaryFunction boundary) {
+    boundary_ = std::move(boundary);
+    for (int d = 0; d < 2; ++d) {
+      FaceSet& f = faces_[d];
+      for (int j = 0; j < f.nj; ++j)
+        for (int i = 0; i < f.ni; ++i) {
+          const int at = f.at(i, j);
+          if (f.kind[at] != dirichlet && f.kind[at] != outflow) continue;
+          const bool behind = d == 0 ? fluid(i - 1, j) : fluid(i, j - 1);
+          const Vec2 point = d == 0 ? Vec2(grid().x[i], grid().y_centre(j))
+                                    : Vec2(grid().x_centre(i), grid().y[j]);
+          Vec2 normal = Vec2::Zero();
+          normal(d) = behind ? 1.0 : -1.0;
+          const BoundaryCondition bc = boundary_(point, normal);
+          if ((bc.kind == BoundaryKind::outflow) != (f.kind[at] == outflow))
+            throw InputError(fmt::format(
+                "flow solver: the boundary face at ({:g}, {:g}) changes between outflow and a "
+                "prescribed velocity in time; a face must keep its kind",
+                point.x(), point.y()));
+          if (f.kind[at] == dirichlet) f.value[at] = bc.velocity(d);
+        }
+    }
+  }
+
+  /// The control volume (area per unit depth) of each velocity unknown's
+  /// momentum equation; 0 for the pressures.
+  Eigen::VectorXd momentum_volumes() const {
+    Eigen::VectorXd volumes = Eigen::VectorXd::Zero(count_);
+    for (int d = 0; d < 2; ++d) {
+      const FaceSet& f = faces_[d];
+      for (int j = 0; j < f.nj; ++j)
+        for (int i = 0; i < f.ni; ++i) {
+          const int at = f.at(i, j);
+          if (f.kind[at] != unknown && f.kind[at] != outflow) continue;
+          const auto [k, l] = global(d, i, j);
+          const std::vector<double>& B = across(d);
+          volumes(f.index[at]) = control_width(d, k, l) * (B[l + 1] - B[l]);
+        }
+    }
+    return volumes;
   }
 
   const RectilinearGrid& grid() const { return p_.grid; }
@@ -163,7 +208,7 @@ class Discretisation {
                                       : Vec2(grid().x_centre(i), grid().y[j]);
             Vec2 normal = Vec2::Zero();
             normal(d) = behind ? 1.0 : -1.0;
-            const BoundaryCondition bc = p_.boundary(point, normal);
+            const BoundaryCondition bc = boundary_(point, normal);
             if (bc.kind == BoundaryKind::outflow) {
               f.kind[at] = outflow;
               has_outflow_ = true;
@@ -242,7 +287,19 @@ class Discretisation {
       point = Vec2(b, a);
       normal(0) = normal_across;
     }
-    return p_.boundary(point, normal);
+    return boundary_(point, normal);
+  }
+
+  /// The extent along d of the d-face (k, l)'s control volume: between the
+  /// two cells' centres, or half the one cell at an outflow face.
+  double control_width(int d, int k, int l) const {
+    const std::vector<double>& A = along(d);
+    const int n_along = static_cast<int>(A.size()) - 1;
+    const bool has_behind = fluid_local(d, k - 1, l);
+    const bool has_ahead = k < n_along && fluid_local(d, k, l);
+    if (has_behind && has_ahead) return 0.5 * ((A[k] - A[k - 1]) + (A[k + 1] - A[k]));
+    const int cell = has_behind ? k - 1 : k;
+    return 0.5 * (A[cell + 1] - A[cell]);
   }
 
   // ---- equations ---------------------------------------------------------
@@ -280,9 +337,8 @@ class Discretisation {
     // only one of them.
     const bool has_behind = fluid_local(d, k - 1, l);
     const bool has_ahead = k < n_along && fluid_local(d, k, l);
-    double width = 0.0;  // extent of the control volume along d
+    const double width = control_width(d, k, l);
     if (has_behind && has_ahead) {
-      width = 0.5 * (hA(k - 1) + hA(k));
       const LinearForm UW = form_local(d, d, k - 1, l);
       const LinearForm UE = form_local(d, d, k + 1, l);
       s.linear(row, hb, pressure_local(d, k, l));
@@ -300,7 +356,6 @@ class Discretisation {
       // control volume between the boundary and the cell centre.
       const int cell = has_behind ? k - 1 : k;
       const double sign = has_behind ? 1.0 : -1.0;  // outward direction along d
-      width = 0.5 * hA(cell);
       const LinearForm Uin = form_local(d, d, has_behind ? k - 1 : k + 1, l);
       // sign (p_b - p_cell) hb with p_b = 0
       s.linear(row, -sign * hb, pressure_local(d, cell, l));
@@ -421,6 +476,7 @@ class Discretisation {
 
  private:
   const FlowProblem& p_;
+  BoundaryFunction boundary_;
   FaceSet faces_[2];
   std::vector<int> pressure_index_;
   int count_ = 0;
@@ -430,19 +486,19 @@ class Discretisation {
 
 }  // namespace
 
-FlowSolution solve_steady_flow(const FlowProblem& problem, const SolverSettings& settings) {
-  const Discretisation discretisation(problem);
-  const int n = discretisation.unknowns();
-  Eigen::VectorXd x = Eigen::VectorXd::Zero(n);
-  FlowSolution solution;
-  solution.grid = problem.grid;
-  solution.fluid = problem.fluid;
-  solution.unknowns = n;
+namespace {
 
+using LU = Eigen::SparseLU<Eigen::SparseMatrix<double>, Eigen::COLAMDOrdering<int>>;
+
+/// Newton's method for the steady equations over the settings' viscosity
+/// stages, from x; the steps and final residual in `info`.
+void steady_newton(const Discretisation& discretisation, const FlowProblem& problem,
+                   const SolverSettings& settings, Eigen::VectorXd& x, FlowSolution& info) {
+  const int n = discretisation.unknowns();
   std::vector<double> factors = settings.viscosity_factors;
   if (factors.empty() || factors.back() != 1.0) factors.push_back(1.0);
   if (problem.stokes) factors = {1.0};
-  Eigen::SparseLU<Eigen::SparseMatrix<double>, Eigen::COLAMDOrdering<int>> lu;
+  LU lu;
   bool pattern_known = false;
   double scale = 0.0;
   for (const double factor : factors) {
@@ -454,8 +510,8 @@ FlowSolution solve_steady_flow(const FlowProblem& problem, const SolverSettings&
       discretisation.assemble(system, mu, !problem.stokes);
       const double size = system.residual().lpNorm<Eigen::Infinity>();
       if (scale == 0.0) scale = std::max(size, 1e-300);
-      solution.residual = size / scale;
-      if (solution.residual < settings.tolerance) {
+      info.residual = size / scale;
+      if (info.residual < settings.tolerance) {
         converged = true;
         break;
       }
@@ -471,17 +527,178 @@ FlowSolution solve_steady_flow(const FlowProblem& problem, const SolverSettings&
       if (lu.info() != Eigen::Success)
         throw SolverFailure("flow solver: singular linear system (check the boundary conditions)");
       x -= lu.solve(system.residual());
-      ++solution.newton_steps;
+      ++info.newton_steps;
       if (!x.allFinite()) throw SolverFailure("flow solver: Newton iteration diverged");
     }
     if (!converged)
       throw SolverFailure(fmt::format(
           "flow solver: Newton did not converge in {} steps at viscosity factor {:g} (the stage "
           "at Re / {:g}; residual {:.3g})",
-          settings.max_newton_steps, factor, factor, solution.residual));
+          settings.max_newton_steps, factor, factor, info.residual));
   }
+}
+
+}  // namespace
+
+FlowSolution solve_steady_flow(const FlowProblem& problem, const SolverSettings& settings) {
+  const Discretisation discretisation(problem);
+  const int n = discretisation.unknowns();
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(n);
+  FlowSolution solution;
+  solution.grid = problem.grid;
+  solution.fluid = problem.fluid;
+  solution.unknowns = n;
+  steady_newton(discretisation, problem, settings, x, solution);
   discretisation.extract(x, solution);
   return solution;
+}
+
+PeriodicFlowSolution solve_periodic_flow(const FlowProblem& problem,
+                                         const TimeBoundaryFunction& boundary,
+                                         const PeriodicFlowSettings& settings) {
+  const PeriodicFlowSettings& c = settings;
+  if (!(c.period > 0.0) || !std::isfinite(c.period))
+    throw InputError(fmt::format("periodic flow: the period must be positive, got {:g}", c.period));
+  if (c.steps_per_period < 4)
+    throw InputError(
+        fmt::format("periodic flow: at least 4 steps per period, got {}", c.steps_per_period));
+  if (c.min_periods < 1 || c.max_periods < c.min_periods)
+    throw InputError(
+        fmt::format("periodic flow: need 1 <= min_periods <= max_periods, got {} and {}",
+                    c.min_periods, c.max_periods));
+  if (!(c.periodicity > 0.0) || !(c.tolerance > 0.0) || c.max_newton_steps < 1)
+    throw InputError(
+        "periodic flow: periodicity and tolerance must be positive, Newton steps >= 1");
+  if (!boundary) throw InputError("periodic flow: no boundary function");
+
+  FlowProblem start = problem;
+  start.boundary = [&boundary](const Vec2& point, const Vec2& normal) {
+    return boundary(point, normal, 0.0);
+  };
+  Discretisation discretisation(start);
+  const int n = discretisation.unknowns();
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(n);
+  FlowSolution info;
+  steady_newton(discretisation, start, c.start, x, info);
+
+  PeriodicFlowSolution result;
+  result.period = c.period;
+  result.newton_steps = info.newton_steps;
+  const Eigen::VectorXd mass = problem.density * discretisation.momentum_volumes();
+  const Eigen::ArrayXd is_velocity = (mass.array() > 0.0).cast<double>();
+  auto velocity_size = [&](const Eigen::VectorXd& y) {
+    return (y.array() * is_velocity).abs().maxCoeff();
+  };
+  const int steps = c.steps_per_period;
+  const double dt = c.period / steps;
+  const bool convection = !problem.stokes;
+  double scale = std::max(velocity_size(x), 1e-300);
+
+  LU lu;
+  bool analysed = false;
+  double factored_a0 = 0.0;  // the BDF leading coefficient of the factored matrix
+  Eigen::VectorXd previous = x;
+  std::vector<Eigen::VectorXd> this_period(steps), last_period;
+  long step_count = 0;
+  for (int period = 1; period <= c.max_periods; ++period) {
+    for (int k = 0; k < steps; ++k) {
+      this_period[static_cast<std::size_t>(k)] = x;
+      ++step_count;
+      const double t = static_cast<double>(step_count) * dt;
+      discretisation.set_boundary([&boundary, t](const Vec2& point, const Vec2& normal) {
+        return boundary(point, normal, t);
+      });
+      // BDF1 for the first step, BDF2 after: (a0 y + a1 x + a2 previous) / dt.
+      const bool first = step_count == 1;
+      const double a0 = first ? 1.0 : 1.5, a1 = first ? -1.0 : -2.0, a2 = first ? 0.0 : 0.5;
+      const Eigen::VectorXd history = mass.cwiseProduct(a1 * x + a2 * previous) / dt;
+      const Eigen::VectorXd diagonal = mass * (a0 / dt);
+      Eigen::VectorXd y = first ? x : Eigen::VectorXd(2.0 * x - previous);
+      // Stokes: the matrix is constant while a0 is; Navier-Stokes: a fresh
+      // Jacobian at each step's first iteration, reused while it converges.
+      bool refresh = convection || factored_a0 != a0;
+      bool converged = false;
+      double last_update = std::numeric_limits<double>::infinity();
+      for (int iteration = 0; iteration < c.max_newton_steps; ++iteration) {
+        check_interrupt("while solving the time-periodic flow");
+        System system(y, n);
+        discretisation.assemble(system, problem.viscosity, convection);
+        const Eigen::VectorXd residual = system.residual() + diagonal.cwiseProduct(y) + history;
+        if (refresh) {
+          std::vector<Eigen::Triplet<double>>& triplets = system.triplets();
+          for (int r = 0; r < n; ++r)
+            if (diagonal(r) != 0.0) triplets.emplace_back(r, r, diagonal(r));
+          Eigen::SparseMatrix<double> jacobian(n, n);
+          jacobian.setFromTriplets(triplets.begin(), triplets.end());
+          jacobian.makeCompressed();
+          if (!analysed) {
+            lu.analyzePattern(jacobian);
+            analysed = true;
+          }
+          lu.factorize(jacobian);
+          if (lu.info() != Eigen::Success)
+            throw SolverFailure(
+                "flow solver: singular linear system in time stepping (check the boundary "
+                "conditions)");
+          factored_a0 = a0;
+          ++result.factorisations;
+          refresh = false;
+        }
+        const Eigen::VectorXd update = lu.solve(residual);
+        y -= update;
+        ++result.newton_steps;
+        if (!y.allFinite())
+          throw SolverFailure(
+              fmt::format("flow solver: Newton diverged in the time step to t = {:g}", t));
+        const double size = velocity_size(update);
+        scale = std::max(scale, velocity_size(y));
+        // Stokes: the matrix is the exact one, so one solve is the step.
+        if (!convection || size <= c.tolerance * scale) {
+          converged = true;
+          break;
+        }
+        // A reused Jacobian that stops contracting is refreshed.
+        if (size > 0.5 * last_update) refresh = true;
+        last_update = size;
+      }
+      if (!converged)
+        throw SolverFailure(fmt::format(
+            "flow solver: Newton did not converge in {} iterations in the time step to t = {:g} "
+            "(period {}); take more steps_per_period",
+            c.max_newton_steps, t, period));
+      previous = x;
+      x = y;
+    }
+    result.periods = period;
+    if (!last_period.empty()) {
+      double change = 0.0, size = 0.0;
+      for (int k = 0; k < steps; ++k) {
+        const auto kk = static_cast<std::size_t>(k);
+        change = std::max(change, velocity_size(this_period[kk] - last_period[kk]));
+        size = std::max(size, velocity_size(this_period[kk]));
+      }
+      result.periodicity = change / std::max(size, 1e-300);
+    }
+    last_period = this_period;
+    if (period >= std::max(c.min_periods, 2) && result.periodicity <= c.periodicity) {
+      result.periodic = true;
+      break;
+    }
+  }
+  result.snapshots.resize(static_cast<std::size_t>(steps));
+  for (int k = 0; k < steps; ++k) {
+    // The boundary values at the snapshot's time (for the Dirichlet faces).
+    const double t = static_cast<double>(step_count - steps + k) * dt;
+    discretisation.set_boundary([&boundary, t](const Vec2& point, const Vec2& normal) {
+      return boundary(point, normal, t);
+    });
+    FlowSolution& snapshot = result.snapshots[static_cast<std::size_t>(k)];
+    snapshot.grid = problem.grid;
+    snapshot.fluid = problem.fluid;
+    snapshot.unknowns = n;
+    discretisation.extract(last_period[static_cast<std::size_t>(k)], snapshot);
+  }
+  return result;
 }
 
 double flux_through_x_face(const FlowSolution& s, int i, int j0, int j1) {

@@ -82,6 +82,54 @@ struct FlowSolution {
 /// does not converge or the linear system is singular.
 FlowSolution solve_steady_flow(const FlowProblem& problem, const SolverSettings& settings);
 
+/// Boundary data that varies in time: the condition at a boundary point at
+/// time t. Each boundary face keeps one kind (wall or prescribed velocity,
+/// or outflow) for all time; only the velocities change.
+using TimeBoundaryFunction = std::function<BoundaryCondition(
+    const Eigen::Vector2d& point, const Eigen::Vector2d& normal, double t)>;
+
+/// The time-periodic flow of time-periodic boundary data
+/// (docs/flow-solver.md#time-periodic-flow).
+struct PeriodicFlowSettings {
+  double period = 0.0;        // the boundary data's period (> 0)
+  int steps_per_period = 64;  // time steps of BDF2 (the first of BDF1)
+  /// Start-up: at least min_periods, then until the periodicity test
+  /// passes, at most max_periods.
+  int min_periods = 2;
+  int max_periods = 40;
+  /// Two consecutive periods' states at the same phases differ by at most
+  /// this fraction of the largest velocity over the period.
+  double periodicity = 1e-6;
+  /// Newton per time step: stop when the update is below tolerance times
+  /// the largest velocity (the Jacobian is reused within a step).
+  double tolerance = 1e-11;
+  int max_newton_steps = 20;
+  /// The start at t = 0: the steady flow of the boundary data at t = 0.
+  SolverSettings start;
+};
+
+struct PeriodicFlowSolution {
+  double period = 0.0;
+  /// The last period's states at t_k = k period / steps_per_period.
+  std::vector<FlowSolution> snapshots;
+  int periods = 0;           // periods run
+  double periodicity = 0.0;  // the last period's change, as in the settings
+  long newton_steps = 0;     // over all steps
+  long factorisations = 0;
+  bool periodic = false;  // the periodicity test passed
+};
+
+/// Integrates rho (du/dt + (u . grad) u) = -grad p + mu lap u, div u = 0 in
+/// time (BDF2 at a constant step, implicit, Newton's method per step;
+/// Stokes: one factorisation for the whole run) from the steady flow of the
+/// data at t = 0 until the flow repeats from period to period, and returns
+/// the last period's states. `problem.boundary` is not used; `boundary`
+/// gives the data. Throws InputError for bad settings or a face that
+/// changes kind, SolverFailure when Newton's method fails.
+PeriodicFlowSolution solve_periodic_flow(const FlowProblem& problem,
+                                         const TimeBoundaryFunction& boundary,
+                                         const PeriodicFlowSettings& settings);
+
 /// Volume flux (per unit depth) through the vertical line x = x_i between
 /// rows j0..j1-1, and through the horizontal line y = y_j between columns
 /// i0..i1-1 (positive along +x, +y).
