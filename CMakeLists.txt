@@ -12,6 +12,12 @@ option(FIBREFLOW_BUILD_TESTS "Build the test suite" ON)
 option(FIBREFLOW_BUILD_BENCHMARKS "Build the benchmarks" ON)
 option(FIBREFLOW_FUZZ "Build the libFuzzer targets in fuzz/ (clang only; see fuzz/README.md)" OFF)
 option(FIBREFLOW_CONTRACTS "Check interface preconditions (FIBREFLOW_EXPECTS, contracts.hpp)" OFF)
+option(FIBREFLOW_SLOW_CHECKS "Build tools/convergence_tables and register its test (tools/slow_checks.sh)" ON)
+# Extra flags for the test suite's and the Python module's own translation
+# units (the library keeps CMAKE_BUILD_TYPE's): the sanitizer build of CI
+# compiles them at -O1, a third faster, as they spend their time in the
+# library (docs/testing.md#ci).
+set(FIBREFLOW_TEST_COMPILE_OPTIONS "" CACHE STRING "Extra compile options of the tests and bindings")
 set(FIBREFLOW_SANITIZERS "" CACHE STRING "Comma-separated -fsanitize= list (e.g. address,undefined)")
 
 # The Python module (python/): for Debian's interpreter, whose numpy,
@@ -70,7 +76,9 @@ endif()
 if(FIBREFLOW_BUILD_BENCHMARKS)
   add_subdirectory(bench)
 endif()
-add_subdirectory(tools)
+if(FIBREFLOW_SLOW_CHECKS)
+  add_subdirectory(tools)
+endif()
 if(FIBREFLOW_FUZZ)
   add_subdirectory(fuzz)
 endif()

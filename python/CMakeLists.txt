@@ -12,6 +12,8 @@ set_target_properties(fibreflow_python PROPERTIES
   LIBRARY_OUTPUT_DIRECTORY "${package_dir}")
 target_link_libraries(fibreflow_python PRIVATE fibreflow::core fibreflow_warnings
                       fibreflow_sanitizers)
+separate_arguments(fibreflow_binding_options UNIX_COMMAND "${FIBREFLOW_TEST_COMPILE_OPTIONS}")
+target_compile_options(fibreflow_python PRIVATE ${fibreflow_binding_options})
 add_custom_command(TARGET fibreflow_python POST_BUILD
   COMMAND ${CMAKE_COMMAND} -E copy_if_different
           "${CMAKE_CURRENT_SOURCE_DIR}/fibreflow/__init__.py" "${package_dir}/__init__.py"

@@ -13,7 +13,8 @@ set(FIBREFLOW_LAYER_SOURCES_base
 set(FIBREFLOW_LAYER_SOURCES_geometry geometry/rest_shape.cpp geometry/walls.cpp)
 set(FIBREFLOW_LAYER_SOURCES_flow
     flow/analytic_flows.cpp flow/stokes_ns_solver.cpp flow/gridded_flow.cpp flow/slot_flow.cpp
-    flow/slot_pulse.cpp)
+    flow/slot_pulse.cpp
+    flow/periodic_flow.cpp)
 set(FIBREFLOW_LAYER_SOURCES_fibre
     fibre/fibre_model.cpp fibre/modal_arc_model.cpp fibre/rod_model.cpp)
 set(FIBREFLOW_LAYER_SOURCES_integrate

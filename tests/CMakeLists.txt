@@ -21,11 +21,14 @@ add_executable(fibreflow_unit_tests
   test_contracts.cpp
   test_input_errors.cpp
   test_pulse.cpp
+  test_unsteady_pulse.cpp
 )
 target_link_libraries(fibreflow_unit_tests PRIVATE fibreflow::core GTest::gtest_main
                       fibreflow_warnings fibreflow_sanitizers)
 target_compile_definitions(fibreflow_unit_tests PRIVATE
                            FIBREFLOW_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
+separate_arguments(fibreflow_test_options UNIX_COMMAND "${FIBREFLOW_TEST_COMPILE_OPTIONS}")
+target_compile_options(fibreflow_unit_tests PRIVATE ${fibreflow_test_options})
 gtest_discover_tests(fibreflow_unit_tests DISCOVERY_TIMEOUT 60)
 
 # ---- command line: exit statuses and messages (docs/cli.md) ----------------
@@ -126,8 +129,10 @@ add_test(NAME cli.deterministic_and_kill_safe
                  ${examples} ${data} ${work}/robustness)
 
 # The convergence tables of docs/convergence.md, regenerated and checked.
-add_test(NAME convergence_tables
-         COMMAND $<TARGET_FILE:convergence_tables> ${CMAKE_CURRENT_BINARY_DIR}/convergence.md)
+if(FIBREFLOW_SLOW_CHECKS)
+  add_test(NAME convergence_tables
+           COMMAND $<TARGET_FILE:convergence_tables> ${CMAKE_CURRENT_BINARY_DIR}/convergence.md)
+endif()
 
 # ---- reliability: hostile input, concurrent runs, interrupts, full disks ----
 cli_test(flow_solver_no_convergence 3 "Newton did not converge .*set \\[flow\\] reynolds_steps"

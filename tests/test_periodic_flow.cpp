@@ -32,9 +32,7 @@ struct Womersley {
     return (amplitude(y) * std::exp(Complex(0.0, omega * t))).real();
   }
   /// The flux's complex amplitude, int_0^1 A dy.
-  Complex flux() const {
-    return (1.0 - std::tanh(0.5 * k()) / (0.5 * k())) / Complex(0.0, omega);
-  }
+  Complex flux() const { return (1.0 - std::tanh(0.5 * k()) / (0.5 * k())) / Complex(0.0, omega); }
 };
 
 std::vector<double> uniform(double a, double b, int cells) {
@@ -44,10 +42,10 @@ std::vector<double> uniform(double a, double b, int cells) {
 }
 
 struct WomersleyRun {
-  double profile_error = 0.0;   // max |u - u_exact| at the middle column / max |u_exact|
-  Complex gradient;             // first harmonic of -dp/dx (exact: 1)
-  double power = 0.0;           // period mean of -dp/dx Q
-  double dissipation = 0.0;     // period mean of nu int (du/dy)^2 dy
+  double profile_error = 0.0;  // max |u - u_exact| at the middle column / max |u_exact|
+  Complex gradient;            // first harmonic of -dp/dx (exact: 1)
+  double power = 0.0;          // period mean of -dp/dx Q
+  double dissipation = 0.0;    // period mean of nu int (du/dy)^2 dy
   PeriodicFlowSolution solution;
 };
 
@@ -80,7 +78,8 @@ WomersleyRun womersley(double alpha, int ny, int steps, bool stokes) {
   WomersleyRun run;
   run.solution = solve_periodic_flow(p, boundary, settings);
   double largest = 0.0;
-  for (int j = 0; j < ny; ++j) largest = std::max(largest, std::abs(w.amplitude(p.grid.y_centre(j))));
+  for (int j = 0; j < ny; ++j)
+    largest = std::max(largest, std::abs(w.amplitude(p.grid.y_centre(j))));
   const int i = nx / 2;  // the face column x = 1/2
   const double h = 1.0 / ny;
   for (int k = 0; k < steps; ++k) {
@@ -93,7 +92,8 @@ WomersleyRun womersley(double alpha, int ny, int steps, bool stokes) {
       flux += s.u(i, j) * h;
     }
     // du/dy between face centres, and half a cell to each wall (u = 0).
-    for (int j = 0; j + 1 < ny; ++j) dissipation += std::pow((s.u(i, j + 1) - s.u(i, j)) / h, 2) * h;
+    for (int j = 0; j + 1 < ny; ++j)
+      dissipation += std::pow((s.u(i, j + 1) - s.u(i, j)) / h, 2) * h;
     // The half cells at the walls by the scheme's own one-sided slope
     // (the quadratic through u = 0 at the wall and the two nearest faces).
     const double slope0 = (9.0 * s.u(i, 0) - s.u(i, 1)) / (3.0 * h);
@@ -192,7 +192,8 @@ TEST(PeriodicFlow, SteadyDataGiveTheSteadyFlow) {
   settings.steps_per_period = 8;
   settings.periodicity = 1e-10;
   const PeriodicFlowSolution periodic = solve_periodic_flow(
-      p, [&p](const Eigen::Vector2d& x, const Eigen::Vector2d& n, double) { return p.boundary(x, n); },
+      p,
+      [&p](const Eigen::Vector2d& x, const Eigen::Vector2d& n, double) { return p.boundary(x, n); },
       settings);
   EXPECT_TRUE(periodic.periodic);
   EXPECT_EQ(periodic.periods, 2);

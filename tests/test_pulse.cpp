@@ -271,8 +271,25 @@ TEST(Pulse, TheCaseFileRefusesAnUnusablePulse) {
   refused(pulse_case("[flow.pulse]\nkind = \"table\"\ntimes = [0, 0.001, 0.002]\n"
                      "slot_velocity_ratios = [0.5, 0.8, 0.6]\nmean_velocities = [1, 1, 1]\n"),
           "repeat the first");
-  refused(pulse_case("[flow.pulse]\nkind = \"sinusoid\"\nperiod = 0.01\namplitude = 0.5\n", 10.0),
-          "not implemented");
+  // The settings of the pulse solved in time: only at reynolds > 0, in range.
+  refused(pulse_case("[flow.pulse]\nkind = \"sinusoid\"\nperiod = 0.01\namplitude = 0.5\n"
+                     "steps_per_period = 32\n"),
+          "reynolds > 0");
+  refused(pulse_case("[flow.pulse]\nkind = \"sinusoid\"\nperiod = 0.01\namplitude = 0.5\n"
+                     "steps_per_period = 4\n",
+                     10.0),
+          "steps_per_period");
+  refused(pulse_case("[flow.pulse]\nkind = \"sinusoid\"\nperiod = 0.01\namplitude = 0.5\n"
+                     "periodicity = 0.5\n",
+                     10.0),
+          "periodicity");
+  const CaseDescription unsteady = read_case_text(
+      pulse_case("[flow.pulse]\nkind = \"sinusoid\"\nperiod = 0.01\namplitude = 0.5\n"
+                 "convection = false\nsteps_per_period = 40\n",
+                 10.0),
+      "pulse.toml");
+  EXPECT_FALSE(unsteady.flow.as<SlotChannelFlowSpec>()->unsteady.convection);
+  EXPECT_EQ(unsteady.flow.as<SlotChannelFlowSpec>()->unsteady.steps_per_period, 40);
   refused(pulse_case("[flow.pulse]\nkind = \"sinusoid\"\nperiod = 0.01\namplitud = 0.5\n"),
           "amplitude");
   // Accepted, with the pulse in the description.

@@ -238,7 +238,7 @@ RunReport run_case(const CaseDescription& c, const fs::path& folder, const RunOp
   // inflow enters the slot, steady or over the pulse's period.
   const auto* slot = c.flow.as<SlotChannelFlowSpec>();
   if (slot && c.flow.rotation == 0.0 && c.flow.translation == Vec2::Zero()) {
-    if (const auto* pulsed = dynamic_cast<const PulsedSlotFlow*>(&dynamics.flow())) {
+    if (const auto* pulsed = dynamic_cast<const PeriodicFlowField*>(&dynamics.flow())) {
       const ExitLayer layer = pulse_exit_layer(*pulsed, slot->slot);
       summary["exit_layer"] = {{"steady_m", layer.steady},
                                {"period_mean_m", layer.mean},

@@ -111,7 +111,7 @@ std::vector<double> join(std::vector<double> a, const std::vector<double>& b) {
 
 }  // namespace
 
-SlotChannelFlow solve_slot_channel(const SlotChannelSpec& spec) {
+SlotChannelProblem slot_channel_problem(const SlotChannelSpec& spec) {
   validate(spec);
   // Work in units of H and U_c.
   const double H = spec.channel_height;
@@ -135,7 +135,6 @@ SlotChannelFlow solve_slot_channel(const SlotChannelSpec& spec) {
       problem.fluid[i + nx * j] = channel || slot;
     }
   const bool developed = spec.inflow == "developed";
-  const double ratio = spec.slot_velocity_ratio;
   const double tolerance = 1e-9;
   auto inflow_profile = [developed](double y) { return developed ? 6.0 * y * (1.0 - y) : 1.0; };
   auto slot_profile = [W](double x) {
@@ -155,23 +154,30 @@ SlotChannelFlow solve_slot_channel(const SlotChannelSpec& spec) {
           slot_profile(problem.grid.x_centre(i)) * (problem.grid.x[i + 1] - problem.grid.x[i]);
   const double inflow_scale = 1.0 / inflow_sum;
   const double slot_scale = W / slot_sum;
-  problem.boundary = [=](const Eigen::Vector2d& p, const Eigen::Vector2d& normal) {
+  SlotChannelProblem result;
+  result.data = [=](const Eigen::Vector2d& p, const Eigen::Vector2d& normal, double channel,
+                    double slot) {
     BoundaryCondition bc;
     if (p.x() < -Lu + tolerance && normal.x() < -0.5) {
       bc.kind = BoundaryKind::velocity;
-      bc.velocity = {inflow_scale * inflow_profile(p.y()), 0.0};
+      bc.velocity = {channel * inflow_scale * inflow_profile(p.y()), 0.0};
     } else if (p.x() > Ld - tolerance && normal.x() > 0.5) {
       bc.kind = BoundaryKind::outflow;
     } else if (p.y() < -D + tolerance && normal.y() < -0.5) {
       bc.kind = BoundaryKind::velocity;
-      bc.velocity = {0.0, -ratio * slot_scale * slot_profile(p.x())};
+      bc.velocity = {0.0, -slot * slot_scale * slot_profile(p.x())};
     }
     return bc;
+  };
+  const double ratio = spec.slot_velocity_ratio;
+  problem.boundary = [data = result.data, ratio](const Eigen::Vector2d& p,
+                                                 const Eigen::Vector2d& normal) {
+    return data(p, normal, 1.0, ratio);
   };
   problem.density = 1.0;
   problem.stokes = spec.reynolds == 0.0;
   problem.viscosity = problem.stokes ? 1.0 : 1.0 / spec.reynolds;
-  SolverSettings settings;
+  SolverSettings& settings = result.settings;
   if (spec.reynolds_steps > 0) {
     // Re/N, 2 Re/N, ..., Re: each stage's Newton starts from the last.
     settings.viscosity_factors.clear();
@@ -184,10 +190,17 @@ SlotChannelFlow solve_slot_channel(const SlotChannelSpec& spec) {
     settings.viscosity_factors.push_back(1.0);
   }
 
+  result.problem = std::move(problem);
+  return result;
+}
+
+SlotChannelFlow solve_slot_channel(const SlotChannelSpec& spec) {
+  const SlotChannelProblem slot_problem = slot_channel_problem(spec);
+  const FlowProblem& problem = slot_problem.problem;
   SlotChannelFlow flow;
   flow.spec = spec;
   try {
-    flow.solution = solve_steady_flow(problem, settings);
+    flow.solution = solve_steady_flow(problem, slot_problem.settings);
   } catch (const SolverFailure& failure) {
     throw SolverFailure(fmt::format(
         "slot channel flow at Re = {:g}: {}; set [flow] reynolds_steps (now {}) to reach Re in "
@@ -196,6 +209,8 @@ SlotChannelFlow solve_slot_channel(const SlotChannelSpec& spec) {
         spec.reynolds_steps > 0 ? std::to_string(spec.reynolds_steps) : "automatic"));
   }
   const FlowSolution& s = flow.solution;
+  const int nx = problem.grid.nx(), ny = problem.grid.ny();
+  const double H = spec.channel_height, W = spec.slot_width / H;
 
   // Fluxes (SI per unit depth).
   int slot_row = 0;
@@ -213,8 +228,17 @@ SlotChannelFlow solve_slot_channel(const SlotChannelSpec& spec) {
   flow.outflow_flux = flux_through_x_face(s, nx, channel_lo, ny) * flux_scale;
   flow.slot_flux = -flux_through_y_face(s, slot_row, slot_lo, slot_hi) * flux_scale;
 
+  flow.field = slot_nodal_field(spec, problem, s, problem.boundary);
+  flow.exit_layer_height = exit_layer_height(flow);
+  return flow;
+}
+
+NodalField slot_nodal_field(const SlotChannelSpec& spec, const FlowProblem& problem,
+                            const FlowSolution& s, const BoundaryFunction& boundary) {
   // Nodal field: nodes at the cell corners.
-  NodalField& f = flow.field;
+  const int nx = problem.grid.nx(), ny = problem.grid.ny();
+  const double H = spec.channel_height;
+  NodalField f;
   f.x.resize(nx + 1);
   f.y.resize(ny + 1);
   for (int i = 0; i <= nx; ++i) f.x[i] = problem.grid.x[i] * H;
@@ -250,7 +274,7 @@ SlotChannelFlow solve_slot_channel(const SlotChannelSpec& spec) {
       if (touches_wall) continue;  // no slip: zero velocity
       if (on_inlet || on_slot_bottom) {
         const Eigen::Vector2d outward = on_inlet ? Eigen::Vector2d(-1, 0) : Eigen::Vector2d(0, -1);
-        const BoundaryCondition bc = problem.boundary(node, outward);
+        const BoundaryCondition bc = boundary(node, outward);
         f.u(i, j) = bc.velocity.x() * spec.mean_velocity;
         f.v(i, j) = bc.velocity.y() * spec.mean_velocity;
         continue;
@@ -270,8 +294,7 @@ SlotChannelFlow solve_slot_channel(const SlotChannelSpec& spec) {
       f.u(i, j) = u_node * spec.mean_velocity;
       f.v(i, j) = v_node * spec.mean_velocity;
     }
-  flow.exit_layer_height = exit_layer_height(flow);
-  return flow;
+  return f;
 }
 
 double exit_layer_height(const SlotChannelFlow& flow) {

@@ -246,19 +246,23 @@ double PulsedSlotFlow::period() const {
                                                : pulse_.period;
 }
 
+double PulsedSlotFlow::period_start() const {
+  return pulse_.kind == SlotPulse::Kind::table ? pulse_.times.front() : 0.0;
+}
+
 Vec2 PulsedSlotFlow::mean_velocity(const Vec2& x) const {
   return (mean_a_ - mean_b_) * no_slot_.velocity(x, 0.0) + mean_b_ * steady_.velocity(x, 0.0);
 }
 
 Vec2 period_mean_velocity(const FlowField& flow, const Vec2& x, double t) {
-  if (const auto* pulsed = dynamic_cast<const PulsedSlotFlow*>(&flow))
-    return pulsed->mean_velocity(x);
+  if (const auto* periodic = dynamic_cast<const PeriodicFlowField*>(&flow))
+    return periodic->mean_velocity(x);
   return flow.velocity(x, t);
 }
 
 double pulse_period(const FlowField& flow) {
-  const auto* pulsed = dynamic_cast<const PulsedSlotFlow*>(&flow);
-  return pulsed ? pulsed->period() : 0.0;
+  const auto* periodic = dynamic_cast<const PeriodicFlowField*>(&flow);
+  return periodic ? periodic->period() : 0.0;
 }
 
 SlotPulse::State PulsedSlotFlow::weights(double t) const {
@@ -364,11 +368,10 @@ double exit_layer_height(const FlowField& flow, const SlotChannelSpec& slot, dou
   return slot.channel_height;
 }
 
-ExitLayer pulse_exit_layer(const PulsedSlotFlow& flow, const SlotChannelSpec& slot, int phases) {
+ExitLayer pulse_exit_layer(const PeriodicFlowField& flow, const SlotChannelSpec& slot, int phases) {
   ExitLayer layer;
   layer.steady = exit_layer_height(flow.steady_field(), slot, 0.0);
-  const double start =
-      flow.pulse().kind == SlotPulse::Kind::table ? flow.pulse().times.front() : 0.0;
+  const double start = flow.period_start();
   layer.least = HUGE_VAL;
   layer.largest = -HUGE_VAL;
   double sum = 0.0;
@@ -405,10 +408,75 @@ std::string PulsedSlotFlow::describe() const {
   return fmt::format("pulsating slot flow ({}) over {}", pulse, steady_.describe());
 }
 
+UnsteadySlotFlow solve_slot_channel_pulse(const SlotChannelSpec& spec, const SlotPulse& pulse,
+                                          const UnsteadySlotSettings& settings) {
+  if (!(spec.reynolds > 0.0))
+    throw InputError(
+        "the unsteady pulse needs a Reynolds number above 0 (at Re = 0 the flow follows its "
+        "boundary data at once: the Stokes superposition)");
+  validate(pulse);
+  if (pulse.kind == SlotPulse::Kind::steady)
+    throw InputError("the unsteady slot flow needs a pulse (kind steady given)");
+  SlotChannelProblem slot = slot_channel_problem(spec);
+  slot.problem.stokes = !settings.convection;
+  slot.problem.viscosity = 1.0 / spec.reynolds;
+  const double H = spec.channel_height, U = spec.mean_velocity;
+  const double mean_slot = spec.slot_velocity_ratio * U;
+  UnsteadySlotFlow out;
+  out.period = pulse.kind == SlotPulse::Kind::table ? pulse.times.back() - pulse.times.front()
+                                                    : pulse.period;
+  out.period_start = pulse.kind == SlotPulse::Kind::table ? pulse.times.front() : 0.0;
+  // The solver's time is in units of H / U_c from the period's start.
+  auto data_at = [&slot, &pulse, &out, H, U, mean_slot](double time) {
+    const SlotPulse::State state = pulse.at(out.period_start + time * H / U, U, mean_slot);
+    return [&slot, channel = state.channel / U, through = state.slot / U](
+               const Eigen::Vector2d& point, const Eigen::Vector2d& normal) {
+      return slot.data(point, normal, channel, through);
+    };
+  };
+  PeriodicFlowSettings periodic;
+  periodic.period = out.period * U / H;
+  periodic.steps_per_period = settings.steps_per_period;
+  periodic.max_periods = settings.max_periods;
+  periodic.periodicity = settings.periodicity;
+  periodic.start = slot.settings;
+  const TimeBoundaryFunction boundary = [&data_at](const Eigen::Vector2d& point,
+                                                   const Eigen::Vector2d& normal, double time) {
+    return data_at(time)(point, normal);
+  };
+  PeriodicFlowSolution solution;
+  try {
+    solution = solve_periodic_flow(slot.problem, boundary, periodic);
+  } catch (const SolverFailure& failure) {
+    throw SolverFailure(
+        fmt::format("the pulse's slot flow at Re = {:g}: {}", spec.reynolds, failure.what()));
+  }
+  if (!solution.periodic)
+    throw SolverFailure(fmt::format(
+        "the pulse's slot flow at Re = {:g} does not repeat within {} periods (consecutive "
+        "periods differ by {:.3g} of the largest speed, asked {:g}); raise [flow.pulse] "
+        "max_periods or periodicity",
+        spec.reynolds, solution.periods, solution.periodicity, settings.periodicity));
+  out.periods = solution.periods;
+  out.periodicity = solution.periodicity;
+  out.newton_steps = solution.newton_steps;
+  out.factorisations = solution.factorisations;
+  const int n = settings.steps_per_period;
+  out.snapshots.reserve(static_cast<std::size_t>(n));
+  for (int k = 0; k < n; ++k) {
+    const double time = periodic.period * k / n;
+    const auto data = data_at(time);
+    out.snapshots.push_back(slot_nodal_field(spec, slot.problem,
+                                             solution.snapshots[static_cast<std::size_t>(k)],
+                                             BoundaryFunction(data)));
+  }
+  return out;
+}
+
 const GriddedFlowField* gridded_geometry(const FlowField& flow) {
   if (const auto* gridded = dynamic_cast<const GriddedFlowField*>(&flow)) return gridded;
-  if (const auto* pulsed = dynamic_cast<const PulsedSlotFlow*>(&flow))
-    return &pulsed->steady_field();
+  if (const auto* periodic = dynamic_cast<const PeriodicFlowField*>(&flow))
+    return &periodic->steady_field();
   return nullptr;
 }
 

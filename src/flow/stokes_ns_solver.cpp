@@ -614,9 +614,11 @@ PeriodicFlowSolution solve_periodic_flow(const FlowProblem& problem,
       const Eigen::VectorXd history = mass.cwiseProduct(a1 * x + a2 * previous) / dt;
       const Eigen::VectorXd diagonal = mass * (a0 / dt);
       Eigen::VectorXd y = first ? x : Eigen::VectorXd(2.0 * x - previous);
-      // Stokes: the matrix is constant while a0 is; Navier-Stokes: a fresh
-      // Jacobian at each step's first iteration, reused while it converges.
-      bool refresh = convection || factored_a0 != a0;
+      // Stokes: the matrix is constant while a0 is. Navier-Stokes: the
+      // last Jacobian is reused, across steps too, while the iteration
+      // contracts fast (the time term, rho / dt, dominates it at small
+      // steps), and made afresh when it does not.
+      bool refresh = factored_a0 != a0;
       bool converged = false;
       double last_update = std::numeric_limits<double>::infinity();
       for (int iteration = 0; iteration < c.max_newton_steps; ++iteration) {
@@ -657,8 +659,8 @@ PeriodicFlowSolution solve_periodic_flow(const FlowProblem& problem,
           converged = true;
           break;
         }
-        // A reused Jacobian that stops contracting is refreshed.
-        if (size > 0.5 * last_update) refresh = true;
+        // A reused Jacobian that contracts slowly is made afresh.
+        if (size > 0.2 * last_update || iteration >= 3) refresh = true;
         last_update = size;
       }
       if (!converged)

@@ -319,7 +319,8 @@ void rate_in_range(TableReader& in, const std::string& key, double rate) {
 }
 
 // [flow.pulse] of a slot-channel flow (docs/pulsation.md).
-SlotPulse read_pulse(TableReader& flow_in, const SlotChannelSpec& slot) {
+SlotPulse read_pulse(TableReader& flow_in, const SlotChannelSpec& slot,
+                     UnsteadySlotSettings& unsteady) {
   SlotPulse pulse;
   nlohmann::ordered_json echo;
   auto in = flow_in.table("pulse", false, echo);
@@ -331,11 +332,26 @@ SlotPulse read_pulse(TableReader& flow_in, const SlotChannelSpec& slot) {
     flow_in.echo("pulse", echo);
     return pulse;
   }
-  if (slot.reynolds > 0.0)
-    in->fail_table(fmt::format(
-        "a pulsating slot flow is the Stokes superposition of two steady fields (Re = 0); "
-        "[flow] reynolds = {:g}: the unsteady Navier-Stokes flow of a pulse is not implemented",
-        slot.reynolds));
+  // At Re > 0 the pulse's flow is solved in time (docs/pulsation.md#unsteady).
+  for (const char* key : {"steps_per_period", "convection", "max_periods", "periodicity"})
+    if (!(slot.reynolds > 0.0) && in->has(key))
+      in->fail(key,
+               "is a setting of the unsteady pulse, solved in time at [flow] reynolds > 0; at "
+               "reynolds = 0 the pulse is the Stokes superposition of two steady fields");
+  if (slot.reynolds > 0.0) {
+    const long steps = in->integer_or("steps_per_period", unsteady.steps_per_period);
+    if (steps < 8 || steps > 1024)
+      in->fail("steps_per_period", fmt::format("must lie in [8, 1024], got {}", steps));
+    unsteady.steps_per_period = static_cast<int>(steps);
+    unsteady.convection = in->boolean_or("convection", unsteady.convection);
+    const long periods = in->integer_or("max_periods", unsteady.max_periods);
+    if (periods < 2 || periods > 1000)
+      in->fail("max_periods", fmt::format("must lie in [2, 1000], got {}", periods));
+    unsteady.max_periods = static_cast<int>(periods);
+    unsteady.periodicity = in->number_or("periodicity", unsteady.periodicity);
+    if (!(unsteady.periodicity > 0.0 && unsteady.periodicity <= 0.1))
+      in->fail("periodicity", fmt::format("must lie in (0, 0.1], got {:g}", unsteady.periodicity));
+  }
   if (!(slot.slot_velocity_ratio > 0.0))
     in->fail_table(
         "a pulse scales the mean flow through the slot: [flow] slot_velocity_ratio "
@@ -462,7 +478,7 @@ FlowSpec read_flow(TableReader& in, const FibreSpec& fibre, const FluidSpec& flu
                             "another file",
                             flow.cache_file.string()));
     }
-    flow.pulse = read_pulse(in, slot);
+    flow.pulse = read_pulse(in, slot, flow.unsteady);
     if (flow.pulse.kind != SlotPulse::Kind::steady && !cache.empty()) {
       const std::filesystem::path closed = closed_slot_cache(flow.cache_file);
       std::error_code closed_ec;
@@ -1120,6 +1136,21 @@ FlowPtr make_field(const SlotChannelFlowSpec& f) {
   GriddedFlowField steady = slot_channel_field(f.slot, f.cache_file, f.interpolation);
   if (f.pulse.kind == SlotPulse::Kind::steady)
     return std::make_shared<GriddedFlowField>(std::move(steady));
+  if (f.slot.reynolds > 0.0) {
+    // Solved in time (not cached): snapshots over a period, each with the
+    // accept chamber below the slot.
+    UnsteadySlotFlow unsteady = solve_slot_channel_pulse(f.slot, f.pulse, f.unsteady);
+    for (NodalField& snapshot : unsteady.snapshots)
+      snapshot = with_accept_chamber(snapshot, f.slot);
+    const std::string description = fmt::format(
+        "time-periodic slot flow ({}, Re = {:g}{}, {} snapshots a period; periodic to {:.2g} "
+        "after {} periods)",
+        to_string(f.pulse.kind), f.slot.reynolds, f.unsteady.convection ? "" : ", unsteady Stokes",
+        f.unsteady.steps_per_period, unsteady.periodicity, unsteady.periods);
+    return std::make_shared<SnapshotFlowField>(std::move(unsteady.snapshots), unsteady.period,
+                                               unsteady.period_start, std::move(steady),
+                                               description, f.interpolation);
+  }
   // The same channel with the slot closed to through-flow: the second
   // field of the superposition (docs/pulsation.md).
   SlotChannelSpec closed = f.slot;

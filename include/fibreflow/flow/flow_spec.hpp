@@ -78,6 +78,7 @@ struct ValidationFlowSpec {
 struct SlotChannelFlowSpec {
   SlotChannelSpec slot;
   SlotPulse pulse;                   // [flow.pulse]: steady without it
+  UnsteadySlotSettings unsteady;     // the pulse solved in time (reynolds > 0)
   std::filesystem::path cache_file;  // where the field is kept ("" nowhere)
   GridInterpolation interpolation = GridInterpolation::bicubic;
   std::optional<FlowTimeScale> time_scale() const {

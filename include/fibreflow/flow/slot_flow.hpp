@@ -10,6 +10,7 @@
 // slot), and through the channel's end traction-free.
 #pragma once
 
+#include <functional>
 #include <string>
 
 #include "fibreflow/flow/gridded_flow.hpp"
@@ -65,6 +66,27 @@ struct SlotChannelFlow {
   double outflow_flux = 0.0;       // through the channel's end
   double exit_layer_height = 0.0;  // H_EL (m), see exit_layer_height()
 };
+
+/// The slot flow's problem for the solver, in units of H and U_c: grid,
+/// fluid cells, the steady boundary data (problem.boundary) and the
+/// solver's continuation; `data` gives the boundary data for a channel
+/// inflow of `channel` U_c and a slot through-flow of `slot` U_c (the
+/// steady data: channel 1, slot slot_velocity_ratio). Throws InputError
+/// for a bad spec.
+struct SlotChannelProblem {
+  FlowProblem problem;
+  SolverSettings settings;
+  std::function<BoundaryCondition(const Eigen::Vector2d& point, const Eigen::Vector2d& normal,
+                                  double channel, double slot)>
+      data;
+};
+SlotChannelProblem slot_channel_problem(const SlotChannelSpec& spec);
+
+/// The solver's solution `s` of the slot problem as a nodal field (SI, at
+/// the cell corners; the inlet's and slot bottom's nodes from `boundary`,
+/// the data s was solved with).
+NodalField slot_nodal_field(const SlotChannelSpec& spec, const FlowProblem& problem,
+                            const FlowSolution& s, const BoundaryFunction& boundary);
 
 /// Solves the slot flow. Throws InputError for a bad spec, SolverFailure
 /// (exit status 3) when the solver fails.

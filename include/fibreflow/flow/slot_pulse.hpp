@@ -13,6 +13,7 @@
 
 #include "fibreflow/flow/flow.hpp"
 #include "fibreflow/flow/gridded_flow.hpp"
+#include "fibreflow/flow/periodic_flow.hpp"
 #include "fibreflow/flow/slot_flow.hpp"
 
 namespace fibreflow {
@@ -61,7 +62,7 @@ void validate(const SlotPulse& pulse);
 
 /// The pulsating slot-channel flow. Both fields share one grid (and its
 /// solid mask) and interpolation.
-class PulsedSlotFlow final : public FlowField {
+class PulsedSlotFlow final : public PeriodicFlowField {
  public:
   /// `steady`: the field at the means (U_c, U_s > 0); `no_slot`: at U_c
   /// with no flow through the slot. Throws InputError for unusable means
@@ -83,20 +84,21 @@ class PulsedSlotFlow final : public FlowField {
                      Eigen::Matrix2Xd& acceleration) const override;
   /// dU/dt at x (m/s^2).
   Vec2 time_derivative(const Vec2& x, double t) const;
-  bool is_steady() const override { return false; }
   std::string describe() const override;
 
   /// The steady field at the means: the grid, its fluid and the geometry.
-  const GriddedFlowField& steady_field() const { return steady_; }
+  const GriddedFlowField& steady_field() const override { return steady_; }
   const SlotPulse& pulse() const { return pulse_; }
   /// (a, b): U = a F_0 + b (F_1 - F_0), and their rates.
   SlotPulse::State weights(double t) const;
   /// The pulse's period (s): a table's is the span of its times.
-  double period() const;
+  double period() const override;
+  /// A table's first time; 0 for the sinusoid and the foil.
+  double period_start() const override;
   /// The period's mean of U at x: the weights' means (4096-point midpoint
   /// sums) on the two fields. For the sinusoid and the foil pulse it is the
   /// steady field F_1 (to the sums' accuracy).
-  Vec2 mean_velocity(const Vec2& x) const;
+  Vec2 mean_velocity(const Vec2& x) const override;
 
  private:
   GriddedFlowField steady_, no_slot_;
@@ -105,6 +107,35 @@ class PulsedSlotFlow final : public FlowField {
   double mean_a_ = 1.0, mean_b_ = 1.0;  // the period's means of the weights
   Eigen::Matrix2Xd cross_convection_;   // (F_0 . grad) F_1 + (F_1 . grad) F_0 at the nodes
 };
+
+/// The pulse's flow at a finite Reynolds number (docs/pulsation.md#unsteady):
+/// the time-periodic Navier-Stokes equations (solve_periodic_flow) on the
+/// slot flow's grid, with the inflow scaled by U_c(t) / U_c and the slot's
+/// outflow by U_s(t) / U_s.
+struct UnsteadySlotSettings {
+  int steps_per_period = 64;  // BDF2 steps, and snapshots, per period
+  /// false: the unsteady Stokes equations, rho dU/dt = -grad p + mu lap U
+  /// (the pulse's unsteadiness without convection; the same mean field as
+  /// the superposition).
+  bool convection = true;
+  int max_periods = 40;       // start-up periods at most
+  double periodicity = 1e-5;  // consecutive periods agree to this fraction of the largest speed
+};
+
+struct UnsteadySlotFlow {
+  std::vector<NodalField> snapshots;  // SI, at period_start + k period / N
+  double period = 0.0, period_start = 0.0;
+  int periods = 0;           // periods run
+  double periodicity = 0.0;  // the last period's change
+  long newton_steps = 0, factorisations = 0;
+};
+
+/// Solves the pulse's periodic flow. Throws InputError for Re = 0 (no
+/// unsteadiness without inertia: the superposition is exact) or a bad spec
+/// or pulse, SolverFailure when the flow does not repeat within
+/// max_periods or Newton's method fails.
+UnsteadySlotFlow solve_slot_channel_pulse(const SlotChannelSpec& spec, const SlotPulse& pulse,
+                                          const UnsteadySlotSettings& settings);
 
 /// The exit layer of a slot-channel flow at time t (docs/pulsation.md): the
 /// height H_EL(t) below which the channel's inflow at the inlet, x = -L_up,
@@ -120,7 +151,7 @@ double exit_layer_height(const FlowField& flow, const SlotChannelSpec& slot, dou
 struct ExitLayer {
   double steady = 0.0, mean = 0.0, least = 0.0, largest = 0.0;  // m
 };
-ExitLayer pulse_exit_layer(const PulsedSlotFlow& flow, const SlotChannelSpec& slot,
+ExitLayer pulse_exit_layer(const PeriodicFlowField& flow, const SlotChannelSpec& slot,
                            int phases = 256);
 
 /// U at x averaged over a pulsating flow's period, or U(x, t) of any other
@@ -130,7 +161,7 @@ Vec2 period_mean_velocity(const FlowField& flow, const Vec2& x, double t);
 double pulse_period(const FlowField& flow);
 
 /// The gridded field behind `flow` when it has one (a gridded field, or a
-/// pulsating one's steady field), for its fluid mask and grid; else null.
+/// periodic one's steady field), for its fluid mask and grid; else null.
 const GriddedFlowField* gridded_geometry(const FlowField& flow);
 
 }  // namespace fibreflow
