@@ -157,6 +157,26 @@ def main():
     figure.tight_layout()
     figure.savefig(os.path.join(out, "passage_pulse.png"), dpi=120)
     plt.close(figure)
+    unsteady_table(out)
+
+
+def unsteady_table(out):
+    """Quasi-steady against unsteady: the fibre in the foil pulse in three flows."""
+    modes = [("superposition", "Stokes superposition (quasi-steady, Re = 0)"),
+             ("unsteady_stokes", "unsteady Stokes, Re = 100"),
+             ("navier_stokes", "Navier-Stokes, Re = 100")]
+    with open(os.path.join(out, "unsteady_pulse.md"), "w") as handle:
+        handle.write("| flow | H_EL steady (mm) | H_EL period mean (mm) | H_EL largest (mm) | "
+                     "outcome | decided at (ms) |\n| --- | --- | --- | --- | --- | --- |\n")
+        for mode, label in modes:
+            path = os.path.join(out, "runs", f"unsteady_{mode}", "summary.json")
+            if not os.path.exists(path):
+                continue
+            s = load(path)
+            layer, contact = s["exit_layer"], s["contact"]
+            handle.write(f"| {label} | {layer['steady_m'] * 1e3:.4f} | "
+                         f"{layer['period_mean_m'] * 1e3:.4f} | {layer['largest_m'] * 1e3:.4f} | "
+                         f"{contact['outcome']} | {contact['time_s'] * 1e3:.3f} |\n")
 
 
 if __name__ == "__main__":

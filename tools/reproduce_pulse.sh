@@ -5,7 +5,7 @@
 # passage ratio steady and in two pulses (against length, and against the
 # pulse's frequency), with figures and tables.
 #   tools/reproduce_pulse.sh [FIBREFLOW_BINARY] [OUTPUT_DIR] [--count N]
-# About 40 s on 2 cores with 2000 fibres per population.
+# About 70 s on 2 cores with 2000 fibres per population.
 set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
 binary=${1:-$here/build/release/apps/fibreflow}
@@ -74,6 +74,22 @@ for frequency in 10 25 100 250; do
   before_initial "$out/cases/pulp_steady.toml" "$out/cases/frequency_$frequency.txt" \
     > "$out/cases/pulp_f$frequency.toml"
   "$binary" population "$out/cases/pulp_f$frequency.toml" -o "$out/populations/f$frequency" -q
+done
+# Quasi-steady against unsteady (docs/pulsation.md#unsteady): the fibre in
+# the foil pulse on a coarser grid (0.05 mm at the slot), in the Stokes
+# superposition (quasi-steady), in unsteady Stokes flow at Re = 100 (the
+# pulse's inertia alone) and in Navier-Stokes flow at Re = 100, each flow
+# solved in time over 64 steps a period; about half a minute.
+for mode in superposition unsteady_stokes navier_stokes; do
+  case $mode in
+    superposition) reynolds=0.0 extra="" ;;
+    unsteady_stokes) reynolds=100.0 extra='convection = false\nsteps_per_period = 64' ;;
+    navier_stokes) reynolds=100.0 extra='steps_per_period = 64' ;;
+  esac
+  sed -e 's#^cache_file = .*#cache_file = ""\nfine_spacing = 0.05e-3\ncoarse_spacing = 0.2e-3#' \
+    -e "s#^reynolds = .*#reynolds = $reynolds#" -e "s#^phase_deg = .*#&\n$extra#" \
+    "$here/examples/pulse/kraft_straight_foil.toml" > "$out/cases/unsteady_$mode.toml"
+  "$binary" run "$out/cases/unsteady_$mode.toml" -o "$out/runs/unsteady_$mode" -q
 done
 /usr/bin/python3 "$here/tools/pulse_figures.py" "$out"
 echo "reproduce_pulse: tables and figures in $out"

@@ -1133,12 +1133,14 @@ FlowPtr make_field(const ValidationFlowSpec& f) {
   return std::make_shared<ValidationFlow>(f.peak_velocity, f.centre_height, f.reference_length);
 }
 FlowPtr make_field(const SlotChannelFlowSpec& f) {
-  GriddedFlowField steady = slot_channel_field(f.slot, f.cache_file, f.interpolation);
-  if (f.pulse.kind == SlotPulse::Kind::steady)
-    return std::make_shared<GriddedFlowField>(std::move(steady));
-  if (f.slot.reynolds > 0.0) {
+  if (f.slot.reynolds > 0.0 && f.pulse.kind != SlotPulse::Kind::steady) {
     // Solved in time (not cached): snapshots over a period, each with the
-    // accept chamber below the slot.
+    // accept chamber below the slot. The steady field of the means, for
+    // the grid and the exit layer's steady value, is the steady solution
+    // of the same equations: Stokes flow without convection.
+    SlotChannelSpec steady_spec = f.slot;
+    if (!f.unsteady.convection) steady_spec.reynolds = 0.0;
+    GriddedFlowField steady = slot_channel_field(steady_spec, f.cache_file, f.interpolation);
     UnsteadySlotFlow unsteady = solve_slot_channel_pulse(f.slot, f.pulse, f.unsteady);
     for (NodalField& snapshot : unsteady.snapshots)
       snapshot = with_accept_chamber(snapshot, f.slot);
@@ -1151,6 +1153,9 @@ FlowPtr make_field(const SlotChannelFlowSpec& f) {
                                                unsteady.period_start, std::move(steady),
                                                description, f.interpolation);
   }
+  GriddedFlowField steady = slot_channel_field(f.slot, f.cache_file, f.interpolation);
+  if (f.pulse.kind == SlotPulse::Kind::steady)
+    return std::make_shared<GriddedFlowField>(std::move(steady));
   // The same channel with the slot closed to through-flow: the second
   // field of the superposition (docs/pulsation.md).
   SlotChannelSpec closed = f.slot;
