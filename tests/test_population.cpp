@@ -15,6 +15,7 @@
 #include "fibreflow/base/random.hpp"
 #include "fibreflow/io/case_file.hpp"
 #include "fibreflow/screen/population.hpp"
+#include "fibreflow/screen/sweep.hpp"
 
 namespace fibreflow {
 namespace {
@@ -337,6 +338,52 @@ TEST(Distribution, ClassCountsThatWouldOverflowAreDrawnInProportion) {
   }
   for (int k = 0; k < 3; ++k) EXPECT_NEAR(counts[k], n / 3.0, 5.0 * std::sqrt(n * 2.0 / 9.0)) << k;
   std::filesystem::remove(file);
+}
+
+}  // namespace
+}  // namespace fibreflow
+
+namespace fibreflow {
+namespace {
+
+TEST(SweepRows, ARowIsFormattedAsSweepCsvHoldsIt) {
+  // A point's result is a struct; sweep.csv's row is its formatting, with
+  // the numbers of a point that has none (an invalid start, no bracket)
+  // left empty and a note made one CSV field (its commas blanked).
+  SweepRow trial;
+  trial.index = 3;
+  trial.values = {"0.001", "\"kraft\""};
+  trial.outcome = "enters";
+  trial.start_height = 2.5e-4;
+  trial.time = 0.0125;
+  trial.wall = "slot-upstream-wall";
+  trial.rhs_evaluations = 812;
+  trial.max_deflection_over_length = 0.01;
+  trial.end_x = -1e-4;
+  trial.end_y = -5e-4;
+  trial.end_phi = 1.5;
+  EXPECT_EQ(format_row(trial),
+            "3,0.001,\"kraft\",0.00025,enters,0.0125,slot-upstream-wall,812,0.01,-0.0001,-0.0005,"
+            "1.5,");
+  SweepRow invalid;
+  invalid.index = 4;
+  invalid.values = {"0.002"};
+  invalid.outcome = "invalid-start";
+  invalid.note = "touches the wall, at x = 1";
+  EXPECT_EQ(format_row(invalid), "4,0.002,,invalid-start,,,,,,,,touches the wall  at x = 1");
+  SweepRow search;
+  search.hfcrit = true;
+  search.index = 0;
+  search.values = {"30"};
+  search.height_reference = "centroid";
+  search.critical_height = 4e-4;
+  search.lowest_passing = 4.5e-4;
+  search.trials = 17;
+  EXPECT_EQ(format_row(search), "0,30,centroid,0.0004,0.00045,17,");
+  search.critical_height = search.lowest_passing = SweepRow::none;
+  search.trials = -1;
+  search.note = "no bracket";
+  EXPECT_EQ(format_row(search), "0,30,centroid,,,,no bracket");
 }
 
 }  // namespace

@@ -174,18 +174,21 @@ class Sweep {
     return {};
   }
 
-  std::string run_point(long index) const {
+  SweepRow run_point(long index) const {
     const CaseDescription& c = cases_[static_cast<std::size_t>(index)];
     const FlowPtr& flow = flows_.at(c.echo["flow"].dump());
-    std::string row = std::to_string(index);
+    SweepRow row;
+    row.index = index;
+    row.hfcrit = mode_ == "hfcrit";
     const std::vector<std::size_t> digits = value_indices(index);
     for (std::size_t k = 0; k < parameters_.size(); ++k)
-      row += "," + parameters_[k].printed[digits[k]];
+      row.values.push_back(parameters_[k].printed[digits[k]]);
     // The point's scenario: its walls are made here, outside the trials'
     // error handling (a gridded field whose walls do not close it ends the
     // sweep, as in a run).
     const Scenario scenario(c, flow);
-    if (mode_ == "hfcrit") {
+    if (row.hfcrit) {
+      row.height_reference = to_string(c.contact.height_reference);
       try {
         const double low = low_ ? *low_ : default_search_low(scenario);
         const double high = high_ ? *high_
@@ -194,32 +197,41 @@ class Sweep {
                                                          : 1.0e-3);
         const CriticalHeight h =
             find_critical_height(scenario, low, high, tolerance_, scan_, {}, rule_);
-        return row + fmt::format(",{},{},{},{},", to_string(c.contact.height_reference),
-                                 h.critical_height, h.lowest_passing, h.trials.size());
+        row.critical_height = h.critical_height;
+        row.lowest_passing = h.lowest_passing;
+        row.trials = static_cast<long>(h.trials.size());
       } catch (const Error& error) {
         // No bracket at this point (enters from nowhere, or from everywhere),
         // or a trial whose integration failed: a result of the sweep, not
         // its end (interrupts still end it).
         if (dynamic_cast<const Interrupted*>(&error)) throw;
-        const std::string note = detail::csv_field(error.what());
-        return row + "," + to_string(c.contact.height_reference) + ",,,," + note;
+        row.note = error.what();
       }
+      return row;
     }
     TrialResult t;
     try {
       t = run_screening_trial(scenario, rule_);
     } catch (const InputError& error) {
       // The fibre cannot start here (touching a wall, outside the fluid).
-      const std::string note = detail::csv_field(error.what());
-      return row + ",,invalid-start,,,,,,,," + note;
+      row.outcome = "invalid-start";
+      row.note = error.what();
+      return row;
     } catch (const NumericalFailure& error) {
-      const std::string note = detail::csv_field(error.what());
-      return row + ",,failed,,,,,,,," + note;
+      row.outcome = "failed";
+      row.note = error.what();
+      return row;
     }
-    const std::string wall = detail::csv_field(t.wall);
-    return row + fmt::format(",{},{},{},{},{},{},{},{},{},", t.height, to_string(t.outcome), t.time,
-                             wall, t.rhs_evaluations, t.max_deflection_over_length,
-                             t.end_placement(0), t.end_placement(1), t.end_placement(2));
+    row.outcome = to_string(t.outcome);
+    row.start_height = t.height;
+    row.time = t.time;
+    row.wall = t.wall;
+    row.rhs_evaluations = t.rhs_evaluations;
+    row.max_deflection_over_length = t.max_deflection_over_length;
+    row.end_x = t.end_placement(0);
+    row.end_y = t.end_placement(1);
+    row.end_phi = t.end_placement(2);
+    return row;
   }
 
  private:
@@ -290,6 +302,24 @@ class Sweep {
 
 }  // namespace
 
+std::string format_row(const SweepRow& row) {
+  auto number = [](double value) {
+    return std::isnan(value) ? std::string() : fmt::format("{}", value);
+  };
+  auto count = [](long value) { return value < 0 ? std::string() : std::to_string(value); };
+  std::string line = std::to_string(row.index);
+  for (const std::string& value : row.values) line += "," + value;
+  if (row.hfcrit)
+    return line + fmt::format(",{},{},{},{},{}", row.height_reference, number(row.critical_height),
+                              number(row.lowest_passing), count(row.trials),
+                              detail::csv_field(row.note));
+  return line + fmt::format(",{},{},{},{},{},{},{},{},{},{}", number(row.start_height), row.outcome,
+                            number(row.time), detail::csv_field(row.wall),
+                            count(row.rhs_evaluations), number(row.max_deflection_over_length),
+                            number(row.end_x), number(row.end_y), number(row.end_phi),
+                            detail::csv_field(row.note));
+}
+
 long check_sweep(const CaseDescription& description) {
   return Sweep(description).points();
 }
@@ -317,8 +347,8 @@ SweepReport run_sweep(const CaseDescription& c, const fs::path& folder, const Sw
   run.summary()["files"] = {"sweep.csv"};
   run.summary()["mode"] = sweep.mode();
   run.start();
-  report.run_now =
-      run.run([&](long index) { return sweep.run_point(index); }, "points", options.progress);
+  report.run_now = run.run([&](long index) { return format_row(sweep.run_point(index)); }, "points",
+                           options.progress);
   report.wall_time = run.summary().value("wall_time_s", 0.0);
   run.complete();
   report.status = "completed";

@@ -7,7 +7,9 @@
 
 #include <filesystem>
 #include <functional>
+#include <limits>
 #include <string>
+#include <vector>
 
 #include "fibreflow/io/case_file.hpp"
 
@@ -27,6 +29,34 @@ struct SweepReport {
   double wall_time = 0.0;
   int threads = 1, ranks = 1;
 };
+
+/// One point's sweep.csv row: its swept values and what the point's run
+/// found, a single trial (mode "trial") or an H_fcrit search ("hfcrit").
+struct SweepRow {
+  long index = 0;
+  std::vector<std::string> values;  // each swept key's value, as printed in [sweep.values]
+  bool hfcrit = false;
+  // mode "trial": a ContactOutcome's name, or "invalid-start" (the fibre
+  // cannot start there) or "failed" (the integration failed); the
+  // numbers are NaN, and the wall empty, for those two.
+  static constexpr double none = std::numeric_limits<double>::quiet_NaN();
+  std::string outcome;
+  double start_height = none;  // m
+  double time = none;          // the decision's (or end) time (s)
+  std::string wall;
+  long rhs_evaluations = -1;  // -1: none
+  double max_deflection_over_length = none;
+  double end_x = none, end_y = none, end_phi = none;  // the end placement (m, m, rad)
+  // mode "hfcrit": the height reference's name, H_fcrit and the lowest
+  // passing height (m; NaN without a bracket), the trials run (-1: none).
+  std::string height_reference;
+  double critical_height = none, lowest_passing = none;
+  long trials = -1;
+  std::string note;  // why a point has no result (an error's message), or ""
+};
+
+/// The row as sweep.csv holds it (NaN and -1 as empty fields).
+std::string format_row(const SweepRow& row);
 
 /// Reads [sweep] and checks every point's case (so a bad value is refused
 /// before any work). Returns the number of points. Throws InputError.
