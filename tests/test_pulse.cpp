@@ -212,34 +212,9 @@ TEST(Pulse, ATracerLikeFibreMovesByTheIntegralOfTheLocalVelocity) {
   // than the displacement; the check stays above them.
   const double period = 0.004;
   auto flow = std::make_shared<PulsedSlotFlow>(pulsed(sinusoid(period, 0.9)));
-  const Vec2 start(-0.6e-3, 0.9e-3);
-  IntegratorSettings settings;
-  settings.relative_tolerance = 1e-9;
-  settings.absolute_tolerance = 1e-11;
-  Vec2 x = start;
-  const int steps = 4000;
-  const double h = period / steps;
-  for (int k = 0; k < steps; ++k) {
-    const double t = k * h;
-    const Vec2 k1 = flow->velocity(x, t), k2 = flow->velocity(x + 0.5 * h * k1, t + 0.5 * h);
-    const Vec2 k3 = flow->velocity(x + 0.5 * h * k2, t + 0.5 * h);
-    const Vec2 k4 = flow->velocity(x + h * k3, t + h);
-    x += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
-  }
-  const Vec2 tracer_move = x - start;
-  ASSERT_GT(tracer_move.norm(), 1e-3) << "the tracer moves over the period";
-  std::vector<double> differences;
-  for (const double L : {40e-6, 20e-6}) {
-    const double d = 2e-6;
-    const auto model = std::make_shared<ModalArcModel>(
-        FibreProperties{CircularArc(L, 0.0), d, 1e-12, 0}, cox_coefficients(1e-3, L, d),
-        ModalArcModel::default_quadrature(0));
-    const Eigen::VectorXd q0 = model->rest_state({start.x(), start.y(), 0.0});
-    ASSERT_LT((model->centroid(q0) - start).norm(), 1e-15);
-    const testing::Trajectory fibre = testing::simulate(model, flow, q0, {period}, settings);
-    const Vec2 fibre_move = model->centroid(fibre.states.back()) - start;
-    differences.push_back((fibre_move - tracer_move).norm() / tracer_move.norm());
-  }
+  const testing::TracerCheck check = testing::tracer_like_fibres(flow, {-0.6e-3, 0.9e-3}, period);
+  ASSERT_GT(check.tracer_move, 1e-3) << "the tracer moves over the period";
+  const std::vector<double>& differences = check.differences;
   EXPECT_LT(differences[0], 1e-4);
   EXPECT_LT(differences[1], differences[0] / 3.0)
       << "L = 40 um: " << differences[0] << ", L = 20 um: " << differences[1];

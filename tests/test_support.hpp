@@ -87,4 +87,46 @@ inline Trajectory simulate(std::shared_ptr<const FibreModel> model, FlowPtr flow
   return trajectory;
 }
 
+/// Short rigid fibres (L = 40 and 20 um, 2 um thick) carried from `start`
+/// (their centroid) for one `period` of a pulsating `flow`: each one's
+/// centroid displacement against the tracer path dx/dt = U(x, t) from the
+/// same point (RK4, 4000 steps), relative to the tracer's displacement,
+/// and that displacement (m). A rigid rod's centroid moves at the mean of
+/// U over its length, U + O(L^2 grad^2 U).
+struct TracerCheck {
+  std::vector<double> differences;  // at L = 40 um, 20 um
+  double tracer_move = 0.0;
+};
+inline TracerCheck tracer_like_fibres(const FlowPtr& flow, const Eigen::Vector2d& start,
+                                      double period) {
+  IntegratorSettings settings;
+  settings.relative_tolerance = 1e-9;
+  settings.absolute_tolerance = 1e-11;
+  Eigen::Vector2d x = start;
+  const int steps = 4000;
+  const double h = period / steps;
+  for (int k = 0; k < steps; ++k) {
+    const double t = k * h;
+    const Eigen::Vector2d k1 = flow->velocity(x, t);
+    const Eigen::Vector2d k2 = flow->velocity(x + 0.5 * h * k1, t + 0.5 * h);
+    const Eigen::Vector2d k3 = flow->velocity(x + 0.5 * h * k2, t + 0.5 * h);
+    const Eigen::Vector2d k4 = flow->velocity(x + h * k3, t + h);
+    x += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+  }
+  TracerCheck check;
+  const Eigen::Vector2d tracer_move = x - start;
+  check.tracer_move = tracer_move.norm();
+  for (const double L : {40e-6, 20e-6}) {
+    const double d = 2e-6;
+    const auto model = std::make_shared<ModalArcModel>(
+        FibreProperties{CircularArc(L, 0.0), d, 1e-12, 0}, cox_coefficients(1e-3, L, d),
+        ModalArcModel::default_quadrature(0));
+    const Eigen::VectorXd q0 = model->rest_state({start.x(), start.y(), 0.0});
+    const Trajectory fibre = simulate(model, flow, q0, {period}, settings);
+    const Eigen::Vector2d fibre_move = model->centroid(fibre.states.back()) - start;
+    check.differences.push_back((fibre_move - tracer_move).norm() / check.tracer_move);
+  }
+  return check;
+}
+
 }  // namespace fibreflow::testing

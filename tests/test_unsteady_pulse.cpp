@@ -18,6 +18,7 @@
 #include "fibreflow/io/case_file.hpp"
 #include "fibreflow/screen/scenario.hpp"
 #include "fibreflow/screen/screening.hpp"
+#include "test_support.hpp"
 
 namespace fibreflow {
 namespace {
@@ -134,6 +135,23 @@ TEST(UnsteadyPulse, DataConstantInTimeGiveTheSteadyNavierStokesField) {
     EXPECT_LT((snapshot.v - steady.v).abs().maxCoeff(), 1e-9);
   }
   EXPECT_THROW(solve_slot_channel_pulse(coarse(0.0), sinusoid(0.01, 0.5), settings), InputError);
+}
+
+TEST(UnsteadyPulse, ATracerLikeFibreMovesByTheIntegralOfTheLocalVelocity) {
+  // The snapshot field interpolated in time and space is smooth enough for
+  // the fibre's equations: short rigid fibres carried for one period of a
+  // strong sinusoid (4 ms, amplitude 0.9) at Re = 5 move as the tracer
+  // path from their centroid, to 1e-4 of its displacement at L = 40 um and
+  // 3 times closer at 20 um (O(L^2)), as in the superposition's check.
+  const double period = 0.004;
+  const auto flow =
+      std::make_shared<SnapshotFlowField>(solved(coarse(5.0), sinusoid(period, 0.9), 16, true));
+  const testing::TracerCheck check = testing::tracer_like_fibres(flow, {-0.6e-3, 0.9e-3}, period);
+  ASSERT_GT(check.tracer_move, 1e-3) << "the tracer moves over the period";
+  RecordProperty("difference_40um", std::to_string(check.differences[0]));
+  RecordProperty("difference_20um", std::to_string(check.differences[1]));
+  EXPECT_LT(check.differences[0], 1e-4);
+  EXPECT_LT(check.differences[1], check.differences[0] / 3.0);
 }
 
 TEST(UnsteadyPulse, ACaseAtFiniteReynoldsNumberRunsInTheSolvedPulse) {
