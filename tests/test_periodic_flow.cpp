@@ -130,17 +130,13 @@ TEST(PeriodicFlow, WomersleysOscillatingChannelFlowToSecondOrder) {
   EXPECT_NEAR(std::arg(fine.gradient), 0.0, 0.01);
   // Stokes: one factorisation for the BDF1 start, one for BDF2.
   EXPECT_EQ(fine.solution.factorisations, 2);
-}
 
-TEST(PeriodicFlow, TheOscillatingChannelsEnergyBalances) {
-  // Over a period the kinetic energy returns, so the mean power of the
-  // pressure gradient, -dp/dx Q, equals the mean viscous dissipation
-  // nu int (du/dy)^2 dy; both are (1/2) Re(Q^) exactly. Measured on the
-  // middle column by second-order sums: the imbalance within 1.5 % on 32
-  // cells and falling by at least 3 from 16 cells; each within 1.5 % of
-  // the exact value.
-  const WomersleyRun coarse = womersley(4.0, 16, 64, true);
-  const WomersleyRun fine = womersley(4.0, 32, 128, true);
+  // The energy balance: over a period the kinetic energy returns, so the
+  // mean power of the pressure gradient, -dp/dx Q, equals the mean viscous
+  // dissipation nu int (du/dy)^2 dy; both are (1/2) Re(Q^) exactly.
+  // Measured on the middle column by second-order sums: the imbalance
+  // within 1.5 % on 32 cells and falling by at least 3 from 16 cells; each
+  // within 1.5 % of the exact value.
   const double exact = 0.5 * Womersley(4.0).flux().real();
   const double imbalance_coarse = std::abs(coarse.power - coarse.dissipation) / coarse.power;
   const double imbalance_fine = std::abs(fine.power - fine.dissipation) / fine.power;

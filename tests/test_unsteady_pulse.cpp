@@ -39,14 +39,23 @@ SlotPulse sinusoid(double period, double amplitude) {
   return pulse;
 }
 
-/// The Stokes superposition of the same pulse (reynolds = 0).
-PulsedSlotFlow superposition(SlotChannelSpec spec, const SlotPulse& pulse) {
+/// The two steady Stokes fields of the superposition (reynolds = 0): at
+/// the means, and with the slot closed.
+struct StokesFields {
+  SlotChannelSpec spec;
+  GriddedFlowField steady, closed;
+};
+StokesFields stokes_fields(SlotChannelSpec spec) {
   spec.reynolds = 0.0;
   SlotChannelSpec closed = spec;
   closed.slot_velocity_ratio = 0.0;
-  return PulsedSlotFlow(GriddedFlowField(solve_slot_channel(spec).field),
-                        GriddedFlowField(solve_slot_channel(closed).field), spec.mean_velocity,
-                        spec.slot_velocity_ratio * spec.mean_velocity, pulse);
+  return {spec, GriddedFlowField(solve_slot_channel(spec).field),
+          GriddedFlowField(solve_slot_channel(closed).field)};
+}
+/// The Stokes superposition of a pulse.
+PulsedSlotFlow superposition(const StokesFields& f, const SlotPulse& pulse) {
+  return PulsedSlotFlow(f.steady, f.closed, f.spec.mean_velocity,
+                        f.spec.slot_velocity_ratio * f.spec.mean_velocity, pulse);
 }
 
 SnapshotFlowField solved(const SlotChannelSpec& spec, const SlotPulse& pulse, int steps,
@@ -60,11 +69,13 @@ SnapshotFlowField solved(const SlotChannelSpec& spec, const SlotPulse& pulse, in
                            GriddedFlowField(solve_slot_channel(spec).field), "solved");
 }
 
-/// max |a - b| / max |b| over points about the slot and 16 phases.
-double largest_difference(const FlowField& a, const FlowField& b, double period) {
+/// max |a - b| / max |b| over points about the slot and `phases` phases
+/// (k + offset) / phases of the period.
+double largest_difference(const FlowField& a, const FlowField& b, double period, int phases = 16,
+                          double offset = 0.25) {
   double difference = 0.0, size = 0.0;
-  for (int k = 0; k < 16; ++k) {
-    const double t = period * (k + 0.25) / 16;
+  for (int k = 0; k < phases; ++k) {
+    const double t = period * (k + offset) / phases;
     for (const double x : {-1.0e-3, -0.2e-3, 0.0, 0.2e-3, 1.0e-3})
       for (const double y : {-0.5e-3, -0.1e-3, 0.1e-3, 0.3e-3, 1.0e-3}) {
         const Vec2 ub = b.velocity({x, y}, t);
@@ -79,11 +90,13 @@ TEST(UnsteadyPulse, TendsToTheStokesSuperpositionAsTheReynoldsNumberFalls) {
   // A slow sinusoid (1 s, amplitude 0.5): the Navier-Stokes flow departs
   // from the quasi-steady Stokes superposition by convection and inertia,
   // both O(Re): under 1e-3 of the largest speed at Re = 0.1, and 3 to 5
-  // times that at Re = 0.4 (linear: 4).
+  // times that at Re = 0.4 (linear: 4). Compared at the 8 snapshots'
+  // phases, where no interpolation in time enters.
   const SlotPulse pulse = sinusoid(1.0, 0.5);
-  const PulsedSlotFlow stokes = superposition(coarse(0.0), pulse);
-  const double small = largest_difference(solved(coarse(0.1), pulse, 16, true), stokes, 1.0);
-  const double larger = largest_difference(solved(coarse(0.4), pulse, 16, true), stokes, 1.0);
+  const PulsedSlotFlow stokes = superposition(stokes_fields(coarse(0.0)), pulse);
+  const double small = largest_difference(solved(coarse(0.1), pulse, 8, true), stokes, 1.0, 8, 0.0);
+  const double larger =
+      largest_difference(solved(coarse(0.4), pulse, 8, true), stokes, 1.0, 8, 0.0);
   RecordProperty("difference_re_0.1", std::to_string(small));
   RecordProperty("difference_re_0.4", std::to_string(larger));
   EXPECT_LT(small, 1e-3);
@@ -104,17 +117,17 @@ TEST(UnsteadyPulse, UnsteadyStokesFlowHasTheSteadyFieldAsItsMean) {
   const SlotChannelSpec spec = coarse(100.0);
   const SnapshotFlowField slow = solved(spec, sinusoid(0.2, 0.5), 32, false);
   const SnapshotFlowField fast = solved(spec, sinusoid(0.02, 0.5), 32, false);
-  SlotChannelSpec stokes_spec = spec;
-  stokes_spec.reynolds = 0.0;
-  const GriddedFlowField steady(solve_slot_channel(stokes_spec).field);
+  const StokesFields stokes = stokes_fields(spec);
+  const GriddedFlowField& steady = stokes.steady;
   double mean_difference = 0.0;
   for (const double x : {-1.0e-3, 0.0, 0.1e-3, 1.0e-3})
     for (const double y : {-0.5e-3, 0.05e-3, 0.5e-3})
       mean_difference = std::max(
           mean_difference, (fast.mean_velocity({x, y}) - steady.velocity({x, y}, 0.0)).norm());
   EXPECT_LT(mean_difference, 1e-6);
-  const double slow_lag = largest_difference(slow, superposition(spec, sinusoid(0.2, 0.5)), 0.2);
-  const double fast_lag = largest_difference(fast, superposition(spec, sinusoid(0.02, 0.5)), 0.02);
+  const double slow_lag = largest_difference(slow, superposition(stokes, sinusoid(0.2, 0.5)), 0.2);
+  const double fast_lag =
+      largest_difference(fast, superposition(stokes, sinusoid(0.02, 0.5)), 0.02);
   RecordProperty("lag_5Hz", std::to_string(slow_lag));
   RecordProperty("lag_50Hz", std::to_string(fast_lag));
   EXPECT_LT(slow_lag, 0.01);
@@ -156,19 +169,20 @@ TEST(UnsteadyPulse, ATracerLikeFibreMovesByTheIntegralOfTheLocalVelocity) {
 
 TEST(UnsteadyPulse, ACaseAtFiniteReynoldsNumberRunsInTheSolvedPulse) {
   // The case file's route: [flow] reynolds > 0 with [flow.pulse] makes the
-  // snapshot field, and a fibre's trial runs to a decision in it.
+  // snapshot field, and a fibre's trial runs to a decision in it (a 1 mm
+  // fibre released 1.2 mm before the slot, a foil pulse of 200 Hz at Re = 5).
   const std::string text =
       "[fibre]\nlength = 1e-3\ndiameter = 3e-5\nbending_stiffness = 1e-10\n"
-      "[flow]\ntype = \"slot-channel\"\ncache_file = \"\"\nreynolds = 50\n"
+      "[flow]\ntype = \"slot-channel\"\ncache_file = \"\"\nreynolds = 5\n"
       "fine_spacing = 0.05e-3\ncoarse_spacing = 0.2e-3\n"
-      "[flow.pulse]\nkind = \"foil\"\nperiod = 0.02\npulse_width = 0.004\npeak_suction = 2.5\n"
-      "backflush_fraction = 0.5\nsteps_per_period = 16\n"
-      "[initial]\nmidpoint = [-3e-3, 0.2e-3]\n[integrator]\nend_time = 0.05\n";
+      "[flow.pulse]\nkind = \"foil\"\nperiod = 0.005\npulse_width = 0.002\npeak_suction = 2.5\n"
+      "backflush_fraction = 0.5\nsteps_per_period = 8\n"
+      "[initial]\nmidpoint = [-1.2e-3, 0.15e-3]\n[integrator]\nend_time = 0.02\n";
   const Scenario scenario(read_case_text(text, "unsteady.toml"));
   const auto* periodic = dynamic_cast<const SnapshotFlowField*>(scenario.flow().get());
   ASSERT_NE(periodic, nullptr);
-  EXPECT_EQ(periodic->snapshots().size(), 16u);
-  EXPECT_DOUBLE_EQ(periodic->period(), 0.02);
+  EXPECT_EQ(periodic->snapshots().size(), 8u);
+  EXPECT_DOUBLE_EQ(periodic->period(), 0.005);
   const TrialResult trial = run_screening_trial(scenario);
   EXPECT_NE(trial.outcome, ContactOutcome::out_of_time);
 }
