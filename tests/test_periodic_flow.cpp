@@ -42,10 +42,11 @@ std::vector<double> uniform(double a, double b, int cells) {
 }
 
 struct WomersleyRun {
-  double profile_error = 0.0;  // max |u - u_exact| at the middle column / max |u_exact|
-  Complex gradient;            // first harmonic of -dp/dx (exact: 1)
-  double power = 0.0;          // period mean of -dp/dx Q
-  double dissipation = 0.0;    // period mean of nu int (du/dy)^2 dy
+  double profile_error = 0.0;   // max |u - u_exact| at the middle column / max |u_exact|
+  Complex gradient;             // first harmonic of -dp/dx (exact: 1)
+  double power = 0.0;           // period mean of -dp/dx Q
+  double dissipation = 0.0;     // period mean of nu int (du/dy)^2 dy
+  double flux_imbalance = 0.0;  // max over the snapshots of |Q_in - Q_out|
   PeriodicFlowSolution solution;
 };
 
@@ -85,6 +86,8 @@ WomersleyRun womersley(double alpha, int ny, int steps, bool stokes) {
   for (int k = 0; k < steps; ++k) {
     const double t = static_cast<double>(k) / steps;
     const FlowSolution& s = run.solution.snapshots[static_cast<std::size_t>(k)];
+    run.flux_imbalance = std::max(run.flux_imbalance, std::abs(flux_through_x_face(s, 0, 0, ny) -
+                                                               flux_through_x_face(s, nx, 0, ny)));
     double flux = 0.0, dissipation = 0.0;
     for (int j = 0; j < ny; ++j) {
       const double y = s.grid.y_centre(j);
@@ -130,6 +133,10 @@ TEST(PeriodicFlow, WomersleysOscillatingChannelFlowToSecondOrder) {
   EXPECT_NEAR(std::arg(fine.gradient), 0.0, 0.01);
   // Stokes: one factorisation for the BDF1 start, one for BDF2.
   EXPECT_EQ(fine.solution.factorisations, 2);
+  // The flux balance: what enters leaves at every step (each cell's
+  // continuity is one of the equations), to rounding.
+  EXPECT_LT(coarse.flux_imbalance, 1e-12);
+  EXPECT_LT(fine.flux_imbalance, 1e-12);
 
   // The energy balance: over a period the kinetic energy returns, so the
   // mean power of the pressure gradient, -dp/dx Q, equals the mean viscous
