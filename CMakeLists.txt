@@ -14,9 +14,8 @@ option(FIBREFLOW_FUZZ "Build the libFuzzer targets in fuzz/ (clang only; see fuz
 option(FIBREFLOW_CONTRACTS "Check interface preconditions (FIBREFLOW_EXPECTS, contracts.hpp)" OFF)
 option(FIBREFLOW_SLOW_CHECKS "Build tools/convergence_tables and register its test (tools/slow_checks.sh)" ON)
 # Extra flags for the test suite's and the Python module's own translation
-# units (the library keeps CMAKE_BUILD_TYPE's): the sanitizer build of CI
-# compiles them at -O1, a third faster, as they spend their time in the
-# library (docs/testing.md#ci).
+# units (the library keeps CMAKE_BUILD_TYPE's), e.g. "-O1" to compile them a
+# third faster where their own code's speed does not matter.
 set(FIBREFLOW_TEST_COMPILE_OPTIONS "" CACHE STRING "Extra compile options of the tests and bindings")
 set(FIBREFLOW_SANITIZERS "" CACHE STRING "Comma-separated -fsanitize= list (e.g. address,undefined)")
 
