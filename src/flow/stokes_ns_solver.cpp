@@ -144,12 +144,8 @@ class Discretisation {
         for (int i = 0; i < f.ni; ++i) {
           const int at = f.at(i, j);
           if (f.kind[at] != dirichlet && f.kind[at] != outflow) continue;
-          const bool behind = d == 0 ? fluid(i - 1, j) : fluid(i, j - 1);
-          const Vec2 point = d == 0 ? Vec2(grid().x[i], grid().y_centre(j))
-                                    : Vec2(grid().x_centre(i), grid().y[j]);
-          Vec2 normal = Vec2::Zero();
-          normal(d) = behind ? 1.0 : -1.0;
-          const BoundaryCondition bc = boundary_(point, normal);
+          Vec2 point;
+          const BoundaryCondition bc = face_condition(d, i, j, point);
           if ((bc.kind == BoundaryKind::outflow) != (f.kind[at] == outflow))
             throw InputError(fmt::format(
                 "flow solver: the boundary face at ({:g}, {:g}) changes between outflow and a "
@@ -158,6 +154,16 @@ class Discretisation {
           if (f.kind[at] == dirichlet) f.value[at] = bc.velocity(d);
         }
     }
+  }
+
+  /// The condition on the boundary d-face (i, j) (fluid on one side only),
+  /// and its centre in `point`.
+  BoundaryCondition face_condition(int d, int i, int j, Vec2& point) const {
+    const bool behind = d == 0 ? fluid(i - 1, j) : fluid(i, j - 1);
+    point = d == 0 ? Vec2(grid().x[i], grid().y_centre(j)) : Vec2(grid().x_centre(i), grid().y[j]);
+    Vec2 normal = Vec2::Zero();
+    normal(d) = behind ? 1.0 : -1.0;
+    return boundary_(point, normal);
   }
 
   /// The control volume (area per unit depth) of each velocity unknown's
@@ -204,11 +210,8 @@ class Discretisation {
           if (behind && ahead) {
             f.kind[at] = unknown;
           } else if (behind || ahead) {
-            const Vec2 point = d == 0 ? Vec2(grid().x[i], grid().y_centre(j))
-                                      : Vec2(grid().x_centre(i), grid().y[j]);
-            Vec2 normal = Vec2::Zero();
-            normal(d) = behind ? 1.0 : -1.0;
-            const BoundaryCondition bc = boundary_(point, normal);
+            Vec2 point;
+            const BoundaryCondition bc = face_condition(d, i, j, point);
             if (bc.kind == BoundaryKind::outflow) {
               f.kind[at] = outflow;
               has_outflow_ = true;
