@@ -10,6 +10,7 @@ add_executable(fibreflow_unit_tests
   test_output.cpp
   test_flow_solver.cpp
   test_periodic_flow.cpp
+  test_imported_series.cpp
   test_slot_flow.cpp
   test_contact.cpp
   test_passage.cpp

@@ -20,6 +20,8 @@
 #include "fibreflow/fibre/rod_model.hpp"
 #include "fibreflow/flow/analytic_flows.hpp"
 #include "fibreflow/flow/gridded_flow.hpp"
+#include "fibreflow/flow/periodic_flow.hpp"
+#include "fibreflow/flow/slot_pulse.hpp"
 #include "fibreflow/io/toml_reader.hpp"
 
 namespace fibreflow {
@@ -491,17 +493,49 @@ FlowSpec read_flow(TableReader& in, const FibreSpec& fibre, const FluidSpec& flu
     spec.kind = flow;
   } else if (type == FlowKind::gridded) {
     GriddedFlowSpec flow;
-    const toml::node& node = in.require("file", "path of the flow field file");
-    if (!node.is_string()) in.fail("file", "expected a string (a path)");
-    flow.field_file = base / node.as_string()->get();
-    {
+    auto regular_file = [&](const std::string& key, const std::filesystem::path& path) {
       std::error_code ec;
-      if (std::filesystem::exists(flow.field_file, ec) &&
-          !std::filesystem::is_regular_file(flow.field_file, ec))
-        in.fail("file", fmt::format("{} is not a regular file", flow.field_file.string()));
+      if (std::filesystem::exists(path, ec) && !std::filesystem::is_regular_file(path, ec))
+        in.fail(key, fmt::format("{} is not a regular file", path.string()));
+    };
+    if (in.has("file") == in.has("files"))
+      in.fail_table(
+          "give exactly one of 'file' (a steady field) or 'files' (a time series over one "
+          "period, with 'period')");
+    if (in.has("file")) {
+      const toml::node& node = in.require("file", "path of the flow field file");
+      if (!node.is_string()) in.fail("file", "expected a string (a path)");
+      flow.field_file = base / node.as_string()->get();
+      regular_file("file", flow.field_file);
+      in.echo("file", flow.field_file.string());
+      for (const char* key : {"period", "period_start"})
+        if (in.has(key))
+          in.fail(key, "belongs to a time series ('files'); a steady 'file' has no period");
+    } else {
+      const toml::node& node = in.require("files", "the time series' field files");
+      const toml::array* array = node.as_array();
+      if (!array)
+        in.fail("files", fmt::format("expected an array of paths, got a {}", type_name(node)));
+      if (array->size() < 4 || array->size() > 4096)
+        in.fail("files", fmt::format("a time series needs 4 to 4096 fields over its period, got {}",
+                                     array->size()));
+      nlohmann::ordered_json echoed = nlohmann::ordered_json::array();
+      for (std::size_t k = 0; k < array->size(); ++k) {
+        const toml::node& element = (*array)[k];
+        if (!element.is_string())
+          in.fail("files", fmt::format("element {} is a {}, not a string (a path)", k + 1,
+                                       type_name(element)));
+        flow.series_files.push_back(base / element.as_string()->get());
+        regular_file("files", flow.series_files.back());
+        echoed.push_back(flow.series_files.back().string());
+      }
+      in.echo("files", echoed);
+      flow.period = in.positive("period", "the series' period in s");
+      flow.period_start = in.number_or("period_start", 0.0);
     }
-    in.echo("file", flow.field_file.string());
-    const std::string extension = flow.field_file.extension().string();
+    const std::filesystem::path& first =
+        flow.series_files.empty() ? flow.field_file : flow.series_files.front();
+    const std::string extension = first.extension().string();
     flow.format = in.choice("format", {"vtk", "csv"}, extension == ".csv" ? "csv" : "vtk");
     flow.vector_name = in.string_or("vector", "");
     flow.mask_name = in.string_or("mask", "solid");
@@ -1167,9 +1201,10 @@ FlowPtr make_field(const SlotChannelFlowSpec& f) {
       std::move(steady), std::move(no_slot), f.slot.mean_velocity,
       f.slot.slot_velocity_ratio * f.slot.mean_velocity, f.pulse);
 }
-FlowPtr make_field(const GriddedFlowSpec& f) {
-  NodalField field = f.format == "csv" ? read_csv_field(f.field_file)
-                                       : read_vtk_legacy(f.field_file, f.vector_name, f.mask_name);
+// One imported field in SI units, its speeds checked.
+NodalField read_imported_field(const GriddedFlowSpec& f, const std::filesystem::path& file) {
+  NodalField field = f.format == "csv" ? read_csv_field(file)
+                                       : read_vtk_legacy(file, f.vector_name, f.mask_name);
   for (double& x : field.x) x *= f.length_unit;
   for (double& y : field.y) y *= f.length_unit;
   field.u *= f.velocity_unit;
@@ -1179,9 +1214,45 @@ FlowPtr make_field(const GriddedFlowSpec& f) {
     throw InputError(fmt::format(
         "{}: [flow] the field's largest speed is {:g} m/s (velocity_unit {:g}): at most {:g} "
         "m/s (beyond it the liquid is not incompressible); check velocity_unit",
-        f.field_file.string(), fastest, f.velocity_unit, ranges::max_speed));
-  return std::make_shared<GriddedFlowField>(
-      std::move(field), "imported field " + f.field_file.string(), f.interpolation);
+        file.string(), fastest, f.velocity_unit, ranges::max_speed));
+  return field;
+}
+
+FlowPtr make_field(const GriddedFlowSpec& f) {
+  if (f.series_files.empty())
+    return std::make_shared<GriddedFlowField>(read_imported_field(f, f.field_file),
+                                              "imported field " + f.field_file.string(),
+                                              f.interpolation);
+  // A time series: one grid and mask for all, the period's mean the steady field.
+  std::vector<NodalField> snapshots;
+  snapshots.reserve(f.series_files.size());
+  for (const std::filesystem::path& file : f.series_files) {
+    snapshots.push_back(read_imported_field(f, file));
+    const NodalField& first = snapshots.front();
+    const NodalField& last = snapshots.back();
+    if (last.x != first.x || last.y != first.y)
+      throw InputError(fmt::format(
+          "{}: [flow] files: not on the grid of {} (a time series' fields share one grid)",
+          file.string(), f.series_files.front().string()));
+    if (!(last.solid == first.solid).all())
+      throw InputError(fmt::format(
+          "{}: [flow] files: its solid mask differs from that of {} (a time series' walls do "
+          "not move)",
+          file.string(), f.series_files.front().string()));
+  }
+  NodalField mean = snapshots.front();
+  for (std::size_t k = 1; k < snapshots.size(); ++k) {
+    mean.u += snapshots[k].u;
+    mean.v += snapshots[k].v;
+  }
+  mean.u /= static_cast<double>(snapshots.size());
+  mean.v /= static_cast<double>(snapshots.size());
+  const std::string description =
+      fmt::format("imported time series of {} fields over {:g} s ({} ...)", snapshots.size(),
+                  f.period, f.series_files.front().string());
+  GriddedFlowField steady(std::move(mean), "the series' period mean", f.interpolation);
+  return std::make_shared<SnapshotFlowField>(std::move(snapshots), f.period, f.period_start,
+                                             std::move(steady), description, f.interpolation);
 }
 
 }  // namespace
@@ -1195,7 +1266,7 @@ FlowPtr make_flow(const FlowSpec& spec) {
 
 Walls make_walls(const CaseDescription& c, const FlowField& flow) {
   if (const auto* slot = c.flow.as<SlotChannelFlowSpec>()) return slot->walls();
-  const auto* gridded = dynamic_cast<const GriddedFlowField*>(&flow);
+  const GriddedFlowField* gridded = gridded_geometry(flow);
   if (c.walls.segments.empty()) {
     // No walls: an imported grid's edges still bound the domain.
     Walls box;

@@ -11,6 +11,7 @@
 #include <string>
 #include <type_traits>
 #include <variant>
+#include <vector>
 
 #include "fibreflow/flow/flow.hpp"
 #include "fibreflow/flow/gridded_flow.hpp"
@@ -90,7 +91,13 @@ struct SlotChannelFlowSpec {
 };
 
 struct GriddedFlowSpec {
-  std::filesystem::path field_file;  // the imported field
+  std::filesystem::path field_file;  // the imported field ("" for a series)
+  /// A time series instead: the fields of one period at equally spaced
+  /// times period_start + k period / n, k = 0 .. n-1 (n >= 4), on one grid;
+  /// the flow repeats with `period` (s). Empty for a steady field.
+  std::vector<std::filesystem::path> series_files;
+  double period = 0.0;        // s
+  double period_start = 0.0;  // s: the time of series_files[0]
   std::string format = "vtk";        // "vtk" or "csv"
   std::string vector_name;           // vtk: the VECTORS to use ("" the first)
   std::string mask_name = "solid";   // the solid-node mask's name
