@@ -22,7 +22,7 @@ set(FIBREFLOW_LAYER_SOURCES_integrate
     integrate/rosenbrock_driver.cpp integrate/cvode_driver.cpp)
 set(FIBREFLOW_LAYER_SOURCES_dynamics dynamics/fibre_dynamics.cpp)
 set(FIBREFLOW_LAYER_SOURCES_contact contact/contact.cpp)
-set(FIBREFLOW_LAYER_SOURCES_io io/case_file.cpp io/output.cpp)
+set(FIBREFLOW_LAYER_SOURCES_io io/case_file.cpp io/output.cpp io/probe.cpp)
 set(FIBREFLOW_LAYER_SOURCES_screen
     screen/scenario.cpp screen/screening.cpp screen/hfcrit.cpp screen/population.cpp screen/population_run.cpp screen/table_run.cpp
     screen/sweep.cpp)

@@ -57,6 +57,10 @@ cli_test(unwritable_output 4 "cannot create output folder"
 # 'run' watches every wall: from 0.2 mm the straight kraft fibre first
 # grazes the slotted wall upstream of the slot (hfcrit watches only the
 # deciding walls, by the thesis's first-contact rule).
+cli_test(probe 0 "3 points of 'shear_rigid_straight'" probe ${examples}/shear_rigid_straight.toml
+         --points ${data}/probe_points.csv -o probe.csv)
+cli_test(probe_bad_points 2 "unknown_key.toml:1: no column 'x'" probe
+         ${examples}/shear_rigid_straight.toml --points ${data}/unknown_key.toml -o probe.csv)
 cli_test(slot_run_reports_contact 0 "contact outcome: other-wall" run ${data}/slot_coarse.toml -o out)
 cli_test(slot_start_inside_wall 2 "the fibre starts touching or inside the channel-upstream-wall"
          run ${data}/slot_inside_wall.toml)

@@ -13,11 +13,13 @@
 #include <filesystem>
 #include <fstream>
 #include <numbers>
+#include <sstream>
 #include <string>
 
 #include "fibreflow/base/errors.hpp"
 #include "fibreflow/flow/periodic_flow.hpp"
 #include "fibreflow/io/case_file.hpp"
+#include "fibreflow/io/probe.hpp"
 #include "test_support.hpp"
 
 namespace fibreflow {
@@ -203,6 +205,64 @@ TEST_F(ImportedSeries, BadSeriesAreRefusedNamingWhatIsWrong) {
   // A steady file with a period.
   EXPECT_THAT(message_of(write_case_keys("file = \"snapshot_0.csv\"\nperiod = 0.02")),
               ::testing::HasSubstr("a steady 'file' has no period"));
+}
+
+// `fibreflow probe`: the series' velocity at points and times, to the digit.
+TEST_F(ImportedSeries, AProbeWritesTheFlowAtEachPointAndTime) {
+  const PulsedChannel channel;
+  const fs::path file = write_case(series(channel, 16), "period = 0.02\nperiod_start = 0.003\n");
+  const FlowPtr flow = make_flow(read_case_file(file).flow);
+  {
+    std::ofstream out(folder_ / "points.csv");
+    out << "# probe points\nt,x,y\n0.004,1e-3,2e-4\n0.0171,1.5e-3,6e-4\n\n1.25,0.2e-3,9e-4\n";
+  }
+  const std::vector<ProbePoint> points = read_probe_points(folder_ / "points.csv");
+  ASSERT_EQ(points.size(), 3u);
+  EXPECT_EQ(points[1].t, 0.0171);
+  write_probe(*flow, points, folder_ / "velocity.csv");
+  std::ifstream in(folder_ / "velocity.csv");
+  std::string line;
+  std::getline(in, line);
+  EXPECT_EQ(line, "x,y,t,u,v");
+  for (const ProbePoint& p : points) {
+    ASSERT_TRUE(std::getline(in, line));
+    std::stringstream cells(line);
+    double values[5];
+    char comma;
+    cells >> values[0] >> comma >> values[1] >> comma >> values[2] >> comma >> values[3] >>
+        comma >> values[4];
+    const Vec2 u = flow->velocity({p.x, p.y}, p.t);
+    EXPECT_EQ(values[0], p.x);
+    EXPECT_EQ(values[2], p.t);
+    EXPECT_EQ(values[3], u.x());  // round-trip precision
+    EXPECT_EQ(values[4], u.y());
+    EXPECT_NEAR(u.x(), channel.u(p.y, p.t), 2e-3 * channel.U0);
+  }
+  EXPECT_FALSE(std::getline(in, line));
+}
+
+TEST_F(ImportedSeries, BadProbePointsAreRefusedWithFileAndLine) {
+  auto message = [&](const std::string& text) {
+    {
+      std::ofstream out(folder_ / "points.csv");
+      out << text;
+    }
+    try {
+      read_probe_points(folder_ / "points.csv");
+    } catch (const InputError& error) {
+      return std::string(error.what());
+    }
+    return std::string("accepted");
+  };
+  EXPECT_THAT(message(""), ::testing::HasSubstr("points.csv:1: no header line"));
+  EXPECT_THAT(message("x,t\n1,2\n"), ::testing::HasSubstr("points.csv:1: no column 'y'"));
+  EXPECT_THAT(message("x,y\n1,2\n3,nan\n"),
+              ::testing::HasSubstr("points.csv:3: column 'y' is not a finite number: 'nan'"));
+  EXPECT_THAT(message("x,y\n1,2,3\n"), ::testing::HasSubstr("points.csv:2: 3 fields"));
+  EXPECT_THAT(message("x,y\n1,\n"), ::testing::HasSubstr("points.csv:2: column 'y'"));
+  EXPECT_THAT(message("x,y\n# none\n"), ::testing::HasSubstr("no points"));
+  EXPECT_THAT(message("x,y,x\n1,2,3\n"), ::testing::HasSubstr("'x' is named twice"));
+  EXPECT_EQ(message("x,y\n1e-3,2e-4\n"), "accepted");
 }
 
 }  // namespace

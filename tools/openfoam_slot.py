@@ -466,8 +466,9 @@ class FoamField:
     between cell centres, with the walls' zero velocity and the slot
     entrance's face velocity as the edges' values."""
 
-    def __init__(self, d):
+    def __init__(self, d, ratio=None):
         from scipy.interpolate import RegularGridInterpolator as RGI
+        ratio = RATIO if ratio is None else ratio  # U_s / U_c at the slot's bottom
         cx, cy, sx, sy = d["chan_x"], d["chan_y"], d["slot_x"], d["slot_y"]
         # Values on y = 0 over the slot: v from the faces' fluxes, u between
         # the cells above and below, weighted by distance.
@@ -507,7 +508,7 @@ class FoamField:
         sv = pad(d["slot_v"], v0)
         # The bottom row: the prescribed parabola (u = 0).
         bottom = 1.5 * (1 - (2 * sxs / W) ** 2)
-        bottom *= -RATIO * U_C * W / np.trapz(bottom, sxs)
+        bottom *= -ratio * U_C * W / np.trapz(bottom, sxs)
         su[0], sv[0] = 0.0, bottom
         self.slot = (RGI((sys_, sxs), su), RGI((sys_, sxs), sv))
 
@@ -663,13 +664,16 @@ def foam_trapezoid_flux(d):
     return float(-np.trapz(v, x))
 
 
-def write_sample(field, path):
-    """A coarse rectilinear sample around the slot for read_csv_field:
-    columns x, y, u, v, solid (m, m/s); nodes on walls at rest, nodes
-    inside the wall solid."""
-    xs = np.concatenate([[-1.5e-3, -1.0e-3, -0.5e-3], np.linspace(-W / 2, W / 2, 17),
-                         [0.5e-3, 1.0e-3, 1.5e-3]])
-    ys = np.array([-0.5e-3, -0.25e-3, 0.0, 0.05e-3, 0.1e-3, 0.25e-3, 0.5e-3, 1.0e-3, 1.5e-3, H])
+def write_sample(field, path, xs=None, ys=None):
+    """A rectilinear sample around the slot for read_csv_field (by default
+    a coarse one): columns x, y, u, v, solid (m, m/s); nodes on walls at
+    rest, nodes inside the wall solid."""
+    if xs is None:
+        xs = np.concatenate([[-1.5e-3, -1.0e-3, -0.5e-3], np.linspace(-W / 2, W / 2, 17),
+                             [0.5e-3, 1.0e-3, 1.5e-3]])
+    if ys is None:
+        ys = np.array([-0.5e-3, -0.25e-3, 0.0, 0.05e-3, 0.1e-3, 0.25e-3, 0.5e-3, 1.0e-3,
+                       1.5e-3, H])
     X, Y = np.meshgrid(xs, ys)
     u, v = field(X, Y)
     solid = (Y < 0) & (np.abs(X) > W / 2)

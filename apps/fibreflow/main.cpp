@@ -22,6 +22,7 @@
 #include "fibreflow/geometry/walls.hpp"
 #include "fibreflow/io/case_file.hpp"
 #include "fibreflow/io/output.hpp"
+#include "fibreflow/io/probe.hpp"
 #include "fibreflow/screen/hfcrit.hpp"
 #include "fibreflow/screen/population.hpp"
 #include "fibreflow/screen/screening.hpp"
@@ -126,6 +127,22 @@ int check_command(const std::string& case_path) {
     description.echo["population"] = fibreflow::read_population_spec(description).echo;
   if (description.has_sweep) description.echo["sweep_points"] = fibreflow::check_sweep(description);
   fmt::print("{}\n", description.echo.dump(2));
+  return 0;
+}
+
+/// The case's flow at the points of a CSV file (docs/cli.md#probe).
+int probe_command(const std::string& case_path, const std::string& points_path,
+                  const std::string& output, bool force) {
+  const fibreflow::CaseDescription description = fibreflow::read_case_file(case_path);
+  const std::vector<fibreflow::ProbePoint> points = fibreflow::read_probe_points(points_path);
+  std::error_code ec;
+  if (!force && fs::exists(output, ec))
+    throw fibreflow::OutputError(
+        fmt::format("{}: exists; give --force to replace it", output));
+  const fibreflow::FlowPtr flow = fibreflow::make_flow(description.flow);
+  fibreflow::write_probe(*flow, points, output);
+  fmt::print("fibreflow: {} points of '{}' ({}) in {}\n", points.size(), description.name,
+             flow->describe(), output);
   return 0;
 }
 
@@ -285,6 +302,15 @@ int main(int argc, char** argv) {
   CLI::App* check = app.add_subcommand("check", "Validate a case file and print it resolved");
   check->add_option("case", case_path, "Case file (TOML)")->required();
 
+  std::string points_path, probe_output;
+  CLI::App* probe =
+      app.add_subcommand("probe", "The case's flow velocity at points and times of a CSV file");
+  probe->add_option("case", case_path, "Case file (TOML)")->required();
+  probe->add_option("--points", points_path, "CSV with columns x, y (m) and optionally t (s)")
+      ->required();
+  probe->add_option("-o,--output", probe_output, "CSV written: x, y, t, u, v")->required();
+  probe->add_flag("-f,--force", force, "Replace an existing output file");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& error) {
@@ -300,6 +326,7 @@ int main(int argc, char** argv) {
   try {
     if (*run) return run_command(case_path, output, force, quiet, start_height, reference, ends);
     if (*check) return check_command(case_path);
+    if (*probe) return probe_command(case_path, points_path, probe_output, force);
     if (*population) return population_command(case_path, output, threads, resume, quiet, ranks);
     if (*sweep) return sweep_command(case_path, output, threads, resume, quiet, ranks);
     if (*hfcrit)
