@@ -73,8 +73,7 @@ class ImportedSeries : public ::testing::Test {
     out << "[case]\nname = \"series\"\n"
            "[fibre]\nlength = 4e-5\ndiameter = 2e-6\nbending_stiffness = 1e-12\nmodes = 0\n"
            "[flow]\ntype = \"gridded\"\n"
-        << flow_keys
-        << "\n[initial]\nmidpoint = [1e-3, 3e-4]\n[integrator]\nend_time = 0.01\n";
+        << flow_keys << "\n[initial]\nmidpoint = [1e-3, 3e-4]\n[integrator]\nend_time = 0.01\n";
     return path;
   }
   // The case file of the series `files` (TOML array text) and more keys.
@@ -145,9 +144,8 @@ TEST_F(ImportedSeries, InterpolatesInTimeToCatmullRomsOrder) {
 TEST_F(ImportedSeries, ATracerLikeFibreMovesByTheIntegralOfTheLocalVelocity) {
   PulsedChannel channel;
   channel.U0 = 0.05;  // 0.84 mm in the period: within the 2 mm grid
-  const fs::path file =
-      write_case(series(channel, 32), "period = " + std::to_string(channel.T) +
-                                          "\nperiod_start = 0.003\n");
+  const fs::path file = write_case(
+      series(channel, 32), "period = " + std::to_string(channel.T) + "\nperiod_start = 0.003\n");
   const FlowPtr flow = make_flow(read_case_file(file).flow);
   const Eigen::Vector2d start(0.4e-3, 0.3e-3);
   const testing::TracerCheck check = testing::tracer_like_fibres(flow, start, channel.T);
@@ -229,8 +227,8 @@ TEST_F(ImportedSeries, AProbeWritesTheFlowAtEachPointAndTime) {
     std::stringstream cells(line);
     double values[5];
     char comma;
-    cells >> values[0] >> comma >> values[1] >> comma >> values[2] >> comma >> values[3] >>
-        comma >> values[4];
+    cells >> values[0] >> comma >> values[1] >> comma >> values[2] >> comma >> values[3] >> comma >>
+        values[4];
     const Vec2 u = flow->velocity({p.x, p.y}, p.t);
     EXPECT_EQ(values[0], p.x);
     EXPECT_EQ(values[2], p.t);

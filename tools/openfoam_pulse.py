@@ -13,13 +13,13 @@ U_s(t) = 0.67 U_c (1 + A sin(2 pi f t)), at Re = U_c H / nu:
    (openfoam_slot.py's FoamField), are written as a time series of CSV
    fields (`series/`).
 2. fibreflow: the same flow solved in time (`[flow.pulse]` with reynolds
-   > 0), probed at the same points and times (`fibreflow probe`), and the
-   OpenFOAM series imported (`[flow] files`); the quasi-steady Stokes
-   superposition beside them to show the size of the unsteadiness.
-3. Compared: u and v at the sample points over the period (largest and RMS
-   difference, in U_c), the pulse's oscillating part alone (each field
-   minus its own period mean), and a fibre's trajectory in the built-in
-   pulse and in the imported OpenFOAM series.
+   > 0) on the same grid spacings, probed at the same points and times
+   (`fibreflow probe`); the quasi-steady Stokes superposition beside it to
+   show the size of the unsteadiness; and the OpenFOAM series imported
+   (`[flow] files`) and probed, which checks the import route.
+3. Compared with OpenFOAM at the sample points over the period: u and v
+   (largest and RMS difference, in U_c), and the pulse's oscillating part
+   alone (each field minus its own period mean at each point).
 
     openfoam_pulse.py [--fibreflow BIN] [--work DIR] [--reynolds 100]
                       [--frequency 100] [--amplitude 0.5] [--periods 5]

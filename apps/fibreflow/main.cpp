@@ -137,8 +137,7 @@ int probe_command(const std::string& case_path, const std::string& points_path,
   const std::vector<fibreflow::ProbePoint> points = fibreflow::read_probe_points(points_path);
   std::error_code ec;
   if (!force && fs::exists(output, ec))
-    throw fibreflow::OutputError(
-        fmt::format("{}: exists; give --force to replace it", output));
+    throw fibreflow::OutputError(fmt::format("{}: exists; give --force to replace it", output));
   const fibreflow::FlowPtr flow = fibreflow::make_flow(description.flow);
   fibreflow::write_probe(*flow, points, output);
   fmt::print("fibreflow: {} points of '{}' ({}) in {}\n", points.size(), description.name,

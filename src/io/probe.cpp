@@ -45,8 +45,8 @@ std::vector<ProbePoint> read_probe_points(const std::filesystem::path& path) {
   int number = 0;
   do {
     if (!std::getline(in, line))
-      throw InputError(fmt::format("{}:{}: no header line (x, y and optionally t)", file,
-                                   number + 1));
+      throw InputError(
+          fmt::format("{}:{}: no header line (x, y and optionally t)", file, number + 1));
     ++number;
     if (number == 1 && line.rfind("\xEF\xBB\xBF", 0) == 0) line.erase(0, 3);
   } while (skipped(line));

@@ -96,13 +96,13 @@ struct GriddedFlowSpec {
   /// times period_start + k period / n, k = 0 .. n-1 (n >= 4), on one grid;
   /// the flow repeats with `period` (s). Empty for a steady field.
   std::vector<std::filesystem::path> series_files;
-  double period = 0.0;        // s
-  double period_start = 0.0;  // s: the time of series_files[0]
-  std::string format = "vtk";        // "vtk" or "csv"
-  std::string vector_name;           // vtk: the VECTORS to use ("" the first)
-  std::string mask_name = "solid";   // the solid-node mask's name
-  double length_unit = 1.0;          // metres per file length unit
-  double velocity_unit = 1.0;        // m/s per file velocity unit
+  double period = 0.0;              // s
+  double period_start = 0.0;        // s: the time of series_files[0]
+  std::string format = "vtk";       // "vtk" or "csv"
+  std::string vector_name;          // vtk: the VECTORS to use ("" the first)
+  std::string mask_name = "solid";  // the solid-node mask's name
+  double length_unit = 1.0;         // metres per file length unit
+  double velocity_unit = 1.0;       // m/s per file velocity unit
   GridInterpolation interpolation = GridInterpolation::bicubic;
   /// None of its own: an imported field's scale is the fibre's.
   std::optional<FlowTimeScale> time_scale() const { return std::nullopt; }
