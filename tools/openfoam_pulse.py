@@ -247,7 +247,7 @@ def probe(binary, case_file, xs, ys, times, work):
             for x, y in zip(xs, ys):
                 out.write(f"{x:.10g},{y:.10g},{t:.12g}\n")
     result = os.path.join(work, "probe_" + os.path.basename(case_file) + ".csv")
-    subprocess.run([binary, "probe", case_file, "--points", points, "-o", result], check=True,
+    subprocess.run([binary, "probe", case_file, "--points", points, "-o", result, "--force"], check=True,
                    stdout=subprocess.DEVNULL)
     table = np.genfromtxt(result, delimiter=",", names=True)
     shape = (len(times), len(xs))
@@ -343,8 +343,6 @@ def main(argv=None):
         "oscillating part: largest / U_c | oscillating part: RMS over its RMS |")
     say("| --- | --- | --- | --- | --- |")
     for label, f in fields.items():
-        if label == "OpenFOAM series, imported":
-            continue
         big, rms = stats(f, reference)
         osc = np.hypot(*(a - b for a, b in zip(oscillation(f), oscillation(reference))))
         say(f"| {label} | {big:.4f} | {rms:.4f} | {float(np.max(osc)) / base.U_C:.4f} | "
