@@ -3,6 +3,7 @@
 # Populations and sweeps (docs/population.md):
 #  (1) fibres.csv and passage.csv are byte-identical for 1, 2 and 3 threads,
 #      and for 2 MPI ranks (mpirun --oversubscribe; skipped without mpirun);
+#      also in a pulse solved in time (each process solves it, phases drawn);
 #  (2) after SIGKILL, --resume runs only what is missing and the final files
 #      equal an uninterrupted run's, byte for byte; after SIGINT the summary
 #      says "interrupted" (exit 130) and --resume completes it the same way;
@@ -46,6 +47,23 @@ if command -v mpirun > /dev/null; then
 else
   echo "(1b) skipped: no mpirun on this machine"
 fi
+# A pulse solved in time (Re = 20, a coarse 16-snapshot period): every
+# process solves the same periodic flow and draws the same arrival phases.
+sed 's/^cache_file = ""/cache_file = ""\nreynolds = 20\nslot_velocity_ratio = 0.67\n[flow.pulse]\nkind = "sinusoid"\nperiod = 0.01\namplitude = 0.8\nsteps_per_period = 16\nmax_periods = 6\nperiodicity = 1e-3/; s/^count = 48/count = 24/' \
+  small.toml > pulse.toml
+for t in 1 2; do
+  "$fibreflow" population pulse.toml -o "pulse_$t" --threads $t -q || fail "pulse --threads $t failed"
+done
+grep -q '"kind": "sinusoid"' pulse_1/summary.json || fail "the pulse population has no pulse"
+same pulse_1 pulse_2 fibres.csv passage.csv
+if command -v mpirun > /dev/null; then
+  ASAN_OPTIONS="${ASAN_OPTIONS:-}:detect_leaks=0" OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 \
+    mpirun --oversubscribe -np 2 "$fibreflow" population pulse.toml -o pulse_ranks --threads 1 -q ||
+    fail "mpirun -np 2 of the pulse failed"
+  same pulse_1 pulse_ranks fibres.csv passage.csv
+fi
+cut -d, -f11 pulse_1/fibres.csv | sort -u | wc -l | grep -qv '^2$' || fail "one start time for all fibres"
+echo "(1c) a pulse solved in time: identical for 1 and 2 threads and 2 ranks"
 
 # ---- (2) kill, interrupt, resume -------------------------------------------------
 "$fibreflow" population large.toml -o whole -q || fail "the uninterrupted population failed"
