@@ -18,6 +18,7 @@
 #include "fibreflow/flow/slot_flow.hpp"
 #include "fibreflow/flow/slot_pulse.hpp"
 #include "fibreflow/io/case_file.hpp"
+#include "fibreflow/screen/scenario.hpp"
 #include "fibreflow/screen/screening.hpp"
 #include "fibreflow/screen/sweep.hpp"
 #include "test_support.hpp"
@@ -285,6 +286,37 @@ TEST(Pulse, TheCaseFileRefusesAnUnusablePulse) {
 
 namespace fibreflow {
 namespace {
+
+// The kraft fibre (3.6 mm, straight) under the continued rule: in steady
+// flow it slides over the downstream edge and passes; in the foil pulse
+// the suction lobe (3 times the mean slot velocity) pulls it onto the edge,
+// where it is held across it (measured 19.5 ms, over the 7.2 ms, a tenth
+// of staple_time, that counts as stapling) until the backflush lifts it
+// off and the channel carries it on: cleared at 77 ms, not entered (in
+// steady flow it passes at 61 ms).
+TEST(Pulse, AFibreStapledByTheSuctionIsClearedByTheBackflush) {
+  const std::string fibre_and_flow =
+      "[fibre]\nlength = 3.6e-3\ndiameter = 3e-5\nbending_stiffness = 4.4e-12\nmodes = 3\n"
+      "[flow]\ntype = \"slot-channel\"\ncache_file = \"\"\nfine_spacing = 0.05e-3\n"
+      "coarse_spacing = 0.2e-3\n";
+  const std::string rest =
+      "[initial]\nmidpoint = [-4e-3, 0.4e-3]\n[integrator]\nend_time = 0.1\n"
+      "[contact]\nrule = \"continued\"\n";
+  const std::string pulse =
+      "[flow.pulse]\nkind = \"foil\"\nperiod = 0.02\npulse_width = 0.004\npeak_suction = 3.0\n"
+      "backflush_fraction = 0.6\nphase_deg = 90\n";
+  const TrialResult in_steady =
+      run_screening_trial(make_scenario(read_case_text(fibre_and_flow + rest, "steady.toml")));
+  EXPECT_EQ(to_string(in_steady.outcome), "passes");
+  const TrialResult in_pulse = run_screening_trial(
+      make_scenario(read_case_text(fibre_and_flow + pulse + rest, "stapled.toml")));
+  EXPECT_EQ(to_string(in_pulse.outcome), "cleared");
+  EXPECT_FALSE(enters_slot(in_pulse.outcome));
+  EXPECT_GE(in_pulse.backflush_releases, 1);
+  EXPECT_GE(in_pulse.released_hold_time, 7.2e-3);  // 2 L / U_c at least
+  EXPECT_EQ(in_steady.backflush_releases, 0);
+  EXPECT_GT(in_pulse.time, in_steady.time);
+}
 
 TEST(Pulse, BothModelsBothRulesAndInertiaRunInAPulseAsInSteadyFlow) {
   // The same trial in the steady field and in a pulse of amplitude 0 (the

@@ -97,7 +97,7 @@ def main():
         written.append(file)
     heights = {"entered": [], "did not enter": []}
     for f in fibres:
-        accepted = f["outcome"] == "enters" or (f["outcome"] == "left-domain"
+        accepted = f["outcome"] in ("enters", "re-entered") or (f["outcome"] == "left-domain"
                                                  and f["wall"] == "slot-outlet")
         key = "entered" if accepted else "did not enter"
         heights[key].append(float(f["start_height_m"]) * 1e3)

@@ -25,6 +25,10 @@ std::string to_string(ContactOutcome outcome) {
       return "stalled";
     case ContactOutcome::stapled:
       return "stapled";
+    case ContactOutcome::cleared:
+      return "cleared";
+    case ContactOutcome::re_entered:
+      return "re-entered";
   }
   return "unknown";
 }
@@ -722,14 +726,21 @@ double ScreeningMonitor::locate(const StepInterpolant& step, const FibreOdeSyste
         return step.t_end();
       }
     } else {
+      // A release: a hold long enough to be stapling that a backflush ended.
+      if (held_since_ >= 0.0 && decision_.backflush &&
+          step.t_end() - held_since_ >= decision_.min_hold && decision_.backflush(step.t_end())) {
+        ++backflush_releases_;
+        released_hold_time_ += step.t_end() - held_since_;
+      }
       held_since_ = -1.0;
     }
     return -1.0;
   }
   ContactEvent event;
   event.time = earliest;
-  event.outcome = decided == 0   ? ContactOutcome::enters
-                  : decided == 1 ? ContactOutcome::passes
+  const bool released = backflush_releases_ > 0;
+  event.outcome = decided == 0   ? (released ? ContactOutcome::re_entered : ContactOutcome::enters)
+                  : decided == 1 ? (released ? ContactOutcome::cleared : ContactOutcome::passes)
                                  : ContactOutcome::left_domain;
   if (decided == 2) {
     step.state(earliest, y);

@@ -764,8 +764,8 @@ std::string Population::check_row(long index, const std::vector<std::string>& ro
       return fmt::format("{} is {}, but fibre {}'s draw gives {}", names[k], row[k], index,
                          expected[k]);
   static const std::vector<std::string> outcomes = {
-      "enters",      "passes",  "corner",  "other-wall", "left-domain",
-      "out-of-time", "stalled", "stapled", "failed",     "invalid-draw"};
+      "enters",  "passes",  "corner",  "other-wall", "left-domain",  "out-of-time",
+      "stalled", "stapled", "cleared", "re-entered", "invalid-draw", "failed"};
   const std::string& outcome = row[fibre_column::outcome];
   if (std::find(outcomes.begin(), outcomes.end(), outcome) == outcomes.end())
     return fmt::format("outcome '{}' is not one fibreflow writes", outcome);
@@ -890,7 +890,8 @@ std::vector<PassageRow> passage_table(const RowSource& source, const PopulationS
     ++r.fed;
     const std::string& outcome = row[outcome_col];
     // A fibre that left through the slot's outlet was accepted.
-    if (outcome == "enters" || (outcome == "left-domain" && row[wall_col] == "slot-outlet")) {
+    if (outcome == "enters" || outcome == "re-entered" ||
+        (outcome == "left-domain" && row[wall_col] == "slot-outlet")) {
       ++r.entered;
     } else if (outcome == "stapled") {
       ++r.stapled;

@@ -10,6 +10,7 @@
 #include "fibreflow/base/interrupt.hpp"
 #include "fibreflow/dynamics/fibre_dynamics.hpp"
 #include "fibreflow/flow/gridded_flow.hpp"
+#include "fibreflow/flow/periodic_flow.hpp"
 #include "fibreflow/flow/slot_pulse.hpp"
 
 namespace fibreflow {
@@ -122,6 +123,17 @@ ScreenDecision screen_decision(const CaseDescription& c, ContactRule rule, const
     speed = flow.velocity(walls.corner + Vec2(L, above), c.start_time).norm();
   }
   if (speed > 0.0 && std::isfinite(speed)) d.staple_time = 20.0 * L / speed;
+  if (dynamic_cast<const PeriodicFlowField*>(&flow) && std::isfinite(d.staple_time) &&
+      std::isfinite(screen.width())) {
+    // A backflush: the flow up out of the slot at the middle of its mouth,
+    // half a slot width down. Stapling: a hold of a tenth of staple_time
+    // (by default twice the time the channel carries the fibre its length;
+    // a fibre pivoting over the edge into the slot is held about one).
+    const Vec2 mouth(0.5 * (screen.upstream_edge_x + screen.downstream_edge_x),
+                     screen.entrance_y - 0.5 * screen.width());
+    d.backflush = [&flow, mouth](double t) { return flow.velocity(mouth, t).y() > 0.0; };
+    d.min_hold = 0.1 * d.staple_time;
+  }
   return d;
 }
 
@@ -147,6 +159,14 @@ std::optional<ContactEvent> ContactWatch::event() const {
   if (screening_ && screening_->event()) return screening_->event();
   if (domain_ && domain_->event()) return domain_->event();
   return std::nullopt;
+}
+
+int ContactWatch::backflush_releases() const {
+  return screening_ ? screening_->backflush_releases() : 0;
+}
+
+double ContactWatch::released_hold_time() const {
+  return screening_ ? screening_->released_hold_time() : 0.0;
 }
 
 double ContactWatch::arrival_height() const {
@@ -176,6 +196,10 @@ nlohmann::ordered_json ContactWatch::to_json(double end_time) const {
     json["clearance_m"] = e->clearance.value;
   } else if (screening_) {
     json["decided_by"] = "position";
+  }
+  if (decision_.backflush) {
+    json["backflush_releases"] = backflush_releases();
+    json["released_hold_time_s"] = released_hold_time();
   }
   return json;
 }
@@ -421,6 +445,8 @@ TrialResult run_screening_trial(const Scenario& scenario, ContactRule rule) {
   result.end_placement = model->placement(result.end_state);
   watch.finish(stats.end_time, result.end_state);
   result.arrival_height = watch.arrival_height();
+  result.backflush_releases = watch.backflush_releases();
+  result.released_hold_time = watch.released_hold_time();
   if (const std::optional<ContactEvent> e = watch.event()) {
     result.outcome = e->outcome;
     result.time = e->time;
@@ -476,7 +502,7 @@ CriticalHeight find_critical_height(const Scenario& scenario, double low, double
     TrialResult t = run_contact_trial(scenario, height, rule);
     result.trials.push_back(t);
     if (on_trial) on_trial(t);
-    return t.outcome == ContactOutcome::enters;
+    return enters_slot(t.outcome);
   };
   // Entry need not be monotone in H_f (corner touches interleave), so scan
   // first: the largest scanned height that enters and the next one above

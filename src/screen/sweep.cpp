@@ -163,8 +163,8 @@ class Sweep {
       return {};
     }
     static const std::vector<std::string> outcomes = {
-        "enters",      "passes",  "corner",  "other-wall", "left-domain",
-        "out-of-time", "stalled", "stapled", "failed",     "invalid-start"};
+        "enters",  "passes",  "corner",  "other-wall", "left-domain",   "out-of-time",
+        "stalled", "stapled", "cleared", "re-entered", "invalid-start", "failed"};
     const std::string& outcome = row[first + 1];
     if (std::find(outcomes.begin(), outcomes.end(), outcome) == outcomes.end())
       return fmt::format("outcome '{}' is not one fibreflow writes", outcome);

@@ -31,9 +31,15 @@ enum class ContactOutcome {
   left_domain,
   out_of_time,
   stalled,
-  stapled
+  stapled,
+  cleared,    // held across the downstream edge, released by a backflush, then passes
+  re_entered  // held across the downstream edge, released by a backflush, then enters
 };
 std::string to_string(ContactOutcome outcome);
+/// Whether the outcome puts the fibre into the slot (enters, re-entered).
+inline bool enters_slot(ContactOutcome outcome) {
+  return outcome == ContactOutcome::enters || outcome == ContactOutcome::re_entered;
+}
 
 /// How a run over the slot ends (docs/slot.md#contact): at the first touch
 /// of a deciding wall (the thesis's rule), or with contact forces keeping
@@ -206,6 +212,12 @@ struct ScreenDecision {
   /// with points in the slot and beyond the edge) this long without a break
   /// (s); infinite: only at the end of a run.
   double staple_time = std::numeric_limits<double>::infinity();
+  /// In a pulsating flow: whether the slot's flow is reversed at t (a
+  /// backflush), and the shortest hold across the edge (s) that counts as
+  /// stapling. A hold of at least `min_hold` that ends in a backflush
+  /// makes the later decision cleared (passes) or re-entered (enters).
+  std::function<bool(double)> backflush;
+  double min_hold = std::numeric_limits<double>::infinity();
 };
 
 /// Ends a run over a screen when the screen has decided: the fibre wholly
@@ -224,6 +236,10 @@ class ScreeningMonitor {
   /// The three margins (m), all positive while undecided: entry, pass, and
   /// the domain's (the smallest distance of a point inside its edges).
   Eigen::Vector3d margins(const Eigen::VectorXd& q) const;
+  /// Holds across the edge of at least `min_hold` ended by a backflush,
+  /// and the time the fibre spent in such holds (s).
+  int backflush_releases() const { return backflush_releases_; }
+  double released_hold_time() const { return released_hold_time_; }
   /// True when the fibre is held across the slot's downstream edge: within
   /// half its radius of the corner, with centreline points inside the slot
   /// (upstream of the edge, below the entrance) or over its mouth at the
@@ -249,6 +265,8 @@ class ScreeningMonitor {
   double radius_, time_tolerance_;
   std::optional<ContactEvent> event_;
   double held_since_ = -1.0;  // the edge has held the fibre since (s), or -1
+  int backflush_releases_ = 0;
+  double released_hold_time_ = 0.0;
   double arrival_x_ = 0.0;
   double arrival_height_ = std::numeric_limits<double>::quiet_NaN();
   Eigen::VectorXd last_q_;

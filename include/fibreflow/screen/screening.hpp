@@ -52,6 +52,10 @@ class ContactWatch {
   const ScreenDecision& decision() const { return decision_; }
   /// ScreeningMonitor::arrival_height (NaN without a screen).
   double arrival_height() const;
+  /// In a pulsating flow, the holds across the slot's downstream edge
+  /// (stapling) that a backflush ended, and their time (s); 0 otherwise.
+  int backflush_releases() const;
+  double released_hold_time() const;
   /// True when the event is a wall touch (first-contact), not a position.
   bool decided_by_touch() const { return decided_by_touch_; }
   /// The outcome for a summary: rule, outcome, time, wall and points.
@@ -141,6 +145,11 @@ struct TrialResult {
   /// The centroid's height above the slot entrance when it reached the
   /// slot (ScreeningMonitor::arrival_height); NaN if it never did.
   double arrival_height = std::numeric_limits<double>::quiet_NaN();
+  /// Continued rule in a pulsating flow: how often the fibre, held across
+  /// the downstream edge for at least a tenth of staple_time, was released
+  /// by a backflush, and how long those holds lasted (s).
+  int backflush_releases = 0;
+  double released_hold_time = 0.0;
 };
 
 /// Runs the scenario's fibre from its initial placement until the screen
