@@ -158,6 +158,59 @@ def main():
     figure.savefig(os.path.join(out, "passage_pulse.png"), dpi=120)
     plt.close(figure)
     unsteady_table(out)
+    stapled_figure(out)
+
+
+def stapled_figure(out):
+    """The kraft fibre from 0.4 mm under the continued rule: in steady flow
+    it passes; in the foil pulse it is held across the downstream edge and
+    released by the backflush (outcome cleared). Left: its shapes while
+    held and after; right: U_s(t) / U_s with the hold marked."""
+    runs = os.path.join(out, "runs")
+    summary = fp.read_summary(os.path.join(runs, "stapled_foil"))
+    contact = summary.get("contact", {})
+    steady = fp.read_summary(os.path.join(runs, "stapled_steady")).get("contact", {})
+    shapes = fp.read_shapes(os.path.join(runs, "stapled_foil"))
+    figure, (space, pulse) = plt.subplots(1, 2, figsize=(11, 3.6),
+                                          gridspec_kw={"width_ratios": [1.6, 1]})
+    times = sorted(shapes)
+    # Over the slot: from the first suction lobe to two periods on.
+    near = [t for t in times if 0.010 <= t <= 0.040]
+    cmap = plt.get_cmap("viridis")
+    for k, t in enumerate(near[::4]):
+        x, y = shapes[t]
+        space.plot([v * 1e3 for v in x], [v * 1e3 for v in y],
+                   color=cmap(k / max(1, len(near[::4]) - 1)), lw=1.2)
+    w = 0.25
+    space.plot([-4, -w, -w], [0, 0, -1], color="black")
+    space.plot([w, w, 6], [-1, 0, 0], color="black")
+    space.set_xlim(-2.5, 4.5)
+    space.set_ylim(-0.2, 0.45)
+    space.set_xlabel("x (mm)")
+    space.set_ylabel("y (mm), stretched 5 times")
+    space.set_title(f"foil pulse: {contact.get('outcome')} at {contact.get('time_s', 0) * 1e3:.1f} ms "
+                    f"(steady: {steady.get('outcome')}); shapes 10-40 ms every 2 ms, dark to light",
+                    fontsize=8)
+    t = [0.1 * k / 2000 for k in range(2001)]
+    pulse.plot([v * 1e3 for v in t], [foil(v) for v in t], color="C0")
+    pulse.axhline(0.0, color="grey", lw=0.5)
+    pulse.axvspan(10, 40, color="grey", alpha=0.15, label="the shapes drawn")
+    pulse.legend(fontsize=8)
+    pulse.set_xlim(0, contact.get("time_s", 0.1) * 1e3 + 5)
+    pulse.set_xlabel("t (ms)")
+    pulse.set_ylabel("U_s(t) / U_s")
+    pulse.set_title(f"{contact.get('backflush_releases', 0)} release(s) by a backflush after "
+                    f"{contact.get('released_hold_time_s', 0) * 1e3:.1f} ms held", fontsize=8)
+    figure.tight_layout()
+    figure.savefig(os.path.join(out, "stapled_cleared.png"), dpi=120)
+    plt.close(figure)
+    with open(os.path.join(out, "stapled_cleared.md"), "w") as handle:
+        handle.write("| flow | outcome | decided at (ms) | backflush releases | held (ms) |\n"
+                     "| --- | --- | --- | --- | --- |\n")
+        for name, c in (("steady", steady), ("foil pulse", contact)):
+            handle.write(f"| {name} | {c.get('outcome')} | {c.get('time_s', 0) * 1e3:.2f} | "
+                         f"{c.get('backflush_releases', '-')} | "
+                         f"{c.get('released_hold_time_s', 0) * 1e3:.1f} |\n")
 
 
 def unsteady_table(out):

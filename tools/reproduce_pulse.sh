@@ -45,6 +45,14 @@ sed -e "s#^cache_file = .*#cache_file = \"$cache\"#" "$here/examples/pulse/kraft
   > "$out/cases/foil.toml"
 "$binary" run "$out/cases/steady.toml" -o "$out/runs/steady" -q
 "$binary" run "$out/cases/foil.toml" -o "$out/runs/foil" -q
+# Stapled by the suction, cleared by the backflush: the same fibre from
+# 0.4 mm under the continued rule, its shape every 0.5 ms (shapes.pvd plays
+# it in ParaView), and the same start in steady flow.
+for flow in steady foil; do
+  sed -e 's#^shape_interval = .*#shape_interval = 5.0e-4#' "$out/cases/$flow.toml" |
+    awk '{ print } END { print "\n[contact]\nrule = \"continued\"" }' > "$out/cases/stapled_$flow.toml"
+  "$binary" run "$out/cases/stapled_$flow.toml" --start-height 0.4e-3 -o "$out/runs/stapled_$flow" -q
+done
 # H_fcrit against the phase of a sinusoid (period 5 ms, amplitude 0.8).
 for phase in 0 45 90 135 180 225 270 315; do
   case_file="$out/cases/sinusoid_$phase.toml"
