@@ -119,7 +119,9 @@ def main():
     figure.savefig(os.path.join(out, "hfcrit_phase.png"), dpi=120)
     plt.close(figure)
     # The pulp's passage ratio: overall, against length, against frequency.
-    flows = [("steady", "steady"), ("foil", "foil pulse, 50 Hz"), ("sinusoid", "sinusoid, 50 Hz")]
+    flows = [("steady", "steady"), ("foil", "foil pulse, 50 Hz"),
+             ("sinusoid_weak", "sinusoid, 50 Hz, amplitude 0.4"),
+             ("sinusoid", "sinusoid, 50 Hz, amplitude 0.8")]
     frequencies = [10, 25, 50, 100, 250]
     def passage(flow):
         return load(os.path.join(out, "populations", flow, "summary.json"))["passage_ratio"]
@@ -133,7 +135,8 @@ def main():
     for k, (flow, label) in enumerate(flows):
         with open(os.path.join(out, "populations", flow, "passage.csv"), newline="") as handle:
             rows = [r for r in csv.DictReader(handle) if r["group"] == "length"]
-        middle = [0.5 * (float(r["lower"]) + float(r["upper"])) * 1e3 + 0.04 * (k - 1) for r in rows]
+        middle = [0.5 * (float(r["lower"]) + float(r["upper"])) * 1e3 + 0.04 * (k - 1.5)
+                  for r in rows]
         value = [float(r["passage_ratio"]) for r in rows]
         low = [v - float(r["passage_ratio_ci95_low"]) for v, r in zip(value, rows)]
         high = [float(r["passage_ratio_ci95_high"]) - v for v, r in zip(value, rows)]

@@ -65,13 +65,16 @@ for phase in 0 45 90 135 180 225 270 315; do
     echo "reproduce_pulse: phase $phase deg: $(tail -1 "$out/runs/hfcrit_$phase.log")" >&2
 done
 "$binary" hfcrit "$out/cases/steady.toml" --scan 48 -o "$out/runs/hfcrit_steady" > /dev/null
-# The example pulp: steady, the foil pulse, a sinusoid of period 20 ms.
+# The example pulp: steady, the foil pulse, sinusoids of period 20 ms.
 sed -e "s#^cache_file = .*#cache_file = \"$cache\"#" -e "s#^count = .*#count = $count#" \
   "$here/examples/population/kraft_pulp.toml" > "$out/cases/pulp_steady.toml"
 before_initial "$out/cases/pulp_steady.toml" "$out/cases/foil_pulse.txt" > "$out/cases/pulp_foil.toml"
 before_initial "$out/cases/pulp_steady.toml" "$out/cases/sinusoid_pulse.txt" \
   > "$out/cases/pulp_sinusoid.toml"
-for flow in steady foil sinusoid; do
+# A weaker sinusoid (amplitude 0.4): two strengths of one pulse.
+sed -e 's#^amplitude = 0.8#amplitude = 0.4#' "$out/cases/pulp_sinusoid.toml" \
+  > "$out/cases/pulp_sinusoid_weak.toml"
+for flow in steady foil sinusoid sinusoid_weak; do
   "$binary" population "$out/cases/pulp_$flow.toml" -o "$out/populations/$flow" -q
 done
 # The pulp against the sinusoid's frequency (amplitude 0.8, the same mean).
