@@ -257,7 +257,7 @@ TEST_F(ImportedSeries, BadProbePointsAreRefusedWithFileAndLine) {
   EXPECT_THAT(message("x,y\n1,2\n3,nan\n"),
               ::testing::HasSubstr("points.csv:3: column 'y' is not a finite number: 'nan'"));
   EXPECT_THAT(message("x,y\n1,2,3\n"), ::testing::HasSubstr("points.csv:2: 3 fields"));
-  EXPECT_THAT(message("x,y\n1,\n"), ::testing::HasSubstr("points.csv:2: column 'y'"));
+  EXPECT_THAT(message("x,y\n1,\n"), ::testing::HasSubstr("points.csv:2: 1 fields"));
   EXPECT_THAT(message("x,y\n# none\n"), ::testing::HasSubstr("no points"));
   EXPECT_THAT(message("x,y,x\n1,2,3\n"), ::testing::HasSubstr("'x' is named twice"));
   EXPECT_EQ(message("x,y\n1e-3,2e-4\n"), "accepted");

@@ -8,6 +8,7 @@
 #include <map>
 #include <sstream>
 
+#include "fibreflow/base/csv.hpp"
 #include "fibreflow/base/errors.hpp"
 #include "fibreflow/base/files.hpp"
 
@@ -710,16 +711,7 @@ NodalField read_csv_field(const std::filesystem::path& path) {
     if (first != std::string::npos && line[first] != '#') break;
   }
   const int header_line = number;
-  std::vector<std::string> header;
-  {
-    std::stringstream cells(line);
-    std::string cell;
-    while (std::getline(cells, cell, ',')) {
-      cell.erase(0, cell.find_first_not_of(" \t\r"));
-      cell.erase(cell.find_last_not_of(" \t\r") + 1);
-      header.push_back(cell);
-    }
-  }
+  const std::vector<std::string> header = split_csv_fields(line);
   auto column = [&](const std::string& name, bool required) {
     const auto at = std::find(header.begin(), header.end(), name);
     if (at == header.end()) {
@@ -745,10 +737,7 @@ NodalField read_csv_field(const std::filesystem::path& path) {
     ++number;
     const std::size_t first = line.find_first_not_of(" \t\r");
     if (first == std::string::npos || line[first] == '#') continue;
-    std::vector<std::string> cells;
-    std::stringstream stream(line);
-    std::string cell;
-    while (std::getline(stream, cell, ',')) cells.push_back(cell);
+    const std::vector<std::string> cells = split_csv_fields(line);
     if (cells.size() != header.size())
       throw InputError(fmt::format("{}:{}: {} fields, the header has {}", file, number,
                                    cells.size(), header.size()));

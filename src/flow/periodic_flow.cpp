@@ -15,7 +15,9 @@ bool same_grid(const NodalField& a, const NodalField& b) {
          a.solid.cols() == b.solid.cols() && (a.solid == b.solid).all();
 }
 
-NodalField mean_of(const std::vector<NodalField>& snapshots) {
+}  // namespace
+
+NodalField snapshots_mean(const std::vector<NodalField>& snapshots) {
   NodalField mean = snapshots.front();
   for (std::size_t k = 1; k < snapshots.size(); ++k) {
     mean.u += snapshots[k].u;
@@ -25,6 +27,8 @@ NodalField mean_of(const std::vector<NodalField>& snapshots) {
   mean.v /= static_cast<double>(snapshots.size());
   return mean;
 }
+
+namespace {
 
 // Scratch of the batched lookups, one set per thread (a flow is shared).
 struct Scratch {
@@ -44,7 +48,7 @@ SnapshotFlowField::SnapshotFlowField(std::vector<NodalField> snapshots, double p
     : period_(period),
       start_(period_start),
       steady_(std::move(steady)),
-      mean_(snapshots.empty() ? steady_.field() : mean_of(snapshots), "period mean", interpolation),
+      mean_(snapshots.empty() ? steady_.field() : snapshots_mean(snapshots), "period mean", interpolation),
       description_(std::move(description)) {
   if (snapshots.size() < 4)
     throw InputError(fmt::format(

@@ -1240,13 +1240,7 @@ FlowPtr make_field(const GriddedFlowSpec& f) {
           "not move)",
           file.string(), f.series_files.front().string()));
   }
-  NodalField mean = snapshots.front();
-  for (std::size_t k = 1; k < snapshots.size(); ++k) {
-    mean.u += snapshots[k].u;
-    mean.v += snapshots[k].v;
-  }
-  mean.u /= static_cast<double>(snapshots.size());
-  mean.v /= static_cast<double>(snapshots.size());
+  NodalField mean = snapshots_mean(snapshots);
   const std::string description =
       fmt::format("imported time series of {} fields over {:g} s ({} ...)", snapshots.size(),
                   f.period, f.series_files.front().string());

@@ -9,6 +9,7 @@
 #include <sstream>
 #include <string>
 
+#include "fibreflow/base/csv.hpp"
 #include "fibreflow/base/errors.hpp"
 #include "fibreflow/base/files.hpp"
 #include "fibreflow/io/output.hpp"
@@ -16,19 +17,6 @@
 namespace fibreflow {
 
 namespace {
-
-std::vector<std::string> split(const std::string& line) {
-  std::vector<std::string> cells;
-  std::stringstream stream(line);
-  std::string cell;
-  while (std::getline(stream, cell, ',')) {
-    cell.erase(0, cell.find_first_not_of(" \t\r"));
-    cell.erase(cell.find_last_not_of(" \t\r") + 1);
-    cells.push_back(cell);
-  }
-  if (!line.empty() && line.back() == ',') cells.emplace_back();
-  return cells;
-}
 
 bool skipped(const std::string& line) {
   const std::size_t first = line.find_first_not_of(" \t\r");
@@ -50,7 +38,7 @@ std::vector<ProbePoint> read_probe_points(const std::filesystem::path& path) {
     ++number;
     if (number == 1 && line.rfind("\xEF\xBB\xBF", 0) == 0) line.erase(0, 3);
   } while (skipped(line));
-  const std::vector<std::string> header = split(line);
+  const std::vector<std::string> header = split_csv_fields(line);
   const int header_line = number;
   auto column = [&](const std::string& name, bool required) {
     const auto at = std::find(header.begin(), header.end(), name);
@@ -70,7 +58,7 @@ std::vector<ProbePoint> read_probe_points(const std::filesystem::path& path) {
   while (std::getline(in, line)) {
     ++number;
     if (skipped(line)) continue;
-    const std::vector<std::string> cells = split(line);
+    const std::vector<std::string> cells = split_csv_fields(line);
     if (cells.size() != header.size())
       throw InputError(fmt::format("{}:{}: {} fields, the header has {}", file, number,
                                    cells.size(), header.size()));

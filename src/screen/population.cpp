@@ -12,6 +12,7 @@
 #include <optional>
 #include <sstream>
 
+#include "fibreflow/base/csv.hpp"
 #include "fibreflow/base/errors.hpp"
 #include "fibreflow/contact/contact.hpp"
 #include "fibreflow/flow/gridded_flow.hpp"
@@ -72,17 +73,7 @@ Distribution read_class_table(const std::filesystem::path& path, bool is_length)
   int number = 0;
   int lower_column = -1, upper_column = -1, count_column = -1;
   double lower_factor = 1.0, upper_factor = 1.0;
-  auto split = [](const std::string& text) {
-    std::vector<std::string> fields;
-    std::stringstream stream(text);
-    std::string field;
-    while (std::getline(stream, field, ',')) {
-      field.erase(0, field.find_first_not_of(" \t\r"));
-      field.erase(field.find_last_not_of(" \t\r") + 1);
-      fields.push_back(field);
-    }
-    return fields;
-  };
+  auto split = [](const std::string& text) { return split_csv_fields(text); };
   while (std::getline(in, line)) {
     ++number;
     const std::string where = fmt::format("{}:{}", file, number);

@@ -32,6 +32,10 @@ class PeriodicFlowField : public FlowField {
 /// continuous, third order) and in space as each snapshot's gridded field
 /// interpolates. DU/Dt = dU/dt + the snapshots' own (U . grad) U, weighted
 /// as U is (continuous; second order in the snapshots' spacing).
+/// The nodes' mean velocity over snapshots on one grid (the first one's
+/// grid and mask); at least one snapshot.
+NodalField snapshots_mean(const std::vector<NodalField>& snapshots);
+
 class SnapshotFlowField final : public PeriodicFlowField {
  public:
   /// Throws InputError for fewer than 4 snapshots, a period that is not
