@@ -11,6 +11,7 @@
 #include "fibreflow/flow/slot_flow.hpp"
 #include "fibreflow/integrate/integrator.hpp"
 #include "fibreflow/io/case_file.hpp"
+#include "fibreflow/screen/scenario.hpp"
 #include "fibreflow/screen/screening.hpp"
 
 namespace {
@@ -46,6 +47,27 @@ void BM_CriticalHeightSearch(benchmark::State& state) {
   state.counters["trials"] = static_cast<double>(trials);
 }
 BENCHMARK(BM_CriticalHeightSearch)->Unit(benchmark::kMillisecond)->Iterations(3);
+
+// Issue 20's item 2: one first-contact slot trial of each thesis fibre
+// (examples/slot/*.toml, from its own start), warm, set-up included (a
+// population fibre's cost); the flow read from its cache file once. The
+// target: under 0.5 ms of integration and about 100 accepted steps.
+void BM_ThesisSlotTrial(benchmark::State& state) {
+  static const char* const names[] = {"kraft_straight", "nylon_straight", "kraft_arc30",
+                                      "nylon_arc30"};
+  const char* name = names[state.range(0)];
+  const std::filesystem::path case_file = std::filesystem::path(FIBREFLOW_SOURCE_DIR) /
+                                          "examples" / "slot" / (std::string(name) + ".toml");
+  const Scenario scenario = make_scenario(read_case_file(case_file));
+  TrialResult result;
+  for (auto _ : state) {
+    result = run_screening_trial(scenario);
+    benchmark::DoNotOptimize(result.time);
+  }
+  state.counters["rhs"] = static_cast<double>(result.rhs_evaluations);
+  state.SetLabel(std::string(name) + ": " + to_string(result.outcome));
+}
+BENCHMARK(BM_ThesisSlotTrial)->DenseRange(0, 3)->Unit(benchmark::kMillisecond);
 
 // The peer comparison's cases (bench/peer/cases/*.toml) in-process, as
 // `fibreflow run` integrates them but warm and without writing files: the
