@@ -27,6 +27,8 @@ class ContactWatch {
   /// clear of every wall; throws InputError naming the point and wall.
   /// `deciding_walls_only` watches, under the first-contact rule, only the
   /// walls that decide screening (the thesis's rule, used by hfcrit).
+  /// In a pulsating flow the watch reads `flow` (the backflush) while it
+  /// runs: the flow must outlive it.
   ContactWatch(const CaseDescription& description, std::shared_ptr<const FibreModel> model,
                const FlowField& flow, const Eigen::VectorXd& q0, ContactRule rule,
                bool deciding_walls_only);
