@@ -107,6 +107,77 @@ TEST(Passage, TheAcceptChamberContinuesTheSlotsOutletFlow) {
   }
 }
 
+// The monitor's account of stapling in a pulse, on scripted paths of a
+// rigid 1 mm fibre: bridging the slot's mouth (held across the edge) from
+// t = 0, lifted off at `release`, then carried into the slot or downstream.
+// A hold of at least min_hold (0.1 s) that ends in a backflush (here
+// 0.5 <= t < 0.6) makes the decision re-entered or cleared; a hold shorter
+// than min_hold (0.6 s), or one that ends outside a backflush, leaves it
+// enters or passes.
+TEST(Passage, AHoldEndedByABackflushMakesTheDecisionClearedOrReEntered) {
+  SlotChannelSpec spec;
+  spec.chamber_depth = 1.0e-3;
+  const Walls walls = slot_channel_walls(spec);
+  const ScreenGeometry screen = *screen_geometry(walls);
+  auto model = testing::make_model(1.0e-3, 0.0, 0);
+  const double r = 0.5 * model->diameter();
+  FibreDynamics dynamics(model, std::make_shared<UniformFlow>(Vec2(1.0, 0.0)));
+  FibreOdeSystem system(dynamics);
+  // A step moving the placement (X, Y, phi) linearly from a to b.
+  struct Move final : StepInterpolant {
+    Move(const FibreOdeSystem& s, double begin, double end, const Eigen::Vector3d& from,
+         const Eigen::Vector3d& to)
+        : system(&s), t0(begin), t1(end), a(from), b(to) {}
+    const FibreOdeSystem* system;
+    double t0, t1;
+    Eigen::Vector3d a, b;
+    double t_begin() const override { return t0; }
+    double t_end() const override { return t1; }
+    void state(double t, std::vector<double>& y) const override {
+      const double u = (t - t0) / (t1 - t0);
+      y = system->to_scaled(system->model().rest_state((1.0 - u) * a + u * b));
+    }
+  };
+  const Eigen::Vector3d bridging(0.0, r, 0.0), lifted(0.0, 1.0e-3, 0.5 * M_PI);
+  auto run = [&](double release, bool into_slot, double min_hold = 0.1) {
+    ScreenDecision decision;
+    decision.entry_depth = spec.slot_width;
+    decision.pass_distance = 1.0e-3;
+    decision.staple_time = 10.0;
+    decision.min_hold = min_hold;
+    decision.backflush = [](double t) { return t >= 0.5 && t < 0.6; };
+    ScreeningMonitor monitor(model, walls, screen, decision);
+    const Eigen::Vector3d end =
+        into_slot ? Eigen::Vector3d(0.0, -1.5e-3, 0.5 * M_PI) : Eigen::Vector3d(3e-3, 1e-3, 0.0);
+    const Move steps[] = {Move(system, 0.0, 0.5 * release, bridging, bridging),
+                          Move(system, 0.5 * release, release - 0.01, bridging, bridging),
+                          Move(system, release - 0.01, release, bridging, lifted),
+                          Move(system, release, 1.5, lifted, end)};
+    for (const Move& step : steps)
+      if (monitor.locate(step, system) >= 0.0) break;
+    return monitor;
+  };
+  const ScreeningMonitor re_entered = run(0.55, true);
+  ASSERT_TRUE(re_entered.event());
+  EXPECT_EQ(to_string(re_entered.event()->outcome), "re-entered");
+  EXPECT_TRUE(enters_slot(re_entered.event()->outcome));
+  EXPECT_EQ(re_entered.backflush_releases(), 1);
+  EXPECT_NEAR(re_entered.released_hold_time(), 0.55, 1e-12);
+  const ScreeningMonitor cleared = run(0.55, false);
+  ASSERT_TRUE(cleared.event());
+  EXPECT_EQ(to_string(cleared.event()->outcome), "cleared");
+  EXPECT_FALSE(enters_slot(cleared.event()->outcome));
+  // Released outside the backflush, or after too short a hold: no release.
+  auto outcome = [](const ScreeningMonitor& m) {
+    return m.event() ? to_string(m.event()->outcome) : std::string("undecided");
+  };
+  EXPECT_EQ(outcome(run(0.7, true)), "enters");
+  EXPECT_EQ(outcome(run(0.7, false)), "passes");
+  EXPECT_EQ(outcome(run(0.55, true, 0.6)), "enters");
+  EXPECT_EQ(outcome(run(0.55, false, 0.6)), "passes");
+  EXPECT_EQ(run(0.55, false, 0.6).backflush_releases(), 0);
+}
+
 TEST(Passage, BoundariesAndTheEdgeThatHoldsAFibre) {
   // A rigid straight fibre (L = 1 mm, d = 30 um) placed by hand against the
   // slot-channel's walls (chamber 1 mm): which boundary each placement is
