@@ -17,6 +17,7 @@
 #include <string>
 
 #include "fibreflow/base/errors.hpp"
+#include "fibreflow/flow/gridded_flow.hpp"
 #include "fibreflow/flow/periodic_flow.hpp"
 #include "fibreflow/io/case_file.hpp"
 #include "fibreflow/io/probe.hpp"
@@ -203,6 +204,36 @@ TEST_F(ImportedSeries, BadSeriesAreRefusedNamingWhatIsWrong) {
   // A steady file with a period.
   EXPECT_THAT(message_of(write_case_keys("file = \"snapshot_0.csv\"\nperiod = 0.02")),
               ::testing::HasSubstr("a steady 'file' has no period"));
+}
+
+// A series of VTK files (written as fibreflow writes its fields): the same
+// field as the CSV series, value for value.
+TEST_F(ImportedSeries, AVtkSeriesIsTheCsvSeries) {
+  const PulsedChannel channel;
+  const int n = 8;
+  std::string vtk_files = "[";
+  for (int k = 0; k < n; ++k) {
+    NodalField field;
+    for (int i = 0; i <= 20; ++i) field.x.push_back(1e-4 * i);
+    for (int j = 0; j <= 10; ++j) field.y.push_back(channel.H * j / 10);
+    field.u.resize(21, 11);
+    field.v = Eigen::ArrayXXd::Zero(21, 11);
+    for (int j = 0; j <= 10; ++j)
+      for (int i = 0; i <= 20; ++i)
+        field.u(i, j) = channel.u(field.y[j], channel.t0 + k * channel.T / n);
+    const std::string name = "snapshot_" + std::to_string(k) + ".vtk";
+    write_vtk_rectilinear(folder_ / name, field, "pulsed channel");
+    vtk_files += (k ? ", \"" : "\"") + name + "\"";
+  }
+  vtk_files += "]";
+  const std::string timing = "period = 0.02\nperiod_start = 0.003\n";
+  const FlowPtr vtk = make_flow(read_case_file(write_case(vtk_files, timing)).flow);
+  const FlowPtr csv = make_flow(read_case_file(write_case(series(channel, n), timing)).flow);
+  for (int m = 0; m < 20; ++m) {
+    const Vec2 x(0.3e-3 + 0.07e-3 * m, channel.H * (0.03 + 0.047 * m));
+    const double t = channel.t0 + 0.0173 * m;
+    EXPECT_NEAR(vtk->velocity(x, t).x(), csv->velocity(x, t).x(), 1e-12 * channel.U0);
+  }
 }
 
 // `fibreflow probe`: the series' velocity at points and times, to the digit.
