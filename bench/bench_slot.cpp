@@ -56,8 +56,8 @@ void BM_ThesisSlotTrial(benchmark::State& state) {
   static const char* const names[] = {"kraft_straight", "nylon_straight", "kraft_arc30",
                                       "nylon_arc30"};
   const char* name = names[state.range(0)];
-  const std::filesystem::path case_file = std::filesystem::path(FIBREFLOW_SOURCE_DIR) /
-                                          "examples" / "slot" / (std::string(name) + ".toml");
+  const std::filesystem::path case_file = std::filesystem::path(FIBREFLOW_SOURCE_DIR) / "examples" /
+                                          "slot" / (std::string(name) + ".toml");
   const Scenario scenario = make_scenario(read_case_file(case_file));
   TrialResult result;
   for (auto _ : state) {

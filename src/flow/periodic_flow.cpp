@@ -48,7 +48,8 @@ SnapshotFlowField::SnapshotFlowField(std::vector<NodalField> snapshots, double p
     : period_(period),
       start_(period_start),
       steady_(std::move(steady)),
-      mean_(snapshots.empty() ? steady_.field() : snapshots_mean(snapshots), "period mean", interpolation),
+      mean_(snapshots.empty() ? steady_.field() : snapshots_mean(snapshots), "period mean",
+            interpolation),
       description_(std::move(description)) {
   if (snapshots.size() < 4)
     throw InputError(fmt::format(
