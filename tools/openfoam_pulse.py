@@ -48,7 +48,7 @@ def vector_field(values):
                                              values) + "\n)\n"
 
 
-def write_pulse_case(steady_case, case, reynolds, period, amplitude, periods):
+def write_pulse_case(steady_case, case, period, amplitude, periods):
     """The pimpleFoam case: steady_case's mesh, its converged fields as the
     start, and the slot's bottom profile at every step's time."""
     if os.path.exists(case):
@@ -205,7 +205,7 @@ def sample_points():
     return X[keep], Y[keep]
 
 
-def case_text(reynolds, frequency, amplitude, flow_keys, midpoint_height, end_time):
+def case_text(flow_keys, midpoint_height, end_time):
     return f"""[case]
 name = "pulse_check"
 [fibre]
@@ -284,8 +284,7 @@ def main(argv=None):
     fine, coarse = base.level_spacing(args.level)
     layout = base.mesh_layout(fine, coarse)
     if args.rerun or not os.path.exists(done):
-        mesh = write_pulse_case(steady_case, case, args.reynolds, period, args.amplitude,
-                                args.periods)
+        write_pulse_case(steady_case, case, period, args.amplitude, args.periods)
         base.foam(case, "pimpleFoam", log="log.pimpleFoam")
         open(done, "w").write("")
     mesh = base.read_mesh(case)
@@ -315,8 +314,7 @@ def main(argv=None):
     for label, flow_keys in keys.items():
         path = os.path.join(args.work, f"case_{len(cases)}.toml")
         with open(path, "w") as out:
-            out.write(case_text(args.reynolds, args.frequency, args.amplitude, flow_keys,
-                                0.5e-3, 4 * period))
+            out.write(case_text(flow_keys, 0.5e-3, 4 * period))
         cases[label] = path
     xs, ys = sample_points()
     times = [(args.periods - 1) * period + k * period / SAMPLES for k in range(SAMPLES)]

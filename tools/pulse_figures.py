@@ -81,9 +81,7 @@ def main():
         x, y = shapes[max(shapes)]
         axes.plot([v * 1e3 for v in x], [v * 1e3 for v in y], color=line.get_color(), lw=2.5,
                   alpha=0.6)
-    w = 0.25
-    axes.plot([-3, -w, -w], [0, 0, -1], color="black")
-    axes.plot([w, w, 3], [-1, 0, 0], color="black")
+    draw_slot(axes, -3, 3)
     axes.set_xlim(-3, 3)
     axes.set_ylim(-1, 1)
     axes.set_aspect("equal")
@@ -164,6 +162,13 @@ def main():
     stapled_figure(out)
 
 
+def draw_slot(axes, left, right, w=0.25):
+    """The slotted wall in mm: the channel's floor from `left` to `right`
+    and the slot's walls (half width w) down to -1 mm."""
+    axes.plot([left, -w, -w], [0, 0, -1], color="black")
+    axes.plot([w, w, right], [-1, 0, 0], color="black")
+
+
 def stapled_figure(out):
     """The kraft fibre from 0.4 mm under the continued rule: in steady flow
     it passes; in the foil pulse it is held across the downstream edge and
@@ -184,9 +189,7 @@ def stapled_figure(out):
         x, y = shapes[t]
         space.plot([v * 1e3 for v in x], [v * 1e3 for v in y],
                    color=cmap(k / max(1, len(near[::4]) - 1)), lw=1.2)
-    w = 0.25
-    space.plot([-4, -w, -w], [0, 0, -1], color="black")
-    space.plot([w, w, 6], [-1, 0, 0], color="black")
+    draw_slot(space, -4, 6)
     space.set_xlim(-2.5, 4.5)
     space.set_ylim(-0.2, 0.45)
     space.set_xlabel("x (mm)")
