@@ -212,6 +212,65 @@ TEST(Flows, BicubicGriddedFieldIsExactForQuadraticsAndContinuouslyDifferentiable
   }
 }
 
+TEST(Flows, TrackedLookupsAreThePlainOnesWhateverTheHints) {
+  // A fibre's nodes keep their cells between right-hand sides; the hints
+  // only say where each search starts, so the values must be the plain
+  // lookups' bit for bit: fresh hints, hints from points moved a little or
+  // across the grid, nonsense hints, points beyond the grid (zero, hint
+  // kept), and a caller whose number of points changes.
+  auto smooth = [](double x, double y) {
+    return Vec2(std::sin(2 * x) * std::cos(y), -std::cos(2 * x) * std::sin(y));
+  };
+  for (const GridInterpolation mode : {GridInterpolation::bicubic, GridInterpolation::bilinear}) {
+    const GriddedFlowField field = sampled_field(41, mode, smooth);
+    LookupHints hints;
+    Eigen::Matrix2Xd plain_u, tracked_u, plain_su, tracked_su;
+    Eigen::Matrix4Xd plain_g, tracked_g;
+    auto check = [&](const Eigen::Matrix2Xd& points, const char* what) {
+      field.velocities(points, 0.0, plain_u);
+      field.tracked_velocities(points, 0.0, tracked_u, &hints);
+      field.samples(points, 0.0, plain_su, plain_g);
+      field.tracked_samples(points, 0.0, tracked_su, tracked_g, &hints);
+      ASSERT_EQ(hints.cells.size(), 2 * static_cast<std::size_t>(points.cols())) << what;
+      for (Eigen::Index k = 0; k < points.cols(); ++k) {
+        for (int d = 0; d < 2; ++d) {
+          EXPECT_EQ(tracked_u(d, k), plain_u(d, k)) << what << " point " << k;
+          EXPECT_EQ(tracked_su(d, k), plain_su(d, k)) << what << " point " << k;
+        }
+        for (int d = 0; d < 4; ++d) EXPECT_EQ(tracked_g(d, k), plain_g(d, k)) << what;
+      }
+    };
+    // A 32-node "fibre" across the grid, moved by a fraction of a cell,
+    // then by many cells, then partly off the grid.
+    Eigen::Matrix2Xd points(2, 32);
+    for (int k = 0; k < 32; ++k) points.col(k) = Vec2(0.55e-3 + 0.9e-3 * k / 31.0, 0.9e-3);
+    check(points, "fresh");
+    points.row(0).array() += 3e-6;
+    points.row(1).array() -= 2e-6;
+    check(points, "moved a little");
+    points.row(1).array() += 0.4e-3;
+    check(points, "moved across many cells");
+    points.row(0).array() += 0.5e-3;  // its end beyond x = 1.55 mm
+    check(points, "partly off the grid");
+    for (std::size_t k = 0; k < hints.cells.size(); ++k)
+      hints.cells[k] = static_cast<int>(k % 2 ? -7 : 100000 + k);
+    check(points, "nonsense hints");
+    check(points.leftCols(5), "fewer points");
+    check(points, "more points again");
+    // The hints hold each point's cell (x[i] <= x < x[i + 1], the same in
+    // y), so the next lookup of a point that stayed in it searches nothing.
+    const std::vector<double>& X = field.field().x;
+    const std::vector<double>& Y = field.field().y;
+    for (Eigen::Index k = 0; k < 5; ++k) {
+      const int i = hints.cells[2 * k], j = hints.cells[2 * k + 1];
+      ASSERT_GE(i, 0);
+      ASSERT_GE(j, 0);
+      EXPECT_TRUE(X[i] <= points(0, k) && points(0, k) < X[i + 1]) << k;
+      EXPECT_TRUE(Y[j] <= points(1, k) && points(1, k) < Y[j + 1]) << k;
+    }
+  }
+}
+
 TEST(Flows, SolidNodesWithAVelocityAreWarnedOfAndSetToRest) {
   // Walls are at rest: an imported solid node that carries a velocity is a
   // mislabelled node or a moving wall; it is set to zero, and said.

@@ -287,7 +287,7 @@ FIBREFLOW_HOT_KERNEL void ModalArcModel::assemble_body(const Eigen::VectorXd& q,
     point[2 * k] = X + c * p_x - s * p_y;
     point[2 * k + 1] = Y + s * p_x + c * p_y;
   }
-  flow.velocities(ws.points, t, ws.velocities);
+  flow.tracked_velocities(ws.points, t, ws.velocities, &ws.hints);
 
   // Loads in the body frame: U_b = Rot^T U, U_n = nu.U_b, U_t = tau.U_b.
   const double* velocity = ws.velocities.data();
@@ -409,7 +409,7 @@ FIBREFLOW_HOT_KERNEL void ModalArcModel::residual_jacobian(const Eigen::VectorXd
     point[2 * k] = q(0) + c * p_x - s * p_y;
     point[2 * k + 1] = q(1) + s * p_x + c * p_y;
   }
-  flow.samples(ws.points, t, ws.velocities, ws.gradients);
+  flow.tracked_samples(ws.points, t, ws.velocities, ws.gradients, &ws.hints);
 
   // Node data at unit stride for the vectorised loop below: arm P, U, grad U.
   ws.node_data.resize(N, 8);

@@ -53,6 +53,7 @@ class RodWorkspace final : public FibreWorkspace {
   Eigen::VectorXd cos_, sin_;
   Eigen::Matrix2Xd gauss_points_, velocities_;
   Eigen::Matrix4Xd gradients_;
+  LookupHints hints_;  // where the flow found the Gauss points last time
   Eigen::VectorXd fluid_force_, elastic_force_;
   // Factor of S: the pivots' inverses, joint i at column i - 1.
   std::vector<Mat2> pivot_inverse_;
@@ -132,7 +133,7 @@ void RodWorkspace::assemble(const Eigen::VectorXd& q, double time, const FlowFie
   FIBREFLOW_EXPECTS(q.size() == model_.dof(), "assemble: q has the model's dof() entries");
   assembled_ = false;
   geometry(q);
-  flow.velocities(gauss_points_, time, velocities_);
+  flow.tracked_velocities(gauss_points_, time, velocities_, &hints_);
   // F = J^T f with f_g = w K_k U_g: F_X = sum f, F_theta_j = n_j . Phi_j,
   // Phi_j = sum_g a_gj f_g, summed outward from each end toward s = 0.
   const double w = gauss_weight * h_;
@@ -289,7 +290,7 @@ void RodWorkspace::residual_jacobian(const Eigen::VectorXd& q, const Eigen::Vect
   FIBREFLOW_EXPECTS(q.size() == model_.dof() && qdot.size() == model_.dof(),
                     "residual_jacobian: q and qdot have the model's dof() entries");
   geometry(q);
-  flow.samples(gauss_points_, time, velocities_, gradients_);
+  flow.tracked_samples(gauss_points_, time, velocities_, gradients_, &hints_);
   const double w = gauss_weight * h_;
   // Velocities of the Gauss points, outward from s = 0.
   auto point_velocity = [&](int k, int p, const Vec2& start_velocity) {

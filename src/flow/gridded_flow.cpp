@@ -323,8 +323,9 @@ FlowSample GriddedFlowField::sample(const Vec2& x, double) const {
 }
 
 // The batched lookups of a right-hand side or a Jacobian: locate() for
-// each point, the cell search starting from the previous point's cell,
-// and visit(k, corners) with the interleaved (u, v) of the cell's four
+// each point, the cell search starting from the point's cell in `hints`
+// (the last call's, when given and known) or else from the previous
+// point's, and visit(k, corners) with the interleaved (u, v) of the cell's four
 // corners, its cell (i, j) and local coordinates (s, t); outside(k) for a
 // point beyond the grid. Same arithmetic, in the same order, as the
 // one-point lookups.
@@ -338,21 +339,35 @@ struct CellCorners {
 template <class Visit, class Outside>
 void for_each_cell(const NodalField& field, const Eigen::Matrix2Xd& nodes,
                    const std::vector<double>& inverse_dx, const std::vector<double>& inverse_dy,
-                   const Eigen::Matrix2Xd& points, Visit&& visit, Outside&& outside) {
+                   const Eigen::Matrix2Xd& points, LookupHints* hints, Visit&& visit,
+                   Outside&& outside) {
   const std::vector<double>& X = field.x;
   const std::vector<double>& Y = field.y;
   const double x_first = X.front(), x_last = X.back(), y_first = Y.front(), y_last = Y.back();
   const std::ptrdiff_t nx = static_cast<std::ptrdiff_t>(X.size());
   const double* point = points.data();
   int i = static_cast<int>(X.size()) / 2, j = static_cast<int>(Y.size()) / 2;
+  int* hint = nullptr;
+  if (hints) {
+    hints->cells.resize(2 * static_cast<std::size_t>(points.cols()), -1);
+    hint = hints->cells.data();
+  }
   for (Eigen::Index k = 0; k < points.cols(); ++k) {
     const double px = point[2 * k], py = point[2 * k + 1];
     if (!(px >= x_first && px <= x_last && py >= y_first && py <= y_last)) {
       outside(k);
       continue;
     }
+    if (hint && hint[2 * k] >= 0) {
+      i = hint[2 * k];
+      j = hint[2 * k + 1];
+    }
     i = cell_from(X, px, i);
     j = cell_from(Y, py, j);
+    if (hint) {
+      hint[2 * k] = i;
+      hint[2 * k + 1] = j;
+    }
     const double* f00 = nodes.data() + 2 * (i + nx * j);
     visit(k, CellCorners{f00, f00 + 2 * nx, i, j, (px - X[i]) * inverse_dx[i],
                          (py - Y[j]) * inverse_dy[j]});
@@ -365,11 +380,12 @@ namespace {
 /// i + nx j) at each point; 0 outside the grid.
 void interpolate_nodes(const NodalField& field, const Eigen::Matrix2Xd& nodes,
                        const std::vector<double>& inverse_dx, const std::vector<double>& inverse_dy,
-                       const Eigen::Matrix2Xd& points, Eigen::Matrix2Xd& out) {
+                       const Eigen::Matrix2Xd& points, Eigen::Matrix2Xd& out,
+                       LookupHints* hints = nullptr) {
   out.resize(2, points.cols());
   double* u = out.data();
   for_each_cell(
-      field, nodes, inverse_dx, inverse_dy, points,
+      field, nodes, inverse_dx, inverse_dy, points, hints,
       [u](Eigen::Index k, const CellCorners& c) {
         const double s = c.s, t = c.t;
         for (int d = 0; d < 2; ++d)
@@ -381,12 +397,17 @@ void interpolate_nodes(const NodalField& field, const Eigen::Matrix2Xd& nodes,
 
 }  // namespace
 
-void GriddedFlowField::velocities(const Eigen::Matrix2Xd& points, double,
+void GriddedFlowField::velocities(const Eigen::Matrix2Xd& points, double t,
                                   Eigen::Matrix2Xd& out) const {
+  tracked_velocities(points, t, out, nullptr);
+}
+
+void GriddedFlowField::tracked_velocities(const Eigen::Matrix2Xd& points, double,
+                                          Eigen::Matrix2Xd& out, LookupHints* hints) const {
   if (interpolation_ == GridInterpolation::bicubic) {
     out.resize(2, points.cols());
     for_each_cell(
-        field_, nodes_, inverse_dx_, inverse_dy_, points,
+        field_, nodes_, inverse_dx_, inverse_dy_, points, hints,
         [&](Eigen::Index k, const CellCorners& c) {
           Vec2 u;
           hermite_in_cell(c.i, c.j, c.s, c.t, u, nullptr);
@@ -395,7 +416,7 @@ void GriddedFlowField::velocities(const Eigen::Matrix2Xd& points, double,
         [&](Eigen::Index k) { out.col(k).setZero(); });
     return;
   }
-  interpolate_nodes(field_, nodes_, inverse_dx_, inverse_dy_, points, out);
+  interpolate_nodes(field_, nodes_, inverse_dx_, inverse_dy_, points, out, hints);
 }
 
 void GriddedFlowField::accelerations(const Eigen::Matrix2Xd& points, double t,
@@ -425,13 +446,19 @@ void GriddedFlowField::interpolate_node_values(const Eigen::Matrix2Xd& node_valu
 }
 
 // As velocities(), with sample_in_cell()'s gradient of the interpolant.
-void GriddedFlowField::samples(const Eigen::Matrix2Xd& points, double, Eigen::Matrix2Xd& velocity,
+void GriddedFlowField::samples(const Eigen::Matrix2Xd& points, double t, Eigen::Matrix2Xd& velocity,
                                Eigen::Matrix4Xd& gradient) const {
+  tracked_samples(points, t, velocity, gradient, nullptr);
+}
+
+void GriddedFlowField::tracked_samples(const Eigen::Matrix2Xd& points, double,
+                                       Eigen::Matrix2Xd& velocity, Eigen::Matrix4Xd& gradient,
+                                       LookupHints* hints) const {
   velocity.resize(2, points.cols());
   gradient.resize(4, points.cols());
   if (interpolation_ == GridInterpolation::bicubic) {
     for_each_cell(
-        field_, nodes_, inverse_dx_, inverse_dy_, points,
+        field_, nodes_, inverse_dx_, inverse_dy_, points, hints,
         [&](Eigen::Index k, const CellCorners& c) {
           Vec2 u;
           Mat2 G;
@@ -450,7 +477,7 @@ void GriddedFlowField::samples(const Eigen::Matrix2Xd& points, double, Eigen::Ma
   const double* inverse_dx = inverse_dx_.data();
   const double* inverse_dy = inverse_dy_.data();
   for_each_cell(
-      field_, nodes_, inverse_dx_, inverse_dy_, points,
+      field_, nodes_, inverse_dx_, inverse_dy_, points, hints,
       [=](Eigen::Index k, const CellCorners& c) {
         const double s = c.s, t = c.t;
         for (int d = 0; d < 2; ++d) {

@@ -110,23 +110,35 @@ FlowSample SnapshotFlowField::sample(const Vec2& x, double t) const {
 
 void SnapshotFlowField::velocities(const Eigen::Matrix2Xd& points, double t,
                                    Eigen::Matrix2Xd& out) const {
+  tracked_velocities(points, t, out, nullptr);
+}
+
+// The snapshots share one grid, so one set of hints serves all four.
+void SnapshotFlowField::tracked_velocities(const Eigen::Matrix2Xd& points, double t,
+                                           Eigen::Matrix2Xd& out, LookupHints* hints) const {
   const Weights w = weights(t);
   Scratch& s = scratch();
   out.setZero(2, points.cols());
   for (int m = 0; m < 4; ++m) {
-    snapshots_[w.index[m]].velocities(points, t, s.u);
+    snapshots_[w.index[m]].tracked_velocities(points, t, s.u, hints);
     out += w.value[m] * s.u;
   }
 }
 
 void SnapshotFlowField::samples(const Eigen::Matrix2Xd& points, double t,
                                 Eigen::Matrix2Xd& velocity, Eigen::Matrix4Xd& gradient) const {
+  tracked_samples(points, t, velocity, gradient, nullptr);
+}
+
+void SnapshotFlowField::tracked_samples(const Eigen::Matrix2Xd& points, double t,
+                                        Eigen::Matrix2Xd& velocity, Eigen::Matrix4Xd& gradient,
+                                        LookupHints* hints) const {
   const Weights w = weights(t);
   Scratch& s = scratch();
   velocity.setZero(2, points.cols());
   gradient.setZero(4, points.cols());
   for (int m = 0; m < 4; ++m) {
-    snapshots_[w.index[m]].samples(points, t, s.u, s.g);
+    snapshots_[w.index[m]].tracked_samples(points, t, s.u, s.g, hints);
     velocity += w.value[m] * s.u;
     gradient += w.value[m] * s.g;
   }

@@ -294,19 +294,31 @@ FlowSample PulsedSlotFlow::sample(const Vec2& x, double t) const {
 
 void PulsedSlotFlow::velocities(const Eigen::Matrix2Xd& points, double t,
                                 Eigen::Matrix2Xd& out) const {
+  tracked_velocities(points, t, out, nullptr);
+}
+
+// The two fields share one grid, so one set of hints serves both.
+void PulsedSlotFlow::tracked_velocities(const Eigen::Matrix2Xd& points, double t,
+                                        Eigen::Matrix2Xd& out, LookupHints* hints) const {
   const SlotPulse::State w = weights(t);
   Scratch& s = scratch();
-  no_slot_.velocities(points, t, s.u0);
-  steady_.velocities(points, t, s.u1);
+  no_slot_.tracked_velocities(points, t, s.u0, hints);
+  steady_.tracked_velocities(points, t, s.u1, hints);
   out.noalias() = (w.channel - w.slot) * s.u0 + w.slot * s.u1;
 }
 
 void PulsedSlotFlow::samples(const Eigen::Matrix2Xd& points, double t, Eigen::Matrix2Xd& velocity,
                              Eigen::Matrix4Xd& gradient) const {
+  tracked_samples(points, t, velocity, gradient, nullptr);
+}
+
+void PulsedSlotFlow::tracked_samples(const Eigen::Matrix2Xd& points, double t,
+                                     Eigen::Matrix2Xd& velocity, Eigen::Matrix4Xd& gradient,
+                                     LookupHints* hints) const {
   const SlotPulse::State w = weights(t);
   Scratch& s = scratch();
-  no_slot_.samples(points, t, s.u0, s.g0);
-  steady_.samples(points, t, s.u1, s.g1);
+  no_slot_.tracked_samples(points, t, s.u0, s.g0, hints);
+  steady_.tracked_samples(points, t, s.u1, s.g1, hints);
   velocity.noalias() = (w.channel - w.slot) * s.u0 + w.slot * s.u1;
   gradient.noalias() = (w.channel - w.slot) * s.g0 + w.slot * s.g1;
 }

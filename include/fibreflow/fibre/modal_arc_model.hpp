@@ -38,6 +38,7 @@ struct AssemblyWorkspace {
   Eigen::VectorXd deflection;   // u(s_k), N
   Eigen::Matrix2Xd points;      // R(s_k), 2 x N
   Eigen::Matrix2Xd velocities;  // U(R(s_k), t), 2 x N
+  LookupHints hints;            // where the flow found the nodes last time
   // For residual_jacobian:
   Eigen::VectorXd deflection_rate;  // udot(s_k), N
   Eigen::Matrix4Xd gradients;       // grad U(R(s_k), t), 4 x N

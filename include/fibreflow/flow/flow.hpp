@@ -8,6 +8,7 @@
 #include <array>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "fibreflow/base/names.hpp"
 
@@ -44,6 +45,16 @@ struct FlowSample {
   Mat2 gradient = Mat2::Zero();
 };
 
+/// Where a field that searches for points (a gridded field's cells) found
+/// each of one caller's points last time: a fibre's nodes move little from
+/// one right-hand side to the next, so each search starts where its node
+/// was. Belongs to one caller (a fibre's workspace), never shared between
+/// threads. Any content is safe: a stale hint costs only a longer search,
+/// and the cell found, so the result, does not depend on it.
+struct LookupHints {
+  std::vector<int> cells;  // (i, j) of point k at 2 k, 2 k + 1; -1: none yet
+};
+
 class FlowField {
  public:
   virtual ~FlowField() = default;
@@ -62,6 +73,18 @@ class FlowField {
   /// G_11, the 2 x 2 matrix column by column).
   virtual void samples(const Eigen::Matrix2Xd& points, double t, Eigen::Matrix2Xd& velocity,
                        Eigen::Matrix4Xd& gradient) const;
+  /// velocities() and samples() for points that move a little between
+  /// calls (a fibre's nodes), with the caller's hints (may be null); the
+  /// results are those of the plain lookups, bit for bit. By default the
+  /// plain lookups.
+  virtual void tracked_velocities(const Eigen::Matrix2Xd& points, double t, Eigen::Matrix2Xd& out,
+                                  LookupHints* /*hints*/) const {
+    velocities(points, t, out);
+  }
+  virtual void tracked_samples(const Eigen::Matrix2Xd& points, double t, Eigen::Matrix2Xd& velocity,
+                               Eigen::Matrix4Xd& gradient, LookupHints* /*hints*/) const {
+    samples(points, t, velocity, gradient);
+  }
 
   /// U and the fluid's acceleration DU/Dt = dU/dt + (U . grad) U (m/s^2)
   /// at many points, for a fibre with inertia (docs/inertia.md). By

@@ -49,6 +49,10 @@ class SnapshotFlowField final : public PeriodicFlowField {
   void velocities(const Eigen::Matrix2Xd& points, double t, Eigen::Matrix2Xd& out) const override;
   void samples(const Eigen::Matrix2Xd& points, double t, Eigen::Matrix2Xd& velocity,
                Eigen::Matrix4Xd& gradient) const override;
+  void tracked_velocities(const Eigen::Matrix2Xd& points, double t, Eigen::Matrix2Xd& out,
+                          LookupHints* hints) const override;
+  void tracked_samples(const Eigen::Matrix2Xd& points, double t, Eigen::Matrix2Xd& velocity,
+                       Eigen::Matrix4Xd& gradient, LookupHints* hints) const override;
   void accelerations(const Eigen::Matrix2Xd& points, double t, Eigen::Matrix2Xd& velocity,
                      Eigen::Matrix2Xd& acceleration) const override;
   std::string describe() const override { return description_; }

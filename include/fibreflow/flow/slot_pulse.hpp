@@ -75,6 +75,10 @@ class PulsedSlotFlow final : public PeriodicFlowField {
   void velocities(const Eigen::Matrix2Xd& points, double t, Eigen::Matrix2Xd& out) const override;
   void samples(const Eigen::Matrix2Xd& points, double t, Eigen::Matrix2Xd& velocity,
                Eigen::Matrix4Xd& gradient) const override;
+  void tracked_velocities(const Eigen::Matrix2Xd& points, double t, Eigen::Matrix2Xd& out,
+                          LookupHints* hints) const override;
+  void tracked_samples(const Eigen::Matrix2Xd& points, double t, Eigen::Matrix2Xd& velocity,
+                       Eigen::Matrix4Xd& gradient, LookupHints* hints) const override;
   /// DU/Dt = dU/dt + (U . grad) U, dU/dt exact from the pulse's rates and
   /// the convective term, quadratic in the weights, from the nodal
   /// convective terms of the two fields and their cross term, interpolated
