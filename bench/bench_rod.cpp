@@ -29,7 +29,7 @@ CaseDescription kraft_arc(int segments) {
   return c;
 }
 
-void BM_RightHandSide(benchmark::State& state) {
+void BM_RodRightHandSide(benchmark::State& state) {
   const CaseDescription c = kraft_arc(static_cast<int>(state.range(0)));
   auto model = make_fibre_model(c);
   FibreDynamics dynamics(model, make_flow(c.flow));
@@ -40,9 +40,9 @@ void BM_RightHandSide(benchmark::State& state) {
     benchmark::DoNotOptimize(qdot.data());
   }
 }
-BENCHMARK(BM_RightHandSide)->Arg(0)->Arg(32)->Arg(64)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_RodRightHandSide)->Arg(0)->Arg(32)->Arg(64)->Unit(benchmark::kMicrosecond);
 
-void BM_Jacobian(benchmark::State& state) {
+void BM_RodJacobian(benchmark::State& state) {
   const CaseDescription c = kraft_arc(static_cast<int>(state.range(0)));
   auto model = make_fibre_model(c);
   FibreDynamics dynamics(model, make_flow(c.flow));
@@ -56,10 +56,10 @@ void BM_Jacobian(benchmark::State& state) {
     benchmark::DoNotOptimize(jacobian.data());
   }
 }
-BENCHMARK(BM_Jacobian)->Arg(0)->Arg(32)->Arg(64)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_RodJacobian)->Arg(0)->Arg(32)->Arg(64)->Unit(benchmark::kMicrosecond);
 
 // One first-contact trial over the slot (rodas4, the case's tolerances).
-void BM_SlotTrajectory(benchmark::State& state) {
+void BM_RodSlotTrajectory(benchmark::State& state) {
   const CaseDescription c = kraft_arc(static_cast<int>(state.range(0)));
   const Scenario scenario(c);
   long rhs = 0;
@@ -70,6 +70,6 @@ void BM_SlotTrajectory(benchmark::State& state) {
   }
   state.counters["rhs_evaluations"] = static_cast<double>(rhs);
 }
-BENCHMARK(BM_SlotTrajectory)->Arg(0)->Arg(32)->Arg(64)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_RodSlotTrajectory)->Arg(0)->Arg(32)->Arg(64)->Unit(benchmark::kMillisecond);
 
 }  // namespace

@@ -65,6 +65,18 @@ for name, b in runs.items():
         extra = f"{cpu_us(name) / rhs_m:.1f} right-hand sides" if rhs_m else ""
         print(f"| analytic Jacobian, m = {m} | {cpu_us(name) * 1e3:.0f} ns | | {extra} |")
 for name, b in runs.items():
+    if name.startswith("BM_Rod"):
+        segments = name.split("/")[1]
+        model = "modal m = 3" if segments == "0" else f"rod N = {segments}"
+        what = {"BM_RodRightHandSide": "right-hand side", "BM_RodJacobian": "Jacobian",
+                "BM_RodSlotTrajectory": "slot trajectory"}[name.split("/")[0]]
+        print(f"| {what}, kraft arc, {model} | {cpu_us(name):.1f} us | | |")
+for name, b in runs.items():
+    if name.startswith("BM_ThesisSlotTrial/"):
+        ms = cpu_us(name) / 1e3
+        print(f"| thesis slot trial, {b.get('label', '')}, {b['rhs']:.0f} RHS | {ms:.3f} ms | "
+              f"0.5 ms | {ms / 0.5:.2f} |")
+for name, b in runs.items():
     if name.startswith("BM_GriddedLookup/") or name.startswith("BM_GriddedFibreLookup/"):
         print(f"| gridded lookup, {b.get('label', '')} | {cpu_us(name) * 1e3:.0f} ns | | |")
 for name, b in runs.items():

@@ -9,6 +9,8 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <fmt/format.h>
+
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -17,10 +19,13 @@
 #include <string>
 
 #include "fibreflow/base/errors.hpp"
+#include "fibreflow/contact/contact.hpp"
 #include "fibreflow/flow/gridded_flow.hpp"
 #include "fibreflow/flow/periodic_flow.hpp"
+#include "fibreflow/geometry/walls.hpp"
 #include "fibreflow/io/case_file.hpp"
 #include "fibreflow/io/probe.hpp"
+#include "fibreflow/screen/population.hpp"
 #include "test_support.hpp"
 
 namespace fibreflow {
@@ -233,6 +238,83 @@ TEST_F(ImportedSeries, AVtkSeriesIsTheCsvSeries) {
     const Vec2 x(0.3e-3 + 0.07e-3 * m, channel.H * (0.03 + 0.047 * m));
     const double t = channel.t0 + 0.0173 * m;
     EXPECT_NEAR(vtk->velocity(x, t).x(), csv->velocity(x, t).x(), 1e-12 * channel.U0);
+  }
+}
+
+// A population over an imported series whose fields do not change in time
+// (four copies of the slot flow, with its walls) is the population over the
+// same field imported steady: each fibre starts at a phase drawn over the
+// period, and from there it has the steady fibre's draw, outcome and time
+// to its decision. The times agree to the integrator's tolerance, not to
+// rounding: a series is unsteady to the integrator, which steps it from
+// another start time (measured: within 3e-6 of the time; allowed 1e-5, ten
+// times the relative tolerance).
+TEST_F(ImportedSeries, APopulationOverAnUnchangingSeriesIsTheSteadyPopulation) {
+  const std::string fibre =
+      "[fibre]\nlength = 2.0e-3\ndiameter = 3.0e-5\nbending_stiffness = 4.4e-12\nmodes = 3\n";
+  const std::string rest = "[initial]\nmidpoint = [-6e-3, 1.0e-3]\n[integrator]\nend_time = 0.1\n";
+  const std::string population =
+      "[population]\ncount = 12\nseed = 11\nrule = \"{}\"\n"
+      "[population.length]\ndistribution = \"uniform\"\nmin = 0.4e-3\nmax = 3.0e-3\n"
+      "[population.feed]\nband = [0.0, 0.3e-3]\n";
+  const CaseDescription built_in = read_case_text(
+      fibre +
+          "[flow]\ntype = \"slot-channel\"\nfine_spacing = 0.05e-3\ncoarse_spacing = 0.4e-3\n"
+          "chamber_depth = 3.5e-3\ncache_file = \"\"\n" +
+          rest,
+      (folder_ / "built_in.toml").string());
+  const FlowPtr flow = make_flow(built_in.flow);
+  const auto* field = dynamic_cast<const GriddedFlowField*>(flow.get());
+  ASSERT_NE(field, nullptr);
+  std::string files = "[";
+  for (int k = 0; k < 4; ++k) {
+    const std::string name = "slot_" + std::to_string(k) + ".vtk";
+    write_vtk_rectilinear(folder_ / name, field->field(), "the slot flow");
+    files += (k ? ", \"" : "\"") + name + "\"";
+  }
+  files += "]";
+  std::string walls = "[walls]\nsegments = [\n";
+  for (const WallSegment& w : slot_channel_walls(built_in.flow.slot()).segments) {
+    std::string role = to_string(w.role);
+    role = role.substr(0, role.size() - 5);  // "... wall"
+    walls +=
+        fmt::format("  {{start = [{:.17g}, {:.17g}], end = [{:.17g}, {:.17g}], role = \"{}\"}},\n",
+                    w.start.x(), w.start.y(), w.end.x(), w.end.y(), role);
+  }
+  walls += "]\n";
+  for (const char* rule : {"first-contact", "continued"}) {
+    auto run = [&](const std::string& name, const std::string& flow_keys) {
+      const fs::path file = folder_ / (name + ".toml");
+      std::ofstream(file) << fibre << "[flow]\ntype = \"gridded\"\n"
+                          << flow_keys << walls << rest
+                          << fmt::format(fmt::runtime(population), rule);
+      const fs::path out = folder_ / (name + "_" + rule);
+      PopulationOptions options;
+      options.threads = 1;
+      run_population(read_case_file(file), out, options, nullptr);
+      return read_fibre_rows(out / "fibres.csv");
+    };
+    const auto steady = run("steady", "file = \"slot_0.vtk\"\n");
+    const auto series = run("series", "files = " + files + "\nperiod = 0.013\n");
+    ASSERT_EQ(steady.size(), 12u);
+    ASSERT_EQ(series.size(), 12u);
+    int entered = 0, phases = 0;
+    for (std::size_t k = 0; k < steady.size(); ++k) {
+      for (int c = 0; c < 10; ++c) EXPECT_EQ(series[k][c], steady[k][c]) << rule << " fibre " << k;
+      EXPECT_EQ(series[k][fibre_column::outcome], steady[k][fibre_column::outcome])
+          << rule << " fibre " << k;
+      const double phase = std::stod(series[k][10]);
+      EXPECT_TRUE(phase >= 0.0 && phase < 0.013) << phase;
+      phases += phase > 0.0;
+      const double time = std::stod(steady[k][fibre_column::decision_time]);
+      EXPECT_NEAR(std::stod(series[k][fibre_column::decision_time]) - phase, time, 1e-5 * time)
+          << rule << " fibre " << k;
+      entered += steady[k][fibre_column::outcome] == "enters";
+    }
+    // Both outcomes occur, and the series' fibres did start at their phases.
+    EXPECT_GT(entered, 0) << rule;
+    EXPECT_LT(entered, 12) << rule;
+    EXPECT_GT(phases, 6) << rule;
   }
 }
 
