@@ -73,7 +73,6 @@ Distribution read_class_table(const std::filesystem::path& path, bool is_length)
   int number = 0;
   int lower_column = -1, upper_column = -1, count_column = -1;
   double lower_factor = 1.0, upper_factor = 1.0;
-  auto split = [](const std::string& text) { return split_csv_fields(text); };
   while (std::getline(in, line)) {
     ++number;
     const std::string where = fmt::format("{}:{}", file, number);
@@ -81,7 +80,7 @@ Distribution read_class_table(const std::filesystem::path& path, bool is_length)
     if (number == 1 && line.rfind("\xEF\xBB\xBF", 0) == 0) line.erase(0, 3);
     const std::size_t first = line.find_first_not_of(" \t\r");
     if (first == std::string::npos || line[first] == '#') continue;
-    const std::vector<std::string> fields = split(line);
+    const std::vector<std::string> fields = split_csv_fields(line);
     if (lower_column < 0) {  // the header
       auto once = [&](int& column, int k, const std::string& what) {
         if (column >= 0)
