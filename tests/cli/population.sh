@@ -47,9 +47,11 @@ if command -v mpirun > /dev/null; then
 else
   echo "(1b) skipped: no mpirun on this machine"
 fi
-# A pulse solved in time (Re = 20, a coarse 16-snapshot period): every
-# process solves the same periodic flow and draws the same arrival phases.
-sed 's/^cache_file = ""/cache_file = ""\nreynolds = 20\nslot_velocity_ratio = 0.67\n[flow.pulse]\nkind = "sinusoid"\nperiod = 0.01\namplitude = 0.8\nsteps_per_period = 16\nmax_periods = 6\nperiodicity = 1e-3/; s/^count = 48/count = 24/' \
+# A pulse solved in time (Re = 20, a coarse 16-snapshot period on a grid
+# of 0.1 mm at the slot, twice the small pulp's spacing: the solve is most
+# of this check's time under the sanitizers): every process solves the
+# same periodic flow and draws the same arrival phases.
+sed 's/^fine_spacing = 0.05e-3/fine_spacing = 0.1e-3/; s/^coarse_spacing = 0.2e-3/coarse_spacing = 0.4e-3/; s/^cache_file = ""/cache_file = ""\nreynolds = 20\nslot_velocity_ratio = 0.67\n[flow.pulse]\nkind = "sinusoid"\nperiod = 0.01\namplitude = 0.8\nsteps_per_period = 16\nmax_periods = 6\nperiodicity = 1e-3/; s/^count = 48/count = 24/' \
   small.toml > pulse.toml
 for t in 1 2; do
   "$fibreflow" population pulse.toml -o "pulse_$t" --threads $t -q || fail "pulse --threads $t failed"
