@@ -4,7 +4,8 @@
 # deflections against an independent elastica solution, the convergence
 # tables (docs/convergence.md), the tracer limit of slot passage, and the
 # convergence, energy and model-agreement checks of inertia, the rod, the
-# slot grid, OpenFOAM's field and the tracer in the pulse solved in time.
+# slot grid, OpenFOAM's field, and the tracer, the Stokes limit and the
+# period mean of the pulse solved in time.
 # They are tests of the suite; the CI run (the `ci` test preset, under ASan
 # and UBSan, CMakePresets.json) leaves them out, because under the
 # sanitizers they took a third of the test time for arithmetic the release
