@@ -13,3 +13,7 @@ target_compile_definitions(fibreflow_bench PRIVATE FIBREFLOW_SOURCE_DIR="${PROJE
 add_executable(stiff_comparison stiff_comparison.cpp)
 target_link_libraries(stiff_comparison PRIVATE fibreflow::core fmt::fmt fibreflow_warnings
                       fibreflow_sanitizers)
+
+add_executable(screening_work_precision screening_work_precision.cpp)
+target_link_libraries(screening_work_precision PRIVATE fibreflow::core fmt::fmt fibreflow_warnings
+                      fibreflow_sanitizers)

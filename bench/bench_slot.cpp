@@ -65,6 +65,7 @@ void BM_ThesisSlotTrial(benchmark::State& state) {
     benchmark::DoNotOptimize(result.time);
   }
   state.counters["rhs"] = static_cast<double>(result.rhs_evaluations);
+  state.counters["steps"] = static_cast<double>(result.accepted_steps);
   state.SetLabel(std::string(name) + ": " + to_string(result.outcome));
 }
 BENCHMARK(BM_ThesisSlotTrial)->DenseRange(0, 3)->Unit(benchmark::kMillisecond);

@@ -21,6 +21,9 @@ echo
 echo "== stiff integrator against Cash-Karp at equal accuracy (nylon in the slot flow) =="
 "$build/bench/stiff_comparison" "$root/examples/slot/slot_flow.flow.vtk" 2>"$work/stiff.log" | tee "$work/stiff.md"
 echo
+echo "== screening trials: work against accuracy (the four thesis fibres, three heights, three methods) =="
+"$build/bench/screening_work_precision" "$root/examples/slot" | tee "$work/work_precision.md"
+echo
 echo "== against the NumPy/SciPy peer (bench/peer) =="
 /usr/bin/python3 bench/peer/compare.py --fibreflow "$build/apps/fibreflow" --work "$work/peer" | tee "$work/peer.txt"
 echo

@@ -439,6 +439,7 @@ TrialResult run_screening_trial(const Scenario& scenario, ContactRule rule) {
     stats = integrate(system, y, c.start_time, {c.end_time}, c.integrator, observer);
   }
   result.rhs_evaluations = stats.rhs_evaluations;
+  result.accepted_steps = stats.accepted_steps;
   result.time = stats.end_time;
   result.max_deflection_over_length = max_deflection();
   result.end_state = system.to_physical(y);

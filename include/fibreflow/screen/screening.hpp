@@ -137,6 +137,7 @@ struct TrialResult {
   double time = 0.0;  // contact (or end) time (s)
   std::string wall;
   long rhs_evaluations = 0;
+  long accepted_steps = 0;
   /// Largest |deflection| along the fibre at the decision (or end) time
   /// over its length: the small-deflection model's validity (docs/slot.md).
   double max_deflection_over_length = 0.0;
