@@ -12,6 +12,7 @@
 #include "fibreflow/flow/slot_flow.hpp"
 #include "fibreflow/io/case_file.hpp"
 #include "fibreflow/screen/population.hpp"
+#include "fibreflow/screen/scenario.hpp"
 #include "fibreflow/screen/screening.hpp"
 #include "test_support.hpp"
 
@@ -65,6 +66,45 @@ TEST(Passage, AFibreCarriedPastTheSlotPassesByPosition) {
                 1e-8)
         << to_string(rule);
   }
+}
+
+TEST(Passage, ATracerLikeFibreCarriedBackAlongTheWallIntoTheSlotEnters) {
+  // Strong suction (U_s/U_c = 1.2 through a 0.3 mm slot under a 3 mm
+  // channel): the dividing streamline meets the slotted wall beyond the
+  // downstream edge, 40-60 um on grids of 3.1-12.5 um (an independent
+  // tracer through the probed field), and the flow along the wall there
+  // runs back into the slot. A 4 um fibre from 0.635 mm, 2 % below the
+  // dividing streamline (0.6486 mm from the developed profile), goes out
+  // past the edge and back into the slot: it enters. Decided a fibre length
+  // past the edge, as a longer fibre would be, it would be called passing.
+  const std::string text =
+      "[fibre]\nlength = 4e-6\ndiameter = 2e-7\nbending_stiffness = 1.28e-18\nmodes = 0\n"
+      "[flow]\ntype = \"slot-channel\"\nchannel_height = 3e-3\nslot_width = 3e-4\n"
+      "slot_velocity_ratio = 1.2\nmean_velocity = 0.5\nfine_spacing = 0.025e-3\n"
+      "coarse_spacing = 0.2e-3\ncache_file = \"\"\n"
+      "[initial]\nmidpoint = [-10.25e-3, 0.635e-3]\n[integrator]\nend_time = 0.2\n";
+  const CaseDescription c = read_case_text(text, "suction.toml");
+  const Scenario scenario = make_scenario(c);
+  const double W = 3e-4;
+  // Measured 0.1 W above the wall as well as nearer, where the crossing
+  // lies further on than at the wall: 0.26 W on this grid.
+  EXPECT_GT(scenario.backflow_length(), 0.13 * W);
+  EXPECT_LT(scenario.backflow_length(), 0.4 * W);
+  for (const ContactRule rule : {ContactRule::first_contact, ContactRule::continued}) {
+    const TrialResult t = run_contact_trial(scenario, 0.635e-3, rule);
+    EXPECT_EQ(to_string(t.outcome), "enters") << to_string(rule);
+    EXPECT_EQ(t.wall, "(screen decided)") << to_string(rule);
+  }
+  CaseDescription length_only = c;
+  length_only.contact.pass_distance = c.fibre.length;
+  const TrialResult early =
+      run_contact_trial(make_scenario(length_only, scenario.flow()), 0.635e-3,
+                        ContactRule::first_contact);
+  EXPECT_EQ(to_string(early.outcome), "passes");
+  // The thesis's slot (U_s/U_c = 0.67) turns its dividing streamline about
+  // 15 um past the edge: a 0.25 mm fibre still passes a length beyond it.
+  const Scenario thesis = make_scenario(read_case_text(short_fibre_case(), "short.toml"));
+  EXPECT_LT(thesis.backflow_length(), 0.1 * thesis.description().flow.slot().slot_width);
 }
 
 TEST(Passage, TheAcceptChamberContinuesTheSlotsOutletFlow) {

@@ -983,10 +983,10 @@ CaseDescription detail::read_case_table(const toml::table& root, const std::stri
     } else if (in.has("entry_depth")) {
       c.contact.entry_depth = in.positive_or("entry_depth", 0.0);
     }
-    // Kept 0 unless given: the default follows the fibre (its length),
-    // whichever fibre a study puts in (set_fibre).
-    const double pass_distance = in.positive_or("pass_distance", c.fibre.length);
-    c.contact.pass_distance = in.has("pass_distance") ? pass_distance : 0.0;
+    // Kept 0 unless given: the default follows the fibre (its length) and
+    // the flow (screen_decision), whichever fibre a study puts in
+    // (set_fibre); the summary's contact section gives the distance used.
+    if (in.has("pass_distance")) c.contact.pass_distance = in.positive_or("pass_distance", 0.0);
     if (in.has("staple_time")) {
       c.contact.staple_time = in.positive_or("staple_time", 0.0);
     }

@@ -14,6 +14,7 @@ Scenario::Scenario(CaseDescription description, FlowPtr flow)
   auto walls = std::make_shared<const Walls>(make_walls(description, *flow_));
   screen_ = std::make_shared<const std::optional<ScreenGeometry>>(screen_geometry(*walls));
   walls_ = std::move(walls);
+  if (*screen_) backflow_length_ = backflow_beyond_edge(*flow_, **screen_, description.start_time);
   model_ = make_fibre_model(description);
   inertia_ = fibre_inertia(description);
   q0_ = fibreflow::initial_state(description, *model_);

@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <numbers>
@@ -43,7 +44,7 @@ ContactWatch::ContactWatch(const CaseDescription& c, std::shared_ptr<const Fibre
 
 ContactWatch::ContactWatch(const CaseDescription& c, std::shared_ptr<const FibreModel> model,
                            const FlowField& flow, Walls walls, const Eigen::VectorXd& q0,
-                           ContactRule rule, bool deciding_walls_only)
+                           ContactRule rule, bool deciding_walls_only, double backflow_length)
     : rule_(rule), walls_(std::move(walls)) {
   // A gridded field's fibre must start in the fluid, walls or not.
   if (const auto* gridded = gridded_geometry(flow)) {
@@ -95,20 +96,63 @@ ContactWatch::ContactWatch(const CaseDescription& c, std::shared_ptr<const Fibre
   // carried into the slot without touching a wall enters, one carried on
   // past it passes (docs/passage.md#the-decision).
   if (screen) {
-    decision_ = screen_decision(c, rule, flow, *model, *screen, walls_);
+    decision_ = screen_decision(c, rule, flow, *model, *screen, walls_, backflow_length);
     screening_ = std::make_unique<ScreeningMonitor>(model, walls_, *screen, decision_);
   }
 }
 
+double backflow_beyond_edge(const FlowField& flow, const ScreenGeometry& screen, double time) {
+  const double scale = std::isfinite(screen.width()) ? screen.width() : 0.5 * screen.depth;
+  if (!(scale > 0.0) || !std::isfinite(scale)) return 0.0;
+  std::vector<double> times{time};
+  if (const auto* periodic = dynamic_cast<const PeriodicFlowField*>(&flow)) {
+    times.clear();
+    for (int k = 0; k < 16; ++k)
+      times.push_back(periodic->period_start() + periodic->period() * k / 16.0);
+  }
+  const double step = 0.01 * scale;
+  const int samples = static_cast<int>(
+      std::min(400.0, std::floor((screen.outlet_x - screen.downstream_edge_x) / step)));
+  double longest = 0.0;
+  for (const double t : times) {
+    // At three heights (a gridded field's wall cell may wiggle at one): the
+    // run of samples where the flow goes back toward the slot (u < 0) that
+    // starts within a tenth of the slot's width of the edge.
+    for (const double above : {0.02, 0.05, 0.1}) {
+      const double y = screen.entrance_y + above * scale;
+      auto back_at = [&](int k) {
+        return flow.velocity(Vec2(screen.downstream_edge_x + k * step, y), t).x() < 0.0;
+      };
+      int k = 1;
+      while (k <= std::min(10, samples) && !back_at(k)) ++k;
+      if (k > std::min(10, samples)) continue;
+      while (k + 1 <= samples && back_at(k + 1)) ++k;
+      longest = std::max(longest, k * step);
+    }
+  }
+  return longest;
+}
+
 ScreenDecision screen_decision(const CaseDescription& c, ContactRule rule, const FlowField& flow,
                                const FibreModel& model, const ScreenGeometry& screen,
-                               const Walls& walls) {
+                               const Walls& walls, double backflow_length) {
   ScreenDecision d;
   const double L = model.length();
   d.entry_depth = c.contact.entry_depth > 0.0     ? c.contact.entry_depth
                   : std::isfinite(screen.width()) ? screen.width()
                                                   : 0.5 * screen.depth;
-  d.pass_distance = c.contact.pass_distance > 0.0 ? c.contact.pass_distance : L;
+  // Passed once the rearmost point is a fibre length beyond the edge, and
+  // beyond where the dividing streamline meets the wall with as much again
+  // to spare: short of it the flow along the wall still turns back into
+  // the slot, and a short fibre there has not passed.
+  if (c.contact.pass_distance > 0.0) {
+    d.pass_distance = c.contact.pass_distance;
+  } else {
+    const double back = std::isnan(backflow_length)
+                            ? backflow_beyond_edge(flow, screen, c.start_time)
+                            : backflow_length;
+    d.pass_distance = std::max(L, 2.0 * back);
+  }
   if (rule != ContactRule::continued) return d;  // without contact forces nothing holds a fibre
   if (c.contact.staple_time > 0.0) {
     d.staple_time = c.contact.staple_time;
@@ -196,6 +240,10 @@ nlohmann::ordered_json ContactWatch::to_json(double end_time) const {
     json["clearance_m"] = e->clearance.value;
   } else if (screening_) {
     json["decided_by"] = "position";
+  }
+  if (screening_) {
+    json["entry_depth_m"] = decision_.entry_depth;
+    json["pass_distance_m"] = decision_.pass_distance;
   }
   if (decision_.backflush) {
     json["backflush_releases"] = backflush_releases();
@@ -401,7 +449,7 @@ TrialResult run_screening_trial(const Scenario& scenario, ContactRule rule) {
   FibreOdeSystem system(dynamics);
   const Eigen::VectorXd& start_state = scenario.initial_state();
   ContactWatch watch(c, model, *flow, scenario.walls(), start_state, rule,
-                     /*deciding_walls_only=*/true);
+                     /*deciding_walls_only=*/true, scenario.backflow_length());
   watch.install(dynamics);
   std::vector<double> y = initial_ode_state(c, system, start_state);
   WatchOnly observer(watch, system);

@@ -37,6 +37,10 @@ class Scenario {
   const Walls& walls() const { return *walls_; }
   /// The slot's geometry, if the walls make a screen.
   const std::optional<ScreenGeometry>& screen() const { return *screen_; }
+  /// How far the flow beside the slotted wall runs back toward the slot
+  /// beyond its downstream edge (backflow_beyond_edge(); 0 without a
+  /// screen), measured once for every trial of the scenario.
+  double backflow_length() const { return backflow_length_; }
   /// The slotted wall's level (0 without a screen).
   double entrance_y() const { return screen_->has_value() ? (*screen_)->entrance_y : 0.0; }
   const FibreInertia& inertia() const { return inertia_; }
@@ -82,6 +86,7 @@ class Scenario {
   std::shared_ptr<const std::optional<ScreenGeometry>> screen_;
   FibreInertia inertia_;
   Eigen::VectorXd q0_;
+  double backflow_length_ = 0.0;
 };
 
 /// make_scenario(case): the scenario a validated case describes.

@@ -32,10 +32,12 @@ class ContactWatch {
   ContactWatch(const CaseDescription& description, std::shared_ptr<const FibreModel> model,
                const FlowField& flow, const Eigen::VectorXd& q0, ContactRule rule,
                bool deciding_walls_only);
-  /// The same with the case's walls already made (make_walls).
+  /// The same with the case's walls already made (make_walls), and the
+  /// flow's backflow_beyond_edge() if already measured (NaN: measured here).
   ContactWatch(const CaseDescription& description, std::shared_ptr<const FibreModel> model,
                const FlowField& flow, Walls walls, const Eigen::VectorXd& q0, ContactRule rule,
-               bool deciding_walls_only);
+               bool deciding_walls_only,
+               double backflow_length = std::numeric_limits<double>::quiet_NaN());
 
   /// False when the case has no walls and an unbounded domain (nothing to
   /// watch).
@@ -74,15 +76,26 @@ class ContactWatch {
   std::shared_ptr<ContactConstraint> constraint_;
 };
 
+/// How far beyond the slot's downstream edge the flow along the slotted
+/// wall runs back toward the slot (m; 0 where it runs downstream from the
+/// edge): where the dividing streamline meets the wall. Measured on the
+/// flow 0.02, 0.05 and 0.1 slot widths above the wall (half-depths without
+/// an upstream wall), every hundredth of that width up to four widths, the
+/// longest of the three; for a periodic flow the longest over 16 phases of
+/// a period.
+double backflow_beyond_edge(const FlowField& flow, const ScreenGeometry& screen, double time);
+
 /// The screen's positional decision for a case (docs/passage.md): the
 /// entry depth (default the slot's width, or half its depth without an
-/// upstream wall), the pass distance (default the fibre's length) and,
-/// under the continued rule, the staple time (default 20 fibre lengths'
-/// travel at the channel's mean velocity, or at the flow's speed a fibre
-/// length beyond the corner).
+/// upstream wall), the pass distance (default the larger of the fibre's
+/// length and twice the flow's backflow_beyond_edge(), `backflow_length`
+/// if given, else measured) and, under the continued rule, the staple time
+/// (default 20 fibre lengths' travel at the channel's mean velocity, or at
+/// the flow's speed a fibre length beyond the corner).
 ScreenDecision screen_decision(const CaseDescription& description, ContactRule rule,
                                const FlowField& flow, const FibreModel& model,
-                               const ScreenGeometry& screen, const Walls& walls);
+                               const ScreenGeometry& screen, const Walls& walls,
+                               double backflow_length = std::numeric_limits<double>::quiet_NaN());
 
 /// The midpoint height Y that puts the case's fibre's `reference` point
 /// (ContactSpec::height_reference) `height` above the slotted wall at
