@@ -127,6 +127,14 @@ INSTANTIATE_TEST_SUITE_P(
                  "case.toml:5: [fibre] arc_angle_deg: must lie in [0, 180] degrees, got 190"},
         BadInput{"arc_angle_negative", "arc_angle_deg = 30.0", "arc_angle_deg = -1.0",
                  "[fibre] arc_angle_deg: must lie in [0, 180]"},
+        // A semicircle's first mode is the radial part of a rigid
+        // translation: no restoring force in the modal model.
+        BadInput{"semicircle_with_modes", "arc_angle_deg = 30.0", "arc_angle_deg = 180.0",
+                 "case.toml:5: [fibre] arc_angle_deg: a 180 deg arc leaves the modal model's "
+                 "first bending mode without a restoring force"},
+        BadInput{"semicircle_by_radius", "arc_angle_deg = 30.0",
+                 "radius_of_curvature = 0.954929658551372e-3",
+                 "[fibre] radius_of_curvature: a 180 deg arc leaves the modal model's"},
         BadInput{"radius_too_small", "arc_angle_deg = 30.0", "radius_of_curvature = 0.5e-3",
                  "[fibre] radius_of_curvature: arc angle L/r"},
         BadInput{"modes_negative", "modes = 3", "modes = -1",

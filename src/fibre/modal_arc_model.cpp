@@ -65,6 +65,7 @@ void check_parameters(const FibreProperties& properties, const ResistanceCoeffic
   if (quadrature.panels < 1 || quadrature.points < quadrature.panels ||
       quadrature.points % quadrature.panels != 0)
     throw InputError("quadrature points must be a positive multiple of the panels");
+  ModalArcModel::check_rest_shape(properties);
 }
 
 QuadratureRule rule_on_fibre(QuadratureSpec quadrature, double L) {
@@ -91,6 +92,21 @@ Eigen::LLT<Eigen::MatrixXd> modal_cholesky(const Eigen::MatrixXd& modal_block) {
 }
 
 }  // namespace
+
+void ModalArcModel::check_rest_shape(const FibreProperties& properties) {
+  // K_1 = EI (L/2) ((pi/L)^2 - kappa^2)^2 vanishes for a semicircle: its
+  // first mode, u = sin(pi s/L) with u'' + kappa^2 u = 0, is then the radial
+  // part of a rigid translation and drifts without a restoring force.
+  const double angle = properties.rest_shape.curvature() * properties.rest_shape.length();
+  const double softening = std::pow(1.0 - (angle / pi) * (angle / pi), 2);
+  if (properties.modes >= 1 && softening < 1e-6)
+    throw InputError(fmt::format(
+        "a {:.6g} deg arc leaves the modal model's first bending mode without a restoring "
+        "force (K_1 is {:.2g} of a straight fibre's: the mode is the radial part of a rigid "
+        "translation of a semicircle); use [fibre] model = \"rod\", an arc angle below "
+        "179.9 deg, or modes = 0 for a rigid arc",
+        angle / pi * 180.0, softening));
+}
 
 void ModalArcModel::check(const FibreProperties& properties,
                           const ResistanceCoefficients& resistance, QuadratureSpec quadrature) {

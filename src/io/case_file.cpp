@@ -918,6 +918,14 @@ CaseDescription detail::read_case_table(const toml::table& root, const std::stri
     c.fluid = read_fluid(defaults, c.fibre);
   }
   echo["fluid"] = fluid_echo;
+  if (!c.fibre.rod()) {
+    try {
+      ModalArcModel::check_rest_shape(modal_properties(c));
+    } catch (const InputError& error) {
+      fibre_in->fail(fibre_in->has("radius_of_curvature") ? "radius_of_curvature" : "arc_angle_deg",
+                     error.what());
+    }
+  }
   try {
     // The model's own checks (for the modal model: that the quadrature
     // resolves the modes).
