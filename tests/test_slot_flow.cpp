@@ -9,6 +9,7 @@
 #include "fibreflow/base/errors.hpp"
 #include "fibreflow/flow/gridded_flow.hpp"
 #include "fibreflow/flow/slot_flow.hpp"
+#include "fibreflow/flow/slot_pulse.hpp"
 
 namespace fibreflow {
 namespace {
@@ -51,6 +52,27 @@ TEST(SlotFlow, ExitLayerHeightOfPlugAndDevelopedInflow) {
   double h = 0.2;
   for (int k = 0; k < 50; ++k) h -= (3 * h * h - 2 * h * h * h - target) / (6 * h - 6 * h * h);
   EXPECT_NEAR(solve_slot_channel(spec).exit_layer_height / (h * 2e-3), 1.0, 2e-3);
+}
+
+TEST(SlotFlow, APlugInflowsDividingStreamlineHasTheDevelopedHeightWhereTheFibresStart) {
+  // At the inlet a plug's H_EL is U_s W / U_c = 0.335 mm, the developed
+  // inflow's 0.519 mm. By x = -10.25 mm (4.75 mm on, a few channel heights)
+  // the plug's profile has developed: the height under which the column
+  // there carries the slot's flux is the developed inflow's, read the same
+  // way on the same grid (they agree to 1e-6 here; 1e-4 asked). The
+  // developed inflow reads 0.44 % higher there than at its inlet column,
+  // whose nodes hold the exact profile rather than the solver's cells
+  // averaged (an O(dy^2) difference on this coarse grid).
+  SlotChannelSpec spec = coarse_spec();
+  spec.inflow = "plug";
+  const GriddedFlowField plug(solve_slot_channel(spec).field);
+  spec.inflow = "developed";
+  const GriddedFlowField developed(solve_slot_channel(spec).field);
+  const double x = -10.25e-3;
+  const double at_start = exit_layer_height(developed, spec, 0.0, x);
+  EXPECT_NEAR(at_start / exit_layer_height(developed, spec, 0.0), 1.0, 5e-3);
+  EXPECT_NEAR(exit_layer_height(plug, spec, 0.0, x) / at_start, 1.0, 1e-4);
+  EXPECT_LT(exit_layer_height(plug, spec, 0.0) / at_start, 0.7);  // the inlet's: 0.335 / 0.519
 }
 
 TEST(SlotFlow, GridConvergesNearTheSlot) {

@@ -245,7 +245,13 @@ RunReport run_case(const CaseDescription& c, const fs::path& folder, const RunOp
                                {"least_m", layer.least},
                                {"largest_m", layer.largest}};
     } else {
+      // Also at the fibre's start, where the profile has developed from a
+      // plug inflow: the height to set a start height against.
+      const double start_x = c.initial.placement(0);
       summary["exit_layer"] = {{"steady_m", exit_layer_height(dynamics.flow(), slot->slot, 0.0)}};
+      if (start_x > -slot->slot.upstream_length && start_x < -0.5 * slot->slot.slot_width)
+        summary["exit_layer"]["at_start_m"] =
+            exit_layer_height(dynamics.flow(), slot->slot, 0.0, start_x);
     }
   }
   summary["files"] = {"time_series.csv", "shapes.csv", "shapes.pvd", "shapes/"};

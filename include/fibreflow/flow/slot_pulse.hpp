@@ -7,6 +7,7 @@
 // two steady solves on one grid.
 #pragma once
 
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -147,8 +148,12 @@ UnsteadySlotFlow solve_slot_channel_pulse(const SlotChannelSpec& spec, const Slo
 /// Q_slot(t) = -int v dx across the slot's entrance (trapezoid sums on 801
 /// points; the inlet column by the field's nodes). 0 while the slot flows
 /// backward (a backflush takes no channel fluid in). For a steady field it
-/// is the steady H_EL.
-double exit_layer_height(const FlowField& flow, const SlotChannelSpec& slot, double t);
+/// is the steady H_EL. With `x`, the column at x instead of the inlet's:
+/// in steady flow the dividing streamline's height there (a plug inflow's
+/// H_EL at the inlet is not yet the height it has once the profile has
+/// developed).
+double exit_layer_height(const FlowField& flow, const SlotChannelSpec& slot, double t,
+                         double x = std::numeric_limits<double>::quiet_NaN());
 
 /// H_EL(t) over a pulse's period: its mean, least and largest over `phases`
 /// equally spaced times, beside the steady H_EL of the mean flow.
