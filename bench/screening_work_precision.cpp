@@ -85,10 +85,9 @@ int main(int argc, char** argv) try {
                           same ? std::abs(trial.time - reference.time)
                                : std::numeric_limits<double>::infinity()});
           const std::string error =
-              same
-                  ? fmt::format("{:.1e}", std::abs(trial.time - reference.time))
-                  : fmt::format("outcome {} (reference {})", to_string(trial.outcome),
-                                to_string(reference.outcome));
+              same ? fmt::format("{:.1e}", std::abs(trial.time - reference.time))
+                   : fmt::format("outcome {} (reference {})", to_string(trial.outcome),
+                                 to_string(reference.outcome));
           fmt::print("| {} | {:.1f} | {} | {:.0e} | {} | {} | {:.3f} | {} |\n", name, 1e3 * height,
                      to_string(method), rtol, trial.accepted_steps, trial.rhs_evaluations, ms,
                      error);

@@ -97,9 +97,8 @@ TEST(Passage, ATracerLikeFibreCarriedBackAlongTheWallIntoTheSlotEnters) {
   }
   CaseDescription length_only = c;
   length_only.contact.pass_distance = c.fibre.length;
-  const TrialResult early =
-      run_contact_trial(make_scenario(length_only, scenario.flow()), 0.635e-3,
-                        ContactRule::first_contact);
+  const TrialResult early = run_contact_trial(make_scenario(length_only, scenario.flow()), 0.635e-3,
+                                              ContactRule::first_contact);
   EXPECT_EQ(to_string(early.outcome), "passes");
   // The thesis's slot (U_s/U_c = 0.67) turns its dividing streamline about
   // 15 um past the edge: a 0.25 mm fibre still passes a length beyond it.
