@@ -14,6 +14,7 @@
 #include <mutex>
 #include <optional>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include "fibreflow/base/errors.hpp"
@@ -69,11 +70,14 @@ class RankWork {
   }
 
   int threads() const { return threads_; }
-  /// Adds items [begin, end) to the queue.
+  /// Adds items [begin, end) to the queue: a range, whatever its length
+  /// (a population's count does not grow the memory).
   void supply(long begin, long end) {
+    if (begin >= end) return;
     {
       const std::lock_guard lock(mutex_);
-      for (long i = begin; i < end; ++i) queue_.push_back(i);
+      queue_.emplace_back(begin, end);
+      queued_ += end - begin;
     }
     wake_.notify_all();
   }
@@ -90,9 +94,9 @@ class RankWork {
     return supply_finished_;
   }
   /// Items waiting for a thread.
-  std::size_t queued() const {
+  long queued() const {
     const std::lock_guard lock(mutex_);
-    return queue_.size() - head_;
+    return queued_;
   }
 
   /// Waits up to `timeout` for news; moves the finished items out. Returns
@@ -114,10 +118,13 @@ class RankWork {
         std::unique_lock lock(mutex_);
         // Wait for an item, the supply's end or a stop; look at the
         // interrupt flag now and then (a signal handler cannot notify).
-        while (!stop_ && head_ == queue_.size() && !supply_finished_ && interrupt_signal() == 0)
+        while (!stop_ && queued_ == 0 && !supply_finished_ && interrupt_signal() == 0)
           wake_.wait_for(lock, std::chrono::milliseconds(50));
-        if (stop_ || interrupt_signal() != 0 || head_ == queue_.size()) break;
-        item = queue_[head_++];
+        if (stop_ || interrupt_signal() != 0 || queued_ == 0) break;
+        std::pair<long, long>& front = queue_.front();
+        item = front.first++;
+        --queued_;
+        if (front.first == front.second) queue_.pop_front();
       }
       try {
         std::string text = compute_(item);
@@ -142,8 +149,8 @@ class RankWork {
   int threads_ = 1;
   mutable std::mutex mutex_;
   std::condition_variable changed_, wake_;
-  std::vector<long> queue_;            // guarded by mutex_
-  std::size_t head_ = 0;               // the next item to take, guarded by mutex_
+  std::deque<std::pair<long, long>> queue_;  // ranges [begin, end), guarded by mutex_
+  long queued_ = 0;                          // items left in them, guarded by mutex_
   bool supply_finished_ = false;       // guarded by mutex_
   bool stop_ = false;                  // guarded by mutex_
   std::map<long, std::string> ready_;  // guarded by mutex_
@@ -295,7 +302,7 @@ long run_in_index_order(long first, long count, int threads, const Ranks* ranks,
   // again while it still has a chunk's work queued, so that no thread
   // waits for the round trip.
   auto keep_fed = [](RankWork& work) {
-    return work.queued() < static_cast<std::size_t>(work.threads()) + chunk;
+    return work.queued() < work.threads() + chunk;
   };
   if (rank != 0) {
     std::string error = start_error;
