@@ -603,7 +603,7 @@ class Tokens {
 }  // namespace
 
 NodalField read_vtk_legacy(const std::filesystem::path& path, const std::string& vector_name,
-                           const std::string& mask_name) {
+                           const std::string& mask_name, bool mask_required) {
   Tokens in(path);
   const auto& lines = in.lines();
   if (lines.size() < 4 || lines[0].rfind("# vtk DataFile", 0) != 0)
@@ -672,7 +672,7 @@ NodalField read_vtk_legacy(const std::filesystem::path& path, const std::string&
   const long points = in.count("the point count");
   if (points != nx * ny)
     in.fail(fmt::format("POINT_DATA {} does not match the grid's {} nodes", points, nx * ny));
-  bool have_velocity = false;
+  bool have_velocity = false, have_mask = false;
   f.u = Eigen::ArrayXXd::Zero(nx, ny);
   f.v = Eigen::ArrayXXd::Zero(nx, ny);
   f.solid = Eigen::Array<char, Eigen::Dynamic, Eigen::Dynamic>::Zero(nx, ny);
@@ -705,6 +705,7 @@ NodalField read_vtk_legacy(const std::filesystem::path& path, const std::string&
         in.expect("LOOKUP_TABLE");
       }
       in.word("the lookup table name");
+      have_mask = have_mask || name == mask_name;
       for (long j = 0; j < ny; ++j)
         for (long i = 0; i < nx; ++i)
           for (long c = 0; c < components; ++c) {
@@ -718,6 +719,9 @@ NodalField read_vtk_legacy(const std::filesystem::path& path, const std::string&
   if (!have_velocity)
     throw InputError(fmt::format("{}: no VECTORS {}found", path.string(),
                                  vector_name.empty() ? "" : "named '" + vector_name + "' "));
+  if (mask_required && !have_mask)
+    throw InputError(fmt::format("{}: no SCALARS named '{}' found (the mask the case names)",
+                                 path.string(), mask_name));
   return f;
 }
 

@@ -343,7 +343,8 @@ void PulsedSlotFlow::accelerations(const Eigen::Matrix2Xd& points, double t,
                            (a * a) * s.c00 + (a * b) * s.c01 + (b * b) * s.c11;
 }
 
-double exit_layer_height(const FlowField& flow, const SlotChannelSpec& slot, double t, double x) {
+double exit_layer_height(const FlowField& flow, const SlotChannelSpec& slot, double t,
+                         double column_x) {
   // The slot's intake: -v across its entrance y = 0, between its edges.
   const int m = 801;
   const double half = 0.5 * slot.slot_width;
@@ -356,7 +357,7 @@ double exit_layer_height(const FlowField& flow, const SlotChannelSpec& slot, dou
   if (!(intake > 0.0)) return 0.0;
   // The inflow's cumulative flux up the inlet column, by the field's own
   // nodes where it has them (exact for its piecewise interpolant's nodes).
-  const double x_in = std::isnan(x) ? -slot.upstream_length : x;
+  const double x_in = std::isnan(column_x) ? -slot.upstream_length : column_x;
   std::vector<double> heights;
   if (const GriddedFlowField* gridded = gridded_geometry(flow)) {
     for (double y : gridded->field().y)

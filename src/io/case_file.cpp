@@ -538,6 +538,7 @@ FlowSpec read_flow(TableReader& in, const FibreSpec& fibre, const FluidSpec& flu
     const std::string extension = first.extension().string();
     flow.format = in.choice("format", {"vtk", "csv"}, extension == ".csv" ? "csv" : "vtk");
     flow.vector_name = in.string_or("vector", "");
+    flow.mask_given = in.has("mask");
     flow.mask_name = in.string_or("mask", "solid");
     flow.length_unit = in.positive_or("length_unit", 1.0);
     flow.velocity_unit = in.positive_or("velocity_unit", 1.0);
@@ -1212,7 +1213,7 @@ FlowPtr make_field(const SlotChannelFlowSpec& f) {
 // One imported field in SI units, its speeds checked.
 NodalField read_imported_field(const GriddedFlowSpec& f, const std::filesystem::path& file) {
   NodalField field =
-      f.format == "csv" ? read_csv_field(file) : read_vtk_legacy(file, f.vector_name, f.mask_name);
+      f.format == "csv" ? read_csv_field(file) : read_vtk_legacy(file, f.vector_name, f.mask_name, f.mask_given);
   for (double& x : field.x) x *= f.length_unit;
   for (double& y : field.y) y *= f.length_unit;
   field.u *= f.velocity_unit;

@@ -101,6 +101,7 @@ struct GriddedFlowSpec {
   std::string format = "vtk";       // "vtk" or "csv"
   std::string vector_name;          // vtk: the VECTORS to use ("" the first)
   std::string mask_name = "solid";  // the solid-node mask's name
+  bool mask_given = false;          // named in the case: the file must have it
   double length_unit = 1.0;         // metres per file length unit
   double velocity_unit = 1.0;       // m/s per file velocity unit
   GridInterpolation interpolation = GridInterpolation::bicubic;

@@ -108,10 +108,11 @@ void write_vtk_rectilinear(const std::filesystem::path& path, const NodalField& 
 /// Reads a VTK legacy ASCII file holding a 2-D RECTILINEAR_GRID or
 /// STRUCTURED_POINTS (Z dimension 1) with point data: a vector field (the
 /// first VECTORS, or one named `vector_name`) and optionally a SCALARS
-/// mask named `mask_name` (nonzero = solid). Throws InputError with the
-/// file and line for anything malformed, truncated or non-finite.
+/// mask named `mask_name` (nonzero = solid; with `mask_required` the file
+/// must have it). Throws InputError with the file and line for anything
+/// malformed, truncated or non-finite.
 NodalField read_vtk_legacy(const std::filesystem::path& path, const std::string& vector_name = "",
-                           const std::string& mask_name = "solid");
+                           const std::string& mask_name = "solid", bool mask_required = false);
 
 /// Reads a CSV file with a header naming columns x, y, u, v and optionally
 /// solid (one row per node of a rectilinear grid, any order; units m and
