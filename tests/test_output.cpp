@@ -157,6 +157,25 @@ TEST_F(OutputTest, ExistingOutputFolderIsRefusedUnlessOverwriting) {
   RunOptions overwrite;
   overwrite.overwrite = true;
   EXPECT_EQ(run_case(c, folder_, overwrite).status, "completed");
+  // Overwriting removes what an earlier run wrote and nothing else: a run
+  // with fewer shapes leaves no shape file of the earlier one, a
+  // population's table is not left beside it, and a user's file stays.
+  std::ofstream(folder_ / "fibres.csv") << "index\n";
+  std::ofstream(folder_ / "notes.txt") << "mine\n";
+  std::ofstream(folder_ / "shapes" / "mine.txt") << "mine\n";
+  CaseDescription fewer = read_case_text(small_case, "small.toml");
+  fewer.output.shape_times = {0.0};
+  EXPECT_EQ(run_case(fewer, folder_, overwrite).status, "completed");
+  EXPECT_TRUE(fs::exists(folder_ / "shapes" / "shape_00000.vtp"));
+  EXPECT_FALSE(fs::exists(folder_ / "shapes" / "shape_00001.vtp"));
+  EXPECT_FALSE(fs::exists(folder_ / "fibres.csv"));
+  EXPECT_TRUE(fs::exists(folder_ / "notes.txt"));
+  EXPECT_TRUE(fs::exists(folder_ / "shapes" / "mine.txt"));
+  // A run that fails before it writes leaves no earlier summary behind.
+  CaseDescription failing = c;
+  failing.fibre.length = -1.0;
+  EXPECT_ANY_THROW(run_case(failing, folder_, overwrite));
+  EXPECT_FALSE(fs::exists(folder_ / "summary.json"));
 }
 
 TEST_F(OutputTest, AClaimedFolderIsRefusedToASecondClaim) {

@@ -208,6 +208,7 @@ RunReport run_case(const CaseDescription& c, const fs::path& folder, const RunOp
   // taken one is refused before any work (a flow solve can take a while);
   // one made here is removed again if the case then proves unusable.
   OutputFolder claim(folder, options.overwrite);
+  if (options.overwrite) claim.remove_earlier_outputs();
   // The whole run's wall time, the flow's solve or read included.
   const auto started = Clock::now();
   std::unique_ptr<RunSetup> setup;

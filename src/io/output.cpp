@@ -88,6 +88,29 @@ OutputFolder::~OutputFolder() {
   ::close(lock_fd_);
 }
 
+void OutputFolder::remove_earlier_outputs() const {
+  auto remove = [](const fs::path& path) {
+    std::error_code ec;
+    fs::remove(path, ec);
+    if (ec)
+      throw OutputError(
+          fmt::format("{}: cannot remove an earlier run's output: {}", path.string(), ec.message()));
+  };
+  // The summary first: a folder whose run then fails early is not left
+  // with an earlier run's summary saying completed.
+  for (const char* name : {"summary.json", "time_series.csv", "shapes.csv", "shapes.pvd",
+                           "fibres.csv", "passage.csv", "sweep.csv", "hfcrit.json"})
+    remove(folder_ / name);
+  const fs::path shapes = folder_ / "shapes";
+  std::error_code ec;
+  if (!fs::is_directory(shapes, ec)) return;
+  for (const fs::directory_entry& entry : fs::directory_iterator(shapes, ec)) {
+    const std::string name = entry.path().filename().string();
+    if (name.rfind("shape_", 0) == 0 && entry.path().extension() == ".vtp") remove(entry.path());
+  }
+  if (fs::is_empty(shapes, ec)) fs::remove(shapes, ec);
+}
+
 void OutputFolder::abandon() {
   if (lock_fd_ < 0) return;
   ::unlink(lock_path_.c_str());

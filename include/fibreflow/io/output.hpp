@@ -46,6 +46,12 @@ class OutputFolder {
   /// Ends the claim of a run that wrote nothing: removes the folder again if
   /// this claim created it and only the lock file is in it.
   void abandon();
+  /// For a run that replaces what the folder holds (--force): removes the
+  /// outputs any fibreflow command writes there (summary.json, the tables,
+  /// shapes.pvd and the shapes/ files), so that none of an earlier run's is
+  /// left beside the new run's or taken for it. Other files stay. Throws
+  /// OutputError when one cannot be removed.
+  void remove_earlier_outputs() const;
 
  private:
   std::filesystem::path folder_;
