@@ -6,6 +6,8 @@
 // tracer-like fibre moves by the integral of the local velocity.
 #include <gtest/gtest.h>
 
+#include <utility>
+
 #include <cmath>
 #include <fstream>
 #include <memory>
@@ -466,6 +468,32 @@ TEST(Pulse, ASweepVariesThePulsesKeys) {
   int rows = 0;
   for (std::string line; std::getline(csv, line);) rows += !line.empty();
   EXPECT_EQ(rows, 4);
+  std::filesystem::remove_all(folder);
+}
+
+TEST(Sweep, FibreLengthsOverASlotShareOneFlowWithAChamberForTheLongest) {
+  // The accept chamber's default depth follows the fibre (L + W): a sweep
+  // over lengths makes one field, deep enough for the longest, not one per
+  // length (10^3 lengths would hold 10^3 fields). A swept flow setting
+  // still makes a field per value.
+  const std::string base =
+      "[fibre]\nlength = 1e-3\ndiameter = 3e-5\nbending_stiffness = 4.4e-12\nmodes = 0\n"
+      "[flow]\ntype = \"slot-channel\"\nfine_spacing = 0.05e-3\ncoarse_spacing = 0.2e-3\n"
+      "cache_file = \"\"\n[initial]\nmidpoint = [-4e-3, 0.3e-3]\n[integrator]\n"
+      "end_time = 0.002\n[sweep]\n[sweep.values]\n";
+  const std::filesystem::path folder =
+      std::filesystem::temp_directory_path() / "fibreflow-length-sweep";
+  for (const auto& [values, flows] :
+       {std::pair<std::string, int>{"fibre.length = [0.5e-3, 1e-3, 2e-3]\n", 1},
+        std::pair<std::string, int>{"flow.slot_velocity_ratio = [0.5, 1.0]\n", 2}}) {
+    std::filesystem::remove_all(folder);
+    const CaseDescription c = read_case_text(base + values, "length_sweep.toml");
+    SweepOptions options;
+    options.threads = 2;
+    const SweepReport report = run_sweep(c, folder, options, nullptr);
+    EXPECT_EQ(report.status, "completed") << values;
+    EXPECT_EQ(report.flows, flows) << values;
+  }
   std::filesystem::remove_all(folder);
 }
 

@@ -309,8 +309,9 @@ TEST_F(FlowFiles, VtkStructuredPointsAndCsvAreRead) {
             "VECTORS U float\n1 0 0\n2 0 0\n1 1 0\n2 1 0\n");
   const NodalField f = read_vtk_legacy(vtk);
   // A mask the case names must be there; the default one may be absent.
-  EXPECT_NE(error_of([&] { read_vtk_legacy(vtk, "", "wall", true); })
-                .find("no SCALARS named 'wall' found"),
+  EXPECT_NE(error_of([&] {
+              read_vtk_legacy(vtk, "", "wall", true);
+            }).find("no SCALARS named 'wall' found"),
             std::string::npos);
   EXPECT_EQ(read_vtk_legacy(vtk, "", "solid", false).solid.sum(), 0);
   EXPECT_EQ(f.x, (std::vector<double>{0.0, 0.5}));

@@ -151,11 +151,11 @@ class RankWork {
   std::condition_variable changed_, wake_;
   std::deque<std::pair<long, long>> queue_;  // ranges [begin, end), guarded by mutex_
   long queued_ = 0;                          // items left in them, guarded by mutex_
-  bool supply_finished_ = false;       // guarded by mutex_
-  bool stop_ = false;                  // guarded by mutex_
-  std::map<long, std::string> ready_;  // guarded by mutex_
-  std::exception_ptr error_;           // guarded by mutex_
-  int running_ = 0;                    // guarded by mutex_
+  bool supply_finished_ = false;             // guarded by mutex_
+  bool stop_ = false;                        // guarded by mutex_
+  std::map<long, std::string> ready_;        // guarded by mutex_
+  std::exception_ptr error_;                 // guarded by mutex_
+  int running_ = 0;                          // guarded by mutex_
   std::vector<std::thread> workers_;
 };
 
@@ -301,9 +301,7 @@ long run_in_index_order(long first, long count, int threads, const Ranks* ranks,
   // own threads and to each rank that asks, as they run short; a rank asks
   // again while it still has a chunk's work queued, so that no thread
   // waits for the round trip.
-  auto keep_fed = [](RankWork& work) {
-    return work.queued() < work.threads() + chunk;
-  };
+  auto keep_fed = [](RankWork& work) { return work.queued() < work.threads() + chunk; };
   if (rank != 0) {
     std::string error = start_error;
     int error_status = start_error.empty() ? 0 : static_cast<int>(ExitStatus::internal_error);

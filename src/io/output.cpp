@@ -93,8 +93,8 @@ void OutputFolder::remove_earlier_outputs() const {
     std::error_code ec;
     fs::remove(path, ec);
     if (ec)
-      throw OutputError(
-          fmt::format("{}: cannot remove an earlier run's output: {}", path.string(), ec.message()));
+      throw OutputError(fmt::format("{}: cannot remove an earlier run's output: {}", path.string(),
+                                    ec.message()));
   };
   // The summary first: a folder whose run then fails early is not left
   // with an earlier run's summary saying completed.

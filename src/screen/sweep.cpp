@@ -10,6 +10,7 @@
 #include <optional>
 
 #include "fibreflow/base/errors.hpp"
+#include "fibreflow/base/interrupt.hpp"
 #include "fibreflow/base/parallel.hpp"
 #include "fibreflow/io/output.hpp"
 #include "fibreflow/io/toml_reader.hpp"
@@ -108,22 +109,54 @@ class Sweep {
         in->fail("values", "more than 10^5 points: split the sweep, or use a population");
     }
     in->finish();
+    // The case each point changes: without [sweep], whose value arrays
+    // (root_ keeps them; the parameters view them) would be copied into
+    // every point's case.
+    point_root_ = root_;
+    point_root_.erase("sweep");
     echo_["values"] = nlohmann::ordered_json::object();
     for (const Parameter& p : parameters_)
       echo_["values"][p.table.empty() ? p.key : p.table + "." + p.key] = p.printed;
-    // Every point's case, read now: a bad value stops the sweep before work.
-    for (long i = 0; i < points_; ++i) cases_.push_back(point_case(i));
   }
 
   long points() const { return points_; }
+  int flows() const { return static_cast<int>(flow_specs_.size()); }
   const nlohmann::ordered_json& echo() const { return echo_; }
   const std::string& mode() const { return mode_; }
 
+  /// Reads every point's case, so that a bad value stops the sweep before
+  /// work, and notes which of the distinct flows each point has. The cases
+  /// are not kept (10^5 of them would take gigabytes): a point's is read
+  /// again when it runs. A slot channel whose accept chamber is left to
+  /// follow the fibre is one flow for every fibre length, its chamber deep
+  /// enough for the longest (as a population's): not a field per length.
+  /// Throws Interrupted on a signal.
+  void check_points() {
+    std::map<std::string, int> seen;
+    point_flow_.assign(static_cast<std::size_t>(points_), 0);
+    for (long i = 0; i < points_; ++i) {
+      if (i % 64 == 0) check_interrupt("while reading the sweep's points");
+      const CaseDescription c = point_case(i);
+      nlohmann::ordered_json flow = c.echo["flow"];
+      const bool shared_chamber = follows_fibre(c.flow);
+      if (shared_chamber) flow.erase("chamber_depth");
+      const auto [at, added] = seen.emplace(flow.dump(), static_cast<int>(flow_specs_.size()));
+      if (added) {
+        flow_specs_.push_back(c.flow);
+      } else if (shared_chamber) {
+        double& depth = flow_specs_[static_cast<std::size_t>(at->second)].slot().chamber_depth;
+        depth = std::max(depth, c.flow.slot().chamber_depth);
+      }
+      point_flow_[static_cast<std::size_t>(i)] = at->second;
+    }
+  }
+
   /// Makes each distinct flow once (slot solves, field imports).
   void make_flows() {
-    for (const CaseDescription& c : cases_) {
-      const std::string key = c.echo["flow"].dump();
-      if (!flows_.count(key)) flows_.emplace(key, make_flow(c.flow));
+    flows_.clear();
+    for (const FlowSpec& spec : flow_specs_) {
+      check_interrupt("while making the sweep's flows");
+      flows_.push_back(make_flow(spec));
     }
   }
 
@@ -175,8 +208,15 @@ class Sweep {
   }
 
   SweepRow run_point(long index) const {
-    const CaseDescription& c = cases_[static_cast<std::size_t>(index)];
-    const FlowPtr& flow = flows_.at(c.echo["flow"].dump());
+    CaseDescription c = point_case(index);
+    const std::size_t which =
+        static_cast<std::size_t>(point_flow_.at(static_cast<std::size_t>(index)));
+    const FlowPtr& flow = flows_.at(which);
+    if (follows_fibre(c.flow)) {
+      // The shared flow's chamber, as deep as the sweep's longest fibre needs.
+      c.flow.slot().chamber_depth = flow_specs_.at(which).slot().chamber_depth;
+      c.echo["flow"]["chamber_depth"] = c.flow.slot().chamber_depth;
+    }
     SweepRow row;
     row.index = index;
     row.hfcrit = mode_ == "hfcrit";
@@ -235,6 +275,11 @@ class Sweep {
   }
 
  private:
+  /// A slot channel whose accept chamber's depth the case leaves to the fibre.
+  static bool follows_fibre(const FlowSpec& flow) {
+    return flow.type() == FlowKind::slot_channel && !flow.slot().chamber_depth_given;
+  }
+
   /// Point `index`'s value of each parameter, the last varying fastest.
   std::vector<std::size_t> value_indices(long index) const {
     std::vector<std::size_t> digits(parameters_.size());
@@ -247,8 +292,7 @@ class Sweep {
   }
 
   CaseDescription point_case(long index) const {
-    toml::table root = root_;
-    root.erase("sweep");
+    toml::table root = point_root_;
     std::string assignments;
     const std::vector<std::size_t> digits = value_indices(index);
     for (std::size_t k = 0; k < parameters_.size(); ++k) {
@@ -288,6 +332,7 @@ class Sweep {
   const CaseDescription& base_;
   std::string source_;
   toml::table root_;
+  toml::table point_root_;  // root_ without [sweep]
   nlohmann::ordered_json echo_;
   std::string mode_;
   ContactRule rule_ = ContactRule::first_contact;
@@ -296,8 +341,9 @@ class Sweep {
   int scan_ = 12;
   std::vector<Parameter> parameters_;
   long points_ = 0;
-  std::vector<CaseDescription> cases_;
-  std::map<std::string, FlowPtr> flows_;
+  std::vector<FlowSpec> flow_specs_;  // the distinct flows
+  std::vector<int> point_flow_;       // each point's, in flow_specs_
+  std::vector<FlowPtr> flows_;        // made from flow_specs_
 };
 
 }  // namespace
@@ -321,7 +367,9 @@ std::string format_row(const SweepRow& row) {
 }
 
 long check_sweep(const CaseDescription& description) {
-  return Sweep(description).points();
+  Sweep sweep(description);
+  sweep.check_points();
+  return sweep.points();
 }
 
 SweepReport run_sweep(const CaseDescription& c, const fs::path& folder, const SweepOptions& options,
@@ -337,6 +385,7 @@ SweepReport run_sweep(const CaseDescription& c, const fs::path& folder, const Sw
   report.ranks = run.ranks();
   report.resumed_from = run.first();
   try {
+    sweep.check_points();
     sweep.make_flows();
   } catch (...) {
     run.abandon();
@@ -346,6 +395,8 @@ SweepReport run_sweep(const CaseDescription& c, const fs::path& folder, const Sw
       [&](long index, const std::vector<std::string>& row) { return sweep.check_row(index, row); });
   run.summary()["files"] = {"sweep.csv"};
   run.summary()["mode"] = sweep.mode();
+  run.summary()["flows"] = sweep.flows();
+  report.flows = sweep.flows();
   run.start();
   report.run_now = run.run([&](long index) { return format_row(sweep.run_point(index)); }, "points",
                            options.progress);

@@ -28,6 +28,7 @@ struct SweepReport {
   long points = 0, run_now = 0, resumed_from = 0;
   double wall_time = 0.0;
   int threads = 1, ranks = 1;
+  int flows = 0;  // distinct flows made (slot solves, field imports)
 };
 
 /// One point's sweep.csv row: its swept values and what the point's run
