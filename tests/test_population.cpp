@@ -145,6 +145,36 @@ TEST(Passage, RatioIsTheEnteringFractionOverTheFluxFraction) {
   EXPECT_DOUBLE_EQ(table[0].ratio_high, high / 0.2);
 }
 
+TEST(Passage, AClassTableWithAGapKeepsEachClasssBounds) {
+  // Classes 0.5-1 mm and 2-3 mm: passage.csv's length classes are those
+  // two and the empty gap between them, not 0.5-2 and 2-3 mm.
+  std::vector<std::vector<std::string>> rows;
+  for (const char* length : {"0.0007", "0.0008", "0.0025"}) {
+    std::vector<std::string> row(fibre_column::count, "0");
+    row[fibre_column::length] = length;
+    row[fibre_column::curl_index] = "0";
+    row[fibre_column::bending_stiffness] = "1e-12";
+    row[fibre_column::outcome] = "passes";
+    rows.push_back(row);
+  }
+  PopulationSpec spec;
+  spec.length.kind = Distribution::Kind::table;
+  spec.length.lower = {0.5e-3, 2.0e-3};
+  spec.length.upper = {1.0e-3, 3.0e-3};
+  spec.length.weight = {1.0, 1.0};
+  const std::vector<PassageRow> table = passage_table(rows, spec, 0.2);
+  std::vector<PassageRow> lengths;
+  for (const PassageRow& row : table)
+    if (row.group == "length") lengths.push_back(row);
+  ASSERT_EQ(lengths.size(), 3u);
+  EXPECT_DOUBLE_EQ(lengths[0].lower, 0.5e-3);
+  EXPECT_DOUBLE_EQ(lengths[0].upper, 1.0e-3);
+  EXPECT_EQ(lengths[0].fed, 2);
+  EXPECT_EQ(lengths[1].fed, 0);  // the gap
+  EXPECT_DOUBLE_EQ(lengths[2].lower, 2.0e-3);
+  EXPECT_EQ(lengths[2].fed, 1);
+}
+
 const char* feed_case = R"([fibre]
 length = 0.01e-3
 diameter = 1.0e-6

@@ -809,13 +809,23 @@ std::vector<PassageRow> passage_table(const RowSource& source, const PopulationS
     double lo = HUGE_VAL, hi = -HUGE_VAL;
   };
   std::vector<Group> groups;
+  // A table's classes as edges; a gap between two classes is a class of its
+  // own (empty), so that every class keeps its own bounds.
+  auto table_edges = [](const std::vector<double>& lower, const std::vector<double>& upper,
+                        const auto& convert) {
+    std::vector<double> edges;
+    for (std::size_t k = 0; k < lower.size(); ++k) {
+      if (edges.empty() || convert(lower[k]) > edges.back()) edges.push_back(convert(lower[k]));
+      edges.push_back(convert(upper[k]));
+    }
+    return edges;
+  };
+  const auto same = [](double v) { return v; };
   auto add_group = [&](const std::string& name, int col, const std::string& unit,
                        std::vector<double> edges, const Distribution& d, bool varies) {
     if (!varies) return;
-    if (edges.empty() && d.kind == Distribution::Kind::table) {
-      edges = d.lower;
-      edges.push_back(d.upper.back());
-    }
+    if (edges.empty() && d.kind == Distribution::Kind::table)
+      edges = table_edges(d.lower, d.upper, same);
     groups.push_back({name, unit, col, edges, edges.empty()});
   };
   add_group("length", length_col, "m", spec.length_classes, spec.length, spec.length.varies());
@@ -824,10 +834,9 @@ std::vector<PassageRow> passage_table(const RowSource& source, const PopulationS
   // before the tie to length, so tied stiffnesses get automatic classes.
   std::vector<double> curl_edges = spec.curl_classes;
   if (curl_edges.empty() && spec.shape.kind == Distribution::Kind::table &&
-      !spec.shape_by_curl_index) {
-    for (double edge : spec.shape.lower) curl_edges.push_back(curl_index_of_arc(edge * degree));
-    curl_edges.push_back(curl_index_of_arc(spec.shape.upper.back() * degree));
-  }
+      !spec.shape_by_curl_index)
+    curl_edges = table_edges(spec.shape.lower, spec.shape.upper,
+                             [](double arc) { return curl_index_of_arc(arc * degree); });
   add_group("curl", curl_col, "1", curl_edges, spec.shape, spec.shape.varies());
   Distribution stiffness = spec.bending_stiffness;
   if (spec.stiffness_tied_to_length)
