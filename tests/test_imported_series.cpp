@@ -350,6 +350,17 @@ TEST_F(ImportedSeries, AProbeWritesTheFlowAtEachPointAndTime) {
     EXPECT_NEAR(u.x(), channel.u(p.y, p.t), 2e-3 * channel.U0);
   }
   EXPECT_FALSE(std::getline(in, line));
+  // A point where an analytic flow's formula overflows is refused, and no
+  // file is written.
+  const FlowPtr shear = make_flow(
+      read_case_text("[fibre]\nlength = 3e-3\ndiameter = 3e-5\nbending_stiffness = 1e-11\n"
+                     "[flow]\ntype = \"simple-shear\"\nshear_rate = 100.0\n"
+                     "[integrator]\nend_time = 0.01\n",
+                     "shear.toml")
+          .flow);
+  EXPECT_THROW(write_probe(*shear, {{0.0, 0.0, 0.0}, {1e308, 1e308, 0.0}}, folder_ / "far.csv"),
+               InputError);
+  EXPECT_FALSE(fs::exists(folder_ / "far.csv"));
 }
 
 TEST_F(ImportedSeries, BadProbePointsAreRefusedWithFileAndLine) {

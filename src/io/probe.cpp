@@ -82,8 +82,14 @@ void write_probe(const FlowField& flow, const std::vector<ProbePoint>& points,
   replace_file_atomically(path, [&](const std::filesystem::path& temporary) {
     std::ofstream out(temporary, std::ios::binary);
     out << "x,y,t,u,v\n";
-    for (const ProbePoint& p : points) {
+    for (std::size_t k = 0; k < points.size(); ++k) {
+      const ProbePoint& p = points[k];
       const Vec2 u = flow.velocity({p.x, p.y}, p.t);
+      if (!std::isfinite(u.x()) || !std::isfinite(u.y()))
+        throw InputError(fmt::format(
+            "point {} of the points file, ({:g}, {:g}) m at t = {:g} s: the flow's velocity there "
+            "is not finite ({:g}, {:g}) m/s (a point too far out for the flow's formula?)",
+            k + 1, p.x, p.y, p.t, u.x(), u.y()));
       out << format_number(p.x) << ',' << format_number(p.y) << ',' << format_number(p.t) << ','
           << format_number(u.x()) << ',' << format_number(u.y()) << '\n';
     }
