@@ -531,6 +531,10 @@ FlowSpec read_flow(TableReader& in, const FibreSpec& fibre, const FluidSpec& flu
       }
       in.echo("files", echoed);
       flow.period = in.positive("period", "the series' period in s");
+      // As a pulse's: below a microsecond the series would change faster
+      // than any step resolves, beyond 100 s it is no rotor's pulsation.
+      if (!(flow.period >= 1e-6 && flow.period <= 100.0))
+        in.fail("period", fmt::format("must lie in [1e-6, 100] s, got {:g}", flow.period));
       flow.period_start = in.number_or("period_start", 0.0);
     }
     const std::filesystem::path& first =
@@ -540,8 +544,16 @@ FlowSpec read_flow(TableReader& in, const FibreSpec& fibre, const FluidSpec& flu
     flow.vector_name = in.string_or("vector", "");
     flow.mask_given = in.has("mask");
     flow.mask_name = in.string_or("mask", "solid");
+    // Units from a nanometre (or nm/s) to a kilometre: any other factor is
+    // a slip, and would overflow or underflow the field.
     flow.length_unit = in.positive_or("length_unit", 1.0);
+    if (!(flow.length_unit >= 1e-9 && flow.length_unit <= 1e3))
+      in.fail("length_unit",
+              fmt::format("must lie in [1e-9, 1e3] (m per file unit), got {:g}", flow.length_unit));
     flow.velocity_unit = in.positive_or("velocity_unit", 1.0);
+    if (!(flow.velocity_unit >= 1e-9 && flow.velocity_unit <= 1e3))
+      in.fail("velocity_unit", fmt::format("must lie in [1e-9, 1e3] (m/s per file unit), got {:g}",
+                                           flow.velocity_unit));
     flow.interpolation = interpolation();
     spec.kind = flow;
   } else {  // validation
