@@ -363,6 +363,28 @@ TEST_F(ImportedSeries, AProbeWritesTheFlowAtEachPointAndTime) {
   EXPECT_FALSE(fs::exists(folder_ / "far.csv"));
 }
 
+TEST_F(ImportedSeries, AbsurdPeriodsAndUnitsAreRefusedNamingTheKey) {
+  const PulsedChannel channel;
+  const std::string files = series(channel, 4);
+  auto message = [&](const std::string& extra) {
+    try {
+      read_case_file(write_case(files, extra));
+    } catch (const InputError& error) {
+      return std::string(error.what());
+    }
+    return std::string("accepted");
+  };
+  EXPECT_NE(message("period = 1e-300\n").find("[flow] period: must lie in [1e-6, 100] s"),
+            std::string::npos);
+  EXPECT_NE(message("period = 0.02\nlength_unit = 1e300\n")
+                .find("[flow] length_unit: must lie in [1e-9, 1e3]"),
+            std::string::npos);
+  EXPECT_NE(message("period = 0.02\nvelocity_unit = 1e-20\n")
+                .find("[flow] velocity_unit: must lie in [1e-9, 1e3]"),
+            std::string::npos);
+  EXPECT_EQ(message("period = 0.02\nlength_unit = 1e-3\n"), "accepted");
+}
+
 TEST_F(ImportedSeries, BadProbePointsAreRefusedWithFileAndLine) {
   auto message = [&](const std::string& text) {
     {
