@@ -106,6 +106,23 @@ TEST(Passage, ATracerLikeFibreCarriedBackAlongTheWallIntoTheSlotEnters) {
   EXPECT_LT(thesis.backflow_length(), 0.1 * thesis.description().flow.slot().slot_width);
 }
 
+TEST(Passage, ASearchBracketOutsideTheChannelIsRefusedBeforeAnyTrial) {
+  const Scenario scenario = make_scenario(read_case_text(short_fibre_case(), "short.toml"));
+  auto message = [&](double low, double high) {
+    int trials = 0;
+    try {
+      find_critical_height(scenario, low, high, 1e-6, 12, [&](const TrialResult&) { ++trials; });
+    } catch (const InputError& error) {
+      EXPECT_EQ(trials, 0);
+      return std::string(error.what());
+    }
+    return std::string("accepted");
+  };
+  EXPECT_NE(message(0.1e-3, 3e-3).find("reaches the channel's top wall (0.002 m above"),
+            std::string::npos);
+  EXPECT_NE(message(-1.0, 1e-3).find("below the slotted wall"), std::string::npos);
+}
+
 TEST(Passage, TheAcceptChamberContinuesTheSlotsOutletFlow) {
   // Default chamber: the fibre's length plus the slot width below the
   // slot's outlet. In it the flow is the outlet's (a developed flow does

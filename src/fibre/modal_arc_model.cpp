@@ -65,7 +65,6 @@ void check_parameters(const FibreProperties& properties, const ResistanceCoeffic
   if (quadrature.panels < 1 || quadrature.points < quadrature.panels ||
       quadrature.points % quadrature.panels != 0)
     throw InputError("quadrature points must be a positive multiple of the panels");
-  ModalArcModel::check_rest_shape(properties);
 }
 
 QuadratureRule rule_on_fibre(QuadratureSpec quadrature, double L) {

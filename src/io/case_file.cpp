@@ -1224,8 +1224,9 @@ FlowPtr make_field(const SlotChannelFlowSpec& f) {
 }
 // One imported field in SI units, its speeds checked.
 NodalField read_imported_field(const GriddedFlowSpec& f, const std::filesystem::path& file) {
-  NodalField field =
-      f.format == "csv" ? read_csv_field(file) : read_vtk_legacy(file, f.vector_name, f.mask_name, f.mask_given);
+  NodalField field = f.format == "csv"
+                         ? read_csv_field(file)
+                         : read_vtk_legacy(file, f.vector_name, f.mask_name, f.mask_given);
   for (double& x : field.x) x *= f.length_unit;
   for (double& y : field.y) y *= f.length_unit;
   field.u *= f.velocity_unit;

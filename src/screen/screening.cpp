@@ -518,6 +518,9 @@ void check_critical_height_search(double low, double high, double tolerance, int
   if (!(tolerance > 0.0)) throw InputError("hfcrit: the tolerance must be positive");
   if (!std::isfinite(low) || !std::isfinite(high) || !std::isfinite(tolerance))
     throw InputError("hfcrit: --low, --high and --tolerance must be finite");
+  if (!(low >= 0.0))
+    throw InputError(fmt::format(
+        "hfcrit: low = {:g} m is below the slotted wall (heights are measured up from it)", low));
   // Bisection cannot narrow the bracket below the spacing of doubles at
   // its ends: a smaller tolerance would repeat one trial for ever.
   const double top = std::max(std::abs(low), std::abs(high));
@@ -546,6 +549,16 @@ CriticalHeight find_critical_height(const Scenario& scenario, double low, double
                                     const std::function<void(const TrialResult&)>& on_trial,
                                     ContactRule rule) {
   check_critical_height_search(low, high, tolerance, scan_points);
+  // The channel's top: its upper wall, or the domain's edge.
+  const Walls& walls = scenario.walls();
+  double top = walls.top_y;
+  for (const WallSegment& wall : walls.segments)
+    if (wall.role == WallRole::channel_upper) top = std::min({top, wall.start.y(), wall.end.y()});
+  const double room = top - scenario.entrance_y();
+  if (std::isfinite(room) && !(high < room))
+    throw InputError(fmt::format(
+        "{}: hfcrit: high = {:g} m reaches the channel's top wall ({:g} m above the slotted wall)",
+        scenario.description().source.string(), high, room));
   CriticalHeight result;
   auto trial = [&](double height) {
     TrialResult t = run_contact_trial(scenario, height, rule);

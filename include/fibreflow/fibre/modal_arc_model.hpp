@@ -80,8 +80,10 @@ class ModalArcModel final : public FibreModel {
   /// the modes (their Gram matrix on the nodes is not positive definite).
   static void check(const FibreProperties& properties, const ResistanceCoefficients& resistance,
                     QuadratureSpec quadrature);
-  /// Of those, the rest shape's: with modes, an arc within about 0.1 deg
-  /// of a semicircle is refused (its first mode has no restoring force).
+  /// The rest shape's fitness for the dynamics, which the case reader
+  /// checks: with modes, an arc within about 0.1 deg of a semicircle is
+  /// refused (its first mode has no restoring force). The model itself
+  /// can still be made (its geometry holds).
   static void check_rest_shape(const FibreProperties& properties);
 
   // ---- FibreModel ------------------------------------------------------
