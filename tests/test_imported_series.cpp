@@ -187,6 +187,8 @@ TEST_F(ImportedSeries, BadSeriesAreRefusedNamingWhatIsWrong) {
               ::testing::HasSubstr("exactly one of 'file'"));
   EXPECT_THAT(message("\"snapshot_0.csv\"", "period = 0.02"),
               ::testing::HasSubstr("expected an array of paths"));
+  EXPECT_THAT(message(good, "period = 0.02\nperiod_start = nan"),
+              ::testing::HasSubstr("period_start: must be a finite number"));
   // A snapshot on another grid, named.
   std::string files = "[";
   for (int k = 0; k < 5; ++k) {
@@ -204,11 +206,16 @@ TEST_F(ImportedSeries, BadSeriesAreRefusedNamingWhatIsWrong) {
   EXPECT_THAT(message("[\"snapshot_0.csv\", \"snapshot_1.csv\", \"gone.csv\", \"snapshot_2.csv\"]",
                       "period = 0.02"),
               ::testing::HasSubstr("gone.csv"));
-  EXPECT_THAT(message(good, "period = 0.02\nperiod_start = nan"),
-              ::testing::HasSubstr("period_start: must be a finite number"));
   // A steady file with a period.
   EXPECT_THAT(message_of(write_case_keys("file = \"snapshot_0.csv\"\nperiod = 0.02")),
               ::testing::HasSubstr("a steady 'file' has no period"));
+  // An empty or missing path, named with its key and line.
+  EXPECT_THAT(message_of(write_case_keys("file = \"\"")),
+              ::testing::HasSubstr("[flow] file: is empty"));
+  EXPECT_THAT(message_of(write_case_keys("file = \"absent.vtk\"")),
+              ::testing::HasSubstr("[flow] file: "));
+  EXPECT_THAT(message_of(write_case_keys("file = \"absent.vtk\"")),
+              ::testing::HasSubstr("absent.vtk: no such file"));
 }
 
 // A series of VTK files (written as fibreflow writes its fields): the same

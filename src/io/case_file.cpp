@@ -495,7 +495,11 @@ FlowSpec read_flow(TableReader& in, const FibreSpec& fibre, const FluidSpec& flu
     GriddedFlowSpec flow;
     auto regular_file = [&](const std::string& key, const std::filesystem::path& path) {
       std::error_code ec;
-      if (std::filesystem::exists(path, ec) && !std::filesystem::is_regular_file(path, ec))
+      if (path.empty() || path.filename().empty())
+        in.fail(key, "is empty: give the flow field file's path");
+      if (!std::filesystem::exists(path, ec))
+        in.fail(key, fmt::format("{}: no such file", path.string()));
+      if (!std::filesystem::is_regular_file(path, ec))
         in.fail(key, fmt::format("{} is not a regular file", path.string()));
     };
     if (in.has("file") == in.has("files"))
