@@ -215,9 +215,16 @@ int main(int argc, char** argv) {
   std::string output;
   bool force = false;
   bool quiet = false;
+  // An empty -o would silently mean the default folder.
+  const CLI::Validator non_empty(
+      [](const std::string& text) {
+        return text.empty() ? std::string("an empty path; leave -o out for the default") : "";
+      },
+      "PATH");
   CLI::App* run = app.add_subcommand("run", "Run a case file and write its outputs");
   run->add_option("case", case_path, "Case file (TOML), see docs/case-file.md")->required();
-  run->add_option("-o,--output", output, "Output folder (default: <case name>.out)");
+  run->add_option("-o,--output", output, "Output folder (default: <case name>.out)")
+      ->check(non_empty);
   run->add_flag("-f,--force", force, "Write into an existing, non-empty output folder");
   run->add_flag("-q,--quiet", quiet, "No progress or closing report");
   std::optional<double> start_height;
@@ -269,7 +276,8 @@ int main(int argc, char** argv) {
       ->add_option("--rule", rule,
                    "first-contact or continued (default: the case's [contact] rule)")
       ->check(CLI::IsMember({"first-contact", "continued"}));
-  hfcrit->add_option("-o,--output", hfcrit_output, "Folder for hfcrit.json (optional)");
+  hfcrit->add_option("-o,--output", hfcrit_output, "Folder for hfcrit.json (optional)")
+      ->check(non_empty);
   hfcrit
       ->add_option("--reference", reference,
                    "H_f's reference point (default: the case's [contact] height_reference, "
@@ -282,7 +290,8 @@ int main(int argc, char** argv) {
       app.add_subcommand("population", "Screen a fibre population: passage ratio by class");
   population->add_option("case", case_path, "Case file (TOML) with a [population] table")
       ->required();
-  population->add_option("-o,--output", output, "Output folder (default: <case name>.out)");
+  population->add_option("-o,--output", output, "Output folder (default: <case name>.out)")
+      ->check(non_empty);
   int threads = 0;
   population->add_option("--threads", threads, "Threads (default 0: all cores)")
       ->capture_default_str();
@@ -293,7 +302,8 @@ int main(int argc, char** argv) {
 
   CLI::App* sweep = app.add_subcommand("sweep", "Run a grid of parameter values ([sweep])");
   sweep->add_option("case", case_path, "Case file (TOML) with a [sweep] table")->required();
-  sweep->add_option("-o,--output", output, "Output folder (default: <case name>.out)");
+  sweep->add_option("-o,--output", output, "Output folder (default: <case name>.out)")
+      ->check(non_empty);
   sweep->add_option("--threads", threads, "Threads (default 0: all cores)")->capture_default_str();
   sweep->add_flag("--resume", resume, "Continue the sweep in the output folder");
   sweep->add_flag("-q,--quiet", quiet, "No progress or closing report");
@@ -307,7 +317,9 @@ int main(int argc, char** argv) {
   probe->add_option("case", case_path, "Case file (TOML)")->required();
   probe->add_option("--points", points_path, "CSV with columns x, y (m) and optionally t (s)")
       ->required();
-  probe->add_option("-o,--output", probe_output, "CSV written: x, y, t, u, v")->required();
+  probe->add_option("-o,--output", probe_output, "CSV written: x, y, t, u, v")
+      ->required()
+      ->check(non_empty);
   probe->add_flag("-f,--force", force, "Replace an existing output file");
 
   try {

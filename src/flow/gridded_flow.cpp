@@ -578,9 +578,13 @@ class Tokens {
   }
   long count(const std::string& what) {
     const double value = number(what);
-    if (value < 0 || value != std::floor(value) || value > 1e8) {
+    if (value < 0 || value != std::floor(value)) {
       --next_;
       fail(fmt::format("{} must be a non-negative integer", what));
+    }
+    if (value > 1e8) {
+      --next_;
+      fail(fmt::format("{} {:g} is larger than fibreflow reads (at most 1e8)", what, value));
     }
     return static_cast<long>(value);
   }
