@@ -148,12 +148,12 @@ UnsteadySlotFlow solve_slot_channel_pulse(const SlotChannelSpec& spec, const Slo
 /// Q_slot(t) = -int v dx across the slot's entrance (trapezoid sums on 801
 /// points; the inlet column by the field's nodes). 0 while the slot flows
 /// backward (a backflush takes no channel fluid in). For a steady field it
-/// is the steady H_EL. With `x`, the column at x instead of the inlet's:
-/// in steady flow the dividing streamline's height there (a plug inflow's
-/// H_EL at the inlet is not yet the height it has once the profile has
-/// developed).
+/// is the steady H_EL. With `column_x`, the column there instead of the
+/// inlet's: in steady flow the dividing streamline's height there (a plug
+/// inflow's H_EL at the inlet is not yet the height it has once the
+/// profile has developed).
 double exit_layer_height(const FlowField& flow, const SlotChannelSpec& slot, double t,
-                         double x = std::numeric_limits<double>::quiet_NaN());
+                         double column_x = std::numeric_limits<double>::quiet_NaN());
 
 /// H_EL(t) over a pulse's period: its mean, least and largest over `phases`
 /// equally spaced times, beside the steady H_EL of the mean flow.
