@@ -166,6 +166,71 @@ TEST(Contact, FirstZeroFindsACrossingBetweenSamples) {
   EXPECT_LE(evaluations, 2) << "far from the wall: one sample decides";
 }
 
+// The per-axis bounds the watch uses for a fibre carried along a wall:
+// each at least every sampled point's move along its axis, at most the
+// whole-move bound, and for a pure translation along x nothing along y.
+TEST(Contact, AxisDisplacementBoundsHoldForEveryPoint) {
+  std::mt19937 random(11);
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  const std::shared_ptr<const FibreModel> models[] = {
+      testing::make_model(3.6e-3, 1.0 / 6.875e-3, 3), testing::make_rod(3.6e-3, 150.0, 16)};
+  for (const auto& model : models) {
+    const FibreSamples samples(*model, 65);
+    Eigen::Matrix2Xd pa, pb;
+    for (int k = 0; k < 500; ++k) {
+      const Eigen::VectorXd a = model->rest_state(
+          Eigen::Vector3d(1e-3 * unit(random), 1e-3 * unit(random), 3.0 * unit(random)));
+      Eigen::VectorXd b = a;
+      for (Eigen::Index i = 0; i < b.size(); ++i) b(i) += (i < 2 ? 2e-4 : 0.05) * unit(random);
+      const Eigen::Vector2d axis = model->axis_displacement_bounds(a, b);
+      samples.points(a, pa);
+      samples.points(b, pb);
+      const Eigen::Array2d moved = (pb - pa).cwiseAbs().rowwise().maxCoeff().array();
+      EXPECT_TRUE((moved <= axis.array() + 1e-15).all())
+          << moved.transpose() << " > " << axis.transpose();
+      EXPECT_LE(axis.maxCoeff(), model->displacement_bound(a, b) + 1e-15);
+    }
+    const Eigen::VectorXd a = model->rest_state(Eigen::Vector3d(0.0, 1e-4, 0.3));
+    const Eigen::VectorXd b = model->rest_state(Eigen::Vector3d(5e-4, 1e-4, 0.3));
+    EXPECT_NEAR(model->axis_displacement_bounds(a, b).x(), 5e-4, 1e-15);
+    EXPECT_EQ(model->axis_displacement_bounds(a, b).y(), 0.0);
+  }
+}
+
+// A fibre carried fast along a wall 1e-10 m clear of it. Bounded by its
+// whole speed, the watch's samples would shrink to the 1e-9 s time
+// tolerance (a million a step); by the speed toward each wall a step
+// takes a few. Drifting toward the wall at 1e-6 m/s it touches it at
+// 1e-4 s, which the watch still finds to its tolerance.
+TEST(Contact, AFibreCarriedAlongAWallCloseToItIsWatchedInFewSamples) {
+  const double r = 0.5 * testing::validation_diameter, clearance = 1e-10;
+  auto run = [&](double drift, long& evaluations) {
+    Walls walls;
+    walls.segments = {{Vec2(-20e-3, 0.0), Vec2(20e-3, 0.0), WallRole::channel_upstream}};
+    walls.outlet_x = 30e-3;
+    auto model = testing::make_model(3e-3, 0.0, 0);
+    auto flow = std::make_shared<UniformFlow>(Vec2(0.5, -drift));
+    FibreDynamics dynamics(model, flow);
+    FibreOdeSystem system(dynamics);
+    ContactMonitor monitor(model, std::move(walls));
+    std::vector<double> y = system.to_scaled(Eigen::Vector3d(-10e-3, r + clearance, 0.0));
+    Watch watch(monitor, system);
+    const IntegrationStats stats = integrate(system, y, 0.0, {0.01}, IntegratorSettings{}, watch);
+    evaluations = monitor.clearance_evaluations();
+    return std::make_pair(monitor.event(), stats.end_time);
+  };
+  long parallel = 0, drifting = 0;
+  const auto [no_touch, end] = run(0.0, parallel);
+  EXPECT_FALSE(no_touch.has_value());
+  EXPECT_DOUBLE_EQ(end, 0.01);
+  EXPECT_LT(parallel, 50);
+  const auto [touch, at] = run(1e-6, drifting);
+  ASSERT_TRUE(touch.has_value());
+  EXPECT_EQ(touch->outcome, ContactOutcome::other_wall);
+  EXPECT_NEAR(touch->time, clearance / 1e-6, 2e-9);
+  EXPECT_LT(drifting, 100);
+}
+
 TEST(Contact, OutcomesFollowTheWallTouched) {
   Walls walls;
   walls.segments = {{Vec2(0.0, -1e-3), Vec2(0.0, 0.0), WallRole::slot_downstream},

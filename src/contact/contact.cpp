@@ -58,7 +58,21 @@ Eigen::Vector4d segment_box(const Eigen::Vector2d& p, const Eigen::Vector2d& q) 
           std::max(p.y(), q.y())};
 }
 
+Eigen::Vector4d points_box(const Eigen::Matrix2Xd& points) {
+  return {points.row(0).minCoeff(), points.row(0).maxCoeff(), points.row(1).minCoeff(),
+          points.row(1).maxCoeff()};
+}
+
 }  // namespace
+
+Eigen::Vector2d axis_reach(const FibreModel& model, const StepInterpolant& step,
+                           const FibreOdeSystem& system, const Eigen::VectorXd& start,
+                           const Eigen::VectorXd& end, std::vector<double>& scratch) {
+  step.state(0.5 * (step.t_begin() + step.t_end()), scratch);
+  const Eigen::VectorXd middle = system.to_physical(scratch);
+  return 2.0 * model.axis_displacement_bounds(start, end)
+                   .cwiseMax(model.axis_displacement_bounds(middle, end));
+}
 
 void ContactMonitor::ignore(std::vector<WallRole> roles) {
   ignored_ = std::move(roles);
@@ -145,6 +159,37 @@ double ContactMonitor::placement_lower_bound(const Eigen::VectorXd& q) const {
   return bound;
 }
 
+double ContactMonitor::clear_time(const Eigen::Vector4d& box,
+                                  const Eigen::Vector2d& axis_speed) const {
+  // Gap over speed; a gap that cannot close (zero speed) clears the step.
+  auto time_to_close = [](double gap, double speed) {
+    return gap <= 0.0 ? 0.0 : speed > 0.0 ? gap / speed : HUGE_VAL;
+  };
+  double clear = time_to_close(walls_.outlet_x - box(1), axis_speed.x());
+  for (const Eigen::Vector4d& wall_box : watched_boxes_) {
+    const double dx = std::max({0.0, box(0) - wall_box(1), wall_box(0) - box(1)});
+    const double dy = std::max({0.0, box(2) - wall_box(3), wall_box(2) - box(3)});
+    clear = std::min(clear, std::max(time_to_close(dx - radius_, axis_speed.x()),
+                                     time_to_close(dy - radius_, axis_speed.y())));
+  }
+  return clear;
+}
+
+bool ContactMonitor::out_of_reach(const Eigen::Vector4d& box, double reach,
+                                  const Eigen::Vector2d& axis) const {
+  // The box's gap to a wall's box along x (or y) shrinks by at most the
+  // points' move along x (or y); a touch needs both gaps within a radius.
+  const double reach_x = axis.x() + 2.0 * radius_, reach_y = axis.y() + 2.0 * radius_;
+  const double outlet = walls_.outlet_x - box(1);
+  if (!(outlet > reach || outlet > axis.x() + radius_)) return false;
+  for (const Eigen::Vector4d& wall_box : watched_boxes_) {
+    const double dx = std::max({0.0, box(0) - wall_box(1), wall_box(0) - box(1)});
+    const double dy = std::max({0.0, box(2) - wall_box(3), wall_box(2) - box(3)});
+    if (!(std::hypot(dx, dy) - radius_ > reach || dx > reach_x || dy > reach_y)) return false;
+  }
+  return true;
+}
+
 ContactEvent ContactMonitor::classify(double time, const Clearance& c) const {
   ContactEvent event;
   event.time = time;
@@ -173,6 +218,7 @@ double ContactMonitor::locate(const StepInterpolant& step, const FibreOdeSystem&
   std::vector<double> y;
   auto clearance_at = [&](double t) {
     step.state(t, y);
+    ++clearance_evaluations_;
     return clearance(system.to_physical(y));
   };
   // Far from every wall the step cannot reach one: when the clearance at
@@ -180,6 +226,7 @@ double ContactMonitor::locate(const StepInterpolant& step, const FibreOdeSystem&
   // over the step, skip the scan (the motion within one accepted step is
   // close to its chord).
   double displacement = 0.0;  // the largest chord of a fibre point over the step
+  Eigen::Vector2d axis;       // how far a point may be from its end, along x and y
   {
     // The step's two end states; its start is the last step's end.
     const bool continues = have_last_ && last_time_ == step.t_begin();
@@ -192,7 +239,12 @@ double ContactMonitor::locate(const StepInterpolant& step, const FibreOdeSystem&
     // First a bound from the state alone: the model's bound on how far a
     // fibre point moves over the step.
     const double largest_move = model_->displacement_bound(last_q_, q_);
-    const bool far = placement_lower_bound(q_) > 2.0 * largest_move + radius_;
+    // Along each axis too, with the step's middle: a fibre carried fast
+    // along a wall is far from it when its move toward the wall is small.
+    axis = axis_reach(*model_, step, system, last_q_, q_, state_);
+    const double iso_reach = 2.0 * largest_move + radius_;
+    const bool far = placement_lower_bound(q_) > iso_reach ||
+                     out_of_reach(model_->bounding_box(q_), iso_reach, axis);
     const bool had_points = continues && have_last_points_;
     last_q_.swap(q_);
     last_time_ = step.t_end();
@@ -212,15 +264,31 @@ double ContactMonitor::locate(const StepInterpolant& step, const FibreOdeSystem&
     have_last_points_ = true;
     displacement = (end_points_ - start_points_).colwise().norm().maxCoeff();
     const double reach = 2.0 * displacement + radius_;
-    if (clearance_lower_bound(end_points_) > reach || clearance_of(end_points_).value > reach)
+    if (clearance_lower_bound(end_points_) > reach ||
+        out_of_reach(points_box(end_points_), reach, axis))
       return -1.0;
+    ++clearance_evaluations_;
+    if (clearance_of(end_points_).value > reach) return -1.0;
   }
   // The clearance is a distance to finite walls, unsigned: a point could
   // pass through a wall between two samples. It changes no faster than a
-  // point moves, at most twice the chord's rate (as above).
-  const double speed = 2.0 * displacement / (step.t_end() - step.t_begin());
+  // point moves, at most twice the chord's rate (as above); and the gaps
+  // to each wall along x and y no faster than the points move along x and
+  // y, which keeps the samples far apart for a fibre carried along a wall
+  // close to it.
+  const double duration = step.t_end() - step.t_begin();
+  const double speed = 2.0 * displacement / duration;
+  const Eigen::Vector2d axis_speed = axis / duration;
   const double hit = first_zero(
-      step, [&](double t) { return clearance_at(t).value; }, time_tolerance_, 8, speed);
+      step,
+      [&](double t) {
+        step.state(t, y);
+        samples_.points(system.to_physical(y), probe_points_);
+        ++clearance_evaluations_;
+        return ZeroProbe{clearance_of(probe_points_).value,
+                         clear_time(points_box(probe_points_), axis_speed)};
+      },
+      time_tolerance_, 8, speed);
   if (hit < 0.0) return -1.0;
   event_ = classify(hit, clearance_at(hit));
   return hit;
@@ -229,61 +297,34 @@ double ContactMonitor::locate(const StepInterpolant& step, const FibreOdeSystem&
 namespace {
 
 // The first sample time in (a, b] where g <= 0, halving every piece over
-// which g, changing at most `speed`, could reach zero and come back (g > 0
-// at a); -1 when none. `lo` is left at the last sample with g > 0 before it.
-double first_nonpositive(const std::function<double(double)>& g, double a, double ga, double b,
-                         double gb, double speed, double tolerance, double& lo, int depth = 0) {
-  if (gb > 0.0 && speed * (b - a) >= ga + gb && b - a > tolerance && depth < 48) {
-    const double mid = 0.5 * (a + b);
-    const double gm = g(mid);
-    if (gm <= 0.0) return mid;
-    const double hit = first_nonpositive(g, a, ga, mid, gm, speed, tolerance, lo, depth + 1);
-    if (hit >= 0.0) return hit;
-    lo = mid;
-    return first_nonpositive(g, mid, gm, b, gb, speed, tolerance, lo, depth + 1);
-  }
-  return gb <= 0.0 ? b : -1.0;
+// which g could reach zero and come back (g > 0 at a): where neither the
+// speed bound (speed (b - a) >= g(a) + g(b)) nor the samples' clear times
+// rule it out; -1 when none. `lo` is left at the last sample with g > 0
+// before it.
+// How long g stays positive from a sample, either way (speed > 0).
+double clear_span(const ZeroProbe& p, double speed) {
+  return p.value > 0.0 ? std::max(p.value / speed, p.clear_for) : 0.0;
 }
 
-}  // namespace
-
-double first_zero(const StepInterpolant& step, const std::function<double(double)>& g,
-                  double tolerance, int pieces, double speed) {
-  double lo = step.t_begin();
-  double hi = -1.0;
-  if (speed > 0.0) {
-    // Conservative advancement: g cannot reach zero before t + g(t) / speed,
-    // so the next sample goes there (at least a `pieces`-th of the step on),
-    // and a piece over which g could still dip to zero and back is halved.
-    const double end = step.t_end(), shortest = (end - lo) / pieces;
-    double t = lo, gt = g(t);
-    while (t < end) {
-      const double reach = t + gt / speed;
-      if (reach >= end) return -1.0;
-      const double next = std::min(end, std::max(reach, t + shortest));
-      const double gn = g(next);
-      double last_positive = t;
-      hi = first_nonpositive(g, t, gt, next, gn, speed, tolerance, last_positive);
-      if (hi >= 0.0) {
-        lo = last_positive;
-        break;
-      }
-      t = next;
-      gt = gn;
-    }
-  } else {
-    // Scan so that a brief excursion inside the step is not missed.
-    for (int k = 1; k <= pieces; ++k) {
-      const double t = step.t_begin() + (step.t_end() - step.t_begin()) * k / pieces;
-      if (g(t) <= 0.0) {
-        hi = t;
-        break;
-      }
-      lo = t;
-    }
+double first_nonpositive(const std::function<ZeroProbe(double)>& probe, double a,
+                         const ZeroProbe& pa, double b, const ZeroProbe& pb, double speed,
+                         double tolerance, double& lo, int depth = 0) {
+  if (pb.value > 0.0 && clear_span(pa, speed) + clear_span(pb, speed) <= b - a &&
+      b - a > tolerance && depth < 48) {
+    const double mid = 0.5 * (a + b);
+    const ZeroProbe pm = probe(mid);
+    if (pm.value <= 0.0) return mid;
+    const double hit = first_nonpositive(probe, a, pa, mid, pm, speed, tolerance, lo, depth + 1);
+    if (hit >= 0.0) return hit;
+    lo = mid;
+    return first_nonpositive(probe, mid, pm, b, pb, speed, tolerance, lo, depth + 1);
   }
-  if (hi < 0.0) return -1.0;
-  while (hi - lo > tolerance) {  // g > 0 at lo, <= 0 at hi
+  return pb.value <= 0.0 ? b : -1.0;
+}
+
+// Bisection of a crossing bracketed by g > 0 at lo and g <= 0 at hi.
+double bisect(const std::function<double(double)>& g, double lo, double hi, double tolerance) {
+  while (hi - lo > tolerance) {
     const double mid = 0.5 * (lo + hi);
     if (g(mid) <= 0.0) {
       hi = mid;
@@ -292,6 +333,54 @@ double first_zero(const StepInterpolant& step, const std::function<double(double
     }
   }
   return hi;
+}
+
+}  // namespace
+
+double first_zero(const StepInterpolant& step, const std::function<double(double)>& g,
+                  double tolerance, int pieces, double speed) {
+  if (speed > 0.0)
+    return first_zero(
+        step,
+        [&](double t) {
+          return ZeroProbe{g(t), 0.0};
+        },
+        tolerance, pieces, speed);
+  // Scan so that a brief excursion inside the step is not missed.
+  double lo = step.t_begin();
+  for (int k = 1; k <= pieces; ++k) {
+    const double t = step.t_begin() + (step.t_end() - step.t_begin()) * k / pieces;
+    if (g(t) <= 0.0) return bisect(g, lo, t, tolerance);
+    lo = t;
+  }
+  return -1.0;
+}
+
+double first_zero(const StepInterpolant& step, const std::function<ZeroProbe(double)>& probe,
+                  double tolerance, int pieces, double speed) {
+  if (!(speed > 0.0))
+    return first_zero(
+        step, [&](double t) { return probe(t).value; }, tolerance, pieces, 0.0);
+  // Conservative advancement: g cannot reach zero before t + g(t) / speed
+  // (nor within the sample's clear time), so the next sample goes there (at
+  // least a `pieces`-th of the step on), and a piece over which g could
+  // still dip to zero and back is halved.
+  const double end = step.t_end(), shortest = (end - step.t_begin()) / pieces;
+  double t = step.t_begin();
+  ZeroProbe pt = probe(t);
+  while (t < end) {
+    const double reach = t + clear_span(pt, speed);
+    if (reach >= end) return -1.0;
+    const double next = std::min(end, std::max(reach, t + shortest));
+    const ZeroProbe pn = probe(next);
+    double last_positive = t;
+    const double hi = first_nonpositive(probe, t, pt, next, pn, speed, tolerance, last_positive);
+    if (hi >= 0.0)
+      return bisect([&](double time) { return probe(time).value; }, last_positive, hi, tolerance);
+    t = next;
+    pt = pn;
+  }
+  return -1.0;
 }
 
 // ---- continued contact -------------------------------------------------------
@@ -615,6 +704,19 @@ Eigen::Vector3d ScreeningMonitor::margins_of(const Eigen::Matrix2Xd& points) con
           screen_.downstream_edge_x + decision_.pass_distance - rearmost, domain};
 }
 
+bool ScreeningMonitor::margins_out_of_reach(const Eigen::Matrix2Xd& points, double reach,
+                                            const Eigen::Vector2d& axis) const {
+  // The margins are each along one axis: one along x changes by at most
+  // the points' move along x, one along y by their move along y.
+  const double rearmost = points.row(0).minCoeff(), leading = points.row(0).maxCoeff();
+  const double lowest = points.row(1).minCoeff(), highest = points.row(1).maxCoeff();
+  const double along_x = std::min({screen_.downstream_edge_x + decision_.pass_distance - rearmost,
+                                   rearmost - walls_.inlet_x, walls_.outlet_x - leading});
+  const double along_y = std::min({highest - (screen_.entrance_y - decision_.entry_depth),
+                                   lowest - walls_.bottom_y, walls_.top_y - highest});
+  return (along_x > reach || along_x > axis.x()) && (along_y > reach || along_y > axis.y());
+}
+
 Eigen::Vector3d ScreeningMonitor::margins(const Eigen::VectorXd& q) const {
   Eigen::Matrix2Xd points;
   samples_.points(q, points);
@@ -702,14 +804,18 @@ double ScreeningMonitor::locate(const StepInterpolant& step, const FibreOdeSyste
     arrival_height_ = model_->centroid(system.to_physical(y)).y() - screen_.entrance_y;
     step.state(step.t_end(), y);
   }
-  const double move = model_->displacement_bound(last_q_, q_end);
-  const Eigen::Vector3d end_margins = margins(q_end);
+  const double move = 2.0 * model_->displacement_bound(last_q_, q_end);
+  const Eigen::Vector2d axis = axis_reach(*model_, step, system, last_q_, q_end, y);
+  Eigen::Matrix2Xd end_points;
+  samples_.points(q_end, end_points);
+  const bool undecidable =
+      margins_of(end_points).minCoeff() > move || margins_out_of_reach(end_points, move, axis);
   last_q_ = q_end;
   last_time_ = step.t_end();
   have_last_ = true;
   double earliest = -1.0;
   int decided = -1;
-  if (!(end_margins.minCoeff() > 2.0 * move)) {
+  if (!undecidable) {
     earliest = first_zero(
         step, [&](double time) { return margins_at(time).minCoeff(); }, time_tolerance_);
     if (earliest >= 0.0) margins_at(earliest).minCoeff(&decided);

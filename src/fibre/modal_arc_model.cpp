@@ -766,10 +766,25 @@ Eigen::Vector4d ModalArcModel::bounding_box(const Eigen::VectorXd& q) const {
   return {centre_x - extent_x, centre_x + extent_x, centre_y - extent_y, centre_y + extent_y};
 }
 
+namespace {
+
+// A point's move from a to b less the midpoint's: the turn (by at most
+// |dphi| times its distance from the midpoint) and the modes' change.
+double turn_and_bend(const Eigen::VectorXd& a, const Eigen::VectorXd& b, double rest_reach,
+                     int modes) {
+  return std::abs(b(2) - a(2)) * (rest_reach + b.tail(modes).cwiseAbs().sum()) +
+         (b.tail(modes) - a.tail(modes)).cwiseAbs().sum();
+}
+
+}  // namespace
+
 double ModalArcModel::displacement_bound(const Eigen::VectorXd& a, const Eigen::VectorXd& b) const {
-  return (b.head<2>() - a.head<2>()).norm() +
-         std::abs(b(2) - a(2)) * (rest_reach_ + b.tail(modes()).cwiseAbs().sum()) +
-         (b.tail(modes()) - a.tail(modes())).cwiseAbs().sum();
+  return (b.head<2>() - a.head<2>()).norm() + turn_and_bend(a, b, rest_reach_, modes());
+}
+
+Eigen::Vector2d ModalArcModel::axis_displacement_bounds(const Eigen::VectorXd& a,
+                                                        const Eigen::VectorXd& b) const {
+  return (b.head<2>() - a.head<2>()).cwiseAbs().array() + turn_and_bend(a, b, rest_reach_, modes());
 }
 
 std::unique_ptr<FibreWorkspace> ModalArcModel::make_workspace() const {

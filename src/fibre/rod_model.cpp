@@ -574,11 +574,19 @@ Eigen::Vector4d RodModel::bounding_box(const Eigen::VectorXd& q) const {
           joint.row(1).maxCoeff()};
 }
 
-double RodModel::displacement_bound(const Eigen::VectorXd& a, const Eigen::VectorXd& b) const {
+double RodModel::turning_bound(const Eigen::VectorXd& a, const Eigen::VectorXd& b) const {
   const int mid = segments_ / 2;
   const Eigen::VectorXd turn = (b.tail(segments_) - a.tail(segments_)).cwiseAbs();
-  return (b.head<2>() - a.head<2>()).norm() +
-         h_ * std::max(turn.head(mid).sum(), turn.tail(segments_ - mid).sum());
+  return h_ * std::max(turn.head(mid).sum(), turn.tail(segments_ - mid).sum());
+}
+
+double RodModel::displacement_bound(const Eigen::VectorXd& a, const Eigen::VectorXd& b) const {
+  return (b.head<2>() - a.head<2>()).norm() + turning_bound(a, b);
+}
+
+Eigen::Vector2d RodModel::axis_displacement_bounds(const Eigen::VectorXd& a,
+                                                   const Eigen::VectorXd& b) const {
+  return (b.head<2>() - a.head<2>()).cwiseAbs().array() + turning_bound(a, b);
 }
 
 Eigen::VectorXd RodModel::contact_samples(int) const {

@@ -98,6 +98,9 @@ class ContactMonitor {
   /// A lower bound on clearance(q).value from the model's bounding box,
   /// without the fibre's points.
   double placement_lower_bound(const Eigen::VectorXd& q) const;
+  /// How many exact clearances locate() has evaluated (a measure of the
+  /// watch's work, for tests and benchmarks).
+  long clearance_evaluations() const { return clearance_evaluations_; }
 
   /// Event location over one step of `system`'s scaled state: the first
   /// time the clearance reaches zero (8 samples per step, then bisection to
@@ -127,13 +130,34 @@ class ContactMonitor {
   bool have_last_ = false;         // last_q_ holds the state at last_time_
   bool have_last_points_ = false;  // ... and end_points_ its points
   Eigen::VectorXd last_q_, q_;
-  Eigen::Matrix2Xd start_points_, end_points_;
+  Eigen::Matrix2Xd start_points_, end_points_, probe_points_;
+  long clearance_evaluations_ = 0;
   std::vector<double> state_;
 
   Clearance clearance_of(const Eigen::Matrix2Xd& points) const;
   /// A lower bound on clearance_of(points) from their bounding box.
   double clearance_lower_bound(const Eigen::Matrix2Xd& points) const;
+  /// True when a fibre in `box` (x0, x1, y0, y1) at a step's end cannot
+  /// have touched a watched wall or reached the outlet during the step:
+  /// each wall's box is farther than `reach` (the points' largest move
+  /// doubled, plus a radius) or, along x or y, than `axis` (axis_reach)
+  /// plus a radius.
+  bool out_of_reach(const Eigen::Vector4d& box, double reach, const Eigen::Vector2d& axis) const;
+  /// A time over which a fibre in `box` (x0, x1, y0, y1) cannot touch a
+  /// watched wall or reach the outlet, its points moving along x and y no
+  /// faster than `axis_speed`: a touch needs the box's gaps to a wall's box
+  /// along x and along y both within a radius.
+  double clear_time(const Eigen::Vector4d& box, const Eigen::Vector2d& axis_speed) const;
 };
+
+/// How far a point of the fibre can be, along x and along y, from where it
+/// is at the step's end during the step: twice the model's
+/// axis_displacement_bounds from the step's start and from its middle (the
+/// middle guards a path that returns to its start's x or y). `start` and
+/// `end` are the physical states at the step's ends; `scratch` a buffer.
+Eigen::Vector2d axis_reach(const FibreModel& model, const StepInterpolant& step,
+                           const FibreOdeSystem& system, const Eigen::VectorXd& start,
+                           const Eigen::VectorXd& end, std::vector<double>& scratch);
 
 /// First time in the step where g(t) <= 0 (g > 0 at its start): the step
 /// scanned in `pieces`, then bisection to `tolerance`; -1 when none.
@@ -147,6 +171,21 @@ class ContactMonitor {
 /// shorter than `tolerance`, so no such crossing is missed.
 double first_zero(const StepInterpolant& step, const std::function<double(double)>& g,
                   double tolerance, int pieces = 8, double speed = 0.0);
+
+/// g at a time, with a time over which g cannot reach zero from there,
+/// forward or back (from a bound other than g / speed, such as the fibre
+/// moving slowly toward the walls near it); 0 when there is none.
+struct ZeroProbe {
+  double value = 0.0;
+  double clear_for = 0.0;
+};
+
+/// first_zero with the clear time of each sample: the next sample goes to
+/// t + max(g(t) / speed, clear_for(t)), and a piece [a, b] is halved only
+/// while neither bound rules a zero out (the spans from a forward and from
+/// b back together short of b - a).
+double first_zero(const StepInterpolant& step, const std::function<ZeroProbe(double)>& probe,
+                  double tolerance, int pieces, double speed);
 
 /// Frictionless, non-penetrating wall contact (the continued-contact rule,
 /// docs/model.md 5): point forces P_c = lambda_c n_c, n_c the wall's normal at
@@ -273,6 +312,11 @@ class ScreeningMonitor {
   double last_time_ = 0.0;
   bool have_last_ = false;
   Eigen::Vector3d margins_of(const Eigen::Matrix2Xd& points) const;
+  /// True when no margin of `points` (a step's end) can have reached zero
+  /// during the step: each exceeds `reach` (twice the largest move) or the
+  /// move along its own axis (axis_reach).
+  bool margins_out_of_reach(const Eigen::Matrix2Xd& points, double reach,
+                            const Eigen::Vector2d& axis) const;
 };
 
 }  // namespace fibreflow

@@ -174,6 +174,15 @@ class FibreModel {
   virtual Eigen::Vector4d bounding_box(const Eigen::VectorXd& q) const = 0;
   /// An upper bound on max_s |R(s; b) - R(s; a)| (m).
   virtual double displacement_bound(const Eigen::VectorXd& a, const Eigen::VectorXd& b) const = 0;
+  /// Upper bounds on max_s |x(s; b) - x(s; a)| and max_s |y(s; b) - y(s; a)|
+  /// (m), each at most displacement_bound: a fibre carried along a wall
+  /// moves fast along it and slowly toward it. The default is
+  /// displacement_bound for both.
+  virtual Eigen::Vector2d axis_displacement_bounds(const Eigen::VectorXd& a,
+                                                   const Eigen::VectorXd& b) const {
+    const double d = displacement_bound(a, b);
+    return {d, d};
+  }
 
   virtual std::unique_ptr<FibreWorkspace> make_workspace() const = 0;
 

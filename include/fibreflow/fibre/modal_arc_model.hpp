@@ -109,6 +109,9 @@ class ModalArcModel final : public FibreModel {
   Eigen::Vector4d bounding_box(const Eigen::VectorXd& q) const override;
   /// |dX| + |dphi| (max |rho| + sum |eta|) + sum |d eta|.
   double displacement_bound(const Eigen::VectorXd& a, const Eigen::VectorXd& b) const override;
+  /// |dX| and |dY| each plus the turn's and the modes' terms above.
+  Eigen::Vector2d axis_displacement_bounds(const Eigen::VectorXd& a,
+                                           const Eigen::VectorXd& b) const override;
   std::unique_ptr<FibreWorkspace> make_workspace() const override;
 
   int modes() const { return properties_.modes; }

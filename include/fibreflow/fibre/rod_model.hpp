@@ -70,6 +70,9 @@ class RodModel final : public FibreModel {
   Eigen::Vector4d bounding_box(const Eigen::VectorXd& q) const override;
   /// |dX| + the larger of sum h |d theta_k| over either half.
   double displacement_bound(const Eigen::VectorXd& a, const Eigen::VectorXd& b) const override;
+  /// |dX| and |dY| each plus the joints' turning term above.
+  Eigen::Vector2d axis_displacement_bounds(const Eigen::VectorXd& a,
+                                           const Eigen::VectorXd& b) const override;
   std::unique_ptr<FibreWorkspace> make_workspace() const override;
   /// The joints s_k = -L/2 + k h, k = 0..N (whatever `count`).
   Eigen::VectorXd contact_samples(int count) const override;
@@ -93,6 +96,9 @@ class RodModel final : public FibreModel {
   Vec2 rest_tangent(double s) const override;
 
  private:
+  /// The larger of sum h |d theta_k| over either half: how far the joints'
+  /// turns move a joint relative to the middle one.
+  double turning_bound(const Eigen::VectorXd& a, const Eigen::VectorXd& b) const;
   RodProperties properties_;
   ResistanceCoefficients resistance_;
   double length_;
