@@ -3,6 +3,7 @@
 // already cached.
 #include <benchmark/benchmark.h>
 
+#include <chrono>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -69,6 +70,65 @@ void BM_ThesisSlotTrial(benchmark::State& state) {
   state.SetLabel(std::string(name) + ": " + to_string(result.outcome));
 }
 BENCHMARK(BM_ThesisSlotTrial)->DenseRange(0, 3)->Unit(benchmark::kMillisecond);
+
+// The same four fibres as `fibreflow run` integrates them (every wall
+// watched, the run stopping at the first touch), warm and without
+// outputs, with the contact watch's share of the time; and (range 4) the
+// straight kraft fibre released 1e-9 m above the slotted wall, which
+// slides along it to the end time: the case the watch's per-axis bounds
+// keep to a few clearances a step.
+class TimedWatch final : public IntegrationObserver {
+ public:
+  TimedWatch(ContactWatch& watch, const FibreOdeSystem& system) : watch_(watch), system_(system) {}
+  void at_output(double, const std::vector<double>&, double) override {}
+  bool locates_events() const override { return watch_.active(); }
+  double locate_event(const StepInterpolant& step) override {
+    const auto start = std::chrono::steady_clock::now();
+    const double hit = watch_.locate(step, system_);
+    seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    return hit;
+  }
+  double seconds = 0.0;
+
+ private:
+  ContactWatch& watch_;
+  const FibreOdeSystem& system_;
+};
+
+void BM_ThesisSlotRun(benchmark::State& state) {
+  static const char* const names[] = {"kraft_straight", "nylon_straight", "kraft_arc30",
+                                      "nylon_arc30", "kraft_straight"};
+  const bool along_the_wall = state.range(0) == 4;
+  const char* name = names[state.range(0)];
+  const std::filesystem::path case_file = std::filesystem::path(FIBREFLOW_SOURCE_DIR) / "examples" /
+                                          "slot" / (std::string(name) + ".toml");
+  CaseDescription c = read_case_file(case_file);
+  Scenario scenario = make_scenario(c);
+  if (along_the_wall) scenario = scenario.with_start_height(0.5 * c.fibre.diameter + 1e-9);
+  IntegrationStats stats;
+  double watch_seconds = 0.0, total_seconds = 0.0;
+  for (auto _ : state) {
+    const auto start = std::chrono::steady_clock::now();
+    FibreDynamics dynamics(scenario.model(), scenario.flow());
+    FibreOdeSystem system(dynamics);
+    ContactWatch watch(c, scenario.model(), *scenario.flow(), scenario.walls(),
+                       scenario.initial_state(), ContactRule::first_contact,
+                       /*deciding_walls_only=*/false, scenario.backflow_length());
+    watch.install(dynamics);
+    std::vector<double> y = initial_ode_state(c, system, scenario.initial_state());
+    TimedWatch observer(watch, system);
+    stats = integrate(system, y, c.start_time, {c.end_time}, c.integrator, observer);
+    benchmark::DoNotOptimize(y.data());
+    watch_seconds += observer.seconds;
+    total_seconds +=
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  }
+  state.counters["steps"] = static_cast<double>(stats.accepted_steps);
+  state.counters["rhs"] = static_cast<double>(stats.rhs_evaluations);
+  state.counters["watch_share"] = watch_seconds / total_seconds;
+  state.SetLabel(std::string(name) + (along_the_wall ? " 1e-9 m above the wall" : ""));
+}
+BENCHMARK(BM_ThesisSlotRun)->DenseRange(0, 4)->Unit(benchmark::kMillisecond);
 
 // The peer comparison's cases (bench/peer/cases/*.toml) in-process, as
 // `fibreflow run` integrates them but warm and without writing files: the

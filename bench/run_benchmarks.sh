@@ -80,6 +80,12 @@ for name, b in runs.items():
         print(f"| thesis slot trial, {b.get('label', '')}, {b['rhs']:.0f} RHS | {ms:.3f} ms | "
               f"0.5 ms | {ms / 0.5:.2f} |")
 for name, b in runs.items():
+    if name.startswith("BM_ThesisSlotRun/"):
+        ms = cpu_us(name) / 1e3
+        print(f"| thesis slot run (every wall watched, no outputs), {b.get('label', '')}, "
+              f"{b['steps']:.0f} steps | {ms:.3f} ms, contact watch {b['watch_share']:.0%} | "
+              f"0.5 ms | {ms / 0.5:.2f} |")
+for name, b in runs.items():
     if name.startswith("BM_GriddedLookup/") or name.startswith("BM_GriddedFibreLookup/"):
         print(f"| gridded lookup, {b.get('label', '')} | {cpu_us(name) * 1e3:.0f} ns | | |")
 for name, b in runs.items():
