@@ -11,7 +11,9 @@
 
 #include "fibreflow/base/errors.hpp"
 #include "fibreflow/contact/contact.hpp"
+#include "fibreflow/flow/analytic_flows.hpp"
 #include "fibreflow/flow/gridded_flow.hpp"
+#include "fibreflow/flow/slot_flow.hpp"
 #include "fibreflow/io/case_file.hpp"
 #include "fibreflow/screen/screening.hpp"
 #include "test_support.hpp"
@@ -229,6 +231,56 @@ TEST(Contact, AFibreCarriedAlongAWallCloseToItIsWatchedInFewSamples) {
   EXPECT_EQ(touch->outcome, ContactOutcome::other_wall);
   EXPECT_NEAR(touch->time, clearance / 1e-6, 2e-9);
   EXPECT_LT(drifting, 100);
+}
+
+// The watch against a dense scan: straight and curled, flexible fibres
+// (modal and rod models) carried by a shear tilted toward the slotted
+// wall, so that they turn and bend while they approach it, every wall of
+// the slot channel watched. The states at 4001 times come from the same
+// integration without the watch; no sample before the watch's first touch
+// may be inside a wall (the watch missed nothing), and a run the watch
+// lets finish has no sample inside one.
+TEST(Contact, TheWatchMissesNoTouchADenseScanFinds) {
+  std::mt19937 random(5);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  const Walls walls = slot_channel_walls(SlotChannelSpec{});
+  int touched = 0, cases = 0;
+  for (int k = 0; k < 200; ++k) {
+    const double curvature = (k % 2 ? 1.0 : 0.0) / 6.875e-3 * (0.5 + unit(random));
+    // Every fourth a rod of 16 segments, the others the modal model.
+    const std::shared_ptr<const FibreModel> model =
+        k % 4 == 3
+            ? std::shared_ptr<const FibreModel>(testing::make_rod(3e-3, curvature, 16, 1e-10))
+            : testing::make_model(3e-3, curvature, 3, {}, 1e-10);
+    const double tilt = -0.1 - 0.4 * unit(random), shear = 200.0 + 800.0 * unit(random);
+    const auto flow = std::make_shared<TransformedFlow>(
+        std::make_shared<SimpleShearFlow>(shear, -1e-3 * unit(random)), tilt, Vec2::Zero());
+    // Within 0.4 rad of the channel's axis, an arc's ends toward or away
+    // from the slotted wall, so that the fibre fits in the channel.
+    const Eigen::Vector3d placement(-4e-3 + 8e-3 * unit(random), 0.4e-3 + 1.2e-3 * unit(random),
+                                    0.8 * (unit(random) - 0.5) + (k % 3 ? 0.0 : std::numbers::pi));
+    const double end = 0.02;
+    FibreDynamics dynamics(model, flow);
+    FibreOdeSystem system(dynamics);
+    ContactMonitor monitor(model, walls);
+    if (monitor.clearance(model->rest_state(placement)).value <= 0.0) continue;  // starts inside
+    ++cases;
+    auto integrate_case = [&](IntegrationObserver& observer, const std::vector<double>& times) {
+      std::vector<double> y = system.to_scaled(model->rest_state(placement));
+      integrate(system, y, 0.0, times, IntegratorSettings{}, observer);
+    };
+    Watch watch(monitor, system);
+    integrate_case(watch, {end});
+    testing::Recorder recorder(system);
+    integrate_case(recorder, testing::uniform_times(0.0, end, 4000));
+    const double touch = monitor.event() ? monitor.event()->time : HUGE_VAL;
+    if (monitor.event()) ++touched;
+    for (std::size_t i = 0; i < recorder.times.size() && recorder.times[i] < touch - 1e-9; ++i)
+      ASSERT_GT(monitor.clearance(recorder.states[i]).value, 0.0)
+          << "case " << k << ": inside a wall at t = " << recorder.times[i] << " s, the watch's "
+          << (monitor.event() ? fmt::format("first touch at {} s", touch) : "run untouched");
+  }
+  EXPECT_GT(touched, cases / 2) << "not vacuous: most of the " << cases << " fibres reach a wall";
 }
 
 TEST(Contact, OutcomesFollowTheWallTouched) {

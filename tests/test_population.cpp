@@ -116,6 +116,11 @@ TEST(Wilson, IntervalsMatchTheClosedForm) {
   auto [a0, b0] = wilson_interval(0, 10);
   EXPECT_NEAR(a0, 0.0, 1e-12);
   EXPECT_NEAR(b0, 0.27753, 1e-4);
+  // None or all entering: the ends are 0 and 1 exactly (not a rounding off).
+  for (long n : {1L, 7L, 10L, 333L, 4000L, 123457L}) {
+    EXPECT_EQ(wilson_interval(0, n).first, 0.0) << n;
+    EXPECT_EQ(wilson_interval(n, n).second, 1.0) << n;
+  }
   auto [a5, b5] = wilson_interval(5, 10);
   EXPECT_NEAR(a5, 0.23659, 1e-4);
   EXPECT_NEAR(b5, 0.76341, 1e-4);

@@ -779,7 +779,9 @@ std::pair<double, double> wilson_interval(long k, long n, double z) {
   const double nn = static_cast<double>(n), p = static_cast<double>(k) / nn, z2 = z * z;
   const double centre = (p + z2 / (2 * nn)) / (1 + z2 / nn);
   const double half = z * std::sqrt(p * (1 - p) / nn + z2 / (4 * nn * nn)) / (1 + z2 / nn);
-  return {std::max(0.0, centre - half), std::min(1.0, centre + half)};
+  // None (all) entering: the lower (upper) end is 0 (1) exactly, which the
+  // difference would miss by a rounding.
+  return {k <= 0 ? 0.0 : std::max(0.0, centre - half), k >= n ? 1.0 : std::min(1.0, centre + half)};
 }
 
 std::vector<PassageRow> passage_table(const std::vector<std::vector<std::string>>& rows,
