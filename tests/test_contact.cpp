@@ -179,11 +179,15 @@ TEST(Contact, AxisDisplacementBoundsHoldForEveryPoint) {
   for (const auto& model : models) {
     const FibreSamples samples(*model, 65);
     Eigen::Matrix2Xd pa, pb;
+    // Moves of 0.2 mm, turns of 0.05 rad and mode amplitudes of 10 um (the
+    // rod's state is all angles after its middle joint).
+    const bool rod = dynamic_cast<const RodModel*>(model.get()) != nullptr;
     for (int k = 0; k < 500; ++k) {
       const Eigen::VectorXd a = model->rest_state(
           Eigen::Vector3d(1e-3 * unit(random), 1e-3 * unit(random), 3.0 * unit(random)));
       Eigen::VectorXd b = a;
-      for (Eigen::Index i = 0; i < b.size(); ++i) b(i) += (i < 2 ? 2e-4 : 0.05) * unit(random);
+      for (Eigen::Index i = 0; i < b.size(); ++i)
+        b(i) += (i < 2 ? 2e-4 : i == 2 || rod ? 0.05 : 1e-5) * unit(random);
       const Eigen::Vector2d axis = model->axis_displacement_bounds(a, b);
       samples.points(a, pa);
       samples.points(b, pb);
@@ -197,6 +201,47 @@ TEST(Contact, AxisDisplacementBoundsHoldForEveryPoint) {
     EXPECT_NEAR(model->axis_displacement_bounds(a, b).x(), 5e-4, 1e-15);
     EXPECT_EQ(model->axis_displacement_bounds(a, b).y(), 0.0);
   }
+}
+
+// A step whose path dips toward the wall and comes back: a rigid straight
+// fibre carried 1 mm along a wall, its height r + 1 um at the step's
+// start, middle and end, y = y0 + c u (1 - u) (u - 1/2) in between (u the
+// step's fraction, a cubic like the integrator's dense output), c such
+// that the dip (0.0481 c) is 2 um. Bounds from the step's ends and middle
+// alone would see no move toward the wall; the watch finds the touch at
+// the first u where the dip reaches 1 um.
+TEST(Contact, ATouchWithinAStepWhosePathReturnsIsFound) {
+  const double r = 0.5 * testing::validation_diameter, y0 = r + 1e-6, c = 2e-6 / 0.0481125;
+  auto model = testing::make_model(3e-3, 0.0, 0);
+  FibreDynamics dynamics(model, std::make_shared<UniformFlow>(Vec2(1.0, 0.0)));
+  const FibreOdeSystem system(dynamics);
+  struct Dip final : StepInterpolant {
+    const FibreOdeSystem* system = nullptr;
+    double y0 = 0.0, c = 0.0;
+    double t_begin() const override { return 0.0; }
+    double t_end() const override { return 1e-3; }
+    void state(double t, std::vector<double>& y) const override {
+      const double u = t / t_end();
+      y = system->to_scaled(
+          Eigen::Vector3d(-5e-3 + 1e-3 * u, y0 + c * u * (1 - u) * (u - 0.5), 0.0));
+    }
+  } step;
+  step.system = &system;
+  step.y0 = y0;
+  step.c = c;
+  Walls walls;
+  walls.segments = {{Vec2(-20e-3, 0.0), Vec2(20e-3, 0.0), WallRole::channel_upstream}};
+  walls.outlet_x = 30e-3;
+  ContactMonitor monitor(model, walls);
+  const double hit = monitor.locate(step, system);
+  // The touch: c u (1 - u) (u - 1/2) = -1 um, by bisection on u in (0, 0.2113).
+  double lo = 0.0, hi = 0.5 - 0.5 / std::sqrt(3.0);
+  for (int k = 0; k < 200; ++k) {
+    const double mid = 0.5 * (lo + hi);
+    (c * mid * (1 - mid) * (mid - 0.5) > -1e-6 ? lo : hi) = mid;
+  }
+  ASSERT_GE(hit, 0.0) << "the dip into the wall is missed";
+  EXPECT_NEAR(hit, hi * 1e-3, 2e-9);
 }
 
 // A fibre carried fast along a wall 1e-10 m clear of it. Bounded by its

@@ -65,13 +65,22 @@ Eigen::Vector4d points_box(const Eigen::Matrix2Xd& points) {
 
 }  // namespace
 
-Eigen::Vector2d axis_reach(const FibreModel& model, const StepInterpolant& step,
-                           const FibreOdeSystem& system, const Eigen::VectorXd& start,
-                           const Eigen::VectorXd& end, std::vector<double>& scratch) {
-  step.state(0.5 * (step.t_begin() + step.t_end()), scratch);
-  const Eigen::VectorXd middle = system.to_physical(scratch);
-  return 2.0 * model.axis_displacement_bounds(start, end)
-                   .cwiseMax(model.axis_displacement_bounds(middle, end));
+Eigen::Vector2d AxisReach::operator()(const FibreModel& model, const StepInterpolant& step,
+                                      const FibreOdeSystem& system, const Eigen::VectorXd& start,
+                                      const Eigen::VectorXd& end) {
+  // Each state component's largest distance from its end value at the
+  // step's start and thirds: for a cubic interpolant (rodas4's Hermite
+  // output, ros4's) the distance anywhere in the step is at most 1.63
+  // times that (the Lebesgue constant of the four equally spaced nodes),
+  // within the factor 2.
+  spread_ = (start - end).cwiseAbs();
+  for (const double third : {1.0 / 3.0, 2.0 / 3.0}) {
+    step.state(step.t_begin() + third * (step.t_end() - step.t_begin()), y_);
+    system.to_physical(y_, q_);
+    spread_ = spread_.cwiseMax((q_ - end).cwiseAbs());
+  }
+  q_ = end + spread_;
+  return 2.0 * model.axis_displacement_bounds(q_, end);
 }
 
 void ContactMonitor::ignore(std::vector<WallRole> roles) {
@@ -239,12 +248,14 @@ double ContactMonitor::locate(const StepInterpolant& step, const FibreOdeSystem&
     // First a bound from the state alone: the model's bound on how far a
     // fibre point moves over the step.
     const double largest_move = model_->displacement_bound(last_q_, q_);
-    // Along each axis too, with the step's middle: a fibre carried fast
-    // along a wall is far from it when its move toward the wall is small.
-    axis = axis_reach(*model_, step, system, last_q_, q_, state_);
     const double iso_reach = 2.0 * largest_move + radius_;
-    const bool far = placement_lower_bound(q_) > iso_reach ||
-                     out_of_reach(model_->bounding_box(q_), iso_reach, axis);
+    bool far = placement_lower_bound(q_) > iso_reach;
+    if (!far) {
+      // Along each axis too: a fibre carried fast along a wall is far
+      // from it when its move toward the wall is small.
+      axis = axis_reach_(*model_, step, system, last_q_, q_);
+      far = out_of_reach(model_->bounding_box(q_), iso_reach, axis);
+    }
     const bool had_points = continues && have_last_points_;
     last_q_.swap(q_);
     last_time_ = step.t_end();
@@ -296,20 +307,23 @@ double ContactMonitor::locate(const StepInterpolant& step, const FibreOdeSystem&
 
 namespace {
 
-// The first sample time in (a, b] where g <= 0, halving every piece over
-// which g could reach zero and come back (g > 0 at a): where neither the
-// speed bound (speed (b - a) >= g(a) + g(b)) nor the samples' clear times
-// rule it out; -1 when none. `lo` is left at the last sample with g > 0
-// before it.
-// How long g stays positive from a sample, either way (speed > 0).
-double clear_span(const ZeroProbe& p, double speed) {
-  return p.value > 0.0 ? std::max(p.value / speed, p.clear_for) : 0.0;
+// How far g could fall from a sample before it could reach zero, as a
+// change of g at `speed`: g itself, or the sample's clear time at that
+// speed when it is longer (g > 0). With no clear time this is g, so the
+// tests below are the speed bound's alone, bit for bit.
+double clear_reach(const ZeroProbe& p, double speed) {
+  return p.value > 0.0 ? std::max(p.value, speed * p.clear_for) : p.value;
 }
 
+// The first sample time in (a, b] where g <= 0, halving every piece over
+// which g could reach zero and come back (g > 0 at a): where the spans
+// that the speed bound and the clear times give from a forward and from b
+// back do not cover it (speed (b - a) >= reach(a) + reach(b)); -1 when
+// none. `lo` is left at the last sample with g > 0 before it.
 double first_nonpositive(const std::function<ZeroProbe(double)>& probe, double a,
                          const ZeroProbe& pa, double b, const ZeroProbe& pb, double speed,
                          double tolerance, double& lo, int depth = 0) {
-  if (pb.value > 0.0 && clear_span(pa, speed) + clear_span(pb, speed) <= b - a &&
+  if (pb.value > 0.0 && speed * (b - a) >= clear_reach(pa, speed) + clear_reach(pb, speed) &&
       b - a > tolerance && depth < 48) {
     const double mid = 0.5 * (a + b);
     const ZeroProbe pm = probe(mid);
@@ -369,7 +383,7 @@ double first_zero(const StepInterpolant& step, const std::function<ZeroProbe(dou
   double t = step.t_begin();
   ZeroProbe pt = probe(t);
   while (t < end) {
-    const double reach = t + clear_span(pt, speed);
+    const double reach = t + clear_reach(pt, speed) / speed;
     if (reach >= end) return -1.0;
     const double next = std::min(end, std::max(reach, t + shortest));
     const ZeroProbe pn = probe(next);
@@ -805,11 +819,11 @@ double ScreeningMonitor::locate(const StepInterpolant& step, const FibreOdeSyste
     step.state(step.t_end(), y);
   }
   const double move = 2.0 * model_->displacement_bound(last_q_, q_end);
-  const Eigen::Vector2d axis = axis_reach(*model_, step, system, last_q_, q_end, y);
   Eigen::Matrix2Xd end_points;
   samples_.points(q_end, end_points);
   const bool undecidable =
-      margins_of(end_points).minCoeff() > move || margins_out_of_reach(end_points, move, axis);
+      margins_of(end_points).minCoeff() > move ||
+      margins_out_of_reach(end_points, move, axis_reach_(*model_, step, system, last_q_, q_end));
   last_q_ = q_end;
   last_time_ = step.t_end();
   have_last_ = true;

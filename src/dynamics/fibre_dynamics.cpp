@@ -465,6 +465,10 @@ Eigen::VectorXd FibreOdeSystem::to_physical(const std::vector<double>& y) const 
   return Eigen::Map<const Eigen::VectorXd>(y.data(), dof_).cwiseProduct(scale_.head(dof_));
 }
 
+void FibreOdeSystem::to_physical(const std::vector<double>& y, Eigen::VectorXd& q) const {
+  q = Eigen::Map<const Eigen::VectorXd>(y.data(), dof_).cwiseProduct(scale_.head(dof_));
+}
+
 Eigen::VectorXd FibreOdeSystem::velocity_of(const std::vector<double>& y) const {
   if (!inertial()) return {};
   return Eigen::Map<const Eigen::VectorXd>(y.data() + dof_, dof_).cwiseProduct(scale_.tail(dof_));

@@ -768,8 +768,8 @@ Eigen::Vector4d ModalArcModel::bounding_box(const Eigen::VectorXd& q) const {
 
 namespace {
 
-// A point's move from a to b less the midpoint's: the turn (by at most
-// |dphi| times its distance from the midpoint) and the modes' change.
+// A point's move from a to b less that of the reference point X: the turn
+// (by at most |dphi| times its distance from X) and the modes' change.
 double turn_and_bend(const Eigen::VectorXd& a, const Eigen::VectorXd& b, double rest_reach,
                      int modes) {
   return std::abs(b(2) - a(2)) * (rest_reach + b.tail(modes).cwiseAbs().sum()) +

@@ -82,6 +82,25 @@ struct ContactEvent {
   std::string boundary;
 };
 
+/// How far a point of the fibre can be, along x and along y, from where it
+/// is at the step's end during the step: twice the model's
+/// axis_displacement_bounds for the largest distance of each state
+/// component from its end value at the step's start and at its thirds (for
+/// a cubic interpolant the distance anywhere in the step is at most 1.63
+/// times that; the samples inside guard a path that returns to its start's
+/// x or y). `start` and `end` are the physical states at the step's ends.
+/// Holds its buffers, so that a step's bound allocates nothing.
+class AxisReach {
+ public:
+  Eigen::Vector2d operator()(const FibreModel& model, const StepInterpolant& step,
+                             const FibreOdeSystem& system, const Eigen::VectorXd& start,
+                             const Eigen::VectorXd& end);
+
+ private:
+  std::vector<double> y_;
+  Eigen::VectorXd q_, spread_;
+};
+
 class ContactMonitor {
  public:
   /// `polyline_points` samples the fibre's centreline (equally in s; every
@@ -131,6 +150,7 @@ class ContactMonitor {
   bool have_last_points_ = false;  // ... and end_points_ its points
   Eigen::VectorXd last_q_, q_;
   Eigen::Matrix2Xd start_points_, end_points_, probe_points_;
+  AxisReach axis_reach_;
   long clearance_evaluations_ = 0;
   std::vector<double> state_;
 
@@ -139,9 +159,10 @@ class ContactMonitor {
   double clearance_lower_bound(const Eigen::Matrix2Xd& points) const;
   /// True when a fibre in `box` (x0, x1, y0, y1) at a step's end cannot
   /// have touched a watched wall or reached the outlet during the step:
-  /// each wall's box is farther than `reach` (the points' largest move
-  /// doubled, plus a radius) or, along x or y, than `axis` (axis_reach)
-  /// plus a radius.
+  /// each wall's box, less a radius, is farther than `reach` (the points'
+  /// largest move doubled, plus a radius) or, along x or y, than `axis`
+  /// (AxisReach) plus a radius; the radius added keeps the margin of the
+  /// whole-move test.
   bool out_of_reach(const Eigen::Vector4d& box, double reach, const Eigen::Vector2d& axis) const;
   /// A time over which a fibre in `box` (x0, x1, y0, y1) cannot touch a
   /// watched wall or reach the outlet, its points moving along x and y no
@@ -149,15 +170,6 @@ class ContactMonitor {
   /// along x and along y both within a radius.
   double clear_time(const Eigen::Vector4d& box, const Eigen::Vector2d& axis_speed) const;
 };
-
-/// How far a point of the fibre can be, along x and along y, from where it
-/// is at the step's end during the step: twice the model's
-/// axis_displacement_bounds from the step's start and from its middle (the
-/// middle guards a path that returns to its start's x or y). `start` and
-/// `end` are the physical states at the step's ends; `scratch` a buffer.
-Eigen::Vector2d axis_reach(const FibreModel& model, const StepInterpolant& step,
-                           const FibreOdeSystem& system, const Eigen::VectorXd& start,
-                           const Eigen::VectorXd& end, std::vector<double>& scratch);
 
 /// First time in the step where g(t) <= 0 (g > 0 at its start): the step
 /// scanned in `pieces`, then bisection to `tolerance`; -1 when none.
@@ -311,10 +323,11 @@ class ScreeningMonitor {
   Eigen::VectorXd last_q_;
   double last_time_ = 0.0;
   bool have_last_ = false;
+  AxisReach axis_reach_;
   Eigen::Vector3d margins_of(const Eigen::Matrix2Xd& points) const;
   /// True when no margin of `points` (a step's end) can have reached zero
   /// during the step: each exceeds `reach` (twice the largest move) or the
-  /// move along its own axis (axis_reach).
+  /// move along its own axis (AxisReach).
   bool margins_out_of_reach(const Eigen::Matrix2Xd& points, double reach,
                             const Eigen::Vector2d& axis) const;
 };

@@ -222,6 +222,8 @@ class FibreOdeSystem final : public OdeSystem {
   }
   /// The configuration q of a scaled state.
   Eigen::VectorXd to_physical(const std::vector<double>& y) const;
+  /// The same into `q` (resized if need be).
+  void to_physical(const std::vector<double>& y, Eigen::VectorXd& q) const;
   /// Its generalized velocity qdot (with inertia; empty otherwise).
   Eigen::VectorXd velocity_of(const std::vector<double>& y) const;
   FibreDynamics& dynamics() const { return dynamics_; }

@@ -176,8 +176,10 @@ class FibreModel {
   virtual double displacement_bound(const Eigen::VectorXd& a, const Eigen::VectorXd& b) const = 0;
   /// Upper bounds on max_s |x(s; b) - x(s; a)| and max_s |y(s; b) - y(s; a)|
   /// (m), each at most displacement_bound: a fibre carried along a wall
-  /// moves fast along it and slowly toward it. The default is
-  /// displacement_bound for both.
+  /// moves fast along it and slowly toward it. They depend on `a` only
+  /// through |a - b|, component by component, and grow with it (the watch
+  /// passes an `a` made of the largest such distances over a step). The
+  /// default is displacement_bound for both.
   virtual Eigen::Vector2d axis_displacement_bounds(const Eigen::VectorXd& a,
                                                    const Eigen::VectorXd& b) const {
     const double d = displacement_bound(a, b);
