@@ -798,7 +798,8 @@ double ScreeningMonitor::locate(const StepInterpolant& step, const FibreOdeSyste
   };
   // The step's two ends; a step far from every decision is skipped (its
   // margins at the end exceed twice the model's bound on a point's move,
-  // the margins being 1-Lipschitz in the points).
+  // the margins being 1-Lipschitz in the points, or each the move along
+  // its own axis).
   if (!(have_last_ && last_time_ == step.t_begin())) {
     step.state(step.t_begin(), y);
     last_q_ = system.to_physical(y);
@@ -821,7 +822,7 @@ double ScreeningMonitor::locate(const StepInterpolant& step, const FibreOdeSyste
   const double move = 2.0 * model_->displacement_bound(last_q_, q_end);
   Eigen::Matrix2Xd end_points;
   samples_.points(q_end, end_points);
-  const bool undecidable =
+  const bool beyond_reach =
       margins_of(end_points).minCoeff() > move ||
       margins_out_of_reach(end_points, move, axis_reach_(*model_, step, system, last_q_, q_end));
   last_q_ = q_end;
@@ -829,7 +830,7 @@ double ScreeningMonitor::locate(const StepInterpolant& step, const FibreOdeSyste
   have_last_ = true;
   double earliest = -1.0;
   int decided = -1;
-  if (!undecidable) {
+  if (!beyond_reach) {
     earliest = first_zero(
         step, [&](double time) { return margins_at(time).minCoeff(); }, time_tolerance_);
     if (earliest >= 0.0) margins_at(earliest).minCoeff(&decided);
