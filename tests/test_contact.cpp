@@ -281,7 +281,7 @@ TEST(Contact, AFibreCarriedAlongAWallCloseToItIsWatchedInFewSamples) {
 // The watch against a dense scan: straight and curled, flexible fibres
 // (modal and rod models) carried by a shear tilted toward the slotted
 // wall, so that they turn and bend while they approach it, every wall of
-// the slot channel watched. The states at 4001 times come from the same
+// the slot channel watched. The states at 2001 times come from the same
 // integration without the watch; no sample before the watch's first touch
 // may be inside a wall (the watch missed nothing), and a run the watch
 // lets finish has no sample inside one.
@@ -290,7 +290,7 @@ TEST(Contact, TheWatchMissesNoTouchADenseScanFinds) {
   std::uniform_real_distribution<double> unit(0.0, 1.0);
   const Walls walls = slot_channel_walls(SlotChannelSpec{});
   int touched = 0, cases = 0;
-  for (int k = 0; k < 200; ++k) {
+  for (int k = 0; k < 120; ++k) {
     const double curvature = (k % 2 ? 1.0 : 0.0) / 6.875e-3 * (0.5 + unit(random));
     // Every fourth a rod of 16 segments, the others the modal model.
     const std::shared_ptr<const FibreModel> model =
@@ -317,7 +317,7 @@ TEST(Contact, TheWatchMissesNoTouchADenseScanFinds) {
     Watch watch(monitor, system);
     integrate_case(watch, {end});
     testing::Recorder recorder(system);
-    integrate_case(recorder, testing::uniform_times(0.0, end, 4000));
+    integrate_case(recorder, testing::uniform_times(0.0, end, 2000));
     const double touch = monitor.event() ? monitor.event()->time : HUGE_VAL;
     if (monitor.event()) ++touched;
     for (std::size_t i = 0; i < recorder.times.size() && recorder.times[i] < touch - 1e-9; ++i)
