@@ -45,12 +45,18 @@ ContactMonitor::ContactMonitor(std::shared_ptr<const FibreModel> model, Walls wa
 
 namespace {
 
-// Gap between two axis-aligned boxes (x0, x1, y0, y1): a lower bound on the
-// distance between anything inside them.
+// Gaps along x and along y between two axis-aligned boxes (x0, x1, y0,
+// y1), 0 where they overlap: lower bounds on those distances between
+// anything inside them.
+Eigen::Vector2d box_gaps(const Eigen::Vector4d& a, const Eigen::Vector4d& b) {
+  return {std::max({0.0, a(0) - b(1), b(0) - a(1)}), std::max({0.0, a(2) - b(3), b(2) - a(3)})};
+}
+
+// Gap between two such boxes: a lower bound on the distance between
+// anything inside them.
 double box_gap(const Eigen::Vector4d& a, const Eigen::Vector4d& b) {
-  const double dx = std::max({0.0, a(0) - b(1), b(0) - a(1)});
-  const double dy = std::max({0.0, a(2) - b(3), b(2) - a(3)});
-  return std::sqrt(dx * dx + dy * dy);
+  const Eigen::Vector2d d = box_gaps(a, b);
+  return std::sqrt(d.x() * d.x() + d.y() * d.y());
 }
 
 Eigen::Vector4d segment_box(const Eigen::Vector2d& p, const Eigen::Vector2d& q) {
@@ -110,9 +116,8 @@ Clearance ContactMonitor::clearance_of(const Eigen::Matrix2Xd& points) const {
   Clearance best;
   best.value = std::numeric_limits<double>::infinity();
   const Eigen::Index n = points.cols();
-  const double leading_x = points.row(0).maxCoeff();
-  const Eigen::Vector4d fibre_box(points.row(0).minCoeff(), leading_x, points.row(1).minCoeff(),
-                                  points.row(1).maxCoeff());
+  const Eigen::Vector4d fibre_box = points_box(points);
+  const double leading_x = fibre_box(1);
   double upper = std::numeric_limits<double>::infinity();
   for (const int w : watched_) {
     const WallSegment& wall = walls_.segments[w];
@@ -152,8 +157,7 @@ Clearance ContactMonitor::clearance_of(const Eigen::Matrix2Xd& points) const {
 }
 
 double ContactMonitor::clearance_lower_bound(const Eigen::Matrix2Xd& points) const {
-  const Eigen::Vector4d fibre_box(points.row(0).minCoeff(), points.row(0).maxCoeff(),
-                                  points.row(1).minCoeff(), points.row(1).maxCoeff());
+  const Eigen::Vector4d fibre_box = points_box(points);
   double bound = walls_.outlet_x - fibre_box(1);
   for (const Eigen::Vector4d& wall_box : watched_boxes_)
     bound = std::min(bound, box_gap(fibre_box, wall_box) - radius_);
@@ -176,10 +180,9 @@ double ContactMonitor::clear_time(const Eigen::Vector4d& box,
   };
   double clear = time_to_close(walls_.outlet_x - box(1), axis_speed.x());
   for (const Eigen::Vector4d& wall_box : watched_boxes_) {
-    const double dx = std::max({0.0, box(0) - wall_box(1), wall_box(0) - box(1)});
-    const double dy = std::max({0.0, box(2) - wall_box(3), wall_box(2) - box(3)});
-    clear = std::min(clear, std::max(time_to_close(dx - radius_, axis_speed.x()),
-                                     time_to_close(dy - radius_, axis_speed.y())));
+    const Eigen::Vector2d gaps = box_gaps(box, wall_box);
+    clear = std::min(clear, std::max(time_to_close(gaps.x() - radius_, axis_speed.x()),
+                                     time_to_close(gaps.y() - radius_, axis_speed.y())));
   }
   return clear;
 }
@@ -192,9 +195,9 @@ bool ContactMonitor::out_of_reach(const Eigen::Vector4d& box, double reach,
   const double outlet = walls_.outlet_x - box(1);
   if (!(outlet > reach || outlet > axis.x() + radius_)) return false;
   for (const Eigen::Vector4d& wall_box : watched_boxes_) {
-    const double dx = std::max({0.0, box(0) - wall_box(1), wall_box(0) - box(1)});
-    const double dy = std::max({0.0, box(2) - wall_box(3), wall_box(2) - box(3)});
-    if (!(std::hypot(dx, dy) - radius_ > reach || dx > reach_x || dy > reach_y)) return false;
+    const Eigen::Vector2d gaps = box_gaps(box, wall_box);
+    if (!(box_gap(box, wall_box) - radius_ > reach || gaps.x() > reach_x || gaps.y() > reach_y))
+      return false;
   }
   return true;
 }
