@@ -71,30 +71,36 @@ void BM_ThesisSlotTrial(benchmark::State& state) {
 }
 BENCHMARK(BM_ThesisSlotTrial)->DenseRange(0, 3)->Unit(benchmark::kMillisecond);
 
+// The contact watch after every step, adding its time to `seconds` when
+// given.
+class WatchObserver final : public IntegrationObserver {
+ public:
+  WatchObserver(ContactWatch& watch, const FibreOdeSystem& system, double* seconds = nullptr)
+      : watch_(watch), system_(system), seconds_(seconds) {}
+  void at_output(double, const std::vector<double>& y, double) override {
+    benchmark::DoNotOptimize(y.data());
+  }
+  bool locates_events() const override { return watch_.active(); }
+  double locate_event(const StepInterpolant& step) override {
+    if (!seconds_) return watch_.locate(step, system_);
+    const auto start = std::chrono::steady_clock::now();
+    const double hit = watch_.locate(step, system_);
+    *seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    return hit;
+  }
+
+ private:
+  ContactWatch& watch_;
+  const FibreOdeSystem& system_;
+  double* seconds_;
+};
+
 // The same four fibres as `fibreflow run` integrates them (every wall
 // watched, the run stopping at the first touch), warm and without
 // outputs, with the contact watch's share of the time; and (range 4) the
 // straight kraft fibre released 1e-9 m above the slotted wall, which
 // slides along it to the end time: the case the watch's per-axis bounds
 // keep to a few clearances a step.
-class TimedWatch final : public IntegrationObserver {
- public:
-  TimedWatch(ContactWatch& watch, const FibreOdeSystem& system) : watch_(watch), system_(system) {}
-  void at_output(double, const std::vector<double>&, double) override {}
-  bool locates_events() const override { return watch_.active(); }
-  double locate_event(const StepInterpolant& step) override {
-    const auto start = std::chrono::steady_clock::now();
-    const double hit = watch_.locate(step, system_);
-    seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    return hit;
-  }
-  double seconds = 0.0;
-
- private:
-  ContactWatch& watch_;
-  const FibreOdeSystem& system_;
-};
-
 void BM_ThesisSlotRun(benchmark::State& state) {
   static const char* const names[] = {"kraft_straight", "nylon_straight", "kraft_arc30",
                                       "nylon_arc30", "kraft_straight"};
@@ -110,16 +116,16 @@ void BM_ThesisSlotRun(benchmark::State& state) {
   for (auto _ : state) {
     const auto start = std::chrono::steady_clock::now();
     FibreDynamics dynamics(scenario.model(), scenario.flow());
+    dynamics.set_inertia(scenario.inertia());
     FibreOdeSystem system(dynamics);
     ContactWatch watch(c, scenario.model(), *scenario.flow(), scenario.walls(),
                        scenario.initial_state(), ContactRule::first_contact,
                        /*deciding_walls_only=*/false, scenario.backflow_length());
     watch.install(dynamics);
     std::vector<double> y = initial_ode_state(c, system, scenario.initial_state());
-    TimedWatch observer(watch, system);
+    WatchObserver observer(watch, system, &watch_seconds);
     stats = integrate(system, y, c.start_time, {c.end_time}, c.integrator, observer);
     benchmark::DoNotOptimize(y.data());
-    watch_seconds += observer.seconds;
     total_seconds +=
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   }
@@ -136,20 +142,6 @@ BENCHMARK(BM_ThesisSlotRun)->DenseRange(0, 4)->Unit(benchmark::kMillisecond);
 // integrates the case with the watch locating contacts after every step.
 // bench/peer/compare.py takes its C++ times from here (like SciPy's, the
 // fastest of repeated calls in one process).
-class WatchObserver final : public IntegrationObserver {
- public:
-  WatchObserver(ContactWatch& watch, const FibreOdeSystem& system)
-      : watch_(watch), system_(system) {}
-  void at_output(double, const std::vector<double>& y, double) override {
-    benchmark::DoNotOptimize(y.data());
-  }
-  bool locates_events() const override { return watch_.active(); }
-  double locate_event(const StepInterpolant& step) override { return watch_.locate(step, system_); }
-
- private:
-  ContactWatch& watch_;
-  const FibreOdeSystem& system_;
-};
 
 void peer_trajectory(benchmark::State& state, const std::string& case_name) {
   const std::filesystem::path case_file = std::filesystem::path(FIBREFLOW_SOURCE_DIR) / "bench" /

@@ -350,6 +350,16 @@ TEST(Population, DistributionsThatCanDrawAbsurdFibresAreRefusedUpFront) {
                      "exponent = 8.0\nreference_length = 1e-5\n")
                 .find("bending_stiffness: draws stiffnesses up to"),
             std::string::npos);
+  // Arcs up to a semicircle for the modal model with a mode (its first mode
+  // would have no restoring force), as the case reader refuses one.
+  EXPECT_NE(error_of("[population.arc_angle_deg]\ndistribution = \"uniform\"\nmin = 0\n"
+                     "max = 180\n")
+                .find("arc_angle_deg: a 180 deg arc leaves the modal model's first bending mode"),
+            std::string::npos)
+      << error_of("[population.arc_angle_deg]\ndistribution = \"uniform\"\nmin = 0\nmax = 180\n");
+  EXPECT_EQ(error_of("[population.arc_angle_deg]\ndistribution = \"uniform\"\nmin = 0\n"
+                     "max = 179.5\n"),
+            "accepted");
 }
 
 TEST(Distribution, ClassCountsThatWouldOverflowAreDrawnInProportion) {

@@ -462,7 +462,9 @@ std::vector<double> FibreOdeSystem::to_scaled(const Eigen::VectorXd& q,
 }
 
 Eigen::VectorXd FibreOdeSystem::to_physical(const std::vector<double>& y) const {
-  return Eigen::Map<const Eigen::VectorXd>(y.data(), dof_).cwiseProduct(scale_.head(dof_));
+  Eigen::VectorXd q;
+  to_physical(y, q);
+  return q;
 }
 
 void FibreOdeSystem::to_physical(const std::vector<double>& y, Eigen::VectorXd& q) const {

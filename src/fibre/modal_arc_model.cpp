@@ -93,12 +93,16 @@ Eigen::LLT<Eigen::MatrixXd> modal_cholesky(const Eigen::MatrixXd& modal_block) {
 }  // namespace
 
 void ModalArcModel::check_rest_shape(const FibreProperties& properties) {
+  check_arc_angle(properties.rest_shape.curvature() * properties.rest_shape.length(),
+                  properties.modes);
+}
+
+void ModalArcModel::check_arc_angle(double angle, int modes) {
   // K_1 = EI (L/2) ((pi/L)^2 - kappa^2)^2 vanishes for a semicircle: its
   // first mode, u = sin(pi s/L) with u'' + kappa^2 u = 0, is then the radial
   // part of a rigid translation and drifts without a restoring force.
-  const double angle = properties.rest_shape.curvature() * properties.rest_shape.length();
   const double softening = std::pow(1.0 - (angle / pi) * (angle / pi), 2);
-  if (properties.modes >= 1 && softening < 1e-6)
+  if (modes >= 1 && softening < 1e-6)
     throw InputError(fmt::format(
         "a {:.6g} deg arc leaves the modal model's first bending mode without a restoring "
         "force (K_1 is {:.2g} of a straight fibre's: the mode is the radial part of a rigid "

@@ -25,6 +25,13 @@ std::string to_string(WallRole role) {
   return "wall";
 }
 
+double channel_top(const Walls& walls) {
+  double top = walls.top_y;
+  for (const WallSegment& wall : walls.segments)
+    if (wall.role == WallRole::channel_upper) top = std::min({top, wall.start.y(), wall.end.y()});
+  return top;
+}
+
 Walls walls_from_segments(std::vector<WallSegment> segments, double outlet_x) {
   Walls walls;
   walls.segments = std::move(segments);

@@ -15,6 +15,7 @@
 #include "fibreflow/base/csv.hpp"
 #include "fibreflow/base/errors.hpp"
 #include "fibreflow/contact/contact.hpp"
+#include "fibreflow/fibre/modal_arc_model.hpp"
 #include "fibreflow/flow/gridded_flow.hpp"
 #include "fibreflow/flow/slot_pulse.hpp"
 #include "fibreflow/io/output.hpp"
@@ -358,6 +359,17 @@ PopulationSpec read_population_spec(const CaseDescription& c) {
     if (spec.shape.varies() ? (spec.shape.min < 0.0 || spec.shape.max > 180.0)
                             : (spec.shape.value < 0.0 || spec.shape.value > 180.0))
       in->fail("arc_angle_deg", "arc angles lie in [0, 180] degrees: set min and max within it");
+  }
+  if (spec.shape_given && !c.fibre.rod()) {
+    // The modal model with modes refuses a near-semicircle (case file too).
+    const double widest = spec.shape.varies() ? spec.shape.max : spec.shape.value;
+    try {
+      ModalArcModel::check_arc_angle(
+          spec.shape_by_curl_index ? arc_angle_of_curl_index(widest) : widest * degree,
+          c.fibre.modes());
+    } catch (const InputError& error) {
+      in->fail(spec.shape_by_curl_index ? "curl_index" : "arc_angle_deg", error.what());
+    }
   }
   spec.bending_stiffness = read_distribution(
       *in, "bending_stiffness", c.fibre.bending_stiffness, false, base, echo,

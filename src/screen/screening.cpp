@@ -163,7 +163,7 @@ ScreenDecision screen_decision(const CaseDescription& c, ContactRule rule, const
   if (c.flow.type() == FlowKind::slot_channel) {
     speed = c.flow.slot().mean_velocity;
   } else if (walls.has_corner) {
-    const double above = std::min(0.5 * L, 0.5 * (walls.top_y - screen.entrance_y));
+    const double above = std::min(0.5 * L, 0.5 * (channel_top(walls) - screen.entrance_y));
     speed = flow.velocity(walls.corner + Vec2(L, above), c.start_time).norm();
   }
   if (speed > 0.0 && std::isfinite(speed)) d.staple_time = 20.0 * L / speed;
@@ -549,12 +549,7 @@ CriticalHeight find_critical_height(const Scenario& scenario, double low, double
                                     const std::function<void(const TrialResult&)>& on_trial,
                                     ContactRule rule) {
   check_critical_height_search(low, high, tolerance, scan_points);
-  // The channel's top: its upper wall, or the domain's edge.
-  const Walls& walls = scenario.walls();
-  double top = walls.top_y;
-  for (const WallSegment& wall : walls.segments)
-    if (wall.role == WallRole::channel_upper) top = std::min({top, wall.start.y(), wall.end.y()});
-  const double room = top - scenario.entrance_y();
+  const double room = channel_top(scenario.walls()) - scenario.entrance_y();
   if (std::isfinite(room) && !(high < room))
     throw InputError(fmt::format(
         "{}: hfcrit: high = {:g} m reaches the channel's top wall ({:g} m above the slotted wall)",

@@ -85,6 +85,8 @@ class ModalArcModel final : public FibreModel {
   /// refused (its first mode has no restoring force). The model itself
   /// can still be made (its geometry holds).
   static void check_rest_shape(const FibreProperties& properties);
+  /// The same for an arc of `angle` (rad) with `modes` modes.
+  static void check_arc_angle(double angle, int modes);
 
   // ---- FibreModel ------------------------------------------------------
   std::string kind() const override { return "modal"; }

@@ -48,6 +48,10 @@ struct Walls {
   double top_y = std::numeric_limits<double>::infinity();
 };
 
+/// The channel's top: the lowest point of its channel-upper walls, or the
+/// domain's top edge when it has none.
+double channel_top(const Walls& walls);
+
 /// Walls given as segments (a case's [walls]): the corner is found where a
 /// channel-downstream segment meets the top of the slot-downstream one.
 Walls walls_from_segments(std::vector<WallSegment> segments,
