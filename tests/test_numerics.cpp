@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 #include <string>
 #include <thread>
@@ -353,6 +354,79 @@ TEST(Integrator, RosenbrockMethodsConvergeAtFourthOrder) {
     FAIL() << "rosenbrock4 accepted a time-dependent system";
   } catch (const InputError& error) {
     EXPECT_NE(std::string(error.what()).find("rodas4"), std::string::npos) << error.what();
+  }
+}
+
+/// An angle turning unevenly, theta' = 1 + 0.9 cos(theta) (a Jeffery
+/// orbit's form): an orientation, tolerance_magnitudes 1 when `fixed`.
+class Turning final : public OdeSystem {
+ public:
+  explicit Turning(bool fixed) : fixed_(fixed) {}
+  int size() const override { return 1; }
+  void rhs(const double* y, double, double* dydt) override { dydt[0] = 1.0 + 0.9 * std::cos(y[0]); }
+  bool jacobian(const double* y, double, double* dfdy) override {
+    dfdy[0] = -0.9 * std::sin(y[0]);
+    return true;
+  }
+  bool is_autonomous() const override { return true; }
+  std::vector<double> tolerance_magnitudes() const override {
+    return fixed_ ? std::vector<double>{1.0} : std::vector<double>{};
+  }
+
+ private:
+  bool fixed_;
+};
+
+TEST(Integrator, AnOrientationsToleranceDoesNotDependOnItsBranch) {
+  // The same turning started at theta and at theta + 6 pi (three turns
+  // on), through 1.4 turns: with the angle's relative tolerance taken of
+  // one radian, each step's error weight is the same, so the steps taken
+  // are the same (to a rounding of cos in a step's choice) and the angles
+  // agree to the tolerance. Weighed against its own value (the default),
+  // the angle 6 pi on is held about 8 times looser and takes far fewer
+  // steps.
+  for (auto method :
+       {IntegrationMethod::rodas4, IntegrationMethod::ros4, IntegrationMethod::cvode_bdf}) {
+    auto run = [&](bool fixed, double shift, std::vector<double>& y) {
+      Turning system(fixed);
+      y = {0.4 + shift};
+      Collector collector;
+      IntegratorSettings settings;
+      settings.method = method;
+      return integrate(system, y, 0.0, {20.0}, settings, collector);
+    };
+    std::vector<double> near, far, own_near, own_far;
+    const double turns = 6.0 * std::numbers::pi;
+    const IntegrationStats a = run(true, 0.0, near), b = run(true, turns, far);
+    const IntegrationStats c = run(false, 0.0, own_near), d = run(false, turns, own_far);
+    std::printf("%s: %ld and %ld steps; against its own value %ld and %ld\n",
+                to_string(method).c_str(), a.accepted_steps, b.accepted_steps, c.accepted_steps,
+                d.accepted_steps);
+    EXPECT_NEAR(static_cast<double>(b.accepted_steps), static_cast<double>(a.accepted_steps),
+                0.02 * static_cast<double>(a.accepted_steps))
+        << to_string(method);
+    EXPECT_NEAR(far[0] - turns, near[0], 1e-5) << to_string(method);
+    EXPECT_LT(static_cast<double>(d.accepted_steps), 0.8 * static_cast<double>(c.accepted_steps))
+        << to_string(method);
+  }
+  // A magnitude that is negative or of the wrong count is refused.
+  class Bad final : public OdeSystem {
+   public:
+    explicit Bad(std::vector<double> m) : m_(std::move(m)) {}
+    int size() const override { return 2; }
+    void rhs(const double*, double, double* dydt) override { dydt[0] = dydt[1] = 0.0; }
+    std::vector<double> tolerance_magnitudes() const override { return m_; }
+
+   private:
+    std::vector<double> m_;
+  };
+  for (const std::vector<double>& m :
+       {std::vector<double>{1.0}, std::vector<double>{-1.0, 0.0}, std::vector<double>{NAN, 0.0}}) {
+    Bad system(m);
+    std::vector<double> y = {0.0, 0.0};
+    Collector collector;
+    EXPECT_THROW(integrate(system, y, 0.0, {1.0}, IntegratorSettings{}, collector),
+                 std::invalid_argument);
   }
 }
 

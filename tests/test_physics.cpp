@@ -448,6 +448,39 @@ TEST(FrameInvariance, RotatedAndTranslatedCaseGivesRotatedAndTranslatedAnswer) {
   EXPECT_GT(original.states.back().tail(3).norm(), 1e-7);
 }
 
+TEST(FrameInvariance, AFibreTurnedByWholeTurnsIsIntegratedAlike) {
+  // phi and phi + 4 pi are the same fibre. The integrator's relative
+  // tolerance is taken of one radian for the orientation
+  // (ModalArcModel::orientation_coordinates), not of its value, so the
+  // same curled fibre tumbling in shear at the default tolerances takes
+  // the same steps from either start (within 2 %: the rounding of
+  // sin(phi + 4 pi) in a step's choice) and the same path, to the
+  // tolerance's 1e-6 rad; and its orientation is held no looser after
+  // its six turns than at its start. Weighed against its own value, the
+  // angle's tolerance grew a hundredfold over the turns, and the two
+  // starts took 663 and 685 steps.
+  auto model = make_model(3e-3, 1.0 / 3e-3, 3);  // a 57 deg arc
+  FlowPtr flow = std::make_shared<SimpleShearFlow>(500.0, 0.0);
+  Eigen::VectorXd q0(model->dof());
+  q0 << 0.0, 0.0, 0.3, 0.0, 0.0, 0.0;
+  Eigen::VectorXd q_turned = q0;
+  q_turned(2) += 4.0 * pi;
+  const auto times = uniform_times(0.0, 0.5, 20);
+  const auto a = simulate(model, flow, q0, times);
+  const auto b = simulate(model, flow, q_turned, times);
+  std::printf("turned by 4 pi: %ld and %ld steps, %.3g turns\n", a.stats.accepted_steps,
+              b.stats.accepted_steps, (a.states.back()(2) - q0(2)) / (2.0 * pi));
+  EXPECT_NEAR(static_cast<double>(b.stats.accepted_steps),
+              static_cast<double>(a.stats.accepted_steps),
+              0.02 * static_cast<double>(a.stats.accepted_steps));
+  for (std::size_t k = 0; k < times.size(); ++k) {
+    EXPECT_LT((a.states[k].head<2>() - b.states[k].head<2>()).norm(), 1e-5 * 3e-3) << k;
+    EXPECT_NEAR(a.states[k](2) + 4.0 * pi, b.states[k](2), 1e-5) << k;
+    EXPECT_LT((a.states[k].tail(3) - b.states[k].tail(3)).norm(), 1e-5 * 3e-3) << k;
+  }
+  EXPECT_GT(std::abs(a.states.back()(2) - q0(2)), 2.0 * pi);  // it tumbled
+}
+
 }  // namespace
 }  // namespace fibreflow
 

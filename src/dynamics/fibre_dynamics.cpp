@@ -261,6 +261,13 @@ FibreOdeSystem::FibreOdeSystem(FibreDynamics& dynamics)
   inverse_scale_ = scale_.cwiseInverse();
 }
 
+std::vector<double> FibreOdeSystem::tolerance_magnitudes() const {
+  std::vector<double> magnitudes(static_cast<std::size_t>(size()), 0.0);
+  for (int k : dynamics_.model().orientation_coordinates())
+    magnitudes.at(static_cast<std::size_t>(k)) = 1.0;
+  return magnitudes;
+}
+
 void FibreOdeSystem::rhs(const double* y, double t, double* dydt) {
   if (dynamics_.inertial() != inertial())
     throw std::logic_error("FibreOdeSystem: the dynamics' inertia changed after it was made");

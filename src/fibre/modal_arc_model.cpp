@@ -722,6 +722,12 @@ Eigen::VectorXd ModalArcModel::state_scale() const {
   return scale;
 }
 
+// phi; the modes' amplitudes are the shape's own, and the position is
+// left against its own value (docs/numerics.md#the-scaled-state).
+std::vector<int> ModalArcModel::orientation_coordinates() const {
+  return {2};
+}
+
 std::vector<std::string> ModalArcModel::state_names() const {
   std::vector<std::string> names{"X_m", "Y_m", "phi_rad"};
   for (int i = 1; i <= modes(); ++i) names.push_back("eta_" + std::to_string(i) + "_m");

@@ -474,6 +474,13 @@ Eigen::VectorXd RodModel::state_scale() const {
   return scale;
 }
 
+// None: turning the frame shifts every segment's angle alike, but the
+// angles also carry the bending (in their differences), whose relative
+// accuracy needs each angle's error relative to its own value.
+std::vector<int> RodModel::orientation_coordinates() const {
+  return {};
+}
+
 std::vector<std::string> RodModel::state_names() const {
   std::vector<std::string> names{"X_m", "Y_m"};
   for (int k = 1; k <= segments_; ++k) names.push_back("theta_" + std::to_string(k) + "_rad");

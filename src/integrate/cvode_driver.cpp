@@ -4,7 +4,8 @@
 // LU of I - gamma J (Eigen's, EigenLu below), the Jacobian (the system's
 // own, or forward differences) and its factorisation reused over many
 // steps; error in the weighted RMS norm
-// with weights 1 / (rtol |y_i| + atol). One step at a time (CV_ONE_STEP) up
+// with weights 1 / (rtol |y_i| + atol) (rtol m_i for a component of fixed
+// magnitude, OdeSystem::tolerance_magnitudes). One step at a time (CV_ONE_STEP) up
 // to the end time (a stop time: never beyond it); outputs and events from
 // its interpolating polynomial (CVodeGetDky).
 #include <cvode/cvode.h>
@@ -125,6 +126,17 @@ class CvodeDriver final : public Driver {
     }
   }
 
+  // The error weights 1 / (atol + rtol m_i) or 1 / (atol + rtol |y_i|)
+  // (Driver::error_scale), for a system with fixed magnitudes.
+  static int cvode_weights(N_Vector y, N_Vector weights, void* data) {
+    const auto& driver = *static_cast<const CvodeDriver*>(data);
+    const double* v = N_VGetArrayPointer(y);
+    double* w = N_VGetArrayPointer(weights);
+    for (sunindextype i = 0; i < N_VGetLength(y); ++i)
+      w[i] = 1.0 / driver.error_scale(static_cast<int>(i), v[i], v[i]);
+    return 0;
+  }
+
   static void cvode_message(int, const char*, const char* function, char* message, void* data) {
     static_cast<CvodeDriver*>(data)->cvode_message_ = fmt::format("{}: {}", function, message);
   }
@@ -146,7 +158,11 @@ class CvodeDriver final : public Driver {
     check(CVodeSetErrHandlerFn(cv.memory, cvode_message, this), "error handler");
     check(CVodeInit(cv.memory, cvode_rhs, t0_, cv.y), "initialisation");
     check(CVodeSetUserData(cv.memory, this), "user data");
-    check(CVodeSStolerances(cv.memory, settings_.relative_tolerance, settings_.absolute_tolerance),
+    if (has_fixed_magnitudes())
+      check(CVodeWFtolerances(cv.memory, cvode_weights), "tolerances");
+    else
+      check(
+          CVodeSStolerances(cv.memory, settings_.relative_tolerance, settings_.absolute_tolerance),
           "tolerances");
     cv.matrix = SUNDenseMatrix(n, n, cv.context);
     cv.solver = EigenLu::make(cv.context);

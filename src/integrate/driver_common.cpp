@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -77,6 +78,14 @@ Driver::Driver(const Problem& problem)
     throw InputError("integrate: output times must be sorted and >= t0");
   if (!(settings_.relative_tolerance > 0.0) || !(settings_.absolute_tolerance > 0.0))
     throw InputError("integrate: tolerances must be positive");
+  magnitude_ = system_.tolerance_magnitudes();
+  if (!magnitude_.empty() && magnitude_.size() != y_.size())
+    throw std::invalid_argument("integrate: tolerance magnitudes do not match the state");
+  for (double m : magnitude_)
+    if (!(m >= 0.0) || !std::isfinite(m))
+      throw std::invalid_argument("integrate: a tolerance magnitude is negative or not finite");
+  if (std::all_of(magnitude_.begin(), magnitude_.end(), [](double m) { return m == 0.0; }))
+    magnitude_.clear();
   t_end_ = outputs_.back();
   span_ = t_end_ - t0_;
   if (span_ > 0.0) counting_.time_scale = span_;
@@ -113,8 +122,7 @@ double Driver::initial_step() {
   counting_.rhs(y_.data(), t0_, f.data());
   double d0 = 0.0, d1 = 0.0;
   for (int i = 0; i < n; ++i) {
-    const double scale =
-        settings_.absolute_tolerance + settings_.relative_tolerance * std::abs(y_[i]);
+    const double scale = error_scale(i, y_[i], y_[i]);
     d0 += (y_[i] / scale) * (y_[i] / scale);
     d1 += (f[i] / scale) * (f[i] / scale);
   }

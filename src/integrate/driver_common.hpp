@@ -123,6 +123,18 @@ class Driver {
 
   void check_finite(double t, const State& y);
 
+  /// The error weight's denominator of component i between the values a
+  /// and b (a step's two ends): atol + rtol max(|a|, |b|), or atol + rtol
+  /// m_i for a component with a fixed magnitude
+  /// (OdeSystem::tolerance_magnitudes).
+  double error_scale(int i, double a, double b) const {
+    const double m = magnitude_.empty() ? 0.0 : magnitude_[i];
+    return settings_.absolute_tolerance +
+           settings_.relative_tolerance * (m > 0.0 ? m : std::max(std::abs(a), std::abs(b)));
+  }
+  /// Whether some component's relative tolerance is of a fixed magnitude.
+  bool has_fixed_magnitudes() const { return !magnitude_.empty(); }
+
   /// Throws NumericalFailure at (t, y), marked as final so that run()
   /// passes it on unchanged.
   [[noreturn]] void fail(const std::string& reason, double t, const State& y);
@@ -181,6 +193,8 @@ class Driver {
   double span_ = 0.0;
   double min_step_ = 0.0;
   double failure_time_ = 0.0;  // where a failure inside a trial step is reported
+  // The system's tolerance_magnitudes(), empty when none is fixed.
+  std::vector<double> magnitude_;
 
  private:
   State y_out_;  // the state at an output time

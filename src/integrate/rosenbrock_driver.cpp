@@ -5,7 +5,8 @@
 // with the Jacobian J and f_t = df/dt taken once per step (a rejected
 // attempt retries with the same ones and a shorter h). Error: RMS norm of
 // error_i / (atol + rtol max(|y_i|, |y1_i|)), as in Hairer's codes, SciPy
-// and Odeint's Rosenbrock controller; step factor 0.9 err^(-1/4) within
+// and Odeint's Rosenbrock controller (atol + rtol m_i for a component of
+// fixed magnitude m_i, OdeSystem::tolerance_magnitudes); step factor 0.9 err^(-1/4) within
 // [0.2, 6], at most 1 right after a rejection.
 #include <Eigen/LU>
 #include <algorithm>
@@ -331,13 +332,13 @@ class RosenbrockDriver final : public Driver {
   // Whether a step of dt from t ends the run (it then lands on t_end exactly).
   bool reaches_end(double t, double dt) const { return dt >= (t_end_ - t) * (1.0 - 1e-12); }
 
-  // RMS norm of error_i / (atol + rtol max(|y_i|, |y1_i|)).
+  // RMS norm of error_i / (atol + rtol max(|y_i|, |y1_i|)), or rtol m_i
+  // for a component of fixed magnitude (error_scale).
   double error_norm(const Vector& y, const Vector& y1, const Vector& error) const {
     const Eigen::Index n = y.size();
     double sum = 0.0;
     for (Eigen::Index i = 0; i < n; ++i) {
-      const double scale = settings_.absolute_tolerance +
-                           settings_.relative_tolerance * std::max(std::abs(y(i)), std::abs(y1(i)));
+      const double scale = error_scale(static_cast<int>(i), y(i), y1(i));
       sum += (error(i) / scale) * (error(i) / scale);
     }
     return std::sqrt(sum / static_cast<double>(n));

@@ -189,6 +189,9 @@ class FibreOdeSystem final : public OdeSystem {
   bool is_autonomous() const override { return dynamics_.flow().is_steady(); }
   const FibreModel& model() const { return dynamics_.model(); }
   std::vector<double> physical_state(const double* y) const override;
+  /// 1 (a radian) for the model's orientation coordinates, 0 for the
+  /// rest and for the velocities of an inertial state.
+  std::vector<double> tolerance_magnitudes() const override;
 
   /// The scaled state of configuration q (inertialess), or of q moving at
   /// qdot (with inertia: qdot must then be given).

@@ -120,6 +120,12 @@ class FibreModel {
   /// The size of each coordinate for the integrator's tolerances: L for
   /// lengths, 1 for angles.
   virtual Eigen::VectorXd state_scale() const = 0;
+  /// The coordinates that are the whole fibre's orientation alone, in
+  /// increasing order. An angle has no natural zero (turning the frame, or
+  /// a turn of 2 pi, changes it), so the integrator's relative tolerance
+  /// is taken of one radian for them, not of their value
+  /// (docs/numerics.md#the-scaled-state).
+  virtual std::vector<int> orientation_coordinates() const = 0;
   /// Column names of the state's components with their units.
   virtual std::vector<std::string> state_names() const = 0;
 

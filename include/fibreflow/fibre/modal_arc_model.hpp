@@ -96,6 +96,7 @@ class ModalArcModel final : public FibreModel {
   const ResistanceCoefficients& resistance() const override { return resistance_; }
   /// (L, L, 1, L, ..., L).
   Eigen::VectorXd state_scale() const override;
+  std::vector<int> orientation_coordinates() const override;
   /// X_m, Y_m, phi_rad, eta_1_m, ..., eta_m_m.
   std::vector<std::string> state_names() const override;
   Eigen::VectorXd rest_state(const Eigen::Vector3d& placement) const override;

@@ -46,6 +46,7 @@ class RodModel final : public FibreModel {
   const ResistanceCoefficients& resistance() const override { return resistance_; }
   /// (L, L, 1, ..., 1).
   Eigen::VectorXd state_scale() const override;
+  std::vector<int> orientation_coordinates() const override;
   /// X_m, Y_m, theta_1_rad .. theta_N_rad.
   std::vector<std::string> state_names() const override;
   /// theta_k = theta0_k + phi (the rest angles have mean zero).

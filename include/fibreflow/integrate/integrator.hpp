@@ -56,6 +56,15 @@ class OdeSystem {
   virtual bool has_stiff_oscillations() const { return false; }
   /// True when f does not depend on t explicitly.
   virtual bool is_autonomous() const { return false; }
+  /// The size each component's relative tolerance is taken of, where it
+  /// is not the component's own value: m_i > 0 for a component with no
+  /// natural zero (an orientation, which turning the frame or a full turn
+  /// changes), whose error weight is then atol + rtol m_i whatever its
+  /// value; 0 for one measured against itself, weighted atol +
+  /// rtol |y_i|. Empty (the default): every component against itself.
+  /// The Rosenbrock methods and cvode-bdf use it; Odeint's methods weigh
+  /// every component against itself.
+  virtual std::vector<double> tolerance_magnitudes() const { return {}; }
   /// y expressed in the user's variables, for failure reports.
   virtual std::vector<double> physical_state(const double* y) const { return {y, y + size()}; }
 };
