@@ -379,14 +379,17 @@ class Turning final : public OdeSystem {
 
 TEST(Integrator, AnOrientationsToleranceDoesNotDependOnItsBranch) {
   // The same turning started at theta and at theta + 6 pi (three turns
-  // on), through 1.4 turns: with the angle's relative tolerance taken of
-  // one radian, each step's error weight is the same, so the steps taken
-  // are the same (to a rounding of cos in a step's choice) and the angles
-  // agree to the tolerance. Weighed against its own value (the default),
-  // the angle 6 pi on is held about 8 times looser and takes far fewer
-  // steps.
+  // on), through 1.4 turns, by every method that takes the magnitudes
+  // (all but Odeint's rosenbrock4): with the angle's relative tolerance,
+  // and its size in the first step's guess, taken of one radian, each
+  // step's error weight is the same, so the steps taken are the same
+  // (measured: equal; allowed 2 % for a rounding of cos(theta + 6 pi)
+  // that tips one step's choice) and the angles agree to the tolerance.
+  // Weighed against its own value (the default), the angle 6 pi on is
+  // held about 8 times looser and takes 25-37 % fewer steps.
   for (auto method :
-       {IntegrationMethod::rodas4, IntegrationMethod::ros4, IntegrationMethod::cvode_bdf}) {
+       {IntegrationMethod::rodas4, IntegrationMethod::ros4, IntegrationMethod::cvode_bdf,
+        IntegrationMethod::cash_karp54, IntegrationMethod::dopri5}) {
     auto run = [&](bool fixed, double shift, std::vector<double>& y) {
       Turning system(fixed);
       y = {0.4 + shift};

@@ -122,8 +122,10 @@ double Driver::initial_step() {
   counting_.rhs(y_.data(), t0_, f.data());
   double d0 = 0.0, d1 = 0.0;
   for (int i = 0; i < n; ++i) {
+    // A component of fixed magnitude has that size, whatever its value.
+    const double size = magnitude_.empty() || magnitude_[i] == 0.0 ? y_[i] : magnitude_[i];
     const double scale = error_scale(i, y_[i], y_[i]);
-    d0 += (y_[i] / scale) * (y_[i] / scale);
+    d0 += (size / scale) * (size / scale);
     d1 += (f[i] / scale) * (f[i] / scale);
   }
   double h = (d0 < 1e-10 || d1 < 1e-10) ? 1e-6 * span_ : 0.01 * std::sqrt(d0 / d1);

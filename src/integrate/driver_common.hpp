@@ -118,7 +118,8 @@ class Driver {
   virtual void integrate_from(double dt) = 0;
 
   /// Hairer, Norsett & Wanner's starting step: 0.01 ||y|| / ||f|| in the
-  /// tolerance-weighted norm, capped by the span and the user's maximum.
+  /// tolerance-weighted norm (with m_i for |y_i| where the magnitude is
+  /// fixed), capped by the span and the user's maximum.
   double initial_step();
 
   void check_finite(double t, const State& y);

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <boost/numeric/odeint.hpp>
+#include <cmath>
 #include <memory>
 #include <stdexcept>
 #include <utility>
@@ -21,6 +22,41 @@ namespace ublas = boost::numeric::ublas;
 
 using UState = ublas::vector<double>;
 using UMatrix = ublas::matrix<double>;
+
+/// Odeint's default error checker for the explicit steppers, the maximum
+/// over i of |e_i| / (atol + rtol (|x_i| + dt |x'_i|)), with rtol m_i in
+/// place of the bracket for a component of fixed magnitude
+/// (OdeSystem::tolerance_magnitudes). Without any it is Odeint's, bit for bit.
+class ErrorChecker {
+ public:
+  using value_type = double;
+  using algebra_type = odeint::range_algebra;
+  using operations_type = odeint::default_operations;
+
+  ErrorChecker(double absolute, double relative, const std::vector<double>& magnitudes)
+      : absolute_(absolute), relative_(relative), magnitudes_(&magnitudes) {}
+
+  template <class State, class Deriv, class Err, class Time>
+  double error(algebra_type&, const State& x_old, const Deriv& dxdt_old, Err& x_err,
+               Time dt) const {
+    return error(x_old, dxdt_old, x_err, dt);
+  }
+  template <class State, class Deriv, class Err, class Time>
+  double error(const State& x_old, const Deriv& dxdt_old, Err& x_err, Time dt) const {
+    double largest = 0.0;
+    for (std::size_t i = 0; i < x_err.size(); ++i) {
+      const double m = magnitudes_->empty() ? 0.0 : (*magnitudes_)[i];
+      const double size = m > 0.0 ? m : std::abs(x_old[i]) + std::abs(dt) * std::abs(dxdt_old[i]);
+      x_err[i] = std::abs(x_err[i]) / (absolute_ + relative_ * size);
+      largest = std::max(largest, x_err[i]);
+    }
+    return largest;
+  }
+
+ private:
+  double absolute_, relative_;
+  const std::vector<double>* magnitudes_;
+};
 
 class OdeintDriver final : public Driver {
  public:
@@ -53,6 +89,10 @@ class OdeintDriver final : public Driver {
     }
   }
 
+  ErrorChecker checker() const {
+    return {settings_.absolute_tolerance, settings_.relative_tolerance, magnitude_};
+  }
+
   auto explicit_system() {
     return
         [this](const State& x, State& dxdt, double t) { counting_.rhs(x.data(), t, dxdt.data()); };
@@ -77,12 +117,9 @@ class OdeintDriver final : public Driver {
 
   // Cash-Karp: controlled steps, shortened to land on each output time.
   void run_cash_karp(double dt) {
-    auto stepper =
-        settings_.max_step > 0.0
-            ? odeint::make_controlled(settings_.absolute_tolerance, settings_.relative_tolerance,
-                                      settings_.max_step, odeint::runge_kutta_cash_karp54<State>())
-            : odeint::make_controlled(settings_.absolute_tolerance, settings_.relative_tolerance,
-                                      odeint::runge_kutta_cash_karp54<State>());
+    odeint::controlled_runge_kutta<odeint::runge_kutta_cash_karp54<State>, ErrorChecker> stepper(
+        checker(),
+        odeint::default_step_adjuster<double, double>(std::max(settings_.max_step, 0.0)));
     auto sys = explicit_system();
     double t = t0_;
     failure_time_ = t;
@@ -151,9 +188,13 @@ class OdeintDriver final : public Driver {
 
   void run_dopri5(double dt) {
     const double max_dt = settings_.max_step > 0.0 ? settings_.max_step : 0.0;
-    auto stepper =
-        odeint::make_dense_output(settings_.absolute_tolerance, settings_.relative_tolerance,
-                                  max_dt, odeint::runge_kutta_dopri5<State>());
+    using Controlled =
+        odeint::controlled_runge_kutta<odeint::runge_kutta_dopri5<State>, ErrorChecker,
+                                       odeint::default_step_adjuster<double, double>,
+                                       odeint::initially_resizer,
+                                       odeint::explicit_error_stepper_fsal_tag>;
+    odeint::dense_output_runge_kutta<Controlled> stepper(
+        Controlled(checker(), odeint::default_step_adjuster<double, double>(max_dt)));
     const long evaluations_before = counting_.stats.rhs_evaluations;
     dense_loop<State>(stepper, explicit_system(), dt);
     // Each dopri5 attempt costs 6 new evaluations (FSAL) plus 1 to start.
