@@ -564,20 +564,57 @@ CriticalHeight find_critical_height(const Scenario& scenario, double low, double
   // Entry need not be monotone in H_f (corner touches interleave), so scan
   // first: the largest scanned height that enters and the next one above
   // bracket H_fcrit; bisection then narrows that bracket.
-  double entering = -1.0, above = -1.0;
+  std::vector<double> heights;
+  std::vector<ContactOutcome> outcomes;
   for (int k = 0; k < scan_points; ++k) {
     const double height = low + (high - low) * k / (scan_points - 1);
-    if (trial(height)) {
-      entering = height;
-      above = -1.0;
-    } else if (entering >= 0.0 && above < 0.0) {
-      above = height;
+    trial(height);
+    heights.push_back(height);
+    outcomes.push_back(result.trials.back().outcome);
+  }
+  // An entering window narrower than the scan's spacing lies among heights
+  // whose fibres reach the slot's mouth without entering (a corner touch,
+  // or held across the downstream edge): where any of those lies above the
+  // highest scanned height that enters, the scan is refined
+  // `critical_height_refinement` times over the heights from that one (or
+  // from below the lowest at the mouth, when none enters) to the first
+  // above the highest at the mouth, so that the window is found and the
+  // bracket is its top.
+  auto at_mouth = [](ContactOutcome o) {
+    return o == ContactOutcome::corner || o == ContactOutcome::stapled ||
+           o == ContactOutcome::cleared;
+  };
+  int top_entering = -1, top_mouth = -1, bottom_mouth = -1;
+  for (int k = 0; k < scan_points; ++k) {
+    if (enters_slot(outcomes[k])) top_entering = k;
+    if (at_mouth(outcomes[k])) {
+      top_mouth = k;
+      if (bottom_mouth < 0) bottom_mouth = k;
     }
   }
+  if (top_mouth > top_entering) {
+    const int first = top_entering >= 0 ? top_entering : std::max(bottom_mouth - 1, 0);
+    const int last = std::min(top_mouth + 1, scan_points - 1);
+    for (int k = first; k < last; ++k)
+      for (int r = 1; r < critical_height_refinement; ++r) {
+        const double height =
+            heights[k] + (heights[k + 1] - heights[k]) * r / critical_height_refinement;
+        trial(height);
+        heights.push_back(height);
+        outcomes.push_back(result.trials.back().outcome);
+      }
+  }
+  // The largest height tried that enters, and the smallest above it.
+  double entering = -1.0, above = -1.0;
+  for (std::size_t k = 0; k < heights.size(); ++k)
+    if (enters_slot(outcomes[k])) entering = std::max(entering, heights[k]);
+  for (std::size_t k = 0; k < heights.size(); ++k)
+    if (entering >= 0.0 && heights[k] > entering && (above < 0.0 || heights[k] < above))
+      above = heights[k];
   if (entering < 0.0)
     throw InputError(fmt::format(
         "hfcrit: the fibre enters the slot from none of the {} heights in [{:g}, {:g}] m",
-        scan_points, low, high));
+        heights.size(), low, high));
   if (above < 0.0)
     throw InputError(
         fmt::format("hfcrit: the fibre still enters from H_f = {:g} m: raise --high", high));
