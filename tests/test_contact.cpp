@@ -487,6 +487,34 @@ TEST(CriticalHeight, AnEnteringWindowBetweenScannedHeightsIsFound) {
   EXPECT_LT(coarse.trials.size(), 60u);  // the refinement is local
 }
 
+TEST(CriticalHeight, AStraightFibreTurnedByHalfTurnsIsTheSameFibre) {
+  // A straight fibre at 0, 180 and 360 deg is one fibre: the same trial
+  // over the slot must take the same steps (the orientation's tolerance is
+  // taken of one radian, not of its value; within 2 % for a rounding of
+  // sin(phi) that tips a step's choice) and decide at the same time, to
+  // the event search's 1e-9 s (measured: 50 steps each, 3.3e-10 s apart).
+  // Weighed against its own value the three took 58, 48 and 48 steps on
+  // the default grid, their contact times 5e-9 s apart.
+  std::vector<TrialResult> trials;
+  for (const double degrees : {0.0, 180.0, 360.0}) {
+    std::string text = slot_case(3.6e-3, 4.4e-12, 0.0);
+    text.replace(text.find("orientation_deg = 180.0"), 23,
+                 fmt::format("orientation_deg = {}", degrees));
+    const CaseDescription c = read_case_text(text, "straight.toml");
+    trials.push_back(run_contact_trial(Scenario(c), 0.3e-3));
+  }
+  for (const TrialResult& t : trials) {
+    EXPECT_EQ(to_string(t.outcome), to_string(trials[0].outcome));
+    EXPECT_NEAR(t.time, trials[0].time, 1e-9);
+    EXPECT_NEAR(static_cast<double>(t.accepted_steps),
+                static_cast<double>(trials[0].accepted_steps),
+                0.02 * static_cast<double>(trials[0].accepted_steps));
+  }
+  std::printf("straight at 0, 180, 360 deg: %ld, %ld, %ld steps; %s at %.10f s\n",
+              trials[0].accepted_steps, trials[1].accepted_steps, trials[2].accepted_steps,
+              to_string(trials[0].outcome).c_str(), trials[0].time);
+}
+
 TEST(CriticalHeight, StartInsideAWallIsRefused) {
   // The 30 deg kraft arc, ends down, sags 0.23 mm: from H_f = 0.1 mm its
   // ends would start inside the slotted wall.
