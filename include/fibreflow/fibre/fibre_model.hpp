@@ -124,8 +124,9 @@ class FibreModel {
   /// increasing order. An angle has no natural zero (turning the frame, or
   /// a turn of 2 pi, changes it), so the integrator's relative tolerance
   /// is taken of one radian for them, not of their value
-  /// (docs/numerics.md#the-scaled-state).
-  virtual std::vector<int> orientation_coordinates() const = 0;
+  /// (docs/numerics.md#the-scaled-state). Default: none, every coordinate
+  /// weighed against its own value.
+  virtual std::vector<int> orientation_coordinates() const { return {}; }
   /// Column names of the state's components with their units.
   virtual std::vector<std::string> state_names() const = 0;
 
