@@ -37,8 +37,8 @@ class Discard final : public IntegrationObserver {
 };
 
 // The thesis's validation case of 7.1.3 (r = 85.9 mm, 2 deg, m = 3) from
-// rest to 3 ms, 11 outputs, tolerances 1e-6 relative / 1e-9 absolute (on
-// the state scaled by L).
+// rest to 3 ms, 11 outputs, the default tolerances (1e-6 relative, 1e-7
+// absolute on the scaled state).
 void BM_ValidationTrajectory(benchmark::State& state) {
   const auto method = static_cast<IntegrationMethod>(state.range(0));
   auto model = validation_model(3, 32);

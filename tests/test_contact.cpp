@@ -462,29 +462,35 @@ TEST(CriticalHeight, ShorterOrMoreFlexibleStraightFibresEnterFromHigher) {
 
 TEST(CriticalHeight, AnEnteringWindowBetweenScannedHeightsIsFound) {
   // A stiff 2 mm straight fibre enters only from a window about 70 um wide
-  // (0.214-0.283 mm on the default grid), with corner touches below it and
-  // a thin band of them above: the 12 scanned heights from 20 um, 89 um
-  // apart, touch the corner (0.109, 0.198 and 0.287 mm on this grid) or
-  // pass. Where a corner touch lies above the highest scanned height that
-  // enters, the search refines the scan there (critical_height_refinement),
-  // so H_fcrit is the window's top, as a scan of 200 heights finds it, to
-  // the bisection's tolerance (1 um, twice allowed; measured 0.13 um apart).
-  // Without the refinement the search finds no entering height.
+  // (0.214-0.283 mm on the default grid; its top 0.285 mm on this test's),
+  // with corner touches below it and a thin band of them above: the 12
+  // scanned heights from 20 um, 89 um apart, touch the corner (0.109, 0.198
+  // and 0.287 mm on this grid) or pass. Beside a corner touch above the
+  // highest scanned height that enters, the search refines the scan
+  // (critical_height_refinement), so H_fcrit is the window's top: against
+  // the highest of 61 heights 0.5 um apart over 0.265-0.295 mm that enters,
+  // within the bisection's tolerance plus that spacing (1.5 um; measured
+  // 0.3 um). Without the refinement the search finds no entering height.
   const CaseDescription c = read_case_text(slot_case(2.0e-3, 1e-10, 0.0), "straight.toml");
   const Scenario scenario(c);
   const double low = 20e-6, high = 1.0e-3, tolerance = 1e-6;
-  const CriticalHeight coarse = find_critical_height(scenario, low, high, tolerance, 12);
+  const CriticalHeight search = find_critical_height(scenario, low, high, tolerance, 12);
   int scanned_entering = 0;
-  for (int k = 0; k < 12; ++k) scanned_entering += enters_slot(coarse.trials[k].outcome);
-  const CriticalHeight fine = find_critical_height(scenario, low, high, tolerance, 200);
+  for (int k = 0; k < 12; ++k) scanned_entering += enters_slot(search.trials[k].outcome);
+  double top = -1.0;
+  for (int k = 0; k <= 60; ++k) {
+    const double height = 0.265e-3 + 0.5e-6 * k;
+    if (enters_slot(run_contact_trial(scenario, height).outcome)) top = height;
+  }
   std::printf(
-      "2 mm, EI = 1e-10: %d of 12 scanned enter; H_fcrit %.6f mm (%zu trials), %.6f mm "
-      "with 200 scanned\n",
-      scanned_entering, coarse.critical_height * 1e3, coarse.trials.size(),
-      fine.critical_height * 1e3);
+      "2 mm, EI = 1e-10: %d of 12 scanned enter; H_fcrit %.6f mm (%zu trials); the "
+      "highest of 61 heights to enter %.6f mm\n",
+      scanned_entering, search.critical_height * 1e3, search.trials.size(), top * 1e3);
   EXPECT_EQ(scanned_entering, 0);  // the case this test is about
-  EXPECT_NEAR(coarse.critical_height, fine.critical_height, 2.0 * tolerance);
-  EXPECT_LT(coarse.trials.size(), 60u);  // the refinement is local
+  ASSERT_GT(top, 0.265e-3);        // the window's top lies in the fine scan
+  EXPECT_LT(top, 0.295e-3);
+  EXPECT_NEAR(search.critical_height, top, tolerance + 0.5e-6);
+  EXPECT_LT(search.trials.size(), 60u);  // the refinement is local
 }
 
 TEST(CriticalHeight, AStraightFibreTurnedByHalfTurnsIsTheSameFibre) {

@@ -454,11 +454,11 @@ TEST(FrameInvariance, AFibreTurnedByWholeTurnsIsIntegratedAlike) {
   // (ModalArcModel::orientation_coordinates), not of its value, so the
   // same curled fibre tumbling in shear at the default tolerances takes
   // the same steps from either start (within 2 %: the rounding of
-  // sin(phi + 4 pi) in a step's choice) and the same path, to the
-  // tolerance's 1e-6 rad; and its orientation is held no looser after
-  // its six turns than at its start. Weighed against its own value, the
-  // angle's tolerance grew a hundredfold over the turns, and the two
-  // starts took 663 and 685 steps.
+  // sin(phi + 4 pi) in a step's choice; measured equal) and the same path,
+  // to 1e-5 rad and 1e-5 L over its six turns (ten times the per-step
+  // bound of 1.1e-6). Weighed against its own value, the angle's tolerance
+  // grows a hundredfold over the turns, and the two starts take 663 and
+  // 685 steps, which fails the step check.
   auto model = make_model(3e-3, 1.0 / 3e-3, 3);  // a 57 deg arc
   FlowPtr flow = std::make_shared<SimpleShearFlow>(500.0, 0.0);
   Eigen::VectorXd q0(model->dof());
@@ -478,7 +478,7 @@ TEST(FrameInvariance, AFibreTurnedByWholeTurnsIsIntegratedAlike) {
     EXPECT_NEAR(a.states[k](2) + 4.0 * pi, b.states[k](2), 1e-5) << k;
     EXPECT_LT((a.states[k].tail(3) - b.states[k].tail(3)).norm(), 1e-5 * 3e-3) << k;
   }
-  EXPECT_GT(std::abs(a.states.back()(2) - q0(2)), 2.0 * pi);  // it tumbled
+  EXPECT_GT(std::abs(a.states.back()(2) - q0(2)), 6.0 * 2.0 * pi);  // it tumbled six times
 }
 
 }  // namespace

@@ -102,7 +102,8 @@ int hfcrit_command(const std::string& case_path, std::optional<double> low_given
     request.rule = *fibreflow::value_named(fibreflow::contact_rule_names, rule_given);
   const fibreflow::HfcritPlan plan = fibreflow::plan_hfcrit(scenario, request);
   fmt::print(
-      "fibreflow: H_fcrit of '{}': scan of {} heights in [{:g}, {:g}] m, then bisection to {:g} m "
+      "fibreflow: H_fcrit of '{}': scan of {} heights in [{:g}, {:g}] m (finer beside touches of "
+      "the slot's mouth above the highest that enters), then bisection to {:g} m "
       "({} rule; height of the {} above the slotted wall)\n",
       description.name, plan.scan_points, plan.low, plan.high, plan.tolerance,
       fibreflow::to_string(plan.rule), fibreflow::to_string(description.contact.height_reference));

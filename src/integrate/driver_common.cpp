@@ -123,7 +123,7 @@ double Driver::initial_step() {
   double d0 = 0.0, d1 = 0.0;
   for (int i = 0; i < n; ++i) {
     // A component of fixed magnitude has that size, whatever its value.
-    const double size = magnitude_.empty() || magnitude_[i] == 0.0 ? y_[i] : magnitude_[i];
+    const double size = magnitude(i) > 0.0 ? magnitude(i) : y_[i];
     const double scale = error_scale(i, y_[i], y_[i]);
     d0 += (size / scale) * (size / scale);
     d1 += (f[i] / scale) * (f[i] / scale);

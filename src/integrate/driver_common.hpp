@@ -129,10 +129,12 @@ class Driver {
   /// m_i for a component with a fixed magnitude
   /// (OdeSystem::tolerance_magnitudes).
   double error_scale(int i, double a, double b) const {
-    const double m = magnitude_.empty() ? 0.0 : magnitude_[i];
+    const double m = magnitude(i);
     return settings_.absolute_tolerance +
            settings_.relative_tolerance * (m > 0.0 ? m : std::max(std::abs(a), std::abs(b)));
   }
+  /// Component i's fixed magnitude, 0 where it is measured against itself.
+  double magnitude(int i) const { return magnitude_.empty() ? 0.0 : magnitude_[i]; }
   /// Whether some component's relative tolerance is of a fixed magnitude.
   bool has_fixed_magnitudes() const { return !magnitude_.empty(); }
 

@@ -118,8 +118,8 @@ class OdeintDriver final : public Driver {
   // Cash-Karp: controlled steps, shortened to land on each output time.
   void run_cash_karp(double dt) {
     odeint::controlled_runge_kutta<odeint::runge_kutta_cash_karp54<State>, ErrorChecker> stepper(
-        checker(),
-        odeint::default_step_adjuster<double, double>(std::max(settings_.max_step, 0.0)));
+        checker(), odeint::default_step_adjuster<double, double>(
+                       settings_.max_step > 0.0 ? settings_.max_step : 0.0));
     auto sys = explicit_system();
     double t = t0_;
     failure_time_ = t;

@@ -564,57 +564,45 @@ CriticalHeight find_critical_height(const Scenario& scenario, double low, double
   // Entry need not be monotone in H_f (corner touches interleave), so scan
   // first: the largest scanned height that enters and the next one above
   // bracket H_fcrit; bisection then narrows that bracket.
-  std::vector<double> heights;
-  std::vector<ContactOutcome> outcomes;
+  std::vector<double> scanned(static_cast<std::size_t>(scan_points));
   for (int k = 0; k < scan_points; ++k) {
-    const double height = low + (high - low) * k / (scan_points - 1);
-    trial(height);
-    heights.push_back(height);
-    outcomes.push_back(result.trials.back().outcome);
+    scanned[k] = low + (high - low) * k / (scan_points - 1);
+    trial(scanned[k]);
   }
-  // An entering window narrower than the scan's spacing lies among heights
-  // whose fibres reach the slot's mouth without entering (a corner touch,
-  // or held across the downstream edge): where any of those lies above the
-  // highest scanned height that enters, the scan is refined
-  // `critical_height_refinement` times over the heights from that one (or
-  // from below the lowest at the mouth, when none enters) to the first
-  // above the highest at the mouth, so that the window is found and the
-  // bracket is its top.
+  // An entering window narrower than the scan's spacing lies next to
+  // heights whose fibres reach the slot's mouth without entering (a corner
+  // touch, held across the downstream edge, or pinned there): the scan is
+  // made `critical_height_refinement` times finer on both sides of each
+  // such height above the highest scanned height that enters, so that the
+  // window is found and the bracket is its top.
   auto at_mouth = [](ContactOutcome o) {
     return o == ContactOutcome::corner || o == ContactOutcome::stapled ||
-           o == ContactOutcome::cleared;
+           o == ContactOutcome::cleared || o == ContactOutcome::stalled;
   };
-  int top_entering = -1, top_mouth = -1, bottom_mouth = -1;
-  for (int k = 0; k < scan_points; ++k) {
-    if (enters_slot(outcomes[k])) top_entering = k;
-    if (at_mouth(outcomes[k])) {
-      top_mouth = k;
-      if (bottom_mouth < 0) bottom_mouth = k;
+  int top_entering = -1;
+  for (int k = 0; k < scan_points; ++k)
+    if (enters_slot(result.trials[k].outcome)) top_entering = k;
+  std::vector<bool> refine(static_cast<std::size_t>(scan_points - 1), false);  // [k, k + 1]
+  for (int k = top_entering + 1; k < scan_points; ++k)
+    if (at_mouth(result.trials[k].outcome)) {
+      if (k > 0) refine[k - 1] = true;
+      if (k + 1 < scan_points) refine[k] = true;
     }
-  }
-  if (top_mouth > top_entering) {
-    const int first = top_entering >= 0 ? top_entering : std::max(bottom_mouth - 1, 0);
-    const int last = std::min(top_mouth + 1, scan_points - 1);
-    for (int k = first; k < last; ++k)
-      for (int r = 1; r < critical_height_refinement; ++r) {
-        const double height =
-            heights[k] + (heights[k + 1] - heights[k]) * r / critical_height_refinement;
-        trial(height);
-        heights.push_back(height);
-        outcomes.push_back(result.trials.back().outcome);
-      }
-  }
+  for (int k = 0; k + 1 < scan_points; ++k)
+    if (refine[k])
+      for (int r = 1; r < critical_height_refinement; ++r)
+        trial(scanned[k] + (scanned[k + 1] - scanned[k]) * r / critical_height_refinement);
   // The largest height tried that enters, and the smallest above it.
   double entering = -1.0, above = -1.0;
-  for (std::size_t k = 0; k < heights.size(); ++k)
-    if (enters_slot(outcomes[k])) entering = std::max(entering, heights[k]);
-  for (std::size_t k = 0; k < heights.size(); ++k)
-    if (entering >= 0.0 && heights[k] > entering && (above < 0.0 || heights[k] < above))
-      above = heights[k];
+  for (const TrialResult& t : result.trials)
+    if (enters_slot(t.outcome)) entering = std::max(entering, t.height);
+  for (const TrialResult& t : result.trials)
+    if (entering >= 0.0 && t.height > entering && (above < 0.0 || t.height < above))
+      above = t.height;
   if (entering < 0.0)
     throw InputError(fmt::format(
         "hfcrit: the fibre enters the slot from none of the {} heights in [{:g}, {:g}] m",
-        heights.size(), low, high));
+        result.trials.size(), low, high));
   if (above < 0.0)
     throw InputError(
         fmt::format("hfcrit: the fibre still enters from H_f = {:g} m: raise --high", high));

@@ -62,7 +62,8 @@ class OdeSystem {
   /// changes), whose error weight is then atol + rtol m_i whatever its
   /// value; 0 for one measured against itself, weighted atol +
   /// rtol |y_i|. Empty (the default): every component against itself.
-  /// Every method but rosenbrock4 (Odeint's controller) uses it.
+  /// Every method's error control uses it but rosenbrock4's (Odeint's
+  /// controller); every method's first-step guess does.
   virtual std::vector<double> tolerance_magnitudes() const { return {}; }
   /// y expressed in the user's variables, for failure reports.
   virtual std::vector<double> physical_state(const double* y) const { return {y, y + size()}; }

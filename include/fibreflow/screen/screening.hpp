@@ -205,25 +205,25 @@ int default_scan_points(const CaseDescription& description);
 /// of doubles at the bracket (bisection would stall), fewer than 2 heights.
 void check_critical_height_search(double low, double high, double tolerance, int scan_points);
 
-/// How many times finer the scan of H_fcrit's search is made where a
-/// fibre reaches the slot's mouth without entering above the highest
-/// height that enters (find_critical_height).
+/// How many times finer the scan of H_fcrit's search is made next to a
+/// fibre that reaches the slot's mouth without entering, above the
+/// highest height that enters (find_critical_height).
 inline constexpr int critical_height_refinement = 8;
 
 /// H_fcrit: the largest H_f in [low, high] from which the fibre enters.
 /// A scan of `scan_points` equally spaced heights brackets it (the largest
 /// that enters and the next above), bisection narrows the bracket to
-/// `tolerance` (m). Where a scanned fibre touches the corner (or is held
-/// across the slot's downstream edge) above the highest scanned height
-/// that enters, an entering window may lie between scanned heights: the
-/// scan is then made `critical_height_refinement` times finer from that
-/// height (from below the lowest such touch when none enters) to the
-/// first height above the highest such touch. "Enters" is the thesis's first-contact rule: of the
-/// deciding walls (the slot's downstream wall, the channel wall beyond it,
-/// and the corner between them) the first touched is the slot's downstream
-/// wall; a corner touch does not count; other walls are not watched.
-/// Throws InputError when no scanned height enters, or the highest does.
-/// `flow`: the case's flow if already made (else made here).
+/// `tolerance` (m). Where a scanned fibre reaches the slot's mouth without
+/// entering (a corner touch; held across the slot's downstream edge, or
+/// pinned there) above the highest scanned height that enters, an
+/// entering window may lie next to it: the scan is then made
+/// `critical_height_refinement` times finer on both sides of each such
+/// height, and the bracket taken from every height tried (at most
+/// 2 (critical_height_refinement - 1) more trials for each). "Enters" is the thesis's first-contact
+/// rule: of the deciding walls (the slot's downstream wall, the channel wall beyond it, and the
+/// corner between them) the first touched is the slot's downstream wall; a corner touch does not
+/// count; other walls are not watched. Throws InputError when no scanned height enters, or the
+/// highest does. `flow`: the case's flow if already made (else made here).
 CriticalHeight find_critical_height(const Scenario& scenario, double low, double high,
                                     double tolerance, int scan_points = 12,
                                     const std::function<void(const TrialResult&)>& on_trial = {},
