@@ -564,11 +564,7 @@ CriticalHeight find_critical_height(const Scenario& scenario, double low, double
   // Entry need not be monotone in H_f (corner touches interleave), so scan
   // first: the largest scanned height that enters and the next one above
   // bracket H_fcrit; bisection then narrows that bracket.
-  std::vector<double> scanned(static_cast<std::size_t>(scan_points));
-  for (int k = 0; k < scan_points; ++k) {
-    scanned[k] = low + (high - low) * k / (scan_points - 1);
-    trial(scanned[k]);
-  }
+  for (int k = 0; k < scan_points; ++k) trial(low + (high - low) * k / (scan_points - 1));
   // An entering window narrower than the scan's spacing lies next to
   // heights whose fibres reach the slot's mouth without entering (a corner
   // touch, held across the downstream edge, or pinned there): the scan is
@@ -591,7 +587,8 @@ CriticalHeight find_critical_height(const Scenario& scenario, double low, double
   for (int k = 0; k + 1 < scan_points; ++k)
     if (refine[k])
       for (int r = 1; r < critical_height_refinement; ++r)
-        trial(scanned[k] + (scanned[k + 1] - scanned[k]) * r / critical_height_refinement);
+        trial(result.trials[k].height + (result.trials[k + 1].height - result.trials[k].height) *
+                                            r / critical_height_refinement);
   // The largest height tried that enters, and the smallest above it.
   double entering = -1.0, above = -1.0;
   for (const TrialResult& t : result.trials)
