@@ -175,6 +175,15 @@ INSTANTIATE_TEST_SUITE_P(
         BadInput{"walls_with_slot_flow", "type = \"simple-shear\"\nshear_rate = 100.0",
                  "type = \"slot-channel\"\n[walls]\nsegments = []",
                  "[walls] the slot-channel flow makes its own walls"},
+        // The transform moves the field, not a slot channel's walls and
+        // screen or a grid's mask: refused where the flow has geometry.
+        BadInput{"slot_flow_translated", "type = \"simple-shear\"\nshear_rate = 100.0",
+                 "type = \"slot-channel\"\ntranslation = [0.0, 1e-4]",
+                 "case.toml:10: [flow] translation: a slot-channel flow cannot be moved: its "
+                 "walls and screen would not move with it"},
+        BadInput{"slot_flow_rotated", "type = \"simple-shear\"\nshear_rate = 100.0",
+                 "type = \"slot-channel\"\nrotation_deg = 30.0",
+                 "case.toml:10: [flow] rotation_deg: a slot-channel flow cannot be moved"},
         BadInput{"walls_empty", "[initial]", "[walls]\nsegments = []\n[initial]",
                  "[walls] segments: expected a non-empty array"},
         BadInput{"wall_unknown_role", "[initial]",
@@ -188,6 +197,26 @@ INSTANTIATE_TEST_SUITE_P(
                  "[contact]\nrule = \"continued\"\n[initial]",
                  "[contact] contact settings need a screen"}),
     [](const auto& test_info) { return test_info.param.label; });
+
+TEST(CaseFile, AGriddedFlowIsNotMovedWithoutItsGridAndMask) {
+  // As a slot channel's (BadInputs slot_flow_*): the transform would move
+  // the imported field but not its grid's edges, solid mask or walls.
+  const std::string source = std::string(FIBREFLOW_TEST_DATA_DIR) + "/case.toml";
+  const std::string text = replace(valid_case, "type = \"simple-shear\"\nshear_rate = 100.0",
+                                   "type = \"gridded\"\nfile = \"uniform_grid.csv\"");
+  EXPECT_NO_THROW(read_case_text(text, source));
+  try {
+    read_case_text(replace(text, "uniform_grid.csv\"", "uniform_grid.csv\"\nrotation_deg = 30.0"),
+                   source);
+    ADD_FAILURE() << "a rotated gridded flow was accepted";
+  } catch (const InputError& error) {
+    EXPECT_NE(std::string(error.what())
+                  .find("case.toml:11: [flow] rotation_deg: a gridded flow cannot be moved: its "
+                        "walls, grid and solid mask would not move with it"),
+              std::string::npos)
+        << error.what();
+  }
+}
 
 TEST(CaseFile, IntegersBeyondTwoToThe53AreNumbers) {
   // Found by fuzz/fuzz_case_file: toml++ will not give such an integer as a

@@ -583,6 +583,17 @@ FlowSpec read_flow(TableReader& in, const FibreSpec& fibre, const FluidSpec& flu
   }
   spec.rotation = in.number_or("rotation_deg", 0.0) * degree;
   spec.translation = in.vector2_or("translation", Vec2::Zero());
+  // The transform moves the field alone. A slot channel's walls and
+  // screen, and a gridded field's grid, solid mask and [walls], stay where
+  // they are, so the fibre would be judged against walls the moved flow
+  // does not have: refused, rather than answered wrongly.
+  if ((spec.rotation != 0.0 || spec.translation != Vec2::Zero()) &&
+      (spec.as<SlotChannelFlowSpec>() || spec.as<GriddedFlowSpec>()))
+    in.fail(spec.rotation != 0.0 ? "rotation_deg" : "translation",
+            fmt::format("a {} flow cannot be moved: its walls{} would not move with it; "
+                        "place the fibre in the flow's own frame instead",
+                        spec.as<SlotChannelFlowSpec>() ? "slot-channel" : "gridded",
+                        spec.as<SlotChannelFlowSpec>() ? " and screen" : ", grid and solid mask"));
   in.finish();
   return spec;
 }
@@ -1278,9 +1289,14 @@ FlowPtr make_field(const GriddedFlowSpec& f) {
 }  // namespace
 
 FlowPtr make_flow(const FlowSpec& spec) {
+  const bool moved = spec.rotation != 0.0 || spec.translation != Vec2::Zero();
+  // As read_flow refuses it: the walls would not move with the field.
+  if (moved && (spec.as<SlotChannelFlowSpec>() || spec.as<GriddedFlowSpec>()))
+    throw InputError(
+        "[flow] rotation_deg, translation: a slot-channel or gridded flow cannot be moved; "
+        "place the fibre in the flow's own frame instead");
   FlowPtr flow = std::visit([](const auto& f) { return make_field(f); }, spec.kind);
-  if (spec.rotation != 0.0 || spec.translation != Vec2::Zero())
-    flow = std::make_shared<TransformedFlow>(flow, spec.rotation, spec.translation);
+  if (moved) flow = std::make_shared<TransformedFlow>(flow, spec.rotation, spec.translation);
   return flow;
 }
 
