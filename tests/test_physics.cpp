@@ -413,6 +413,53 @@ TEST(PowerBalance, ElasticEnergyOnlyDecreasesInQuiescentFluid) {
   EXPECT_LT(previous, 1e-6 * initial);
 }
 
+TEST(Relaxation, AStraightFibresSlowestBendingRateIsTheFreeFreeBeams) {
+  // In still fluid a straight fibre's small bending obeys k_n w_t =
+  // -EI w_ssss with free ends (docs/model.md 5: the sine modes coupled to
+  // the translation and turn through M), whose slowest rate is
+  // EI (beta L)^4 / (k_n L^4), beta L = 4.7300408 the free-free beam's first
+  // root of cos(x) cosh(x) = 1: (beta L)^4 = 500.5639. The modal model's
+  // rates (the Jacobian's eigenvalues at rest, three of them zero: the
+  // rigid motions) tend to it from above as the modes are added: 514.2 at
+  // m = 1 and 500.66 at m = 6 (an independent implementation of the
+  // equations gives the same to 5e-7); 0.5 % at m = 3, 0.03 % at m = 6.
+  const double beam = std::pow(4.730040744862704, 4);
+  double previous = HUGE_VAL;
+  for (const int m : {1, 3, 6, 10}) {
+    auto model = make_model(3e-3, 0.0, m);
+    FibreDynamics dynamics(model, std::make_shared<UniformFlow>(Vec2::Zero()));
+    FibreOdeSystem system(dynamics);
+    const int n = system.size();
+    const std::vector<double> y = system.to_scaled(Eigen::VectorXd::Zero(model->dof()));
+    Eigen::MatrixXd J(n, n);
+    ASSERT_TRUE(system.jacobian(y.data(), 0.0, J.data()));
+    const Eigen::VectorXcd lambda = J.eigenvalues();
+    double slowest = HUGE_VAL;
+    int rigid = 0;
+    for (const auto& l : lambda) {
+      EXPECT_LT(std::abs(l.imag()), 1e-9 * std::abs(l.real()) + 1e-9) << "m = " << m;
+      if (std::abs(l) < 1e-6) {
+        ++rigid;
+      } else {
+        EXPECT_LT(l.real(), 0.0) << "m = " << m;
+        slowest = std::min(slowest, -l.real());
+      }
+    }
+    EXPECT_EQ(rigid, 3) << "m = " << m;
+    const double rate = slowest * model->resistance().normal * std::pow(3e-3, 4) /
+                        testing::validation_stiffness;
+    EXPECT_GT(rate, beam * (1 - 1e-9)) << "m = " << m;  // a Galerkin bound from above
+    EXPECT_LT(rate, previous) << "m = " << m;
+    previous = rate;
+    if (m == 1) {
+      EXPECT_NEAR(rate, 514.22, 0.01);
+    }
+    if (m >= 6) {
+      EXPECT_LT(rate / beam - 1, 3e-4) << "m = " << m;
+    }
+  }
+}
+
 // ---- frame invariance (docs/model.md 7.6) ---------------------------------------
 
 TEST(FrameInvariance, RotatedAndTranslatedCaseGivesRotatedAndTranslatedAnswer) {
