@@ -218,6 +218,20 @@ TEST(CaseFile, AGriddedFlowIsNotMovedWithoutItsGridAndMask) {
   }
 }
 
+TEST(CaseFile, ACsvFlowFileHasNoVectorToChoose) {
+  const std::string source = std::string(FIBREFLOW_TEST_DATA_DIR) + "/case.toml";
+  const std::string text = replace(valid_case, "type = \"simple-shear\"\nshear_rate = 100.0",
+                                   "type = \"gridded\"\nfile = \"uniform_grid.csv\"\nvector = \"U\"");
+  try {
+    read_case_text(text, source);
+    ADD_FAILURE() << "a CSV flow's vector was accepted";
+  } catch (const InputError& error) {
+    EXPECT_NE(std::string(error.what()).find("case.toml:11: [flow] vector: is for a VTK file's"),
+              std::string::npos)
+        << error.what();
+  }
+}
+
 TEST(CaseFile, IntegersBeyondTwoToThe53AreNumbers) {
   // Found by fuzz/fuzz_case_file: toml++ will not give such an integer as a
   // double, and the reader used to throw std::bad_optional_access (exit 70).

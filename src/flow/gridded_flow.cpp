@@ -1,8 +1,10 @@
 #include "fibreflow/flow/gridded_flow.hpp"
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <fstream>
 #include <map>
@@ -729,7 +731,8 @@ NodalField read_vtk_legacy(const std::filesystem::path& path, const std::string&
   return f;
 }
 
-NodalField read_csv_field(const std::filesystem::path& path) {
+NodalField read_csv_field(const std::filesystem::path& path, const std::string& mask_name,
+                          bool mask_required) {
   const std::string file = path.string();
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(fmt::format("{}: cannot open the flow file", file));
@@ -762,7 +765,27 @@ NodalField read_csv_field(const std::filesystem::path& path) {
   };
   const int cx = column("x", true), cy = column("y", true), cu = column("u", true),
             cv = column("v", true);
-  const int cs = column("solid", false);
+  const int cs = column(mask_name, mask_required);
+  // Columns not read: a mask under another name (its solid nodes would be
+  // taken for fluid) is refused, any other is said.
+  std::vector<std::string> ignored;
+  for (std::size_t c = 0; c < header.size(); ++c) {
+    if (static_cast<int>(c) == cx || static_cast<int>(c) == cy || static_cast<int>(c) == cu ||
+        static_cast<int>(c) == cv || static_cast<int>(c) == cs)
+      continue;
+    std::string lower = header[c];
+    std::transform(lower.begin(), lower.end(), lower.begin(),
+                   [](unsigned char ch) { return static_cast<char>(std::tolower(ch)); });
+    if (lower.find("solid") != std::string::npos || lower.find("mask") != std::string::npos)
+      throw InputError(fmt::format(
+          "{}:{}: the column '{}' is not read: the solid nodes are read from the column '{}' "
+          "(names are case-sensitive); rename it, or name it in [flow] mask",
+          file, header_line, header[c], mask_name));
+    ignored.push_back("'" + header[c] + "'");
+  }
+  if (!ignored.empty())
+    warn(fmt::format("{}:{}: column{} {} not read (x, y, u, v and '{}' are)", file, header_line,
+                     ignored.size() > 1 ? "s" : "", fmt::join(ignored, ", "), mask_name));
   struct Row {
     double x, y, u, v;
     bool solid;

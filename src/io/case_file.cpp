@@ -546,6 +546,8 @@ FlowSpec read_flow(TableReader& in, const FibreSpec& fibre, const FluidSpec& flu
     const std::string extension = first.extension().string();
     flow.format = in.choice("format", {"vtk", "csv"}, extension == ".csv" ? "csv" : "vtk");
     flow.vector_name = in.string_or("vector", "");
+    if (flow.format == "csv" && in.has("vector"))
+      in.fail("vector", "is for a VTK file's VECTORS; a CSV file's velocity is its columns u, v");
     flow.mask_given = in.has("mask");
     flow.mask_name = in.string_or("mask", "solid");
     // Units from a nanometre (or nm/s) to a kilometre: any other factor is
@@ -1240,7 +1242,7 @@ FlowPtr make_field(const SlotChannelFlowSpec& f) {
 // One imported field in SI units, its speeds checked.
 NodalField read_imported_field(const GriddedFlowSpec& f, const std::filesystem::path& file) {
   NodalField field = f.format == "csv"
-                         ? read_csv_field(file)
+                         ? read_csv_field(file, f.mask_name, f.mask_given)
                          : read_vtk_legacy(file, f.vector_name, f.mask_name, f.mask_given);
   for (double& x : field.x) x *= f.length_unit;
   for (double& y : field.y) y *= f.length_unit;

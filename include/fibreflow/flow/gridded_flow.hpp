@@ -115,9 +115,14 @@ NodalField read_vtk_legacy(const std::filesystem::path& path, const std::string&
                            const std::string& mask_name = "solid", bool mask_required = false);
 
 /// Reads a CSV file with a header naming columns x, y, u, v and optionally
-/// solid (one row per node of a rectilinear grid, any order; units m and
-/// m/s). Throws InputError with the file and line on any problem.
-NodalField read_csv_field(const std::filesystem::path& path);
+/// the solid flags `mask_name` (nonzero = solid; with `mask_required` the
+/// file must have it), one row per node of a rectilinear grid, any order;
+/// units m and m/s. Other columns are not read and are warned of, except
+/// one whose name holds "solid" or "mask" in any case, which is refused (a
+/// mask under another name). Throws InputError with the file and line on
+/// any problem.
+NodalField read_csv_field(const std::filesystem::path& path, const std::string& mask_name = "solid",
+                          bool mask_required = false);
 
 /// Checks that the walls close the fluid region of a gridded field: every
 /// wall end meets another wall's end or lies on the grid's edge, and every
