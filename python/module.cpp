@@ -41,6 +41,18 @@ toml::table to_table(const py::dict& dict, const std::string& where);
 void insert(toml::table& table, const std::string& key, const py::handle& value,
             const std::string& where);
 
+// A Python integer as TOML's 64-bit one, or an InputError naming its key.
+std::int64_t to_integer(const py::handle& value, const std::string& where) {
+  const py::int_ integer(py::reinterpret_borrow<py::object>(value));
+  int overflow = 0;
+  const long long result = PyLong_AsLongLongAndOverflow(integer.ptr(), &overflow);
+  if (overflow != 0)
+    throw ff::InputError(where + ": the integer " + py::str(integer.ptr()).cast<std::string>() +
+                         " is beyond a TOML integer's 64 bits");
+  if (result == -1 && PyErr_Occurred()) throw py::error_already_set();
+  return static_cast<std::int64_t>(result);
+}
+
 toml::array to_array(const py::handle& sequence, const std::string& where) {
   toml::array array;
   long index = 0;
@@ -49,7 +61,7 @@ toml::array to_array(const py::handle& sequence, const std::string& where) {
     if (py::isinstance<py::bool_>(item)) {
       array.push_back(item.cast<bool>());
     } else if (py::isinstance<py::int_>(item) || py::hasattr(item, "__index__")) {
-      array.push_back(py::cast<std::int64_t>(py::int_(py::reinterpret_borrow<py::object>(item))));
+      array.push_back(to_integer(item, at));
     } else if (py::isinstance<py::float_>(item)) {
       array.push_back(item.cast<double>());
     } else if (py::isinstance<py::str>(item)) {
@@ -74,8 +86,7 @@ void insert(toml::table& table, const std::string& key, const py::handle& value,
   } else if (py::isinstance<py::float_>(value)) {
     table.insert_or_assign(key, value.cast<double>());
   } else if (py::isinstance<py::int_>(value) || py::hasattr(value, "__index__")) {
-    table.insert_or_assign(
-        key, py::cast<std::int64_t>(py::int_(py::reinterpret_borrow<py::object>(value))));
+    table.insert_or_assign(key, to_integer(value, where));
   } else if (py::isinstance<py::str>(value)) {
     table.insert_or_assign(key, value.cast<std::string>());
   } else if (py::isinstance<py::dict>(value)) {
@@ -302,6 +313,13 @@ PYBIND11_MODULE(_fibreflow, m) {
   static py::exception<ff::OutputError> output_error(m, "OutputError", error.ptr());
   static py::exception<ff::NumericalFailure> numerical(m, "NumericalFailure", error.ptr());
   static py::exception<ff::SolverFailure> solver(m, "SolverFailure", error.ptr());
+  // The status of one raised from Python (an unreadable case file), as
+  // the command line's for the same failure; a raised C++ error sets its own.
+  error.attr("status") = static_cast<int>(ff::ExitStatus::internal_error);
+  input_error.attr("status") = static_cast<int>(ff::ExitStatus::input_error);
+  output_error.attr("status") = static_cast<int>(ff::ExitStatus::output_error);
+  numerical.attr("status") = static_cast<int>(ff::ExitStatus::numerical_failure);
+  solver.attr("status") = static_cast<int>(ff::ExitStatus::numerical_failure);
   py::register_exception_translator([](std::exception_ptr p) {
     auto raise = [](PyObject* type, const ff::Error& e) {
       py::object instance =

@@ -184,6 +184,18 @@ INSTANTIATE_TEST_SUITE_P(
         BadInput{"slot_flow_rotated", "type = \"simple-shear\"\nshear_rate = 100.0",
                  "type = \"slot-channel\"\nrotation_deg = 30.0",
                  "case.toml:10: [flow] rotation_deg: a slot-channel flow cannot be moved"},
+        // Found by a probe: an angle of 1e300 deg froze the fibre (phi
+        // kept no digits below the turn); a far reference height or
+        // stagnation point made a 1e8 m/s flow of a slow shear.
+        BadInput{"orientation_absurd", "orientation_deg = 90.0", "orientation_deg = 1e300",
+                 "case.toml:14: [initial] orientation_deg: 1e+300 deg: angles must lie within "
+                 "36000 deg"},
+        BadInput{"reference_height_absurd", "shear_rate = 100.0",
+                 "shear_rate = 100.0\nreference_height = 1e6",
+                 "case.toml:11: [flow] reference_height: 1e+06 m: positions must lie within 1000 m"},
+        BadInput{"flow_too_fast_at_the_fibre", "shear_rate = 100.0",
+                 "shear_rate = 100.0\nreference_height = -900.0",
+                 "case.toml:8: [flow] the flow's speed at the fibre's start"},
         BadInput{"walls_empty", "[initial]", "[walls]\nsegments = []\n[initial]",
                  "[walls] segments: expected a non-empty array"},
         BadInput{"wall_unknown_role", "[initial]",
@@ -245,8 +257,8 @@ TEST(CaseFile, IntegersBeyondTwoToThe53AreNumbers) {
                 .find("[initial] midpoint: a fibre 9.22337e+18 m from the origin"),
             std::string::npos);
   const CaseDescription c = read_case_text(
-      replace(valid_case, "shear_rate = 100.0", "shear_rate = 9007199"), "case.toml");
-  EXPECT_EQ(c.flow.as<SimpleShearFlowSpec>()->shear_rate, 9007199.0);
+      replace(valid_case, "shear_rate = 100.0", "shear_rate = 90071"), "case.toml");
+  EXPECT_EQ(c.flow.as<SimpleShearFlowSpec>()->shear_rate, 90071.0);
 }
 
 TEST(CaseFile, AbsurdButFinitePhysicsIsRefusedNamingTheKey) {

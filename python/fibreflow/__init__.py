@@ -108,10 +108,17 @@ def _merge(into: dict, changes: Mapping[str, Any]) -> None:
 def load(path: str | os.PathLike) -> Case:
     """The case in a TOML file (as `fibreflow run path` reads it)."""
     path = Path(path)
+    # As the command line: a regular file only (a device or a pipe may never
+    # end), in UTF-8.
     try:
+        if not path.is_file():
+            reason = "no such file" if not path.exists() else "not a regular file"
+            raise InputError(f"{path}: cannot read the case file: {reason}")
         text = path.read_text(encoding="utf-8")
     except OSError as error:
         raise InputError(f"{path}: cannot read the case file: {error.strerror}") from None
+    except UnicodeDecodeError as error:
+        raise InputError(f"{path}: the case file is not UTF-8 text (byte {error.start})") from None
     try:
         tables = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
@@ -172,6 +179,8 @@ def run(case: Case | str | os.PathLike | Mapping[str, Any], output: str | os.Pat
     when given). Returns a RunResult; raises InputError, OutputError,
     NumericalFailure or SolverFailure (each with .status, the command's
     exit status), KeyboardInterrupt on Ctrl-C."""
+    if reference and start_height is None:
+        raise InputError("reference= needs start_height= (as --reference needs --start-height)")
     case = _as_case(case)
     result = object.__new__(RunResult)
     folder = _Folder(output, result)

@@ -115,6 +115,30 @@ def test_bad_input_raises_with_the_key_and_the_exit_status(tmp_path):
         fibreflow.population(case, tmp_path / "pop")
 
 
+def test_every_bad_input_is_an_input_error_with_its_status(tmp_path):
+    # Found by a probe: these raised an InputError without .status, a
+    # UnicodeDecodeError, a RuntimeError, a NumericalFailure, or read
+    # /dev/zero until memory ran out.
+    binary = tmp_path / "binary.toml"
+    binary.write_bytes(b"\x00\xff\xfe[fibre]")
+    for path, message in [(tmp_path / "none.toml", "no such file"),
+                          (binary, "not UTF-8 text"),
+                          (tmp_path, "not a regular file"),
+                          (Path("/dev/zero"), "not a regular file")]:
+        with pytest.raises(fibreflow.InputError, match=message) as raised:
+            fibreflow.load(path)
+        assert raised.value.status == 2
+    case = fibreflow.load(SOURCE / "examples" / "slot" / "kraft_straight.toml")
+    with pytest.raises(fibreflow.InputError, match="fibre.modes: the integer 10{30} is beyond"):
+        case.with_(fibre={"modes": 10**30}).check()
+    with pytest.raises(fibreflow.InputError, match="a start height of nan m") as raised:
+        fibreflow.run(case, tmp_path / "nan", start_height=float("nan"))
+    assert raised.value.status == 2
+    with pytest.raises(fibreflow.InputError, match="reference= needs start_height="):
+        fibreflow.run(case, tmp_path / "ref", reference="lowest")
+    assert not (tmp_path / "nan").exists() and not (tmp_path / "ref").exists()
+
+
 def test_an_existing_folder_is_refused_as_by_the_command(tmp_path):
     case = SOURCE / "examples" / "slot" / "kraft_straight.toml"
     fibreflow.run(case, tmp_path / "out")

@@ -315,6 +315,27 @@ void speed_in_range(TableReader& in, const std::string& key, double speed) {
                              speed, ranges::max_speed));
 }
 
+// A position (or offset) within ranges::max_position of the origin.
+double position_in_range(TableReader& in, const std::string& key, double value) {
+  if (!(std::abs(value) <= ranges::max_position))
+    in.fail(key, fmt::format("{:g} m: positions must lie within {:g} m of the origin", value,
+                             ranges::max_position));
+  return value;
+}
+Vec2 position_in_range(TableReader& in, const std::string& key, Vec2 value) {
+  position_in_range(in, key, value.x());
+  position_in_range(in, key, value.y());
+  return value;
+}
+
+// An angle in degrees within ranges::max_angle_deg, in radians.
+double angle_in_range(TableReader& in, const std::string& key, double degrees) {
+  if (!(std::abs(degrees) <= ranges::max_angle_deg))
+    in.fail(key, fmt::format("{:g} deg: angles must lie within {:g} deg (a hundred turns)",
+                             degrees, ranges::max_angle_deg));
+  return degrees * degree;
+}
+
 void rate_in_range(TableReader& in, const std::string& key, double rate) {
   if (!(std::abs(rate) <= ranges::max_rate))
     in.fail(key, fmt::format("{:g} 1/s: at most {:g} 1/s", rate, ranges::max_rate));
@@ -360,7 +381,7 @@ SlotPulse read_pulse(TableReader& flow_in, const SlotChannelSpec& slot,
         "must be > 0");
   if (kind == "sinusoid" || kind == "foil") {
     pulse.period = in->positive("period", "the pulse's period in s");
-    pulse.phase = in->number_or("phase_deg", 0.0) * std::numbers::pi / 180.0;
+    pulse.phase = angle_in_range(*in, "phase_deg", in->number_or("phase_deg", 0.0));
   }
   if (kind == "sinusoid") {
     pulse.kind = SlotPulse::Kind::sinusoid;
@@ -408,20 +429,22 @@ FlowSpec read_flow(TableReader& in, const FibreSpec& fibre, const FluidSpec& flu
     SimpleShearFlowSpec flow;
     flow.shear_rate = in.number("shear_rate", "G in 1/s");
     rate_in_range(in, "shear_rate", flow.shear_rate);
-    flow.reference_height = in.number_or("reference_height", 0.0);
+    flow.reference_height =
+        position_in_range(in, "reference_height", in.number_or("reference_height", 0.0));
     spec.kind = flow;
   } else if (type == FlowKind::planar_extension) {
     PlanarExtensionFlowSpec flow;
     flow.strain_rate = in.number("strain_rate", "E in 1/s");
     rate_in_range(in, "strain_rate", flow.strain_rate);
-    flow.stagnation_point = in.vector2_or("stagnation_point", Vec2::Zero());
+    flow.stagnation_point =
+        position_in_range(in, "stagnation_point", in.vector2_or("stagnation_point", Vec2::Zero()));
     spec.kind = flow;
   } else if (type == FlowKind::poiseuille) {
     PoiseuilleFlowSpec flow;
     flow.centreline_velocity = in.number("centreline_velocity", "Umax in m/s");
     speed_in_range(in, "centreline_velocity", flow.centreline_velocity);
     flow.half_height = in.positive("half_height", "h in m");
-    flow.centre_height = in.number_or("centre_height", 0.0);
+    flow.centre_height = position_in_range(in, "centre_height", in.number_or("centre_height", 0.0));
     spec.kind = flow;
   } else if (type == FlowKind::slot_channel) {
     SlotChannelFlowSpec flow;
@@ -540,6 +563,11 @@ FlowSpec read_flow(TableReader& in, const FibreSpec& fibre, const FluidSpec& flu
       if (!(flow.period >= 1e-6 && flow.period <= 100.0))
         in.fail("period", fmt::format("must lie in [1e-6, 100] s, got {:g}", flow.period));
       flow.period_start = in.number_or("period_start", 0.0);
+      // Within a thousand periods of 0: farther, the phase of a time keeps
+      // too few digits and the series would stand still.
+      if (!(std::abs(flow.period_start) <= 1e3 * flow.period))
+        in.fail("period_start", fmt::format("{:g} s: must lie within 1000 periods ({:g} s) of 0",
+                                            flow.period_start, 1e3 * flow.period));
     }
     const std::filesystem::path& first =
         flow.series_files.empty() ? flow.field_file : flow.series_files.front();
@@ -564,7 +592,7 @@ FlowSpec read_flow(TableReader& in, const FibreSpec& fibre, const FluidSpec& flu
     spec.kind = flow;
   } else {  // validation
     ValidationFlowSpec flow;
-    flow.centre_height = in.number_or("centre_height", 0.0);
+    flow.centre_height = position_in_range(in, "centre_height", in.number_or("centre_height", 0.0));
     flow.reference_length = in.positive_or("reference_length", fibre.length);
     const bool by_velocity = in.has("peak_velocity");
     const bool by_load = in.has("peak_normal_load");
@@ -583,8 +611,8 @@ FlowSpec read_flow(TableReader& in, const FibreSpec& fibre, const FluidSpec& flu
     }
     spec.kind = flow;
   }
-  spec.rotation = in.number_or("rotation_deg", 0.0) * degree;
-  spec.translation = in.vector2_or("translation", Vec2::Zero());
+  spec.rotation = angle_in_range(in, "rotation_deg", in.number_or("rotation_deg", 0.0));
+  spec.translation = position_in_range(in, "translation", in.vector2_or("translation", Vec2::Zero()));
   // The transform moves the field alone. A slot channel's walls and
   // screen, and a gridded field's grid, solid mask and [walls], stay where
   // they are, so the fibre would be judged against walls the moved flow
@@ -620,14 +648,16 @@ InitialSpec read_initial(TableReader* in, const FibreSpec& fibre) {
       in->fail(in->has("centre_of_curvature") ? "centre_of_curvature" : "theta_deg",
                "a straight fibre has no centre of curvature: use midpoint and orientation_deg");
     const Vec2 centre = in->vector2("centre_of_curvature", "[X0, Y0] in m");
-    const double theta = in->number("theta_deg", "theta in degrees") * degree;
+    const double theta =
+        angle_in_range(*in, "theta_deg", in->number("theta_deg", "theta in degrees"));
     initial.placement = placement_from_centre_of_curvature(
         CircularArc(fibre.length, fibre.curvature), centre, theta);
   } else {
     // Read before the comma initializer: a throw inside one would leave it
     // unfinished (found by fuzz/fuzz_case_file).
     const Vec2 midpoint = in->vector2_or("midpoint", Vec2::Zero());
-    const double orientation = in->number_or("orientation_deg", 0.0) * degree;
+    const double orientation =
+        angle_in_range(*in, "orientation_deg", in->number_or("orientation_deg", 0.0));
     initial.placement = Eigen::Vector3d(midpoint.x(), midpoint.y(), orientation);
   }
   for (int k = 0; k < 2; ++k)
@@ -976,6 +1006,26 @@ CaseDescription detail::read_case_table(const toml::table& root, const std::stri
   nlohmann::ordered_json initial_echo;
   auto initial_in = top.table("initial", false, initial_echo);
   c.initial = read_initial(initial_in ? &*initial_in : nullptr, c.fibre);
+  // An analytic flow's speed where the fibre starts (an imported or
+  // computed field's speeds are checked where it is read): a reference
+  // height or a stagnation point far from the fibre makes a fast flow of a
+  // slow rate.
+  if (c.flow.type() != FlowKind::slot_channel && c.flow.type() != FlowKind::gridded) {
+    const FlowPtr flow = make_flow(c.flow);
+    const Vec2 middle = c.initial.placement.head<2>();
+    const Vec2 half =
+        0.5 * c.fibre.length *
+        Vec2(std::cos(c.initial.placement(2)), std::sin(c.initial.placement(2)));
+    for (const Vec2& point : {Vec2(middle - half), middle, Vec2(middle + half)}) {
+      const double speed = flow->velocity(point, 0.0).norm();
+      if (!(speed <= ranges::max_speed))
+        flow_in->fail_table(fmt::format(
+            "the flow's speed at the fibre's start, ({:g}, {:g}) m, is {:g} m/s: at most {:g} "
+            "m/s (beyond it the liquid is not incompressible; check reference_height, "
+            "stagnation_point, centre_height or translation against [initial] midpoint)",
+            point.x(), point.y(), speed, ranges::max_speed));
+    }
+  }
   if (!initial_in) {
     initial_echo["placement"] = {0.0, 0.0, 0.0};
     initial_echo["modal_amplitudes"] = c.initial.modal_amplitudes;
@@ -1246,6 +1296,13 @@ NodalField read_imported_field(const GriddedFlowSpec& f, const std::filesystem::
                          : read_vtk_legacy(file, f.vector_name, f.mask_name, f.mask_given);
   for (double& x : field.x) x *= f.length_unit;
   for (double& y : field.y) y *= f.length_unit;
+  for (const std::vector<double>* axis : {&field.x, &field.y})
+    for (double c : {axis->front(), axis->back()})
+      if (!(std::abs(c) <= ranges::max_position))
+        throw InputError(fmt::format(
+            "{}: a grid node at {:g} m: positions must lie within {:g} m of the origin (check "
+            "[flow] length_unit)",
+            file.string(), c, ranges::max_position));
   field.u *= f.velocity_unit;
   field.v *= f.velocity_unit;
   const double fastest = std::sqrt((field.u.square() + field.v.square()).maxCoeff());

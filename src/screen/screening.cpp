@@ -1,4 +1,5 @@
 #include "fibreflow/screen/screening.hpp"
+#include "fibreflow/io/ranges.hpp"
 
 #include <fmt/format.h>
 
@@ -289,6 +290,10 @@ void set_height_reference(CaseDescription& c, HeightReference reference) {
 }
 
 void set_start_height(CaseDescription& c, double height) {
+  if (!(std::abs(height) <= ranges::max_position))
+    throw InputError(fmt::format(
+        "{}: a start height of {:g} m: heights must be finite and within {:g} m of the wall",
+        c.source.string(), height, ranges::max_position));
   const double y = midpoint_y_for_height(c, entrance_level(c), height, c.contact.height_reference);
   c.initial.placement(1) = y;
   c.echo["initial"]["placement"][1] = y;

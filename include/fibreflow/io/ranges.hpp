@@ -29,6 +29,9 @@ inline constexpr double max_speed = 1e3;  // m/s
 inline constexpr double max_rate = 1e9;  // 1/s
 // Positions: nothing is simulated more than a kilometre from the origin.
 inline constexpr double max_position = 1e3;  // m
+// Angles: a hundred turns either way. Beyond, an angle in radians keeps
+// too few digits below the turn for a fibre to turn by rounding.
+inline constexpr double max_angle_deg = 36000.0;  // deg
 
 /// E = 64 EI / (pi d^4) (Pa).
 inline double youngs_modulus(double bending_stiffness, double diameter) {
