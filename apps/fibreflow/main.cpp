@@ -137,6 +137,19 @@ int probe_command(const std::string& case_path, const std::string& points_path,
   const fibreflow::CaseDescription description = fibreflow::read_case_file(case_path);
   const std::vector<fibreflow::ProbePoint> points = fibreflow::read_probe_points(points_path);
   std::error_code ec;
+  // Never into a run's output folder while it is claimed, nor over a file
+  // of one (--force or not): the run's files and its summary would no
+  // longer agree.
+  const fs::path folder = fs::absolute(fs::path(output), ec).parent_path();
+  if (fs::exists(folder / ".fibreflow.lock", ec))
+    throw fibreflow::OutputError(fmt::format(
+        "{}: its folder is claimed by a run (.fibreflow.lock: running, or killed); write the "
+        "probe elsewhere",
+        output));
+  if (fs::exists(folder / "summary.json", ec) && fs::exists(output, ec))
+    throw fibreflow::OutputError(fmt::format(
+        "{}: a file of the run in its folder (summary.json is there); write the probe elsewhere",
+        output));
   if (!force && fs::exists(output, ec))
     throw fibreflow::OutputError(fmt::format("{}: exists; give --force to replace it", output));
   const fibreflow::FlowPtr flow = fibreflow::make_flow(description.flow);

@@ -50,6 +50,23 @@ summary = json.load(open(f"{folder}/summary.json"))
 assert summary["status"] == "running", summary["status"]  # not "completed"
 print(f"killed run: {len(rows) - 1} whole rows, summary status '{summary['status']}'")
 PY
+# ---- a probe never writes over a run's files --------------------------------
+# Found by a probe: `probe --force -o RUN/time_series.csv` replaced a live
+# run's table, whose summary then counted rows the file did not hold.
+cp killed/time_series.csv killed_rows.csv
+for target in killed/time_series.csv killed/probe.csv a/time_series.csv; do
+  status=0
+  "$fibreflow" probe "$examples/shear_rigid_straight.toml" --points "$data/probe_points.csv" \
+    -o "$target" --force > /dev/null 2> probe_error || status=$?
+  [ "$status" -eq 4 ] || fail "probe -o $target --force: exit $status, expected 4"
+done
+grep -q "a file of the run in its folder" probe_error || fail "probe's refusal: $(cat probe_error)"
+cmp -s killed_rows.csv killed/time_series.csv || fail "the probe changed the killed run's rows"
+[ ! -e killed/probe.csv ] || fail "the probe wrote into a claimed folder"
+"$fibreflow" probe "$examples/shear_rigid_straight.toml" --points "$data/probe_points.csv" \
+  -o a/probe.csv > /dev/null || fail "a new file beside a finished run's was refused"
+echo "probe: refused over a run's files and into a claimed folder"
+
 # ---- wall time covers the flow's solve ---------------------------------------
 # docs/outputs.md: statistics.wall_time_s is the whole run, the flow's solve
 # included. On a finer grid the solve costs about 60 times the integration
