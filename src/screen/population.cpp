@@ -783,7 +783,11 @@ std::string Population::check_row(long index, const std::vector<std::string>& ro
     const double value = std::strtod(row[k].c_str(), &end);
     if (row[k].empty() || *end != '\0' || !std::isfinite(value) || value < 0.0)
       return fmt::format("column {} holds '{}', not a number >= 0", k + 1, row[k]);
+    if (k == fibre_column::rhs_evaluations && value != std::floor(value))
+      return fmt::format("column {} holds '{}', not a whole count", k + 1, row[k]);
   }
+  if (!is_trial_wall_name(row[fibre_column::wall]))
+    return fmt::format("wall '{}' is not one fibreflow writes", row[fibre_column::wall]);
   return {};
 }
 

@@ -36,7 +36,26 @@ std::string wall_name(const Walls& walls, const Clearance& clearance) {
   return clearance.at_outlet ? "outlet" : to_string(walls.segments[clearance.segment].role);
 }
 
+constexpr const char* held_across_edge = "(held across the slot's downstream edge)";
+constexpr const char* steps_collapsed = "(steps collapsed)";
+constexpr const char* screen_decided = "(screen decided)";
+
 }  // namespace
+
+bool is_trial_wall_name(const std::string& name) {
+  static const std::vector<std::string> names = [] {
+    std::vector<std::string> all = {"",      "outlet",   "inlet",        "channel-outlet",
+                                    "domain-top", "domain-bottom", "slot-outlet", "x-min",
+                                    "x-max", "y-min",    "y-max",        held_across_edge,
+                                    steps_collapsed, screen_decided};
+    for (WallRole role : {WallRole::slot_downstream, WallRole::slot_upstream,
+                          WallRole::channel_downstream, WallRole::channel_upstream,
+                          WallRole::channel_upper, WallRole::other})
+      all.push_back(to_string(role));
+    return all;
+  }();
+  return std::find(names.begin(), names.end(), name) != names.end();
+}
 
 ContactWatch::ContactWatch(const CaseDescription& c, std::shared_ptr<const FibreModel> model,
                            const FlowField& flow, const Eigen::VectorXd& q0, ContactRule rule,
@@ -481,10 +500,10 @@ TrialResult run_screening_trial(const Scenario& scenario, ContactRule rule) {
       watch.finish(failure.time(), result.end_state);
       if (const std::optional<ContactEvent> e = watch.event()) {
         result.outcome = e->outcome;
-        result.wall = "(held across the slot's downstream edge)";
+        result.wall = held_across_edge;
       } else {
         result.outcome = ContactOutcome::stalled;
-        result.wall = "(steps collapsed)";
+        result.wall = steps_collapsed;
       }
       return result;
     }
@@ -505,10 +524,9 @@ TrialResult run_screening_trial(const Scenario& scenario, ContactRule rule) {
     result.outcome = e->outcome;
     result.time = e->time;
     result.wall = e->outcome == ContactOutcome::left_domain ? e->boundary
-                  : e->outcome == ContactOutcome::stapled
-                      ? "(held across the slot's downstream edge)"
-                  : watch.decided_by_touch() ? wall_name(watch.walls(), e->clearance)
-                                             : "(screen decided)";
+                  : e->outcome == ContactOutcome::stapled ? held_across_edge
+                  : watch.decided_by_touch()              ? wall_name(watch.walls(), e->clearance)
+                                                          : screen_decided;
   }
   return result;
 }

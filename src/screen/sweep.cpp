@@ -204,6 +204,15 @@ class Sweep {
     for (std::size_t k : {first, first + 2, first + 4, first + 5, first + 6, first + 7, first + 8})
       if (!number_or_empty(k))
         return fmt::format("column {} holds '{}', not a number", k + 1, row[k]);
+    // Counts are whole and not negative, deflections not negative.
+    for (std::size_t k : {first + 4, first + 5}) {
+      const double value = row[k].empty() ? 0.0 : std::strtod(row[k].c_str(), nullptr);
+      if (value < 0.0 || (k == first + 4 && value != std::floor(value)))
+        return fmt::format("column {} holds '{}', not {}", k + 1, row[k],
+                           k == first + 4 ? "a whole count >= 0" : "a number >= 0");
+    }
+    if (!is_trial_wall_name(row[first + 3]))
+      return fmt::format("wall '{}' is not one fibreflow writes", row[first + 3]);
     return {};
   }
 

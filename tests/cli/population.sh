@@ -116,6 +116,15 @@ head -4 sweep_1/sweep.csv > cut && mkdir sweep_r && mv cut sweep_r/sweep.csv && 
 "$fibreflow" sweep "$data/sweep_small.toml" -o sweep_r --resume -q || fail "sweep --resume"
 same sweep_1 sweep_r sweep.csv
 grep -q '"resumed_from": 3,' sweep_r/summary.json || fail "the sweep did not resume from point 3"
+# A kept row with a count or wall fibreflow never writes is refused with its line.
+for edit in 's/^(1,([^,]*,){5})[^,]*,/\1the-moon,/:wall .the-moon. is not one fibreflow writes' \
+            's/,509,/,-5,/:holds .-5., not a whole count'; do
+  rm -rf sweep_e && mkdir sweep_e && head -4 sweep_1/sweep.csv > sweep_e/sweep.csv
+  sed -E -i "${edit%%:*}" sweep_e/sweep.csv && cp sweep_1/summary.json sweep_e/
+  "$fibreflow" sweep "$data/sweep_small.toml" -o sweep_e --resume -q 2> sweep_e.err
+  [ $? = 2 ] || fail "sweep --resume kept an edited row ($edit): $(cat sweep_e.err)"
+  grep -q "sweep.csv:[0-9]*: .*${edit#*:}" sweep_e.err || fail "message: $(cat sweep_e.err)"
+done
 echo "(4) sweep: identical for 1 and 2 threads and after a resume from point 3"
 # ---- (5) resume only this command's own, unedited run ------------------------------------
 expect_refusal() {  # STATUS PATTERN COMMAND...
@@ -142,6 +151,14 @@ for edit in 's/^3,[^,]*,/3,-1,/' 's/^(5,[^,]*,[^,]*,[^,]*,[^,]*,)[^,]*,/\1nan,/'
   head -10 edited/fibres.csv > edited/cut && mv edited/cut edited/fibres.csv
   cp threads_1/summary.json edited/summary.json
   expect_refusal 2 "fibres.csv:[0-9]*: .*draw gives" "$fibreflow" population small.toml -o edited --resume
+done
+# ... and so is a kept outcome's wall or count that fibreflow never writes.
+for edit in 's/^(4,([^,]*,){12})[^,]*,/\1the-moon,/:wall .the-moon. is not one fibreflow writes' \
+            's/^(4,([^,]*,){13})[^,]*,/\15.5,/:holds .5.5., not a whole count'; do
+  rm -rf edited && cp -r threads_1 edited && sed -E -i "${edit%%:*}" edited/fibres.csv
+  head -10 edited/fibres.csv > edited/cut && mv edited/cut edited/fibres.csv
+  cp threads_1/summary.json edited/summary.json
+  expect_refusal 2 "fibres.csv:[0-9]*: .*${edit#*:}" "$fibreflow" population small.toml -o edited --resume
 done
 echo "(5) --resume refuses another command's folder, a foreign folder and edited rows (file:line)"
 

@@ -85,6 +85,12 @@ class ContactWatch {
 /// a period.
 double backflow_beyond_edge(const FlowField& flow, const ScreenGeometry& screen, double time);
 
+/// Whether `name` is one a trial's wall (fibres.csv, sweep.csv) can hold:
+/// empty, a wall's role (to_string(WallRole)), "outlet", a domain edge a
+/// fibre left through, or a parenthesised decision ("(screen decided)").
+/// What --resume checks kept rows against.
+bool is_trial_wall_name(const std::string& name);
+
 /// The screen's positional decision for a case (docs/passage.md): the
 /// entry depth (default the slot's width, or half its depth without an
 /// upstream wall), the pass distance (default the larger of the fibre's
