@@ -294,10 +294,7 @@ py::dict sweep(const std::string& text, const std::string& source, const std::st
 }
 
 std::string check(const std::string& text, const std::string& source) {
-  ff::CaseDescription c = read_case(text, source);
-  if (c.has_population) c.echo["population"] = ff::read_population_spec(c).echo;
-  if (c.has_sweep) c.echo["sweep_points"] = ff::check_sweep(c);
-  return c.echo.dump();
+  return ff::check_case(read_case(text, source)).dump();
 }
 
 }  // namespace

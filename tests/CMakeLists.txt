@@ -70,6 +70,12 @@ cli_test(hfcrit_bad_bracket 2 "enters the slot from none of the" hfcrit ${data}/
 cli_test(gridded_leaves_its_grid 0 "contact outcome: left-domain through x-max at t = 0.013" run ${data}/gridded_leaves.toml)
 cli_test(gridded_truncated 2 "truncated_field.vtk:6: the file is too short for a 3 x 3 grid" run ${data}/gridded_bad.toml)
 cli_test(check_prints_resolved_case 0 "\"normal_resistance\"" check ${examples}/shear_rigid_straight.toml)
+# check refuses what run would refuse before its first step (found by a
+# probe: it passed a fibre starting inside a wall and a truncated field).
+cli_test(check_start_inside_a_wall 2 "starts touching or inside the channel-upstream-wall"
+         check ${data}/slot_inside_wall.toml)
+cli_test(check_truncated_field 2 "truncated_field.vtk:6: the file is too short for a 3 x 3 grid"
+         check ${data}/gridded_bad.toml)
 cli_test(run_example 0 "completed 'shear_rigid_straight' with cash-karp54"
          run ${examples}/shear_rigid_straight.toml -o out)
 # The rod model from the command line: its keys refused for the modal model,

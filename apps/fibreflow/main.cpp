@@ -123,11 +123,7 @@ int hfcrit_command(const std::string& case_path, std::optional<double> low_given
 }
 
 int check_command(const std::string& case_path) {
-  fibreflow::CaseDescription description = fibreflow::read_case_file(case_path);
-  if (description.has_population)
-    description.echo["population"] = fibreflow::read_population_spec(description).echo;
-  if (description.has_sweep) description.echo["sweep_points"] = fibreflow::check_sweep(description);
-  fmt::print("{}\n", description.echo.dump(2));
+  fmt::print("{}\n", fibreflow::check_case(fibreflow::read_case_file(case_path)).dump(2));
   return 0;
 }
 

@@ -15,6 +15,8 @@
 #include "fibreflow/flow/slot_pulse.hpp"
 #include "fibreflow/io/output.hpp"
 #include "fibreflow/screen/screening.hpp"
+#include "fibreflow/screen/sweep.hpp"
+#include "fibreflow/screen/population.hpp"
 #include "fibreflow/version.hpp"
 
 namespace fibreflow {
@@ -202,6 +204,20 @@ void write_summary(const fs::path& path, const nlohmann::ordered_json& summary) 
 }
 
 }  // namespace
+
+nlohmann::ordered_json check_case(CaseDescription description) {
+  if (description.has_population)
+    description.echo["population"] = read_population_spec(description).echo;
+  if (description.has_sweep) description.echo["sweep_points"] = check_sweep(description);
+  // What run sets up, its start checks included (RunSetup); a population
+  // or a sweep places its own fibres, each checked as it is drawn.
+  if (!description.has_population && !description.has_sweep) {
+    const RunSetup setup(description);
+  } else {
+    make_walls(description, *make_flow(description.flow));
+  }
+  return description.echo;
+}
 
 RunReport run_case(const CaseDescription& c, const fs::path& folder, const RunOptions& options) {
   // The output folder first, claimed for the run's life: an unwritable or

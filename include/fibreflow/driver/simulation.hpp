@@ -42,4 +42,13 @@ struct RunReport {
 RunReport run_case(const CaseDescription& description, const std::filesystem::path& folder,
                    const RunOptions& options);
 
+/// What `fibreflow check` prints: the case resolved (its echo), with its
+/// [population] as read and its sweep's point count (every point's case
+/// read). Throws InputError for what `run` would refuse before its first
+/// step: the flow is made (its files read, or solved or read from its
+/// cache) with the walls it makes or the case gives, and for a case that
+/// is not a population or a sweep the fibre's start checked against them
+/// (in the fluid, clear of every wall).
+nlohmann::ordered_json check_case(CaseDescription description);
+
 }  // namespace fibreflow
