@@ -1,6 +1,8 @@
 // The screen-slot flow, gridded fields and flow-file import.
 #include <gtest/gtest.h>
 
+#include <sstream>
+
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -394,6 +396,39 @@ TEST_F(FlowFiles, SlotFlowIsCachedAndReused) {
   other.slot_velocity_ratio = 0.5;  // a different flow: not taken from the cache
   cached_slot_channel_field(other, folder_ / "slot.vtk", &reused);
   EXPECT_FALSE(reused);
+}
+
+TEST_F(FlowFiles, AnEditedSlotFlowCacheIsSolvedAgain) {
+  // Found by a probe: a cache whose velocities were scaled by 1.5, its
+  // title line left as it was, was read and used. Its title carries a
+  // checksum of the values; a mismatch is said and the flow solved again.
+  const SlotChannelSpec spec = coarse_spec();
+  const fs::path cache = folder_ / "slot.vtk";
+  bool reused = true;
+  const GriddedFlowField solved = cached_slot_channel_field(spec, cache, &reused);
+  std::ifstream in(cache);
+  std::stringstream text;
+  text << in.rdbuf();
+  in.close();
+  std::string edited = text.str();
+  const auto vectors = edited.find("VECTORS");
+  ASSERT_NE(vectors, std::string::npos);
+  // One velocity digit changed (the first nonzero after the VECTORS line).
+  const auto at = edited.find_first_of("123456789", edited.find('\n', vectors));
+  edited[at] = edited[at] == '9' ? '8' : static_cast<char>(edited[at] + 1);
+  std::ofstream(cache) << edited;
+  std::vector<std::string> said;
+  const auto previous = set_warning_handler([&](const std::string& m) { said.push_back(m); });
+  const GriddedFlowField again = cached_slot_channel_field(spec, cache, &reused);
+  set_warning_handler(previous);
+  EXPECT_FALSE(reused);
+  ASSERT_EQ(said.size(), 1u);
+  EXPECT_NE(said[0].find("do not match the checksum of its title line"), std::string::npos)
+      << said[0];
+  EXPECT_EQ(solved.velocity({-1e-3, 0.3e-3}, 0.0), again.velocity({-1e-3, 0.3e-3}, 0.0));
+  // Rewritten: the next read takes it.
+  cached_slot_channel_field(spec, cache, &reused);
+  EXPECT_TRUE(reused);
 }
 
 }  // namespace

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <fstream>
 
 #include "fibreflow/base/errors.hpp"
@@ -327,6 +328,27 @@ std::string vtk_title(const std::filesystem::path& path) {
   return title;
 }
 
+// FNV-1a over the bits of the field's coordinates, velocities and mask:
+// the cache's title carries it, so that a field edited or damaged after it
+// was written (its title left as it was) is solved again, not trusted.
+std::uint64_t field_checksum(const NodalField& field) {
+  std::uint64_t hash = 14695981039346656037ull;
+  auto add = [&hash](const void* data, std::size_t bytes) {
+    const auto* p = static_cast<const unsigned char*>(data);
+    for (std::size_t k = 0; k < bytes; ++k) hash = (hash ^ p[k]) * 1099511628211ull;
+  };
+  add(field.x.data(), field.x.size() * sizeof(double));
+  add(field.y.data(), field.y.size() * sizeof(double));
+  add(field.u.data(), static_cast<std::size_t>(field.u.size()) * sizeof(double));
+  add(field.v.data(), static_cast<std::size_t>(field.v.size()) * sizeof(double));
+  add(field.solid.data(), static_cast<std::size_t>(field.solid.size()));
+  return hash;
+}
+
+std::string cache_title(const std::string& signature, const NodalField& field) {
+  return fmt::format("{} sum={:016x}", signature, field_checksum(field));
+}
+
 }  // namespace
 
 bool is_replaceable_flow_cache(const std::filesystem::path& path) {
@@ -354,9 +376,17 @@ GriddedFlowField cached_slot_channel_field(const SlotChannelSpec& spec,
           "{}: [flow] cache_file names a file that is not a fibreflow flow cache (its title "
           "line does not start with \"{}\"); refusing to replace it: name another file",
           cache.string(), cache_signature_prefix));
-    if (title == signature) {
+    // The signature and a checksum; a cache written without one (an
+    // earlier version) is solved again and rewritten.
+    if (title.rfind(signature + " sum=", 0) == 0) {
       try {
-        GriddedFlowField field(read_vtk_legacy(cache),
+        NodalField nodes = read_vtk_legacy(cache);
+        if (cache_title(signature, nodes) != title)
+          throw InputError(fmt::format(
+              "{}: its values do not match the checksum of its title line (edited or damaged "
+              "after it was written)",
+              cache.string()));
+        GriddedFlowField field(std::move(nodes),
                                "slot channel flow (cached " + cache.string() + ")");
         if (reused) *reused = true;
         return field;
@@ -374,7 +404,7 @@ GriddedFlowField cached_slot_channel_field(const SlotChannelSpec& spec,
     // never sees half a field, concurrent first runs never share a file.
     try {
       replace_file_atomically(cache, [&](const fs::path& temporary) {
-        write_vtk_rectilinear(temporary, flow.field, signature);
+        write_vtk_rectilinear(temporary, flow.field, cache_title(signature, flow.field));
       });
     } catch (const OutputError& error) {
       warn(
