@@ -344,6 +344,17 @@ int main(int argc, char** argv) {
   // silent kill by SIGXFSZ.
   fibreflow::install_interrupt_handlers();
   std::signal(SIGXFSZ, SIG_IGN);
+  // One process's commands under mpirun would each write the same folder
+  // (and the loser's error abort the winner): refused on every rank, said
+  // once, before any work.
+  if (ranks.size() > 1 && !*population && !*sweep) {
+    if (ranks.is_root())
+      fmt::print(stderr,
+                 "fibreflow: error: {} is one process: under mpirun ({} ranks) only population "
+                 "and sweep share their work; start it without mpirun\n",
+                 app.get_subcommands().front()->get_name(), ranks.size());
+    return static_cast<int>(ExitStatus::usage);
+  }
   try {
     if (*run) return run_command(case_path, output, force, quiet, start_height, reference, ends);
     if (*check) return check_command(case_path);

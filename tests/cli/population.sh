@@ -44,6 +44,15 @@ if command -v mpirun > /dev/null; then
   grep -q '"ranks": 2' ranks_2/summary.json || fail "the MPI run did not use 2 ranks"
   same threads_1 ranks_2 fibres.csv passage.csv
   echo "(1b) 2 MPI ranks: identical to one process"
+  # A one-process command is refused under mpirun, said once, before any
+  # work (its ranks used to race for one folder).
+  ASAN_OPTIONS="${ASAN_OPTIONS:-}:detect_leaks=0" OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 \
+    mpirun --oversubscribe -np 2 "$fibreflow" run small.toml -o ranks_run -q 2> ranks_run.err &&
+    fail "run under mpirun -np 2 was not refused"
+  [ "$(grep -c 'run is one process: under mpirun (2 ranks)' ranks_run.err)" = 1 ] ||
+    fail "run under mpirun: $(cat ranks_run.err)"
+  [ ! -e ranks_run ] || fail "run under mpirun made its folder"
+  echo "(1c) run under 2 MPI ranks: refused once, nothing written"
 else
   echo "(1b) skipped: no mpirun on this machine"
 fi
