@@ -47,6 +47,11 @@ void apply_conventions(fibreflow::CaseDescription& c, const std::string& referen
     fibreflow::set_height_reference(
         c, *fibreflow::value_named(fibreflow::height_reference_names, reference));
   if (!ends.empty()) {
+    if (c.fibre.curvature == 0.0 && !c.fibre.shaped_rod())
+      throw fibreflow::InputError(fmt::format(
+          "{}: --ends {}: a straight fibre has no ends to face the slotted wall or away from it; "
+          "give [initial] orientation_deg",
+          c.source.string(), ends));
     // The arc horizontal, its centre of curvature below the midpoint (ends
     // toward the slotted wall, phi = 180 deg) or above it (away, phi = 0).
     c.initial.placement(2) = ends == "toward" ? std::numbers::pi : 0.0;
@@ -304,6 +309,7 @@ int main(int argc, char** argv) {
       ->check(non_empty);
   int threads = 0;
   population->add_option("--threads", threads, "Threads (default 0: all cores)")
+      ->check(CLI::Range(0, 1024))
       ->capture_default_str();
   bool resume = false;
   population->add_flag("--resume", resume,
@@ -314,7 +320,9 @@ int main(int argc, char** argv) {
   sweep->add_option("case", case_path, "Case file (TOML) with a [sweep] table")->required();
   sweep->add_option("-o,--output", output, "Output folder (default: <case name>.out)")
       ->check(non_empty);
-  sweep->add_option("--threads", threads, "Threads (default 0: all cores)")->capture_default_str();
+  sweep->add_option("--threads", threads, "Threads (default 0: all cores)")
+      ->check(CLI::Range(0, 1024))
+      ->capture_default_str();
   sweep->add_flag("--resume", resume, "Continue the sweep in the output folder");
   sweep->add_flag("-q,--quiet", quiet, "No progress or closing report");
 
