@@ -61,6 +61,8 @@ cli_test(probe 0 "3 points of 'shear_rigid_straight'" probe ${examples}/shear_ri
          --points ${data}/probe_points.csv -o probe.csv)
 cli_test(probe_bad_points 2 "unknown_key.toml:1: no column 'x'" probe
          ${examples}/shear_rigid_straight.toml --points ${data}/unknown_key.toml -o probe.csv)
+cli_test(probe_hex_point 2 "probe_points_hex.csv:3: column 'x' is not a finite number: '0x10'" probe
+         ${examples}/shear_rigid_straight.toml --points ${data}/probe_points_hex.csv -o probe.csv)
 cli_test(slot_run_reports_contact 0 "contact outcome: other-wall" run ${data}/slot_coarse.toml -o out)
 cli_test(slot_start_inside_wall 2 "the fibre starts touching or inside the channel-upstream-wall"
          run ${data}/slot_inside_wall.toml)

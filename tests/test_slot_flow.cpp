@@ -379,6 +379,14 @@ TEST_F(FlowFiles, MalformedTruncatedOrNonFiniteFilesNameTheProblem) {
                           "POINT_DATA 100000000\n");
   EXPECT_NE(error_of([&] { read_vtk_legacy(huge); }).find("the file is too short for a"),
             std::string::npos);
+  // Decimal numbers only (a probe found 0x1.99p-4 read as 0.1).
+  const auto hex_csv = write("hex.csv", "x,y,u,v\n0,0,1,0\n1,0,0x1.99p-4,0\n0,1,1,0\n1,1,1,0\n");
+  EXPECT_NE(error_of([&] { read_csv_field(hex_csv); })
+                .find("hex.csv:3: column 'u' is not a number: '0x1.99p-4'"),
+            std::string::npos);
+  const auto hex_vtk = write("hex.vtk", head + "1 0 0\n0x10 0 0\n1 1 0\n2 1 0\n");
+  EXPECT_NE(error_of([&] { read_vtk_legacy(hex_vtk); }).find("hex.vtk:11: expected"),
+            std::string::npos);
   const auto no_column = write("nocol.csv", "x,y,u\n0,0,1\n");
   EXPECT_NE(error_of([&] { read_csv_field(no_column); }).find("no column 'v'"), std::string::npos);
 }

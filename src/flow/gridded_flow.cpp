@@ -568,7 +568,8 @@ class Tokens {
     const std::string w = word(what);
     char* end = nullptr;
     const double value = std::strtod(w.c_str(), &end);
-    if (end == w.c_str() || *end != '\0') {
+    // Decimal only: strtod also reads hexadecimal (0x10 is 16).
+    if (end == w.c_str() || *end != '\0' || w.find_first_of("xX") != std::string::npos) {
       --next_;
       fail(fmt::format("expected {} (a number), found '{}'", what, w));
     }
@@ -803,7 +804,9 @@ NodalField read_csv_field(const std::filesystem::path& path, const std::string& 
       char* end = nullptr;
       const double v = std::strtod(cells[c].c_str(), &end);
       while (end && (*end == ' ' || *end == '\r' || *end == '\t')) ++end;
-      if (end == cells[c].c_str() || *end != '\0')
+      // Decimal only: strtod also reads hexadecimal (0x10 is 16).
+      if (end == cells[c].c_str() || *end != '\0' ||
+          cells[c].find_first_of("xX") != std::string::npos)
         throw InputError(fmt::format("{}:{}: column '{}' is not a number: '{}'", file, number,
                                      header[c], cells[c]));
       if (!std::isfinite(v))

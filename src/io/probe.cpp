@@ -66,7 +66,9 @@ std::vector<ProbePoint> read_probe_points(const std::filesystem::path& path) {
       const std::string& text = cells[static_cast<std::size_t>(c)];
       char* end = nullptr;
       const double v = std::strtod(text.c_str(), &end);
-      if (text.empty() || end != text.c_str() + text.size() || !std::isfinite(v))
+      // Decimal only: strtod also reads hexadecimal (0x10 is 16).
+      if (text.empty() || end != text.c_str() + text.size() || !std::isfinite(v) ||
+          text.find_first_of("xX") != std::string::npos)
         throw InputError(fmt::format("{}:{}: column '{}' is not a finite number: '{}'", file,
                                      number, header[static_cast<std::size_t>(c)], text));
       return v;
