@@ -43,7 +43,17 @@ OutputFolder::OutputFolder(const fs::path& folder, bool allow_existing, const st
     throw OutputError(fmt::format("{}: output folder is not writable", folder.string()));
   const std::string taken =
       fmt::format("{}: output folder exists and is not empty ({})", folder.string(), hint);
-  if (!allow_existing && !fs::is_empty(folder, ec)) throw OutputError(taken);
+  if (!allow_existing && !fs::is_empty(folder, ec)) {
+    // A folder a live run holds is in use, whatever the hint says (its
+    // --resume would be refused as in use too).
+    const int held = ::open(lock_path_.c_str(), O_RDONLY | O_CLOEXEC);
+    const bool in_use = held >= 0 && ::flock(held, LOCK_SH | LOCK_NB) != 0;
+    if (held >= 0) ::close(held);
+    if (in_use)
+      throw OutputError(
+          fmt::format("{}: output folder is in use by another fibreflow run", folder.string()));
+    throw OutputError(taken);
+  }
   if (ec)
     throw OutputError(
         fmt::format("{}: cannot read output folder: {}", folder.string(), ec.message()));

@@ -49,6 +49,17 @@ done
 "$fibreflow" run "$case_file" -o lone -q
 for f in time_series.csv shapes.csv shapes.pvd; do cmp -s "shared/$f" "lone/$f" || fail "$f differs from a lone run's"; done
 echo "(1) 20 rounds of two runs into one new folder: one winner each, its files whole"
+# A population into the folder of a run still writing is told it is in use
+# (not "not empty, use --resume", which would be refused as in use).
+"$fibreflow" run "$data/long_run.toml" -o live -q &
+live=$!
+for _ in $(seq 100); do [ -f live/time_series.csv ] && break; sleep 0.1; done
+"$fibreflow" population "$data/population_small.toml" -o live -q 2> live.err
+status=$?
+kill "$live" 2> /dev/null; wait "$live" 2> /dev/null
+[ "$status" = 4 ] || fail "a population into a live run's folder: exit $status, expected 4"
+grep -q "live: output folder is in use by another fibreflow run" live.err || fail "message: $(cat live.err)"
+echo "(1b) a population into a live run's folder: refused as in use"
 
 # ---- (2) a shared flow cache -------------------------------------------------
 sed -e 's/^cache_file = ""/cache_file = "shared.flow.vtk"/' -e 's/^end_time = 0.1/end_time = 0.002/' \
