@@ -381,7 +381,9 @@ SlotPulse read_pulse(TableReader& flow_in, const SlotChannelSpec& slot,
         "must be > 0");
   if (kind == "sinusoid" || kind == "foil") {
     pulse.period = in->positive("period", "the pulse's period in s");
-    pulse.phase = angle_in_range(*in, "phase_deg", in->number_or("phase_deg", 0.0));
+    const double phase_deg = in->number_or("phase_deg", 0.0);
+    angle_in_range(*in, "phase_deg", phase_deg);
+    pulse.phase = phase_deg * std::numbers::pi / 180.0;
   }
   if (kind == "sinusoid") {
     pulse.kind = SlotPulse::Kind::sinusoid;
