@@ -190,9 +190,10 @@ INSTANTIATE_TEST_SUITE_P(
         BadInput{"orientation_absurd", "orientation_deg = 90.0", "orientation_deg = 1e300",
                  "case.toml:14: [initial] orientation_deg: 1e+300 deg: angles must lie within "
                  "36000 deg"},
-        BadInput{"reference_height_absurd", "shear_rate = 100.0",
-                 "shear_rate = 100.0\nreference_height = 1e6",
-                 "case.toml:11: [flow] reference_height: 1e+06 m: positions must lie within 1000 m"},
+        BadInput{
+            "reference_height_absurd", "shear_rate = 100.0",
+            "shear_rate = 100.0\nreference_height = 1e6",
+            "case.toml:11: [flow] reference_height: 1e+06 m: positions must lie within 1000 m"},
         BadInput{"flow_too_fast_at_the_fibre", "shear_rate = 100.0",
                  "shear_rate = 100.0\nreference_height = -900.0",
                  "case.toml:8: [flow] the flow's speed at the fibre's start"},
@@ -232,8 +233,9 @@ TEST(CaseFile, AGriddedFlowIsNotMovedWithoutItsGridAndMask) {
 
 TEST(CaseFile, ACsvFlowFileHasNoVectorToChoose) {
   const std::string source = std::string(FIBREFLOW_TEST_DATA_DIR) + "/case.toml";
-  const std::string text = replace(valid_case, "type = \"simple-shear\"\nshear_rate = 100.0",
-                                   "type = \"gridded\"\nfile = \"uniform_grid.csv\"\nvector = \"U\"");
+  const std::string text =
+      replace(valid_case, "type = \"simple-shear\"\nshear_rate = 100.0",
+              "type = \"gridded\"\nfile = \"uniform_grid.csv\"\nvector = \"U\"");
   try {
     read_case_text(text, source);
     ADD_FAILURE() << "a CSV flow's vector was accepted";
@@ -256,8 +258,8 @@ TEST(CaseFile, IntegersBeyondTwoToThe53AreNumbers) {
                              "midpoint = [9223372036854775807, 0]"))
                 .find("[initial] midpoint: a fibre 9.22337e+18 m from the origin"),
             std::string::npos);
-  const CaseDescription c = read_case_text(
-      replace(valid_case, "shear_rate = 100.0", "shear_rate = 90071"), "case.toml");
+  const CaseDescription c =
+      read_case_text(replace(valid_case, "shear_rate = 100.0", "shear_rate = 90071"), "case.toml");
   EXPECT_EQ(c.flow.as<SimpleShearFlowSpec>()->shear_rate, 90071.0);
 }
 

@@ -446,8 +446,8 @@ TEST(Relaxation, AStraightFibresSlowestBendingRateIsTheFreeFreeBeams) {
       }
     }
     EXPECT_EQ(rigid, 3) << "m = " << m;
-    const double rate = slowest * model->resistance().normal * std::pow(3e-3, 4) /
-                        testing::validation_stiffness;
+    const double rate =
+        slowest * model->resistance().normal * std::pow(3e-3, 4) / testing::validation_stiffness;
     EXPECT_GT(rate, beam * (1 - 1e-9)) << "m = " << m;  // a Galerkin bound from above
     EXPECT_LT(rate, previous) << "m = " << m;
     previous = rate;

@@ -326,18 +326,22 @@ TEST_F(FlowFiles, VtkStructuredPointsAndCsvAreRead) {
   EXPECT_EQ(g.u(1, 0), 2.0);
   EXPECT_EQ(g.solid(1, 1), 1);
   // The mask under a name the case gives; required then, as in VTK.
-  const auto named = write("named.csv", "x,y,u,v,wall\n0,0,1,0,0\n1,0,2,0,0\n0,1,1,1,0\n1,1,0,0,1\n");
+  const auto named =
+      write("named.csv", "x,y,u,v,wall\n0,0,1,0,0\n1,0,2,0,0\n0,1,1,1,0\n1,1,0,0,1\n");
   EXPECT_EQ(read_csv_field(named, "wall", true).solid(1, 1), 1);
   EXPECT_NE(error_of([&] { read_csv_field(csv, "wall", true); }).find("no column 'wall'"),
             std::string::npos);
   // A mask the reader would not read (its solid nodes taken for fluid) is
   // refused; another column is read past, and said.
-  const auto capital = write("capital.csv", "x,y,u,v,Solid\n0,0,1,0,0\n1,0,2,0,0\n0,1,1,1,0\n1,1,0,0,1\n");
-  EXPECT_NE(error_of([&] { read_csv_field(capital); })
-                .find("capital.csv:1: the column 'Solid' is not read: the solid nodes are read from "
-                      "the column 'solid'"),
-            std::string::npos);
-  const auto pressure = write("pressure.csv", "x,y,u,v,p\n0,0,1,0,5\n1,0,2,0,5\n0,1,1,1,5\n1,1,0,0,5\n");
+  const auto capital =
+      write("capital.csv", "x,y,u,v,Solid\n0,0,1,0,0\n1,0,2,0,0\n0,1,1,1,0\n1,1,0,0,1\n");
+  EXPECT_NE(
+      error_of([&] { read_csv_field(capital); })
+          .find("capital.csv:1: the column 'Solid' is not read: the solid nodes are read from "
+                "the column 'solid'"),
+      std::string::npos);
+  const auto pressure =
+      write("pressure.csv", "x,y,u,v,p\n0,0,1,0,5\n1,0,2,0,5\n0,1,1,1,5\n1,1,0,0,5\n");
   std::vector<std::string> said;
   const auto previous = set_warning_handler([&](const std::string& m) { said.push_back(m); });
   EXPECT_EQ(read_csv_field(pressure).solid.sum(), 0);
@@ -381,8 +385,9 @@ TEST_F(FlowFiles, MalformedTruncatedOrNonFiniteFilesNameTheProblem) {
             std::string::npos);
   // Decimal numbers only (a probe found 0x1.99p-4 read as 0.1).
   const auto hex_csv = write("hex.csv", "x,y,u,v\n0,0,1,0\n1,0,0x1.99p-4,0\n0,1,1,0\n1,1,1,0\n");
-  EXPECT_NE(error_of([&] { read_csv_field(hex_csv); })
-                .find("hex.csv:3: column 'u' is not a number: '0x1.99p-4'"),
+  EXPECT_NE(error_of([&] {
+              read_csv_field(hex_csv);
+            }).find("hex.csv:3: column 'u' is not a number: '0x1.99p-4'"),
             std::string::npos);
   const auto hex_vtk = write("hex.vtk", head + "1 0 0\n0x10 0 0\n1 1 0\n2 1 0\n");
   EXPECT_NE(error_of([&] { read_vtk_legacy(hex_vtk); }).find("hex.vtk:11: expected"),

@@ -14,9 +14,9 @@
 #include "fibreflow/flow/gridded_flow.hpp"
 #include "fibreflow/flow/slot_pulse.hpp"
 #include "fibreflow/io/output.hpp"
+#include "fibreflow/screen/population.hpp"
 #include "fibreflow/screen/screening.hpp"
 #include "fibreflow/screen/sweep.hpp"
-#include "fibreflow/screen/population.hpp"
 #include "fibreflow/version.hpp"
 
 namespace fibreflow {

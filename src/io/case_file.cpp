@@ -331,8 +331,8 @@ Vec2 position_in_range(TableReader& in, const std::string& key, Vec2 value) {
 // An angle in degrees within ranges::max_angle_deg, in radians.
 double angle_in_range(TableReader& in, const std::string& key, double degrees) {
   if (!(std::abs(degrees) <= ranges::max_angle_deg))
-    in.fail(key, fmt::format("{:g} deg: angles must lie within {:g} deg (a hundred turns)",
-                             degrees, ranges::max_angle_deg));
+    in.fail(key, fmt::format("{:g} deg: angles must lie within {:g} deg (a hundred turns)", degrees,
+                             ranges::max_angle_deg));
   return degrees * degree;
 }
 
@@ -614,7 +614,8 @@ FlowSpec read_flow(TableReader& in, const FibreSpec& fibre, const FluidSpec& flu
     spec.kind = flow;
   }
   spec.rotation = angle_in_range(in, "rotation_deg", in.number_or("rotation_deg", 0.0));
-  spec.translation = position_in_range(in, "translation", in.vector2_or("translation", Vec2::Zero()));
+  spec.translation =
+      position_in_range(in, "translation", in.vector2_or("translation", Vec2::Zero()));
   // The transform moves the field alone. A slot channel's walls and
   // screen, and a gridded field's grid, solid mask and [walls], stay where
   // they are, so the fibre would be judged against walls the moved flow
@@ -1015,9 +1016,8 @@ CaseDescription detail::read_case_table(const toml::table& root, const std::stri
   if (c.flow.type() != FlowKind::slot_channel && c.flow.type() != FlowKind::gridded) {
     const FlowPtr flow = make_flow(c.flow);
     const Vec2 middle = c.initial.placement.head<2>();
-    const Vec2 half =
-        0.5 * c.fibre.length *
-        Vec2(std::cos(c.initial.placement(2)), std::sin(c.initial.placement(2)));
+    const Vec2 half = 0.5 * c.fibre.length *
+                      Vec2(std::cos(c.initial.placement(2)), std::sin(c.initial.placement(2)));
     for (const Vec2& point : {Vec2(middle - half), middle, Vec2(middle + half)}) {
       const double speed = flow->velocity(point, 0.0).norm();
       if (!(speed <= ranges::max_speed))

@@ -405,8 +405,9 @@ PopulationSpec read_population_spec(const CaseDescription& c) {
   spec.orientation_uniform = f.choice("orientation", {"uniform", "fixed"}, "uniform") == "uniform";
   spec.orientation = f.number_or("orientation_deg", c.initial.placement(2) / degree) * degree;
   if (!(std::abs(spec.orientation) <= ranges::max_angle_deg * degree))
-    f.fail("orientation_deg", fmt::format("{:g} deg: angles must lie within {:g} deg (a hundred turns)",
-                                          spec.orientation / degree, ranges::max_angle_deg));
+    f.fail("orientation_deg",
+           fmt::format("{:g} deg: angles must lie within {:g} deg (a hundred turns)",
+                       spec.orientation / degree, ranges::max_angle_deg));
   spec.start_x = f.number_or("start_x", c.initial.placement(0));
   const long draws = f.integer_or("max_placement_draws", 1000);
   if (draws < 1 || draws > 1000000)

@@ -44,13 +44,23 @@ constexpr const char* screen_decided = "(screen decided)";
 
 bool is_trial_wall_name(const std::string& name) {
   static const std::vector<std::string> names = [] {
-    std::vector<std::string> all = {"",      "outlet",   "inlet",        "channel-outlet",
-                                    "domain-top", "domain-bottom", "slot-outlet", "x-min",
-                                    "x-max", "y-min",    "y-max",        held_across_edge,
-                                    steps_collapsed, screen_decided};
-    for (WallRole role : {WallRole::slot_downstream, WallRole::slot_upstream,
-                          WallRole::channel_downstream, WallRole::channel_upstream,
-                          WallRole::channel_upper, WallRole::other})
+    std::vector<std::string> all = {"",
+                                    "outlet",
+                                    "inlet",
+                                    "channel-outlet",
+                                    "domain-top",
+                                    "domain-bottom",
+                                    "slot-outlet",
+                                    "x-min",
+                                    "x-max",
+                                    "y-min",
+                                    "y-max",
+                                    held_across_edge,
+                                    steps_collapsed,
+                                    screen_decided};
+    for (WallRole role :
+         {WallRole::slot_downstream, WallRole::slot_upstream, WallRole::channel_downstream,
+          WallRole::channel_upstream, WallRole::channel_upper, WallRole::other})
       all.push_back(to_string(role));
     return all;
   }();
@@ -524,9 +534,9 @@ TrialResult run_screening_trial(const Scenario& scenario, ContactRule rule) {
     result.outcome = e->outcome;
     result.time = e->time;
     result.wall = e->outcome == ContactOutcome::left_domain ? e->boundary
-                  : e->outcome == ContactOutcome::stapled ? held_across_edge
-                  : watch.decided_by_touch()              ? wall_name(watch.walls(), e->clearance)
-                                                          : screen_decided;
+                  : e->outcome == ContactOutcome::stapled   ? held_across_edge
+                  : watch.decided_by_touch()                ? wall_name(watch.walls(), e->clearance)
+                                                            : screen_decided;
   }
   return result;
 }
