@@ -77,6 +77,17 @@ void replace_file_atomically(const fs::path& target,
   };
   try {
     write(temporary);
+  } catch (const OutputError& error) {
+    remove_temporary();
+    // Said of the file it was to replace, which is as it was: the
+    // temporary's name and whole rows are not the user's concern.
+    std::string reason = error.what();
+    const std::string named = temporary.string() + ": ";
+    if (reason.rfind(named, 0) == 0) reason.erase(0, named.size());
+    const std::string cut = " (the file ends at its last whole row)";
+    if (const auto at = reason.find(cut); at != std::string::npos) reason.erase(at, cut.size());
+    throw OutputError(fmt::format("{}: not written ({}); an earlier one is left as it was",
+                                  target.string(), reason));
   } catch (...) {
     remove_temporary();
     throw;

@@ -27,6 +27,30 @@ void for_each_fibre_row(const fs::path& path, const RowVisitor& visit) {
     if (!line.empty()) visit(detail::split_csv(line));
 }
 
+namespace {
+
+// passage.csv, replaced atomically.
+void write_passage(const fs::path& path, const std::vector<PassageRow>& table) {
+  replace_file_atomically(path, [&](const fs::path& temporary) {
+    LineFile out(temporary);
+    out.write_line(
+        "group,lower,upper,unit,fed,entered,not_entered,stapled,undecided,fraction_entering,"
+        "passage_ratio,passage_ratio_ci95_low,passage_ratio_ci95_high");
+    for (const PassageRow& r : table) {
+      // A class none of whose fibres was decided has no passage ratio.
+      const std::string ratio =
+          r.fed > r.undecided
+              ? fmt::format("{},{},{},{}", r.fraction, r.ratio, r.ratio_low, r.ratio_high)
+              : std::string(",,,");
+      out.write_line(fmt::format("{},{},{},{},{},{},{},{},{},{}", r.group, r.lower, r.upper, r.unit,
+                                 r.fed, r.entered, r.not_entered, r.stapled, r.undecided, ratio));
+    }
+    out.flush();
+  });
+}
+
+}  // namespace
+
 PopulationReport run_population(const CaseDescription& c, const fs::path& folder,
                                 const PopulationOptions& options, const Ranks* ranks) {
   const PopulationSpec spec = read_population_spec(c);
@@ -70,25 +94,18 @@ PopulationReport run_population(const CaseDescription& c, const fs::path& folder
   }
   // Two passes over fibres.csv, no row held: memory does not grow with count.
   std::map<std::string, long> outcome_counts;
-  const std::vector<PassageRow> table =
-      passage_table([&](const RowVisitor& visit) { for_each_fibre_row(run.table_path(), visit); },
-                    spec, flux_ratio, &outcome_counts);
-  replace_file_atomically(folder / "passage.csv", [&](const fs::path& temporary) {
-    LineFile out(temporary);
-    out.write_line(
-        "group,lower,upper,unit,fed,entered,not_entered,stapled,undecided,fraction_entering,"
-        "passage_ratio,passage_ratio_ci95_low,passage_ratio_ci95_high");
-    for (const PassageRow& r : table) {
-      // A class none of whose fibres was decided has no passage ratio.
-      const std::string ratio =
-          r.fed > r.undecided
-              ? fmt::format("{},{},{},{}", r.fraction, r.ratio, r.ratio_low, r.ratio_high)
-              : std::string(",,,");
-      out.write_line(fmt::format("{},{},{},{},{},{},{},{},{},{}", r.group, r.lower, r.upper, r.unit,
-                                 r.fed, r.entered, r.not_entered, r.stapled, r.undecided, ratio));
-    }
-    out.flush();
-  });
+  std::vector<PassageRow> table;
+  try {
+    table = passage_table(
+        [&](const RowVisitor& visit) { for_each_fibre_row(run.table_path(), visit); }, spec,
+        flux_ratio, &outcome_counts);
+    write_passage(folder / "passage.csv", table);
+  } catch (const Error& error) {
+    // The fibres are all in fibres.csv; the summary says what is missing.
+    run.fail(fmt::format("{} (fibres.csv holds every fibre; --resume writes passage.csv again)",
+                         error.what()));
+    throw;
+  }
   nlohmann::ordered_json outcomes = nlohmann::ordered_json::object();
   for (const auto& [outcome, n] : outcome_counts) outcomes[outcome] = n;
   const PassageRow& all = table.front();

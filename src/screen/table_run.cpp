@@ -216,21 +216,7 @@ long TableRun::run(const std::function<std::string(long)>& compute, const std::s
           }
         });
   } catch (const std::exception& error) {
-    if (root_) {
-      summary_["failure"] = {{"reason", error.what()}};
-      try {
-        write_summary("failed");
-      } catch (const OutputError&) {
-        // A full disk: the essentials in place, inputs included, so that a
-        // --resume can still check them.
-        overwrite_json_in_place(folder_ / "summary.json",
-                                {{"status", "failed"},
-                                 {"finished", true},
-                                 {"inputs", summary_["inputs"]},
-                                 {"items_done", done_},
-                                 {"failure", {{"reason", error.what()}}}});
-      }
-    }
+    fail(error.what());
     throw;
   }
   const double wall = std::chrono::duration<double>(Clock::now() - started_).count();
@@ -254,6 +240,22 @@ long TableRun::run(const std::function<std::string(long)>& compute, const std::s
 
 void TableRun::complete(const std::string& status) {
   if (root_) write_summary(status);
+}
+
+void TableRun::fail(const std::string& reason) {
+  if (!root_) return;
+  summary_["failure"] = {{"reason", reason}};
+  try {
+    write_summary("failed");
+  } catch (const OutputError&) {
+    // A full disk: the essentials in place, inputs included, so that a
+    // --resume can still check them.
+    overwrite_json_in_place(folder_ / "summary.json", {{"status", "failed"},
+                                                       {"finished", true},
+                                                       {"inputs", summary_["inputs"]},
+                                                       {"items_done", done_},
+                                                       {"failure", {{"reason", reason}}}});
+  }
 }
 
 }  // namespace fibreflow::detail

@@ -52,6 +52,10 @@ class TableRun {
   /// The final summary (rank 0): "completed", or another ending status
   /// ("undecided": a population with no decided fibre).
   void complete(const std::string& status = "completed");
+  /// The summary "failed" with `reason` (rank 0), after the table: a step
+  /// after the rows (passage.csv) that could not be done. With no room for
+  /// the summary, its essentials overwritten in place.
+  void fail(const std::string& reason);
 
  private:
   void write_summary(const std::string& status);

@@ -105,4 +105,28 @@ if mount -t tmpfs -o size=256k tmpfs small_disk 2> /dev/null; then
 else
   echo "(3b) skipped: this machine does not let the test mount a tmpfs"
 fi
+# A population whose passage.csv cannot be written (20000 length classes
+# under a file size limit that fibres.csv and the summary fit): exit 4, the
+# summary 'failed' with the reason, every fibre kept; --resume writes it.
+cp "$data/population_lengths.csv" .
+/usr/bin/python3 - "$data/population_small.toml" <<'PY' > classes.toml
+import sys
+text = open(sys.argv[1]).read().replace("count = 48", "count = 6")
+edges = ", ".join(repr(1e-3 + k * 1e-7) for k in range(20001))
+print(text + "\n[population.classes]\nlength = [" + edges + "]\n")
+PY
+(ulimit -f 700; exec "$fibreflow" population classes.toml -o classes -q 2> classes.err)
+status=$?
+[ $status = 4 ] || fail "passage.csv past the file size limit: exit $status, expected 4"
+grep -q "classes/passage.csv: not written (write failed: File too large)" classes.err ||
+  fail "passage.csv past the limit: message: $(cat classes.err)"
+[ "$(summary_field classes/summary.json "s['status']")" = failed ] ||
+  fail "passage.csv past the limit: the summary does not say failed"
+summary_field classes/summary.json "s['failure']['reason']" | grep -q "fibres.csv holds every fibre" ||
+  fail "passage.csv past the limit: the summary gives no reason"
+[ "$(($(wc -l < classes/fibres.csv) - 1))" = 6 ] || fail "passage.csv past the limit: fibres lost"
+"$fibreflow" population classes.toml -o classes --resume -q || fail "resume after the limit"
+[ "$(summary_field classes/summary.json "s['status']")" = completed ] || fail "resume: not completed"
+[ -s classes/passage.csv ] || fail "resume: no passage.csv"
+echo "(3c) passage.csv past a file size limit: exit 4, summary 'failed', fibres kept; --resume writes it"
 echo "interrupts.sh: all checks passed"
