@@ -180,6 +180,37 @@ TEST(Passage, AClassTableWithAGapKeepsEachClasssBounds) {
   EXPECT_EQ(lengths[2].fed, 1);
 }
 
+TEST(Passage, AnInvalidDrawIsFedInAllButInNoClass) {
+  // Found by a probe: invalid draws, written with length 0, stretched the
+  // automatic length classes down to 0 and made a class of their own.
+  std::vector<std::vector<std::string>> rows;
+  for (int i = 0; i < 10; ++i) {
+    // Every column "0" (the curl index too), then the length, EI, outcome.
+    const bool valid = i >= 2;
+    const std::string length = valid ? fmt::format("{}", 2.3e-3 + 1e-5 * i) : std::string("0");
+    const std::string outcome = valid ? (i % 2 ? "enters" : "passes") : "invalid-draw";
+    std::vector<std::string> row(fibre_column::count, "0");
+    row[fibre_column::length] = length;
+    row[fibre_column::bending_stiffness] = "1e-12";
+    row[fibre_column::outcome] = outcome;
+    rows.push_back(row);
+  }
+  PopulationSpec spec;
+  spec.length.kind = Distribution::Kind::normal;
+  spec.length.mean = 2e-3;
+  spec.length.sd = 1e-4;
+  const std::vector<PassageRow> table = passage_table(rows, spec, 0.2);
+  EXPECT_EQ(table.front().fed, 10);
+  EXPECT_EQ(table.front().undecided, 2);
+  long in_classes = 0;
+  for (const PassageRow& row : table)
+    if (row.group == "length") {
+      EXPECT_GE(row.lower, 2.3e-3 - 1e-12) << "a class reaching down to the invalid draws";
+      in_classes += row.fed;
+    }
+  EXPECT_EQ(in_classes, 8);
+}
+
 const char* feed_case = R"([fibre]
 length = 0.01e-3
 diameter = 1.0e-6

@@ -867,9 +867,15 @@ std::vector<PassageRow> passage_table(const RowSource& source, const PopulationS
       "stiffness", stiffness_col, "N m^2", spec.stiffness_classes, stiffness,
       spec.bending_stiffness.varies() || (spec.stiffness_tied_to_length && spec.length.varies()));
 
+  // An invalid draw is no fibre (its drawn values may be zeros): counted in
+  // "all" as fed and undecided, but in no class, nor in the classes' range.
+  auto invalid = [&](const std::vector<std::string>& row) {
+    return row[outcome_col] == "invalid-draw";
+  };
   long rows = 0;
   source([&](const std::vector<std::string>& row) {
     ++rows;
+    if (invalid(row)) return;
     for (Group& g : groups)
       if (g.automatic) {
         g.lo = std::min(g.lo, value(row, g.col));
@@ -926,6 +932,7 @@ std::vector<PassageRow> passage_table(const RowSource& source, const PopulationS
   source([&](const std::vector<std::string>& row) {
     count(table.front(), row);
     if (outcome_counts) ++(*outcome_counts)[row[outcome_col]];
+    if (invalid(row)) return;
     for (std::size_t gi = 0; gi < groups.size(); ++gi) {
       const std::vector<double>& edges = groups[gi].edges;
       if (edges.size() < 2) continue;
