@@ -1170,6 +1170,15 @@ void set_fibre(CaseDescription& c, FibreSpec fibre) {
   // the local drag law's coefficients, the rod's segment angles.
   const double area = pi * fibre.diameter * fibre.diameter / 4.0;
   if (fibre.density > 0.0) fibre.mass_per_length = fibre.density * area;
+  // A mass per length given, the diameter drawn: the density it implies,
+  // in the reader's range.
+  if (fibre.mass_per_length > 0.0 && !(fibre.density > 0.0)) {
+    const double density = fibre.mass_per_length / area;
+    if (!(density >= 1.0 && density <= 1e5))
+      fail("mass_per_length", fibre.mass_per_length,
+           fmt::format("at d = {:g} m means a density of {:.3g} kg/m^3, outside [1, 1e5] kg/m^3",
+                       fibre.diameter, density));
+  }
   if (c.fluid.resistance != "given") {
     if (!(2.0 * fibre.length / fibre.diameter > std::exp(0.5)))
       fail("length", fibre.length, "slender-body coefficients need ln(2L/d) > 1/2 (L/d > 0.83)");

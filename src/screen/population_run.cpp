@@ -115,15 +115,23 @@ PopulationReport run_population(const CaseDescription& c, const fs::path& folder
   summary["outcomes"] = outcomes;
   const long decided = all.fed - all.undecided;
   if (decided == 0) {
-    // A passage ratio from no decided fibre is not a result.
-    const std::string reason = fmt::format(
-        "none of the {} fibres was decided (outcomes {}): no passage ratio; raise [integrator] "
-        "end_time, or see the draws' warnings in fibres.csv",
-        all.fed, outcomes.dump());
+    // A passage ratio from no decided fibre is not a result. Every draw
+    // invalid is the population's inputs' fault, not the run's length.
+    const bool no_fibre = outcome_counts["invalid-draw"] == all.fed;
+    const std::string reason =
+        no_fibre ? fmt::format(
+                       "none of the {} draws made a valid fibre or placement: no passage ratio; "
+                       "see the reasons in fibres.csv's warnings column",
+                       all.fed)
+                 : fmt::format(
+                       "none of the {} fibres was decided (outcomes {}): no passage ratio; raise "
+                       "[integrator] end_time, or see the draws' warnings in fibres.csv",
+                       all.fed, outcomes.dump());
     summary["passage_ratio"] = nullptr;
     summary["failure"] = {{"reason", reason}};
     run.complete("undecided");
-    throw Error(fmt::format("population: {}", reason), ExitStatus::numerical_failure);
+    throw Error(fmt::format("population: {}", reason),
+                no_fibre ? ExitStatus::input_error : ExitStatus::numerical_failure);
   }
   summary["passage_ratio"] = {{"value", all.ratio},
                               {"ci95", {all.ratio_low, all.ratio_high}},
