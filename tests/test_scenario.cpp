@@ -78,6 +78,23 @@ TEST(Scenario, AnUnusableFibreIsAnInputErrorNamingTheQuantity) {
   fibre = scenario.description().fibre;
   fibre.curvature = 4.0 / fibre.length;  // 229 degrees of arc
   EXPECT_THROW((void)scenario.with_fibre(fibre), InputError);
+  // A mass per length given and a thinner fibre drawn: the density it
+  // implies is in the reader's range or refused (found by a probe: 3.8e5
+  // kg/m^3 ran). 1e-6 kg/m at d = 30 um is 1415 kg/m^3; at 1.8 um, 3.9e5.
+  fibre = scenario.description().fibre;
+  fibre.mass_per_length = 1e-6;
+  EXPECT_NO_THROW((void)scenario.with_fibre(fibre));
+  fibre.diameter = 1.8e-6;
+  fibre.bending_stiffness = 1e-18;  // a modulus in range at this diameter
+  try {
+    (void)scenario.with_fibre(fibre);
+    FAIL() << "a density of 3.9e5 kg/m^3 was taken";
+  } catch (const InputError& error) {
+    EXPECT_NE(std::string(error.what()).find("[fibre] mass_per_length = 1e-06: at d = 1.8e-06 m "
+                                             "means a density of 3.93e+05 kg/m^3"),
+              std::string::npos)
+        << error.what();
+  }
 }
 
 TEST(Scenario, APopulationOfKinkedRodsKeepsTheKinkAtEveryLength) {
