@@ -381,6 +381,15 @@ TEST(Population, DistributionsThatCanDrawAbsurdFibresAreRefusedUpFront) {
                      "exponent = 8.0\nreference_length = 1e-5\n")
                 .find("bending_stiffness: draws stiffnesses up to"),
             std::string::npos);
+  // A tie beyond a double (found by a probe: EI = inf, or 0, for every
+  // fibre, and the case passed the range check).
+  for (const char* exponent : {"50.0", "-50.0"})
+    EXPECT_NE(error_of(std::string("[population.bending_stiffness]\nvalue = 4e-12\n"
+                                   "tied_to_length = true\nexponent = ") +
+                       exponent + "\nreference_length = 1e-9\n")
+                  .find("beyond a double: check exponent and reference_length"),
+              std::string::npos)
+        << exponent;
   // Arcs up to a semicircle for the modal model with a mode (its first mode
   // would have no restoring force), as the case reader refuses one.
   EXPECT_NE(error_of("[population.arc_angle_deg]\ndistribution = \"uniform\"\nmin = 0\n"

@@ -245,6 +245,17 @@ void check_reachable_ranges(const PopulationSpec& spec, TableReader& in) {
     // EI (L / L_ref)^n over the reachable lengths.
     const double a = std::pow(l_lo / spec.stiffness_reference_length, spec.stiffness_exponent);
     const double b = std::pow(l_hi / spec.stiffness_reference_length, spec.stiffness_exponent);
+    // The tie beyond a double (it would draw EI = inf or 0 for every fibre)
+    // at a bounded end of the lengths and of the stiffnesses.
+    for (const auto& [length, factor] : {std::pair{l_lo, a}, std::pair{l_hi, b}})
+      for (const double stiffness : {e_lo, e_hi})
+        if (std::isfinite(length) && length > 0.0 && std::isfinite(stiffness) &&
+            stiffness > 0.0 && !std::isnormal(stiffness * factor))
+          in.fail("bending_stiffness",
+                  fmt::format("tied to length, {:g} N m^2 (L / {:g} m)^{:g} at L = {:g} m is "
+                              "{:g}, beyond a double: check exponent and reference_length",
+                              stiffness, spec.stiffness_reference_length, spec.stiffness_exponent,
+                              length, stiffness * factor));
     e_lo *= std::min(a, b);
     e_hi *= std::max(a, b);
   }
