@@ -386,7 +386,7 @@ TEST(Population, DistributionsThatCanDrawAbsurdFibresAreRefusedUpFront) {
   for (const char* exponent : {"50.0", "-50.0"})
     EXPECT_NE(error_of(std::string("[population.bending_stiffness]\nvalue = 4e-12\n"
                                    "tied_to_length = true\nexponent = ") +
-                       exponent + "\nreference_length = 1e-9\n")
+                       exponent + "\nreference_length = 1e-12\n")
                   .find("beyond a double: check exponent and reference_length"),
               std::string::npos)
         << exponent;
