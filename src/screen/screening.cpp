@@ -550,7 +550,7 @@ void check_critical_height_search(double low, double high, double tolerance, int
     throw InputError(fmt::format("hfcrit: need low < high, got {:g} and {:g} m", low, high));
   if (!(tolerance > 0.0)) throw InputError("hfcrit: the tolerance must be positive");
   if (!std::isfinite(low) || !std::isfinite(high) || !std::isfinite(tolerance))
-    throw InputError("hfcrit: --low, --high and --tolerance must be finite");
+    throw InputError("hfcrit: low, high and the tolerance must be finite");
   if (!(low >= 0.0))
     throw InputError(fmt::format(
         "hfcrit: low = {:g} m is below the slotted wall (heights are measured up from it)", low));
@@ -560,7 +560,7 @@ void check_critical_height_search(double low, double high, double tolerance, int
   const double resolution = 4.0 * (std::nextafter(top, HUGE_VAL) - top);
   if (tolerance < resolution)
     throw InputError(fmt::format(
-        "hfcrit: --tolerance {:g} m is below the floating-point resolution of heights near "
+        "hfcrit: the tolerance {:g} m is below the floating-point resolution of heights near "
         "{:g} m; use at least {:.3g} m",
         tolerance, top, resolution));
   if (scan_points < 2 || scan_points > 100000)

@@ -4,6 +4,7 @@
 #include <functional>
 
 #include <algorithm>
+#include <limits>
 #include <cmath>
 #include <cstdlib>
 #include <map>
@@ -53,10 +54,27 @@ class Sweep {
       if (scan < 2 || scan > 100000)
         in->fail("scan", fmt::format("must lie in [2, 100000], got {}", scan));
       scan_ = static_cast<int>(scan);
+      // Checked here as far as the case's own fibre and channel say (the
+      // defaults per point): a setting no point can use is refused, not
+      // written as an empty row at every point.
+      const double channel = c.flow.type() == FlowKind::slot_channel
+                                 ? c.flow.slot().channel_height
+                                 : std::numeric_limits<double>::infinity();
+      if (high_ && !(*high_ < channel))
+        in->fail("high", fmt::format("{:g} m is not below the channel's height, {:g} m: no fibre "
+                                     "starts there",
+                                     *high_, channel));
       try {
-        if (low_ && high_) check_critical_height_search(*low_, *high_, tolerance_, scan_);
+        check_critical_height_search(low_ ? *low_ : 0.0,
+                                     high_ ? *high_ : std::min(1.0e-3, 0.5 * channel), tolerance_,
+                                     scan_);
       } catch (const InputError& error) {
-        in->fail_table(error.what());
+        const std::string what = error.what();
+        in->fail(what.find("tolerance") != std::string::npos ? "tolerance"
+                 : low_ && high_                               ? "low"
+                 : high_                                       ? "high"
+                                                               : "low",
+                 what);
       }
     }
     const toml::node& values_node = in->require("values", "a table of key = [values]");
@@ -150,6 +168,8 @@ class Sweep {
       point_flow_[static_cast<std::size_t>(i)] = at->second;
     }
   }
+
+  std::size_t parameter_count() const { return parameters_.size(); }
 
   /// Makes each distinct flow once (slot solves, field imports).
   void make_flows() {
@@ -410,6 +430,31 @@ SweepReport run_sweep(const CaseDescription& c, const fs::path& folder, const Sw
   report.run_now = run.run([&](long index) { return format_row(sweep.run_point(index)); }, "points",
                            options.progress);
   report.wall_time = run.summary().value("wall_time_s", 0.0);
+  if (run.root()) {
+    // A sweep of which no point gave a result (every H_fcrit search
+    // without a bracket, every trial unable to start or failed) is no
+    // result: said, not left as a table of notes with status 0.
+    const std::size_t first = sweep.parameter_count() + 1;
+    long results = 0, invalid = 0;
+    for (const auto& row : detail::read_table_rows(run.table_path())) {
+      if (sweep.mode() == "hfcrit") {
+        results += row.size() > first + 1 && !row[first + 1].empty();
+      } else if (row.size() > first + 1) {
+        const std::string& outcome = row[first + 1];
+        invalid += outcome == "invalid-start";
+        results += outcome != "invalid-start" && outcome != "failed";
+      }
+    }
+    if (results == 0 && report.points > 0) {
+      const std::string reason = fmt::format(
+          "none of the {} points gave a result (see the note column of sweep.csv)", report.points);
+      run.summary()["failure"] = {{"reason", reason}};
+      run.complete("undecided");
+      throw Error(fmt::format("sweep: {}", reason), invalid == report.points
+                                                        ? ExitStatus::input_error
+                                                        : ExitStatus::numerical_failure);
+    }
+  }
   run.complete();
   report.status = "completed";
   return report;

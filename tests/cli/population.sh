@@ -134,6 +134,12 @@ for edit in 's/^(1,([^,]*,){5})[^,]*,/\1the-moon,/:wall .the-moon. is not one fi
   [ $? = 2 ] || fail "sweep --resume kept an edited row ($edit): $(cat sweep_e.err)"
   grep -q "sweep.csv:[0-9]*: .*${edit#*:}" sweep_e.err || fail "message: $(cat sweep_e.err)"
 done
+# A sweep none of whose points can start is no result: status 2, said.
+sed 's/^midpoint = \[-10.25e-3, 0.4e-3\]/midpoint = [-10.25e-3, 0.0]/' "$data/sweep_small.toml" > on_wall.toml
+"$fibreflow" sweep on_wall.toml -o on_wall -q 2> on_wall.err
+[ $? = 2 ] || fail "a sweep of fibres on the wall: exit $?, expected 2: $(cat on_wall.err)"
+grep -q "none of the 6 points gave a result" on_wall.err || fail "message: $(cat on_wall.err)"
+grep -q '"status": "undecided"' on_wall/summary.json || fail "the sweep's summary does not say undecided"
 echo "(4) sweep: identical for 1 and 2 threads and after a resume from point 3"
 # ---- (5) resume only this command's own, unedited run ------------------------------------
 expect_refusal() {  # STATUS PATTERN COMMAND...
