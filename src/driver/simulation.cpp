@@ -206,15 +206,19 @@ void write_summary(const fs::path& path, const nlohmann::ordered_json& summary) 
 }  // namespace
 
 nlohmann::ordered_json check_case(CaseDescription description) {
-  if (description.has_population)
-    description.echo["population"] = read_population_spec(description).echo;
-  if (description.has_sweep) description.echo["sweep_points"] = check_sweep(description);
-  // What run sets up, its start checks included (RunSetup); a population
-  // or a sweep places its own fibres, each checked as it is drawn.
-  if (!description.has_population && !description.has_sweep) {
-    const RunSetup setup(description);
-  } else {
+  if (description.has_population) {
+    // What the population sets up before its first fibre: its flow, walls
+    // and feed (a band that reaches no slot, fibres too long to start
+    // upstream of it, a slot that takes no flow).
+    const PopulationSpec spec = read_population_spec(description);
+    description.echo["population"] = spec.echo;
+    const Population population(description, spec);
+  } else if (description.has_sweep) {
+    description.echo["sweep_points"] = check_sweep(description);
     make_walls(description, *make_flow(description.flow));
+  } else {
+    // What run sets up, its start checks included (RunSetup).
+    const RunSetup setup(description);
   }
   return description.echo;
 }

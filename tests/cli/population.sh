@@ -184,5 +184,9 @@ expect_refusal 3 "none of the 48 fibres was decided" "$fibreflow" population und
 grep -q '"passage_ratio": null' undecided/summary.json || fail "an undecided population has a P"
 sed 's/^midpoint = \[-10.25e-3, 1.0e-3\]/midpoint = [2.0e-3, 1.0e-3]/' small.toml > downstream.toml
 expect_refusal 2 "must start upstream of the slot" "$fibreflow" population downstream.toml -o downstream
+# check refuses it as population does (it used to pass it).
+"$fibreflow" check downstream.toml > /dev/null 2> check.err
+[ $? = 2 ] || fail "check passed a population that population refuses"
+grep -q "must start upstream of the slot" check.err || fail "check's message: $(cat check.err)"
 echo "(6) a population with no decided fibre exits 3 without P; a feed downstream of the slot refused"
 echo "population.sh: all checks passed"
