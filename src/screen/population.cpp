@@ -557,6 +557,15 @@ Population::Population(CaseDescription description, PopulationSpec spec)
   if (!(slot_flux_ > 0.0))
     throw InputError(fmt::format("{}: no fluid flows into the slot (its flux is {:g} m^2/s)",
                                  base_.source.string(), slot_flux_));
+  // The passage ratio divides by the slot's share of the band's flux: a
+  // share within rounding of 0 (a pulse whose mean nearly cancels) would
+  // make it any number at all.
+  if (!(slot_flux_ > 1e-4 * band_flux_))
+    throw InputError(fmt::format(
+        "{}: the slot takes {:g} m^2/s over the period, {:.3g} of the band's {:g} m^2/s: too "
+        "little for a passage ratio (the entering fraction over that share); check the slot "
+        "velocity and its pulse",
+        base_.source.string(), slot_flux_, slot_flux_ / band_flux_, band_flux_));
   // The fibres' scenarios need neither the case's text nor its echo.
   CaseDescription built = base_;
   built.text.clear();

@@ -184,6 +184,13 @@ expect_refusal 3 "none of the 48 fibres was decided" "$fibreflow" population und
 grep -q '"passage_ratio": null' undecided/summary.json || fail "an undecided population has a P"
 sed 's/^midpoint = \[-10.25e-3, 1.0e-3\]/midpoint = [2.0e-3, 1.0e-3]/' small.toml > downstream.toml
 expect_refusal 2 "must start upstream of the slot" "$fibreflow" population downstream.toml -o downstream
+# A pulse whose period mean nearly cancels leaves the slot no share of the
+# flux to divide by: refused, not a passage ratio of 10^5.
+sed 's/^cache_file = ""/cache_file = ""\n[flow.pulse]\nkind = "table"\ntimes = [0.0, 0.01, 0.02]\nslot_velocity_ratios = [1.0, -1.0, 1.0]\nmean_velocities = [1.0, 1.0, 1.0]/' \
+  small.toml > cancelled.toml
+"$fibreflow" check cancelled.toml > /dev/null 2> cancelled.err
+[ $? = 2 ] || fail "a pulse of no mean slot flux was not refused: $(cat cancelled.err)"
+grep -q "too little for a passage ratio" cancelled.err || fail "message: $(cat cancelled.err)"
 # check refuses it as population does (it used to pass it).
 "$fibreflow" check downstream.toml > /dev/null 2> check.err
 [ $? = 2 ] || fail "check passed a population that population refuses"
