@@ -402,6 +402,35 @@ TEST(Population, DistributionsThatCanDrawAbsurdFibresAreRefusedUpFront) {
             "accepted");
 }
 
+TEST(Population, ClassesAndOrientationsItCannotUseAreRefused) {
+  // Found by a probe: an empty class list, classes of a stiffness that is
+  // not drawn, and orientation_deg beside uniform orientations were each
+  // accepted and silently left out.
+  auto error_of = [](const std::string& population) {
+    std::string text = feed_case;
+    text.replace(text.find("HEIGHTS"), 7, "flux");
+    try {
+      read_population_spec(read_case_text(text + population, "classes.toml"));
+    } catch (const InputError& error) {
+      return std::string(error.what());
+    }
+    return std::string("accepted");
+  };
+  const std::string lengths =
+      "[population.length]\ndistribution = \"uniform\"\nmin = 5e-6\nmax = 2e-5\n";
+  EXPECT_EQ(error_of(lengths + "[population.classes]\nlength = [5e-6, 1e-5, 2e-5]\n"), "accepted");
+  EXPECT_NE(error_of(lengths + "[population.classes]\nlength = []\n")
+                .find("[population.classes] length: give at least 2 edges"),
+            std::string::npos);
+  EXPECT_NE(error_of(lengths + "[population.classes]\nbending_stiffness = [1e-13, 1e-11]\n")
+                .find("bending_stiffness: the population does not draw its bending_stiffness"),
+            std::string::npos);
+  EXPECT_NE(error_of("orientation_deg = 30.0\n")
+                .find("[population.feed] orientation_deg: is for orientation = \"fixed\""),
+            std::string::npos);
+  EXPECT_EQ(error_of("orientation = \"fixed\"\norientation_deg = 30.0\n"), "accepted");
+}
+
 TEST(Distribution, ClassCountsThatWouldOverflowAreDrawnInProportion) {
   // Three classes of 1e308 each: their sum overflows a double, yet each must
   // be drawn a third of the time (within five standard errors).

@@ -575,6 +575,14 @@ FlowSpec read_flow(TableReader& in, const FibreSpec& fibre, const FluidSpec& flu
         flow.series_files.empty() ? flow.field_file : flow.series_files.front();
     const std::string extension = first.extension().string();
     flow.format = in.choice("format", {"vtk", "csv"}, extension == ".csv" ? "csv" : "vtk");
+    // One format for a series: taken from the first file's name unless
+    // given, so the names must agree.
+    if (!in.has("format"))
+      for (const std::filesystem::path& file : flow.series_files)
+        if ((file.extension() == ".csv") != (extension == ".csv"))
+          in.fail("files", fmt::format("{} and {} are of different formats (by their names); "
+                                       "give one format, or set [flow] format",
+                                       first.filename().string(), file.filename().string()));
     flow.vector_name = in.string_or("vector", "");
     if (flow.format == "csv" && in.has("vector"))
       in.fail("vector", "is for a VTK file's VECTORS; a CSV file's velocity is its columns u, v");

@@ -414,6 +414,9 @@ PopulationSpec read_population_spec(const CaseDescription& c) {
   spec.band_high = band.y();
   spec.flux_weighted = f.choice("heights", {"flux", "uniform"}, "flux") == "flux";
   spec.orientation_uniform = f.choice("orientation", {"uniform", "fixed"}, "uniform") == "uniform";
+  if (spec.orientation_uniform && f.has("orientation_deg"))
+    f.fail("orientation_deg",
+           "is for orientation = \"fixed\"; the orientations are drawn uniformly over a turn");
   spec.orientation = f.number_or("orientation_deg", c.initial.placement(2) / degree) * degree;
   if (!(std::abs(spec.orientation) <= ranges::max_angle_deg * degree))
     f.fail("orientation_deg",
@@ -429,16 +432,26 @@ PopulationSpec read_population_spec(const CaseDescription& c) {
 
   nlohmann::ordered_json classes_echo;
   if (auto classes = in->table("classes", false, classes_echo)) {
-    auto edges = [&](const char* key) {
-      std::vector<double> values = classes->maybe_numbers(key).value_or(std::vector<double>{});
-      if (!values.empty() && values.size() < 2) classes->fail(key, "give at least 2 edges");
-      for (std::size_t k = 1; k < values.size(); ++k)
-        if (!(values[k] > values[k - 1])) classes->fail(key, "edges must increase");
-      return values;
+    // Classes of a quantity the population draws: an empty or one-edge list
+    // is no class, and classes of a fixed quantity would be silently left
+    // out of passage.csv.
+    auto edges = [&](const char* key, bool drawn) {
+      const std::optional<std::vector<double>> given = classes->maybe_numbers(key);
+      if (!given) return std::vector<double>{};
+      if (given->size() < 2) classes->fail(key, "give at least 2 edges");
+      for (std::size_t k = 1; k < given->size(); ++k)
+        if (!((*given)[k] > (*given)[k - 1])) classes->fail(key, "edges must increase");
+      if (!drawn)
+        classes->fail(key, fmt::format("the population does not draw its {} (no [population] "
+                                       "distribution of it varies): no classes to count",
+                                       key));
+      return *given;
     };
-    spec.length_classes = edges("length");
-    spec.curl_classes = edges("curl_index");
-    spec.stiffness_classes = edges("bending_stiffness");
+    spec.length_classes = edges("length", spec.length.varies());
+    spec.curl_classes = edges("curl_index", spec.shape.varies());
+    spec.stiffness_classes =
+        edges("bending_stiffness", spec.bending_stiffness.varies() ||
+                                       (spec.stiffness_tied_to_length && spec.length.varies()));
     classes->finish();
     echo["classes"] = classes_echo;
   }
