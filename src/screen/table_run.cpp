@@ -15,6 +15,27 @@ namespace fibreflow::detail {
 namespace fs = std::filesystem;
 namespace {
 
+// The first input that differs between two echoes, as "[table] key: was
+// A, now B" (or the key only when it is in one of them).
+std::string first_difference(const nlohmann::ordered_json& was, const nlohmann::ordered_json& now,
+                             const std::string& where = "") {
+  if (was.is_object() && now.is_object()) {
+    for (const auto& [key, value] : was.items()) {
+      const std::string at = where.empty() ? key : where + "." + key;
+      if (!now.contains(key)) return at + ": not given now";
+      if (value.dump() != now[key].dump()) return first_difference(value, now[key], at);
+    }
+    for (const auto& [key, value] : now.items())
+      if (!was.contains(key)) return (where.empty() ? key : where + "." + key) + ": new";
+  }
+  const auto shorten = [](std::string text) {
+    return text.size() > 60 ? text.substr(0, 57) + "..." : text;
+  };
+  return fmt::format("{}: was {}, now {}", where.empty() ? "the inputs" : where,
+                     shorten(was.dump()), shorten(now.dump()));
+}
+
+
 using Clock = std::chrono::steady_clock;
 
 /// The whole rows of an existing table: checks the header and that row k is
@@ -126,11 +147,12 @@ TableRun::TableRun(const fs::path& folder, std::string table_name, std::string h
           throw InputError(
               fmt::format("{}: missing or unreadable: cannot resume", summary_path.string()));
         // Compared as written: the summary holds the inputs as dumped.
-        if (previous["inputs"].dump() != nlohmann::ordered_json::parse(inputs.dump()).dump())
+        const nlohmann::ordered_json now = nlohmann::ordered_json::parse(inputs.dump());
+        if (previous["inputs"].dump() != now.dump())
           throw InputError(fmt::format(
-              "{}: the {} in this folder was run from other inputs: resume it with the same "
+              "{}: the {} in this folder was run from other inputs ({}): resume it with the same "
               "case file, or write to another folder",
-              folder.string(), command));
+              folder.string(), command, first_difference(previous["inputs"], now)));
         const long rows = existing_rows(table_path(), header_);
         first_ = std::min(std::max(rows, 0L), count_);
       }

@@ -112,7 +112,7 @@ grep -q "use --resume" refused.err || fail "the refusal does not mention --resum
 sed 's/^seed = 7/seed = 8/' large.toml > other.toml
 "$fibreflow" population other.toml -o whole --resume -q 2> other.err
 [ $? = 2 ] || fail "--resume with other inputs was not refused"
-grep -q "run from other inputs" other.err || fail "message: $(cat other.err)"
+grep -q "run from other inputs (population.seed: was 7, now 8)" other.err || fail "message: $(cat other.err)"
 same whole stopped_KILL fibres.csv passage.csv
 echo "(3) an existing folder refused without --resume; --resume with another seed refused"
 
