@@ -350,6 +350,14 @@ TEST(Distribution, ClassTablesTakeAByteOrderMarkAndRefuseAmbiguousColumns) {
   EXPECT_NE(
       read("lower_mm,upper_mm,count\n-1,2,5\n").find("classes.csv:2: a class of negative lengths"),
       std::string::npos);
+  // A row wider than the header, and a hexadecimal number (found by a
+  // probe: both were read).
+  EXPECT_NE(
+      read("lower_mm,upper_mm,count\n1,2,5,7\n").find("classes.csv:2: 4 fields, the header has 3"),
+      std::string::npos);
+  EXPECT_NE(
+      read("lower_mm,upper_mm,count\n1,2,0x10\n").find("classes.csv:2: '0x10' is not a finite"),
+      std::string::npos);
 }
 
 }  // namespace

@@ -90,8 +90,9 @@ TEST(Scenario, AnUnusableFibreIsAnInputErrorNamingTheQuantity) {
     (void)scenario.with_fibre(fibre);
     FAIL() << "a density of 3.9e5 kg/m^3 was taken";
   } catch (const InputError& error) {
-    EXPECT_NE(std::string(error.what()).find("[fibre] mass_per_length = 1e-06: at d = 1.8e-06 m "
-                                             "means a density of 3.93e+05 kg/m^3"),
+    EXPECT_NE(std::string(error.what())
+                  .find("[fibre] mass_per_length = 1e-06: at d = 1.8e-06 m "
+                        "means a density of 3.93e+05 kg/m^3"),
               std::string::npos)
         << error.what();
   }

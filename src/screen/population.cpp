@@ -73,6 +73,7 @@ Distribution read_class_table(const std::filesystem::path& path, bool is_length)
   std::string line;
   int number = 0;
   int lower_column = -1, upper_column = -1, count_column = -1;
+  std::size_t header_fields = 0;
   double lower_factor = 1.0, upper_factor = 1.0;
   while (std::getline(in, line)) {
     ++number;
@@ -107,12 +108,12 @@ Distribution read_class_table(const std::filesystem::path& path, bool is_length)
       if (lower_column < 0 || upper_column < 0 || count_column < 0)
         throw InputError(fmt::format(
             "{}: the header must name columns lower_<unit>, upper_<unit> and count", where));
+      header_fields = fields.size();
       continue;
     }
-    const int needed = std::max({lower_column, upper_column, count_column});
-    if (static_cast<int>(fields.size()) <= needed)
+    if (fields.size() != header_fields)
       throw InputError(
-          fmt::format("{}: expected at least {} fields, got {}", where, needed + 1, fields.size()));
+          fmt::format("{}: {} fields, the header has {}", where, fields.size(), header_fields));
     auto number_at = [&](int column) {
       const std::string& text = fields[column];
       std::size_t used = 0;
@@ -122,7 +123,9 @@ Distribution read_class_table(const std::filesystem::path& path, bool is_length)
       } catch (const std::exception&) {
         used = 0;
       }
-      if (used != text.size() || text.empty() || !std::isfinite(value))
+      // Decimal only: stod also reads hexadecimal (0x10 is 16).
+      if (used != text.size() || text.empty() || !std::isfinite(value) ||
+          text.find_first_of("xX") != std::string::npos)
         throw InputError(fmt::format("{}: '{}' is not a finite number", where, text));
       return value;
     };
@@ -249,8 +252,8 @@ void check_reachable_ranges(const PopulationSpec& spec, TableReader& in) {
     // at a bounded end of the lengths and of the stiffnesses.
     for (const auto& [length, factor] : {std::pair{l_lo, a}, std::pair{l_hi, b}})
       for (const double stiffness : {e_lo, e_hi})
-        if (std::isfinite(length) && length > 0.0 && std::isfinite(stiffness) &&
-            stiffness > 0.0 && !std::isnormal(stiffness * factor))
+        if (std::isfinite(length) && length > 0.0 && std::isfinite(stiffness) && stiffness > 0.0 &&
+            !std::isnormal(stiffness * factor))
           in.fail("bending_stiffness",
                   fmt::format("tied to length, {:g} N m^2 (L / {:g} m)^{:g} at L = {:g} m is "
                               "{:g}, beyond a double: check exponent and reference_length",

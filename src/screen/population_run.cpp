@@ -96,9 +96,9 @@ PopulationReport run_population(const CaseDescription& c, const fs::path& folder
   std::map<std::string, long> outcome_counts;
   std::vector<PassageRow> table;
   try {
-    table = passage_table(
-        [&](const RowVisitor& visit) { for_each_fibre_row(run.table_path(), visit); }, spec,
-        flux_ratio, &outcome_counts);
+    table =
+        passage_table([&](const RowVisitor& visit) { for_each_fibre_row(run.table_path(), visit); },
+                      spec, flux_ratio, &outcome_counts);
     write_passage(folder / "passage.csv", table);
   } catch (const Error& error) {
     // The fibres are all in fibres.csv; the summary says what is missing.

@@ -4,9 +4,9 @@
 #include <functional>
 
 #include <algorithm>
-#include <limits>
 #include <cmath>
 #include <cstdlib>
+#include <limits>
 #include <map>
 #include <optional>
 
@@ -71,9 +71,9 @@ class Sweep {
       } catch (const InputError& error) {
         const std::string what = error.what();
         in->fail(what.find("tolerance") != std::string::npos ? "tolerance"
-                 : low_ && high_                               ? "low"
-                 : high_                                       ? "high"
-                                                               : "low",
+                 : low_ && high_                             ? "low"
+                 : high_                                     ? "high"
+                                                             : "low",
                  what);
       }
     }

@@ -35,7 +35,6 @@ std::string first_difference(const nlohmann::ordered_json& was, const nlohmann::
                      shorten(was.dump()), shorten(now.dump()));
 }
 
-
 using Clock = std::chrono::steady_clock;
 
 /// The whole rows of an existing table: checks the header and that row k is
