@@ -138,13 +138,28 @@ PopulationReport run_population(const CaseDescription& c, const fs::path& folder
                               {"fraction_entering", all.fraction},
                               {"entered", all.entered},
                               {"fed", all.fed}};
-  if (all.undecided > 0) {
-    const std::string text = fmt::format(
+  nlohmann::ordered_json warnings = nlohmann::ordered_json::array();
+  if (all.undecided > 0)
+    warnings.push_back(fmt::format(
         "{} of {} fibres were undecided (out of time, stalled, failed or invalid draws): P counts "
         "them as fed and not entered",
-        all.undecided, all.fed);
-    summary["warnings"] = {text};
-    warn(text);
+        all.undecided, all.fed));
+  // Classes that hold no fibre at all (edges beyond what was drawn).
+  std::map<std::string, long> in_classes;
+  for (const PassageRow& r : table)
+    if (r.group != "all") in_classes[r.group] += r.fed;
+  for (const auto& [group, fed] : in_classes)
+    if (fed == 0 && outcome_counts["invalid-draw"] < all.fed)
+      warnings.push_back(fmt::format(
+          "no fibre fell within the {} classes' edges: passage.csv's {} rows are all empty "
+          "(check [population.classes] {} against the drawn values in fibres.csv)",
+          group, group,
+          group == "curl"        ? "curl_index"
+          : group == "stiffness" ? "bending_stiffness"
+                                 : group));
+  if (!warnings.empty()) {
+    summary["warnings"] = warnings;
+    for (const auto& text : warnings) warn(text.get<std::string>());
   }
   run.complete();
   report.status = "completed";
