@@ -191,6 +191,12 @@ sed 's/^cache_file = ""/cache_file = ""\n[flow.pulse]\nkind = "table"\ntimes = [
 "$fibreflow" check cancelled.toml > /dev/null 2> cancelled.err
 [ $? = 2 ] || fail "a pulse of no mean slot flux was not refused: $(cat cancelled.err)"
 grep -q "too little for a passage ratio" cancelled.err || fail "message: $(cat cancelled.err)"
+# Class edges beyond every drawn length: said, not a table of empty rows.
+sed 's/^count = 48/count = 4/' small.toml > outside.toml
+printf '\n[population.classes]\nlength = [1.0, 2.0]\n' >> outside.toml
+"$fibreflow" population outside.toml -o outside -q 2> outside.err || fail "population with empty classes: $(cat outside.err)"
+grep -q "no fibre fell within the length classes' edges" outside.err || fail "no warning: $(cat outside.err)"
+grep -q "no fibre fell within the length classes" outside/summary.json || fail "the summary has no warning"
 # check refuses it as population does (it used to pass it).
 "$fibreflow" check downstream.toml > /dev/null 2> check.err
 [ $? = 2 ] || fail "check passed a population that population refuses"
