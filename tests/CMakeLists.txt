@@ -134,6 +134,11 @@ cli_test(hfcrit_unwritable_output 4 "cannot create output folder"
          hfcrit ${data}/slot_coarse.toml -o /proc/fibreflow-cannot-write-here)
 cli_test(output_is_a_file 4 "exists and is not a folder"
          run ${examples}/shear_rigid_straight.toml -o ${CMAKE_CURRENT_SOURCE_DIR}/data/long_run.toml)
+# A symbolic link to nothing as -o (a probe saw "File exists").
+add_test(NAME cli.output_is_a_dangling_link
+         COMMAND sh -c "rm -f dangling && ln -s no-such-folder dangling && { \"$0\" run \"$1\" -o dangling -q 2> dangling.err; s=$?; grep -q 'dangling: a symbolic link to no-such-folder, which does not exist' dangling.err && test $s -eq 4; }"
+                 $<TARGET_FILE:fibreflow> ${examples}/shear_rigid_straight.toml
+         WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
 
 # Identical runs write identical bytes; a run killed with SIGKILL leaves
 # whole rows and a summary that says it did not finish.

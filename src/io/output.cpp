@@ -29,6 +29,10 @@ OutputFolder::OutputFolder(const fs::path& folder, bool allow_existing, const st
         fmt::format("{}: cannot use as output folder: {}", folder.string(), ec.message()));
   if (fs::exists(status) && !fs::is_directory(status))
     throw OutputError(fmt::format("{}: exists and is not a folder", folder.string()));
+  // A symbolic link to nothing: said as such, not as "File exists".
+  if (!fs::exists(status) && fs::is_symlink(fs::symlink_status(folder, ec)))
+    throw OutputError(fmt::format("{}: a symbolic link to {}, which does not exist",
+                                  folder.string(), fs::read_symlink(folder, ec).string()));
   if (!fs::exists(status)) {
     created_ = fs::create_directories(folder, ec);
     // The creation's own error (a read-only or immutable parent: permission
