@@ -33,6 +33,8 @@ def read_csv(path):
     if not rows:
         raise OutputError(f"{path}: empty file")
     header, body = rows[0], rows[1:]
+    if not body:
+        raise OutputError(f"{path}: no rows after the header (nothing to draw)")
     columns = {name: [] for name in header}
     for number, row in enumerate(body, start=2):
         if len(row) != len(header):
@@ -66,8 +68,29 @@ def read_shapes(run_dir):
     return shapes
 
 
+def run_status(run_dir):
+    """The run's status, said on standard error and returned for the
+    title when the run did not complete (a figure of part of a run must not
+    look like the whole of it)."""
+    try:
+        summary = read_summary(run_dir)
+    except OutputError:
+        return ""
+    status = summary.get("status", "")
+    if status == "completed":
+        return ""
+    reason = summary.get("failure", {}).get("reason", "")
+    print(f"fibreflow_plot: warning: {run_dir}: the run is {status!r}"
+          + (f" ({reason})" if reason else "") + ": the figure shows what it wrote",
+          file=sys.stderr)
+    return status
+
+
 def plot_shapes(run_dir, axes, scale=1e3, label_times=True):
     shapes = read_shapes(run_dir)
+    status = run_status(run_dir)
+    if status:
+        axes.set_title(f"run {status}: up to t = {max(shapes) * 1e3:g} ms", fontsize="small")
     colours = plt.cm.viridis([i / max(1, len(shapes) - 1) for i in range(len(shapes))])
     for colour, (t, (x, y)) in zip(colours, sorted(shapes.items())):
         label = f"t = {t * 1e3:g} ms" if label_times else None
@@ -86,6 +109,9 @@ def plot_series(run_dirs, column, axes, labels=None, scale=1.0, time_scale=1e3, 
         if column not in series:
             raise OutputError(f"{run_dir}: no column {column} (have {', '.join(series)})")
         label = labels[index] if labels else read_summary(run_dir)["inputs"]["case"]["name"]
+        status = run_status(run_dir)
+        if status:
+            label += f" ({status})"
         axes.plot([t * time_scale for t in series["time_s"]],
                   [v * scale for v in series[column]], label=label, **style)
     axes.set_xlabel("time (ms)" if time_scale == 1e3 else "time (s)")

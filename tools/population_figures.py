@@ -50,7 +50,9 @@ def main():
     written = []
     band = summary["inputs"]["population"]["feed"]["band"]
     for group, (label, scale, log, file) in GROUPS.items():
-        rows = [r for r in passage if r["group"] == group]
+        # A class none of whose fibres was decided has no passage ratio
+        # (blank in passage.csv): not drawn.
+        rows = [r for r in passage if r["group"] == group and r["passage_ratio"] != ""]
         if not rows:
             continue
         lower = np.array([float(r["lower"]) for r in rows]) * scale
