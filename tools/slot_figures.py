@@ -112,26 +112,52 @@ def trajectory_figure(run_dirs, titles, path):
     print(f"wrote {path}")
 
 
+def read_search(path):
+    """hfcrit.json of a search that completed, or an error naming the file."""
+    with open(path) as handle:
+        result = json.load(handle)
+    if result.get("status") != "completed" or "critical_height_m" not in result:
+        reason = result.get("failure", {}).get("reason", "")
+        raise fp.OutputError(f"{path}: the search is {result.get('status')!r}"
+                             + (f" ({reason})" if reason else "") + ", not completed")
+    return result
+
+
+def read_run(run_dir):
+    """summary.json of a run that completed, or an error naming it."""
+    summary = fp.read_summary(run_dir)
+    if summary.get("status") != "completed":
+        raise fp.OutputError(f"{run_dir}: the run is {summary.get('status')!r}, not completed")
+    return summary
+
+
 def main(argv):
     if len(argv) != 3:
         print(__doc__, file=sys.stderr)
         return 1
     flow_path, out = argv[1], argv[2]
     try:
+        # Every input checked before anything is written: no partial figures.
+        names = ("nylon_straight", "nylon_arc30", "kraft_straight", "kraft_arc30")
+        searches = {name: read_search(os.path.join(out, "hfcrit", name, "hfcrit.json"))
+                    for name in names}
+        for name in names:
+            read_run(os.path.join(out, "runs", f"{name}_at_hfcrit"))
+        for name in ("kraft_arc30", "nylon_arc30"):
+            read_run(os.path.join(out, "runs", f"{name}_above"))
         flow_figure(flow_path, out)
         rows = ["| fibre | shape | L (mm) | EI (N m^2) | thesis H_fcrit (mm) | fibreflow H_fcrit, midpoint (mm) | "
                 "fibreflow H_fcrit, lowest point (mm) | trials |",
                 "| --- | --- | --- | --- | --- | --- | --- | --- |"]
         ours = {}
         for name in ("nylon_straight", "nylon_arc30", "kraft_straight", "kraft_arc30"):
-            with open(os.path.join(out, "hfcrit", name, "hfcrit.json")) as handle:
-                result = json.load(handle)
+            result = searches[name]
             summary = fp.read_summary(os.path.join(out, "runs", f"{name}_at_hfcrit"))
             fibre = summary["inputs"]["fibre"]
             ours[name] = result["critical_height_m"] * 1e3
             fibre_name, shape = LABELS[name].split(", ")
             lowest_path = os.path.join(out, "hfcrit_lowest", name, "hfcrit.json")
-            lowest = (f"{json.load(open(lowest_path))['critical_height_m'] * 1e3:.4f}"
+            lowest = (f"{read_search(lowest_path)['critical_height_m'] * 1e3:.4f}"
                       if os.path.exists(lowest_path) else "-")
             rows.append(f"| {fibre_name} | {shape} | {fibre['length'] * 1e3:.1f} | {fibre['bending_stiffness']:.3g} | "
                         f"{THESIS[name]:.2f} | {ours[name]:.4f} | {lowest} | {len(result['trials'])} |")

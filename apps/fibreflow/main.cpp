@@ -121,7 +121,9 @@ int hfcrit_command(const std::string& case_path, std::optional<double> low_given
                    fibreflow::to_string(t.outcome), t.time, t.wall);
         std::fflush(stdout);
       });
-  fmt::print("fibreflow: H_fcrit = {:.6f} mm (enters at {:.9g} m, passes at {:.9g} m)\n",
+  // The bracket's top: the lowest height tried that does not enter (it
+  // passes, touches the corner or another wall, or is stapled).
+  fmt::print("fibreflow: H_fcrit = {:.6f} mm (enters at {:.9g} m, does not enter at {:.9g} m)\n",
              report.result.critical_height * 1e3, report.result.critical_height,
              report.result.lowest_passing);
   return 0;
