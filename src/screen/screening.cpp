@@ -629,10 +629,20 @@ CriticalHeight find_critical_height(const Scenario& scenario, double low, double
   for (const TrialResult& t : result.trials)
     if (entering >= 0.0 && t.height > entering && (above < 0.0 || t.height < above))
       above = t.height;
-  if (entering < 0.0)
+  if (entering < 0.0) {
+    // Trials that ran out of time decided nothing: say so, with the cure.
+    const auto undecided = std::count_if(
+        result.trials.begin(), result.trials.end(), [](const TrialResult& t) {
+          return t.outcome == ContactOutcome::out_of_time || t.outcome == ContactOutcome::stalled;
+        });
     throw InputError(fmt::format(
-        "hfcrit: the fibre enters the slot from none of the {} heights in [{:g}, {:g}] m",
-        result.trials.size(), low, high));
+        "hfcrit: the fibre enters the slot from none of the {} heights in [{:g}, {:g}] m{}",
+        result.trials.size(), low, high,
+        undecided > 0 ? fmt::format(" ({} of them undecided, out of time or stalled: raise "
+                                    "[integrator] end_time, or --low)",
+                                    undecided)
+                      : std::string()));
+  }
   if (above < 0.0)
     throw InputError(
         fmt::format("hfcrit: the fibre still enters from H_f = {:g} m: raise --high", high));
