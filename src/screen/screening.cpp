@@ -631,8 +631,8 @@ CriticalHeight find_critical_height(const Scenario& scenario, double low, double
       above = t.height;
   if (entering < 0.0) {
     // Trials that ran out of time decided nothing: say so, with the cure.
-    const auto undecided = std::count_if(
-        result.trials.begin(), result.trials.end(), [](const TrialResult& t) {
+    const auto undecided =
+        std::count_if(result.trials.begin(), result.trials.end(), [](const TrialResult& t) {
           return t.outcome == ContactOutcome::out_of_time || t.outcome == ContactOutcome::stalled;
         });
     throw InputError(fmt::format(
