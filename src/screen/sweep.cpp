@@ -57,7 +57,10 @@ class Sweep {
       // Checked here as far as the case's own fibre and channel say (the
       // defaults per point): a setting no point can use is refused, not
       // written as an empty row at every point.
-      const double channel = c.flow.type() == FlowKind::slot_channel
+      // (Not the base case's channel when the sweep varies it.)
+      const bool channel_swept =
+          static_cast<bool>(root_.at_path("sweep.values.flow.channel_height"));
+      const double channel = c.flow.type() == FlowKind::slot_channel && !channel_swept
                                  ? c.flow.slot().channel_height
                                  : std::numeric_limits<double>::infinity();
       if (high_ && !(*high_ < channel))

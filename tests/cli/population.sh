@@ -134,6 +134,15 @@ for edit in 's/^(1,([^,]*,){5})[^,]*,/\1the-moon,/:wall .the-moon. is not one fi
   [ $? = 2 ] || fail "sweep --resume kept an edited row ($edit): $(cat sweep_e.err)"
   grep -q "sweep.csv:[0-9]*: .*${edit#*:}" sweep_e.err || fail "message: $(cat sweep_e.err)"
 done
+# [sweep] high above the channel is refused when read, unless the sweep
+# varies the channel's height.
+sed -e 's/^mode = "trajectory"/mode = "hfcrit"\nhigh = 5.0e-3/' "$data/sweep_small.toml" > high.toml
+"$fibreflow" check high.toml > /dev/null 2> high.err
+[ $? = 2 ] || fail "[sweep] high above the channel was not refused"
+grep -q "\[sweep\] high: 0.005 m is not below the channel's height" high.err || fail "message: $(cat high.err)"
+sed -e 's/^\[sweep.values\]/[sweep.values]\nflow.channel_height = [2.0e-3, 6.0e-3]/' high.toml > high_swept.toml
+"$fibreflow" check high_swept.toml > /dev/null 2> high_swept.err ||
+  fail "a high within a swept channel was refused: $(cat high_swept.err)"
 # A sweep none of whose points can start is no result: status 2, said.
 sed 's/^midpoint = \[-10.25e-3, 0.4e-3\]/midpoint = [-10.25e-3, 0.0]/' "$data/sweep_small.toml" > on_wall.toml
 "$fibreflow" sweep on_wall.toml -o on_wall -q 2> on_wall.err
