@@ -141,8 +141,8 @@ def main(argv):
         names = ("nylon_straight", "nylon_arc30", "kraft_straight", "kraft_arc30")
         searches = {name: read_search(os.path.join(out, "hfcrit", name, "hfcrit.json"))
                     for name in names}
-        for name in names:
-            read_run(os.path.join(out, "runs", f"{name}_at_hfcrit"))
+        summaries = {name: read_run(os.path.join(out, "runs", f"{name}_at_hfcrit"))
+                     for name in names}
         for name in ("kraft_arc30", "nylon_arc30"):
             read_run(os.path.join(out, "runs", f"{name}_above"))
         flow_figure(flow_path, out)
@@ -150,10 +150,9 @@ def main(argv):
                 "fibreflow H_fcrit, lowest point (mm) | trials |",
                 "| --- | --- | --- | --- | --- | --- | --- | --- |"]
         ours = {}
-        for name in ("nylon_straight", "nylon_arc30", "kraft_straight", "kraft_arc30"):
+        for name in names:
             result = searches[name]
-            summary = fp.read_summary(os.path.join(out, "runs", f"{name}_at_hfcrit"))
-            fibre = summary["inputs"]["fibre"]
+            fibre = summaries[name]["inputs"]["fibre"]
             ours[name] = result["critical_height_m"] * 1e3
             fibre_name, shape = LABELS[name].split(", ")
             lowest_path = os.path.join(out, "hfcrit_lowest", name, "hfcrit.json")

@@ -328,14 +328,6 @@ Vec2 position_in_range(TableReader& in, const std::string& key, Vec2 value) {
   return value;
 }
 
-// An angle in degrees within ranges::max_angle_deg, in radians.
-double angle_in_range(TableReader& in, const std::string& key, double degrees) {
-  if (!(std::abs(degrees) <= ranges::max_angle_deg))
-    in.fail(key, fmt::format("{:g} deg: angles must lie within {:g} deg (a hundred turns)", degrees,
-                             ranges::max_angle_deg));
-  return degrees * degree;
-}
-
 void rate_in_range(TableReader& in, const std::string& key, double rate) {
   if (!(std::abs(rate) <= ranges::max_rate))
     in.fail(key, fmt::format("{:g} 1/s: at most {:g} 1/s", rate, ranges::max_rate));

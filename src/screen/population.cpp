@@ -421,10 +421,7 @@ PopulationSpec read_population_spec(const CaseDescription& c) {
     f.fail("orientation_deg",
            "is for orientation = \"fixed\"; the orientations are drawn uniformly over a turn");
   spec.orientation = f.number_or("orientation_deg", c.initial.placement(2) / degree) * degree;
-  if (!(std::abs(spec.orientation) <= ranges::max_angle_deg * degree))
-    f.fail("orientation_deg",
-           fmt::format("{:g} deg: angles must lie within {:g} deg (a hundred turns)",
-                       spec.orientation / degree, ranges::max_angle_deg));
+  angle_in_range(f, "orientation_deg", spec.orientation / degree);
   spec.start_x = f.number_or("start_x", c.initial.placement(0));
   const long draws = f.integer_or("max_placement_draws", 1000);
   if (draws < 1 || draws > 1000000)

@@ -72,10 +72,10 @@ class Sweep {
                                      high_ ? *high_ : std::min(1.0e-3, 0.5 * channel), tolerance_,
                                      scan_);
       } catch (const InputError& error) {
+        // The key the message is of: the tolerance, else the bound given.
         const std::string what = error.what();
         in->fail(what.find("tolerance") != std::string::npos ? "tolerance"
-                 : low_ && high_                             ? "low"
-                 : high_                                     ? "high"
+                 : high_ && !low_                            ? "high"
                                                              : "low",
                  what);
       }

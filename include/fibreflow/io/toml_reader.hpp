@@ -18,6 +18,8 @@
 #include <string>
 #include <vector>
 
+#include "fibreflow/io/ranges.hpp"
+
 #include "fibreflow/base/errors.hpp"
 #include "fibreflow/base/names.hpp"
 #include "fibreflow/io/case_file.hpp"
@@ -266,6 +268,16 @@ class TableReader {
   nlohmann::ordered_json& echo_;
   std::set<std::string> used_;
 };
+
+/// An angle in degrees read for `key`, in radians, refused beyond
+/// ranges::max_angle_deg (a hundred turns: farther, an angle in radians
+/// keeps too few digits below the turn for a fibre to turn).
+inline double angle_in_range(const TableReader& in, const std::string& key, double degrees) {
+  if (!(std::abs(degrees) <= ranges::max_angle_deg))
+    in.fail(key, fmt::format("{:g} deg: angles must lie within {:g} deg (a hundred turns)", degrees,
+                             ranges::max_angle_deg));
+  return degrees * degree;
+}
 
 /// Parses case-file text; a syntax error is an InputError at file:line:column.
 toml::table parse_case_text(const std::string& text, const std::string& source_name);
